@@ -1,0 +1,41 @@
+"""Named tolerances and defaults, with units, in one place.
+
+Units (see README): small-disk diameter d_S = 1 (r_S = 0.5), areal mass density 1 (m = pi r^2),
+time unit t0 = sqrt(m_S / K_n) with m_S the smallest disk mass.
+"""
+
+from __future__ import annotations
+
+#: Default equilibrium tolerance: max |net force| (and |torque|/r) over the mean contact force.
+DEFAULT_TOL = 1e-6
+
+#: Absolute force floor, in units of K_n * d_S. Below jamming the mean contact force tends to zero and
+#: the ratio criterion is undefined; a packing whose largest residual force is below this floor counts
+#: as relaxed. 1e-11 corresponds to an overlap of 1e-11 diameters, about 100x the round-off of
+#: positions of order 50 (eps * 50 ~ 1e-14).
+FORCE_FLOOR = 1e-11
+
+#: Reduced pressure P* below which a relaxed state counts as unjammed ("zero pressure"). A relaxed
+#: unjammed state carries overlaps at the force floor (P* ~ Z * FORCE_FLOOR ~ 1e-10); the first jammed
+#: states of a run with d rho_V >= 1e-4 have <U> ~ 3e-5 and P* ~ 1e-5. 1e-8 sits between with two
+#: decades of margin on either side.
+ZERO_PRESSURE = 1e-8
+
+#: Verlet skin, in units of d_S (0.2 r_S). Pairs closer than r_i + r_j + SKIN are listed; the list is
+#: rebuilt once some disk has moved more than SKIN / 2 since the last build.
+SKIN = 0.1
+
+#: FIRE parameters (Bitzek et al., PRL 97, 170201 (2006)); times in units of t0.
+FIRE_DT0 = 0.05
+FIRE_DT_MAX = 0.5
+FIRE_N_MIN = 5
+FIRE_F_INC = 1.1
+FIRE_F_DEC = 0.5
+FIRE_ALPHA0 = 0.1
+FIRE_F_ALPHA = 0.99
+
+#: Blow-up detection: a dissipative relaxation whose total energy grows by this factor has gone unstable.
+ENERGY_BLOWUP_FACTOR = 100.0
+#: Blow-up detection: a reduced overlap U = u / D above this value means disks have passed through each
+#: other (the paper's densest states have <U> ~ 0.3).
+MAX_REDUCED_OVERLAP = 0.75

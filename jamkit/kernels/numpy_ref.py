@@ -1,0 +1,187 @@
+"""The readable reference kernel: vectorised NumPy over a Verlet pair list, accumulation by bincount.
+
+Conventions (see jamkit.kernels): n is the unit normal from disk i to disk j; the normal force on i is
+-(K_n u - gamma_n v_n) n; the tangential force on i is +K_s zeta (+ gamma_t v_t), capped at mu K_n u;
+torques tau_i = a_i n x f_t,i and tau_j = a_j n x f_t,i with lever arms a = r - u/2 (Eq. 2).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import KIND_PERIODIC, P_KIND, P_KN, P_KNW, P_KS, P_KSW, P_MU, P_MUW, P_SIZE, P_XIN, P_XIT
+
+NAME = "numpy"
+
+
+def _pair_geometry(pos, radii, pairs, params):
+    i, j = pairs[:, 0], pairs[:, 1]
+    d = pos[j] - pos[i]
+    if params[P_KIND] == KIND_PERIODIC:
+        side = params[P_SIZE]
+        d = d - side * np.round(d / side)
+    dist = np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2)
+    u = radii[i] + radii[j] - dist
+    return i, j, d, dist, u
+
+
+def _wall_geometry(pos, radii, params):
+    rr = np.sqrt(pos[:, 0] ** 2 + pos[:, 1] ** 2)
+    u = rr + radii - params[P_SIZE]
+    k = np.flatnonzero(u > 0)
+    safe = np.where(rr[k] > 0, rr[k], 1.0)
+    return k, u[k], pos[k, 0] / safe, pos[k, 1] / safe
+
+
+def frictionless_forces(pos, vel, radii, masses, pairs, params):
+    n = pos.shape[0]
+    i, j, d, dist, u = _pair_geometry(pos, radii, pairs, params)
+    c = u > 0
+    i, j, d, dist, u = i[c], j[c], d[c], dist[c], u[c]
+    nx, ny = d[:, 0] / dist, d[:, 1] / dist
+    kn = params[P_KN]
+    fn = kn * u
+    elastic_sum = float(fn.sum())
+    if params[P_XIN] > 0 and vel is not None:
+        vn = (vel[j, 0] - vel[i, 0]) * nx + (vel[j, 1] - vel[i, 1]) * ny
+        meff = masses[i] * masses[j] / (masses[i] + masses[j])
+        fn = fn - 2.0 * params[P_XIN] * np.sqrt(meff * kn) * vn
+    fx, fy = fn * nx, fn * ny  # force on j; minus that on i
+    force = np.empty((n, 2))
+    force[:, 0] = np.bincount(j, fx, n) - np.bincount(i, fx, n)
+    force[:, 1] = np.bincount(j, fy, n) - np.bincount(i, fy, n)
+    energy = 0.5 * kn * float(np.dot(u, u))
+    ncont = u.shape[0]
+    umax = float(np.max(u / (radii[i] + radii[j]))) if ncont else 0.0
+    if params[P_KIND] != KIND_PERIODIC:
+        k, uw, wx, wy = _wall_geometry(pos, radii, params)
+        knw = params[P_KNW]
+        fw = knw * uw
+        elastic_sum += float(fw.sum())
+        if params[P_XIN] > 0 and vel is not None:
+            vn = vel[k, 0] * wx + vel[k, 1] * wy
+            fw = fw + 2.0 * params[P_XIN] * np.sqrt(masses[k] * knw) * vn
+        force[k, 0] -= fw * wx
+        force[k, 1] -= fw * wy
+        energy += 0.5 * knw * float(np.dot(uw, uw))
+        ncont += k.shape[0]
+        if k.shape[0]:
+            umax = max(umax, float(np.max(uw / (2.0 * radii[k]))))
+    return force, np.array([energy, elastic_sum, float(ncont), umax])
+
+
+def _rotate_onto_tangent(zeta, nx, ny):
+    """Project springs onto the current tangent, keeping their length (contacts turn, springs follow)."""
+    zn = zeta[:, 0] * nx + zeta[:, 1] * ny
+    px, py = zeta[:, 0] - zn * nx, zeta[:, 1] - zn * ny
+    old = np.hypot(zeta[:, 0], zeta[:, 1])
+    new = np.hypot(px, py)
+    s = np.where(new > 0, old / np.where(new > 0, new, 1.0), 0.0)
+    return np.column_stack((px * s, py * s))
+
+
+def _tangential(zeta, ddx, ddy, vtx, vty, nx, ny, fn_el, ks, mu, gamma_t):
+    """Update springs by the tangential part of the relative displacement, return (f_t on i, zeta)."""
+    zeta = _rotate_onto_tangent(zeta, nx, ny)
+    dn = ddx * nx + ddy * ny
+    zeta[:, 0] += ddx - dn * nx
+    zeta[:, 1] += ddy - dn * ny
+    ftx = ks * zeta[:, 0] + gamma_t * vtx
+    fty = ks * zeta[:, 1] + gamma_t * vty
+    limit = mu * fn_el
+    mag = np.hypot(ftx, fty)
+    slide = mag > limit
+    if np.any(slide):
+        s = limit[slide] / mag[slide]
+        ftx[slide] *= s
+        fty[slide] *= s
+        # Sliding keeps the spring at the Coulomb cap (Eq. 4).
+        if ks > 0:
+            zeta[slide, 0] = (ftx[slide] - gamma_t[slide] * vtx[slide]) / ks
+            zeta[slide, 1] = (fty[slide] - gamma_t[slide] * vty[slide]) / ks
+        else:
+            zeta[slide] = 0.0
+    return ftx, fty, zeta
+
+
+def frictional_forces(pos, vel, dq, radii, masses, pairs, springs, wall_springs, params):
+    n = pos.shape[0]
+    i_all, j_all, d, dist, u = _pair_geometry(pos, radii, pairs, params)
+    c = np.flatnonzero(u > 0)
+    i, j, d, dist, u = i_all[c], j_all[c], d[c], dist[c], u[c]
+    nx, ny = d[:, 0] / dist, d[:, 1] / dist
+    tx, ty = -ny, nx
+    kn, ks, mu = params[P_KN], params[P_KS], params[P_MU]
+    ai, aj = radii[i] - 0.5 * u, radii[j] - 0.5 * u
+    rot = dq[j, 2] / radii[j] * aj + dq[i, 2] / radii[i] * ai
+    ddx = dq[j, 0] - dq[i, 0] - rot * tx
+    ddy = dq[j, 1] - dq[i, 1] - rot * ty
+    fn_el = kn * u
+    fn = fn_el.copy()
+    vrot = vel[j, 2] / radii[j] * aj + vel[i, 2] / radii[i] * ai
+    vx = vel[j, 0] - vel[i, 0] - vrot * tx
+    vy = vel[j, 1] - vel[i, 1] - vrot * ty
+    vn = vx * nx + vy * ny
+    meff = masses[i] * masses[j] / (masses[i] + masses[j])
+    if params[P_XIN] > 0:
+        fn = fn - 2.0 * params[P_XIN] * np.sqrt(meff * kn) * vn
+    gamma_t = 2.0 * params[P_XIT] * np.sqrt(meff * ks) * np.ones_like(u)
+    ftx, fty, zeta = _tangential(springs[c], ddx, ddy, vx - vn * nx, vy - vn * ny, nx, ny, fn_el, ks, mu, gamma_t)
+    new_springs = np.zeros_like(springs)
+    new_springs[c] = zeta
+    # Force on i: -fn n + f_t ; on j the opposite. Torques: both a (n x f_t,i).
+    fix, fiy = -fn * nx + ftx, -fn * ny + fty
+    cross = nx * fty - ny * ftx
+    force = np.empty((n, 3))
+    force[:, 0] = np.bincount(i, fix, n) - np.bincount(j, fix, n)
+    force[:, 1] = np.bincount(i, fiy, n) - np.bincount(j, fiy, n)
+    torque = np.bincount(i, ai * cross, n) + np.bincount(j, aj * cross, n)
+    energy = 0.5 * kn * float(np.dot(u, u)) + 0.5 * ks * float(np.sum(zeta**2))
+    elastic_sum = float(fn_el.sum())
+    ncont = u.shape[0]
+    umax = float(np.max(u / (radii[i] + radii[j]))) if ncont else 0.0
+    new_wall = np.zeros_like(wall_springs)
+    if params[P_KIND] != KIND_PERIODIC:
+        k, uw, wx, wy = _wall_geometry(pos, radii, params)
+        knw, ksw, muw = params[P_KNW], params[P_KSW], params[P_MUW]
+        wtx, wty = -wy, wx
+        a = radii[k] - 0.5 * uw
+        rot = dq[k, 2] / radii[k] * a
+        ddx, ddy = -(dq[k, 0] + rot * wtx), -(dq[k, 1] + rot * wty)
+        vrot = vel[k, 2] / radii[k] * a
+        vx, vy = -(vel[k, 0] + vrot * wtx), -(vel[k, 1] + vrot * wty)
+        vn = vx * wx + vy * wy
+        fw_el = knw * uw
+        fw = fw_el - 2.0 * params[P_XIN] * np.sqrt(masses[k] * knw) * vn if params[P_XIN] > 0 else fw_el
+        gamma_w = 2.0 * params[P_XIT] * np.sqrt(masses[k] * ksw)
+        ftx, fty, zw = _tangential(wall_springs[k], ddx, ddy, vx - vn * wx, vy - vn * wy, wx, wy, fw_el, ksw, muw, gamma_w)
+        new_wall[k] = zw
+        force[k, 0] += -fw * wx + ftx
+        force[k, 1] += -fw * wy + fty
+        torque[k] += a * (wx * fty - wy * ftx)
+        energy += 0.5 * knw * float(np.dot(uw, uw)) + 0.5 * ksw * float(np.sum(zw**2))
+        elastic_sum += float(fw_el.sum())
+        ncont += k.shape[0]
+        if k.shape[0]:
+            umax = max(umax, float(np.max(uw / (2.0 * radii[k]))))
+    force[:, 2] = torque / radii
+    return force, new_springs, new_wall, np.array([energy, elastic_sum, float(ncont), umax])
+
+
+def kick(vel, force, inv_mass, dt):
+    """FIRE power F.v (before the kick), then v += dt F / m in place; return power, |v|^2, |F|^2, max residuals."""
+    power = float(np.vdot(force, vel))
+    vel += dt * force * inv_mass
+    f2 = force[:, 0] ** 2 + force[:, 1] ** 2
+    max_rot = float(np.max(force[:, 2] ** 2)) if force.shape[1] == 3 else 0.0
+    return power, float(np.vdot(vel, vel)), float(np.vdot(force, force)), float(f2.max()), max_rot
+
+
+def mix_drift(pos, vel, force, c_v, c_f, dt, dq, disp):
+    """FIRE mixing v = c_v v + c_f F, then x += dt v in place; return the largest |disp|^2."""
+    vel *= c_v
+    vel += c_f * force
+    np.multiply(vel, dt, out=dq)
+    pos += dq[:, :2]
+    disp += dq[:, :2]
+    return float(np.max(disp[:, 0] ** 2 + disp[:, 1] ** 2))

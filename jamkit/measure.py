@@ -1,0 +1,344 @@
+"""Measurements on a static packing: pure functions, each with its equation number.
+
+All lengths in d_S, forces in the units of K_n * d_S, pressures (2D: force per length) in units of K_n;
+reduced quantities P* = P / K_n, K* = K / K_n and U = u / D are dimensionless and independent of K_n.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .boundary import CircularWall, PeriodicBox
+from .constants import ZERO_PRESSURE
+from .errors import InputError
+from .neighbors import carry_springs, contact_pairs
+from .packing import Packing
+
+__all__ = [
+    "Contacts", "contacts", "rattlers", "stress_tensor", "measure", "MEASURE_KEYS", "union_area",
+    "packing_fraction", "bulk_modulus", "normal_forces", "contact_statistics",
+]
+
+#: Keys of :func:`measure`, identical to those of ``jamkit measure --json``.
+MEASURE_KEYS = (
+    "rho_v", "phi", "z", "z_no_rattlers", "n_rattlers", "n_wall_contacts", "p_wall", "p_stress",
+    "p_stress_branch", "p_star", "u_mean", "u2_mean", "cor_du", "d2_over_r2", "n_contacts",
+)
+
+
+@dataclass(frozen=True)
+class Contacts:
+    """Contacts of a packing. Disk-disk: ``pairs`` (M, 2) i < j, overlap ``u`` (Eq. 1), unit ``normal``
+    from i to j, ``branch`` x_j - x_i, radius sums ``D``, elastic normal force ``fn`` = K_n u and the
+    tangential force on i ``ft`` (M, 2). Disk-wall: ``wall_index`` (K,), ``wall_u``, outward
+    ``wall_normal``, ``wall_fn`` and ``wall_ft`` (force on the disk)."""
+
+    pairs: np.ndarray
+    u: np.ndarray
+    normal: np.ndarray
+    branch: np.ndarray
+    D: np.ndarray
+    fn: np.ndarray
+    ft: np.ndarray
+    wall_index: np.ndarray
+    wall_u: np.ndarray
+    wall_normal: np.ndarray
+    wall_fn: np.ndarray
+    wall_ft: np.ndarray
+
+    @property
+    def n_contacts(self) -> int:
+        return int(self.pairs.shape[0])
+
+
+def contacts(p: Packing) -> Contacts:
+    """All force-bearing contacts (u > 0) of ``p``, with the forces of the linear law (Eqs. 1-4)."""
+    pairs = contact_pairs(p.positions, p.radii, p.boundary)
+    i, j = pairs[:, 0], pairs[:, 1]
+    branch = p.boundary.displacement(p.positions[j] - p.positions[i])
+    dist = np.hypot(branch[:, 0], branch[:, 1])
+    D = p.radii[i] + p.radii[j]
+    u = D - dist
+    normal = branch / dist[:, None] if pairs.shape[0] else np.zeros((0, 2))
+    law = p.law
+    if law.frictional:
+        ft = law.ks * carry_springs(p.spring_pairs, p.spring_vectors, pairs, p.n)
+    else:
+        ft = np.zeros((pairs.shape[0], 2))
+    if isinstance(p.boundary, CircularWall):
+        rr = np.hypot(p.positions[:, 0], p.positions[:, 1])
+        wu = rr + p.radii - p.boundary.radius
+        k = np.flatnonzero(wu > 0)
+        wn = p.positions[k] / rr[k, None]
+        knw = p.boundary.kn or law.kn
+        wfn = knw * wu[k]
+        wft = (law.ks_ratio * knw * p.wall_springs[k]) if law.frictional else np.zeros((k.shape[0], 2))
+        wu = wu[k]
+    else:
+        k = np.zeros(0, np.int64)
+        wu, wn, wfn, wft = np.zeros(0), np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2))
+    return Contacts(pairs, u, normal, branch, D, law.kn * u, ft, k, wu, wn, wfn, wft)
+
+
+def rattlers(p: Packing, c: Contacts | None = None) -> np.ndarray:
+    """Boolean mask of rattlers, by iterative removal.
+
+    A disk is a rattler when it has fewer than 3 force-bearing contacts (frictionless; d + 1 in 2D) or
+    fewer than 2 (frictional: two contacts can hold a disk when friction balances the torque), counting
+    contacts with the wall and with disks that are not rattlers. Removing a rattler can make its
+    neighbours rattlers, so the rule is applied until nothing changes.
+    """
+    c = contacts(p) if c is None else c
+    need = 2 if p.law.frictional else 3
+    n = p.n
+    wall_count = np.bincount(c.wall_index, minlength=n)
+    alive = np.ones(n, bool)
+    while True:
+        keep = alive[c.pairs[:, 0]] & alive[c.pairs[:, 1]]
+        count = wall_count + np.bincount(c.pairs[keep].ravel(), minlength=n)
+        new = alive & (count >= need)
+        if np.array_equal(new, alive):
+            return ~alive
+        alive = new
+
+
+def stress_tensor(p: Packing, c: Contacts | None = None, form: str = "exact") -> np.ndarray:
+    """Average stress tensor T (Eq. 10), (2, 2), units of K_n (force per length).
+
+    ``form='exact'``: :math:`T = \\frac{1}{A^*}\\sum_\\alpha\\sum_{\\bar\\alpha} f^{\\alpha\\bar\\alpha}
+    \\otimes (x_C^{\\alpha\\bar\\alpha} - x^\\alpha)`, wall contacts included (contact point x_C at
+    a = r - u/2 along the normal, Eq. 2). For a disk-disk pair both terms combine into f ⊗ x^{αᾱ}, so the
+    exact form equals the branch form plus the wall terms. ``form='branch'``: the approximate form
+    :math:`\\frac{1}{A^*}\\sum_{\\{\\alpha\\bar\\alpha\\}} f^{\\alpha\\bar\\alpha}\\otimes x^{\\alpha\\bar\\alpha}`
+    over disk-disk contacts only. Compression has negative trace.
+    """
+    if form not in ("exact", "branch"):
+        raise InputError("stress form must be 'exact' or 'branch'.")
+    c = contacts(p) if c is None else c
+    f_i = -c.fn[:, None] * c.normal + c.ft  # force on i from j
+    T = np.einsum("ka,kb->ab", f_i, c.branch)
+    if form == "exact" and c.wall_index.shape[0]:
+        fw = -c.wall_fn[:, None] * c.wall_normal + c.wall_ft
+        lever = (p.radii[c.wall_index] - 0.5 * c.wall_u)[:, None] * c.wall_normal
+        T = T + np.einsum("ka,kb->ab", fw, lever)
+    return T / p.boundary.area
+
+
+def _pressure(T: np.ndarray) -> float:
+    """P = -tr(T)/2 (Eq. 11; positive under compression, equal to |tr T|/2 for repulsive contacts)."""
+    return float(-0.5 * np.trace(T))
+
+
+def normal_forces(p: Packing) -> np.ndarray:
+    """Normal force magnitudes K_n u of all disk-disk contacts (the force distribution's sample)."""
+    return contacts(p).fn
+
+
+def contact_statistics(p: Packing, c: Contacts | None = None) -> dict:
+    """Contact averages used by the theory: <U>, <U^2>, Cor(D, U), <D^2>/<r^2>, <D^2 (U - U^2)>/<r^2>.
+
+    Averages run over disk-disk contacts, U = u / D; <r^2> runs over disks. Cor(D, U) is Pearson's
+    correlation coefficient (Fig. 3); NaN when undefined (fewer than 2 contacts or no spread in D).
+    """
+    c = contacts(p) if c is None else c
+    r2 = float(np.mean(p.radii**2))
+    if c.n_contacts == 0:
+        nan = float("nan")
+        return dict(u_mean=0.0, u2_mean=0.0, cor_du=nan, d2_over_r2=nan, d2u_over_r2=0.0)
+    U = c.u / c.D
+    dd, du = c.D - c.D.mean(), U - U.mean()
+    denom = math.sqrt(float(np.dot(dd, dd)) * float(np.dot(du, du)))
+    return dict(
+        u_mean=float(U.mean()),
+        u2_mean=float(np.mean(U**2)),
+        cor_du=float(np.dot(dd, du) / denom) if denom > 0 else float("nan"),
+        d2_over_r2=float(np.mean(c.D**2) / r2),
+        d2u_over_r2=float(np.mean(c.D**2 * (U - U**2)) / r2),
+    )
+
+
+def measure(p: Packing, phi: bool = False, c: Contacts | None = None) -> dict:
+    """The bulk quantities of a static packing, keyed as ``jamkit measure --json`` (:data:`MEASURE_KEYS`).
+
+    rho_v (Eq. 5); phi (Eq. 6, exact union area, only when ``phi=True``, else None); z = 2 N_C / N with
+    rattlers (Eq. 7, disk-disk contacts); z_no_rattlers = 2 N_C' / (N - N_r) over non-rattlers;
+    p_wall = f_tot / (2 pi R) (Eq. 9; None in a periodic box); p_stress and p_stress_branch = -tr(T)/2
+    (Eq. 11) of the exact and branch forms of Eq. 10; p_star = p_wall / K_n (p_stress / K_n periodic);
+    u_mean, u2_mean, cor_du, d2_over_r2 over disk-disk contacts; n_contacts = N_C.
+
+    >>> import jamkit
+    >>> p = jamkit.Packing([[-0.45, 0.0], [0.45, 0.0]], [0.5, 0.5], boundary=jamkit.PeriodicBox(side=10.0))
+    >>> m = jamkit.measure(p)
+    >>> m["n_contacts"], round(m["z"], 3), round(m["u_mean"], 3)
+    (1, 1.0, 0.1)
+    """
+    c = contacts(p) if c is None else c
+    rat = rattlers(p, c)
+    n, nr = p.n, int(rat.sum())
+    keep = ~rat[c.pairs[:, 0]] & ~rat[c.pairs[:, 1]]
+    p_stress = _pressure(stress_tensor(p, c, "exact"))
+    p_branch = _pressure(stress_tensor(p, c, "branch"))
+    if isinstance(p.boundary, CircularWall):
+        p_wall = float(np.sum(c.wall_fn) / p.boundary.perimeter)
+        p_star = p_wall / p.law.kn
+    else:
+        p_wall = None
+        p_star = p_stress / p.law.kn
+    stats = contact_statistics(p, c)
+    return {
+        "rho_v": p.rho_v,
+        "phi": packing_fraction(p) if phi else None,
+        "z": 2.0 * c.n_contacts / n,
+        "z_no_rattlers": 2.0 * int(keep.sum()) / (n - nr) if n > nr else 0.0,
+        "n_rattlers": nr,
+        "n_wall_contacts": int(c.wall_index.shape[0]),
+        "p_wall": p_wall,
+        "p_stress": p_stress,
+        "p_stress_branch": p_branch,
+        "p_star": p_star,
+        "u_mean": stats["u_mean"],
+        "u2_mean": stats["u2_mean"],
+        "cor_du": stats["cor_du"],
+        "d2_over_r2": stats["d2_over_r2"],
+        "n_contacts": c.n_contacts,
+    }
+
+
+def is_jammed(p_star: float) -> bool:
+    """A relaxed state counts as jammed when P* exceeds :data:`~jamkit.constants.ZERO_PRESSURE`."""
+    return p_star > ZERO_PRESSURE
+
+
+# --- exact area of the union of disks, clipped to the container (Eq. 6) ---------------------------
+
+def _merge(intervals: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """Union of angular intervals, each given as (start, end) with end - start in (0, 2 pi]."""
+    pieces = []
+    for a, b in intervals:
+        if b - a >= 2 * math.pi:
+            return [(0.0, 2 * math.pi)]
+        a %= 2 * math.pi
+        b = a + (b - a if b > a else 0.0)
+        if b > 2 * math.pi:
+            pieces += [(a, 2 * math.pi), (0.0, b - 2 * math.pi)]
+        else:
+            pieces.append((a, b))
+    pieces.sort()
+    out: list[list[float]] = []
+    for a, b in pieces:
+        if out and a <= out[-1][1]:
+            out[-1][1] = max(out[-1][1], b)
+        else:
+            out.append([a, b])
+    return [(a, b) for a, b in out]
+
+
+def _complement(merged: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    if not merged:
+        return [(0.0, 2 * math.pi)]
+    gaps, start = [], 0.0
+    for a, b in merged:
+        if a > start:
+            gaps.append((start, a))
+        start = b
+    if start < 2 * math.pi:
+        gaps.append((start, 2 * math.pi))
+    return gaps
+
+
+def _arc_term(cx: float, cy: float, r: float, t1: float, t2: float) -> float:
+    """(1/2) integral of (x dy - y dx) along the ccw arc of circle (c, r) from t1 to t2 (Green)."""
+    return 0.5 * (r * r * (t2 - t1) + r * (cx * (math.sin(t2) - math.sin(t1)) - cy * (math.cos(t2) - math.cos(t1))))
+
+
+def union_area(p: Packing) -> float:
+    """Exact area of the union of the disks, clipped to the circular container.
+
+    Green's theorem on the boundary of (union of disks) ∩ container: arcs of each disk circle that lie
+    inside the container and inside no other disk, plus the arcs of the container inside some disk.
+    Triple and higher overlaps are handled exactly (no pair-lens approximation).
+    """
+    if not isinstance(p.boundary, CircularWall):
+        raise InputError("the exact union area (phi) is implemented for the circular container only; "
+                         "use rho_v for a periodic box.")
+    pos, rad, R = p.positions, p.radii, p.boundary.radius
+    pairs = contact_pairs(pos, rad, p.boundary)
+    neigh: list[list[int]] = [[] for _ in range(p.n)]
+    for i, j in pairs:
+        neigh[i].append(j)
+        neigh[j].append(i)
+    total = 0.0
+    wall_arcs = []
+    for i in range(p.n):
+        cx, cy, r = pos[i, 0], pos[i, 1], rad[i]
+        covered = []
+        inside_other = False
+        for j in neigh[i]:
+            dx, dy = pos[j, 0] - cx, pos[j, 1] - cy
+            d = math.hypot(dx, dy)
+            if d + r <= rad[j]:
+                inside_other = True
+                break
+            if d + rad[j] <= r:
+                continue
+            beta = math.acos(max(-1.0, min(1.0, (r * r + d * d - rad[j] ** 2) / (2 * r * d))))
+            phi0 = math.atan2(dy, dx)
+            covered.append((phi0 - beta, phi0 + beta))
+        if inside_other:
+            continue
+        d = math.hypot(cx, cy)
+        if d + r > R:  # part of circle i lies outside: "covered" by the exterior of the container
+            if d == 0.0 or r - d >= R:
+                cw = -1.0
+            else:
+                cw = (R * R - d * d - r * r) / (2 * d * r)
+            if cw <= -1.0:
+                continue
+            beta = math.acos(min(1.0, cw))
+            phi0 = math.atan2(cy, cx)
+            covered.append((phi0 - beta, phi0 + beta))
+            # The container arc inside disk i.
+            cc = (R * R + d * d - r * r) / (2 * R * d)
+            if cc < 1.0:
+                b2 = math.acos(max(-1.0, cc))
+                wall_arcs.append((phi0 - b2, phi0 + b2))
+        for a, b in _complement(_merge(covered)):
+            total += _arc_term(cx, cy, r, a, b)
+    for a, b in _merge(wall_arcs):
+        total += 0.5 * R * R * (b - a)
+    return total
+
+
+def packing_fraction(p: Packing) -> float:
+    """Volume fraction :math:`\\varphi = \\rho_V - A_\\mathrm{overlap}/A^*` (Eq. 6) = union area / A*."""
+    return union_area(p) / p.boundary.area
+
+
+# --- bulk modulus from a P*(rho_V) curve (Eqs. 15 and 30) ------------------------------------------
+
+def bulk_modulus(rho_v: np.ndarray, p_star: np.ndarray) -> np.ndarray:
+    """Reduced bulk modulus :math:`K^* = \\rho_V\\, dP^*/d\\rho_V` (Eq. 15; Eq. 30 with rho_V = rho_VC + Δrho_V).
+
+    Finite differences on the jammed part of the curve only (P* > ZERO_PRESSURE), because P* has a kink
+    at jamming: second-order central differences on the actual (possibly non-uniform) spacing, second-
+    order one-sided at the ends (``numpy.gradient(..., edge_order=2)``; first order with two points).
+    Unjammed states get K* = 0; a lone jammed state gets NaN.
+
+    >>> rho = np.array([0.80, 0.85, 0.90, 0.95])
+    >>> bulk_modulus(rho, np.array([0.0, 0.05, 0.10, 0.15])).round(6).tolist()
+    [0.0, 0.85, 0.9, 0.95]
+    """
+    rho_v, p_star = np.asarray(rho_v, float), np.asarray(p_star, float)
+    if rho_v.shape != p_star.shape or rho_v.ndim != 1:
+        raise InputError("rho_v and p_star must be 1-D arrays of the same length.")
+    k = np.zeros_like(p_star)
+    jam = np.flatnonzero(p_star > ZERO_PRESSURE)
+    if jam.size == 1:
+        k[jam] = np.nan
+    elif jam.size >= 2:
+        order = 2 if jam.size >= 3 else 1
+        k[jam] = rho_v[jam] * np.gradient(p_star[jam], rho_v[jam], edge_order=order)
+    return k

@@ -1,0 +1,61 @@
+"""Verlet pair lists from scipy's cKDTree, and carrying tangential springs across rebuilds.
+
+A pair (i < j) is listed when its centre distance is below r_i + r_j + skin; the list stays valid until
+some disk has moved more than skin / 2, because two disks must then close a gap of more than the skin.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .boundary import Boundary, PeriodicBox
+
+__all__ = ["verlet_pairs", "carry_springs", "contact_pairs"]
+
+
+def _tree(pos: np.ndarray, boundary: Boundary) -> cKDTree:
+    if isinstance(boundary, PeriodicBox):
+        side = boundary.side
+        wrapped = np.mod(pos, side)
+        wrapped[wrapped >= side] -= side  # np.mod can round up to exactly `side`
+        return cKDTree(wrapped, boxsize=side)
+    return cKDTree(pos)
+
+
+def verlet_pairs(pos: np.ndarray, radii: np.ndarray, boundary: Boundary, skin: float) -> np.ndarray:
+    """Pairs (M, 2) int64, i < j, sorted, with centre distance < r_i + r_j + skin (minimum image)."""
+    n = pos.shape[0]
+    if n < 2:
+        return np.zeros((0, 2), np.int64)
+    rmax = float(radii.max())
+    pairs = _tree(pos, boundary).query_pairs(2.0 * rmax + skin, output_type="ndarray").astype(np.int64)
+    if pairs.shape[0] == 0:
+        return pairs.reshape(0, 2)
+    pairs.sort(axis=1)
+    d = boundary.displacement(pos[pairs[:, 1]] - pos[pairs[:, 0]])
+    cut = radii[pairs[:, 0]] + radii[pairs[:, 1]] + skin
+    pairs = pairs[np.einsum("ij,ij->i", d, d) < cut * cut]
+    order = np.argsort(pairs[:, 0] * n + pairs[:, 1], kind="stable")
+    return np.ascontiguousarray(pairs[order])
+
+
+def contact_pairs(pos: np.ndarray, radii: np.ndarray, boundary: Boundary) -> np.ndarray:
+    """Disk-disk pairs (i < j, sorted) that overlap: centre distance < r_i + r_j."""
+    return verlet_pairs(pos, radii, boundary, 0.0)
+
+
+def carry_springs(old_pairs: np.ndarray, old_springs: np.ndarray, new_pairs: np.ndarray, n: int) -> np.ndarray:
+    """Springs (M_new, 2) for ``new_pairs``: matched by pair from the old list, zero for new pairs."""
+    out = np.zeros((new_pairs.shape[0], 2))
+    if old_pairs.shape[0] == 0 or new_pairs.shape[0] == 0:
+        return out
+    old_keys = old_pairs[:, 0] * n + old_pairs[:, 1]
+    new_keys = new_pairs[:, 0] * n + new_pairs[:, 1]
+    order = np.argsort(old_keys, kind="stable")
+    sorted_keys = old_keys[order]
+    pos = np.searchsorted(sorted_keys, new_keys)
+    pos_c = np.minimum(pos, sorted_keys.shape[0] - 1)
+    hit = sorted_keys[pos_c] == new_keys
+    out[hit] = old_springs[order[pos_c[hit]]]
+    return out

@@ -1,0 +1,252 @@
+"""Relaxation to static mechanical equilibrium: FIRE, damped dynamics, L-BFGS; loop and stopping rule.
+
+**Criterion.** With f̄ the mean elastic normal force over all contacts (disk-disk and disk-wall),
+
+.. math:: \\max_\\alpha \\max(|F_\\alpha|, |\\tau_\\alpha| / r_\\alpha) \\le \\mathrm{tol}\\; \\bar f
+
+(the torque term only when mu > 0), or the largest residual below the absolute floor
+``FORCE_FLOOR * K_n * d_S`` (unjammed packings, where f̄ -> 0 and the ratio is undefined). The damped
+method also requires the dashpot-equivalent force sqrt(m K_n) |v| of every disk below tol f̄, because a
+moving packing can pass through force balance. A step limit ends with :class:`ConvergenceError`, or
+with a report flagged ``converged=False`` when ``on_limit="flag"``; never with a silent success.
+
+**Stability.** Before a run the largest time step is checked against 2/omega_max
+(:mod:`jamkit.stability`); during a run, non-finite numbers, a 100-fold energy growth of a dissipative
+relaxation, or disks passing through each other (u/D > 0.75) raise :class:`InstabilityError`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from . import constants as C
+from .errors import ConvergenceError, InputError, InstabilityError
+from .packing import Packing
+from .stability import check_time_step
+from .system import System
+
+__all__ = ["relax", "RelaxReport", "METHODS"]
+
+METHODS = ("fire", "damped", "lbfgs")
+
+
+@dataclass(frozen=True)
+class RelaxReport:
+    """What a relaxation did. ``residual`` is max force (or torque/r) over the mean contact force."""
+
+    method: str
+    kernel: str
+    converged: bool
+    reason: str
+    steps: int
+    residual: float
+    max_force: float
+    mean_contact_force: float
+    n_contacts: int
+    energy: float
+    wall_seconds: float
+    n_rebuilds: int
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def _residual(max_f2: float, stats: np.ndarray) -> tuple[float, float, float]:
+    fmax = math.sqrt(max_f2)
+    ncont = stats[2]
+    fbar = stats[1] / ncont if ncont > 0 else 0.0
+    return (fmax / fbar if fbar > 0 else math.inf), fmax, fbar
+
+
+def _converged(res: float, fmax: float, tol: float, floor: float) -> str | None:
+    if res <= tol:
+        return "converged"
+    if fmax <= floor:
+        return "force floor"
+    return None
+
+
+class _Guard:
+    """Detects blow-up of a dissipative run and names the time step and the stable bound."""
+
+    def __init__(self, energy0: float, bound: float, t0: float):
+        self.limit = C.ENERGY_BLOWUP_FACTOR * max(energy0, 1e-300)
+        self.bound, self.t0 = bound, t0
+
+    def check(self, stats: np.ndarray, dt: float, step: int, kinetic: float = 0.0) -> None:
+        energy = stats[0] + kinetic
+        why = None
+        if not np.isfinite(stats).all() or not math.isfinite(kinetic):
+            why = "forces or energy became non-finite"
+        elif stats[3] > C.MAX_REDUCED_OVERLAP:
+            why = f"disks passed through each other (largest u/D = {stats[3]:.3g})"
+        elif energy > self.limit and energy > 1e-12:
+            why = "the energy of a dissipative relaxation grew more than 100-fold"
+        if why:
+            raise InstabilityError(
+                f"numerical blow-up at step {step}: {why}; time step dt = {dt / self.t0:.4g} t0, stable bound "
+                f"2/omega_max = {self.bound / self.t0:.4g} t0. Lower the time step (dt_max) or the compression step."
+            )
+
+
+def relax(
+    packing: Packing,
+    method: str = "fire",
+    tol: float = C.DEFAULT_TOL,
+    kernel: str | None = None,
+    *,
+    max_steps: int = 200_000,
+    dt_max: float | None = None,
+    on_limit: str = "raise",
+    damping: str = "local",
+    damping_strength: float | None = None,
+) -> tuple[Packing, RelaxReport]:
+    """Relax ``packing`` to static equilibrium; return the static packing (at rest) and a report.
+
+    Parameters
+    ----------
+    method : 'fire' (default; Bitzek et al. 2006, with spins when mu > 0), 'damped' (velocity-Verlet
+        dynamics with the law's contact dashpots plus 'local' Cundall damping, 'viscous' global damping
+        or 'none'), or 'lbfgs' (scipy L-BFGS-B on the elastic energy; frictionless only).
+    tol : equilibrium tolerance, max residual over mean contact force (dimensionless).
+    kernel : 'numba' (default when it imports) or 'numpy'.
+    max_steps : step (or iteration) limit.
+    dt_max : largest FIRE time step / damped time step, in units of t0 = sqrt(m_S/K_n)
+        (defaults 0.5 for FIRE, 0.3 for damped).
+    on_limit : 'raise' (ConvergenceError at the step limit) or 'flag' (return, converged=False).
+    damping, damping_strength : for 'damped' only: 'local' (Cundall coefficient, default 0.7),
+        'viscous' (rate in 1/t0, default 0.5) or 'none' (contact dashpots only).
+
+    >>> import jamkit
+    >>> p = jamkit.Packing([[-0.45, 0.0], [0.45, 0.0]], [0.5, 0.5], boundary=jamkit.PeriodicBox(side=10.0))
+    >>> q, rep = jamkit.relax(p, kernel="numpy")
+    >>> rep.converged, round(float(q.positions[1, 0] - q.positions[0, 0]), 6)
+    (True, 1.0)
+    """
+    if method not in METHODS:
+        raise InputError(f"unknown relaxation method {method!r}; choose one of {', '.join(METHODS)}.")
+    if not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol > 0):
+        raise InputError(f"tol must be a positive number, got {tol!r}.")
+    if on_limit not in ("raise", "flag"):
+        raise InputError("on_limit must be 'raise' or 'flag'.")
+    if not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
+        raise InputError(f"max_steps must be a positive integer, got {max_steps!r}.")
+    t_start = time.perf_counter()
+    if method == "fire":
+        system, out = _fire(packing, tol, kernel, max_steps, dt_max)
+    elif method == "damped":
+        system, out = _damped(packing, tol, kernel, max_steps, dt_max, damping, damping_strength)
+    else:
+        from .lbfgs import lbfgs_relax
+
+        system, out = lbfgs_relax(packing, tol, kernel, max_steps)
+    reason, steps, res, fmax, fbar, stats = out
+    converged = reason in ("converged", "force floor")
+    report = RelaxReport(
+        method=method, kernel=system.kernel.NAME, converged=converged, reason=reason, steps=int(steps),
+        residual=float(res), max_force=float(fmax), mean_contact_force=float(fbar), n_contacts=int(stats[2]),
+        energy=float(stats[0]), wall_seconds=time.perf_counter() - t_start, n_rebuilds=system.n_rebuilds,
+    )
+    if not converged and on_limit == "raise":
+        raise ConvergenceError(
+            f"{method} relaxation stopped after {steps} steps without reaching equilibrium "
+            f"(residual {res:.3g} > tol {tol:.3g}); raise max_steps or loosen tol."
+        )
+    return system.to_packing(at_rest=True), report
+
+
+def _fire(p: Packing, tol: float, kernel, max_steps: int, dt_max):
+    s = System(p.at_rest(), kernel)
+    t0 = p.time_unit
+    dt_max = (C.FIRE_DT_MAX if dt_max is None else float(dt_max)) * t0
+    bound = check_time_step(p, dt_max)
+    floor = C.FORCE_FLOOR * p.law.kn
+    k = s.kernel
+    dt, alpha, npos = C.FIRE_DT0 * t0, C.FIRE_ALPHA0, 0
+    force, stats = s.forces()
+    guard = _Guard(stats[0], bound, t0)
+    reason, step = "max_steps", 0
+    res = fmax = fbar = math.inf
+    for step in range(max_steps + 1):
+        power, v2, f2, mt, mr = k.kick(s.vel, force, s.inv_mass, dt)
+        res, fmax, fbar = _residual(max(mt, mr), stats)
+        why = _converged(res, fmax, tol, floor)
+        if why:
+            reason = why
+            break
+        if step == max_steps:
+            break
+        if power > 0.0:
+            npos += 1
+            if npos > C.FIRE_N_MIN:
+                dt = min(dt * C.FIRE_F_INC, dt_max)
+                alpha *= C.FIRE_F_ALPHA
+        else:
+            # Uphill: stop, shrink the step, restart the mixing; then take the MD step from rest.
+            npos, alpha = 0, C.FIRE_ALPHA0
+            dt *= C.FIRE_F_DEC
+            s.vel[:] = 0.0
+            _, v2, f2, _, _ = k.kick(s.vel, force, s.inv_mass, dt)
+        c_f = alpha * math.sqrt(v2 / f2) if f2 > 0 else 0.0
+        dmax2 = k.mix_drift(s.pos, s.vel, force, 1.0 - alpha, c_f, dt, s.dq, s.disp)
+        s.maybe_rebuild(dmax2)
+        force, stats = s.forces()
+        guard.check(stats, dt, step)
+    return s, (reason, step, res, fmax, fbar, stats)
+
+
+def _damped(p: Packing, tol: float, kernel, max_steps: int, dt_max, damping: str, strength):
+    if damping not in ("local", "viscous", "none"):
+        raise InputError(f"damping must be 'local', 'viscous' or 'none', got {damping!r}.")
+    s = System(p.at_rest(), kernel)
+    t0 = p.time_unit
+    dt = (0.3 if dt_max is None else float(dt_max)) * t0
+    bound = check_time_step(p, dt)
+    if strength is None:
+        strength = 0.7 if damping == "local" else 0.5
+    if damping == "local" and not 0.0 <= strength < 1.0:
+        raise InputError(f"Cundall local damping must be in [0, 1), got {strength!r}.")
+    floor = C.FORCE_FLOOR * p.law.kn
+    s.use_vel = True
+    sqrt_mk = np.sqrt(p.law.kn / s.inv_mass)
+    force, stats = s.forces()
+    force = _apply_damping(force, s.vel, s.inv_mass, damping, strength, t0)
+    guard = _Guard(stats[0], bound, t0)
+    reason, step = "max_steps", 0
+    res = fmax = fbar = math.inf
+    for step in range(max_steps + 1):
+        f2 = force[:, 0] ** 2 + force[:, 1] ** 2
+        mt = float(f2.max())
+        mr = float(np.max(force[:, 2] ** 2)) if s.dof == 3 else 0.0
+        res, fmax, fbar = _residual(max(mt, mr), stats)
+        vmax = float(np.max(np.abs(s.vel) * sqrt_mk))
+        why = _converged(res, fmax, tol, floor)
+        if why and (vmax <= tol * fbar or vmax <= floor):
+            reason = why
+            break
+        if step == max_steps:
+            break
+        # Velocity Verlet; dashpots and damping see the half-step velocity.
+        s.vel += 0.5 * dt * force * s.inv_mass
+        np.multiply(s.vel, dt, out=s.dq)
+        s.pos += s.dq[:, :2]
+        s.disp += s.dq[:, :2]
+        s.maybe_rebuild(float(np.max(np.sum(s.disp**2, axis=1))))
+        force, stats = s.forces()
+        force = _apply_damping(force, s.vel, s.inv_mass, damping, strength, t0)
+        s.vel += 0.5 * dt * force * s.inv_mass
+        guard.check(stats, dt, step, s.kinetic_energy())
+    return s, (reason, step, res, fmax, fbar, stats)
+
+
+def _apply_damping(force, vel, inv_mass, kind, strength, t0):
+    if kind == "local":
+        # Cundall: oppose each velocity component with a fraction of the unbalanced force.
+        return force - strength * np.abs(force) * np.sign(vel)
+    if kind == "viscous":
+        return force - (strength / t0) * vel / inv_mass
+    return force

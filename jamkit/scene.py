@@ -1,0 +1,143 @@
+"""Scenes: bidisperse radii and random loose starts without overlaps.
+
+Units: small-disk diameter d_S = 1, so r_S = 0.5 and r_B = 0.5 * size_ratio.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .boundary import Boundary, CircularWall, PeriodicBox
+from .errors import InputError
+from .law import LinearContact
+from .packing import Packing
+
+__all__ = ["bidisperse_radii", "random_loose_packing", "SMALL_RADIUS", "RSA_LIMIT"]
+
+SMALL_RADIUS = 0.5
+#: Random sequential addition of disks jams near rho ~ 0.547 (hard disks in the plane); in practice our
+#: placement gives up well before. Starts above this are refused with a suggestion.
+RSA_LIMIT = 0.5
+_ATTEMPTS_PER_DISK = 5000
+
+
+def bidisperse_radii(n: int, size_ratio: float = 1.4, big_fraction: float = 0.5, seed: int = 0) -> np.ndarray:
+    """Radii of a 50:50-style bidisperse mixture in random order.
+
+    ``round(big_fraction * n)`` disks of radius ``0.5 * size_ratio``, the rest of radius 0.5 (units of
+    d_S). The order is a seeded random permutation so that big and small disks are mixed in space.
+
+    >>> r = bidisperse_radii(4, seed=1)
+    >>> sorted(r.tolist())
+    [0.5, 0.5, 0.7, 0.7]
+    """
+    n = _check_n(n)
+    if not math.isfinite(size_ratio) or size_ratio < 1.0:
+        raise InputError(f"size ratio lambda = r_B/r_S must be >= 1, got {size_ratio!r}.")
+    if not 0.0 <= big_fraction <= 1.0:
+        raise InputError(f"fraction of big disks k_B must be in [0, 1], got {big_fraction!r}.")
+    n_big = int(round(big_fraction * n))
+    radii = np.full(n, SMALL_RADIUS)
+    radii[:n_big] = SMALL_RADIUS * size_ratio
+    return np.random.default_rng(seed).permutation(radii)
+
+
+def _check_n(n) -> int:
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n <= 0:
+        raise InputError(f"the number of disks N must be a positive integer, got {n!r}.")
+    return int(n)
+
+
+def random_loose_packing(
+    n: int,
+    rho_v: float = 0.3,
+    *,
+    boundary: str = "circle",
+    law: LinearContact | None = None,
+    size_ratio: float = 1.4,
+    big_fraction: float = 0.5,
+    seed: int = 0,
+) -> Packing:
+    """The paper's unjammed initial state: disks placed at random without overlap at density ``rho_v``.
+
+    The container is sized so that :math:`\\rho_V = A / A^*` (Eq. 5) equals ``rho_v``; disks are added one
+    at a time at uniformly random positions (random sequential addition, big disks first), rejecting any
+    that would overlap a placed disk or the wall. Raises :class:`InputError` when the density cannot be
+    reached this way.
+
+    >>> p = random_loose_packing(50, 0.3, seed=2)
+    >>> round(p.rho_v, 12)
+    0.3
+    """
+    n = _check_n(n)
+    if not (0.0 < rho_v <= RSA_LIMIT):
+        raise InputError(
+            f"a random loose start needs 0 < rho_V <= {RSA_LIMIT} (random sequential addition cannot "
+            f"place non-overlapping disks much denser); got rho_V = {rho_v!r}. Start lower and compress."
+        )
+    radii = bidisperse_radii(n, size_ratio, big_fraction, seed)
+    area = math.pi * float(np.sum(radii**2)) / rho_v
+    bnd: Boundary
+    if boundary == "circle":
+        bnd = CircularWall(radius=math.sqrt(area / math.pi))
+    elif boundary == "periodic":
+        bnd = PeriodicBox(side=math.sqrt(area))
+    else:
+        raise InputError(f"boundary must be 'circle' or 'periodic', got {boundary!r}.")
+    rng = np.random.default_rng(np.random.SeedSequence([seed, 7919]))
+    positions = _place(radii, bnd, rng)
+    return Packing(positions, radii, boundary=bnd, law=law or LinearContact())
+
+
+def _place(radii: np.ndarray, bnd: Boundary, rng: np.random.Generator) -> np.ndarray:
+    """Random sequential addition on a cell grid (cells of side 2 r_max), big disks first."""
+    n = radii.shape[0]
+    order = np.argsort(-radii, kind="stable")
+    cell = 2.0 * radii.max()
+    periodic = isinstance(bnd, PeriodicBox)
+    extent = bnd.side if periodic else 2.0 * bnd.radius
+    ncell = max(1, int(extent // cell))
+    cell = extent / ncell
+    grid: dict[tuple[int, int], list[int]] = {}
+    pos = np.zeros((n, 2))
+    placed = np.zeros(n, bool)
+    batch = 64
+    for k in order:
+        r = radii[k]
+        done = False
+        for _ in range(_ATTEMPTS_PER_DISK // batch):
+            if periodic:
+                cand = rng.random((batch, 2)) * bnd.side
+            else:
+                # Uniform in the disk of radius R - r (area-uniform radius).
+                rad = (bnd.radius - r) * np.sqrt(rng.random(batch))
+                ang = 2 * np.pi * rng.random(batch)
+                cand = np.column_stack((rad * np.cos(ang), rad * np.sin(ang)))
+            for c in cand:
+                shifted = c if periodic else c + bnd.radius
+                ci, cj = int(shifted[0] // cell), int(shifted[1] // cell)
+                neigh = []
+                for di in (-1, 0, 1):
+                    for dj in (-1, 0, 1):
+                        key = ((ci + di) % ncell, (cj + dj) % ncell) if periodic else (ci + di, cj + dj)
+                        neigh.extend(grid.get(key, ()))
+                if neigh:
+                    idx = np.asarray(neigh)
+                    d = bnd.displacement(pos[idx] - c)
+                    if np.any(np.einsum("ij,ij->i", d, d) < (radii[idx] + r) ** 2):
+                        continue
+                pos[k] = c
+                placed[k] = True
+                grid.setdefault((ci % ncell, cj % ncell) if periodic else (ci, cj), []).append(int(k))
+                done = True
+                break
+            if done:
+                break
+        if not done:
+            raise InputError(
+                f"random placement could not fit disk {int(placed.sum()) + 1} of {n} at rho_V = "
+                f"{float(np.pi * np.sum(radii ** 2) / bnd.area):.3f}; choose a lower start density."
+            )
+    return pos

@@ -1,0 +1,95 @@
+"""The explicit-integration stability bound dt < 2 / omega_max, and its check before a run.
+
+omega_max^2 is the largest eigenvalue of M^{-1/2} K M^{-1/2}, with K the stiffness of the contact
+springs (normal K_n, tangential K_s acting on the relative contact-point displacement including
+rotation) over every *potential* contact of the Verlet list, since contacts form during a run. The
+geometric term -f/|x| (I - n n) of the true Hessian only lowers eigenvalues, so this K bounds it from
+above. A cheap Gershgorin bound is tried first; only when it does not clear the time step is the largest
+eigenvalue computed (scipy eigsh).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.linalg import eigsh
+
+from .boundary import PeriodicBox
+from .constants import SKIN
+from .errors import InstabilityError
+from .neighbors import verlet_pairs
+from .packing import Packing
+
+
+def _stiffness(p: Packing, skin: float) -> sp.csr_matrix:
+    """Mass-weighted stiffness matrix W = M^{-1/2} K M^{-1/2} over potential contacts (sparse)."""
+    n, dof = p.n, 3 if p.law.frictional else 2
+    pairs = verlet_pairs(p.positions, p.radii, p.boundary, skin)
+    i, j = pairs[:, 0], pairs[:, 1]
+    d = p.boundary.displacement(p.positions[j] - p.positions[i])
+    dist = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-300)
+    nx, ny = d[:, 0] / dist, d[:, 1] / dist
+    rows, cols, vals, ks_rows = [], [], [], []
+    # Each contact contributes k b b^T, with b the row of B mapping generalised coordinates to the
+    # relative displacement along one direction.
+    def add(b_idx, b_val, k):
+        for a in range(len(b_idx)):
+            for c in range(len(b_idx)):
+                rows.append(b_idx[a]); cols.append(b_idx[c]); vals.append(k * b_val[a] * b_val[c])
+    kn, ks = p.law.kn, p.law.ks
+    m = p.masses
+    w = np.repeat(1.0 / np.sqrt(m), dof)
+    if dof == 3:
+        w[2::3] = np.sqrt(2.0 / m)
+    idx = lambda k, c: dof * k + c  # noqa: E731
+    bi = [idx(i, 0), idx(i, 1), idx(j, 0), idx(j, 1)]
+    add(bi, [-nx, -ny, nx, ny], kn)
+    if dof == 3:
+        tx, ty = -ny, nx
+        ai, aj = p.radii[i], p.radii[j]
+        add(bi + [idx(i, 2), idx(j, 2)], [-tx, -ty, tx, ty, -ai / p.radii[i], -aj / p.radii[j]], ks)
+    if not isinstance(p.boundary, PeriodicBox):
+        knw = p.boundary.kn or kn
+        rr = np.hypot(p.positions[:, 0], p.positions[:, 1])
+        k = np.flatnonzero(rr + p.radii > p.boundary.radius - skin)
+        wx, wy = p.positions[k, 0] / np.maximum(rr[k], 1e-300), p.positions[k, 1] / np.maximum(rr[k], 1e-300)
+        add([idx(k, 0), idx(k, 1)], [wx, wy], knw)
+        if dof == 3:
+            add([idx(k, 0), idx(k, 1), idx(k, 2)], [-wy, wx, np.ones_like(wx)], p.law.ks_ratio * knw)
+    r = np.concatenate([np.atleast_1d(x) for x in rows]) if rows else np.zeros(0, int)
+    c = np.concatenate([np.atleast_1d(x) for x in cols]) if cols else np.zeros(0, int)
+    v = np.concatenate([np.atleast_1d(x) for x in vals]) if vals else np.zeros(0)
+    v = v * w[r] * w[c]
+    return sp.csr_matrix((v, (r, c)), shape=(n * dof, n * dof))
+
+
+def omega_max(p: Packing, skin: float = SKIN, exact: bool = True) -> float:
+    """Highest angular frequency of the contact network (1/time); Gershgorin bound if not ``exact``."""
+    W = _stiffness(p, skin)
+    if W.nnz == 0:
+        return 0.0
+    if not exact:
+        return math.sqrt(float(np.max(np.asarray(abs(W).sum(axis=1)))))
+    if W.shape[0] <= 64:
+        lam = float(np.linalg.eigvalsh(W.toarray()).max())
+    else:
+        lam = float(eigsh(W, k=1, which="LA", return_eigenvectors=False, tol=1e-6)[0])
+    return math.sqrt(max(lam, 0.0))
+
+
+def check_time_step(p: Packing, dt: float, skin: float = SKIN) -> float:
+    """Raise :class:`InstabilityError` if ``dt`` >= 2 / omega_max; return the bound 2 / omega_max."""
+    gersh = omega_max(p, skin, exact=False)
+    if gersh == 0.0 or dt < 2.0 / gersh:
+        return math.inf if gersh == 0.0 else 2.0 / gersh
+    om = omega_max(p, skin, exact=True)
+    bound = 2.0 / om if om > 0 else math.inf
+    if dt >= bound:
+        t0 = p.time_unit
+        raise InstabilityError(
+            f"time step dt = {dt / t0:.4g} t0 is above the explicit-integration bound 2/omega_max = "
+            f"{bound / t0:.4g} t0 for this contact network; use a smaller time step."
+        )
+    return bound

@@ -1,0 +1,94 @@
+"""The mutable workspace a relaxation or a dynamics run steps: arrays, pair list, springs.
+
+Packings are immutable; stepping thousands of times needs arrays updated in place. ``System`` is built
+from a :class:`~jamkit.packing.Packing`, stepped by the integrators in ``relax`` and ``dynamics``, and
+turned back into a Packing by :meth:`System.to_packing`. Generalised arrays have ``dof`` = 2 columns
+(frictionless: x, y) or 3 (frictional: x, y and the rotational column in translational units, r theta).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .boundary import PeriodicBox
+from .constants import SKIN
+from .kernels import get_kernel, kernel_params
+from .neighbors import carry_springs, verlet_pairs
+from .packing import Packing
+
+
+class System:
+    def __init__(self, packing: Packing, kernel: str | None = None, skin: float = SKIN):
+        self.packing = packing
+        self.kernel = get_kernel(kernel)
+        self.params = kernel_params(packing)
+        self.frictional = packing.law.frictional
+        self.dof = 3 if self.frictional else 2
+        self.skin = skin
+        self.boundary = packing.boundary
+        self.radii = packing.radii
+        self.masses = packing.masses
+        n = packing.n
+        self.pos = np.array(packing.positions, dtype=float)
+        inv_m = 1.0 / self.masses
+        # Rotational column: d(omega r)/dt = r tau / I = (tau / r) * r^2 / I = (tau / r) * 2 / m.
+        cols = [inv_m, inv_m] + ([2.0 * inv_m] if self.frictional else [])
+        self.inv_mass = np.ascontiguousarray(np.column_stack(cols))
+        self.vel = np.zeros((n, self.dof))
+        if packing.velocities is not None:
+            self.vel[:, :2] = packing.velocities
+        if self.frictional and packing.spins is not None:
+            self.vel[:, 2] = packing.spins * self.radii
+        self.dq = np.zeros((n, self.dof))
+        self.disp = np.zeros((n, 2))
+        self.pairs = verlet_pairs(self.pos, self.radii, self.boundary, skin)
+        self.n_rebuilds = 0
+        if self.frictional:
+            self.springs = carry_springs(packing.spring_pairs, packing.spring_vectors, self.pairs, n)
+            self.wall_springs = np.array(packing.wall_springs, dtype=float)
+        self.use_vel = packing.law.damped
+
+    # --- pair list ----------------------------------------------------------------------------
+    def rebuild(self) -> None:
+        if isinstance(self.boundary, PeriodicBox):
+            self.pos[:] = self.boundary.wrap(self.pos)
+        new = verlet_pairs(self.pos, self.radii, self.boundary, self.skin)
+        if self.frictional:
+            self.springs = carry_springs(self.pairs, self.springs, new, self.pos.shape[0])
+        self.pairs = new
+        self.disp[:] = 0.0
+        self.n_rebuilds += 1
+
+    def maybe_rebuild(self, max_disp2: float) -> None:
+        if max_disp2 > (0.5 * self.skin) ** 2:
+            self.rebuild()
+
+    # --- forces -------------------------------------------------------------------------------
+    def forces(self):
+        """Generalised force (N, dof) and stats at the current positions; updates springs (dq consumed)."""
+        k = self.kernel
+        if self.frictional:
+            force, self.springs, self.wall_springs, stats = k.frictional_forces(
+                self.pos, self.vel, self.dq, self.radii, self.masses, self.pairs, self.springs,
+                self.wall_springs, self.params)
+        else:
+            force, stats = k.frictionless_forces(
+                self.pos, self.vel if self.use_vel else None, self.radii, self.masses, self.pairs, self.params)
+        self.dq[:] = 0.0
+        return force, stats
+
+    def kinetic_energy(self) -> float:
+        return 0.5 * float(np.sum(self.vel**2 / self.inv_mass))
+
+    # --- back to an immutable packing ---------------------------------------------------------
+    def to_packing(self, at_rest: bool = True) -> Packing:
+        p = self.packing
+        pos = self.boundary.wrap(self.pos)
+        vel = None if at_rest else self.vel[:, :2].copy()
+        if not self.frictional:
+            return p.replace(positions=pos, velocities=vel)
+        live = np.any(self.springs != 0.0, axis=1)
+        spins = np.zeros(p.n) if at_rest else self.vel[:, 2] / self.radii
+        return p.replace(positions=pos, velocities=vel, spins=spins,
+                         spring_pairs=self.pairs[live].copy(), spring_vectors=self.springs[live].copy(),
+                         wall_springs=self.wall_springs.copy())
