@@ -28,6 +28,7 @@ from .errors import ConvergenceError, InputError, InstabilityError
 from .packing import Packing
 from .stability import check_time_step
 from .system import System
+from .dynamics import verlet_step
 
 __all__ = ["relax", "RelaxReport", "METHODS"]
 
@@ -213,8 +214,11 @@ def _damped(p: Packing, tol: float, kernel, max_steps: int, dt_max, damping: str
     floor = C.FORCE_FLOOR * p.law.kn
     s.use_vel = True
     sqrt_mk = np.sqrt(p.law.kn / s.inv_mass)
+    def damp(force, vel):
+        return _apply_damping(force, vel, s.inv_mass, damping, strength, t0)
+
     force, stats = s.forces()
-    force = _apply_damping(force, s.vel, s.inv_mass, damping, strength, t0)
+    force = damp(force, s.vel)
     guard = _Guard(stats[0], bound, t0)
     reason, step = "max_steps", 0
     res = fmax = fbar = math.inf
@@ -223,22 +227,17 @@ def _damped(p: Packing, tol: float, kernel, max_steps: int, dt_max, damping: str
         mt = float(f2.max())
         mr = float(np.max(force[:, 2] ** 2)) if s.dof == 3 else 0.0
         res, fmax, fbar = _residual(max(mt, mr), stats)
-        vmax = float(np.max(np.abs(s.vel) * sqrt_mk))
         why = _converged(res, fmax, tol, floor)
-        if why and (vmax <= tol * fbar or vmax <= floor):
-            reason = why
-            break
+        if why:
+            # Only disks in contact must be at rest: a free rattler may drift or spin without force.
+            vmax = float(np.max(np.abs(s.vel[s.in_contact()]) * sqrt_mk[s.in_contact()], initial=0.0))
+            if vmax <= tol * fbar or vmax <= floor:
+                reason = why
+                break
         if step == max_steps:
             break
         # Velocity Verlet; dashpots and damping see the half-step velocity.
-        s.vel += 0.5 * dt * force * s.inv_mass
-        np.multiply(s.vel, dt, out=s.dq)
-        s.pos += s.dq[:, :2]
-        s.disp += s.dq[:, :2]
-        s.maybe_rebuild(float(np.max(np.sum(s.disp**2, axis=1))))
-        force, stats = s.forces()
-        force = _apply_damping(force, s.vel, s.inv_mass, damping, strength, t0)
-        s.vel += 0.5 * dt * force * s.inv_mass
+        force, stats = verlet_step(s, force, dt, damp)
         guard.check(stats, dt, step, s.kinetic_energy())
     return s, (reason, step, res, fmax, fbar, stats)
 

@@ -77,6 +77,18 @@ class System:
         self.dq[:] = 0.0
         return force, stats
 
+    def in_contact(self) -> np.ndarray:
+        """Mask of disks touching another disk or the wall at the current positions."""
+        i, j = self.pairs[:, 0], self.pairs[:, 1]
+        d = self.boundary.displacement(self.pos[j] - self.pos[i])
+        touch = np.einsum("ij,ij->i", d, d) < (self.radii[i] + self.radii[j]) ** 2
+        mask = np.zeros(self.pos.shape[0], bool)
+        mask[i[touch]] = True
+        mask[j[touch]] = True
+        if not isinstance(self.boundary, PeriodicBox):
+            mask |= np.hypot(self.pos[:, 0], self.pos[:, 1]) + self.radii > self.boundary.radius
+        return mask
+
     def kinetic_energy(self) -> float:
         return 0.5 * float(np.sum(self.vel**2 / self.inv_mass))
 

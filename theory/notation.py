@@ -135,6 +135,16 @@ class _Mean(sp.Function):
     def _latex(self, printer):
         return rf"\left\langle {printer.doprint(self.args[0])} \right\rangle_{{{self._tag}}}"
 
+    # The mean of a positive (real, ...) variable is positive (real, ...).
+    def _eval_is_positive(self):
+        return self.args[0].is_positive
+
+    def _eval_is_nonnegative(self):
+        return self.args[0].is_nonnegative
+
+    def _eval_is_real(self):
+        return self.args[0].is_real
+
     def _eval_derivative(self, s):
         # An average over contacts does not depend on rho_V unless its argument does.
         inner = self.args[0].diff(s)

@@ -1,0 +1,32 @@
+"""Shared, seeded scene builders: tests, benchmarks and tutorials build their scenes here, so that a
+number in a benchmark and a curve in a tutorial come from the same code path."""
+
+from __future__ import annotations
+
+import math
+
+from .law import LinearContact
+from .packing import Packing
+from .relax import relax
+from .scene import random_loose_packing
+
+__all__ = ["loose", "dense", "squeeze"]
+
+
+def loose(n: int, seed: int = 0, *, rho_v: float = 0.4, mu: float = 0.0, kn: float = 1.0,
+          boundary: str = "circle") -> Packing:
+    """The paper's unjammed start: ``n`` bidisperse disks (lambda = 1.4, k_B = 0.5) placed at random."""
+    return random_loose_packing(n, rho_v, boundary=boundary, law=LinearContact(kn=kn, mu=mu), seed=seed)
+
+
+def squeeze(p: Packing, rho_v: float) -> Packing:
+    """Rescale boundary and positions affinely so that rho_V becomes ``rho_v`` (no relaxation)."""
+    f = math.sqrt(p.rho_v / rho_v)
+    return p.replace(positions=p.positions * f, boundary=p.boundary.scaled(f))
+
+
+def dense(n: int, rho_v: float = 0.86, seed: int = 0, *, mu: float = 0.0, kn: float = 1.0,
+          boundary: str = "circle", kernel: str | None = None, tol: float = 1e-6) -> Packing:
+    """A static packing at ``rho_v``: a loose start squeezed affinely to ``rho_v`` and relaxed by FIRE."""
+    q, _ = relax(squeeze(loose(n, seed, mu=mu, kn=kn, boundary=boundary), rho_v), tol=tol, kernel=kernel)
+    return q
