@@ -15,6 +15,13 @@ DEFAULT_TOL = 1e-6
 #: positions of order 50 (eps * 50 ~ 1e-14).
 FORCE_FLOOR = 1e-11
 
+#: Smallest overlap, in units of d_S, that counts as a force-bearing contact in measurements. A packing
+#: relaxed below jamming stops at the force floor and keeps overlaps of order 1e-11 d_S that are
+#: numerical leftovers, not contacts. Jammed packings near jamming (delta rho_V ~ 1e-4) have <u> ~ 3e-5
+#: d_S and a force distribution flat near zero, so this cut drops a fraction ~ 1e-9 / 3e-5 ~ 3e-5 of
+#: real contacts (well under one contact at N = 5000) and carries ~1e-9 K_n of force each.
+CONTACT_OVERLAP = 1e-9
+
 #: Reduced pressure P* below which a relaxed state counts as unjammed ("zero pressure"). A relaxed
 #: unjammed state carries overlaps at the force floor (P* ~ Z * FORCE_FLOOR ~ 1e-10); the first jammed
 #: states of a run with d rho_V >= 1e-4 have <U> ~ 3e-5 and P* ~ 1e-5. 1e-8 sits between with two

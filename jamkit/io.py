@@ -52,8 +52,15 @@ def _version() -> str:
     return __version__
 
 
-def save_packing(p: Packing, path: str | os.PathLike) -> None:
-    """Save ``p`` to a ``.npz`` packing file (atomically)."""
+def save_packing(p: Packing, path: str | os.PathLike, **extra: np.ndarray) -> None:
+    """Save ``p`` to a ``.npz`` packing file (atomically); ``extra`` arrays are stored alongside."""
+    buf = _io.BytesIO()
+    np.savez_compressed(buf, **packing_arrays(p), **extra)
+    atomic_write_bytes(path, buf.getvalue())
+
+
+def packing_arrays(p: Packing) -> dict[str, np.ndarray]:
+    """The named arrays of a packing file."""
     b, law = p.boundary, p.law
     wall_kn = b.kn if isinstance(b, CircularWall) and b.kn is not None else np.nan
     wall_mu = b.mu if isinstance(b, CircularWall) and b.mu is not None else np.nan
@@ -70,9 +77,7 @@ def save_packing(p: Packing, path: str | os.PathLike) -> None:
     if law.frictional:
         arrays.update(spins=p.spins, spring_pairs=p.spring_pairs, spring_vectors=p.spring_vectors,
                       wall_springs=p.wall_springs)
-    buf = _io.BytesIO()
-    np.savez_compressed(buf, **arrays)
-    atomic_write_bytes(path, buf.getvalue())
+    return arrays
 
 
 def load_packing(path: str | os.PathLike) -> Packing:

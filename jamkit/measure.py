@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .boundary import CircularWall, PeriodicBox
-from .constants import ZERO_PRESSURE
+from .constants import CONTACT_OVERLAP, ZERO_PRESSURE
 from .errors import InputError
 from .neighbors import carry_springs, contact_pairs
 from .packing import Packing
@@ -55,11 +55,17 @@ class Contacts:
 
 
 def contacts(p: Packing) -> Contacts:
-    """All force-bearing contacts (u > 0) of ``p``, with the forces of the linear law (Eqs. 1-4)."""
+    """All force-bearing contacts of ``p``, with the forces of the linear law (Eqs. 1-4).
+
+    A contact is force-bearing when its overlap exceeds :data:`~jamkit.constants.CONTACT_OVERLAP`
+    (1e-9 d_S): smaller overlaps are the numerical leftovers of a relaxation stopped at the force floor.
+    """
     pairs = contact_pairs(p.positions, p.radii, p.boundary)
-    i, j = pairs[:, 0], pairs[:, 1]
-    branch = p.boundary.displacement(p.positions[j] - p.positions[i])
+    branch = p.boundary.displacement(p.positions[pairs[:, 1]] - p.positions[pairs[:, 0]])
     dist = np.hypot(branch[:, 0], branch[:, 1])
+    real = p.radii[pairs[:, 0]] + p.radii[pairs[:, 1]] - dist > CONTACT_OVERLAP
+    pairs, branch, dist = pairs[real], branch[real], dist[real]
+    i, j = pairs[:, 0], pairs[:, 1]
     D = p.radii[i] + p.radii[j]
     u = D - dist
     normal = branch / dist[:, None] if pairs.shape[0] else np.zeros((0, 2))
@@ -71,7 +77,7 @@ def contacts(p: Packing) -> Contacts:
     if isinstance(p.boundary, CircularWall):
         rr = np.hypot(p.positions[:, 0], p.positions[:, 1])
         wu = rr + p.radii - p.boundary.radius
-        k = np.flatnonzero(wu > 0)
+        k = np.flatnonzero(wu > CONTACT_OVERLAP)
         wn = p.positions[k] / rr[k, None]
         knw = p.boundary.kn or law.kn
         wfn = knw * wu[k]
@@ -323,8 +329,10 @@ def bulk_modulus(rho_v: np.ndarray, p_star: np.ndarray) -> np.ndarray:
     """Reduced bulk modulus :math:`K^* = \\rho_V\\, dP^*/d\\rho_V` (Eq. 15; Eq. 30 with rho_V = rho_VC + Δrho_V).
 
     Finite differences on the jammed part of the curve only (P* > ZERO_PRESSURE), because P* has a kink
-    at jamming: second-order central differences on the actual (possibly non-uniform) spacing, second-
-    order one-sided at the ends (``numpy.gradient(..., edge_order=2)``; first order with two points).
+    at jamming: second-order central differences on the actual (possibly non-uniform) spacing inside,
+    first-order one-sided at the two ends (``numpy.gradient(..., edge_order=1)``): near jamming P* is
+    strongly curved and a second-order one-sided formula extrapolates that curvature into a negative
+    slope at the first jammed state.
     Unjammed states get K* = 0; a lone jammed state gets NaN.
 
     >>> rho = np.array([0.80, 0.85, 0.90, 0.95])
@@ -339,6 +347,5 @@ def bulk_modulus(rho_v: np.ndarray, p_star: np.ndarray) -> np.ndarray:
     if jam.size == 1:
         k[jam] = np.nan
     elif jam.size >= 2:
-        order = 2 if jam.size >= 3 else 1
-        k[jam] = rho_v[jam] * np.gradient(p_star[jam], rho_v[jam], edge_order=order)
+        k[jam] = rho_v[jam] * np.gradient(p_star[jam], rho_v[jam], edge_order=1)
     return k

@@ -1,0 +1,331 @@
+"""Run directories: a compression written state by state, atomically, resumable after a kill.
+
+Layout of a run directory::
+
+    run.json        every parameter, seed, jamkit version, kernel and method, timings, status, jamming
+    states.csv      one row per static state (columns STATE_COLUMNS); derived from the checkpoint
+    checkpoint.npz  the last finished state's packing plus all rows so far: the single commit point
+    packings/       state_XXXXX.npz every ``save_every`` states, the last state, and the jamming bracket
+
+Each finished state is committed by one atomic rename of ``checkpoint.npz``; ``states.csv`` is then
+rewritten from it (also atomically). A run killed at any moment resumes from the checkpoint and ends
+with the same ``states.csv`` as an uninterrupted run (``wall_seconds`` aside, which measures time).
+Derived columns are recomputed from the whole curve at every write: ``delta_rho_v`` = rho_V - rho_VC
+(first jammed state's rho_V while running; the bisected rho_VC at the end) and ``k_star`` (Eq. 30, see
+:func:`jamkit.measure.bulk_modulus`).
+"""
+
+from __future__ import annotations
+
+import csv
+import io as _io
+import json
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .errors import InputError, RunDirectoryError
+from .io import atomic_write_text, load_packing, save_packing, write_json
+from .measure import bulk_modulus, is_jammed
+from .packing import Packing
+from .protocols import PROTOCOLS, compress, find_jamming_point, refine_jamming
+from .relax import METHODS, relax
+from .scenarios import loose, squeeze
+from .scene import RSA_LIMIT
+
+__all__ = ["RunParams", "run_compression", "read_states", "STATE_COLUMNS"]
+
+RUN_FORMAT = "jamkit-run"
+LOOSE_RHO = 0.4
+STATE_COLUMNS = (
+    "index", "rho_v", "delta_rho_v", "d_rho", "z", "z_no_rattlers", "n_rattlers", "n_wall_contacts",
+    "n_contacts", "p_wall", "p_stress", "p_stress_branch", "p_star", "k_star", "u_mean", "u2_mean",
+    "cor_du", "d2_over_r2", "d2u_over_r2", "relax_steps", "relax_residual", "relax_reason", "wall_seconds",
+)
+
+
+@dataclass(frozen=True)
+class RunParams:
+    """Everything that determines a compression run (units: lengths d_S, K_n force per length)."""
+
+    n: int = 500
+    mu: float = 0.0
+    seed: int = 0
+    kn: float = 1.0
+    boundary: str = "circle"
+    protocol: str = "nonaffine"
+    rho_start: float = 0.70
+    rho_end: float = 1.2
+    d_rho: float = 0.005
+    adaptive: bool = False
+    rescale_positions: bool = False
+    method: str = "fire"
+    kernel: str | None = None
+    tol: float = 1e-6
+    save_every: int = 1
+    refine_jamming: bool = True
+    jamming_precision: float = 1e-4
+    from_packing: str | None = None
+
+    def __post_init__(self) -> None:
+        if isinstance(self.n, bool) or not isinstance(self.n, int) or self.n <= 0:
+            raise InputError(f"N must be a positive integer, got {self.n!r}.")
+        if not (math.isfinite(self.mu) and self.mu >= 0):
+            raise InputError(f"friction coefficient mu must be >= 0, got {self.mu!r}.")
+        if not (math.isfinite(self.kn) and self.kn > 0):
+            raise InputError(f"K_n must be > 0, got {self.kn!r}.")
+        if self.boundary not in ("circle", "periodic"):
+            raise InputError(f"boundary must be 'circle' or 'periodic', got {self.boundary!r}.")
+        if self.protocol not in PROTOCOLS:
+            raise InputError(f"protocol must be one of {', '.join(PROTOCOLS)}, got {self.protocol!r}.")
+        if self.method not in METHODS:
+            raise InputError(f"method must be one of {', '.join(METHODS)}, got {self.method!r}.")
+        if not (0 < self.rho_start and math.isfinite(self.rho_start)):
+            raise InputError(f"rho_start must be > 0, got {self.rho_start!r}.")
+        if not self.rho_end > self.rho_start:
+            raise InputError(f"rho_end ({self.rho_end}) must be larger than rho_start ({self.rho_start}).")
+        if not (self.d_rho > 0 and math.isfinite(self.d_rho)):
+            raise InputError(f"d_rho must be > 0, got {self.d_rho!r}.")
+        if not (self.tol > 0):
+            raise InputError(f"tol must be > 0, got {self.tol!r}.")
+        if not (isinstance(self.save_every, int) and self.save_every >= 1):
+            raise InputError(f"save_every must be a positive integer, got {self.save_every!r}.")
+        if self.kernel not in (None, "numba", "numpy"):
+            raise InputError(f"kernel must be 'numba' or 'numpy', got {self.kernel!r}.")
+
+
+@dataclass
+class RunResult:
+    """What :func:`run_compression` returns: the rows of states.csv, the jamming point (dict or None)
+    and the timings in seconds."""
+
+    rows: list[dict]
+    jamming: dict | None
+    timings: dict = field(default_factory=dict)
+    directory: Path | None = None
+
+
+# --- file helpers -----------------------------------------------------------------------------------
+
+def _fmt(v) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, float):
+        return repr(v)
+    return str(v)
+
+
+def _write_states(path: Path, rows: list[dict]) -> None:
+    buf = _io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(STATE_COLUMNS)
+    for r in rows:
+        w.writerow([_fmt(r.get(k)) for k in STATE_COLUMNS])
+    atomic_write_text(path, buf.getvalue())
+
+
+def read_states(rundir: str | Path) -> dict[str, np.ndarray]:
+    """Columns of ``states.csv`` as arrays (numbers as float, empty cells NaN; relax_reason as str)."""
+    path = Path(rundir) / "states.csv"
+    if not path.is_file():
+        raise RunDirectoryError(f"{str(rundir)!r} is not a run directory (no states.csv).")
+    with open(path, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    out: dict[str, np.ndarray] = {}
+    for k in (rows[0].keys() if rows else STATE_COLUMNS):
+        if k == "relax_reason":
+            out[k] = np.array([r[k] for r in rows])
+        else:
+            out[k] = np.array([float(r[k]) if r[k] != "" else np.nan for r in rows])
+    return out
+
+
+def _save_checkpoint(d: Path, p: Packing, rows: list[dict], extra: dict) -> None:
+    """The commit point of a state: packing + every row + bookkeeping, in one atomic file."""
+    save_packing(p, d / "checkpoint.npz", run_rows=np.array(json.dumps(rows, allow_nan=True)),
+                 run_extra=np.array(json.dumps(extra)))
+
+
+def _load_checkpoint(d: Path) -> tuple[Packing, list[dict], dict]:
+    path = d / "checkpoint.npz"
+    if not path.is_file():
+        raise RunDirectoryError(f"{str(d)!r} has no checkpoint.npz: no state was finished; start it afresh.")
+    p = load_packing(path)
+    with np.load(path) as z:
+        rows = json.loads(str(z["run_rows"]))
+        extra = json.loads(str(z["run_extra"]))
+    return p, rows, extra
+
+
+def _row(st, rows_before: int) -> dict:
+    m, rep = st.measures, st.relax_report
+    row = {k: m.get(k) for k in STATE_COLUMNS if k in m}
+    row.update(index=st.index, d_rho=float(st.d_rho), wall_seconds=float(st.wall_seconds),
+               relax_steps=rep.steps if rep else 0, relax_residual=float(rep.residual) if rep else None,
+               relax_reason=rep.reason if rep else "none")
+    if isinstance(row.get("relax_residual"), float) and not math.isfinite(row["relax_residual"]):
+        row["relax_residual"] = None
+    return row
+
+
+def _derive(rows: list[dict], rho_vc: float | None) -> None:
+    """Fill the derived columns delta_rho_v and k_star from the whole curve (in place)."""
+    rho = np.array([r["rho_v"] for r in rows])
+    ps = np.array([r["p_star"] for r in rows])
+    k = bulk_modulus(rho, ps) if len(rows) else []
+    for r, kk in zip(rows, k):
+        r["k_star"] = float(kk)
+        r["delta_rho_v"] = None if rho_vc is None else float(r["rho_v"] - rho_vc)
+
+
+def _first_jammed(rows: list[dict]) -> int | None:
+    for i, r in enumerate(rows):
+        if is_jammed(r["p_star"]):
+            return i
+    return None
+
+
+# --- the run ----------------------------------------------------------------------------------------
+
+def _start_packing(par: RunParams) -> tuple[Packing, float]:
+    """The packing the recorded compression starts from, and the seconds it took to prepare it."""
+    t = time.perf_counter()
+    if par.from_packing:
+        p = load_packing(par.from_packing)
+        if p.law.mu != par.mu or p.law.kn != par.kn:
+            p = p.replace(law=type(p.law)(kn=par.kn, mu=par.mu, ks_ratio=p.law.ks_ratio))
+        return p, time.perf_counter() - t
+    base = loose(par.n, par.seed, rho_v=min(LOOSE_RHO, par.rho_start), mu=par.mu, kn=par.kn, boundary=par.boundary)
+    if par.protocol != "nonaffine":
+        jp = find_jamming_point(base, d_rho=max(par.d_rho, 0.002), precision=par.jamming_precision,
+                                method=par.method, tol=par.tol, kernel=par.kernel)
+        return jp.packing, time.perf_counter() - t
+    if par.rho_start > base.rho_v:
+        # Preparing the start: an affine squeeze and one relaxation (the paper's path to rho_start
+        # is not recorded; its cost is reported separately as start_seconds).
+        base, _ = relax(squeeze(base, par.rho_start), method=par.method, tol=par.tol, kernel=par.kernel)
+    return base, time.perf_counter() - t
+
+
+def _prepare_dir(d: Path, par: RunParams, resume: bool) -> dict:
+    meta_path = d / "run.json"
+    if resume:
+        if not meta_path.is_file():
+            raise RunDirectoryError(f"cannot resume: {str(d)!r} is not a jamkit run directory (no run.json).")
+        try:
+            meta = json.loads(meta_path.read_text())
+        except json.JSONDecodeError:
+            raise RunDirectoryError(f"cannot resume: {str(meta_path)!r} is not valid JSON.") from None
+        if meta.get("format") != RUN_FORMAT:
+            raise RunDirectoryError(f"cannot resume: {str(meta_path)!r} is not a jamkit run description.")
+        return meta
+    if d.exists() and (not d.is_dir() or any(d.iterdir())):
+        raise RunDirectoryError(f"output directory {str(d)!r} exists and is not empty; choose another --out "
+                                "or pass --resume to continue the run in it.")
+    (d / "packings").mkdir(parents=True, exist_ok=True)
+    meta = {"format": RUN_FORMAT, "jamkit_version": __version__, "params": asdict(par), "status": "running",
+            "timings": {}, "jamming": None}
+    write_json(meta_path, meta)
+    return meta
+
+
+def run_compression(out: str | Path, par: RunParams | None = None, *, resume: bool = False,
+                    progress: bool = False) -> RunResult:
+    """Run (or resume) a compression into run directory ``out``; see the module docstring.
+
+    On resume the parameters come from ``out/run.json`` (``par`` must be None or equal to them).
+    """
+    d = Path(out)
+    if resume:
+        meta = _prepare_dir(d, par, True)
+        stored = RunParams(**meta["params"])
+        if par is not None and par != stored:
+            diff = [k for k in asdict(stored) if getattr(stored, k) != getattr(par, k)]
+            raise RunDirectoryError(f"cannot resume {str(d)!r} with different parameters ({', '.join(diff)}); "
+                                    "resume with the run's own parameters.")
+        par = stored
+    else:
+        par = par or RunParams()
+        meta = _prepare_dir(d, par, False)
+    timings = meta.get("timings") or {}
+    if resume and (d / "checkpoint.npz").is_file():
+        p, rows, extra = _load_checkpoint(d)
+        start_fresh = False
+    else:
+        p, start_s = _start_packing(par)
+        timings["start_seconds"] = start_s
+        rows, extra, start_fresh = [], {}, True
+    t_run = time.perf_counter()
+    bar = _progress(par, p.rho_v, progress)
+    prev_packing = None
+    fj = _first_jammed(rows)
+    states = compress(
+        p, par.rho_end, par.d_rho, protocol=par.protocol, adaptive=par.adaptive,
+        rescale_positions=par.rescale_positions, method=par.method, tol=par.tol, kernel=par.kernel,
+        start_index=rows[-1]["index"] if rows else 0,
+        rho_first_jammed=None if fj is None else rows[fj]["rho_v"], relax_start=start_fresh,
+    )
+    if not start_fresh:
+        next(states)  # the checkpoint state itself is already recorded
+    for st in states:
+        rows.append(_row(st, len(rows)))
+        fj = _first_jammed(rows)
+        last = st.rho_v >= par.rho_end * (1 - 1e-12)
+        if st.index % par.save_every == 0 or last:
+            save_packing(st.packing, d / "packings" / f"state_{st.index:05d}.npz")
+        if fj is not None and fj == len(rows) - 1 and fj > 0 and prev_packing is not None:
+            # Keep the jamming bracket on disk for the bisection at the end.
+            save_packing(prev_packing, d / "packings" / f"state_{rows[fj - 1]['index']:05d}.npz")
+            save_packing(st.packing, d / "packings" / f"state_{st.index:05d}.npz")
+            extra["bracket"] = [rows[fj - 1]["index"], st.index]
+        _derive(rows, None if fj is None else rows[fj]["rho_v"])
+        _save_checkpoint(d, st.packing, rows, extra)
+        _write_states(d / "states.csv", rows)
+        prev_packing = st.packing
+        if bar is not None:
+            bar.update(max(round((st.rho_v - p.rho_v) * 1e4) - bar.n, 0))
+            bar.set_postfix_str(f"rho_V={st.rho_v:.4f} Z={st.measures['z']:.3f} P*={st.measures['p_star']:.3e}")
+    if bar is not None:
+        bar.close()
+    timings["compression_seconds"] = timings.get("compression_seconds", 0.0) + time.perf_counter() - t_run
+    jamming = meta.get("jamming")
+    if par.protocol == "nonaffine" and "bracket" in extra and par.refine_jamming and jamming is None:
+        t = time.perf_counter()
+        lo_i, hi_i = extra["bracket"]
+        lower = load_packing(d / "packings" / f"state_{lo_i:05d}.npz")
+        upper = load_packing(d / "packings" / f"state_{hi_i:05d}.npz")
+        jp = refine_jamming(lower, upper.rho_v, upper, precision=par.jamming_precision, method=par.method,
+                            tol=par.tol, kernel=par.kernel, rescale_positions=par.rescale_positions)
+        save_packing(jp.packing, d / "packings" / "jamming.npz")
+        jamming = jp.as_dict()
+        timings["jamming_seconds"] = time.perf_counter() - t
+    elif par.protocol != "nonaffine" and rows:
+        jamming = {"rho_vc": rows[0]["rho_v"], "z_c": rows[0]["z"], "z_c_no_rattlers": rows[0]["z_no_rattlers"],
+                   "p_star": rows[0]["p_star"], "note": "start state of the affine protocol"}
+    rho_vc = jamming["rho_vc"] if jamming else (rows[fj]["rho_v"] if fj is not None else None)
+    _derive(rows, rho_vc)
+    _write_states(d / "states.csv", rows)
+    meta.update(status="complete", timings=timings, jamming=jamming, kernel_used=_kernel_name(par.kernel))
+    write_json(d / "run.json", meta)
+    return RunResult(rows, jamming, timings, d)
+
+
+def _progress(par: RunParams, rho0: float, enabled: bool):
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    # Progress counts rho_V in units of 1e-4 (integers: no float round-off past 100 %).
+    bar = tqdm(total=round((par.rho_end - rho0) * 1e4), desc=f"compress N={par.n} mu={par.mu}",
+               bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}<{remaining} {postfix}", leave=True,
+               mininterval=0.5)
+    return bar
+
+
+def _kernel_name(kernel: str | None) -> str:
+    from .kernels import get_kernel
+    return get_kernel(kernel).NAME
