@@ -226,8 +226,9 @@ def _merge(intervals: list[tuple[float, float]]) -> list[tuple[float, float]]:
     for a, b in intervals:
         if b - a >= 2 * math.pi:
             return [(0.0, 2 * math.pi)]
+        width = b - a
         a %= 2 * math.pi
-        b = a + (b - a if b > a else 0.0)
+        b = a + width
         if b > 2 * math.pi:
             pieces += [(a, 2 * math.pi), (0.0, b - 2 * math.pi)]
         else:

@@ -258,8 +258,10 @@ def run_compression(out: str | Path, par: RunParams | None = None, *, resume: bo
     else:
         p, start_s = _start_packing(par)
         timings["start_seconds"] = start_s
-        rows, extra, start_fresh = [], {}, True
-    t_run = time.perf_counter()
+        meta["timings"] = timings
+        write_json(d / "run.json", meta)
+        rows, extra, start_fresh = [], {"elapsed": 0.0}, True
+    t_run, elapsed0 = time.perf_counter(), extra.get("elapsed", 0.0)
     bar = _progress(par, p.rho_v, progress)
     prev_packing = None
     fj = _first_jammed(rows)
@@ -283,6 +285,7 @@ def run_compression(out: str | Path, par: RunParams | None = None, *, resume: bo
             save_packing(st.packing, d / "packings" / f"state_{st.index:05d}.npz")
             extra["bracket"] = [rows[fj - 1]["index"], st.index]
         _derive(rows, None if fj is None else rows[fj]["rho_v"])
+        extra["elapsed"] = elapsed0 + time.perf_counter() - t_run
         _save_checkpoint(d, st.packing, rows, extra)
         _write_states(d / "states.csv", rows)
         prev_packing = st.packing
@@ -291,7 +294,7 @@ def run_compression(out: str | Path, par: RunParams | None = None, *, resume: bo
             bar.set_postfix_str(f"rho_V={st.rho_v:.4f} Z={st.measures['z']:.3f} P*={st.measures['p_star']:.3e}")
     if bar is not None:
         bar.close()
-    timings["compression_seconds"] = timings.get("compression_seconds", 0.0) + time.perf_counter() - t_run
+    timings["compression_seconds"] = extra.get("elapsed", 0.0)  # summed over resumed sessions
     jamming = meta.get("jamming")
     if par.protocol == "nonaffine" and "bracket" in extra and par.refine_jamming and jamming is None:
         t = time.perf_counter()

@@ -1,0 +1,88 @@
+"""Compression protocols: the affine overlap law, new contacts under affine compression, the stretch
+ratio, adaptive steps, and the jamming-point bisection."""
+
+import numpy as np
+import pytest
+
+import jamkit
+from jamkit import formulas
+from jamkit.errors import InputError
+from jamkit.measure import contacts, is_jammed
+from jamkit.protocols import compress, find_jamming_point, shrink
+from jamkit.scenarios import dense, loose
+
+
+@pytest.fixture(scope="module")
+def jammed():
+    return dense(120, 0.90, seed=4, kernel="numba")
+
+
+def test_stretch_ratio_lands_on_the_requested_density(jammed):
+    rho = jammed.rho_v
+    q = shrink(jammed, formulas.stretch_ratio(rho, 0.005))
+    # The derived ratio sqrt(rho / (rho + d rho)) is exact: only round-off of a square root remains.
+    assert q.rho_v == pytest.approx(rho + 0.005, rel=1e-14)
+
+
+def test_affine_fixed_follows_the_overlap_law_for_every_contact(jammed):
+    """Eq. 25: u = D - (D - u0) sqrt(rho0 / rho) for every initial contact, Z constant.
+
+    Positions are multiplied by a product of stretch ratios whose round-off grows like k * eps for k
+    steps; with |x| ~ 10 and k = 20 the distance error is ~ 1e-13 d_S, hence atol 1e-12."""
+    c0 = contacts(jammed)
+    states = list(compress(jammed, jammed.rho_v + 0.2, 0.01, protocol="affine-fixed"))
+    z0 = states[0].measures["z"]
+    key0 = c0.pairs[:, 0] * jammed.n + c0.pairs[:, 1]
+    for st in states[1:]:
+        assert st.measures["z"] == z0
+        c = contacts(st.packing)
+        key = c.pairs[:, 0] * jammed.n + c.pairs[:, 1]
+        assert np.isin(key0, key).all(), "an affine compression cannot open a contact"
+        u = c.u[np.searchsorted(key, key0)]
+        law = formulas.affine_fixed_overlap(c0.D, c0.u, jammed.rho_v, st.rho_v)
+        np.testing.assert_allclose(u, law, rtol=0, atol=1e-12)
+
+
+def test_plain_affine_creates_contacts(jammed):
+    states = list(compress(jammed, jammed.rho_v + 0.2, 0.02, protocol="affine"))
+    z = [s.measures["z"] for s in states]
+    assert z[-1] > z[0], "new contacts form under plain affine compression"
+    assert all(b >= a for a, b in zip(z, z[1:])), "affine compression only closes gaps"
+
+
+def test_nonaffine_states_are_static_and_monotone():
+    states = list(compress(loose(80, seed=2), 0.95, 0.05, kernel="numba"))
+    rho = [s.rho_v for s in states]
+    assert rho[0] == pytest.approx(0.4) and rho[-1] == pytest.approx(0.95, rel=1e-12)
+    assert all(s.relax_report.converged for s in states)
+    ps = [s.measures["p_star"] for s in states]
+    assert ps[0] == 0.0 and ps[-1] > 0.01
+
+
+def test_adaptive_is_fine_near_jamming_and_coarse_elsewhere():
+    states = list(compress(loose(80, seed=2), 1.0, 0.01, adaptive=True, kernel="numba"))
+    d = np.array([s.d_rho for s in states[1:]])
+    jam = np.array([is_jammed(s.measures["p_star"]) for s in states[1:]])
+    assert d[~jam].max() == pytest.approx(0.04)            # coarse below jamming
+    first = np.flatnonzero(jam)[0]
+    assert d[first] == pytest.approx(0.001)                 # the approach was redone finely
+    assert d[-2] > d[first]                                  # and coarsened again deep in the jammed phase
+
+
+def test_jamming_point_bisection_brackets_the_transition():
+    jp = find_jamming_point(loose(100, seed=5), d_rho=0.01, precision=2e-4, kernel="numba")
+    lo, hi = jp.bracket
+    assert hi - lo <= 2e-4 and jp.rho_vc == pytest.approx(hi)
+    assert is_jammed(jp.p_star)
+    # A frictionless packing at jamming is close to isostatic: Z without rattlers near 4 minus the
+    # wall's share (disks on the wall need fewer disk-disk contacts). Loose band for N = 100.
+    assert 3.0 < jp.z_c_no_rattlers < 4.5
+    assert 0.70 < jp.rho_vc < 0.88
+
+
+@pytest.mark.parametrize("bad", [dict(rho_end=0.3), dict(d_rho=0.0), dict(protocol="isotropic")])
+def test_bad_compression_input(bad):
+    args = dict(rho_end=0.6, d_rho=0.01, protocol="nonaffine")
+    args.update(bad)
+    with pytest.raises(InputError):
+        next(compress(loose(20, seed=1), args.pop("rho_end"), **args))
