@@ -37,6 +37,12 @@ __all__ = ["compress", "CompressionState", "find_jamming_point", "JammingPoint",
 
 PROTOCOLS = ("nonaffine", "affine", "affine-fixed")
 
+#: The time step is checked against 2/omega_max at the first relaxation of a compression and again each
+#: time rho_V has grown by this much: omega_max grows only with the contact network (about as sqrt(Z)),
+#: and the run-time blow-up guard covers the states in between. Checking every state would cost an
+#: eigenvalue solve per state (~50 ms at N = 2000, a quarter of a frictional run).
+DT_CHECK_EVERY_RHO = 0.05
+
 
 @dataclass(frozen=True)
 class CompressionState:
@@ -136,13 +142,16 @@ def compress(
     yield CompressionState(start_index, p.rho_v, p, m, report, 0.0, time.perf_counter() - t)
     index = start_index
     eps = 1e-12 * rho_end
+    rho_checked = -math.inf
     while p.rho_v < rho_end - eps:
         rho = p.rho_v
         step = min(_next_increment(rho, d_rho, adaptive, rho_first_jammed), rho_end - rho)
         t = time.perf_counter()
         if protocol == "nonaffine":
+            check = rho + step >= rho_checked + DT_CHECK_EVERY_RHO
+            rho_checked = rho + step if check else rho_checked
             q, report = relax(shrink(p, formulas.stretch_ratio(rho, step), rescale_positions),
-                              method=method, tol=tol, kernel=kernel)
+                              method=method, tol=tol, kernel=kernel, check_dt=check)
             m = meas(q)
             if adaptive and rho_first_jammed is None and is_jammed(m["p_star"]) and step > d_rho / 10 * 1.000001:
                 # Overshot into jamming with a coarse step: redo the approach finely from p.

@@ -26,7 +26,7 @@ import numpy as np
 from . import constants as C
 from .errors import ConvergenceError, InputError, InstabilityError
 from .packing import Packing
-from .stability import check_time_step
+from .stability import check_time_step, omega_max
 from .system import System
 from .dynamics import verlet_step
 
@@ -74,9 +74,9 @@ def _converged(res: float, fmax: float, tol: float, floor: float) -> str | None:
 class _Guard:
     """Detects blow-up of a dissipative run and names the time step and the stable bound."""
 
-    def __init__(self, energy0: float, bound: float, t0: float):
+    def __init__(self, energy0: float, bound: float, packing: Packing):
         self.limit = C.ENERGY_BLOWUP_FACTOR * max(energy0, 1e-300)
-        self.bound, self.t0 = bound, t0
+        self.bound, self.packing, self.t0 = bound, packing, packing.time_unit
 
     def check(self, stats: np.ndarray, dt: float, step: int, kinetic: float = 0.0) -> None:
         energy = stats[0] + kinetic
@@ -88,6 +88,9 @@ class _Guard:
         elif energy > self.limit and energy > 1e-12:
             why = "the energy of a dissipative relaxation grew more than 100-fold"
         if why:
+            if not math.isfinite(self.bound):  # not checked before the run: compute it now, for the message
+                om = omega_max(self.packing)
+                self.bound = 2.0 / om if om > 0 else math.inf
             raise InstabilityError(
                 f"numerical blow-up at step {step}: {why}; time step dt = {dt / self.t0:.4g} t0, stable bound "
                 f"2/omega_max = {self.bound / self.t0:.4g} t0. Lower the time step (dt_max) or the compression step."
@@ -105,6 +108,7 @@ def relax(
     on_limit: str = "raise",
     damping: str = "local",
     damping_strength: float | None = None,
+    check_dt: bool = True,
 ) -> tuple[Packing, RelaxReport]:
     """Relax ``packing`` to static equilibrium; return the static packing (at rest) and a report.
 
@@ -121,6 +125,8 @@ def relax(
     on_limit : 'raise' (ConvergenceError at the step limit) or 'flag' (return, converged=False).
     damping, damping_strength : for 'damped' only: 'local' (Cundall coefficient, default 0.7),
         'viscous' (rate in 1/t0, default 0.5) or 'none' (contact dashpots only).
+    check_dt : check the time step against 2/omega_max before the run (costs an eigenvalue solve when
+        the cheap bound does not clear it; protocols re-check only as the contact network densifies).
 
     >>> import jamkit
     >>> p = jamkit.Packing([[-0.45, 0.0], [0.45, 0.0]], [0.5, 0.5], boundary=jamkit.PeriodicBox(side=10.0))
@@ -138,9 +144,9 @@ def relax(
         raise InputError(f"max_steps must be a positive integer, got {max_steps!r}.")
     t_start = time.perf_counter()
     if method == "fire":
-        system, out = _fire(packing, tol, kernel, max_steps, dt_max)
+        system, out = _fire(packing, tol, kernel, max_steps, dt_max, check_dt)
     elif method == "damped":
-        system, out = _damped(packing, tol, kernel, max_steps, dt_max, damping, damping_strength)
+        system, out = _damped(packing, tol, kernel, max_steps, dt_max, damping, damping_strength, check_dt)
     else:
         from .lbfgs import lbfgs_relax
 
@@ -160,16 +166,20 @@ def relax(
     return system.to_packing(at_rest=True), report
 
 
-def _fire(p: Packing, tol: float, kernel, max_steps: int, dt_max):
+def _bound(p: Packing, dt: float, check: bool) -> float:
+    return check_time_step(p, dt) if check else math.nan
+
+
+def _fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool):
     s = System(p.at_rest(), kernel)
     t0 = p.time_unit
     dt_max = (C.FIRE_DT_MAX if dt_max is None else float(dt_max)) * t0
-    bound = check_time_step(p, dt_max)
+    bound = _bound(p, dt_max, check_dt)
     floor = C.FORCE_FLOOR * p.law.kn
     k = s.kernel
     dt, alpha, npos = C.FIRE_DT0 * t0, C.FIRE_ALPHA0, 0
     force, stats = s.forces()
-    guard = _Guard(stats[0], bound, t0)
+    guard = _Guard(stats[0], bound, p)
     reason, step = "max_steps", 0
     res = fmax = fbar = math.inf
     for step in range(max_steps + 1):
@@ -200,13 +210,13 @@ def _fire(p: Packing, tol: float, kernel, max_steps: int, dt_max):
     return s, (reason, step, res, fmax, fbar, stats)
 
 
-def _damped(p: Packing, tol: float, kernel, max_steps: int, dt_max, damping: str, strength):
+def _damped(p: Packing, tol: float, kernel, max_steps: int, dt_max, damping: str, strength, check_dt: bool):
     if damping not in ("local", "viscous", "none"):
         raise InputError(f"damping must be 'local', 'viscous' or 'none', got {damping!r}.")
     s = System(p.at_rest(), kernel)
     t0 = p.time_unit
     dt = (0.3 if dt_max is None else float(dt_max)) * t0
-    bound = check_time_step(p, dt)
+    bound = _bound(p, dt, check_dt)
     if strength is None:
         strength = 0.7 if damping == "local" else 0.5
     if damping == "local" and not 0.0 <= strength < 1.0:
@@ -219,7 +229,7 @@ def _damped(p: Packing, tol: float, kernel, max_steps: int, dt_max, damping: str
 
     force, stats = s.forces()
     force = damp(force, s.vel)
-    guard = _Guard(stats[0], bound, t0)
+    guard = _Guard(stats[0], bound, p)
     reason, step = "max_steps", 0
     res = fmax = fbar = math.inf
     for step in range(max_steps + 1):

@@ -138,6 +138,7 @@ def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, param
     mu = params[P_MU]
     xin = params[P_XIN]
     xit = params[P_XIT]
+    damped = xin > 0.0 or xit > 0.0
     periodic = params[P_KIND] == KIND_PERIODIC
     side = params[P_SIZE]
     energy = 0.0
@@ -167,17 +168,22 @@ def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, param
         rot = dq[j, 2] / radii[j] * aj + dq[i, 2] / radii[i] * ai
         ddx = dq[j, 0] - dq[i, 0] - rot * tx
         ddy = dq[j, 1] - dq[i, 1] - rot * ty
-        vrot = vel[j, 2] / radii[j] * aj + vel[i, 2] / radii[i] * ai
-        vx = vel[j, 0] - vel[i, 0] - vrot * tx
-        vy = vel[j, 1] - vel[i, 1] - vrot * ty
-        vn = vx * nx + vy * ny
-        meff = masses[i] * masses[j] / (masses[i] + masses[j])
         fe = kn * u
         fn = fe
-        if xin > 0.0:
+        vtx = 0.0
+        vty = 0.0
+        gamma_t = 0.0
+        if damped:  # relative contact-point velocity, only needed by the dashpots
+            vrot = vel[j, 2] / radii[j] * aj + vel[i, 2] / radii[i] * ai
+            vx = vel[j, 0] - vel[i, 0] - vrot * tx
+            vy = vel[j, 1] - vel[i, 1] - vrot * ty
+            vn = vx * nx + vy * ny
+            vtx = vx - vn * nx
+            vty = vy - vn * ny
+            meff = masses[i] * masses[j] / (masses[i] + masses[j])
             fn -= 2.0 * xin * math.sqrt(meff * kn) * vn
-        gamma_t = 2.0 * xit * math.sqrt(meff * ks)
-        ftx, fty, zx, zy = _tangential(springs[p, 0], springs[p, 1], ddx, ddy, vx - vn * nx, vy - vn * ny,
+            gamma_t = 2.0 * xit * math.sqrt(meff * ks)
+        ftx, fty, zx, zy = _tangential(springs[p, 0], springs[p, 1], ddx, ddy, vtx, vty,
                                        nx, ny, fe, ks, mu, gamma_t)
         new_springs[p, 0] = zx
         new_springs[p, 1] = zy
@@ -212,17 +218,22 @@ def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, param
             rot = dq[k, 2] / radii[k] * a
             ddx = -(dq[k, 0] + rot * wtx)
             ddy = -(dq[k, 1] + rot * wty)
-            vrot = vel[k, 2] / radii[k] * a
-            vx = -(vel[k, 0] + vrot * wtx)
-            vy = -(vel[k, 1] + vrot * wty)
-            vn = vx * wx + vy * wy
             fe = knw * u
             fw = fe
-            if xin > 0.0:
+            vtx = 0.0
+            vty = 0.0
+            gamma_t = 0.0
+            if damped:
+                vrot = vel[k, 2] / radii[k] * a
+                vx = -(vel[k, 0] + vrot * wtx)
+                vy = -(vel[k, 1] + vrot * wty)
+                vn = vx * wx + vy * wy
+                vtx = vx - vn * wx
+                vty = vy - vn * wy
                 fw -= 2.0 * xin * math.sqrt(masses[k] * knw) * vn
-            gamma_t = 2.0 * xit * math.sqrt(masses[k] * ksw)
+                gamma_t = 2.0 * xit * math.sqrt(masses[k] * ksw)
             ftx, fty, zx, zy = _tangential(wall_springs[k, 0], wall_springs[k, 1], ddx, ddy,
-                                           vx - vn * wx, vy - vn * wy, wx, wy, fe, ksw, muw, gamma_t)
+                                           vtx, vty, wx, wy, fe, ksw, muw, gamma_t)
             new_wall[k, 0] = zx
             new_wall[k, 1] = zy
             force[k, 0] += -fw * wx + ftx
