@@ -16,6 +16,10 @@ from .measure import MEASURE_KEYS, bulk_modulus, contacts, measure, packing_frac
 from .packing import Packing
 from .relax import RelaxReport, relax
 from .scene import bidisperse_radii, random_loose_packing
+from .events import ContactEvents, EventHandlers, contact_events
+from .space import Space
+from .protocols import CompressionState, JammingPoint, compress, find_jamming_point
+from .runs import RunParams, read_states, run_compression
 
 __all__ = [
     "CircularWall", "PeriodicBox", "LinearContact", "Packing", "relax", "RelaxReport", "measure",
@@ -23,4 +27,6 @@ __all__ = [
     "save_packing", "load_packing", "write_xyz", "write_lammps_data", "bidisperse_radii",
     "random_loose_packing", "damping_ratio_from_restitution", "restitution_from_damping_ratio",
     "JamkitError", "InputError", "InstabilityError", "ConvergenceError", "RunDirectoryError",
+    "Space", "ContactEvents", "EventHandlers", "contact_events", "compress", "CompressionState",
+    "find_jamming_point", "JammingPoint", "RunParams", "run_compression", "read_states",
 ]

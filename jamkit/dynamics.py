@@ -33,7 +33,8 @@ def verlet_step(s: System, force: np.ndarray, dt: float, damp=None) -> tuple[np.
 
 def integrate(p: Packing, dt: float, n_steps: int, kernel: str | None = None, *,
               record_energy: bool = False, check_dt: bool = True):
-    """Advance ``p`` by ``n_steps`` velocity-Verlet steps of ``dt`` (units of time, t0 = sqrt(m_S/K_n)).
+    """Advance ``p`` by ``n_steps`` velocity-Verlet steps of ``dt`` (absolute time; ``p.time_unit`` is
+    t0 = sqrt(m_S/K_n), and stability needs dt < 2/omega_max, about 0.9 t0 in a dense packing).
 
     Dashpots act when the law has them (they see the half-step velocity). Returns the new packing, and
     with ``record_energy`` also the total energy after every step (array of n_steps + 1).

@@ -60,12 +60,10 @@ def contacts(p: Packing) -> Contacts:
     A contact is force-bearing when its overlap exceeds :data:`~jamkit.constants.CONTACT_OVERLAP`
     (1e-9 d_S): smaller overlaps are the numerical leftovers of a relaxation stopped at the force floor.
     """
-    pairs = contact_pairs(p.positions, p.radii, p.boundary)
-    branch = p.boundary.displacement(p.positions[pairs[:, 1]] - p.positions[pairs[:, 0]])
-    dist = np.hypot(branch[:, 0], branch[:, 1])
-    real = p.radii[pairs[:, 0]] + p.radii[pairs[:, 1]] - dist > CONTACT_OVERLAP
-    pairs, branch, dist = pairs[real], branch[real], dist[real]
+    pairs = contact_pairs(p.positions, p.radii, p.boundary, CONTACT_OVERLAP)
     i, j = pairs[:, 0], pairs[:, 1]
+    branch = p.boundary.displacement(p.positions[j] - p.positions[i])
+    dist = np.hypot(branch[:, 0], branch[:, 1])
     D = p.radii[i] + p.radii[j]
     u = D - dist
     normal = branch / dist[:, None] if pairs.shape[0] else np.zeros((0, 2))
@@ -176,7 +174,7 @@ def measure(p: Packing, phi: bool = False, c: Contacts | None = None) -> dict:
     u_mean, u2_mean, cor_du, d2_over_r2 over disk-disk contacts; n_contacts = N_C.
 
     >>> import jamkit
-    >>> p = jamkit.Packing([[-0.45, 0.0], [0.45, 0.0]], [0.5, 0.5], boundary=jamkit.PeriodicBox(side=10.0))
+    >>> p = jamkit.Packing([[4.55, 5.0], [5.45, 5.0]], [0.5, 0.5], boundary=jamkit.PeriodicBox(side=10.0))
     >>> m = jamkit.measure(p)
     >>> m["n_contacts"], round(m["z"], 3), round(m["u_mean"], 3)
     (1, 1.0, 0.1)

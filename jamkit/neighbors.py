@@ -40,9 +40,13 @@ def verlet_pairs(pos: np.ndarray, radii: np.ndarray, boundary: Boundary, skin: f
     return np.ascontiguousarray(pairs[order])
 
 
-def contact_pairs(pos: np.ndarray, radii: np.ndarray, boundary: Boundary) -> np.ndarray:
-    """Disk-disk pairs (i < j, sorted) that overlap: centre distance < r_i + r_j."""
-    return verlet_pairs(pos, radii, boundary, 0.0)
+def contact_pairs(pos: np.ndarray, radii: np.ndarray, boundary: Boundary, min_overlap: float = 0.0) -> np.ndarray:
+    """Disk-disk pairs (i < j, sorted) whose overlap r_i + r_j - |x_ij| exceeds ``min_overlap``."""
+    pairs = verlet_pairs(pos, radii, boundary, 0.0)
+    if min_overlap > 0 and pairs.shape[0]:
+        d = boundary.displacement(pos[pairs[:, 1]] - pos[pairs[:, 0]])
+        pairs = pairs[radii[pairs[:, 0]] + radii[pairs[:, 1]] - np.hypot(d[:, 0], d[:, 1]) > min_overlap]
+    return pairs
 
 
 def carry_springs(old_pairs: np.ndarray, old_springs: np.ndarray, new_pairs: np.ndarray, n: int) -> np.ndarray:

@@ -1,7 +1,9 @@
 """The state of a disk packing: a small dataclass, validated once, never mutated.
 
 Units: lengths in d_S (small-disk diameter), masses m = pi r^2 (areal density 1), moments of inertia
-I = m r^2 / 2, velocities in d_S / t0, spins in 1 / t0.
+I = m r^2 / 2. Time is in the units these fix together with K_n (force per length), so velocities are
+d_S per unit time and spins radians per unit time; the natural time scale t0 = sqrt(m_S / K_n) is
+:attr:`Packing.time_unit`, and step sizes of the integrators are quoted in units of it.
 """
 
 from __future__ import annotations

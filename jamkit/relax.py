@@ -129,7 +129,7 @@ def relax(
         the cheap bound does not clear it; protocols re-check only as the contact network densifies).
 
     >>> import jamkit
-    >>> p = jamkit.Packing([[-0.45, 0.0], [0.45, 0.0]], [0.5, 0.5], boundary=jamkit.PeriodicBox(side=10.0))
+    >>> p = jamkit.Packing([[4.55, 5.0], [5.45, 5.0]], [0.5, 0.5], boundary=jamkit.PeriodicBox(side=10.0))
     >>> q, rep = jamkit.relax(p, kernel="numpy")
     >>> rep.converged, round(float(q.positions[1, 0] - q.positions[0, 0]), 6)
     (True, 1.0)

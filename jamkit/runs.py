@@ -21,6 +21,7 @@ import csv
 import io as _io
 import json
 import math
+import os
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -128,20 +129,45 @@ def _write_states(path: Path, rows: list[dict]) -> None:
     atomic_write_text(path, buf.getvalue())
 
 
-def read_states(rundir: str | Path) -> dict[str, np.ndarray]:
-    """Columns of ``states.csv`` as arrays (numbers as float, empty cells NaN; relax_reason as str)."""
-    path = Path(rundir) / "states.csv"
-    if not path.is_file():
-        raise RunDirectoryError(f"{str(rundir)!r} is not a run directory (no states.csv).")
-    with open(path, newline="") as fh:
-        rows = list(csv.DictReader(fh))
-    out: dict[str, np.ndarray] = {}
-    for k in (rows[0].keys() if rows else STATE_COLUMNS):
-        if k == "relax_reason":
-            out[k] = np.array([r[k] for r in rows])
-        else:
-            out[k] = np.array([float(r[k]) if r[k] != "" else np.nan for r in rows])
-    return out
+def _to_float(text: str | None) -> float:
+    if text is None:
+        return math.nan
+    text = text.strip()
+    if text == "" or text.lower() in ("none", "null", "nan", "na"):
+        return math.nan
+    try:
+        return float(text)
+    except ValueError:
+        return math.nan
+
+
+def read_states(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    """Read a run's ``states.csv`` (``path`` is the file or its run directory) into a dict of float
+    columns; empty, 'None' or non-numeric cells (e.g. ``relax_reason``) become NaN.
+
+    >>> import tempfile, pathlib
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     f = pathlib.Path(tmp) / "states.csv"
+    ...     _ = f.write_text("rho_v,p_star\\n0.8,0\\n0.85,\\n")
+    ...     cols = read_states(f)
+    >>> cols["rho_v"].tolist(), bool(np.isnan(cols["p_star"][1]))
+    ([0.8, 0.85], True)
+    """
+    path = Path(path)
+    if path.is_dir():
+        path = path / "states.csv"
+    try:
+        with open(path, newline="", encoding="utf-8") as fh:
+            reader = csv.DictReader(fh)
+            names = reader.fieldnames
+            rows = list(reader)
+    except OSError as exc:
+        raise RunDirectoryError(f"cannot read {str(path)!r} ({exc.strerror}).") from None
+    except (csv.Error, UnicodeDecodeError) as exc:
+        raise RunDirectoryError(f"{str(path)!r} is not a readable CSV file ({exc}).") from None
+    if not names:
+        raise RunDirectoryError(f"{str(path)!r} is empty; a run writes a header line and one row per state.")
+    return {name.strip(): np.array([_to_float(r.get(name)) for r in rows], dtype=float) for name in names}
 
 
 def _save_checkpoint(d: Path, p: Packing, rows: list[dict], extra: dict) -> None:

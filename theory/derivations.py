@@ -51,6 +51,9 @@ def _vec2(angle):
 
 
 def eq05() -> Derivation:
+    """Eq. 5 [identity; dimensionless]: volume density rho_V = total disk area / container area, for a
+    bidisperse set in a circle.
+    """
     area_disks = sp.pi * (n.N_B * n.r_B**2 + n.N_S * n.r_S**2)
     area_box = sp.pi * n.R**2
     subs = {n.A: area_disks, n.A_star: area_box}
@@ -72,6 +75,9 @@ def eq05() -> Derivation:
 
 
 def eq06() -> Derivation:
+    """Eq. 6 [definition; dimensionless]: volume fraction phi = rho_V minus the intersection area per
+    container area.
+    """
     rhs = n.rho_v - n.A_overlap / n.A_star
     return Derivation(
         "6",
@@ -102,6 +108,8 @@ def _handshake_sample():
 
 
 def eq07() -> Derivation:
+    """Eq. 7 [identity; dimensionless]: average contact number Z = (1/N) sum_alpha Z_alpha ~ 2 N_C / N.
+    """
     total, n_c, n_w = _handshake_sample()
     rhs = (2 * n.N_C + n.N_W) / n.N
     return Derivation(
@@ -126,6 +134,7 @@ def eq07() -> Derivation:
 
 
 def eq08() -> Derivation:
+    """Eq. 8 [identity; 1/area]: contact number density rho_NC = N_C / A* = Z rho_V / (2 <A_G>)."""
     subs = {n.Z: 2 * n.N_C / n.N, n.rho_v: n.A / n.A_star, n.A_G: n.A / n.N}
     rhs = n.N_C / n.A_star
     return Derivation(
@@ -148,6 +157,9 @@ def eq08() -> Derivation:
 
 
 def eq09() -> Derivation:
+    """Eq. 9 [definition; force/length]: wall pressure P_a = total normal wall force / container
+    perimeter.
+    """
     angle = sp.Symbol("varphi_w", real=True)
     perimeter = sp.integrate(n.R, (angle, 0, 2 * sp.pi))
     return Derivation(
@@ -172,6 +184,9 @@ def _pair_vectors():
 
 
 def eq10() -> Derivation:
+    """Eq. 10 [identity; force x length (per pair)]: stress tensor: sum over disks of f (x_C - x_alpha)
+    ~ sum over contacts of f x^{alpha alphabar}.
+    """
     xa, xb, xc, f, normal = _pair_vectors()
     contact_point_form = f * (xc - xa).T + (-f) * (xc - xb).T  # both members of the pair (Newton 3)
     branch_form = sp.simplify(contact_point_form)
@@ -196,11 +211,16 @@ def eq10() -> Derivation:
         substitutions=subs,
         notes=("The pair reduction is exact for every disk-disk contact and for any contact point, "
                "so the '~' only drops the disk-wall terms f (x_C - x_alpha), which have no partner "
-               "disk. This is an O(boundary/bulk) difference, not an approximation per contact.",),
+               "disk. This is an O(boundary/bulk) difference, not an approximation per contact.",
+               "Typographical: the inner sum runs to N-bar_alpha; it should be Z_alpha (the contacts "
+               "of disk alpha).",),
     )
 
 
 def eq11() -> Derivation:
+    """Eq. 11 [definition; force/length]: stress-tensor pressure P_b = |tr(T)/2| (2D: trace over the
+    dimension).
+    """
     p_iso = sp.Symbol("p", positive=True)
     T_iso = -p_iso * sp.eye(2)
     return Derivation(
@@ -216,6 +236,9 @@ def eq11() -> Derivation:
 
 
 def eq12() -> Derivation:
+    """Eq. 12 [derivation; force/length]: P = (1/2A*) sum f_n x = (1/2) rho_NC <f_n (r^alpha +
+    r^alphabar - u)>.
+    """
     normal = _vec2(n.theta)
     tangent = _vec2(n.theta + sp.pi / 2)
     force = -n.f_n * normal + n.f_s * tangent  # repulsion along -n, friction along t (Eq. 3, 4)
@@ -246,6 +269,8 @@ def eq12() -> Derivation:
 
 
 def eq13() -> Derivation:
+    """Eq. 13 [derivation; force/length]: P = (1/2) rho_NC <(D - u) f_n> with D = r^alpha + r^alphabar.
+    """
     rhs = (eq12().rhs).subs(n.r1 + n.r2 - n.u, n.D - n.u)
     rhs = _tidy(rhs, n.rho_nc / 2 * Cm((n.D - n.u) * n.f_n))
     return Derivation(
@@ -260,6 +285,7 @@ def eq13() -> Derivation:
 
 
 def eq14() -> Derivation:
+    """Eq. 14 [identity; area]: dA* = -A* d rho_V / rho_V (at fixed disk area A)."""
     a_star_of_rho = n.A / n.rho_v
     derivative = sp.diff(a_star_of_rho, n.rho_v)
     subs = {n.A: n.rho_v * n.A_star}
@@ -281,6 +307,7 @@ def eq14() -> Derivation:
 
 
 def eq15() -> Derivation:
+    """Eq. 15 [identity; force/length]: bulk modulus K = -A* dP/dA* = rho_V dP/d rho_V."""
     definition = -n.A_star * sp.diff(P_of(n.A / n.A_star), n.A_star)
     computed = definition.subs(n.A, n.rho_v * n.A_star).doit()
     rhs = _tidy(computed, n.rho_v * sp.Derivative(P_of(n.rho_v), n.rho_v))
@@ -295,6 +322,7 @@ def eq15() -> Derivation:
             Step("chain rule with rho_V = A/A*", sp.Eq(n.K, definition)),
             Step("A = rho_V A*", sp.Eq(n.K, rhs)),
         ),
+        substitutions={n.A: n.rho_v * n.A_star},
     )
 
 
@@ -302,6 +330,7 @@ def eq15() -> Derivation:
 
 
 def eq16() -> Derivation:
+    """Eq. 16 [derivation; dimensionless (P/K_n)]: P* = (1/4 pi) Z rho_V <D^2 (U - U^2)> / <r^2>."""
     p = eq13().rhs
     p_linear = p.subs(n.f_n, n.K_n * n.u)  # linear contact law
     p_reduced = p_linear.subs(n.u, n.U * n.D)  # U = u / D
@@ -333,6 +362,9 @@ def _radius_density(var):
 
 
 def eq17() -> Derivation:
+    """Eq. 17 [definition; 1/length]: bidisperse radius distribution p_r(r) = k_B delta(r - r_B) + k_S
+    delta(r - r_S).
+    """
     rhs = _radius_density(n.r)
     norm = sp.integrate(rhs, (n.r, -sp.oo, sp.oo))
     return Derivation(
@@ -347,6 +379,9 @@ def eq17() -> Derivation:
 
 
 def eq18() -> Derivation:
+    """Eq. 18 [assumption; 1/length^2]: the two radii of a contacting pair are independent, each
+    distributed as p_r.
+    """
     return Derivation(
         "18",
         "the two radii of a contacting pair are independent, each distributed as p_r",
@@ -362,6 +397,8 @@ def eq18() -> Derivation:
 
 
 def eq19() -> Derivation:
+    """Eq. 19 [derivation; 1/length]: distribution of the radii sum D of a contact (three delta peaks).
+    """
     integrand = sp.DiracDelta(n.D - n.r1 - n.r2) * _radius_density(n.r1) * _radius_density(n.r2)
     inner = sp.integrate(sp.expand(integrand), (n.r1, -sp.oo, sp.oo))
     rhs = sp.expand(sp.integrate(sp.expand(inner), (n.r2, -sp.oo, sp.oo)))
@@ -389,6 +426,9 @@ def eq19() -> Derivation:
 
 
 def eq20() -> Derivation:
+    """Eq. 20 [derivation; dimensionless]: <D^2>/<r^2> for bidisperse disks as a function of size ratio
+    lambda and k_B.
+    """
     p_D = eq19().rhs
     p_r = eq17().rhs
     mean_D2 = sp.integrate(n.D**2 * p_D, (n.D, -sp.oo, sp.oo)) / sp.integrate(p_D, (n.D, -sp.oo, sp.oo))
@@ -421,11 +461,13 @@ def eq20() -> Derivation:
             Check(f"lambda = 1.4, k_B = 0.5 gives {value} = {sp.N(value, 6)}, i.e. 3.95 as quoted",
                   round(float(value), 2) == 3.95),
         ),
+        substitutions={n.k_S: 1 - n.k_B},
         notes=("The formula does not depend on the dimension: it is the same for bidisperse spheres.",),
     )
 
 
 def eq21() -> Derivation:
+    """Eq. 21 [derivation; dimensionless (P/K_n)]: P* = (1/4 pi) (<D^2>/<r^2>) Z rho_V <U - U^2>."""
     p16 = eq16().rhs
     split = n.split_independent(p16, {n.D}, {n.U})
     rhs = _tidy(split, G * n.Z * n.rho_v * Cm(n.U - n.U**2) / (4 * sp.pi))
@@ -445,6 +487,9 @@ def eq21() -> Derivation:
 
 
 def eq22() -> Derivation:
+    """Eq. 22 [derivation; dimensionless]: stretch ratio R_new/R of the container radius that raises
+    rho_V to rho_V + d rho_V.
+    """
     radius = sp.solve(sp.Eq(n.rho_v, n.A / (sp.pi * n.R**2)), n.R)
     (radius,) = [s for s in radius if s.is_positive]
     new_radius = radius.subs(n.rho_v, n.rho_v + n.d_rho_v)
@@ -469,6 +514,9 @@ def eq22() -> Derivation:
 
 
 def eq23() -> Derivation:
+    """Eq. 23 [identity; length]: overlap after one affine step x -> lambda x at fixed radii: u + du =
+    D - lambda x.
+    """
     rhs = n.D - n.stretch * n.x
     du = sp.expand(rhs - n.u).subs(n.x, n.D - n.u)
     return Derivation(
@@ -486,6 +534,7 @@ def eq23() -> Derivation:
 
 
 def eq24() -> Derivation:
+    """Eq. 24 [derivation; dimensionless]: affine compression: du/(D - u) = d rho_V / (2 rho_V)."""
     stretch = eq22().rhs
     relative = 1 - stretch  # du / (D - u) from Eq. 23
     series = sp.series(relative, n.d_rho_v, 0, 2)
@@ -515,6 +564,9 @@ def _affine_ode(dimension=2):
 
 
 def eq25() -> Derivation:
+    """Eq. 25 [derivation; length]: overlap under affine compression without new contacts: u = D - (D -
+    u0) sqrt(rho_V0/rho_V).
+    """
     u_of, ode = _affine_ode(2)
     solution = sp.dsolve(ode, u_of(n.rho_v), ics={u_of(n.rho_v0): n.u0})
     satisfied, _ = sp.checkodesol(ode, solution)
@@ -536,6 +588,9 @@ def eq25() -> Derivation:
 
 
 def eq26() -> Derivation:
+    """Eq. 26 [derivation; length]: from the jamming point (u0 = 0 at rho_VC): u = (1 -
+    sqrt(rho_VC/rho_V)) D.
+    """
     computed = eq25().rhs.subs({n.rho_v0: n.rho_vc, n.u0: 0})
     rhs = _tidy(computed, (1 - sp.sqrt(n.rho_vc / n.rho_v)) * n.D)
     return Derivation(
@@ -558,6 +613,9 @@ def affine_reduced_overlap():
 
 
 def eq27() -> Derivation:
+    """Eq. 27 [derivation; dimensionless (P/K_n)]: reduced pressure for affine compression without new
+    contacts.
+    """
     U_A = affine_reduced_overlap()
     p16 = eq16().rhs
     # Every contact has U = U_A, so <D^2 (U - U^2)> = <D^2> (U_A - U_A^2) with no independence needed.
@@ -584,6 +642,9 @@ def eq27() -> Derivation:
 
 
 def eq28() -> Derivation:
+    """Eq. 28 [derivation; dimensionless (K/K_n)]: reduced bulk modulus for affine compression without
+    new contacts.
+    """
     p = eq27().rhs
     computed = sp.simplify(n.rho_v * sp.diff(p, n.rho_v))
     rhs = _tidy(computed, G * n.Z_C * sp.sqrt(n.rho_vc * n.rho_v) / (8 * sp.pi))
@@ -602,6 +663,9 @@ def eq28() -> Derivation:
 
 
 def eq29() -> Derivation:
+    """Eq. 29 [derivation; dimensionless (P/K_n)]: P* with linear mean overlap <U> = K_U Delta rho_V
+    and <U^2> ~ <U>^2.
+    """
     p21 = n.expand_means(eq21().rhs)
     mean_U = n.K_U * n.delta_rho_v
     computed = p21.subs({Cm(n.U**2): Cm(n.U)**2}).subs({Cm(n.U): mean_U}).subs(n.rho_v, n.rho_vc + n.delta_rho_v)
@@ -626,6 +690,7 @@ def eq29() -> Derivation:
 
 
 def eq30() -> Derivation:
+    """Eq. 30 [derivation; dimensionless (K/K_n)]: K* = (rho_VC + Delta rho_V) dP*/d Delta rho_V."""
     k15 = n.rho_v * sp.diff(P_star_of(n.rho_v - n.rho_vc), n.rho_v)  # P* as a function of Delta rho_V
     computed = k15.subs(n.rho_v, n.rho_vc + n.delta_rho_v).doit()
     rhs = _tidy(computed, (n.rho_vc + n.delta_rho_v) * sp.Derivative(P_star_of(n.delta_rho_v), n.delta_rho_v))
@@ -639,7 +704,8 @@ def eq30() -> Derivation:
         steps=(Step("chain rule, d Delta rho_V = d rho_V", sp.Eq(n.K_star, rhs)),),
         notes=("The paper introduces Eq. 30 with 'considering the formula (28)'; the relation used is "
                "Eq. 15 (K* = rho_V dP*/d rho_V, restated after Eq. 21). Eq. 28 is its application to "
-               "Eq. 27 only. A cross-reference slip; the formula is right.",),
+               "Eq. 27 only. A cross-reference slip; the formula is right.",
+               "The text reads '(rho_V C + Delta rho_V)': rho_VC split by typesetting; read rho_VC.",),
     )
 
 
@@ -649,6 +715,9 @@ def paper_d2_over_r2():
 
 
 def eq31() -> Derivation:
+    """Eq. 31 [derivation; dimensionless (P/K_n)]: Eq. 29 with the paper's numbers: K_U = 0.345, rho_VC
+    = 0.831, <D^2>/<r^2> from Eq. 20.
+    """
     value = paper_d2_over_r2()
     p29 = eq29().rhs.subs(Cm(n.D**2), n.d2_over_r2 * Pm(n.r**2))
     rhs = p29.subs({n.d2_over_r2: value, n.K_U: K_U_PAPER, n.rho_vc: RHO_VC_PAPER})

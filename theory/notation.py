@@ -212,9 +212,9 @@ def split_independent(expr, group_a, group_b):
     return expr.replace(lambda e: isinstance(e, ContactMean), split)
 
 
-def latex(expr) -> str:
-    """LaTeX of ``expr`` with the paper's symbol spellings."""
-    return sp.latex(expr, symbol_names=LATEX_NAMES)
+def latex(expr, extra=None) -> str:
+    """LaTeX of ``expr`` with the paper's symbol spellings (plus ``extra`` {symbol: latex})."""
+    return sp.latex(expr, symbol_names={**LATEX_NAMES, **(extra or {})})
 
 
 def is_zero(expr) -> bool:

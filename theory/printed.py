@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import sympy as sp
-from sympy.parsing.sympy_parser import parse_expr
+from sympy.parsing.sympy_parser import parse_expr, rationalize, standard_transformations
 
 from . import notation as n
 
@@ -28,12 +28,14 @@ class Approx:
     ``small``/``order``: the printed form claims to match the exact expression to this order in the
     named small quantity (series comparison). With ``small=None`` the "~" stands for the stated
     modelling approximations and the form is compared exactly against the derivation made under those
-    approximations. ``digits``: absolute tolerance for a rounded numerical prefactor.
+    approximations. ``rounded``: printed numbers that are rounded results, as {placeholder: value}
+    (the placeholder appears in ``rhs``); each must match the derived value within ``digits``.
     """
 
     rhs: str
     small: str | None = None
     order: int = 1
+    rounded: tuple[tuple[str, str], ...] = ()
     digits: float | None = None
     why: str = ""
 
@@ -131,14 +133,16 @@ PRINTED: tuple[Printed, ...] = (
             exact=("(rho_vc + delta_rho_v)*Derivative(Pstar(delta_rho_v), delta_rho_v)",)),
     Printed("31", r"P^*(\Delta\rho_V, \mu) \approx 0.108(1 - 0.345\Delta\rho_V)(0.831 + \Delta\rho_V)\Delta\rho_V"
             r" Z(\Delta\rho_V, \mu)",
-            approx=(Approx("0.108*(1 - 0.345*delta_rho_v)*(0.831 + delta_rho_v)*delta_rho_v*Z", digits=0.0005,
-                           why="numbers rounded to three digits"),)),
+            # 0.345 and 0.831 are the fitted inputs K_U, rho_VC; 0.108 is a rounded result.
+            approx=(Approx("c*(1 - 0.345*delta_rho_v)*(0.831 + delta_rho_v)*delta_rho_v*Z",
+                           rounded=(("c", "0.108"),), digits=0.0005,
+                           why="prefactor rounded to three digits"),)),
 )
 
 
 def parse(text: str):
     """Parse one transcription (decimals read as exact rationals, so 0.345 is 69/200)."""
-    return parse_expr(text, local_dict=_namespace(), rational=True)
+    return parse_expr(text, local_dict=_namespace(), transformations=standard_transformations + (rationalize,))
 
 
 @lru_cache(maxsize=None)
