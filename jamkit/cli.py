@@ -196,9 +196,9 @@ def cmd_export(a) -> int:
 
 
 def cmd_theory_check(a) -> int:
-    from .theory_glue import theory_check_run
+    from .theory_check import check_run
 
-    print(theory_check_run(a.rundir, as_json=a.json))
+    print(check_run(a.rundir, as_json=a.json))
     return 0
 
 

@@ -133,7 +133,7 @@ def stress_tensor(p: Packing, c: Contacts | None = None, form: str = "exact") ->
 
 def _pressure(T: np.ndarray) -> float:
     """P = -tr(T)/2 (Eq. 11; positive under compression, equal to |tr T|/2 for repulsive contacts)."""
-    return float(-0.5 * np.trace(T))
+    return float(-0.5 * np.trace(T)) + 0.0  # + 0.0 turns -0.0 (no contacts) into 0.0
 
 
 def normal_forces(p: Packing) -> np.ndarray:

@@ -54,6 +54,8 @@ class RunParams:
     """Everything that determines a compression run (units: lengths d_S, K_n force per length)."""
 
     n: int = 500
+    size_ratio: float = 1.4
+    big_fraction: float = 0.5
     mu: float = 0.0
     seed: int = 0
     kn: float = 1.0
@@ -225,7 +227,8 @@ def _start_packing(par: RunParams) -> tuple[Packing, float]:
         if p.law.mu != par.mu or p.law.kn != par.kn:
             p = p.replace(law=type(p.law)(kn=par.kn, mu=par.mu, ks_ratio=p.law.ks_ratio))
         return p, time.perf_counter() - t
-    base = loose(par.n, par.seed, rho_v=min(LOOSE_RHO, par.rho_start), mu=par.mu, kn=par.kn, boundary=par.boundary)
+    base = loose(par.n, par.seed, rho_v=min(LOOSE_RHO, par.rho_start), mu=par.mu, kn=par.kn, boundary=par.boundary,
+                 size_ratio=par.size_ratio, big_fraction=par.big_fraction)
     if par.protocol != "nonaffine":
         jp = find_jamming_point(base, d_rho=max(par.d_rho, 0.002), precision=par.jamming_precision,
                                 method=par.method, tol=par.tol, kernel=par.kernel)

@@ -14,9 +14,10 @@ __all__ = ["loose", "dense", "squeeze"]
 
 
 def loose(n: int, seed: int = 0, *, rho_v: float = 0.4, mu: float = 0.0, kn: float = 1.0,
-          boundary: str = "circle") -> Packing:
+          boundary: str = "circle", size_ratio: float = 1.4, big_fraction: float = 0.5) -> Packing:
     """The paper's unjammed start: ``n`` bidisperse disks (lambda = 1.4, k_B = 0.5) placed at random."""
-    return random_loose_packing(n, rho_v, boundary=boundary, law=LinearContact(kn=kn, mu=mu), seed=seed)
+    return random_loose_packing(n, rho_v, boundary=boundary, law=LinearContact(kn=kn, mu=mu), seed=seed,
+                                size_ratio=size_ratio, big_fraction=big_fraction)
 
 
 def squeeze(p: Packing, rho_v: float) -> Packing:

@@ -43,7 +43,7 @@ import numpy as np
 
 from . import formulas
 
-__all__ = ["REQUIRED_KEYS", "compare_states", "fit_k_u", "format_table", "relative_difference"]
+__all__ = ["REQUIRED_KEYS", "compare_states", "fit_k_u", "format_table", "relative_difference", "check_run"]
 
 REQUIRED_KEYS = (
     "rho_v",
@@ -256,3 +256,38 @@ def format_table(rows, columns=DEFAULT_COLUMNS) -> str:
     if rows:
         lines.append(f"K_U = {rows[0]['k_u']:.6g}, <D^2>/<r^2> (Eq. 20) = {rows[0]['d2_over_r2_eq20']:.6g}")
     return "\n".join(lines) + "\n"
+
+
+def check_run(rundir, as_json: bool = False) -> str:
+    """``jamkit theory-check RUNDIR``: :func:`compare_states` on a run directory, as a table or JSON.
+
+    Reads ``states.csv`` (pressures divided by the run's K_n to make them reduced) and ``run.json``
+    (size ratio, fraction of big disks, and rho_VC from the jamming search).
+    """
+    import json
+    from pathlib import Path
+
+    from .errors import RunDirectoryError
+    from .runs import read_states
+
+    d = Path(rundir)
+    try:
+        meta = json.loads((d / "run.json").read_text())
+    except (OSError, ValueError):
+        raise RunDirectoryError(f"{str(d)!r} is not a jamkit run directory (no readable run.json).") from None
+    jam = meta.get("jamming")
+    if not jam:
+        raise RunDirectoryError(f"run {str(d)!r} has no jamming point (it did not jam, or is unfinished); "
+                                "the theory is written in terms of rho_VC.")
+    par = meta.get("params", {})
+    cols = read_states(d)
+    kn = float(par.get("kn", 1.0))
+    for key in ("p_wall", "p_stress", "p_stress_branch"):
+        cols[key] = cols[key] / kn
+    rows = compare_states(cols, size_ratio=float(par.get("size_ratio", 1.4)),
+                          big_fraction=float(par.get("big_fraction", 0.5)), rho_vc=float(jam["rho_vc"]))
+    if as_json:
+        clean = [{k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in r.items()}
+                 for r in rows]
+        return json.dumps(clean, indent=2)
+    return format_table(rows)
