@@ -215,6 +215,21 @@ def cmd_crosscheck(a) -> int:
     return 0 if all(r.get("passed", True) for r in rows) else 1
 
 
+def cmd_ensemble(a) -> int:
+    from .ensemble import run_ensemble
+    from .runs import RunParams
+
+    given = _params_from_args(a)
+    given.pop("seed", None)
+    if "n" not in given:
+        raise InputError("ensemble needs --n N (the number of disks).")
+    seeds = list(range(a.first_seed, a.first_seed + a.seeds))
+    summary = run_ensemble(a.out, RunParams(**given), seeds, workers=a.workers, scheduler=a.scheduler)
+    print(f"ensemble of {len(seeds)} runs in {a.out}: rho_VC = {summary['rho_vc_mean']} "
+          f"+- {summary['rho_vc_sem']} (sem), Z_C = {summary['z_c_mean']}; averages in {a.out}/ensemble.csv")
+    return 0
+
+
 def cmd_demo(a) -> int:
     """The main job in one command: a small compression through jamming, a table and a figure."""
     from .plot import plot_run
@@ -283,6 +298,24 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--resume", action="store_true", help="continue a killed run in --out")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func=cmd_compress)
+
+    s = sub.add_parser("ensemble", help="the same compression for several seeds in parallel, and averages")
+    for flag, kind, dest in (("--n", int, "n"), ("--mu", float, "mu"), ("--kn", float, "kn"),
+                             ("--rho-start", float, "rho_start"), ("--rho-end", float, "rho_end"),
+                             ("--d-rho", float, "d_rho"), ("--tol", float, "tol"), ("--save-every", int, "save_every")):
+        s.add_argument(flag, type=kind, dest=dest)
+    s.add_argument("--boundary", choices=["circle", "periodic"])
+    s.add_argument("--protocol", choices=["nonaffine", "affine", "affine-fixed"])
+    s.add_argument("--method", choices=["fire", "damped", "lbfgs"])
+    s.add_argument("--kernel", choices=["numba", "numpy"])
+    s.add_argument("--adaptive", action="store_true")
+    s.add_argument("--rescale-positions", action="store_true")
+    s.add_argument("--seeds", type=int, default=4, help="number of seeds")
+    s.add_argument("--first-seed", type=int, default=0)
+    s.add_argument("--workers", type=int, default=2)
+    s.add_argument("--scheduler", choices=["auto", "dask", "processes"], default="auto")
+    s.add_argument("--out", required=True)
+    s.set_defaults(func=cmd_ensemble, seed=None, from_packing=None)
 
     s = sub.add_parser("plot", help="plot P*, Z, <U> (and K*) versus excess density of a run")
     s.add_argument("rundir")
