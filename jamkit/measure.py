@@ -19,7 +19,8 @@ from .packing import Packing
 
 __all__ = [
     "Contacts", "contacts", "rattlers", "stress_tensor", "measure", "MEASURE_KEYS", "union_area",
-    "packing_fraction", "bulk_modulus", "normal_forces", "contact_statistics",
+    "packing_fraction", "bulk_modulus", "normal_forces", "contact_statistics", "force_distribution",
+    "contact_number_density",
 ]
 
 #: Keys of :func:`measure`, identical to those of ``jamkit measure --json``.
@@ -141,6 +142,27 @@ def normal_forces(p: Packing) -> np.ndarray:
     return contacts(p).fn
 
 
+def force_distribution(p: Packing, bins: int = 30) -> tuple[np.ndarray, np.ndarray]:
+    """Probability density of the scaled normal force f / <f> over disk-disk contacts.
+
+    Returns (bin centres, density) with ``bins`` equal bins on [0, max f/<f>]; the density integrates
+    to 1. Empty arrays when there are no contacts.
+    """
+    f = normal_forces(p)
+    if f.size == 0:
+        return np.zeros(0), np.zeros(0)
+    x = f / f.mean()
+    dens, edges = np.histogram(x, bins=bins, range=(0.0, float(x.max())), density=True)
+    return 0.5 * (edges[1:] + edges[:-1]), dens
+
+
+def contact_number_density(p: Packing, c: Contacts | None = None) -> float:
+    r"""Contact number density :math:`\rho_{NC} = N_C / A^* = Z \rho_V / (2 \langle A_G \rangle)` (Eq. 8),
+    disk-disk contacts per unit area (units 1/d_S^2)."""
+    c = contacts(p) if c is None else c
+    return c.n_contacts / p.boundary.area
+
+
 def contact_statistics(p: Packing, c: Contacts | None = None) -> dict:
     """Contact averages used by the theory: <U>, <U^2>, Cor(D, U), <D^2>/<r^2>, <D^2 (U - U^2)>/<r^2>.
 
@@ -259,16 +281,93 @@ def _arc_term(cx: float, cy: float, r: float, t1: float, t2: float) -> float:
     return 0.5 * (r * r * (t2 - t1) + r * (cx * (math.sin(t2) - math.sin(t1)) - cy * (math.cos(t2) - math.cos(t1))))
 
 
-def union_area(p: Packing) -> float:
-    """Exact area of the union of the disks, clipped to the circular container.
+def _triangle_in_circle(ax: float, ay: float, bx: float, by: float, r: float) -> float:
+    """Signed area of (disk of radius r at the origin) ∩ (triangle 0, a, b)."""
+    dx, dy = bx - ax, by - ay
+    qa = dx * dx + dy * dy
+    if qa == 0.0:
+        return 0.0
+    qb = 2.0 * (ax * dx + ay * dy)
+    qc = ax * ax + ay * ay - r * r
+    cuts = [0.0]
+    disc = qb * qb - 4.0 * qa * qc
+    if disc <= 0.0:
+        # The segment's line misses the open disk or is tangent to it (the bounding square's edges are):
+        # the whole piece is a sector. The midpoint test below would count a tangent edge as inside.
+        return 0.5 * r * r * math.atan2(ax * by - ay * bx, ax * bx + ay * by)
+    if disc > 0.0:
+        sq = math.sqrt(disc)
+        cuts += [t for t in ((-qb - sq) / (2 * qa), (-qb + sq) / (2 * qa)) if 0.0 < t < 1.0]
+    cuts.append(1.0)
+    total = 0.0
+    for t0, t1 in zip(cuts, cuts[1:]):
+        px, py, qx, qy = ax + t0 * dx, ay + t0 * dy, ax + t1 * dx, ay + t1 * dy
+        tm = 0.5 * (t0 + t1)
+        mx, my = ax + tm * dx, ay + tm * dy
+        cross, dot = px * qy - py * qx, px * qx + py * qy
+        if mx * mx + my * my <= r * r:
+            total += 0.5 * cross          # the chord piece lies inside the disk: a triangle
+        else:
+            total += 0.5 * r * r * math.atan2(cross, dot)  # outside: a circular sector
+    return total
 
-    Green's theorem on the boundary of (union of disks) ∩ container: arcs of each disk circle that lie
-    inside the container and inside no other disk, plus the arcs of the container inside some disk.
+
+def _union_area_power(p: Packing) -> float:
+    """Union area as the sum over disks of |disk_i ∩ power cell_i| (exact; local, so periodic-safe).
+
+    The power (Laguerre) cells partition the plane and a point of the union lies in the disk of its
+    own cell, so the pieces are disjoint and cover the union. Only overlapping neighbours bound a disk's
+    piece: the radical line with neighbour j sits at distance (d^2 + r_i^2 - r_j^2) / 2d from c_i.
+    """
+    pos, rad = p.positions, p.radii
+    pairs = contact_pairs(pos, rad, p.boundary)
+    neigh: list[list[int]] = [[] for _ in range(p.n)]
+    for i, j in pairs:
+        neigh[i].append(j)
+        neigh[j].append(i)
+    total = 0.0
+    for i in range(p.n):
+        r = rad[i]
+        b = 2.0 * r  # a square around the disk, not tangent to it (tangency would confuse the inside test)
+        poly = [(-b, -b), (b, -b), (b, b), (-b, b)]
+        for j in neigh[i]:
+            ex, ey = p.boundary.displacement(pos[j] - pos[i])
+            d = math.hypot(ex, ey)
+            h = (d * d + r * r - rad[j] ** 2) / (2 * d)
+            ex, ey = ex / d, ey / d
+            poly = _clip(poly, ex, ey, h)
+            if not poly:
+                break
+        for k in range(len(poly)):
+            (ax, ay), (bx, by) = poly[k], poly[(k + 1) % len(poly)]
+            total += _triangle_in_circle(ax, ay, bx, by, r)
+    return total
+
+
+def _clip(poly, ex: float, ey: float, h: float):
+    """Sutherland-Hodgman: the part of convex polygon ``poly`` with x.e <= h."""
+    out = []
+    for k in range(len(poly)):
+        (ax, ay), (bx, by) = poly[k], poly[(k + 1) % len(poly)]
+        sa, sb = ax * ex + ay * ey - h, bx * ex + by * ey - h
+        if sa <= 0:
+            out.append((ax, ay))
+        if (sa < 0 < sb) or (sb < 0 < sa):
+            t = sa / (sa - sb)
+            out.append((ax + t * (bx - ax), ay + t * (by - ay)))
+    return out
+
+
+def union_area(p: Packing) -> float:
+    """Exact area of the union of the disks, clipped to the container.
+
+    Circular container: Green's theorem on the boundary of (union of disks) ∩ container — arcs of each
+    disk circle that lie inside the container and inside no other disk, plus the arcs of the container
+    inside some disk. Periodic box: the sum of disk ∩ power-cell areas (:func:`_union_area_power`).
     Triple and higher overlaps are handled exactly (no pair-lens approximation).
     """
-    if not isinstance(p.boundary, CircularWall):
-        raise InputError("the exact union area (phi) is implemented for the circular container only; "
-                         "use rho_v for a periodic box.")
+    if isinstance(p.boundary, PeriodicBox):
+        return _union_area_power(p)
     pos, rad, R = p.positions, p.radii, p.boundary.radius
     pairs = contact_pairs(pos, rad, p.boundary)
     neigh: list[list[int]] = [[] for _ in range(p.n)]
