@@ -244,6 +244,24 @@ def cmd_demo(a) -> int:
     return 0
 
 
+def _add_run_options(s: argparse.ArgumentParser) -> None:
+    """The options of a compression run shared by ``compress`` and ``ensemble`` (None = RunParams default)."""
+    s.add_argument("--n", type=int)
+    s.add_argument("--mu", type=float)
+    s.add_argument("--kn", type=float)
+    s.add_argument("--boundary", choices=["circle", "periodic"])
+    s.add_argument("--protocol", choices=["nonaffine", "affine", "affine-fixed"])
+    s.add_argument("--rho-start", type=float, dest="rho_start")
+    s.add_argument("--rho-end", type=float, dest="rho_end")
+    s.add_argument("--d-rho", type=float, dest="d_rho")
+    s.add_argument("--adaptive", action="store_true", help="fine steps near jamming, coarse elsewhere")
+    s.add_argument("--rescale-positions", action="store_true", help="rescale positions affinely before relaxing")
+    s.add_argument("--method", choices=["fire", "damped", "lbfgs"])
+    s.add_argument("--kernel", choices=["numba", "numpy"])
+    s.add_argument("--tol", type=float)
+    s.add_argument("--save-every", type=int, dest="save_every", help="keep every k-th packing file")
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="jamkit", description="Jammed soft-disk packings under isotropic compression.")
     ap.add_argument("--version", action="version", version=f"jamkit {_version()}")
@@ -278,21 +296,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_measure)
 
     s = sub.add_parser("compress", help="isotropic compression run into a run directory")
-    s.add_argument("--n", type=int)
-    s.add_argument("--mu", type=float)
+    _add_run_options(s)
     s.add_argument("--seed", type=int)
-    s.add_argument("--kn", type=float)
-    s.add_argument("--boundary", choices=["circle", "periodic"])
-    s.add_argument("--protocol", choices=["nonaffine", "affine", "affine-fixed"])
-    s.add_argument("--rho-start", type=float, dest="rho_start")
-    s.add_argument("--rho-end", type=float, dest="rho_end")
-    s.add_argument("--d-rho", type=float, dest="d_rho")
-    s.add_argument("--adaptive", action="store_true", help="fine steps near jamming, coarse elsewhere")
-    s.add_argument("--rescale-positions", action="store_true", help="rescale positions affinely before relaxing")
-    s.add_argument("--method", choices=["fire", "damped", "lbfgs"])
-    s.add_argument("--kernel", choices=["numba", "numpy"])
-    s.add_argument("--tol", type=float)
-    s.add_argument("--save-every", type=int, dest="save_every", help="keep every k-th packing file")
     s.add_argument("--from", dest="from_packing", metavar="PACKING.npz", help="start from this packing")
     s.add_argument("--out", required=True)
     s.add_argument("--resume", action="store_true", help="continue a killed run in --out")
@@ -300,16 +305,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_compress)
 
     s = sub.add_parser("ensemble", help="the same compression for several seeds in parallel, and averages")
-    for flag, kind, dest in (("--n", int, "n"), ("--mu", float, "mu"), ("--kn", float, "kn"),
-                             ("--rho-start", float, "rho_start"), ("--rho-end", float, "rho_end"),
-                             ("--d-rho", float, "d_rho"), ("--tol", float, "tol"), ("--save-every", int, "save_every")):
-        s.add_argument(flag, type=kind, dest=dest)
-    s.add_argument("--boundary", choices=["circle", "periodic"])
-    s.add_argument("--protocol", choices=["nonaffine", "affine", "affine-fixed"])
-    s.add_argument("--method", choices=["fire", "damped", "lbfgs"])
-    s.add_argument("--kernel", choices=["numba", "numpy"])
-    s.add_argument("--adaptive", action="store_true")
-    s.add_argument("--rescale-positions", action="store_true")
+    _add_run_options(s)
     s.add_argument("--seeds", type=int, default=4, help="number of seeds")
     s.add_argument("--first-seed", type=int, default=0)
     s.add_argument("--workers", type=int, default=2)

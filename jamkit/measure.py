@@ -281,6 +281,15 @@ def _arc_term(cx: float, cy: float, r: float, t1: float, t2: float) -> float:
     return 0.5 * (r * r * (t2 - t1) + r * (cx * (math.sin(t2) - math.sin(t1)) - cy * (math.cos(t2) - math.cos(t1))))
 
 
+def _overlapping_neighbours(p: Packing) -> list[list[int]]:
+    """For each disk, the indices of the disks it overlaps (geometric overlap, u > 0)."""
+    neigh: list[list[int]] = [[] for _ in range(p.n)]
+    for i, j in contact_pairs(p.positions, p.radii, p.boundary):
+        neigh[i].append(j)
+        neigh[j].append(i)
+    return neigh
+
+
 def _triangle_in_circle(ax: float, ay: float, bx: float, by: float, r: float) -> float:
     """Signed area of (disk of radius r at the origin) ∩ (triangle 0, a, b)."""
     dx, dy = bx - ax, by - ay
@@ -320,11 +329,7 @@ def _union_area_power(p: Packing) -> float:
     piece: the radical line with neighbour j sits at distance (d^2 + r_i^2 - r_j^2) / 2d from c_i.
     """
     pos, rad = p.positions, p.radii
-    pairs = contact_pairs(pos, rad, p.boundary)
-    neigh: list[list[int]] = [[] for _ in range(p.n)]
-    for i, j in pairs:
-        neigh[i].append(j)
-        neigh[j].append(i)
+    neigh = _overlapping_neighbours(p)
     total = 0.0
     for i in range(p.n):
         r = rad[i]
@@ -369,11 +374,7 @@ def union_area(p: Packing) -> float:
     if isinstance(p.boundary, PeriodicBox):
         return _union_area_power(p)
     pos, rad, R = p.positions, p.radii, p.boundary.radius
-    pairs = contact_pairs(pos, rad, p.boundary)
-    neigh: list[list[int]] = [[] for _ in range(p.n)]
-    for i, j in pairs:
-        neigh[i].append(j)
-        neigh[j].append(i)
+    neigh = _overlapping_neighbours(p)
     total = 0.0
     wall_arcs = []
     for i in range(p.n):
