@@ -34,7 +34,13 @@ SKIN = 0.1
 
 #: FIRE parameters (Bitzek et al., PRL 97, 170201 (2006)); times in units of t0.
 FIRE_DT0 = 0.05
-FIRE_DT_MAX = 0.5
+#: Largest FIRE step, frictionless: 88 % of the tightest stable bound 2/omega_max we measured on N = 2000
+#: packings up to rho_V = 1.6 (0.80 t0; 0.88 t0 near jamming). FIRE stalls from ~1.0 t0 on, and 0.5
+#: t0 costs ~15 % more steps (benchmarks/kernels.py).
+FIRE_DT_MAX = 0.7
+#: Frictional scenes have the rotational degrees of freedom, whose tangential springs act through a
+#: lever arm on a smaller inertia: 2/omega_max drops to 0.58-0.65 t0, so the cap is 0.5 t0.
+FIRE_DT_MAX_FRICTIONAL = 0.5
 FIRE_N_MIN = 5
 FIRE_F_INC = 1.1
 FIRE_F_DEC = 0.5

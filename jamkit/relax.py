@@ -121,7 +121,7 @@ def relax(
     kernel : 'numba' (default when it imports) or 'numpy'.
     max_steps : step (or iteration) limit.
     dt_max : largest FIRE time step / damped time step, in units of t0 = sqrt(m_S/K_n)
-        (defaults 0.5 for FIRE, 0.3 for damped).
+        (defaults: FIRE 0.7 frictionless and 0.5 frictional, see jamkit.constants; damped 0.3).
     on_limit : 'raise' (ConvergenceError at the step limit) or 'flag' (return, converged=False).
     damping, damping_strength : for 'damped' only: 'local' (Cundall coefficient, default 0.7),
         'viscous' (rate in 1/t0, default 0.5) or 'none' (contact dashpots only).
@@ -173,7 +173,8 @@ def _bound(p: Packing, dt: float, check: bool) -> float:
 def _fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool):
     s = System(p.at_rest(), kernel)
     t0 = p.time_unit
-    dt_max = (C.FIRE_DT_MAX if dt_max is None else float(dt_max)) * t0
+    default = C.FIRE_DT_MAX_FRICTIONAL if p.law.frictional else C.FIRE_DT_MAX
+    dt_max = (default if dt_max is None else float(dt_max)) * t0
     bound = _bound(p, dt_max, check_dt)
     floor = C.FORCE_FLOOR * p.law.kn
     k = s.kernel

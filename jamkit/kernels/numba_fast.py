@@ -18,34 +18,55 @@ NAME = "numba"
 
 @njit(cache=True)
 def _frictionless(pos, vel, has_vel, radii, masses, pairs, params):
+    # Speed notes (same physics and formulas as numpy_ref; results differ only by round-off):
+    # the force on i is summed in registers while consecutive pairs share i (the Verlet list is sorted
+    # by i; any order stays correct, the partial sum is flushed when i changes); one division per
+    # contact (1/|x|); energy and normal-force sums are accumulated as sum u^2 and sum u; disks far from
+    # the wall skip the square root.
     n = pos.shape[0]
     force = np.zeros((n, 2))
     kn = params[P_KN]
     xin = params[P_XIN] if has_vel else 0.0
     periodic = params[P_KIND] == KIND_PERIODIC
     side = params[P_SIZE]
-    energy = 0.0
-    fsum = 0.0
+    usq = 0.0
+    usum = 0.0
     ncont = 0
     umax = 0.0
+    cur = -1
+    fix = 0.0
+    fiy = 0.0
+    xi = 0.0
+    yi = 0.0
+    ri = 0.0
     for p in range(pairs.shape[0]):
         i = pairs[p, 0]
         j = pairs[p, 1]
-        dx = pos[j, 0] - pos[i, 0]
-        dy = pos[j, 1] - pos[i, 1]
+        if i != cur:
+            if cur >= 0:
+                force[cur, 0] += fix
+                force[cur, 1] += fiy
+            cur = i
+            fix = 0.0
+            fiy = 0.0
+            xi = pos[i, 0]
+            yi = pos[i, 1]
+            ri = radii[i]
+        dx = pos[j, 0] - xi
+        dy = pos[j, 1] - yi
         if periodic:
             dx -= side * np.round(dx / side)
             dy -= side * np.round(dy / side)
-        dsum = radii[i] + radii[j]
+        dsum = ri + radii[j]
         d2 = dx * dx + dy * dy
         if d2 >= dsum * dsum:
             continue
         dist = math.sqrt(d2)
         u = dsum - dist
-        nx = dx / dist
-        ny = dy / dist
-        fe = kn * u
-        fn = fe
+        inv = 1.0 / dist
+        nx = dx * inv
+        ny = dy * inv
+        fn = kn * u
         if xin > 0.0:
             vn = (vel[j, 0] - vel[i, 0]) * nx + (vel[j, 1] - vel[i, 1]) * ny
             meff = masses[i] * masses[j] / (masses[i] + masses[j])
@@ -54,33 +75,48 @@ def _frictionless(pos, vel, has_vel, radii, masses, pairs, params):
         fy = fn * ny
         force[j, 0] += fx
         force[j, 1] += fy
-        force[i, 0] -= fx
-        force[i, 1] -= fy
-        energy += 0.5 * kn * u * u
-        fsum += fe
+        fix -= fx
+        fiy -= fy
+        usq += u * u
+        usum += u
         ncont += 1
-        if u / dsum > umax:
+        if u > umax * dsum:
             umax = u / dsum
+    if cur >= 0:
+        force[cur, 0] += fix
+        force[cur, 1] += fiy
+    energy = 0.5 * kn * usq
+    fsum = kn * usum
     if not periodic:
         knw = params[P_KNW]
+        usq = 0.0
+        usum = 0.0
         for k in range(n):
-            rr = math.sqrt(pos[k, 0] ** 2 + pos[k, 1] ** 2)
+            x = pos[k, 0]
+            y = pos[k, 1]
+            rr2 = x * x + y * y
+            # |x| < (R - r)(1 - 1e-12) means u < 0 with a margin far above round-off: no sqrt needed.
+            lim = (side - radii[k]) * (1.0 - 1e-12)
+            if lim > 0.0 and rr2 < lim * lim:
+                continue
+            rr = math.sqrt(rr2)
             u = rr + radii[k] - side
             if u <= 0.0:
                 continue
-            wx = pos[k, 0] / rr if rr > 0 else 0.0
-            wy = pos[k, 1] / rr if rr > 0 else 0.0
-            fe = knw * u
-            fw = fe
+            wx = x / rr if rr > 0 else 0.0
+            wy = y / rr if rr > 0 else 0.0
+            fw = knw * u
             if xin > 0.0:
                 fw += 2.0 * xin * math.sqrt(masses[k] * knw) * (vel[k, 0] * wx + vel[k, 1] * wy)
             force[k, 0] -= fw * wx
             force[k, 1] -= fw * wy
-            energy += 0.5 * knw * u * u
-            fsum += fe
+            usq += u * u
+            usum += u
             ncont += 1
-            if u / (2.0 * radii[k]) > umax:
+            if u > umax * (2.0 * radii[k]):
                 umax = u / (2.0 * radii[k])
+        energy += 0.5 * knw * usq
+        fsum += knw * usum
     stats = np.empty(4)
     stats[0] = energy
     stats[1] = fsum
@@ -141,31 +177,53 @@ def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, param
     damped = xin > 0.0 or xit > 0.0
     periodic = params[P_KIND] == KIND_PERIODIC
     side = params[P_SIZE]
-    energy = 0.0
-    fsum = 0.0
+    # Speed notes as in _frictionless: per-i partial sums in registers, one division for the normal.
+    usq = 0.0
+    zsq = 0.0
+    usum = 0.0
     ncont = 0
     umax = 0.0
+    cur = -1
+    fix_acc = 0.0
+    fiy_acc = 0.0
+    ti_acc = 0.0
+    xi = 0.0
+    yi = 0.0
+    ri = 0.0
     for p in range(pairs.shape[0]):
         i = pairs[p, 0]
         j = pairs[p, 1]
-        dx = pos[j, 0] - pos[i, 0]
-        dy = pos[j, 1] - pos[i, 1]
+        if i != cur:
+            if cur >= 0:
+                force[cur, 0] += fix_acc
+                force[cur, 1] += fiy_acc
+                torque[cur] += ti_acc
+            cur = i
+            fix_acc = 0.0
+            fiy_acc = 0.0
+            ti_acc = 0.0
+            xi = pos[i, 0]
+            yi = pos[i, 1]
+            ri = radii[i]
+        dx = pos[j, 0] - xi
+        dy = pos[j, 1] - yi
         if periodic:
             dx -= side * np.round(dx / side)
             dy -= side * np.round(dy / side)
-        dsum = radii[i] + radii[j]
+        dsum = ri + radii[j]
         d2 = dx * dx + dy * dy
         if d2 >= dsum * dsum:
             continue
         dist = math.sqrt(d2)
         u = dsum - dist
-        nx = dx / dist
-        ny = dy / dist
+        inv = 1.0 / dist
+        nx = dx * inv
+        ny = dy * inv
         tx = -ny
         ty = nx
-        ai = radii[i] - 0.5 * u
+        ai = ri - 0.5 * u
         aj = radii[j] - 0.5 * u
-        rot = dq[j, 2] / radii[j] * aj + dq[i, 2] / radii[i] * ai
+        rot = dq[j, 2] / radii[j] * aj + dq[i, 2] / ri * ai
         ddx = dq[j, 0] - dq[i, 0] - rot * tx
         ddy = dq[j, 1] - dq[i, 1] - rot * ty
         fe = kn * u
@@ -174,7 +232,7 @@ def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, param
         vty = 0.0
         gamma_t = 0.0
         if damped:  # relative contact-point velocity, only needed by the dashpots
-            vrot = vel[j, 2] / radii[j] * aj + vel[i, 2] / radii[i] * ai
+            vrot = vel[j, 2] / radii[j] * aj + vel[i, 2] / ri * ai
             vx = vel[j, 0] - vel[i, 0] - vrot * tx
             vy = vel[j, 1] - vel[i, 1] - vrot * ty
             vn = vx * nx + vy * ny
@@ -189,24 +247,35 @@ def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, param
         new_springs[p, 1] = zy
         fix = -fn * nx + ftx
         fiy = -fn * ny + fty
-        force[i, 0] += fix
-        force[i, 1] += fiy
+        fix_acc += fix
+        fiy_acc += fiy
         force[j, 0] -= fix
         force[j, 1] -= fiy
         cross = nx * fty - ny * ftx
-        torque[i] += ai * cross
+        ti_acc += ai * cross
         torque[j] += aj * cross
-        energy += 0.5 * kn * u * u + 0.5 * ks * (zx * zx + zy * zy)
-        fsum += fe
+        usq += u * u
+        zsq += zx * zx + zy * zy
+        usum += u
         ncont += 1
-        if u / dsum > umax:
+        if u > umax * dsum:
             umax = u / dsum
+    if cur >= 0:
+        force[cur, 0] += fix_acc
+        force[cur, 1] += fiy_acc
+        torque[cur] += ti_acc
+    energy = 0.5 * kn * usq + 0.5 * ks * zsq
+    fsum = kn * usum
     if not periodic:
         knw = params[P_KNW]
         ksw = params[P_KSW]
         muw = params[P_MUW]
         for k in range(n):
-            rr = math.sqrt(pos[k, 0] ** 2 + pos[k, 1] ** 2)
+            rr2 = pos[k, 0] ** 2 + pos[k, 1] ** 2
+            lim = (side - radii[k]) * (1.0 - 1e-12)  # far from the wall: no sqrt (see _frictionless)
+            if lim > 0.0 and rr2 < lim * lim:
+                continue
+            rr = math.sqrt(rr2)
             u = rr + radii[k] - side
             if u <= 0.0:
                 continue
@@ -242,7 +311,7 @@ def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, param
             energy += 0.5 * knw * u * u + 0.5 * ksw * (zx * zx + zy * zy)
             fsum += fe
             ncont += 1
-            if u / (2.0 * radii[k]) > umax:
+            if u > umax * (2.0 * radii[k]):
                 umax = u / (2.0 * radii[k])
     for k in range(n):
         force[k, 2] = torque[k] / radii[k]
@@ -266,17 +335,37 @@ def _kick(vel, force, inv_mass, dt):
     maxt = 0.0
     maxr = 0.0
     n, dof = vel.shape
+    # Columns unrolled (dof is 2 or 3) and one add per disk on each reduction chain: the loop is bound by
+    # the latency of these sums, not by memory.
     for k in range(n):
-        for c in range(dof):
-            power += force[k, c] * vel[k, c]
-            vel[k, c] += dt * force[k, c] * inv_mass[k, c]
-            v2 += vel[k, c] * vel[k, c]
-            f2 += force[k, c] * force[k, c]
-        ft = force[k, 0] ** 2 + force[k, 1] ** 2
+        f0 = force[k, 0]
+        f1 = force[k, 1]
+        v0 = vel[k, 0]
+        v1 = vel[k, 1]
+        pw = f0 * v0 + f1 * v1
+        v0 += dt * f0 * inv_mass[k, 0]
+        v1 += dt * f1 * inv_mass[k, 1]
+        vel[k, 0] = v0
+        vel[k, 1] = v1
+        vv = v0 * v0 + v1 * v1
+        ft = f0 * f0 + f1 * f1
+        ff = ft
+        if dof == 3:
+            f3 = force[k, 2]
+            v3 = vel[k, 2]
+            pw += f3 * v3
+            v3 += dt * f3 * inv_mass[k, 2]
+            vel[k, 2] = v3
+            vv += v3 * v3
+            fr = f3 * f3
+            ff += fr
+            if fr > maxr:
+                maxr = fr
+        power += pw
+        v2 += vv
+        f2 += ff
         if ft > maxt:
             maxt = ft
-        if dof == 3 and force[k, 2] ** 2 > maxr:
-            maxr = force[k, 2] ** 2
     return power, v2, f2, maxt, maxr
 
 
@@ -290,14 +379,25 @@ def _mix_drift(pos, vel, force, c_v, c_f, dt, dq, disp):
     n, dof = vel.shape
     dmax = 0.0
     for k in range(n):
-        for c in range(dof):
-            vel[k, c] = c_v * vel[k, c] + c_f * force[k, c]
-            dq[k, c] = vel[k, c] * dt
-        pos[k, 0] += dq[k, 0]
-        pos[k, 1] += dq[k, 1]
-        disp[k, 0] += dq[k, 0]
-        disp[k, 1] += dq[k, 1]
-        d2 = disp[k, 0] ** 2 + disp[k, 1] ** 2
+        v0 = c_v * vel[k, 0] + c_f * force[k, 0]
+        v1 = c_v * vel[k, 1] + c_f * force[k, 1]
+        vel[k, 0] = v0
+        vel[k, 1] = v1
+        q0 = v0 * dt
+        q1 = v1 * dt
+        dq[k, 0] = q0
+        dq[k, 1] = q1
+        if dof == 3:
+            v3 = c_v * vel[k, 2] + c_f * force[k, 2]
+            vel[k, 2] = v3
+            dq[k, 2] = v3 * dt
+        pos[k, 0] += q0
+        pos[k, 1] += q1
+        a = disp[k, 0] + q0
+        b = disp[k, 1] + q1
+        disp[k, 0] = a
+        disp[k, 1] = b
+        d2 = a * a + b * b
         if d2 > dmax:
             dmax = d2
     return dmax

@@ -135,7 +135,8 @@ def frictional_forces(pos, vel, dq, radii, masses, pairs, springs, wall_springs,
     force = np.empty((n, 3))
     force[:, 0] = np.bincount(i, fix, n) - np.bincount(j, fix, n)
     force[:, 1] = np.bincount(i, fiy, n) - np.bincount(j, fiy, n)
-    torque = np.bincount(i, ai * cross, n) + np.bincount(j, aj * cross, n)
+    # bincount of an empty index array is int64 even with float weights: force float (wall-only scenes).
+    torque = (np.bincount(i, ai * cross, n) + np.bincount(j, aj * cross, n)).astype(float)
     energy = 0.5 * kn * float(np.dot(u, u)) + 0.5 * ks * float(np.sum(zeta**2))
     elastic_sum = float(fn_el.sum())
     ncont = u.shape[0]

@@ -1,0 +1,210 @@
+"""Scenes and their validation: bidisperse radii, the random loose start, and the clear InputErrors a user
+gets for bad input (negative radius, mu < 0, K_n <= 0, wrong shapes, NaN, impossible densities)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import jamkit
+from jamkit.neighbors import contact_pairs
+from jamkit.scene import RSA_LIMIT
+
+WALL = jamkit.CircularWall(radius=5.0)
+
+
+# --- bidisperse radii ------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("n", [1, 2, 7, 100])
+def test_bidisperse_radii(n):
+    r = jamkit.bidisperse_radii(n, seed=3)
+    assert r.shape == (n,)
+    assert np.sum(r == 0.7) == round(0.5 * n) and np.sum(r == 0.5) == n - round(0.5 * n)
+    assert np.array_equal(r, jamkit.bidisperse_radii(n, seed=3))  # seeded
+    r2 = jamkit.bidisperse_radii(n, size_ratio=2.0, big_fraction=0.25, seed=1)
+    assert set(np.unique(r2)) <= {0.5, 1.0} and np.sum(r2 == 1.0) == round(0.25 * n)
+
+
+def test_bidisperse_radii_are_mixed():
+    r = jamkit.bidisperse_radii(1000, seed=0)
+    assert not np.array_equal(r, np.sort(r))  # a permutation, not big-first
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(n=0), "positive integer"), (dict(n=-3), "positive integer"), (dict(n=2.5), "positive integer"),
+    (dict(n=True), "positive integer"), (dict(n=10, size_ratio=0.9), "size ratio"),
+    (dict(n=10, size_ratio=float("nan")), "size ratio"), (dict(n=10, big_fraction=1.5), "fraction"),
+])
+def test_bidisperse_radii_bad_input(kwargs, match):
+    with pytest.raises(jamkit.InputError, match=match):
+        jamkit.bidisperse_radii(**kwargs)
+
+
+# --- random loose start ----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("boundary", ["circle", "periodic"])
+@pytest.mark.parametrize("rho", [0.1, 0.4, RSA_LIMIT])
+def test_random_loose_start(boundary, rho):
+    """Eq. 5 holds exactly, no two disks overlap, every disk is inside the container, and the start is a
+    pure function of the seed."""
+    p = jamkit.random_loose_packing(150, rho, boundary=boundary, seed=4)
+    assert p.rho_v == pytest.approx(rho, rel=1e-13)
+    assert contact_pairs(p.positions, p.radii, p.boundary).shape[0] == 0
+    if boundary == "circle":
+        assert np.all(np.hypot(*p.positions.T) + p.radii <= p.boundary.radius)
+    else:
+        assert np.all((p.positions >= 0) & (p.positions < p.boundary.side))
+    q = jamkit.random_loose_packing(150, rho, boundary=boundary, seed=4)
+    assert np.array_equal(p.positions, q.positions) and np.array_equal(p.radii, q.radii)
+    assert not np.array_equal(p.positions, jamkit.random_loose_packing(150, rho, boundary=boundary, seed=5).positions)
+    # at rest, frictionless by default
+    assert p.velocities is None and not p.law.frictional
+    assert jamkit.measure(p)["n_contacts"] == 0
+
+
+@pytest.mark.parametrize("rho", [0.55, 0.9, 0.0, -0.1])
+def test_random_loose_start_refuses_impossible_densities(rho):
+    """Random sequential addition jams near 0.547 for hard disks; starts above RSA_LIMIT = 0.5 (and
+    non-positive densities) are refused with a suggestion, before any placement is attempted."""
+    with pytest.raises(jamkit.InputError, match="random loose start needs 0 < rho_V"):
+        jamkit.random_loose_packing(100, rho)
+
+
+def test_random_placement_failure_is_an_input_error():
+    """Even below the limit, a placement that cannot succeed says so (here a disk of radius 3 in a
+    container of radius ~4.3 leaves no room for the other disk once placed off-centre)."""
+    with pytest.raises(jamkit.InputError, match="could not fit"):
+        jamkit.random_loose_packing(3, 0.5, size_ratio=6.0, seed=0)
+
+
+def test_random_loose_start_bad_boundary():
+    with pytest.raises(jamkit.InputError, match="boundary must be"):
+        jamkit.random_loose_packing(10, 0.3, boundary="square")
+
+
+# --- Packing validation -------------------------------------------------------------------------
+
+GOOD = dict(positions=[[0.0, 0.0], [1.2, 0.0]], radii=[0.5, 0.7], boundary=WALL)
+
+
+@pytest.mark.parametrize("change, match", [
+    (dict(radii=[0.5, -0.7]), "radii must be positive"),
+    (dict(radii=[0.5, 0.0]), "radii must be positive"),
+    (dict(radii=[0.5, float("nan")]), "NaN"),
+    (dict(radii=[[0.5, 0.7]]), r"radii must have shape \(N\)"),
+    (dict(radii=[]), "at least one disk"),
+    (dict(positions=[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]), r"positions must have shape \(N, 2\)"),
+    (dict(positions=[0.0, 0.0]), r"positions must have shape \(N, 2\)"),
+    (dict(positions=[[0.0, 0.0]]), "positions has 1 rows but radii has 2"),
+    (dict(positions=[[0.0, float("nan")], [1.2, 0.0]]), "NaN or infinite"),
+    (dict(positions=[[0.0, float("inf")], [1.2, 0.0]]), "NaN or infinite"),
+    (dict(velocities=[[0.0, 0.0]]), "velocities must have 2 rows"),
+    (dict(velocities=[[0.0, float("nan")], [0.0, 0.0]]), "NaN"),
+    (dict(boundary="circle"), "boundary must be"),
+    (dict(law=dict(kn=1.0)), "law must be"),
+    (dict(boundary=jamkit.PeriodicBox(side=1.2)), "smaller than the periodic box side"),
+])
+def test_packing_rejects_bad_input(change, match):
+    kwargs = {**GOOD, **change}
+    with pytest.raises(jamkit.InputError, match=match):
+        jamkit.Packing(**kwargs)
+
+
+FRICTION = jamkit.LinearContact(mu=0.5)
+
+
+@pytest.mark.parametrize("change, match", [
+    (dict(spins=[0.0]), "spins must have 2 entries"),
+    (dict(spring_pairs=[[0, 1]], spring_vectors=np.zeros((2, 2))), "same number of rows"),
+    (dict(spring_pairs=[[1, 0]], spring_vectors=[[0.0, 0.1]]), "pairs i < j"),
+    (dict(spring_pairs=[[0, 5]], spring_vectors=[[0.0, 0.1]]), "pairs i < j of existing disks"),
+    (dict(spring_pairs=[[0, 1, 2]], spring_vectors=[[0.0, 0.1]]), r"spring_pairs must have shape"),
+    (dict(wall_springs=np.zeros((3, 2))), "wall_springs must have 2 rows"),
+    (dict(spring_pairs=[[0, 1]], spring_vectors=[[0.0, float("nan")]]), "NaN"),
+])
+def test_frictional_state_validation(change, match):
+    with pytest.raises(jamkit.InputError, match=match):
+        jamkit.Packing(**{**GOOD, "law": FRICTION, **change})
+
+
+def test_packing_is_immutable_and_derived_quantities():
+    p = jamkit.Packing(**GOOD)
+    with pytest.raises((AttributeError, TypeError)):
+        p.radii = np.ones(2)  # frozen dataclass
+    with pytest.raises(ValueError):
+        p.positions[0, 0] = 1.0  # read-only arrays
+    assert p.masses.tolist() == pytest.approx([math.pi * 0.25, math.pi * 0.49])
+    assert p.inertia.tolist() == pytest.approx([0.5 * math.pi * 0.25**2, 0.5 * math.pi * 0.49**2])
+    assert p.rho_v == pytest.approx((0.25 + 0.49) / 25.0)  # Eq. 5: sum r^2 / R^2
+    assert p.disk_area == pytest.approx(math.pi * 0.74)
+    # frictionless packings carry no spins or springs, whatever is passed
+    q = jamkit.Packing(**GOOD, spins=[1.0, 2.0])
+    assert q.spins is None and q.spring_pairs is None
+    # frictional ones default to rest and zero springs
+    f = jamkit.Packing(**{**GOOD, "law": FRICTION})
+    assert f.spins.tolist() == [0.0, 0.0] and f.spring_pairs.shape == (0, 2) and f.wall_springs.shape == (2, 2)
+
+
+def test_periodic_positions_are_wrapped():
+    p = jamkit.Packing([[-0.5, 4.5], [9.0, -3.0]], [0.5, 0.5], boundary=jamkit.PeriodicBox(side=4.0))
+    assert np.allclose(p.positions, [[3.5, 0.5], [1.0, 1.0]])
+    assert np.all((p.positions >= 0) & (p.positions < 4.0))
+
+
+# --- law and boundary validation -----------------------------------------------------------------
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(kn=0.0), "K_n must be > 0"), (dict(kn=-1.0), "K_n must be > 0"),
+    (dict(kn=float("nan")), "finite"), (dict(kn=float("inf")), "finite"),
+    (dict(mu=-0.1), "mu must be >= 0"), (dict(mu=float("nan")), "finite"),
+    (dict(ks_ratio=-0.5), "ks_ratio"), (dict(normal_damping=-0.1), "damping"),
+    (dict(tangential_damping=-1.0), "damping"),
+])
+def test_law_rejects_bad_parameters(kwargs, match):
+    with pytest.raises(jamkit.InputError, match=match):
+        jamkit.LinearContact(**kwargs)
+
+
+def test_law_properties_and_restitution_maps():
+    law = jamkit.LinearContact(kn=2.0, mu=0.3)
+    assert law.ks == 1.0 and law.frictional and not law.damped
+    assert not jamkit.LinearContact().frictional
+    e = 0.6
+    law = jamkit.LinearContact.with_restitution(e, kn=5.0)
+    assert law.normal_damping == law.tangential_damping == pytest.approx(jamkit.damping_ratio_from_restitution(e))
+    assert jamkit.restitution_from_damping_ratio(law.normal_damping) == pytest.approx(e, rel=1e-12)
+    assert jamkit.damping_ratio_from_restitution(1.0) == 0.0
+    for bad in (0.0, -0.2, 1.5):
+        with pytest.raises(jamkit.InputError, match="restitution"):
+            jamkit.damping_ratio_from_restitution(bad)
+    for bad in (1.0, -0.1, 2.0):
+        with pytest.raises(jamkit.InputError, match="damping ratio"):
+            jamkit.restitution_from_damping_ratio(bad)
+
+
+@pytest.mark.parametrize("make, match", [
+    (lambda: jamkit.CircularWall(radius=0.0), "radius must be a positive"),
+    (lambda: jamkit.CircularWall(radius=-2.0), "radius must be a positive"),
+    (lambda: jamkit.CircularWall(radius=float("nan")), "radius must be a positive"),
+    (lambda: jamkit.CircularWall(radius=3.0, kn=0.0), "kn must be a positive"),
+    (lambda: jamkit.CircularWall(radius=3.0, mu=-1.0), "mu must be >= 0"),
+    (lambda: jamkit.PeriodicBox(side=0.0), "side must be a positive"),
+    (lambda: jamkit.PeriodicBox(side=float("inf")), "side must be a positive"),
+    (lambda: jamkit.CircularWall(radius=3.0).scaled(0.0), "scale factor"),
+    (lambda: jamkit.PeriodicBox(side=3.0).with_area(-1.0), "area"),
+])
+def test_boundaries_reject_bad_parameters(make, match):
+    with pytest.raises(jamkit.InputError, match=match):
+        make()
+
+
+def test_boundary_geometry():
+    w = jamkit.CircularWall(radius=2.0)
+    assert w.area == pytest.approx(4 * math.pi) and w.perimeter == pytest.approx(4 * math.pi)
+    assert w.scaled(0.5).radius == 1.0 and w.with_area(math.pi).radius == pytest.approx(1.0)
+    b = jamkit.PeriodicBox(side=4.0)
+    assert b.area == 16.0 and b.with_area(4.0).side == 2.0
+    d = b.displacement(np.array([[3.9, -2.1], [2.0, 0.0]]))
+    assert np.allclose(d[0], [-0.1, 1.9]) and abs(abs(d[1, 0]) - 2.0) < 1e-15
