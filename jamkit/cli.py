@@ -160,6 +160,10 @@ def _summary(res) -> None:
         print("jamming point: not reached in this range")
     t = res.timings
     print("timings: " + ", ".join(f"{k} {v:.2f} s" for k, v in t.items()))
+    stuck = [r["index"] for r in rows if r.get("relax_reason") not in ("converged", "force floor", "none")]
+    if stuck:
+        print(f"warning: {len(stuck)} state(s) hit the relaxation step limit and are not static "
+              f"(indices {stuck[:10]}); see relax_residual in states.csv.", file=sys.stderr)
     step = max(1, len(rows) // 12)
     shown = rows[::step] + ([rows[-1]] if (len(rows) - 1) % step else [])
     print(format_table(shown, SUMMARY_COLUMNS))

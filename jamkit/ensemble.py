@@ -36,6 +36,8 @@ def _one(out: str, params: dict) -> dict:
     par = RunParams(**params)
     if (d / "run.json").is_file():
         meta = json.loads((d / "run.json").read_text())
+        if meta.get("params") != params:
+            raise RunDirectoryError(f"{out!r} holds a run with other parameters; use a new ensemble directory.")
         if meta.get("status") == "complete":
             return {"dir": out, "jamming": meta.get("jamming"), "timings": meta.get("timings")}
         res = run_compression(d, None, resume=True)

@@ -78,10 +78,15 @@ def _check(p: Packing, rho_end: float, d_rho: float, protocol: str) -> None:
         raise InputError(f"rho_end = {rho_end!r} must exceed the start density rho_V = {p.rho_v:.6g}.")
 
 
-def _measures(p: Packing, c: Contacts | None = None) -> dict:
+def _measures(p: Packing, c: Contacts | None = None, static: bool = True) -> dict:
+    """measure() plus d2u_over_r2. States that are not in force balance (the affine protocols) get
+    P* from the stress tensor (exact form of Eq. 10, wall included): the wall force alone is not
+    their pressure."""
     c = contacts(p) if c is None else c
     m = measure(p, c=c)
     m["d2u_over_r2"] = contact_statistics(p, c)["d2u_over_r2"]
+    if not static:
+        m["p_star"] = m["p_stress"] / p.law.kn
     return m
 
 
@@ -129,11 +134,13 @@ def compress(
     t = time.perf_counter()
     p, report = packing, None
     if protocol == "nonaffine" and relax_start:
-        p, report = relax(p, method=method, tol=tol, kernel=kernel)
+        p, report = relax(p, method=method, tol=tol, kernel=kernel, on_limit="flag")
     if protocol == "affine-fixed":
         c0 = contacts(p)
         keep = (c0.pairs[:, 0] * p.n + c0.pairs[:, 1], c0.wall_index)
-        meas = lambda q: _measures(q, _restrict(contacts(q), keep, q.n))  # noqa: E731
+        meas = lambda q: _measures(q, _restrict(contacts(q), keep, q.n), static=False)  # noqa: E731
+    elif protocol == "affine":
+        meas = lambda q: _measures(q, static=False)  # noqa: E731
     else:
         meas = _measures
     m = meas(p)
@@ -151,7 +158,7 @@ def compress(
             check = rho + step >= rho_checked + DT_CHECK_EVERY_RHO
             rho_checked = rho + step if check else rho_checked
             q, report = relax(shrink(p, formulas.stretch_ratio(rho, step), rescale_positions),
-                              method=method, tol=tol, kernel=kernel, check_dt=check)
+                              method=method, tol=tol, kernel=kernel, check_dt=check, on_limit="flag")
             m = meas(q)
             if adaptive and rho_first_jammed is None and is_jammed(m["p_star"]) and step > d_rho / 10 * 1.000001:
                 # Overshot into jamming with a coarse step: redo the approach finely from p.
@@ -192,8 +199,8 @@ def _restrict(c: Contacts, keep: tuple[np.ndarray, np.ndarray], n: int) -> Conta
 @dataclass(frozen=True)
 class JammingPoint:
     """The jamming point of a compression: rho_VC within ``precision`` (the first jammed density found,
-    ``bracket`` = (last unjammed, first jammed) rho_V), Z_C with and without rattlers, P* there, and the
-    packing at jamming."""
+    ``bracket`` = (last unjammed, first jammed) rho_V), Z_C with and without rattlers, P* there, the
+    packing at jamming, and how many trial relaxations it took (and how many hit their step limit)."""
 
     rho_vc: float
     z_c: float
@@ -202,37 +209,63 @@ class JammingPoint:
     bracket: tuple[float, float]
     packing: Packing
     n_relaxations: int
+    n_unconverged: int = 0
 
     def as_dict(self) -> dict:
         return dict(rho_vc=self.rho_vc, z_c=self.z_c, z_c_no_rattlers=self.z_c_no_rattlers,
-                    p_star=self.p_star, bracket=list(self.bracket), n_relaxations=self.n_relaxations)
+                    p_star=self.p_star, bracket=list(self.bracket), n_relaxations=self.n_relaxations,
+                    n_unconverged=self.n_unconverged)
 
 
 def refine_jamming(lower: Packing, upper_rho: float, upper: Packing, *, precision: float = 1e-4,
                    method: str = "fire", tol: float = DEFAULT_TOL, kernel: str | None = None,
-                   rescale_positions: bool = False) -> JammingPoint:
+                   rescale_positions: bool = False, max_walk: int = 200) -> JammingPoint:
     """Bisect between a static unjammed packing ``lower`` and a jammed one ``upper`` at ``upper_rho``.
 
-    Each trial recompresses ``lower`` (shrinking its container, as the protocol does) to the midpoint
-    and relaxes it; a jammed midpoint becomes the new upper end, an unjammed one the new lower start.
-    Stops when the bracket is narrower than ``precision`` (in rho_V).
+    Each trial recompresses the current lower packing (shrinking its container, as the protocol does)
+    to the midpoint and relaxes it; a jammed midpoint becomes the new upper end, an unjammed one the new
+    lower start. Stops when the bracket is narrower than ``precision`` (in rho_V).
+
+    The packing reported at jamming must itself come from the fine path: after the bisection the walk
+    goes on from the last unjammed trial in steps of at most ``precision`` until it jams (at most
+    ``max_walk`` steps). Frictionless packings jam at the first of them; frictional ones are path
+    dependent, and a finer path can stay unjammed past the coarse upper end. A trial that hits the
+    relaxation step limit is classified by its pressure and counted in ``n_unconverged``.
     """
     if not precision > 0:
         raise InputError(f"precision must be > 0, got {precision!r}.")
-    lo_p, hi_p = lower, upper
+    lo_p, hi_p = lower, None
     lo, hi = lower.rho_v, upper_rho
-    count = 0
+    count = unconverged = 0
+
+    def trial(start: Packing, rho0: float, rho1: float) -> tuple[Packing, bool]:
+        nonlocal count, unconverged
+        q, rep = relax(shrink(start, formulas.stretch_ratio(rho0, rho1 - rho0), rescale_positions),
+                       method=method, tol=tol, kernel=kernel, on_limit="flag")
+        count += 1
+        unconverged += not rep.converged
+        return q, is_jammed(measure(q)["p_star"])
+
     while hi - lo > precision:
         mid = 0.5 * (lo + hi)
-        q, _ = relax(shrink(lo_p, formulas.stretch_ratio(lo, mid - lo), rescale_positions),
-                     method=method, tol=tol, kernel=kernel)
-        count += 1
-        if is_jammed(measure(q)["p_star"]):
+        q, jammed = trial(lo_p, lo, mid)
+        if jammed:
             hi, hi_p = mid, q
         else:
             lo, lo_p = mid, q
+    # The jammed end may have been reached by a long step from an older lower end; the packing at
+    # jamming is the one reached from the final lower end by steps of at most `precision`.
+    for _ in range(max_walk):
+        step = min(precision, hi - lo) if hi - lo > 0 else precision
+        q, jammed = trial(lo_p, lo, lo + step)
+        if jammed:
+            hi, hi_p = lo + step, q
+            break
+        lo, lo_p = lo + step, q
+    else:
+        hi_p = hi_p or upper  # the fine path did not jam within max_walk steps: keep the bisection's end
     m = measure(hi_p)
-    return JammingPoint(hi_p.rho_v, m["z"], m["z_no_rattlers"], m["p_star"], (lo, hi), hi_p, count)
+    return JammingPoint(hi_p.rho_v, m["z"], m["z_no_rattlers"], m["p_star"], (lo, hi), hi_p, count, unconverged)
 
 
 def find_jamming_point(packing: Packing, *, d_rho: float = 0.002, precision: float = 1e-4,
