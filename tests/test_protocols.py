@@ -86,3 +86,20 @@ def test_bad_compression_input(bad):
     args.update(bad)
     with pytest.raises(InputError):
         next(compress(loose(20, seed=1), args.pop("rho_end"), **args))
+
+
+def test_frictional_jamming_packing_comes_from_the_fine_path():
+    """With friction a coarse step can jam where the fine path does not: the reported packing must be
+    reached from the last unjammed state in steps <= precision, so it sits just above jamming
+    (P* of one small step, << the coarse step's)."""
+    jp = find_jamming_point(loose(100, seed=2, mu=10.0), d_rho=0.02, precision=2e-4, kernel="numba")
+    lo, hi = jp.bracket
+    assert hi - lo <= 2e-4 + 1e-12 and jp.rho_vc == pytest.approx(hi)
+    assert is_jammed(jp.p_star) and jp.p_star < 2e-4
+
+
+def test_affine_states_report_the_stress_pressure(jammed):
+    states = list(compress(jammed, jammed.rho_v + 0.1, 0.05, protocol="affine"))
+    for st in states[1:]:
+        m = st.measures
+        assert m["p_star"] == m["p_stress"] / st.packing.law.kn
