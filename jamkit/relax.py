@@ -56,7 +56,7 @@ class RelaxReport:
         return asdict(self)
 
 
-def _residual(max_f2: float, stats: np.ndarray) -> tuple[float, float, float]:
+def _residual(max_f2: float, stats: tuple) -> tuple[float, float, float]:
     fmax = math.sqrt(max_f2)
     ncont = stats[2]
     fbar = stats[1] / ncont if ncont > 0 else 0.0
@@ -78,10 +78,12 @@ class _Guard:
         self.limit = C.ENERGY_BLOWUP_FACTOR * max(energy0, 1e-300)
         self.bound, self.packing, self.t0 = bound, packing, packing.time_unit
 
-    def check(self, stats: np.ndarray, dt: float, step: int, kinetic: float = 0.0) -> None:
+    def check(self, stats: tuple, dt: float, step: int, kinetic: float = 0.0) -> None:
         energy = stats[0] + kinetic
+        if energy <= self.limit and stats[3] <= C.MAX_REDUCED_OVERLAP:
+            return  # the common case, cheaply (NaN fails both comparisons and falls through)
         why = None
-        if not np.isfinite(stats).all() or not math.isfinite(kinetic):
+        if not all(math.isfinite(x) for x in stats) or not math.isfinite(kinetic):
             why = "forces or energy became non-finite"
         elif stats[3] > C.MAX_REDUCED_OVERLAP:
             why = f"disks passed through each other (largest u/D = {stats[3]:.3g})"

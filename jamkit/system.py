@@ -72,9 +72,9 @@ class System:
                 self.pos, self.vel, self.dq, self.radii, self.masses, self.pairs, self.springs,
                 self.wall_springs, self.params)
         else:
-            force, stats = k.frictionless_forces(
+            return k.frictionless_forces(
                 self.pos, self.vel if self.use_vel else None, self.radii, self.masses, self.pairs, self.params)
-        self.dq[:] = 0.0
+        self.dq[:] = 0.0  # the springs have absorbed this displacement (frictionless kernels ignore dq)
         return force, stats
 
     def in_contact(self) -> np.ndarray:

@@ -10,8 +10,8 @@ Every kernel module provides
 
 ``vel``, ``dq`` and the frictional ``force`` are generalised (N, 3) arrays whose third column is the
 rotational part in translational units: omega r, r dtheta, tau / r. ``pairs`` (M, 2) is a Verlet pair
-list (i < j); ``springs`` (M, 2) the tangential springs aligned with it. ``stats`` is
-``[elastic energy, sum of contact normal forces, number of contacts, max reduced overlap u/D]``.
+list (i < j); ``springs`` (M, 2) the tangential springs aligned with it. ``stats`` is the tuple of
+floats ``(elastic energy, sum of contact normal forces, number of contacts, max reduced overlap u/D)``.
 ``params`` is built by :func:`kernel_params`. Kernels contain no physics beyond jamkit.law.
 """
 

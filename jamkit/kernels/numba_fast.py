@@ -117,12 +117,8 @@ def _frictionless(pos, vel, has_vel, radii, masses, pairs, params):
                 umax = u / (2.0 * radii[k])
         energy += 0.5 * knw * usq
         fsum += knw * usum
-    stats = np.empty(4)
-    stats[0] = energy
-    stats[1] = fsum
-    stats[2] = ncont
-    stats[3] = umax
-    return force, stats
+    # A tuple of floats: cheaper to unpack in the Python loop than a small array.
+    return force, (energy, fsum, float(ncont), umax)
 
 
 def frictionless_forces(pos, vel, radii, masses, pairs, params):
@@ -315,12 +311,8 @@ def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, param
                 umax = u / (2.0 * radii[k])
     for k in range(n):
         force[k, 2] = torque[k] / radii[k]
-    stats = np.empty(4)
-    stats[0] = energy
-    stats[1] = fsum
-    stats[2] = ncont
-    stats[3] = umax
-    return force, new_springs, new_wall, stats
+    # A tuple of floats: cheaper to unpack in the Python loop than a small array.
+    return force, new_springs, new_wall, (energy, fsum, float(ncont), umax)
 
 
 def frictional_forces(pos, vel, dq, radii, masses, pairs, springs, wall_springs, params):

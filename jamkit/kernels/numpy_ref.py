@@ -67,7 +67,7 @@ def frictionless_forces(pos, vel, radii, masses, pairs, params):
         ncont += k.shape[0]
         if k.shape[0]:
             umax = max(umax, float(np.max(uw / (2.0 * radii[k]))))
-    return force, np.array([energy, elastic_sum, float(ncont), umax])
+    return force, (energy, elastic_sum, float(ncont), umax)
 
 
 def _rotate_onto_tangent(zeta, nx, ny):
@@ -166,7 +166,7 @@ def frictional_forces(pos, vel, dq, radii, masses, pairs, springs, wall_springs,
         if k.shape[0]:
             umax = max(umax, float(np.max(uw / (2.0 * radii[k]))))
     force[:, 2] = torque / radii
-    return force, new_springs, new_wall, np.array([energy, elastic_sum, float(ncont), umax])
+    return force, new_springs, new_wall, (energy, elastic_sum, float(ncont), umax)
 
 
 def kick(vel, force, inv_mass, dt):
