@@ -102,7 +102,6 @@ SUMMARY_COLUMNS = ["index", "rho_v", "delta_rho_v", "z", "z_no_rattlers", "p_sta
 
 
 def _params_from_args(a):
-    from .runs import RunParams
 
     given = {k: getattr(a, k) for k in ("n", "mu", "seed", "kn", "boundary", "protocol", "rho_start", "rho_end",
                                          "d_rho", "method", "kernel", "tol", "save_every")
@@ -134,7 +133,7 @@ def _resume(out, given, a):
     import json as _json
 
     from .errors import RunDirectoryError
-    from .runs import RunParams, run_compression
+    from .runs import run_compression
 
     meta_path = Path(out) / "run.json"
     if not meta_path.is_file():

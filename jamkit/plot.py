@@ -8,10 +8,8 @@ the file suffix (png, pdf, svg, ...). Lengths are in small-disk diameters d_S, f
 
 from __future__ import annotations
 
-import csv
 import io as _io
 import json
-import math
 import os
 from pathlib import Path
 

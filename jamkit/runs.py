@@ -36,7 +36,6 @@ from .packing import Packing
 from .protocols import PROTOCOLS, compress, find_jamming_point, refine_jamming
 from .relax import METHODS, relax
 from .scenarios import loose, squeeze
-from .scene import RSA_LIMIT
 
 __all__ = ["RunParams", "run_compression", "read_states", "STATE_COLUMNS"]
 
@@ -189,7 +188,7 @@ def _load_checkpoint(d: Path) -> tuple[Packing, list[dict], dict]:
     return p, rows, extra
 
 
-def _row(st, rows_before: int) -> dict:
+def _row(st) -> dict:
     m, rep = st.measures, st.relax_report
     row = {k: m.get(k) for k in STATE_COLUMNS if k in m}
     row.update(index=st.index, d_rho=float(st.d_rho), wall_seconds=float(st.wall_seconds),
@@ -303,7 +302,7 @@ def run_compression(out: str | Path, par: RunParams | None = None, *, resume: bo
     if not start_fresh:
         next(states)  # the checkpoint state itself is already recorded
     for st in states:
-        rows.append(_row(st, len(rows)))
+        rows.append(_row(st))
         fj = _first_jammed(rows)
         last = st.rho_v >= par.rho_end * (1 - 1e-12)
         if st.index % par.save_every == 0 or last:

@@ -31,7 +31,7 @@ def _stiffness(p: Packing, skin: float) -> sp.csr_matrix:
     d = p.boundary.displacement(p.positions[j] - p.positions[i])
     dist = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-300)
     nx, ny = d[:, 0] / dist, d[:, 1] / dist
-    rows, cols, vals, ks_rows = [], [], [], []
+    rows, cols, vals = [], [], []
     # Each contact contributes k b b^T, with b the row of B mapping generalised coordinates to the
     # relative displacement along one direction.
     def add(b_idx, b_val, k):

@@ -38,7 +38,6 @@ def test_wall_and_stress_pressures_agree_at_equilibrium(n, seed, mu):
     q, rep = jamkit.relax(start.replace(boundary=start.boundary.scaled(0.999)), tol=tol)
     c = jamkit.contacts(q)
     # Precondition: no force-bearing leftover below the measurement cut (the kernel would count it).
-    i, j = c.pairs[:, 0], c.pairs[:, 1]
     assert c.u.min() > 1e3 * CONTACT_OVERLAP and c.wall_u.min() > 1e3 * CONTACT_OVERLAP
     m = jamkit.measure(q, c=c)
     R, area = q.boundary.radius, q.boundary.area

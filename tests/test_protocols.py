@@ -4,7 +4,6 @@ ratio, adaptive steps, and the jamming-point bisection."""
 import numpy as np
 import pytest
 
-import jamkit
 from jamkit import formulas
 from jamkit.errors import InputError
 from jamkit.measure import contacts, is_jammed

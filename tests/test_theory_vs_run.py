@@ -9,7 +9,6 @@ add assumptions (independence of D and U; linear <U>) and are only shown, with a
 import json
 import math
 
-import numpy as np
 import pytest
 
 from jamkit.runs import RunParams, read_states, run_compression

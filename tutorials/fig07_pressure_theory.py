@@ -100,13 +100,13 @@ rows = [("K_U (fit, used in Eq. 29)", k_u, PAPER["k_u"]),
 for d in (0.1, 0.3):
     dem = at(x, p_dem, d)
     rows += [(f"P* DEM at Delta rho_V = {d}", dem, None),
-             (f"  Eq. 29 / DEM", at(x, p_29, d) / dem, 1.0),
-             (f"  affine (Eq. 21) / DEM", at(xa, p_aff, d) / dem, None, "paper: 'very small' difference"),
-             (f"  Eq. 27 / DEM", at(grid, p_27, d) / dem, None),
-             (f"  P_b (branch) / P_a", at(x, p_branch, d) / dem, 1.0),
-             (f"  K_U Delta rho_V / <U>", k_u * d / at(x, u_dem, d), 1.0),
-             (f"  3.95 / measured <D^2>/<r^2>", D2_R2 / at(x, d2_dem, d), 1.0),
-             (f"  affine: wall P_a / Eq. 21", at(xa, p_aff_wall, d) / at(xa, p_aff, d), None,
+             ("  Eq. 29 / DEM", at(x, p_29, d) / dem, 1.0),
+             ("  affine (Eq. 21) / DEM", at(xa, p_aff, d) / dem, None, "paper: 'very small' difference"),
+             ("  Eq. 27 / DEM", at(grid, p_27, d) / dem, None),
+             ("  P_b (branch) / P_a", at(x, p_branch, d) / dem, 1.0),
+             ("  K_U Delta rho_V / <U>", k_u * d / at(x, u_dem, d), 1.0),
+             ("  3.95 / measured <D^2>/<r^2>", D2_R2 / at(x, d2_dem, d), 1.0),
+             ("  affine: wall P_a / Eq. 21", at(xa, p_aff_wall, d) / at(xa, p_aff, d), None,
               "no force balance in an affine state")]
 report("Fig. 7", rows)
 

@@ -55,8 +55,8 @@ for mu, rs in runs.items():
     x, u = curve(rs, "u_mean")
     rows += [(f"mu = {mu:g}: rho_VC", mean_of(rs, "rho_vc"), PAPER["rho_vc_0"] if mu == 0 else
               (PAPER["rho_vc_10"] if mu == 10 else None)),
-             (f"          K_U", fit_ku(rs), PAPER["k_u"] if mu == 0 else None),
-             (f"          <U> at Delta rho_V = 0.2", at(x, u, 0.2), None)]
+             ("          K_U", fit_ku(rs), PAPER["k_u"] if mu == 0 else None),
+             ("          <U> at Delta rho_V = 0.2", at(x, u, 0.2), None)]
 report("Fig. 9", rows)
 
 # %% [markdown]
