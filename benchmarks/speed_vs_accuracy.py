@@ -5,9 +5,10 @@ Findings (full run at 08:04 on this machine, N = 2000, numba, medians of 3; numb
 --------
 * FIRE is the fastest route to any accuracy: on the ``dense`` scene P* is within 1e-6 of the tol-1e-10
   reference after 0.23 s (tol 1e-5), and the contact set is exact from tol 1e-7 (0.24 s). Damped
-  dynamics with Cundall local damping 0.9 needs 2.9 s for the same 1e-6 (13x), with 0.3 or 0.7 it does
-  not reach it within the step limit; global viscous damping needs 14-17 s (60-70x). L-BFGS reaches
-  1e-3 in P* (1.4 s) but stalls before 1e-6 (round-off in the energy, as PERFORMANCE-NOTES says).
+  dynamics with Cundall local damping 0.9 needs 2.9 s for the same 1e-6 (13x); with 0.3 or 0.7 it
+  converges (to 1e-6 of its own tighter-tol result) into a slightly different minimum, never within
+  1e-6 of FIRE's; global viscous damping needs 14-17 s (60-70x) for 1e-3. L-BFGS reaches 1e-3 in P*
+  (1.4 s) but not 1e-6 before it stalls (round-off in the energy, as PERFORMANCE-NOTES says).
 * Stability: the bound 2/omega_max is 0.886 t0 on ``dense`` (Gershgorin: 0.709 t0). FIRE converges for
   every dt_max up to 0.8 t0 (1500-4100 steps, non-monotonic: the path changes with dt_max); at 0.9 t0
   and above the pre-run check refuses (``InstabilityError``), and without the check FIRE does not blow
