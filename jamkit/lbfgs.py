@@ -15,6 +15,7 @@ from scipy.optimize import minimize
 from . import constants as C
 from .errors import InputError
 from .packing import Packing
+from .relax import _converged, _residual
 from .system import System
 
 
@@ -42,25 +43,26 @@ def lbfgs_relax(p: Packing, tol: float, kernel, max_steps: int):
         state["force"], state["stats"] = force, stats
         return stats[0], -force.ravel()
 
-    def callback(xk):
-        state["it"] += 1
-        fun(xk)
+    def check(x) -> None:
+        """Our stopping rule at x (scipy's own rules are off); raises _Stop when it holds."""
+        fun(x)
         force, stats = state["force"], state["stats"]
-        fmax = float(np.sqrt(np.max(np.sum(force**2, axis=1))))
-        fbar = stats[1] / stats[2] if stats[2] > 0 else 0.0
-        res = fmax / fbar if fbar > 0 else math.inf
+        res, fmax, fbar = _residual(float(np.max(np.sum(force**2, axis=1))), stats)
         state.update(res=res, fmax=fmax, fbar=fbar)
-        if res <= tol or fmax <= floor:
-            state["reason"] = "converged" if res <= tol else "force floor"
+        why = _converged(res, fmax, tol, floor)
+        if why:
+            state["reason"] = why
             raise _Stop
 
+    def callback(xk) -> None:
+        state["it"] += 1
+        check(xk)
+
     try:
-        callback(s.pos.ravel().copy())  # already static?
-        state["it"] = 0
+        check(s.pos.ravel().copy())  # already static?
         out = minimize(fun, s.pos.ravel().copy(), jac=True, method="L-BFGS-B", callback=callback,
                        options={"maxiter": max_steps, "ftol": 0.0, "gtol": 0.0, "maxcor": 20, "maxls": 40})
-        state["it"] -= 1
-        callback(out.x)  # evaluate the criterion at scipy's final point
+        check(out.x)  # the criterion at scipy's final point
         if state["it"] < max_steps:
             state["reason"] = f"stalled ({out.message})"
     except _Stop:
