@@ -19,7 +19,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-__all__ = ["THREAD_VARS", "single_thread_env", "machine_info", "describe", "print_machine"]
+__all__ = ["THREAD_VARS", "describe", "machine_info", "print_machine", "single_thread_env"]
 
 #: Environment variables that must be "1" before numpy is imported: threaded OpenBLAS on 2 shared cores
 #: made NumPy/scipy up to 7x slower (PERFORMANCE-NOTES.md).
@@ -54,9 +54,9 @@ def _version(module: str) -> str:
 def _git(repo: Path) -> tuple[str, bool | None]:
     try:
         head = subprocess.run(["git", "-C", str(repo), "rev-parse", "--short", "HEAD"], capture_output=True,
-                              text=True, timeout=5).stdout.strip()
+                              text=True, timeout=5, check=False).stdout.strip()
         dirty = subprocess.run(["git", "-C", str(repo), "status", "--porcelain", "--untracked-files=no"],
-                               capture_output=True, text=True, timeout=5).stdout.strip() != ""
+                               capture_output=True, text=True, timeout=5, check=False).stdout.strip() != ""
         return head or "unknown", dirty
     except Exception:  # noqa: BLE001
         return "unknown", None
@@ -102,8 +102,8 @@ def describe(info: dict | None = None) -> str:
         f"machine : {info['platform']}",
         f"cpu     : {info['cpu_model']}, {info['logical_cores']} logical cores ({info['usable_cores']} usable)",
         f"load    : {load if load is None else ' '.join(f'{x:.2f}' for x in load)} (1, 5, 15 min)",
-        f"software: python {info['python']}, numpy {info['numpy']}, scipy {info['scipy']}, "
-        f"numba {info['numba']}, jamkit {info['jamkit']} @ {info['git_commit']}{dirty}",
+        (f"software: python {info['python']}, numpy {info['numpy']}, scipy {info['scipy']}, "
+         f"numba {info['numba']}, jamkit {info['jamkit']} @ {info['git_commit']}{dirty}"),
         f"threads : {threads}",
     ])
 

@@ -23,6 +23,23 @@ Because the machine is shared (2 vCPU, noisy), every time is quoted as the media
     python benchmarks/compression.py --quick    # smoke: N = 500, 0.80 -> 1.00 in steps of 0.01
 
 Writes ``benchmarks/out/compression.json`` and ``benchmarks/out/compression.png``.
+
+Results (full run, commit 74f79b2, load 1-2.3, medians over seeds 1-3)
+--------
+* mu = 0: compression 14.1 s (worst seed 14.2 s) -> PASS (<= 30 s); 139k FIRE steps, 79 us/step with
+  rebuilds; start 0.25 s; the jamming bisection after it 15.9 s (7-10 relaxations, ~360k steps: more
+  than the whole stretch, each trial lands right at jamming).
+* mu = 0.5: compression 12.8 s (worst 13.2 s) -> PASS (<= 60 s); 45k steps, 188 us/step; start 0.5 s.
+  rho_VC(0.5) < 0.80, so the first state is already jammed: no bracket, no bisection, and the costly
+  near-jamming states are not part of this stretch.
+* Where the time goes (mu = 0 / 0.5): FIRE loop 55 / 58 %, Verlet rebuilds 23 / 4 % (~2000 rebuilds of
+  1.6 ms at mu = 0), time-step checks 2 / 5 %, measurements 3 / 4 %, run-directory I/O 15 / 29 %
+  (zlib compression of the .npz files alone 8 / 21 %). Per state: 69 + 3 + 13 ms and 53 + 3 + 23 ms
+  (relax + measure + I/O). The states near jamming cost 0.2-1 s each; at mu = 0 the states above
+  rho_V ~ 1.45 cost 3x the steps and 14x the rebuilds of those at 1.2-1.45 (rearrangements).
+* numpy kernel on 0.80 -> 0.90: 5.9x (mu = 0) and 6.6x (mu = 0.5) the numba time per step. Whole-run
+  ratios (4.8x, 5.4x) also contain a different step count: the kernels differ by round-off, and near
+  jamming that changes the path (54k vs 65k steps at mu = 0).
 """
 
 from __future__ import annotations
@@ -35,6 +52,7 @@ for _name in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS"):
 import argparse  # noqa: E402
 import cProfile  # noqa: E402
 import json  # noqa: E402
+import math  # noqa: E402
 import pstats  # noqa: E402
 import statistics  # noqa: E402
 import sys  # noqa: E402
@@ -44,11 +62,10 @@ from collections import defaultdict  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import _machine  # noqa: E402
-
-import numpy as np  # noqa: E402
-
 import importlib  # noqa: E402
+
+import _machine  # noqa: E402
+import numpy as np  # noqa: E402
 
 # importlib, not "import jamkit.relax as ...": jamkit re-exports functions named like their modules
 # (jamkit.relax is the function), which shadows the submodule attribute.
@@ -207,7 +224,7 @@ def warm_up(kernels, mus) -> float:
 
 
 def med(xs):
-    xs = [x for x in xs if x is not None and x == x]
+    xs = [x for x in xs if x is not None and not math.isnan(x)]
     return statistics.median(xs) if xs else None
 
 

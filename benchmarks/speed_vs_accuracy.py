@@ -1,20 +1,48 @@
 """Benchmark: speed against accuracy of the relaxation methods, and their stability limits.
 
-Findings (full run at 08:04 on this machine, N = 2000, numba, medians of 3; numbers in
-``benchmarks/out/speed_vs_accuracy.json``)
+Findings (full run, commit 45c95a2, N = 2000, seed 1, numba, medians of 3; the numbers are in
+``benchmarks/out/speed_vs_accuracy.json``; step counts are deterministic, times are noisy)
 --------
-* FIRE is the fastest route to any accuracy: on the ``dense`` scene P* is within 1e-6 of the tol-1e-10
-  reference after 0.23 s (tol 1e-5), and the contact set is exact from tol 1e-7 (0.24 s). Damped
-  dynamics with Cundall local damping 0.9 needs 2.9 s for the same 1e-6 (13x); with 0.3 or 0.7 it
-  converges (to 1e-6 of its own tighter-tol result) into a slightly different minimum, never within
-  1e-6 of FIRE's; global viscous damping needs 14-17 s (60-70x) for 1e-3. L-BFGS reaches 1e-3 in P*
-  (1.4 s) but not 1e-6 before it stalls (round-off in the energy, as PERFORMANCE-NOTES says).
-* Stability: the bound 2/omega_max is 0.886 t0 on ``dense`` (Gershgorin: 0.709 t0). FIRE converges for
-  every dt_max up to 0.8 t0 (1500-4100 steps, non-monotonic: the path changes with dt_max); at 0.9 t0
-  and above the pre-run check refuses (``InstabilityError``), and without the check FIRE does not blow
-  up but stalls at 20-22k steps (5-15x), resetting its step again and again. Damped dynamics converges
-  for dt <= 0.75 x bound, hits the step limit from 0.9 x, and blows up just above the bound (1.05 x),
-  where the run-time guard names it ("disks passed through each other") before anything is written.
+* FIRE (dt_max 0.7 t0) is the fastest route to any accuracy, 8-20x ahead of the next method.
+  ``dense``: P* within 3e-6 of the reference from tol 1e-3 (0.07 s, 940 steps) and within 1e-8 from
+  tol 1e-6 (0.085 s, 1.37k steps); contact set exact from tol 1e-7 (0.09 s). ``nearjam`` (Δρ_V =
+  1e-3): P* within 5e-8 at tol 1e-6 (0.43 s, 11.2k steps), contacts exact. Tight tolerances are
+  nearly free: tol 1e-4 -> 1e-8 costs +50 % steps (dense) and +20 % (nearjam), because FIRE converges
+  exponentially at the end; the P* error falls faster than tol (nearjam: 5e-5 at 1e-4, 5e-8 at 1e-6).
+  The default tol 1e-6 is a good choice.
+* The static state depends on the path, and near jamming strongly: damped runs end in *other* static
+  states -- near jamming P* differs by 1e-2 ... 0.3 and 230-480 contacts differ (L-BFGS: 9e-5 and 54
+  contacts here, 0.6 and 590 on the scene of an earlier kernel version); on ``dense`` the under-damped
+  runs (local 0.3, viscous 0.05) and L-BFGS differ by 1e-2 in P* and ~200 contacts (non-rattlers
+  moved by 0.5 d_S); FIRE itself lands elsewhere with dt_max 0.1-0.2 near jamming. No tolerance
+  removes that; the "self" columns (each method against its own tightest tol) show that every method
+  does converge. Compare ensembles across methods, never single states; keep one method within a run.
+* Damped dynamics (dt 0.3 t0): at its best (local 0.7) 7.5k steps to 1e-6 on ``dense`` (FIRE 1.4k) and
+  ~130-150 us/step against FIRE's ~62 (its step is NumPy code around the kernel) -> 11x the time; near
+  jamming 63k steps (local 0.7) and 72k (local 0.3), the other strengths hit the 100k-step limit from
+  tol 1e-3 on. Steps vary 5x and more with the strength (dense, 1e-6: 6.1k viscous 0.05 ... 33k
+  viscous 0.5); strong viscous damping (2/t0) creeps and does not reach 1e-6 in 100k steps.
+* L-BFGS needs fewer iterations (1.2k dense, 5.6k nearjam to 1e-5) but 600-700 us each (scipy overhead,
+  two force evaluations per iteration) -> 10x FIRE's time, and it stalls at residual 1.5-2e-6
+  (round-off in the energy): tol <= 1e-6 is out of its reach near jamming.
+* The damped method tests its residual on the *damped* force (elastic + damping): with viscous damping
+  the run stops while the disks still creep against the damping. Viscous 2/t0 "converged" at tol 1e-3
+  (reported residual 1.8e-4) returns a packing whose elastic residual is 3.0e-3; viscous 0.5 at tol
+  1e-4 reports 1.6e-7 for a true 7e-5. The residual column understates the viscous runs.
+* The FIRE reference at tol 1e-10 stops at the absolute force floor (1e-11 K_n d_S): residual 4e-10 on
+  ``dense``, 2e-8 near jamming. Tolerances below ~1e-8 are set by the floor there, not by tol.
+* FIRE dt_max: steps fall monotonically from 0.1 to 0.7 t0 (dense 7.1k -> 1.37k, nearjam 24k -> 11.2k),
+  rise a little at 0.8; above 2/omega_max (0.88 t0 on both scenes; Gershgorin 0.71-0.72) FIRE does
+  not blow up (its uphill restart halves dt) but stalls: 7-9x the steps on ``dense``, the 100k limit
+  near jamming. The pre-run check refuses dt_max >= 0.9 t0 ("unstable"), right at the stall onset.
+* Damped (Cundall 0.7) time step: converges up to 0.75 x 2/omega_max (10.3k, 5.5k, 4.0k steps at
+  0.25, 0.5, 0.75 x on ``dense``). From 0.9 x to just below the bound it neither converges nor blows
+  up: the energy grows 1.3-4.5x and stays, disks oscillate by more than half the skin so the Verlet
+  list is rebuilt every step (1.5 ms/step: 150 s for the 100k steps), and the 100x energy guard does
+  not fire. InstabilityError at run time from 1.01 x (dense) / 1.2 x (nearjam). So the practical limit
+  of the damped method is ~0.8 x 2/omega_max, and the pre-check (dt >= 2/omega_max) does not cover
+  0.8-1.0 x. (At N = 300 near jamming, 1.05 x shook the packing into an overlap-free state and the
+  relaxation returned "force floor", i.e. converged, with P* = 0.)
 
 What it does
 ------------
@@ -25,14 +53,15 @@ Two fixed frictionless scenes (N = 2000, seed 1; ``--quick``: N = 300):
 * ``nearjam``: the jamming point bisected to 1e-4 (``find_jamming_point`` from a relaxed ρ_V = 0.75
   start, d ρ_V = 0.005), then its container shrunk so that ρ_V = ρ_VC + 1e-3 (Δρ_V ≈ 1e-3).
 
-Each is relaxed with fire (dt_max 0.5 t0), damped dynamics (dt 0.3 t0) with Cundall local damping
-(0.3, 0.7, 0.9) and global viscous damping (0.05, 0.5, 2.0 / t0), and scipy L-BFGS-B, at
-tol = 1e-2 ... 1e-8 (max force / mean contact force). For each run: the wall time (median over
-``--repeats``), steps (L-BFGS: iterations), final residual and stop reason, and the errors against a
-reference relaxed by FIRE to tol 1e-10: the relative error of P* (= P_a / K_n), the number of contacts
-(overlap > 1e-9 d_S, disk-disk and disk-wall) in the symmetric difference of the two contact sets, and
-the largest position difference. An L-BFGS relaxation to 1e-10 is compared with the reference too:
-where two exact minimisers disagree, that disagreement is the floor of any "error".
+Each is relaxed with fire (jamkit's default dt_max, 0.7 t0 frictionless), damped dynamics (dt 0.3 t0)
+with Cundall local damping (0.3, 0.7, 0.9) and global viscous damping (0.05, 0.5, 2.0 / t0), and scipy
+L-BFGS-B, at tol = 1e-2 ... 1e-8 (max force / mean contact force). For each run: the wall time (median
+over ``--repeats``), steps (L-BFGS: iterations), final residual and stop reason, and the errors against
+a reference relaxed by FIRE to tol 1e-10: the relative error of P* (= P_a / K_n), the number of
+contacts (overlap > 1e-9 d_S, disk-disk and disk-wall) in the symmetric difference of the two contact
+sets, and the largest position difference of a non-rattler; and the same errors against the method's
+own run at the tightest tol it reached ("self"). An L-BFGS relaxation to 1e-10 is compared with the reference
+too: where two exact minimisers disagree, that disagreement is the floor of any "error".
 
 Stability: FIRE's dt_max swept over 0.1 ... 1.2 t0 (tol 1e-6), once with the pre-run time-step check
 (``check_dt=True``: an ``InstabilityError`` before the first step when dt_max >= 2/omega_max) and once
@@ -55,7 +84,6 @@ for _name in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS"):
 
 import argparse  # noqa: E402
 import json  # noqa: E402
-import math  # noqa: E402
 import statistics  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
@@ -196,7 +224,7 @@ def print_accuracy_table(rows, scene, info):
     i = info[scene]
     extra = f", rho_VC = {i['rho_vc']:.5f}, Delta rho_V = {i['delta_rho_v']:.2e}" if "rho_vc" in i else ""
     print(f"Scene '{scene}': {i['description']}; rho_V = {i['rho_v']:.5f}{extra}")
-    print("errors against the reference (FIRE to 1e-10) and, 'self', against the same method at the tightest tol;")
+    print("errors against the reference (FIRE to 1e-10) and, 'self', against the same method at the tightest tol it reached;")
     print("d cont. = contacts in the symmetric difference of the contact sets; max|dx| over non-rattlers (d_S)")
     hdr = (f"{'method':>20} {'tol':>6} {'time s':>8} {'steps':>7} {'residual':>9} {'stop':>11} "
            f"{'|dP*|/P*':>9} {'d cont.':>7} {'max|dx|':>8} {'self dP*':>9} {'self dc':>7}")
@@ -230,7 +258,7 @@ def time_to_accuracy(rows, scene, methods, thresholds=(1e-3, 1e-6)):
         exact = [r for r in rs if r["contacts_diff"] == 0]
         entry["contacts exact"] = min(exact, key=lambda r: r["seconds"]) if exact else None
         own = [r for r in rs if r.get("self_dp_rel") is not None and r["self_dp_rel"] <= thresholds[-1]
-               and r["tol"] > min(x["tol"] for x in rs)]
+               and r["tol"] > r["self_ref_tol"]]
         entry[f"self dp<{thresholds[-1]:g}"] = min(own, key=lambda r: r["seconds"]) if own else None
         out[label] = entry
     return out
@@ -340,10 +368,12 @@ def main(argv=None) -> int:
                 q, rep, outcome, med, times = timed_relax(p, kw, tol, max_steps, repeats)
                 rows.append(record(name, label, tol, q, rep, outcome, med, times, refs[name]))
                 finals.append(q)
-            # Self-convergence: against the same method at the tightest tolerance (when it got there).
-            own = make_ref(finals[-1]) if finals[-1] is not None and rows[-1]["outcome"] == "ok" else None
-            for r, q in zip(rows[-len(tols):], finals):
-                r.update(errors(q, own, prefix="self_"))
+            # Self-convergence: against the same method at the tightest tolerance it reached.
+            mine = rows[-len(tols):]
+            ok = [k for k, r in enumerate(mine) if r["outcome"] == "ok" and finals[k] is not None]
+            own = make_ref(finals[ok[-1]]) if ok else None
+            for r, q in zip(mine, finals):
+                r.update(errors(q, own, prefix="self_"), self_ref_tol=mine[ok[-1]]["tol"] if ok else None)
             last = rows[-1]
             print(f"  {name:>8} {label:>20}: tol {tols[-1]:.0e} in {last['seconds']:.2f} s, {last['outcome']} "
                   f"[load {os.getloadavg()[0]:.2f}]", flush=True)
@@ -404,7 +434,7 @@ def chart(rows, fire_rows, damped_rows, methods, scene_names, bounds, max_steps,
     floor = 1e-16
     panels = [(scene_names[0], "dp_rel", "|P* - P*_ref| / P*_ref", f"'{scene_names[0]}': P* error vs FIRE 1e-10 reference"),
               (scene_names[1], "dp_rel", "|P* - P*_ref| / P*_ref", f"'{scene_names[1]}': P* error vs FIRE 1e-10 reference"),
-              (None, "self_dp_rel", "|P* - P*(tol 1e-8)| / P*", "self-convergence (o: dense, s: nearjam)"),
+              (None, "self_dp_rel", "|P* - P*(own tightest tol)| / P*", "self-convergence (o: dense, s: nearjam)"),
               (None, "contacts_frac", "contacts differing / reference contacts", "contact-set error (o: dense, s: nearjam)")]
     for col, (scene, key, ylabel, title) in enumerate(panels):
         ax = axes[0, col]

@@ -49,6 +49,10 @@ FIRE_F_ALPHA = 0.99
 
 #: Blow-up detection: a dissipative relaxation whose total energy grows by this factor has gone unstable.
 ENERGY_BLOWUP_FACTOR = 100.0
+#: Blow-up detection for damped dynamics, which is strictly dissipative: total energy above 1.5x its
+#: start. Stable runs never exceed their start (benchmarks/speed_vs_accuracy.py); just below 2/omega_max
+#: velocity Verlet heats the packing by 1.3-4.5x without diverging and would otherwise grind on.
+DAMPED_ENERGY_GROWTH = 1.5
 #: Blow-up detection: a reduced overlap U = u / D above this value means disks have passed through each
 #: other (the paper's densest states have <U> ~ 0.3).
 MAX_REDUCED_OVERLAP = 0.75

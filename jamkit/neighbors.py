@@ -32,7 +32,7 @@ def verlet_pairs(pos: np.ndarray, radii: np.ndarray, boundary: Boundary, skin: f
     pairs = _tree(pos, boundary).query_pairs(2.0 * rmax + skin, output_type="ndarray").astype(np.int64)
     if pairs.shape[0] == 0:
         return pairs.reshape(0, 2)
-    pairs.sort(axis=1)
+    # query_pairs returns each pair once with i < j, so no per-row sort is needed.
     d = boundary.displacement(pos[pairs[:, 1]] - pos[pairs[:, 0]])
     cut = radii[pairs[:, 0]] + radii[pairs[:, 1]] + skin
     pairs = pairs[np.einsum("ij,ij->i", d, d) < cut * cut]

@@ -74,8 +74,9 @@ def _converged(res: float, fmax: float, tol: float, floor: float) -> str | None:
 class _Guard:
     """Detects blow-up of a dissipative run and names the time step and the stable bound."""
 
-    def __init__(self, energy0: float, bound: float, packing: Packing):
-        self.limit = C.ENERGY_BLOWUP_FACTOR * max(energy0, 1e-300)
+    def __init__(self, energy0: float, bound: float, packing: Packing, factor: float = C.ENERGY_BLOWUP_FACTOR):
+        self.limit = factor * max(energy0, 1e-300)
+        self.factor = factor
         self.bound, self.packing, self.t0 = bound, packing, packing.time_unit
 
     def check(self, stats: tuple, dt: float, step: int, kinetic: float = 0.0) -> None:
@@ -88,7 +89,7 @@ class _Guard:
         elif stats[3] > C.MAX_REDUCED_OVERLAP:
             why = f"disks passed through each other (largest u/D = {stats[3]:.3g})"
         elif energy > self.limit and energy > 1e-12:
-            why = "the energy of a dissipative relaxation grew more than 100-fold"
+            why = f"the energy of a dissipative relaxation grew more than {self.factor:g}-fold"
         if why:
             if not math.isfinite(self.bound):  # not checked before the run: compute it now, for the message
                 om = omega_max(self.packing)
@@ -227,23 +228,29 @@ def _damped(p: Packing, tol: float, kernel, max_steps: int, dt_max, damping: str
     floor = C.FORCE_FLOOR * p.law.kn
     s.use_vel = True
     sqrt_mk = np.sqrt(p.law.kn / s.inv_mass)
+    contact_force = [None]  # the kernel's force before the global/local damping: what must balance
+
     def damp(force, vel):
+        contact_force[0] = force
         return _apply_damping(force, vel, s.inv_mass, damping, strength, t0)
 
     force, stats = s.forces()
     force = damp(force, s.vel)
-    guard = _Guard(stats[0], bound, p)
+    # A stable damped run never gains energy beyond round-off; growth by half its start is a blow-up
+    # (just below 2/omega_max velocity Verlet heats up without diverging fast).
+    guard = _Guard(stats[0], bound, p, factor=C.DAMPED_ENERGY_GROWTH)
     reason, step = "max_steps", 0
     res = fmax = fbar = math.inf
     for step in range(max_steps + 1):
-        f2 = force[:, 0] ** 2 + force[:, 1] ** 2
-        mt = float(f2.max())
-        mr = float(np.max(force[:, 2] ** 2)) if s.dof == 3 else 0.0
+        f = contact_force[0]
+        mt = float(np.max(f[:, 0] ** 2 + f[:, 1] ** 2))
+        mr = float(np.max(f[:, 2] ** 2)) if s.dof == 3 else 0.0
         res, fmax, fbar = _residual(max(mt, mr), stats)
         why = _converged(res, fmax, tol, floor)
         if why:
             # Only disks in contact must be at rest: a free rattler may drift or spin without force.
-            vmax = float(np.max(np.abs(s.vel[s.in_contact()]) * sqrt_mk[s.in_contact()], initial=0.0))
+            touching = s.in_contact()
+            vmax = float(np.max(np.abs(s.vel[touching]) * sqrt_mk[touching], initial=0.0))
             if vmax <= tol * fbar or vmax <= floor:
                 reason = why
                 break

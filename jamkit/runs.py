@@ -173,7 +173,7 @@ def read_states(path: str | os.PathLike) -> dict[str, np.ndarray]:
 
 def _save_checkpoint(d: Path, p: Packing, rows: list[dict], extra: dict) -> None:
     """The commit point of a state: packing + every row + bookkeeping, in one atomic file."""
-    save_packing(p, d / "checkpoint.npz", run_rows=np.array(json.dumps(rows, allow_nan=True)),
+    save_packing(p, d / "checkpoint.npz", compress=False, run_rows=np.array(json.dumps(rows, allow_nan=True)),
                  run_extra=np.array(json.dumps(extra)))
 
 
