@@ -15,6 +15,8 @@ import functools
 
 import numpy as np
 
+import jamkit as _jamkit
+
 from jamkit import scenarios
 from jamkit.kernels import kernel_params, numpy_ref
 from jamkit.neighbors import verlet_pairs
@@ -141,3 +143,18 @@ def p_star_gradient(p) -> float:
         np.add.at(g, c.pairs[:, 0], coef)
         np.add.at(g, c.pairs[:, 1], -coef)
     return float(np.linalg.norm(g))
+
+
+def assert_same_static_state(qa, qb):
+    """Assert that two frictionless relaxed packings are the same static state, to the derived bound."""
+    delta = distance_to_minimum(qa) + distance_to_minimum(qb)
+    ca, cb = _jamkit.contacts(qa), _jamkit.contacts(qb)
+    assert np.array_equal(ca.pairs, cb.pairs) and np.array_equal(ca.wall_index, cb.wall_index)
+    assert np.abs(ca.u - cb.u).max() <= 2 * delta
+    ma, mb = _jamkit.measure(qa), _jamkit.measure(qb)
+    assert abs(ma["p_star"] - mb["p_star"]) <= p_star_gradient(qa) * delta + 1e-13 * ma["p_star"]
+    for key in ("z", "z_no_rattlers", "n_rattlers", "n_wall_contacts"):
+        assert ma[key] == mb[key], key
+    # <U> = mean of u_c / D_c moves by at most 2 delta / D_min
+    assert abs(ma["u_mean"] - mb["u_mean"]) <= 2 * delta / ca.D.min() + 1e-13 * ma["u_mean"]
+    return delta

@@ -12,8 +12,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import (DETERMINISTIC, call_kernel, distance_to_minimum, hessian, near_static_start, p_star_gradient,
-                      random_scene)
+from conftest import (DETERMINISTIC, assert_same_static_state, call_kernel, hessian, near_static_start, random_scene)
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -318,13 +317,7 @@ def test_relaxed_packing_is_invariant(boundary):
     else:
         moved = p.replace(positions=p.positions @ _rot(0.7).T)
     qa, qb = jamkit.relax(p, tol=1e-9)[0], jamkit.relax(moved, tol=1e-9)[0]
-    delta = distance_to_minimum(qa) + distance_to_minimum(qb)
-    ca, cb = jamkit.contacts(qa), jamkit.contacts(qb)
-    assert np.array_equal(ca.pairs, cb.pairs) and np.array_equal(ca.wall_index, cb.wall_index)
-    assert np.abs(ca.u - cb.u).max() <= 2 * delta
-    ma, mb = jamkit.measure(qa), jamkit.measure(qb)
-    assert abs(ma["p_star"] - mb["p_star"]) <= p_star_gradient(qa) * delta + 1e-13 * ma["p_star"]
-    assert ma["z"] == mb["z"] and ma["n_rattlers"] == mb["n_rattlers"]
+    delta = assert_same_static_state(qa, qb)
     if boundary == "periodic":
         # Positions: the translation maps one onto the other up to delta (no free rotation here; the free
         # translation is removed by comparing against the mean shift).

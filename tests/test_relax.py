@@ -12,26 +12,11 @@ import math
 
 import numpy as np
 import pytest
-from conftest import distance_to_minimum, near_static_start, net_force, p_star_gradient
+from conftest import assert_same_static_state, near_static_start, net_force
 
 import jamkit
 from jamkit import scenarios
 from jamkit.constants import FORCE_FLOOR
-
-
-def _same_state(qa, qb):
-    """Assert that two frictionless relaxed packings are the same static state, to the derived bound."""
-    delta = distance_to_minimum(qa) + distance_to_minimum(qb)
-    ca, cb = jamkit.contacts(qa), jamkit.contacts(qb)
-    assert np.array_equal(ca.pairs, cb.pairs) and np.array_equal(ca.wall_index, cb.wall_index)
-    assert np.abs(ca.u - cb.u).max() <= 2 * delta
-    ma, mb = jamkit.measure(qa), jamkit.measure(qb)
-    assert abs(ma["p_star"] - mb["p_star"]) <= p_star_gradient(qa) * delta + 1e-13 * ma["p_star"]
-    for key in ("z", "z_no_rattlers", "n_rattlers", "n_wall_contacts"):
-        assert ma[key] == mb[key], key
-    # <U> = mean of u_c / D_c moves by at most 2 delta / D_min
-    assert abs(ma["u_mean"] - mb["u_mean"]) <= 2 * delta / ca.D.min() + 1e-13 * ma["u_mean"]
-    return delta
 
 
 @pytest.mark.parametrize("boundary", ["circle", "periodic"])
@@ -48,7 +33,7 @@ def test_fire_damped_and_lbfgs_reach_the_same_static_packing(boundary):
         assert rep.residual <= tol or rep.max_force <= FORCE_FLOOR
         out[method] = q
     for method in ("damped", "lbfgs"):
-        delta = _same_state(out["fire"], out[method])
+        delta = assert_same_static_state(out["fire"], out[method])
         # The comparison is sharp: another minimum differs by O(<u> D) in some overlap; delta is far below.
         assert delta < 1e-2 * jamkit.measure(out["fire"])["u_mean"]
 
@@ -65,7 +50,7 @@ def test_reduced_quantities_do_not_depend_on_kn(boundary):
     runs = [jamkit.relax(start.replace(law=jamkit.LinearContact(kn=kn)), tol=1e-9) for kn in (1e3, 1e6)]
     (qa, ra), (qb, rb) = runs
     assert ra.steps == rb.steps and ra.n_rebuilds == rb.n_rebuilds
-    _same_state(qa, qb)
+    assert_same_static_state(qa, qb)
     for q in (qa, qb):  # and the absolute pressure carries K_n: P* = P / K_n
         m = jamkit.measure(q)
         assert m["p_star"] == (m["p_wall"] if boundary == "circle" else m["p_stress"]) / q.law.kn
