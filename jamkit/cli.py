@@ -69,7 +69,7 @@ def cmd_relax(a) -> int:
     from .measure import measure
     from .relax import relax
 
-    p = load_packing(a.input)
+    p = load_packing(a.input, format=a.format)
     if a.squeeze is not None:
         from .scenarios import squeeze
         p = squeeze(p, a.squeeze)
@@ -89,7 +89,7 @@ def cmd_measure(a) -> int:
     from .io import load_packing
     from .measure import measure
 
-    m = measure(load_packing(a.packing), phi=a.phi)
+    m = measure(load_packing(a.packing, format=a.format), phi=a.phi)
     if a.json:
         print(json.dumps(_json_safe(m), indent=2))
     else:
@@ -181,21 +181,36 @@ def cmd_draw(a) -> int:
     from .plot import draw_packing
 
     out = a.out or str(Path(a.packing).with_suffix(".png"))
-    draw_packing(load_packing(a.packing), out)
+    draw_packing(load_packing(a.packing, format=a.format), out)
     print(f"wrote {out}")
     return 0
 
 
 def cmd_export(a) -> int:
-    from .io import load_packing, write_lammps_data, write_xyz
+    from .io import export_run, load_packing, write_lammps_data, write_xyz
 
-    p = load_packing(a.packing)
+    if Path(a.packing).is_dir():
+        frames = export_run(a.packing, a.out, format=a.format, forces=not a.no_forces)
+        kind = "extended XYZ" if a.format == "xyz" else "LAMMPS dump"
+        print(f"wrote {a.out}: {frames} states of {a.packing} as a {kind} trajectory")
+        return 0
+    p = load_packing(a.packing, format=a.input_format)
     if a.format == "xyz":
-        write_xyz(p, a.out)
+        write_xyz(p, a.out, forces=not a.no_forces)
     else:
         write_lammps_data(p, a.out)
     print(f"wrote {a.out}")
     return 0
+
+
+def _add_format_option(s: argparse.ArgumentParser, flag: str = "--format") -> None:
+    from .io import READ_FORMATS
+
+    s.add_argument(flag, choices=READ_FORMATS, default=None, dest=flag.lstrip("-").replace("-", "_"),
+                   help="format of the packing file (default: from its extension: .npz; .xyz/.extxyz "
+                        "extended XYZ; .data/.lmp/.lammps LAMMPS data). For a file without jamkit's "
+                        "record, ':circle' reads the container as the circle inscribed in the box and "
+                        "':periodic' as the periodic box itself")
 
 
 def cmd_theory_check(a) -> int:
@@ -290,12 +305,14 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--squeeze", type=float, default=None, metavar="RHO",
                    help="first rescale container and positions affinely to this rho_V")
     s.add_argument("--json", action="store_true")
+    _add_format_option(s)
     s.set_defaults(func=cmd_relax)
 
     s = sub.add_parser("measure", help="measure a static packing")
     s.add_argument("packing")
     s.add_argument("--json", action="store_true")
     s.add_argument("--phi", action="store_true", help="also compute phi (exact union area; slower)")
+    _add_format_option(s)
     s.set_defaults(func=cmd_measure)
 
     s = sub.add_parser("compress", help="isotropic compression run into a run directory")
@@ -324,12 +341,19 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("draw", help="draw a packing with its force network")
     s.add_argument("packing")
     s.add_argument("--out", default=None)
+    _add_format_option(s)
     s.set_defaults(func=cmd_draw)
 
-    s = sub.add_parser("export", help="export a packing to extended XYZ (OVITO) or a LAMMPS data file")
-    s.add_argument("packing")
-    s.add_argument("--format", choices=["xyz", "lammps"], default="xyz")
-    s.add_argument("--out", required=True)
+    s = sub.add_parser("export", help="export a packing to extended XYZ (OVITO, ASE) or a LAMMPS data file, "
+                                      "or a whole run directory as a trajectory")
+    s.add_argument("packing", help="a packing file, or a run directory (all its packings/state_*.npz)")
+    s.add_argument("--format", choices=["xyz", "lammps"], default="xyz",
+                   help="output: xyz = extended XYZ (multi-frame for a run directory); lammps = LAMMPS data "
+                        "file (a LAMMPS text dump for a run directory). Default: xyz")
+    s.add_argument("--out", required=True, help="output file")
+    s.add_argument("--no-forces", action="store_true", dest="no_forces",
+                   help="leave out the XYZ force column (net contact force per disk, units K_n d_S)")
+    _add_format_option(s, "--input-format")
     s.set_defaults(func=cmd_export)
 
     s = sub.add_parser("theory-check", help="compare a run's states with the paper's formulas")

@@ -10,17 +10,20 @@ from __future__ import annotations
 import io as _io
 import json
 import os
+import re
 import tempfile
 from pathlib import Path
 
 import numpy as np
 
-from .boundary import CircularWall, boundary_from_record
+from .boundary import Boundary, CircularWall, PeriodicBox, boundary_from_record
 from .errors import InputError
 from .law import LinearContact
 from .packing import Packing
 
-__all__ = ["save_packing", "load_packing", "atomic_write_bytes", "atomic_write_text", "write_xyz", "write_lammps_data"]
+__all__ = ["save_packing", "load_packing", "atomic_write_bytes", "atomic_write_text", "write_xyz", "write_lammps_data",
+           "read_xyz", "read_xyz_frames", "read_lammps_data", "write_xyz_trajectory", "write_lammps_dump",
+           "export_run", "packing_format", "READ_FORMATS"]
 
 FORMAT = "jamkit-packing"
 FORMAT_VERSION = 1
@@ -81,8 +84,19 @@ def packing_arrays(p: Packing) -> dict[str, np.ndarray]:
     return arrays
 
 
-def load_packing(path: str | os.PathLike) -> Packing:
-    """Load a packing file written by :func:`save_packing`; bad files raise :class:`InputError`."""
+def load_packing(path: str | os.PathLike, format: str | None = None,
+                 container: str | Boundary | None = None) -> Packing:
+    """Load a packing file written by :func:`save_packing`; bad files raise :class:`InputError`.
+
+    Extended XYZ (``.xyz``, ``.extxyz``) and LAMMPS data files (``.data``, ``.lmp``, ``.lammps``) are
+    read by :func:`read_xyz` and :func:`read_lammps_data`; ``format`` (one of :data:`READ_FORMATS`)
+    overrides the extension and ``container`` is passed on to them.
+    """
+    fmt, given = packing_format(path, format)
+    if fmt == "xyz":
+        return read_xyz(path, container=container or given)
+    if fmt == "lammps":
+        return read_lammps_data(path, container=container or given)
     path = Path(path)
     if not path.is_file():
         raise InputError(f"packing file {str(path)!r} does not exist.")
@@ -110,47 +124,556 @@ def load_packing(path: str | os.PathLike) -> Packing:
         raise InputError(f"packing file {str(path)!r} lacks the field {exc}.") from None
 
 
-def write_xyz(p: Packing, path: str | os.PathLike, forces: bool = True) -> None:
-    """Extended XYZ (OVITO reads it): species S/B, position (z = 0), radius, and the net contact force."""
+# --- text formats: extended XYZ and LAMMPS data ----------------------------------------------------
+#
+# Both carry the same scalar record as a .npz file (the names of packing_arrays): the boundary kind and
+# size, the wall's K_n and mu, and the contact law. Floats are written with repr(), the shortest text
+# that reads back as the same double, so a periodic packing and a LAMMPS circle come back bit for bit.
+# Not carried: spins and tangential springs. Springs belong to contacts, not to disks, and neither
+# format has a place for per-contact history; the scalar measures do not depend on them (tangential
+# forces are perpendicular to the branch vectors, so they drop out of the trace of the stress tensor and
+# out of P), but the off-diagonal stress and a continued relaxation do: use .npz to restart a run.
+
+#: Formats that :func:`load_packing` reads, for ``format=`` and the CLI's ``--format``. ``X:circle`` and
+#: ``X:periodic`` say which container a file without jamkit's record holds (see :func:`read_xyz`).
+READ_FORMATS = ("npz", "xyz", "lammps", "xyz:circle", "xyz:periodic", "lammps:circle", "lammps:periodic")
+_EXTENSIONS = {".npz": "npz", ".xyz": "xyz", ".extxyz": "xyz", ".data": "lammps", ".lmp": "lammps",
+               ".lammps": "lammps"}
+_RECORD_FLOATS = ("boundary_size", "wall_kn", "wall_mu", "kn", "mu", "ks_ratio", "normal_damping",
+                  "tangential_damping")
+_KEY_VALUE = re.compile(r'([A-Za-z_][A-Za-z0-9_-]*)=("[^"]*"|\S+)')
+
+
+def packing_format(path: str | os.PathLike, format: str | None = None) -> tuple[str, str | None]:
+    """``(format, container)`` of a packing file: from ``format`` (one of :data:`READ_FORMATS`) or else
+    from the file's extension; ``container`` is ``"circle"``, ``"periodic"`` or None (from the file)."""
+    if format is None:
+        suffix = Path(path).suffix.lower()
+        if suffix not in _EXTENSIONS:
+            raise InputError(f"cannot tell the format of {str(path)!r} from its extension; name it "
+                             f"{', '.join(sorted(_EXTENSIONS))} or pass format= (--format) one of "
+                             f"{', '.join(READ_FORMATS)}.")
+        return _EXTENSIONS[suffix], None
+    if format not in READ_FORMATS:
+        raise InputError(f"unknown packing format {format!r}; expected one of {', '.join(READ_FORMATS)}.")
+    fmt, _, container = format.partition(":")
+    return fmt, container or None
+
+
+def _record(p: Packing) -> dict[str, str]:
+    """The scalar fields of a packing file as text (repr: exact round trip); unset wall values left out."""
+    arrays = packing_arrays(p)
+    rec = {"boundary": str(arrays["boundary_kind"])}
+    for key in _RECORD_FLOATS:
+        v = float(arrays[key])
+        if not np.isnan(v):
+            rec[key] = repr(v)
+    rec["jamkit_version"] = _version()
+    return rec
+
+
+def _law_and_boundary(rec: dict[str, str], where: str):
+    """The contact law and boundary of a text record (keys as in :func:`_record`); defaults for absent
+    law fields, so a foreign file is a frictionless packing with K_n = 1."""
+    def num(key, default=None):
+        if key not in rec:
+            return default
+        try:
+            return float(rec[key])
+        except ValueError:
+            raise InputError(f"{where}: {key}={rec[key]!r} is not a number.") from None
+    default = LinearContact()
+    law = LinearContact(kn=num("kn", default.kn), mu=num("mu", default.mu),
+                        ks_ratio=num("ks_ratio", default.ks_ratio),
+                        normal_damping=num("normal_damping", default.normal_damping),
+                        tangential_damping=num("tangential_damping", default.tangential_damping))
+    if "boundary_size" not in rec:
+        raise InputError(f"{where}: the jamkit record has boundary={rec['boundary']} but no boundary_size.")
+    boundary = boundary_from_record(rec["boundary"], num("boundary_size"), num("wall_kn"), num("wall_mu"))
+    return law, boundary
+
+
+def _check_flat(z: np.ndarray, where: str) -> None:
+    if z.size and np.any(z != z[0]):
+        raise InputError(f"{where}: the z coordinates differ between disks; jamkit packings are 2D "
+                         f"(all z equal), this file holds a 3D configuration.")
+
+
+def _box_container(container: str | Boundary, lo: np.ndarray, length: np.ndarray, where: str):
+    """Boundary and origin shift for a file without jamkit's record: ``"periodic"`` = the box itself,
+    ``"circle"`` = the circle inscribed in the box, centred in it; a Boundary is used as given (positions
+    in jamkit's frame, the circle centred at the origin)."""
+    if isinstance(container, (CircularWall, PeriodicBox)):
+        return container, np.zeros(2)
+    if container not in ("circle", "periodic"):
+        raise InputError(f"container must be 'circle', 'periodic' or a boundary, got {container!r}.")
+    if not (np.all(length > 0) and length[0] == length[1]):
+        raise InputError(f"{where}: the box is {length[0]:g} x {length[1]:g}; jamkit reads a square box as "
+                         f"a periodic box or as the circle inscribed in it, so the box must be square.")
+    if container == "periodic":
+        return PeriodicBox(side=float(length[0])), lo
+    return CircularWall(radius=float(length[0]) / 2), lo + length / 2
+
+
+def _rows(lines: list[str], start: int, count: int, ncols: int | tuple[int, ...], where: str, what: str):
+    """``count`` rows of numbers from ``lines[start:]``, each with ``ncols`` columns; errors name the line."""
+    allowed = (ncols,) if isinstance(ncols, int) else ncols
+    rows = []
+    for k in range(start, start + count):
+        if k >= len(lines):
+            raise InputError(f"{where}: the file ends at line {len(lines)}, but {count} {what} lines were "
+                             f"announced (line {start + 1} on).")
+        tokens = lines[k].split("#", 1)[0].split()
+        if len(tokens) not in allowed:
+            raise InputError(f"{where} line {k + 1}: expected {' or '.join(map(str, allowed))} columns "
+                             f"({what}), found {len(tokens)}: {lines[k].strip()[:60]!r}.")
+        rows.append(tokens)
+    return rows
+
+
+def _floats(tokens: list[str], where: str, line: int) -> list[float]:
+    try:
+        return [float(t) for t in tokens]
+    except ValueError:
+        bad = next(t for t in tokens if not _is_float(t))
+        raise InputError(f"{where} line {line}: {bad!r} is not a number.") from None
+
+
+def _is_float(t: str) -> bool:
+    try:
+        float(t)
+        return True
+    except ValueError:
+        return False
+
+
+# --- extended XYZ ----------------------------------------------------------------------------------
+
+def _xyz_frame(p: Packing, forces: bool, info: dict[str, str] | None = None) -> str:
     from .measure import contacts
 
     n = p.n
+    cols = ["species:S:1", "pos:R:3", "radius:R:1", "masses:R:1"]
     f = np.zeros((n, 2))
     if forces:
         c = contacts(p)
         fi = -c.fn[:, None] * c.normal + c.ft
         np.add.at(f, c.pairs[:, 0], fi)
         np.add.at(f, c.pairs[:, 1], -fi)
-    if isinstance(p.boundary, CircularWall):
-        L = 2 * p.boundary.radius
-        origin = f'Origin="{-p.boundary.radius} {-p.boundary.radius} -0.5" pbc="F F F"'
+        cols.append("force:R:2")
+    if p.velocities is not None:
+        cols.append("velo:R:2")
+    rec = _record(p)
+    if p.boundary.kind == "circle":
+        # ASE ignores Origin, so the cell starts at 0 for every reader: positions are shifted by R and
+        # the wall's centre is stated (the reader shifts back).
+        R = p.boundary.radius
+        L, shift, pbc = 2 * R, np.array([R, R]), "F F F"
+        rec["wall_center"] = f'"{R!r} {R!r}"'
     else:
-        L = p.boundary.side
-        origin = 'Origin="0 0 -0.5" pbc="T T F"'
+        L, shift, pbc = p.boundary.side, np.zeros(2), "T T F"
+    pos = p.positions + shift
+    header = (f'Lattice="{L!r} 0.0 0.0 0.0 {L!r} 0.0 0.0 0.0 1.0" Properties={":".join(cols)} pbc="{pbc}" '
+              + " ".join(f"{k}={v}" for k, v in {**rec, **(info or {})}.items()))
     small = p.radii.min()
-    lines = [str(n), f'Lattice="{L} 0 0 0 {L} 0 0 0 1" {origin} '
-             f'Properties=species:S:1:pos:R:3:radius:R:1:force:R:2 boundary="{p.boundary.kind}"']
+    masses = p.masses
+    lines = [str(n), header]
     for k in range(n):
         s = "S" if p.radii[k] <= small * (1 + 1e-9) else "B"
-        lines.append(f"{s} {p.positions[k, 0]:.12g} {p.positions[k, 1]:.12g} 0 {p.radii[k]:.12g} "
-                     f"{f[k, 0]:.12g} {f[k, 1]:.12g}")
-    atomic_write_text(path, "\n".join(lines) + "\n")
+        row = [s, repr(float(pos[k, 0])), repr(float(pos[k, 1])), "0.0", repr(float(p.radii[k])), repr(float(masses[k]))]
+        if forces:
+            row += [f"{f[k, 0]:.12g}", f"{f[k, 1]:.12g}"]
+        if p.velocities is not None:
+            row += [repr(float(p.velocities[k, 0])), repr(float(p.velocities[k, 1]))]
+        lines.append(" ".join(row))
+    return "\n".join(lines) + "\n"
+
+
+def write_xyz(p: Packing, path: str | os.PathLike, forces: bool = True) -> None:
+    """Extended XYZ (OVITO, ASE), one frame; :func:`read_xyz` reads it back.
+
+    Columns: ``species`` S (small) / B (big) — labels, not sulphur and boron: the ``masses`` column
+    (m = pi r^2, areal density 1) is what ASE's ``Atoms.get_masses()`` returns — ``pos`` (z = 0),
+    ``radius``, ``force`` (net disk-disk contact force, units K_n d_S; with ``forces=True``) and ``velo``
+    (d_S per time unit, when the packing has velocities). The comment line holds the cell
+    (``Lattice``; a circle's cell is its bounding square, from 0), ``pbc`` and jamkit's record:
+    ``boundary``, ``boundary_size`` (R or L), ``wall_center`` (circle: the wall's centre in the file's
+    frame, (R, R)), ``wall_kn``, ``wall_mu``, ``kn``, ``mu``, ``ks_ratio``, the damping coefficients
+    and ``jamkit_version``. Tangential springs and spins are not written (see the module notes).
+    """
+    atomic_write_text(path, _xyz_frame(p, forces))
+
+
+def write_xyz_trajectory(packings, path: str | os.PathLike, forces: bool = True,
+                         infos: list[dict[str, str]] | None = None) -> int:
+    """A multi-frame extended XYZ file (OVITO's trajectory, ASE ``read(path, index=":")``), one frame
+    per packing in order, each as :func:`write_xyz` writes it plus the ``infos`` key-values; returns the
+    number of frames."""
+    frames = [_xyz_frame(p, forces, infos[k] if infos else None) for k, p in enumerate(packings)]
+    if not frames:
+        raise InputError("a trajectory needs at least one packing.")
+    atomic_write_text(path, "".join(frames))
+    return len(frames)
+
+
+def run_states(rundir: str | os.PathLike) -> list[Path]:
+    """The packing files ``packings/state_*.npz`` of a run directory, in state order."""
+    d = Path(rundir)
+    files = sorted((d / "packings").glob("state_*.npz"))
+    if not files:
+        raise InputError(f"{str(d)!r} holds no packings/state_*.npz; is it a run directory of "
+                         f"`jamkit compress`?")
+    return files
+
+
+def export_run(rundir: str | os.PathLike, path: str | os.PathLike, format: str = "xyz",
+               forces: bool = True) -> int:
+    """Write every saved state of a run directory as one trajectory: a multi-frame extended XYZ
+    (``format="xyz"``; each frame's comment carries ``state=INDEX rho_v=...``) or a LAMMPS text dump
+    (``format="lammps"``, timestep = state index). Returns the number of frames."""
+    files = run_states(rundir)
+    packings = [load_packing(f) for f in files]
+    index = [int(f.stem.split("_")[1]) for f in files]
+    if format == "xyz":
+        infos = [{"state": str(i), "rho_v": repr(p.rho_v)} for i, p in zip(index, packings)]
+        return write_xyz_trajectory(packings, path, forces=forces, infos=infos)
+    if format == "lammps":
+        return write_lammps_dump(packings, path, timesteps=index)
+    raise InputError(f"unknown trajectory format {format!r}; expected 'xyz' or 'lammps'.")
+
+
+def _xyz_frames(path: Path, container) -> list[Packing]:
+    lines = path.read_text(encoding="utf-8", errors="replace").splitlines()
+    while lines and not lines[-1].strip():
+        lines.pop()
+    frames, k, where = [], 0, str(path)
+    while k < len(lines):
+        try:
+            n = int(lines[k].strip())
+        except ValueError:
+            raise InputError(f"{where} line {k + 1}: expected the number of disks of a frame, found "
+                             f"{lines[k].strip()[:60]!r}.") from None
+        if n <= 0 or k + 1 >= len(lines):
+            raise InputError(f"{where} line {k + 1}: a frame needs a positive disk count and a comment line.")
+        frames.append(_xyz_parse_frame(lines, k, n, where, container))
+        k += n + 2
+    if not frames:
+        raise InputError(f"{where} is empty.")
+    return frames
+
+
+def _xyz_properties(spec: str, where: str, line: int) -> dict[str, tuple[int, int, str]]:
+    """``name -> (first column, number of columns, type)`` from a Properties string."""
+    parts = spec.split(":")
+    if len(parts) % 3:
+        raise InputError(f"{where} line {line}: Properties={spec!r} is not a list of name:type:columns.")
+    cols, at = {}, 0
+    for name, kind, count in zip(parts[::3], parts[1::3], parts[2::3]):
+        if kind not in ("S", "R", "I", "L") or not count.isdigit():
+            raise InputError(f"{where} line {line}: Properties entry {name}:{kind}:{count} is not "
+                             f"name:S|R|I|L:columns.")
+        cols[name.lower()] = (at, int(count), kind)
+        at += int(count)
+    return cols
+
+
+def _xyz_parse_frame(lines: list[str], k: int, n: int, where: str, container) -> Packing:
+    info = {m.group(1).lower(): m.group(2).strip('"') for m in _KEY_VALUE.finditer(lines[k + 1])}
+    props = _xyz_properties(info.get("properties", "species:S:1:pos:R:3"), where, k + 2)
+    if "pos" not in props or props["pos"][1] < 2:
+        raise InputError(f"{where} line {k + 2}: the Properties have no pos column with x and y.")
+    if "radius" not in props:
+        raise InputError(f"{where} line {k + 2}: the Properties have no radius column; jamkit needs "
+                         f"each disk's radius (Properties=...:radius:R:1).")
+    width = sum(c for _, c, _ in props.values())
+    rows = _rows(lines, k + 2, n, width, where, "disk")
+
+    def column(name, ncol):
+        at = props[name][0]
+        out = []
+        for r, toks in enumerate(rows):
+            out.append(_floats(toks[at:at + ncol], where, k + 3 + r))
+        return np.array(out, dtype=float)
+
+    pos = column("pos", props["pos"][1])
+    radii = column("radius", 1)[:, 0]
+    if pos.shape[1] == 3:
+        _check_flat(pos[:, 2], where)
+    velocities = column("velo", 2) if "velo" in props and props["velo"][1] >= 2 else None
+    try:
+        lattice = np.array([float(x) for x in info["lattice"].split()]) if "lattice" in info else None
+    except ValueError:
+        raise InputError(f"{where} line {k + 2}: Lattice={info['lattice']!r} is not 9 numbers.") from None
+    if lattice is not None and (lattice.size != 9 or np.any(lattice[[1, 2, 3, 5]] != 0)):
+        raise InputError(f"{where} line {k + 2}: jamkit reads an axis-aligned cell (Lattice=\"Lx 0 0 0 Ly 0 "
+                         f"0 0 Lz\"), not {info['lattice']!r}.")
+    if "boundary" in info:  # jamkit's record
+        law, boundary = _law_and_boundary(info, f"{where} line {k + 2}")
+        shift = np.zeros(2)
+        if boundary.kind == "circle":
+            try:
+                shift = np.array([float(x) for x in info.get("wall_center", "0 0").split()])
+            except ValueError:
+                shift = np.zeros(0)
+            if shift.size != 2:
+                raise InputError(f"{where} line {k + 2}: wall_center={info['wall_center']!r} is not two numbers.")
+    else:
+        law = LinearContact()
+        if container is None:
+            if info.get("pbc", "F F F").split()[:2] == ["T", "T"]:
+                container = "periodic"
+            else:
+                raise InputError(f"{where} line {k + 2}: no jamkit record and no periodic cell (pbc); say "
+                                 f"which container the disks are in: --format xyz:circle (the circle "
+                                 f"inscribed in the Lattice cell) or xyz:periodic, or container= a boundary.")
+        if lattice is None and not isinstance(container, (CircularWall, PeriodicBox)):
+            raise InputError(f"{where} line {k + 2}: no Lattice cell to take the {container} container from.")
+        origin = np.array([float(x) for x in info.get("origin", "0 0 0").split()][:2]) if lattice is not None \
+            else np.zeros(2)
+        length = lattice[[0, 4]] if lattice is not None else np.zeros(2)
+        boundary, shift = _box_container(container, origin, length, f"{where} line {k + 2}")
+    try:
+        return Packing(pos[:, :2] - shift, radii, boundary=boundary, law=law, velocities=velocities)
+    except InputError as exc:
+        raise InputError(f"{where} (frame at line {k + 1}): {exc}") from None
+
+
+def read_xyz(path: str | os.PathLike, *, frame: int = -1, container: str | Boundary | None = None) -> Packing:
+    """Read one frame (default: the last, as ASE does) of an extended XYZ file.
+
+    Needs ``pos`` (x, y; a z column must be the same for all disks) and ``radius`` columns; ``velo`` is
+    read when present, ``species`` and ``masses`` are optional and not used (jamkit's disks have areal
+    density 1, m = pi r^2; static measures do not depend on masses). The container and contact law come
+    from jamkit's record (:func:`write_xyz`); a file without it is a frictionless packing with K_n = 1 in
+    ``container``: ``"periodic"`` (the Lattice cell, which must be square; the default when pbc="T T
+    ..."), ``"circle"`` (the circle inscribed in the cell) or a :class:`CircularWall` /
+    :class:`PeriodicBox` for positions already in jamkit's frame. Malformed files raise
+    :class:`InputError` naming the line.
+    """
+    frames = read_xyz_frames(path, container=container)
+    try:
+        return frames[frame]
+    except IndexError:
+        raise InputError(f"{str(path)!r} has {len(frames)} frame(s); there is no frame {frame}.") from None
+
+
+def read_xyz_frames(path: str | os.PathLike, *, container: str | Boundary | None = None) -> list[Packing]:
+    """Every frame of an extended XYZ file (a trajectory), as :func:`read_xyz` reads one."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"packing file {str(path)!r} does not exist.")
+    return _xyz_frames(path, container)
+
+
+# --- LAMMPS ------------------------------------------------------------------------------------------
+
+def _lammps_mass_density(radii: np.ndarray) -> np.ndarray:
+    """Per-atom ``density`` for ``atom_style sphere`` such that LAMMPS's mass is jamkit's pi r^2.
+
+    LAMMPS's read_data sets mass = density * (4/3) pi r^3 for sphere-style atoms also when the
+    simulation is 2D (read_data docs: "for 2d simulations of spheres, this command will treat them as
+    spheres when converting density to mass"; atom_vec_sphere.cpp), so density = 3 / (4 r).
+    """
+    return 3.0 / (4.0 * radii)
 
 
 def write_lammps_data(p: Packing, path: str | os.PathLike) -> None:
-    """LAMMPS data file, ``atom_style sphere`` (id type diameter density x y z); 2D, z in [-0.5, 0.5]."""
-    if isinstance(p.boundary, CircularWall):
-        lo, hi = -p.boundary.radius, p.boundary.radius
+    """LAMMPS data file for ``atom_style sphere`` and ``dimension 2``: ``id type diameter density x y z``
+    (type 1 small, 2 big; z = 0, box z in [-0.5, 0.5]), with a ``Velocities`` section when the packing
+    has velocities. The density column is 3 / (4 r), so that LAMMPS's mass is pi r^2 (areal density 1,
+    see :func:`_lammps_mass_density`). The title line carries jamkit's record (boundary, size, law) so
+    that :func:`read_lammps_data` restores the packing; a circular wall of radius R centred at the origin
+    lives in the box [-R, R]^2 and the header comments give the LAMMPS commands for it
+    (``region ... cylinder`` and ``fix wall/gran/region``). Spins go into the Velocities section (wz);
+    tangential springs are not written.
+    """
+    b = p.boundary
+    rec = _record(p)
+    title = "LAMMPS data file written by jamkit (2D disks, atom_style sphere): " + " ".join(
+        f"{k}={v}" for k, v in rec.items())
+    law = p.law
+    # LAMMPS's Hooke contact is F_n = K_n u like jamkit's; friction needs the history variant (springs).
+    pair = "hooke/history" if law.frictional else "hooke"
+    if b.kind == "circle":
+        lo, hi = -b.radius, b.radius
+        wall_kn = b.kn if b.kn is not None else law.kn
+        wall_mu = b.mu if b.mu is not None else law.mu
+        notes = [
+            f"# A circular wall of radius {b.radius!r} centred at (0, 0); jamkit's linear law there has",
+            f"# K_n = {wall_kn!r}, K_s = {law.ks_ratio * wall_kn!r}, mu = {wall_mu!r}. In the input script:",
+            "#   dimension 2",
+            "#   boundary f f p",
+            "#   atom_style sphere",
+            "#   read_data THIS_FILE",
+            f"#   region jamkit_wall cylinder z 0.0 0.0 {b.radius!r} INF INF side in",
+            f"#   fix wall all wall/gran/region {pair} {wall_kn!r} {law.ks_ratio * wall_kn!r} 0.0 0.0 "
+            f"{wall_mu!r} 0 region jamkit_wall",
+        ]
     else:
-        lo, hi = 0.0, p.boundary.side
+        lo, hi = 0.0, b.side
+        notes = [f"# A periodic square box of side {b.side!r}. In the input script:",
+                 "#   dimension 2", "#   boundary p p p", "#   atom_style sphere", "#   read_data THIS_FILE"]
+    notes += ["#   comm_modify vel yes",
+              f"#   pair_style gran/{pair} {law.kn!r} {law.ks!r} 0.0 0.0 {law.mu!r} 0",
+              "#   pair_coeff * *",
+              "#   fix flat all enforce2d",
+              "#   fix move all nve/sphere disc    # disc: I = m r^2 / 2 as in jamkit",
+              "# Units: d_S = 1 (small-disk diameter), masses pi r^2, K_n as above; the density column is",
+              "# 3 / (4 r) because LAMMPS's mass is density * (4/3) pi r^3 even in 2D."]
     small = p.radii.min()
-    # LAMMPS "density" for 2D spheres with atom_style sphere is mass per area when `dimension 2`.
-    lines = ["LAMMPS data file written by jamkit " + _version(), "", f"{p.n} atoms", "2 atom types", "",
-             f"{lo:.12g} {hi:.12g} xlo xhi", f"{lo:.12g} {hi:.12g} ylo yhi", "-0.5 0.5 zlo zhi", "", "Atoms # sphere", ""]
+    dens = _lammps_mass_density(p.radii)
+    lines = [title, *notes, "", f"{p.n} atoms", "2 atom types", "",
+             f"{lo!r} {hi!r} xlo xhi", f"{lo!r} {hi!r} ylo yhi", "-0.5 0.5 zlo zhi", "", "Atoms # sphere", ""]
     for k in range(p.n):
         t = 1 if p.radii[k] <= small * (1 + 1e-9) else 2
-        lines.append(f"{k + 1} {t} {2 * p.radii[k]:.12g} 1 {p.positions[k, 0]:.12g} {p.positions[k, 1]:.12g} 0")
+        lines.append(f"{k + 1} {t} {2 * float(p.radii[k])!r} {float(dens[k])!r} "
+                     f"{float(p.positions[k, 0])!r} {float(p.positions[k, 1])!r} 0.0")
+    if p.velocities is not None:
+        lines += ["", "Velocities", ""]
+        spins = p.spins if p.spins is not None else np.zeros(p.n)
+        for k in range(p.n):
+            lines.append(f"{k + 1} {float(p.velocities[k, 0])!r} {float(p.velocities[k, 1])!r} 0.0 "
+                         f"0.0 0.0 {float(spins[k])!r}")
     atomic_write_text(path, "\n".join(lines) + "\n")
+
+
+def write_lammps_dump(packings, path: str | os.PathLike, timesteps: list[int] | None = None) -> int:
+    """A LAMMPS text dump (``dump custom``: ``id type radius mass x y z``), one snapshot per packing, for
+    OVITO or LAMMPS's ``rerun``; a circle's box is [-R, R]^2 with fixed (``ff``) bounds. Returns the
+    number of snapshots."""
+    out = []
+    for k, p in enumerate(packings):
+        b = p.boundary
+        lo, hi, flag = (-b.radius, b.radius, "ff") if b.kind == "circle" else (0.0, b.side, "pp")
+        small = p.radii.min()
+        out += ["ITEM: TIMESTEP", str(timesteps[k] if timesteps else k), "ITEM: NUMBER OF ATOMS", str(p.n),
+                f"ITEM: BOX BOUNDS {flag} {flag} ff", f"{lo!r} {hi!r}", f"{lo!r} {hi!r}", "-0.5 0.5",
+                "ITEM: ATOMS id type radius mass x y z"]
+        for j in range(p.n):
+            t = 1 if p.radii[j] <= small * (1 + 1e-9) else 2
+            out.append(f"{j + 1} {t} {float(p.radii[j])!r} {float(p.masses[j])!r} "
+                       f"{float(p.positions[j, 0])!r} {float(p.positions[j, 1])!r} 0.0")
+    if not out:
+        raise InputError("a trajectory needs at least one packing.")
+    atomic_write_text(path, "\n".join(out) + "\n")
+    return sum(1 for line in out if line == "ITEM: TIMESTEP")
+
+
+def read_lammps_data(path: str | os.PathLike, *, container: str | Boundary | None = None) -> Packing:
+    """Read a LAMMPS data file with ``atom_style sphere`` atoms (``id type diameter density x y z``
+    [image flags]; the ``Velocities`` section when present; other sections are skipped).
+
+    The container and law come from jamkit's record on the title line (:func:`write_lammps_data`). A
+    data file does not say whether the box is periodic, so for any other file give ``container``:
+    ``"periodic"`` (the box, which must be square) or ``"circle"`` (the circle inscribed in the box), or
+    a :class:`CircularWall` / :class:`PeriodicBox` for positions in jamkit's frame; the law is then
+    frictionless with K_n = 1. The density column is not used: jamkit's masses are pi r^2. A triclinic
+    box, other atom styles and malformed lines raise :class:`InputError` naming the line.
+    """
+    path = Path(path)
+    where = str(path)
+    if not path.is_file():
+        raise InputError(f"packing file {where!r} does not exist.")
+    lines = path.read_text(encoding="utf-8", errors="replace").splitlines()
+    if not lines:
+        raise InputError(f"{where} is empty.")
+    title = lines[0]
+    rec = {m.group(1): m.group(2).strip('"') for m in _KEY_VALUE.finditer(title)} if "jamkit" in title else {}
+    header: dict[str, list[float]] = {}
+    k = 1
+    while k < len(lines):
+        text = lines[k].split("#", 1)[0].strip()
+        if text and not _is_float(text.split()[0]):
+            break  # first section keyword
+        if text:
+            tokens = text.split()
+            nums = [t for t in tokens if _is_float(t)]
+            key = " ".join(t for t in tokens if not _is_float(t))
+            header[key] = _floats(nums, where, k + 1)
+        k += 1
+    if "atoms" not in header:
+        raise InputError(f"{where}: the header has no 'N atoms' line.")
+    for key in ("xlo xhi", "ylo yhi"):
+        if key not in header or len(header[key]) != 2:
+            raise InputError(f"{where}: the header has no '{key}' line with two numbers.")
+    if any(v != 0 for v in header.get("xy xz yz", [])):
+        raise InputError(f"{where}: a triclinic box (xy xz yz) cannot hold a jamkit packing.")
+    n = int(header["atoms"][0])
+    atoms = vel = None
+    spins = None
+    while k < len(lines):
+        text = lines[k].split("#", 1)[0].strip()
+        style = lines[k].split("#", 1)[1].strip() if "#" in lines[k] else ""
+        if not text:
+            k += 1
+            continue
+        name = text
+        k += 1
+        while k < len(lines) and not lines[k].split("#", 1)[0].strip():
+            k += 1
+        start = k
+        while k < len(lines) and (not lines[k].split("#", 1)[0].strip()
+                                  or _is_float(lines[k].split("#", 1)[0].split()[0])):
+            k += 1
+        body = [i for i in range(start, k) if lines[i].split("#", 1)[0].strip()]
+        if name == "Atoms":
+            if style and style != "sphere":
+                raise InputError(f"{where} line {start}: the Atoms section is '{style}'; jamkit reads "
+                                 f"atom_style sphere (id type diameter density x y z).")
+            if len(body) != n:
+                raise InputError(f"{where} line {start}: the Atoms section has {len(body)} lines, the header "
+                                 f"announced {n} atoms.")
+            atoms = [(i, lines[i]) for i in body]
+        elif name == "Velocities":
+            vel = [(i, lines[i]) for i in body]
+    if atoms is None:
+        raise InputError(f"{where}: no Atoms section.")
+    data = []
+    for i, line in atoms:
+        toks = line.split("#", 1)[0].split()
+        if len(toks) not in (7, 10):
+            raise InputError(f"{where} line {i + 1}: expected 7 or 10 columns (id type diameter density x y "
+                             f"z [ix iy iz]), found {len(toks)}: {line.strip()[:60]!r}.")
+        data.append(_floats(toks[:7], where, i + 1))
+    data = np.array(data)
+    order = np.argsort(data[:, 0], kind="stable")
+    data = data[order]
+    ids = data[:, 0]
+    if np.unique(ids).size != n:
+        raise InputError(f"{where}: atom IDs in the Atoms section are not unique.")
+    _check_flat(data[:, 6], where)
+    velocities = None
+    if vel is not None:
+        vmap = {}
+        for i, line in vel:
+            toks = line.split("#", 1)[0].split()
+            if len(toks) != 7:
+                raise InputError(f"{where} line {i + 1}: expected 7 columns (id vx vy vz wx wy wz), found "
+                                 f"{len(toks)}.")
+            vals = _floats(toks, where, i + 1)
+            vmap[vals[0]] = vals[1:3] + vals[6:7]
+        missing = [int(x) for x in ids if x not in vmap]
+        if missing:
+            raise InputError(f"{where}: the Velocities section lacks atom {missing[0]}.")
+        table = np.array([vmap[x] for x in ids])
+        velocities, spins = table[:, :2], table[:, 2]
+    lo = np.array([header["xlo xhi"][0], header["ylo yhi"][0]])
+    length = np.array([header["xlo xhi"][1], header["ylo yhi"][1]]) - lo
+    if rec.get("boundary"):
+        law, boundary = _law_and_boundary(rec, f"{where} line 1")
+        shift = np.zeros(2)
+    else:
+        if container is None:
+            raise InputError(f"{where}: a LAMMPS data file does not say whether its box is periodic and this "
+                             f"one has no jamkit record; give the container: --format lammps:periodic or "
+                             f"lammps:circle (the circle inscribed in the box), or container=.")
+        law = LinearContact()
+        boundary, shift = _box_container(container, lo, length, where)
+    try:
+        return Packing(data[:, 4:6] - shift, data[:, 2] / 2, boundary=boundary, law=law, velocities=velocities,
+                       spins=spins if law.frictional else None)
+    except InputError as exc:
+        raise InputError(f"{where}: {exc}") from None
 
 
 def write_json(path: str | os.PathLike, obj) -> None:

@@ -117,13 +117,14 @@ def test_xyz_export(tmp_path):
     jamkit.write_xyz(p, path)
     lines = path.read_text().splitlines()
     assert int(lines[0]) == p.n and len(lines) == p.n + 2
-    assert 'Properties=species:S:1:pos:R:3:radius:R:1:force:R:2' in lines[1] and 'pbc="T T F"' in lines[1]
+    assert 'Properties=species:S:1:pos:R:3:radius:R:1:masses:R:1:force:R:2' in lines[1]
+    assert 'pbc="T T F"' in lines[1]
     rows = [ln.split() for ln in lines[2:]]
     assert {r[0] for r in rows} == {"S", "B"}
     data = np.array([[float(x) for x in r[1:]] for r in rows])
-    assert np.allclose(data[:, :2], p.positions, rtol=1e-11, atol=1e-11)
-    assert np.allclose(data[:, 3], p.radii)
-    assert np.abs(data[:, 4:6].sum(axis=0)).max() < 1e-10
+    assert np.array_equal(data[:, :2], p.positions)
+    assert np.array_equal(data[:, 3], p.radii) and np.array_equal(data[:, 4], p.masses)
+    assert np.abs(data[:, 5:7].sum(axis=0)).max() < 1e-10
     # species follow the radii
     assert all((r[0] == "B") == (rad > 0.5) for r, rad in zip(rows, p.radii))
 
@@ -141,3 +142,10 @@ def test_lammps_data_export(tmp_path):
     assert np.allclose(cols[:, 2], 2 * p.radii) and np.allclose(cols[:, 4:6], p.positions, atol=1e-11)
     lo, hi = (float(x) for x in text[[ln.endswith("xlo xhi") for ln in text].index(True)].split()[:2])
     assert lo == pytest.approx(-p.boundary.radius) and hi == pytest.approx(p.boundary.radius)
+    # LAMMPS's mass for a sphere-style atom is density * (4/3) pi r^3, also in 2D (read_data docs,
+    # atom_vec_sphere.cpp); the density column must turn that into jamkit's pi r^2 (0.785 for r = 0.5,
+    # not 0.524 with density 1). tests/test_formats.py runs LAMMPS itself on the file when it is installed.
+    lammps_mass = cols[:, 3] * 4 / 3 * np.pi * (cols[:, 2] / 2) ** 3
+    assert np.allclose(lammps_mass, p.masses, rtol=4 * np.finfo(float).eps, atol=0)
+    assert any("region" in ln and "cylinder" in ln for ln in text)
+    assert any("wall/gran/region" in ln for ln in text)
