@@ -1,8 +1,10 @@
-"""Packing files, atomic writes and exports (extended XYZ for OVITO, LAMMPS data).
+"""Packing files, atomic writes, and the text formats other tools read: extended XYZ (OVITO, ASE) and
+LAMMPS data files, each read back by :func:`load_packing`, plus trajectories of a run.
 
 A packing file is a self-describing ``.npz``: positions (N, 2), radii (N,), boundary kind and size, the
 wall's own K_n and mu (NaN = the disks'), the contact law's parameters and, when mu > 0, spins and the
 tangential springs, so that measuring a saved packing gives the numbers of the run that made it.
+Units as everywhere in jamkit: lengths in d_S, masses pi r^2, forces in K_n d_S.
 """
 
 from __future__ import annotations
@@ -280,7 +282,8 @@ def _xyz_frame(p: Packing, forces: bool, info: dict[str, str] | None = None) -> 
     lines = [str(n), header]
     for k in range(n):
         s = "S" if p.radii[k] <= small * (1 + 1e-9) else "B"
-        row = [s, repr(float(pos[k, 0])), repr(float(pos[k, 1])), "0.0", repr(float(p.radii[k])), repr(float(masses[k]))]
+        row = [s, repr(float(pos[k, 0])), repr(float(pos[k, 1])), "0.0", repr(float(p.radii[k])),
+               repr(float(masses[k]))]
         if forces:
             row += [f"{f[k, 0]:.12g}", f"{f[k, 1]:.12g}"]
         if p.velocities is not None:

@@ -11,7 +11,9 @@ round trips below check on a packing whose springs are loaded.
 
 from __future__ import annotations
 
+import json
 import math
+import shlex
 import shutil
 import subprocess
 
@@ -22,8 +24,7 @@ from conftest import near_static_start, net_force
 import jamkit
 from jamkit import scenarios
 from jamkit.constants import CONTACT_OVERLAP
-from jamkit.io import (export_run, read_lammps_data, read_xyz, read_xyz_frames, write_lammps_dump,
-                       write_xyz_trajectory)
+from jamkit.io import export_run, read_lammps_data, read_xyz, read_xyz_frames, write_lammps_dump, write_xyz_trajectory
 
 EPS = np.finfo(float).eps
 COUNTS = ("z", "z_no_rattlers", "n_rattlers", "n_wall_contacts", "n_contacts")
@@ -135,8 +136,6 @@ def test_xyz_follows_the_extended_xyz_specification(tmp_path):
     jamkit.write_xyz(p, path)
     lines = path.read_text().splitlines()
     assert int(lines[0]) == p.n and len(lines) == p.n + 2
-    import shlex
-
     info = dict(tok.split("=", 1) for tok in shlex.split(lines[1]))
     assert "origin" not in {k.lower() for k in info}
     lattice = np.array(info["Lattice"].split(), dtype=float).reshape(3, 3)
@@ -211,9 +210,9 @@ def test_foreign_files(tmp_path):
 def test_malformed_files_name_the_line(tmp_path, name, text, match):
     path = tmp_path / name
     path.write_text(text)
+    container = "periodic" if path.suffix == ".data" else None  # so that the data files fail on their lines
     with pytest.raises(jamkit.InputError, match=match):
-        jamkit.load_packing(path, container="periodic" if name.endswith(".data") else None) \
-            if not name.endswith(".txt") else jamkit.load_packing(path)
+        jamkit.load_packing(path, container=container)
 
 
 def test_cli_reads_text_formats_and_errors_in_one_line(tmp_path, capsys):
@@ -223,8 +222,6 @@ def test_cli_reads_text_formats_and_errors_in_one_line(tmp_path, capsys):
     jamkit.write_lammps_data(p, tmp_path / "p.data")
     (tmp_path / "p.txt").write_bytes((tmp_path / "p.data").read_bytes())
     assert main(["measure", str(tmp_path / "p.txt"), "--format", "lammps", "--json"]) == 0
-    import json
-
     assert json.loads(capsys.readouterr().out)["p_star"] == jamkit.measure(p)["p_star"]
     (tmp_path / "bad.xyz").write_text("1\nProperties=pos:R:2\n0 0\n")
     assert main(["measure", str(tmp_path / "bad.xyz")]) == 2
