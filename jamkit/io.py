@@ -148,9 +148,12 @@ _KEY_VALUE = re.compile(r'([A-Za-z_][A-Za-z0-9_-]*)=("[^"]*"|\S+)')
 
 def packing_format(path: str | os.PathLike, format: str | None = None) -> tuple[str, str | None]:
     """``(format, container)`` of a packing file: from ``format`` (one of :data:`READ_FORMATS`) or else
-    from the file's extension; ``container`` is ``"circle"``, ``"periodic"`` or None (from the file)."""
+    from the file itself (a zip archive is an .npz, whatever its name) and its extension; ``container``
+    is ``"circle"``, ``"periodic"`` or None (from the file)."""
     if format is None:
         suffix = Path(path).suffix.lower()
+        if _is_zip(path):
+            return "npz", None
         if suffix not in _EXTENSIONS:
             raise InputError(f"cannot tell the format of {str(path)!r} from its extension; name it "
                              f"{', '.join(sorted(_EXTENSIONS))} or pass format= (--format) one of "
@@ -160,6 +163,14 @@ def packing_format(path: str | os.PathLike, format: str | None = None) -> tuple[
         raise InputError(f"unknown packing format {format!r}; expected one of {', '.join(READ_FORMATS)}.")
     fmt, _, container = format.partition(":")
     return fmt, container or None
+
+
+def _is_zip(path: str | os.PathLike) -> bool:
+    try:
+        with open(path, "rb") as fh:
+            return fh.read(4) == b"PK\x03\x04"
+    except OSError:
+        return False  # a missing file is reported by the reader
 
 
 def _record(p: Packing) -> dict[str, str]:
@@ -217,6 +228,13 @@ def _box_container(container: str | Boundary, lo: np.ndarray, length: np.ndarray
     return CircularWall(radius=float(length[0]) / 2), lo + length / 2
 
 
+def _no_second_container(container, where: str) -> None:
+    if container is not None:
+        raise InputError(f"{where}: the file carries jamkit's own boundary record, so a container "
+                         f"({container}) must not be given as well; drop it (or the ':{container}' of "
+                         f"--format).")
+
+
 def _rows(lines: list[str], start: int, count: int, ncols: int | tuple[int, ...], where: str, what: str):
     """``count`` rows of numbers from ``lines[start:]``, each with ``ncols`` columns; errors name the line."""
     allowed = (ncols,) if isinstance(ncols, int) else ncols
@@ -225,7 +243,7 @@ def _rows(lines: list[str], start: int, count: int, ncols: int | tuple[int, ...]
         if k >= len(lines):
             raise InputError(f"{where}: the file ends at line {len(lines)}, but {count} {what} lines were "
                              f"announced (line {start + 1} on).")
-        tokens = lines[k].split("#", 1)[0].split()
+        tokens = lines[k].split()
         if len(tokens) not in allowed:
             raise InputError(f"{where} line {k + 1}: expected {' or '.join(map(str, allowed))} columns "
                              f"({what}), found {len(tokens)}: {lines[k].strip()[:60]!r}.")
@@ -411,6 +429,7 @@ def _xyz_parse_frame(lines: list[str], k: int, n: int, where: str, container) ->
         raise InputError(f"{where} line {k + 2}: jamkit reads an axis-aligned cell (Lattice=\"Lx 0 0 0 Ly 0 "
                          f"0 0 Lz\"), not {info['lattice']!r}.")
     if "boundary" in info:  # jamkit's record
+        _no_second_container(container, f"{where} line {k + 2}")
         law, boundary = _law_and_boundary(info, f"{where} line {k + 2}")
         shift = np.zeros(2)
         if boundary.kind == "circle":
@@ -663,6 +682,7 @@ def read_lammps_data(path: str | os.PathLike, *, container: str | Boundary | Non
     lo = np.array([header["xlo xhi"][0], header["ylo yhi"][0]])
     length = np.array([header["xlo xhi"][1], header["ylo yhi"][1]]) - lo
     if rec.get("boundary"):
+        _no_second_container(container, f"{where} line 1")
         law, boundary = _law_and_boundary(rec, f"{where} line 1")
         shift = np.zeros(2)
     else:

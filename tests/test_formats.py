@@ -186,6 +186,21 @@ def test_foreign_files(tmp_path):
     assert q.boundary == jamkit.CircularWall(radius=2.5) and np.array_equal(q.positions, [[-1.5, -1.5], [-0.5, -1.5]])
 
 
+def test_format_from_content_and_extension(tmp_path):
+    """An .npz is a zip archive whatever its name (``--out q`` without an extension still loads); text
+    formats go by extension or --format; a jamkit file refuses a second, conflicting container."""
+    p = _frictionless("circle")
+    jamkit.save_packing(p, tmp_path / "q")
+    jamkit.save_packing(p, tmp_path / "q.xyz")
+    for name in ("q", "q.xyz"):
+        assert np.array_equal(jamkit.load_packing(tmp_path / name).positions, p.positions)
+    jamkit.write_xyz(p, tmp_path / "p.xyz")
+    with pytest.raises(jamkit.InputError, match="must not be given as well"):
+        jamkit.load_packing(tmp_path / "p.xyz", format="xyz:periodic")
+    with pytest.raises(jamkit.InputError, match="unknown packing format"):
+        jamkit.load_packing(tmp_path / "p.xyz", format="pdb")
+
+
 @pytest.mark.parametrize("name,text,match", [
     ("a.xyz", "two\nx\n", "line 1: expected the number of disks"),
     ("b.xyz", '2\nProperties=species:S:1:pos:R:3:radius:R:1 pbc="T T T" Lattice="5 0 0 0 5 0 0 0 5"\n'
@@ -289,7 +304,8 @@ def test_lammps_reads_the_data_file_with_jamkit_masses_and_forces(tmp_path, boun
     script = [ln.split("#")[0].replace("THIS_FILE", str(data)) for ln in script]
     script += ["units lj", "compute m all property/atom mass radius",
                f"dump d all custom 1 {tmp_path / 'out.txt'} id mass radius fx fy",
-               'dump_modify d format float %.17g sort id', "run 0"]
+               'dump_modify d format float %.17g sort id', "run 0",
+               f"write_data {tmp_path / 'back.data'}"]
     # units must come before read_data
     script.insert(0, script.pop(script.index("units lj")))
     (tmp_path / "in.lmp").write_text("\n".join(script) + "\n")
@@ -305,3 +321,7 @@ def test_lammps_reads_the_data_file_with_jamkit_masses_and_forces(tmp_path, boun
     assert np.abs(f).max() > 1e-3  # a loaded packing: the comparison means something
     L = 2 * p.boundary.radius if boundary == "circle" else p.boundary.side
     assert np.abs(rows[:, 3:5] - f).max() <= 1e3 * EPS * p.law.kn * L
+    # and the file LAMMPS writes back (write_data, 17 digits, no jamkit record) reads as the same disks
+    back = read_lammps_data(tmp_path / "back.data", container=boundary)
+    assert back.boundary == p.boundary  # the box, or the circle inscribed in LAMMPS's box
+    assert np.array_equal(back.radii, p.radii) and np.array_equal(back.positions, p.positions)
