@@ -321,6 +321,14 @@ def write_xyz(p: Packing, path: str | os.PathLike, forces: bool = True) -> None:
     ``boundary``, ``boundary_size`` (R or L), ``wall_center`` (circle: the wall's centre in the file's
     frame, (R, R)), ``wall_kn``, ``wall_mu``, ``kn``, ``mu``, ``ks_ratio``, the damping coefficients
     and ``jamkit_version``. Tangential springs and spins are not written (see the module notes).
+
+    >>> import os, tempfile, jamkit
+    >>> p = jamkit.Packing([[0.0, 0.0], [0.9, 0.0]], [0.5, 0.7], boundary=jamkit.CircularWall(radius=3.0))
+    >>> path = os.path.join(tempfile.mkdtemp(), "p.xyz")
+    >>> jamkit.write_xyz(p, path)
+    >>> q = jamkit.load_packing(path)
+    >>> q.boundary, bool(abs(q.positions - p.positions).max() <= 6 * 2.3e-16)
+    (CircularWall(radius=3.0, kn=None, mu=None), True)
     """
     atomic_write_text(path, _xyz_frame(p, forces))
 
@@ -508,6 +516,15 @@ def write_lammps_data(p: Packing, path: str | os.PathLike) -> None:
     lives in the box [-R, R]^2 and the header comments give the LAMMPS commands for it
     (``region ... cylinder`` and ``fix wall/gran/region``). Spins go into the Velocities section (wz);
     tangential springs are not written.
+
+    >>> import os, tempfile, jamkit
+    >>> p = jamkit.Packing([[0.0, 0.0], [0.9, 0.0]], [0.5, 0.7], boundary=jamkit.PeriodicBox(side=4.0))
+    >>> path = os.path.join(tempfile.mkdtemp(), "p.data")
+    >>> jamkit.write_lammps_data(p, path)
+    >>> [line.split()[2:4] for line in open(path).read().splitlines()[-2:]]  # diameter, density 3/(4r)
+    [['1.0', '1.5'], ['1.4', '1.0714285714285714']]
+    >>> jamkit.load_packing(path).positions.tolist() == p.positions.tolist()
+    True
     """
     b = p.boundary
     rec = _record(p)
