@@ -17,6 +17,7 @@ from .packing import Packing
 from .relax import RelaxReport, relax
 from .scene import bidisperse_radii, random_loose_packing
 from .events import ContactEvents, EventHandlers, contact_events
+from .bodies import Arbiter, Body, Circle, moment_for_circle
 from .space import Space
 from .protocols import CompressionState, JammingPoint, compress, find_jamming_point
 from .runs import RunParams, read_states, run_compression
@@ -27,6 +28,6 @@ __all__ = [
     "save_packing", "load_packing", "write_xyz", "write_lammps_data", "bidisperse_radii",
     "random_loose_packing", "damping_ratio_from_restitution", "restitution_from_damping_ratio",
     "JamkitError", "InputError", "InstabilityError", "ConvergenceError", "RunDirectoryError",
-    "Space", "ContactEvents", "EventHandlers", "contact_events", "compress", "CompressionState",
+    "Space", "Body", "Circle", "Arbiter", "moment_for_circle", "ContactEvents", "EventHandlers", "contact_events", "compress", "CompressionState",
     "find_jamming_point", "JammingPoint", "RunParams", "run_compression", "read_states",
 ]

@@ -351,6 +351,43 @@ class EventHandlers:
         self.reset()
         return events
 
+    def renumber(self, new_index, n_new: int, packing: Packing | None = None) -> ContactEvents:
+        """Follow disks that were added or removed: ``new_index[k]`` is old disk k's new index (-1 when
+        removed), ``n_new`` the new number of disks.
+
+        Open contacts of removed disks end first (``contact_ended`` with ``packing``, the state before
+        the removal, as pymunk calls ``separate`` when a shape is removed); the others are renumbered
+        and stay open, so that appending disks or removing some does not make the remaining contacts
+        end and begin again. Returns the events dispatched.
+
+        >>> import jamkit
+        >>> h = EventHandlers()
+        >>> p = jamkit.Packing([[0, 0], [0.9, 0], [1.8, 0]], [0.5] * 3, boundary=jamkit.PeriodicBox(side=8.0))
+        >>> _ = h.update(p)
+        >>> h.renumber([-1, 0, 1], 2, p).ended.tolist(), h.open_pairs.tolist()
+        ([[0, 1]], [[0, 1]])
+        """
+        m = np.asarray(new_index, np.int64).ravel()
+        if self._n is None:
+            return ContactEvents.none()
+        if m.shape[0] != self._n:
+            raise InputError(f"renumber needs one new index per tracked disk ({self._n}), got {m.shape[0]}.")
+        pairs, wall = self._open_pairs, self._open_wall
+        gone = (m[pairs[:, 0]] < 0) | (m[pairs[:, 1]] < 0) if pairs.size else np.zeros(0, bool)
+        wall_gone = m[wall] < 0 if wall.size else np.zeros(0, bool)
+        events = ContactEvents(ended=pairs[gone], wall_ended=wall[wall_gone])
+        if not events.empty:
+            if packing is None:
+                raise InputError("renumber() needs the state before the removal for the contact_ended handlers.")
+            self._dispatch(events, packing)
+        kept = m[pairs[~gone]].reshape(-1, 2)
+        kept = np.sort(kept, axis=1)
+        kept = kept[np.argsort(_keys(kept, max(int(n_new), 1)), kind="stable")]
+        self._open_pairs = _frozen(kept)
+        self._open_wall = _frozen(np.sort(m[wall[~wall_gone]]))
+        self._n = int(n_new) if int(n_new) > 0 else None
+        return events
+
     def reset(self) -> None:
         """Forget the open contacts without dispatching anything.
 

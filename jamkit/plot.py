@@ -12,10 +12,11 @@ import io as _io
 import json
 import os
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.collections import EllipseCollection, LineCollection
+from matplotlib.collections import EllipseCollection, LineCollection, PolyCollection
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Rectangle
 
@@ -27,7 +28,8 @@ from .measure import rattlers as _rattlers
 from .packing import Packing
 from .runs import read_states
 
-__all__ = ["plot_run", "draw_packing", "REQUIRED_COLUMNS"]
+__all__ = ["plot_run", "draw_packing", "draw_on_axes", "Drawing", "force_widths", "max_force", "disk_pressure",
+           "REQUIRED_COLUMNS", "FORCE_REF_WIDTH", "FORCE_MAX_WIDTH", "COLOR_MODES"]
 
 #: Columns :func:`plot_run` needs in ``states.csv``; ``delta_rho_v``, ``z_no_rattlers``, ``u2_mean``
 #: and ``k_star`` are drawn when present.
@@ -162,17 +164,225 @@ def _periodic_images(pos: np.ndarray, r: np.ndarray, side: float) -> tuple[np.nd
     return np.concatenate(idx), np.vstack(cen)
 
 
-def draw_packing(packing: Packing, out: str | os.PathLike, *, forces: bool = True, rattlers: bool = True,
-                 dpi: int = 150, title: str | None = None) -> Path:
-    """Draw ``packing``: disks, container, force network, wall contacts and rattlers; return the file.
+#: Width, in d_S, of a force line carrying the reference force (see :func:`force_widths`).
+FORCE_REF_WIDTH = 0.1
+#: Widest force line, in d_S. Why this cap: a contact line is at most 1.4 d_S long (two big radii) and
+#: a disk has Z/2 <= 3 lines of its own up to rho_V ~ 1.3 (Z <= 6), so lines of width w cover at most
+#: 3 * 1.4 w of the mean disk area pi (r_S^2 + r_B^2) / 2 = 1.16 d_S^2; w <= 0.14 keeps that below half
+#: ("lines must not cover most of the disks"), whatever reference force a picture is given.
+FORCE_MAX_WIDTH = 0.14
 
-    Small and big disks get two colours (a disk is small when its radius equals the smallest one).
-    With ``forces`` each disk-disk contact is a line between the centres, of width proportional to the
-    normal force K_n u (the largest force gets the width of 0.3 d_S); in a periodic box a contact
-    across the edge is drawn as the minimum-image segment from each end, clipped to the box. Wall
-    contacts are lines from the centre to the contact point. With ``rattlers`` the rattlers
-    (:func:`jamkit.measure.rattlers`) are drawn grey. Disks crossing a periodic edge are drawn with
-    their images. Collections keep N = 5000 fast.
+#: Disk colourings of :func:`draw_on_axes`.
+COLOR_MODES = ("species", "pressure")
+
+
+class Drawing(NamedTuple):
+    """The artists :func:`draw_on_axes` added: ``disks`` (EllipseCollection, one ellipse per disk and
+    periodic image), ``forces`` (PolyCollection, one quadrilateral per force line, or None),
+    ``angles`` (LineCollection of body-angle marks, or None), ``outline`` (the container patch),
+    ``legend`` and ``scale_bar`` (or None), and ``force_scale``, the reference force in K_n d_S drawn
+    FORCE_REF_WIDTH wide (NaN when nothing carries force)."""
+
+    disks: EllipseCollection
+    forces: PolyCollection | None
+    angles: LineCollection | None
+    outline: object
+    legend: object | None
+    scale_bar: object | None
+    force_scale: float
+
+
+def force_widths(f: np.ndarray, force_scale: float) -> np.ndarray:
+    """Line widths in d_S for forces ``f`` (K_n d_S): :math:`w = w_{ref} |f| / f_{ref}`, capped at
+    :data:`FORCE_MAX_WIDTH`; ``force_scale`` is f_ref, drawn :data:`FORCE_REF_WIDTH` wide.
+
+    One f_ref for several pictures makes their widths comparable (the same force, the same width).
+
+    >>> force_widths(np.array([0.5, 1.0, 10.0]), 1.0).tolist()
+    [0.05, 0.1, 0.14]
+    """
+    return np.minimum(FORCE_REF_WIDTH * np.abs(f) / force_scale, FORCE_MAX_WIDTH)
+
+
+def max_force(packing: Packing, c=None) -> float:
+    """Largest normal contact force (disk-disk or wall) of ``packing``, K_n d_S (0 without contacts):
+    the natural reference force of a picture, or of a movie when taken from its densest frame."""
+    c = _contacts(packing) if c is None else c
+    return max(float(c.fn.max(initial=0.0)), float(c.wall_fn.max(initial=0.0)))
+
+
+def disk_pressure(packing: Packing, c=None) -> np.ndarray:
+    """Per-disk pressure (N,), units of K_n: half the trace of the disk's stress,
+    :math:`p_\\alpha = \\frac{1}{2 A_\\alpha} \\sum_\\beta f_n^{\\alpha\\beta} (r_\\alpha - u^{\\alpha\\beta}/2)`,
+    with A = pi r^2 and the contact point at r - u/2 from the centre (Eq. 2; wall contacts included).
+    Its area-weighted sum over disks is the contact part of the stress pressure of Eq. 10.
+
+    >>> import jamkit
+    >>> p = jamkit.Packing([[-0.45, 0], [0.45, 0]], [0.5, 0.5], boundary=jamkit.PeriodicBox(side=10.0))
+    >>> [round(float(x), 6) for x in disk_pressure(p)]
+    [0.028648, 0.028648]
+    """
+    c = _contacts(packing) if c is None else c
+    r = packing.radii
+    i, j = c.pairs[:, 0], c.pairs[:, 1]
+    s = np.zeros(packing.n)
+    np.add.at(s, i, c.fn * (r[i] - 0.5 * c.u))
+    np.add.at(s, j, c.fn * (r[j] - 0.5 * c.u))
+    np.add.at(s, c.wall_index, c.wall_fn * (r[c.wall_index] - 0.5 * c.wall_u))
+    return s / (2.0 * np.pi * r**2)
+
+
+def _bars(a: np.ndarray, b: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Quadrilaterals (k, 4, 2) of widths ``w`` (data units) along the segments a -> b."""
+    d = b - a
+    length = np.hypot(d[:, 0], d[:, 1])
+    t = np.column_stack((-d[:, 1], d[:, 0])) / np.where(length > 0, length, 1.0)[:, None] * (0.5 * w)[:, None]
+    return np.stack((a + t, b + t, b - t, a - t), axis=1)
+
+
+def draw_on_axes(ax, packing: Packing, *, forces: bool = True, rattlers: bool = True,
+                 force_scale: float | None = None, color: str = "species", pressure_scale: float | None = None,
+                 legend: bool = True, scale_bar: bool = True, angles: np.ndarray | None = None,
+                 limits: tuple[float, float] | None = None, colorbar: bool = True) -> Drawing:
+    """Draw ``packing`` on a matplotlib Axes: disks, container, force network; return the artists.
+
+    Disks: small and big in two colours (``color='species'``; a disk is small when its radius equals
+    the smallest) or coloured by :func:`disk_pressure` (``color='pressure'``, colour range 0 to
+    ``pressure_scale`` in K_n, default the largest of this state); with ``rattlers`` the rattlers
+    (:func:`jamkit.measure.rattlers`) grey. Forces: each disk-disk contact is a bar between the centres
+    and each wall contact a bar from the centre to the contact point, of width
+    :func:`force_widths` (data units, d_S): ``force_scale`` (K_n d_S) is drawn FORCE_REF_WIDTH wide,
+    default the largest force of this state; pass one value for several pictures to compare them.
+    In a periodic box a contact across the edge is drawn from each end, clipped to the box.
+    ``angles`` (N,) adds a mark from each centre showing the body's angle (pymunk's debug draw).
+    ``legend`` labels the colours; ``scale_bar`` draws a bar of the reference force below the
+    container. ``limits`` fixes the axis range (lo, hi) in d_S (frames of a movie), default the
+    container's. ``colorbar`` adds the pressure colour bar (``color='pressure'``; once per figure).
+
+    >>> import jamkit
+    >>> from matplotlib.figure import Figure
+    >>> p = jamkit.Packing([[-0.45, 0], [0.45, 0]], [0.5, 0.7], boundary=jamkit.CircularWall(radius=1.3))
+    >>> d = draw_on_axes(Figure().add_subplot(), p)
+    >>> len(d.disks.get_offsets()), len(d.forces.get_paths()), round(d.force_scale, 4)
+    (2, 1, 0.3)
+    """
+    if not isinstance(packing, Packing):
+        raise InputError(f"drawing needs a jamkit.Packing, got {type(packing).__name__}; load a file "
+                         f"with jamkit.load_packing first.")
+    if color not in COLOR_MODES:
+        raise InputError(f"unknown colouring {color!r}; choose one of {', '.join(map(repr, COLOR_MODES))}.")
+    if force_scale is not None and not (np.isfinite(force_scale) and force_scale > 0):
+        raise InputError(f"force_scale is a reference force in K_n d_S and must be positive, got {force_scale!r}.")
+    p = packing
+    b = p.boundary
+    circle = isinstance(b, CircularWall)
+    pos, r = p.positions, p.radii
+    c = _contacts(p)
+    small = r <= r.min() * (1 + 1e-9)
+    if color == "species":
+        face = np.where(small[:, None], np.array(_rgba(_SMALL_COLOUR)), np.array(_rgba(_BIG_COLOUR)))
+        mappable = None
+    else:
+        from matplotlib.cm import ScalarMappable
+        from matplotlib.colors import Normalize
+
+        pd = disk_pressure(p, c)
+        vmax = pressure_scale if pressure_scale is not None else float(pd.max(initial=0.0))
+        mappable = ScalarMappable(Normalize(0.0, vmax if vmax > 0 else 1.0), "viridis")
+        face = mappable.to_rgba(pd)
+    rat = _rattlers(p, c) if rattlers else np.zeros(p.n, bool)
+    face[rat] = _rgba(_RATTLER_COLOUR)
+    if circle:
+        lo, hi = -b.radius, b.radius
+        idx, centres = np.arange(p.n), pos
+    else:
+        lo, hi = 0.0, b.side
+        idx, centres = _periodic_images(pos, r, b.side)
+    view_lo, view_hi = (lo, hi) if limits is None else limits
+    margin = 0.03 * (view_hi - view_lo)
+    bar_room = 0.07 * (view_hi - view_lo) if scale_bar else 0.0
+    ax.set_xlim(view_lo - margin, view_hi + margin)
+    ax.set_ylim(view_lo - margin - bar_room, view_hi + margin)
+    ax.set_aspect("equal")
+    ax.set_xlabel(r"$x$ / $d_S$")
+    ax.set_ylabel(r"$y$ / $d_S$")
+    clip = (Circle((0.0, 0.0), b.radius, transform=ax.transData) if circle else
+            Rectangle((0.0, 0.0), b.side, b.side, transform=ax.transData))
+    disks = EllipseCollection(2 * r[idx], 2 * r[idx], np.zeros(idx.size), units="xy", offsets=centres,
+                              offset_transform=ax.transData, facecolors=face[idx], edgecolors="#404040",
+                              linewidths=0.3, zorder=1)
+    ax.add_collection(disks)
+    if not circle:
+        disks.set_clip_path(clip)  # after add_collection, which would reset it to the axes box
+    fmax = max_force(p, c)
+    ref = force_scale if force_scale is not None else (fmax if fmax > 0 else float("nan"))
+    bars = None
+    if forces and fmax > 0:
+        i, j = c.pairs[:, 0], c.pairs[:, 1]
+        a_pts, b_pts, fs = [pos[i]], [pos[i] + c.branch], [c.fn]
+        if not circle:
+            # Across an edge the segment from i leaves the box; draw the one from j as well.
+            cross = np.any(np.abs(pos[i] + c.branch - pos[j]) > 1e-9 * b.side, axis=1)
+            a_pts.append(pos[j[cross]])
+            b_pts.append(pos[j[cross]] - c.branch[cross])
+            fs.append(c.fn[cross])
+        if circle and c.wall_index.size:
+            k = c.wall_index
+            a_pts.append(pos[k])
+            b_pts.append(pos[k] + (r[k] - 0.5 * c.wall_u)[:, None] * c.wall_normal)
+            fs.append(c.wall_fn)
+        w = force_widths(np.concatenate(fs), ref)
+        bars = PolyCollection(_bars(np.concatenate(a_pts), np.concatenate(b_pts), w), facecolors=_FORCE_COLOUR,
+                              edgecolors="none", zorder=2)
+        ax.add_collection(bars)
+        bars.set_clip_path(clip)
+    marks = None
+    if angles is not None:
+        ang = np.asarray(angles, dtype=float)
+        tips = pos + 0.9 * r[:, None] * np.column_stack((np.cos(ang), np.sin(ang)))
+        marks = LineCollection(np.stack((pos, tips), axis=1), colors="#404040", linewidths=0.6, zorder=3)
+        ax.add_collection(marks)
+    outline = (Circle((0.0, 0.0), b.radius, fill=False, lw=1.2, ec="k", zorder=3) if circle else
+               Rectangle((0.0, 0.0), b.side, b.side, fill=False, lw=1.2, ec="k", ls="--", zorder=3))
+    ax.add_patch(outline)
+    bar = None
+    if scale_bar and np.isfinite(ref):
+        length = 0.15 * (view_hi - view_lo)
+        y = view_lo - margin - 0.5 * bar_room
+        x0 = view_lo
+        bar = PolyCollection(_bars(np.array([[x0, y]]), np.array([[x0 + length, y]]), np.array([FORCE_REF_WIDTH])),
+                             facecolors=_FORCE_COLOUR, edgecolors="none", zorder=4)
+        ax.add_collection(bar)
+        ax.text(x0 + 1.05 * length, y, f"|f| = {ref:.3g} $K_n d_S$ (widths capped at "
+                f"{FORCE_MAX_WIDTH / FORCE_REF_WIDTH:g}x)", va="center", fontsize="small")
+    leg = None
+    if legend:
+        from matplotlib.patches import Patch
+
+        handles = []
+        if color == "species":
+            handles += [Patch(fc=_SMALL_COLOUR, ec="#404040", label=f"small, r = {r.min():g}"),
+                        Patch(fc=_BIG_COLOUR, ec="#404040", label=f"big, r = {r.max():g}")]
+        if rattlers and rat.any():
+            handles.append(Patch(fc=_RATTLER_COLOUR, ec="#404040", label="rattler"))
+        if bars is not None:
+            handles.append(Patch(fc=_FORCE_COLOUR, label="normal force (width ∝ |f|)"))
+        if handles:
+            leg = ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
+    if mappable is not None and colorbar:
+        ax.figure.colorbar(mappable, ax=ax, shrink=0.7, label=r"disk pressure / $K_n$")
+    return Drawing(disks, bars, marks, outline, leg, bar, float(ref))
+
+
+def draw_packing(packing: Packing, out: str | os.PathLike, *, forces: bool = True, rattlers: bool = True,
+                 dpi: int = 150, title: str | None = None, force_scale: float | None = None,
+                 color: str = "species", legend: bool = True) -> Path:
+    """Draw ``packing`` into a file: disks, container, force network, wall contacts and rattlers.
+
+    The picture is :func:`draw_on_axes`: force lines of width :func:`force_widths` relative to
+    ``force_scale`` (K_n d_S; default the largest force of this packing; give the same value to
+    several pictures to compare them, e.g. :func:`max_force` of the densest), a legend and a force
+    scale bar; disks coloured by ``color`` ('species' or 'pressure'). Returns the file.
 
     >>> import jamkit, tempfile, pathlib
     >>> p = jamkit.Packing([[-0.45, 0], [0.45, 0]], [0.5, 0.7], boundary=jamkit.CircularWall(radius=1.3))
@@ -185,74 +395,18 @@ def draw_packing(packing: Packing, out: str | os.PathLike, *, forces: bool = Tru
         raise InputError(f"draw_packing needs a jamkit.Packing, got {type(packing).__name__}; load a "
                          f"file with jamkit.load_packing first.")
     out = Path(out)
-    p = packing
-    b = p.boundary
-    circle = isinstance(b, CircularWall)
-    pos, r = p.positions, p.radii
-    small = r <= r.min() * (1 + 1e-9)
-    face = np.where(small[:, None], np.array(_rgba(_SMALL_COLOUR)), np.array(_rgba(_BIG_COLOUR)))
-    c = _contacts(p) if (forces or rattlers) else None
-    n_rat = 0
-    if rattlers:
-        rat = _rattlers(p, c)
-        n_rat = int(rat.sum())
-        face[rat] = _rgba(_RATTLER_COLOUR)
-    if circle:
-        lo, hi = -b.radius, b.radius
-        idx, centres = np.arange(p.n), pos
-    else:
-        lo, hi = 0.0, b.side
-        idx, centres = _periodic_images(pos, r, b.side)
-    if title is None:
-        title = f"N = {p.n}, ρ_V = {p.rho_v:.4f}, μ = {p.law.mu:g}"
-        if c is not None:
-            title += f", contacts = {c.n_contacts}"
-        if rattlers:
-            title += f", rattlers = {n_rat}"
     fig = Figure(figsize=(7.0, 7.0), dpi=dpi, layout="constrained")
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
-    margin = 0.03 * (hi - lo)
-    ax.set_xlim(lo - margin, hi + margin)
-    ax.set_ylim(lo - margin, hi + margin)
-    ax.set_aspect("equal")
-    ax.set_xlabel(r"$x$ / $d_S$")
-    ax.set_ylabel(r"$y$ / $d_S$")
+    d = draw_on_axes(ax, packing, forces=forces, rattlers=rattlers, force_scale=force_scale, color=color,
+                     legend=legend)
+    if title is None:
+        c = _contacts(packing)
+        title = f"N = {packing.n}, ρ_V = {packing.rho_v:.4f}, μ = {packing.law.mu:g}, contacts = {c.n_contacts}"
+        if rattlers:
+            title += f", rattlers = {int(_rattlers(packing, c).sum())}"
     ax.set_title(title, fontsize="medium")
-    # Lay the empty axes out once, so that force widths can be given in points per d_S.
-    fig.canvas.draw()
-    clip = (Circle((0.0, 0.0), b.radius, transform=ax.transData) if circle else
-            Rectangle((0.0, 0.0), b.side, b.side, transform=ax.transData))
-    ppu = _points_per_data_unit(fig, ax)
-    disks = EllipseCollection(2 * r[idx], 2 * r[idx], np.zeros(idx.size), units="xy", offsets=centres,
-                              offset_transform=ax.transData, facecolors=face[idx], edgecolors="#404040",
-                              linewidths=min(0.4, 0.02 * ppu), zorder=1)
-    ax.add_collection(disks)
-    if not circle:
-        disks.set_clip_path(clip)  # after add_collection, which would reset it to the axes box
-    if forces and c is not None:
-        fmax = max(float(c.fn.max(initial=0.0)), float(c.wall_fn.max(initial=0.0)))
-        if fmax > 0:
-            scale = 0.3 * ppu / fmax  # points per unit force
-            i, j = c.pairs[:, 0], c.pairs[:, 1]
-            segs, w = [np.stack((pos[i], pos[i] + c.branch), axis=1)], [scale * c.fn]
-            if not circle:
-                # Across an edge the segment from i leaves the box; draw the one from j as well.
-                cross = np.any(np.abs(pos[i] + c.branch - pos[j]) > 1e-9 * b.side, axis=1)
-                segs.append(np.stack((pos[j[cross]], pos[j[cross]] - c.branch[cross]), axis=1))
-                w.append(scale * c.fn[cross])
-            if circle and c.wall_index.size:
-                k = c.wall_index
-                tip = pos[k] + (r[k] - 0.5 * c.wall_u)[:, None] * c.wall_normal
-                segs.append(np.stack((pos[k], tip), axis=1))
-                w.append(scale * c.wall_fn)
-            lines = LineCollection(np.concatenate(segs), linewidths=np.concatenate(w), colors=_FORCE_COLOUR,
-                                   capstyle="round", zorder=2)
-            ax.add_collection(lines)
-            lines.set_clip_path(clip)
-    outline = (Circle((0.0, 0.0), b.radius, fill=False, lw=1.2, ec="k", zorder=3) if circle else
-               Rectangle((0.0, 0.0), b.side, b.side, fill=False, lw=1.2, ec="k", ls="--", zorder=3))
-    ax.add_patch(outline)
+    del d
     return _save(fig, out)
 
 
@@ -260,11 +414,3 @@ def _rgba(colour: str) -> tuple[float, float, float, float]:
     from matplotlib.colors import to_rgba
 
     return to_rgba(colour)
-
-
-def _points_per_data_unit(fig: Figure, ax) -> float:
-    """Printer's points per data unit along x, from the axes box as last drawn (equal aspect applied)."""
-    ax.apply_aspect()
-    bbox = ax.get_position()
-    x0, x1 = ax.get_xlim()
-    return bbox.width * fig.get_figwidth() * 72.0 / (x1 - x0)

@@ -133,8 +133,14 @@ def test_add_disks_builds_and_validates():
     with pytest.raises(InputError, match="positions but"):
         space.add_disks([[0.0, 0.0]], [0.5, 0.5])
     space.step(0.05)
-    with pytest.raises(InputError, match="before the first step"):
-        space.add_disks([[2.0, 0.0]], [0.5])
+    open_before = _pairs(space.handlers.open_pairs)
+    assert open_before == {(0, 1)}
+    # Appending after a step keeps the indices, so the open contacts stay open (no end-and-begin-again).
+    ended = []
+    space.on("contact_ended", lambda ev: ended.append(ev))
+    space.add_disks([[2.0, 0.0]], [0.5])
+    assert space.n == 4 and _pairs(space.handlers.open_pairs) == open_before and not ended
+    assert len(space.bodies) == 4 and space.bodies[3].position == (2.0, 0.0)
     with pytest.raises(InputError, match="no boundary"):
         Space().add_disks([[0.0, 0.0]], [0.5])
     with pytest.raises(InputError, match="not both"):
@@ -233,11 +239,7 @@ def test_compress_to_events_match_consecutive_states(monkeypatch):
 
 
 def test_compress_to_with_the_real_protocol():
-    """Runs for real once jamkit.protocols imports; until then it is reported as xfail (not skipped)."""
-    try:
-        import jamkit.protocols  # noqa: F401
-    except ImportError as exc:
-        pytest.xfail(f"jamkit.protocols does not import yet ({exc})")
+    """The real protocol (an import error in jamkit.protocols fails this test)."""
     space = Space(loose(20, seed=1), kernel="numpy")
     log = _recorder(space)
     states = space.compress_to(0.45, 0.025)
