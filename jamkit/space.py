@@ -442,8 +442,8 @@ class Space:
         if collision_type_a is None and collision_type_b is not None:
             raise InputError("collision_type_a can not be None if collision_type_b is not None; swap them.")
         if pre_solve is not None:
-            raise InputError("jamkit contacts are soft springs with no solve phase to override; use begin, "
-                             "post_solve or separate.")
+            raise InputError("pre_solve is not available: jamkit contacts are soft springs with no solve "
+                             "phase to override; use begin, post_solve or separate.")
         for name, fn in (("begin", begin), ("post_solve", post_solve), ("separate", separate)):
             if fn is not None and not callable(fn):
                 raise InputError(f"{name} must be a function f(arbiter, space, data), got {type(fn).__name__}.")

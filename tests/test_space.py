@@ -134,7 +134,7 @@ def test_add_disks_builds_and_validates():
         space.add_disks([[0.0, 0.0]], [0.5, 0.5])
     space.step(0.05)
     open_before = _pairs(space.handlers.open_pairs)
-    assert open_before == {(0, 1)}
+    assert open_before == _pairs(contact_set(space.packing)) and (0, 1) in open_before
     # Appending after a step keeps the indices, so the open contacts stay open (no end-and-begin-again).
     ended = []
     space.on("contact_ended", lambda ev: ended.append(ev))
