@@ -138,3 +138,112 @@ def test_plot_run_errors(tmp_path):
 
 def test_errors_are_jamkit_errors():
     assert issubclass(RunDirectoryError, jamkit.JamkitError)
+
+
+# --- drawing on an Axes: artists, one force scale, legend, width cap -----------------------------
+
+def _axes():
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure()
+    FigureCanvasAgg(fig)
+    return fig.add_subplot()
+
+
+def _bar_widths(drawing) -> np.ndarray:
+    """Widths (d_S) of the force quadrilaterals: the distance between their two long sides."""
+    return np.array([np.hypot(*(path.vertices[0] - path.vertices[3])) for path in drawing.forces.get_paths()])
+
+
+@pytest.mark.parametrize("boundary", ["circle", "periodic"])
+def test_draw_on_axes_draws_one_artist_per_disk_and_contact(boundary):
+    from jamkit.plot import draw_on_axes
+
+    p = dense(40, 0.9, seed=3, boundary=boundary, kernel="numpy")
+    c = jamkit.contacts(p)
+    ax = _axes()
+    d = draw_on_axes(ax, p, angles=np.zeros(p.n))
+    ax.figure.canvas.draw()  # renders under Agg
+    if boundary == "circle":
+        assert len(d.disks.get_offsets()) == p.n
+        assert len(d.forces.get_paths()) == c.n_contacts + c.wall_index.size
+    else:  # images of edge disks, and edge-crossing contacts drawn from both ends
+        assert len(d.disks.get_offsets()) >= p.n and len(d.forces.get_paths()) >= c.n_contacts
+    assert len(d.angles.get_segments()) == p.n
+    labels = [t.get_text() for t in d.legend.get_texts()]
+    assert labels[:2] == ["small, r = 0.5", "big, r = 0.7"] and any("force" in t for t in labels)
+    assert d.scale_bar is not None and d.force_scale == pytest.approx(max(c.fn.max(), c.wall_fn.max(initial=0)))
+
+
+def test_same_force_same_width_on_a_fixed_scale():
+    """Frame A: one contact of overlap 0.05; frame B: the same contact plus one of overlap 0.2. With one
+    reference force for both, the shared contact has the same width in both frames; per-picture scaling
+    (the largest force at full width) would draw it 4x thinner in B."""
+    from jamkit.plot import FORCE_REF_WIDTH, draw_on_axes
+
+    box = jamkit.PeriodicBox(side=20.0)
+    a = jamkit.Packing([[5.0, 5.0], [5.95, 5.0]], [0.5, 0.5], boundary=box)
+    b = jamkit.Packing([[5.0, 5.0], [5.95, 5.0], [10.0, 10.0], [10.8, 10.0]], [0.5] * 4, boundary=box)
+    ref = 0.2  # the largest force of the densest frame, K_n u = 0.2
+    wa, wb = _bar_widths(draw_on_axes(_axes(), a, force_scale=ref)), _bar_widths(draw_on_axes(_axes(), b, force_scale=ref))
+    assert wa[0] == pytest.approx(wb[0], rel=1e-12)
+    assert wa[0] == pytest.approx(FORCE_REF_WIDTH * 0.05 / ref, rel=1e-9)
+    assert wb[1] == pytest.approx(FORCE_REF_WIDTH, rel=1e-9)
+    # Without a fixed scale each picture scales to its own largest force: the widths differ.
+    free_a = _bar_widths(draw_on_axes(_axes(), a))
+    assert free_a[0] == pytest.approx(FORCE_REF_WIDTH) and free_a[0] > 3 * wb[0]
+
+
+def test_force_lines_do_not_cover_most_of_the_disks_at_rho_1_1():
+    """At rho_V = 1.1, even with a reference force far below the forces present (every width at its
+    cap), the force bars cover less than half of the disk area: sum of width x length over sum of pi r^2
+    (an upper bound on the covered fraction, overlaps between bars counted twice)."""
+    from jamkit.plot import draw_on_axes
+
+    p = dense(60, 1.1, seed=2, kernel="numpy")
+    c = jamkit.contacts(p)
+    for ref in (None, 1e-6 * c.fn.max()):
+        d = draw_on_axes(_axes(), p, force_scale=ref)
+        area = 0.0
+        for path in d.forces.get_paths():
+            v = path.vertices
+            area += np.hypot(*(v[0] - v[3])) * np.hypot(*(v[1] - v[0]))
+        assert area / p.disk_area < 0.5
+
+
+def test_draw_on_axes_colour_by_pressure_and_bad_input():
+    from jamkit.plot import disk_pressure, draw_on_axes
+
+    p = dense(30, 0.95, seed=1, kernel="numpy")
+    ax = _axes()
+    d = draw_on_axes(ax, p, color="pressure", rattlers=False)
+    assert len(ax.figure.axes) == 2  # the colour bar
+    pd = disk_pressure(p)
+    from matplotlib import colormaps
+
+    face = d.disks.get_facecolors()
+    # The colour range runs from 0 to the largest disk pressure: the most pressed disk gets its top.
+    np.testing.assert_allclose(face[np.argmax(pd)], colormaps["viridis"](1.0))
+    np.testing.assert_allclose(face[np.argmin(pd)], colormaps["viridis"](pd.min() / pd.max()))
+    with pytest.raises(InputError, match="colouring"):
+        draw_on_axes(_axes(), p, color="rainbow")
+    with pytest.raises(InputError, match="force_scale"):
+        draw_on_axes(_axes(), p, force_scale=-1.0)
+
+
+def test_disk_pressure_sums_to_the_contact_stress_pressure():
+    """Area-weighted, the per-disk pressures add up to the stress pressure of Eq. 10 (exact form, wall
+    contacts included): sum_a A_a p_a = A* P_stress = -A* tr(T) / 2 (T < 0 in compression). Drawing the
+    lever as r instead of r - u/2 would miss by sum f u."""
+    from jamkit.plot import disk_pressure
+
+    p = dense(40, 0.95, seed=4, kernel="numpy")
+    tensor = jamkit.stress_tensor(p)
+    total = float(np.sum(np.pi * p.radii**2 * disk_pressure(p)))
+    assert total == pytest.approx(-0.5 * np.trace(tensor) * p.boundary.area, rel=1e-10)
+
+
+def test_draw_packing_fixed_force_scale_and_pressure(tmp_path):
+    p = dense(30, 0.9, seed=2, kernel="numpy")
+    assert _is_png(draw_packing(p, tmp_path / "a.png", force_scale=0.01, color="pressure"))
