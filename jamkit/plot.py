@@ -304,6 +304,7 @@ def draw_on_axes(ax, packing: Packing, *, forces: bool = True, rattlers: bool = 
     ax.set_xlim(view_lo - margin, view_hi + margin)
     ax.set_ylim(view_lo - margin - bar_room, view_hi + margin)
     ax.set_aspect("equal")
+    ax.grid(False)  # grid lines would read as force lines
     ax.set_xlabel(r"$x$ / $d_S$")
     ax.set_ylabel(r"$y$ / $d_S$")
     clip = (Circle((0.0, 0.0), b.radius, transform=ax.transData) if circle else

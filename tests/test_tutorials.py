@@ -32,6 +32,7 @@ pytestmark = pytest.mark.skipif(
 EXPECTED = {
     "00_watch_contacts_form.py": ["00_contacts_forming.png", "00_packing_just_below_jamming.png",
                                   "00_packing_first_jammed.png", "00_packing_final.png"],
+    "14_pour_and_squeeze.py": ["14_pouring.png", "14_poured.png", "14_squeezed.png", "14_squeeze.gif"],
     "fig02_pressure_and_overlap.py": ["fig02_pressure_and_overlap.png"],
     "fig03_correlation_d_u.py": ["fig03_correlation_d_u.png"],
     "fig04_mean_overlap.py": ["fig04_mean_overlap.png"],
@@ -44,6 +45,9 @@ EXPECTED = {
     "fig11_pressure_friction.py": ["fig11_pressure_friction.png"],
     "fig12_bulk_modulus_friction.py": ["fig12_bulk_modulus_friction.png"],
 }
+
+#: File signatures of the outputs.
+MAGIC = {".png": b"\x89PNG\r\n\x1a\n", ".gif": b"GIF89a"}
 
 #: Generous per-script limit in smoke size (each takes seconds); none for the larger sizes.
 SMOKE_TIMEOUT = 300
@@ -90,5 +94,6 @@ def test_tutorial_runs(script, out_dir):
     missing = [name for name in EXPECTED[script] if not (out_dir / name).is_file()]
     assert not missing, f"{script} did not write {missing}"
     for name in EXPECTED[script]:
-        assert (out_dir / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", f"{name} is not a PNG"
+        magic = MAGIC[Path(name).suffix]
+        assert (out_dir / name).read_bytes()[:len(magic)] == magic, f"{name} is not a {Path(name).suffix} file"
     print(f"{script}: {seconds:.1f} s")
