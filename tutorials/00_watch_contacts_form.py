@@ -128,9 +128,10 @@ save(fig, "00_contacts_forming.png")
 # than three contacts) grey, and each contact as a red bar whose width is proportional to its
 # normal force. Each picture scales the bars to its own largest force, drawn 0.1 d_S wide; the
 # scale bar under the picture says how much force that is. Compare the first jammed state with the
-# final one (the cell prints both scales): the same width stands for a much smaller force. To put several pictures
-# on one scale, pass `force_scale=` (the movie of tutorial 14 does, for all its frames); on the scale
-# of the final state the first jammed network would be invisible, so little force does it carry.
+# final one (the cell prints both scales): the same width stands for a much smaller force. To put
+# several pictures on one scale, pass `force_scale=` (the movie of tutorial 14 does, for all its
+# frames); on the scale of the final state the first jammed network would be invisible, so little
+# force does it carry.
 
 # %%
 OUT.mkdir(parents=True, exist_ok=True)
