@@ -316,7 +316,7 @@ class EventHandlers:
         """Diff the contacts of ``packing`` against the open ones, dispatch, and make them the open set.
 
         Returns the :class:`ContactEvents` dispatched. The disks must be those of the previous update
-        (same N) until :meth:`flush` or :meth:`reset`.
+        (same N) unless :meth:`renumber` followed them, or :meth:`flush` / :meth:`reset` forgot them.
 
         >>> import jamkit
         >>> h = EventHandlers()
@@ -326,7 +326,7 @@ class EventHandlers:
         """
         if self._n is not None and packing.n != self._n:
             raise InputError(f"this registry tracks the contacts of {self._n} disks but got a packing of "
-                             f"{packing.n}; call flush() before changing the disks.")
+                             f"{packing.n}; call renumber() (to follow added or removed disks) or flush() first.")
         pairs, wall = contact_set(packing), wall_contacts(packing)
         events = diff_contacts(self._open_pairs, pairs, self._open_wall, wall, packing.n)
         self._n = packing.n

@@ -602,7 +602,8 @@ class Space:
 
         Each step: velocities times :math:`d^{dt/2}` (:attr:`damping`), one velocity-Verlet step
         (:func:`jamkit.dynamics.verlet_step`) under the contact forces plus the weight m g
-        (:attr:`gravity`), velocities times :math:`d^{dt/2}` again. Without gravity and damping this is
+        (:attr:`gravity`), velocities times :math:`d^{dt/2}` again. Bodies with their own ``mass`` or
+        ``moment`` use them for inertia and weight. With neither gravity, damping nor own masses this is
         :func:`jamkit.dynamics.integrate`, bit for bit. Under gravity alone a free disk follows
         :math:`x_0 + v_0 t + g t^2 / 2` exactly (velocity Verlet integrates a constant force exactly).
 

@@ -95,7 +95,7 @@ def test_animate_run_with_curves(tmp_path):
 
 def test_live_view_headless_writes_frames_and_keeps_its_force_scale(tmp_path):
     space = jamkit.Space(dense(20, 0.9, seed=2, kernel="numpy"), kernel="numpy")
-    view = LiveView(space, out_dir=tmp_path, figsize=(3, 3), dpi=40)
+    view = LiveView(space, out_dir=tmp_path, figsize=(5, 4), dpi=40)
     first = view.update()
     space.step(0.05, n_steps=2)
     second = view.update()
@@ -119,7 +119,7 @@ def test_live_view_updates_one_notebook_display_in_place(monkeypatch):
     monkeypatch.setitem(sys.modules, "IPython.display", fake_display)
     monkeypatch.setattr("jamkit.live.in_notebook", lambda: True)
     space = jamkit.Space(jamkit.Packing([[0, 0.0]], [0.5], boundary=jamkit.CircularWall(radius=2.0)))
-    view = LiveView(space, figsize=(3, 3), dpi=40)
+    view = LiveView(space, figsize=(5, 4), dpi=40)
     view.run(0.1, n_frames=3)
     assert calls == [("display", True), ("update", "Image"), ("update", "Image")]
     assert np.isnan(view.last.force_scale)  # a lone disk carries no force

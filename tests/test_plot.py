@@ -186,7 +186,8 @@ def test_same_force_same_width_on_a_fixed_scale():
     a = jamkit.Packing([[5.0, 5.0], [5.95, 5.0]], [0.5, 0.5], boundary=box)
     b = jamkit.Packing([[5.0, 5.0], [5.95, 5.0], [10.0, 10.0], [10.8, 10.0]], [0.5] * 4, boundary=box)
     ref = 0.2  # the largest force of the densest frame, K_n u = 0.2
-    wa, wb = _bar_widths(draw_on_axes(_axes(), a, force_scale=ref)), _bar_widths(draw_on_axes(_axes(), b, force_scale=ref))
+    wa = _bar_widths(draw_on_axes(_axes(), a, force_scale=ref))
+    wb = _bar_widths(draw_on_axes(_axes(), b, force_scale=ref))
     assert wa[0] == pytest.approx(wb[0], rel=1e-12)
     assert wa[0] == pytest.approx(FORCE_REF_WIDTH * 0.05 / ref, rel=1e-9)
     assert wb[1] == pytest.approx(FORCE_REF_WIDTH, rel=1e-9)
