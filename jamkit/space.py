@@ -79,7 +79,7 @@ class Space:
 
     __slots__ = ("_packing", "_boundary", "_law", "kernel", "handlers", "_started", "_jammed", "time",
                  "_bodies", "_index", "_angles", "_pending", "_gravity", "_damping", "_collision",
-                 "_open_arbiters", "wall", "static_body")
+                 "_open_arbiters", "_seen", "wall", "static_body")
 
     def __init__(self, packing: Packing | None = None, *, boundary: Boundary | None = None,
                  law: LinearContact | None = None, kernel: str | None = None) -> None:
@@ -112,6 +112,7 @@ class Space:
         self._damping = 1.0
         self._collision: dict[tuple, dict] = {}
         self._open_arbiters: set = set()
+        self._seen: Packing | None = None  # the last state whose contacts were dispatched
         #: The boundary as a shape: the partner of every disk-wall contact in an :class:`Arbiter`.
         self.wall = Wall()
         #: pymunk's static body; here the boundary has no body, so it is None.
@@ -354,6 +355,7 @@ class Space:
         """
         if self._packing is not None:
             self._end_arbiters(set(self._bodies), self._packing)
+        self._seen = None  # the next call reports the contacts present as began again
         return self.handlers.flush(self._packing)
 
     def __enter__(self) -> "Space":
@@ -505,18 +507,24 @@ class Space:
         """Diff the contacts of ``p`` against the open arbiters and call the on_collision handlers."""
         if not self._collision:
             return
+        phases = {name for h in self._collision.values() for name in h}
         c = contacts(p)
         now = self._contact_keys(c)
         began, ended = now - self._open_arbiters, self._open_arbiters - now
         self._open_arbiters = now
         order = self._index.get
-        for key in sorted(began, key=lambda k: (order(k[0]), -1 if k[1] is self.wall else order(k[1]))):
-            self._call("begin", key, p, c, first=True)
-        if post_solve:
-            for key in sorted(now, key=lambda k: (order(k[0]), -1 if k[1] is self.wall else order(k[1]))):
+        def by_index(keys):
+            return sorted(keys, key=lambda k: (order(k[0]), -1 if k[1] is self.wall else order(k[1])))
+
+        if "begin" in phases:
+            for key in by_index(began):
+                self._call("begin", key, p, c, first=True)
+        if post_solve and "post_solve" in phases:
+            for key in by_index(now):
                 self._call("post_solve", key, p, c)
-        for key in sorted(ended, key=lambda k: (order(k[0]), -1 if k[1] is self.wall else order(k[1]))):
-            self._call("separate", key, p, None)
+        if "separate" in phases:
+            for key in by_index(ended):
+                self._call("separate", key, p, None)
 
     def _end_arbiters(self, bodies: set, p: Packing) -> None:
         """``separate`` (is_removal) for the open arbiters of ``bodies``, in state ``p``."""
@@ -579,12 +587,12 @@ class Space:
         dispatches the contacts already present as began)."""
         p = self.packing
         self._started = True
-        self.handlers.update(p)
-        self._dispatch_collisions(p, post_solve=False)
+        if p is not self._seen:  # new disks, moved bodies or a first call: report what is there now
+            self._after(p)
         return p
 
     def _after(self, p: Packing, post_solve: bool = False) -> ContactEvents:
-        self._packing = p
+        self._packing = self._seen = p
         events = self.handlers.update(p)
         self._dispatch_collisions(p, post_solve)
         return events
