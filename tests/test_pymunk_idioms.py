@@ -315,3 +315,33 @@ def test_light_bodies_tighten_the_stable_time_step():
         _disk(light, *x, r=r, mass=math.pi * r * r / 100)
     with pytest.raises(InstabilityError, match="masses"):
         light.step(0.5 * bound)
+
+
+# --- seeing it -------------------------------------------------------------------------------------
+
+def test_debug_draw_under_agg_draws_every_disk_contact_and_angle():
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    space = jamkit.Space(squeeze(loose(30, seed=5), 0.9), kernel="numpy")
+    c = space.contacts
+    fig = Figure()
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    d = space.debug_draw(ax)
+    fig.canvas.draw()
+    assert len(d.disks.get_offsets()) == 30 and len(d.angles.get_segments()) == 30
+    assert len(d.forces.get_paths()) == c.n_contacts + c.wall_index.size
+    assert d.outline in ax.patches
+
+
+def test_the_docs_example_runs_as_written():
+    """The pymunk-style script of docs/pymunk.md, executed as it stands: the disk falls onto the wall."""
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parent.parent / "docs" / "pymunk.md").read_text(encoding="utf-8")
+    code = text.split("```python", 1)[1].split("```", 1)[0]
+    printed = []
+    env = {"print": lambda *a: printed.append(a)}
+    exec(compile(code, "docs/pymunk.md", "exec"), env)
+    assert printed and printed[0][0] == "touch" and printed[0][1][1] is env["space"].wall

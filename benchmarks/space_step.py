@@ -1,0 +1,45 @@
+"""Cost of the pymunk-style loop: ``space.step(dt)`` called once per step against ``space.step(dt, n)``.
+
+Each ``Space.step`` call checks dt against the contact network's stable bound (``check_time_step``),
+builds the stepping workspace and computes the contact events once (``on`` handlers and one
+``on_collision`` handler registered); the steps inside one call are the bare velocity-Verlet loop.
+Medians of 5 repeats, wall clock and (in brackets) CPU time of this process.
+
+    python benchmarks/space_step.py            # N = 150 and 1000, dense packing at rho_V = 0.85
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+
+import jamkit
+from jamkit.scenarios import dense
+
+
+def _time(fn, repeats: int = 5) -> tuple[float, float]:
+    wall, cpu = [], []
+    for _ in range(repeats):
+        t, c = time.perf_counter(), time.process_time()
+        fn()
+        wall.append(time.perf_counter() - t)
+        cpu.append(time.process_time() - c)
+    return statistics.median(wall), statistics.median(cpu)
+
+
+def main() -> None:
+    print(f"{'N':>6} {'call pattern':>22} {'ms per step (wall [cpu])':>28}")
+    for n in (150, 1000):
+        space = jamkit.Space(dense(n, 0.85, seed=1))
+        space.on_collision(begin=lambda arbiter, space, data: None)
+        space.on("contact_began", lambda event: None)
+        space.step(0.05)  # compile the kernels, dispatch the first contacts
+        calls = 100
+        for label, fn in ((f"step(dt) x {calls}", lambda: [space.step(0.05) for _ in range(calls)]),
+                          (f"step(dt, {calls}) x 1", lambda: space.step(0.05, calls))):
+            wall, cpu = _time(fn)
+            print(f"{n:>6} {label:>22} {1e3 * wall / calls:>14.3f} [{1e3 * cpu / calls:.3f}]")
+
+
+if __name__ == "__main__":
+    main()
