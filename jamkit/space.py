@@ -414,6 +414,10 @@ class Space:
         ...
         jamkit.errors.InputError: unknown event 'teleport'; valid events are 'contact_began', 'contact_ended', 'static', 'jammed'.
         """
+        if name in ("begin", "pre_solve", "post_solve", "separate"):
+            raise InputError(f"unknown event {name!r}: pymunk's collision callbacks are registered with "
+                             f"space.on_collision({name}=f), f(arbiter, space, data); space.on takes "
+                             f"'contact_began', 'contact_ended', 'static' or 'jammed'.")
         return self.handlers.on(name, fn)
 
     def on_collision(self, collision_type_a: int | None = None, collision_type_b: int | None = None,

@@ -123,3 +123,16 @@ def test_live_view_updates_one_notebook_display_in_place(monkeypatch):
     view.run(0.1, n_frames=3)
     assert calls == [("display", True), ("update", "Image"), ("update", "Image")]
     assert np.isnan(view.last.force_scale)  # a lone disk carries no force
+
+
+@pytest.mark.slow
+def test_animate_run_on_a_real_run_directory(tmp_path):
+    """A run written by jamkit.runs (N = 40, states saved every 2nd): one frame per saved state."""
+    pytest.importorskip("PIL")
+    from jamkit.runs import RunParams, run_compression
+
+    d = tmp_path / "run"
+    run_compression(d, RunParams(n=40, rho_start=0.75, rho_end=0.85, d_rho=0.01, save_every=2), progress=False)
+    saved = sorted((d / "packings").glob("state_*.npz"))
+    out = animate_run(d, progress=False, color="pressure", dpi=40)
+    assert _gif_frames(out) == len(saved) >= 5

@@ -79,6 +79,8 @@ def test_bad_values_raise_input_errors():
         space.on_collision(None, 1, begin=lambda a, s, d: None)
     with pytest.raises(InputError, match="already in a Space"):
         space.add(b)
+    with pytest.raises(InputError, match=r"on_collision\(begin=f\)"):
+        space.on("begin", print)
 
 
 def test_step_without_gravity_or_damping_is_integrate_bit_for_bit():
