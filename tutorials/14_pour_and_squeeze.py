@@ -114,15 +114,17 @@ for frame in range(frames):
     n_touch.append(len(touching))
     kinetic.append(0.5 * float(np.sum(space.packing.masses * np.sum(v**2, axis=1))))
 poured = space.packing
-print(f"after t = {space.time:.0f}: {len(touching)} contacts ({history['begin']} began, "
-      f"{history['separate']} ended), kinetic energy {kinetic[-1]:.2e}")
+c = space.contacts
+print(f"after t = {space.time:.0f}: {len(touching)} contacts counted by on_collision ({history['begin']} began, "
+      f"{history['separate']} ended); jamkit.measure counts {c.n_contacts} disk-disk + {c.wall_index.size} wall; "
+      f"kinetic energy {kinetic[-1]:.2e}")
 
 # %%
 fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6, 4.5), sharex=True)
 ax1.plot(t, n_touch, "k.-")
 ax1.set(ylabel="contacts (on_collision)")
 ax2.semilogy(t, kinetic, "k.-")
-ax2.set(xlabel="time / $t_0$ units", ylabel="kinetic energy")
+ax2.set(xlabel="time (K_n = 1, m = π r²; t0 = 0.89)", ylabel=r"kinetic energy / $K_n d_S^2$")
 fig.suptitle("pouring under gravity")
 save(fig, "14_pouring.png")
 
@@ -141,7 +143,8 @@ p_star = np.array([s.measures["p_star"] for s in states])
 z = np.array([s.measures["z"] for s in states])
 jam = int(np.argmax(p_star > jamkit.constants.ZERO_PRESSURE))
 print(f"jammed at rho_V = {rho[jam]:.4f} (Z = {z[jam]:.2f}); at rho_V = {rho[-1]:.2f}: Z = {z[-1]:.2f}, "
-      f"P* = {p_star[-1]:.3g}; contacts counted by on_collision: {len(touching)}")
+      f"P* = {p_star[-1]:.3g}; contacts counted by on_collision: {len(touching)}, by jamkit.measure: "
+      f"{states[-1].measures['n_contacts'] + states[-1].measures['n_wall_contacts']}")
 
 # %% [markdown]
 # ## The movie
