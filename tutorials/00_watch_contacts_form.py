@@ -160,8 +160,8 @@ print(f"contacts that began after jamming: {n_began[jam + 1:].sum()}, ended: {n_
 # 1. **The state at 0.805 is really jammed**: it is static, carries a pressure, and its
 #    non-rattler disks have a few contacts *more* than the 2N' − 1 that make N' frictionless disks
 #    rigid in a circular container (2 degrees of freedom per disk, minus the free rotation of the
-#    whole packing). Its lowest vibration modes are soft, though: it is barely rigid, with overlaps
-#    of order 1e-3 d_S.
+#    whole packing). But it is barely rigid: its pressure is small and its overlaps are of order
+#    1e-3 d_S.
 # 2. **The next step is a big kick for such a fragile state**: the wall moves in by tens of times the
 #    mean overlap in one go (the paper's non-affine protocol keeps the disks where they are and moves
 #    only the wall). The outer disks are pushed deep into their neighbours, and the relaxation has to
