@@ -222,8 +222,23 @@ class Circle:
     def offset(self) -> Vec2:
         return Vec2(0.0, 0.0)
 
+    def __setattr__(self, name, value) -> None:
+        if name in _LAW_ATTRIBUTES:
+            raise AttributeError(f"'Circle' object has no attribute {name!r}: {_LAW_ATTRIBUTES[name]}")
+        object.__setattr__(self, name, value)
+
     def __repr__(self) -> str:
         return f"Circle(radius={self._radius:g})"
+
+
+#: pymunk shape attributes that jamkit keeps elsewhere, and where.
+_LAW_ATTRIBUTES = {
+    "elasticity": "every contact follows the Space's law; use Space(boundary=..., "
+                  "law=jamkit.LinearContact.with_restitution(e, mu=...)).",
+    "friction": "every contact follows the Space's law; use Space(boundary=..., law=jamkit.LinearContact(mu=...)).",
+    "density": "disks have areal density 1; give the body its own mass instead: jamkit.Body(mass=m).",
+    "mass": "give the body its mass: jamkit.Body(mass=m).",
+}
 
 
 class Wall:

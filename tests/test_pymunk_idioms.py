@@ -53,9 +53,11 @@ def test_body_and_circle_map_onto_the_packing():
 def test_unknown_attributes_raise_attribute_error():
     space = jamkit.Space(boundary=jamkit.PeriodicBox(side=6.0))
     b, c = _disk(space, 1.0, 1.0)
-    for obj, name in ((space, "gravty"), (b, "positon"), (c, "elasticity"), (space.wall, "radius")):
+    for obj, name in ((space, "gravty"), (b, "positon"), (c, "radus"), (space.wall, "radius")):
         with pytest.raises(AttributeError):
             setattr(obj, name, 1.0)
+    with pytest.raises(AttributeError, match="with_restitution"):
+        c.elasticity = 0.5  # pymunk's per-shape material: here the Space's law
 
 
 def test_bad_values_raise_input_errors():
