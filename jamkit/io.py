@@ -11,6 +11,7 @@ import io as _io
 import json
 import os
 import tempfile
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -20,26 +21,97 @@ from .errors import InputError
 from .law import LinearContact
 from .packing import Packing
 
-__all__ = ["save_packing", "load_packing", "atomic_write_bytes", "atomic_write_text", "write_xyz", "write_lammps_data"]
+__all__ = ["save_packing", "load_packing", "check_writable", "atomic_write_bytes", "atomic_write_text", "write_xyz", "write_lammps_data"]
 
 FORMAT = "jamkit-packing"
 FORMAT_VERSION = 1
 
 
-def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically: a temporary file in the same directory, fsync, rename."""
+def _nearest_existing(path: Path) -> Path:
+    p = path
+    while not p.exists() and p != p.parent:
+        p = p.parent
+    return p
+
+
+def check_writable(path: str | os.PathLike, *, directory: bool = False) -> Path:
+    """Check, without creating anything, that ``path`` can be written: as a file, or (``directory``) as
+    a directory to be created or filled. Raises :class:`InputError` with the reason; returns the Path.
+
+    Checked: every name fits the file system's name limit, no existing file stands where a directory is
+    needed (or a directory where the file goes), and the nearest existing ancestor is a directory this
+    process may write into. (A file system can still refuse later, e.g. when full; writers report that
+    too.)
+    """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    name = repr(str(path))
+    if str(path) in ("", "."):
+        raise InputError("the output path is empty; give a file or directory name.")
+    if "\x00" in str(path):
+        raise InputError(f"output path {name} contains a NUL character.")
+    if path.exists():
+        if directory and not path.is_dir():
+            raise InputError(f"output {name} exists and is not a directory; choose another path.")
+        if not directory and path.is_dir():
+            raise InputError(f"output {name} is a directory; give a file name (e.g. {str(path / 'packing.npz')!r}).")
+    base = _nearest_existing(path.absolute())
+    if not base.is_dir():
+        raise InputError(f"cannot write {name}: {str(base)!r} is a file, not a directory.")
     try:
+        name_max = os.pathconf(base, "PC_NAME_MAX")
+    except (OSError, ValueError, AttributeError):
+        name_max = 255
+    long = [part for part in path.parts if len(os.fsencode(part)) > name_max]
+    if long:
+        raise InputError(f"cannot write {name}: the name {long[0][:40]!r}... is longer than the {name_max} "
+                         "bytes the file system allows.")
+    target = path if path.exists() else base
+    if not os.access(target, os.W_OK | (os.X_OK if target.is_dir() else 0)):
+        raise InputError(f"cannot write {name}: no write permission in {str(target)!r}.")
+    return path
+
+
+def _make_parents(path: Path) -> list[Path]:
+    """Create the missing parent directories of ``path``; return those created (outermost first)."""
+    missing = []
+    p = path.parent
+    while not p.exists() and p != p.parent:
+        missing.append(p)
+        p = p.parent
+    for d in reversed(missing):
+        d.mkdir()
+    return list(reversed(missing))
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
+    """Write ``data`` to ``path`` atomically: a temporary file in the same directory, fsync, rename.
+
+    Missing parent directories are created. If the write fails, nothing is left behind (neither the
+    temporary file nor directories this call created) and :class:`InputError` names the path and the
+    system's reason.
+    """
+    path = Path(path)
+    created: list[Path] = []
+    tmp = None
+    try:
+        created = _make_parents(path)
+        # The temporary name is bounded, so a final name near the file system's limit still works.
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name[:32]}.", suffix=".tmp", dir=path.parent)
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
+    except BaseException as exc:
+        if tmp is not None and os.path.exists(tmp):
             os.unlink(tmp)
+        for d in reversed(created):
+            try:
+                d.rmdir()
+            except OSError:
+                break
+        if isinstance(exc, OSError):
+            raise InputError(f"cannot write {str(path)!r} ({exc.strerror or exc}).") from None
         raise
 
 
@@ -81,33 +153,121 @@ def packing_arrays(p: Packing) -> dict[str, np.ndarray]:
     return arrays
 
 
-def load_packing(path: str | os.PathLike) -> Packing:
-    """Load a packing file written by :func:`save_packing`; bad files raise :class:`InputError`."""
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(f"packing file {str(path)!r} does not exist.")
+_ZIP_MAGIC = b"PK\x03\x04"
+_NPY_MAGIC = b"\x93NUMPY"
+
+
+def _sniff(path: Path) -> str:
+    """What the first bytes say a file is: 'npz', 'npy', 'empty', 'text' or 'binary'."""
+    with open(path, "rb") as fh:
+        head = fh.read(512)
+    if head.startswith(_ZIP_MAGIC):
+        return "npz"
+    if head.startswith(_NPY_MAGIC):
+        return "npy"
+    if not head:
+        return "empty"
     try:
+        head.decode("utf-8")
+        return "text"
+    except UnicodeDecodeError:
+        # a multi-byte character cut at byte 512 is still text
+        return "text" if _decodes_but_last(head) else "binary"
+
+
+def _decodes_but_last(head: bytes) -> bool:
+    for cut in (1, 2, 3):
+        try:
+            head[:-cut].decode("utf-8")
+            return True
+        except UnicodeDecodeError:
+            continue
+    return False
+
+
+def _read_npz(path: Path) -> dict[str, np.ndarray]:
+    """The arrays of an .npz file, never unpickling, with the memory they need checked first."""
+    from .packing import available_memory_bytes
+
+    name = repr(str(path))
+    kind = _sniff(path)
+    if kind != "npz":
+        what = {"npy": "a single-array .npy file", "empty": "an empty file", "text": "a text file",
+                "binary": "a binary file of another format"}[kind]
+        raise InputError(f"{name} is {what}, not a jamkit packing file; expected a NumPy .npz archive "
+                         "written by jamkit (save_packing, jamkit init/relax/compress).")
+    try:
+        with zipfile.ZipFile(path) as zf:
+            size = sum(info.file_size for info in zf.infolist())
+        if size > available_memory_bytes():
+            raise InputError(f"{name} would expand to {size / 2**30:.1f} GiB, more memory than is available; "
+                             "it is not a packing file jamkit can load.")
         with np.load(path, allow_pickle=False) as z:
-            data = {k: z[k] for k in z.files}
-    except Exception as exc:  # zipfile/pickle/format errors all mean "not a packing file"
-        raise InputError(f"{str(path)!r} is not a readable .npz packing file ({exc}).") from None
-    if str(data.get("format", "")) != FORMAT:
-        raise InputError(f"{str(path)!r} is not a jamkit packing file (no 'format' field).")
+            return {k: z[k] for k in z.files}
+    except InputError:
+        raise
+    except ValueError as exc:
+        if "pickle" in str(exc):
+            raise InputError(f"{name} contains pickled (object) arrays; jamkit packing files hold plain "
+                             "numeric arrays only and are never unpickled, since unpickling can run code.") from None
+        raise InputError(f"{name} is not a readable .npz packing file ({exc}).") from None
+    except (OSError, EOFError, zipfile.BadZipFile, KeyError, RuntimeError, NotImplementedError) as exc:
+        # truncated archives, bad CRCs, damaged member headers, unsupported compression
+        raise InputError(f"{name} is a damaged .npz file ({type(exc).__name__}: {exc}); "
+                         "write it again.") from None
+
+
+def _field(data: dict, key: str, *, text: bool = False, optional: bool = False):
+    """One scalar field of a packing file: a float (NaN -> None when ``optional``) or, ``text=True``, a str."""
+    if key not in data:
+        raise InputError(f"it lacks the field {key!r}.")
+    v = data[key]
+    if v.ndim != 0:
+        raise InputError(f"field {key!r} must be a single value, got an array of shape {v.shape}.")
+    if text:
+        if v.dtype.kind != "U":
+            raise InputError(f"field {key!r} must be text, got dtype {v.dtype}.")
+        return str(v)
+    if v.dtype.kind not in "iuf":
+        raise InputError(f"field {key!r} must be a real number, got dtype {v.dtype}.")
+    f = float(v)
+    return None if optional and np.isnan(f) else f
+
+
+def load_packing(path: str | os.PathLike) -> Packing:
+    """Load a packing file written by :func:`save_packing`.
+
+    Every malformed file (not an .npz, truncated, pickled content, a missing field, a field of the wrong
+    shape or type, a packing that :class:`Packing` refuses) raises :class:`InputError` naming the file.
+    Pickled arrays are never loaded.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise InputError(f"packing file {str(path)!r} does not exist.")
+    if not path.is_file():
+        raise InputError(f"packing file {str(path)!r} is not a regular file.")
     try:
-        def opt(key):
-            v = float(data[key])
-            return None if np.isnan(v) else v
-        boundary = boundary_from_record(str(data["boundary_kind"]), float(data["boundary_size"]),
-                                        opt("wall_kn"), opt("wall_mu"))
-        law = LinearContact(kn=float(data["kn"]), mu=float(data["mu"]), ks_ratio=float(data["ks_ratio"]),
-                            normal_damping=float(data["normal_damping"]),
-                            tangential_damping=float(data["tangential_damping"]))
+        data = _read_npz(path)
+    except OSError as exc:  # unreadable: permissions, I/O errors
+        raise InputError(f"cannot read packing file {str(path)!r} ({exc.strerror or exc}).") from None
+    fmt = data.get("format")
+    if fmt is None or fmt.ndim != 0 or fmt.dtype.kind != "U" or str(fmt) != FORMAT:
+        raise InputError(f"{str(path)!r} is an .npz file but not a jamkit packing file (no 'format' field "
+                         f"saying {FORMAT!r}).")
+    try:
+        boundary = boundary_from_record(_field(data, "boundary_kind", text=True), _field(data, "boundary_size"),
+                                        _field(data, "wall_kn", optional=True), _field(data, "wall_mu", optional=True))
+        law = LinearContact(**{k: _field(data, k) for k in
+                               ("kn", "mu", "ks_ratio", "normal_damping", "tangential_damping")})
+        for key in ("positions", "radii"):
+            if key not in data:
+                raise InputError(f"it lacks the field {key!r}.")
         return Packing(data["positions"], data["radii"], boundary=boundary, law=law,
                        velocities=data.get("velocities"), spins=data.get("spins"),
                        spring_pairs=data.get("spring_pairs"), spring_vectors=data.get("spring_vectors"),
                        wall_springs=data.get("wall_springs"))
-    except KeyError as exc:
-        raise InputError(f"packing file {str(path)!r} lacks the field {exc}.") from None
+    except InputError as exc:
+        raise InputError(f"packing file {str(path)!r}: {exc}") from None
 
 
 def write_xyz(p: Packing, path: str | os.PathLike, forces: bool = True) -> None:

@@ -8,6 +8,7 @@ d_S per unit time and spins radians per unit time; the natural time scale t0 = s
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -16,18 +17,111 @@ from .boundary import Boundary, CircularWall, PeriodicBox
 from .errors import InputError
 from .law import LinearContact
 
-__all__ = ["Packing"]
+__all__ = ["Packing", "require_memory", "available_memory_bytes", "COINCIDENT_FRACTION"]
+
+
+#: Centres closer than this fraction of the smallest disk diameter count as coincident and are refused.
+#: Overlapping starts are legal, but the contact normal of a pair is d / |d|, and its round-off error is
+#: about eps * L / |d| for positions of magnitude L: at |d| = 1e-8 d_S and L = 100 d_S that is 2e-6,
+#: at exactly coincident centres it is undefined (0 / 0 in the kernels). Pairs this close carry no
+#: direction a solver can trust, so they are input errors, not starts.
+COINCIDENT_FRACTION = 1e-8
+
+#: Bytes a run needs per disk, for refusing absurd N before allocating. benchmarks/memory_per_disk.py
+#: measures the growth of peak resident memory over N for a loose start, a squeeze, a FIRE relaxation
+#: and a measurement: 1.95 kB per disk at N = 20000 and 1.39 kB at N = 80000. A compression run holds a
+#: few packings more (the jamming bracket and its bisection), so twice the larger value, rounded up to
+#: 4 KiB, bounds it. The limit only refuses sizes that cannot work; it does not promise they fit.
+BYTES_PER_DISK = 4096
+
+
+def available_memory_bytes() -> int:
+    """Memory the system can give a new allocation now: MemAvailable of /proc/meminfo (Linux), else the
+    physical memory size, else 2**40 bytes when neither is known."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return int(os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    except (AttributeError, ValueError, OSError):
+        return 1 << 40
+
+
+def require_memory(n: int, what: str = "a run") -> None:
+    """Refuse, before anything is allocated, a number of disks whose run would not fit in memory.
+
+    The estimate is ``n * BYTES_PER_DISK`` bytes; it is compared with :func:`available_memory_bytes`.
+    Raises :class:`InputError` naming both sizes.
+    """
+    need = int(n) * BYTES_PER_DISK
+    have = available_memory_bytes()
+    if need > have:
+        raise InputError(f"{what} with N = {n} disks would need about {need / 2**30:.1f} GiB of memory "
+                         f"({BYTES_PER_DISK} bytes per disk) but {have / 2**30:.1f} GiB are available; "
+                         f"use at most N = {have // BYTES_PER_DISK}.")
 
 
 def _as_array(name: str, value, shape_tail: tuple[int, ...], dtype=float) -> np.ndarray:
-    arr = np.ascontiguousarray(np.asarray(value, dtype=dtype))
-    if arr.ndim != 1 + len(shape_tail) or arr.shape[1:] != shape_tail:
+    """``value`` as a read-only contiguous array of ``dtype`` and shape (N, *shape_tail), or InputError.
+
+    Real numbers only: integer and float inputs are converted; complex, boolean, string and object
+    inputs are refused (a silent cast would drop an imaginary part or parse text)."""
+    try:
+        raw = np.asarray(value)
+    except (TypeError, ValueError) as exc:  # ragged nested lists
+        raise InputError(f"{name} must be an array of real numbers of one shape ({exc}).") from None
+    allowed = "iu" if dtype is not float else "iuf"
+    if raw.dtype.kind not in allowed:
+        want = "integers" if dtype is not float else "real numbers"
+        raise InputError(f"{name} must hold {want}, got an array of dtype {raw.dtype} "
+                         f"({_KIND_NAMES.get(raw.dtype.kind, raw.dtype.kind)}).")
+    if raw.ndim != 1 + len(shape_tail) or raw.shape[1:] != shape_tail:
         want = "(N" + "".join(f", {s}" for s in shape_tail) + ")"
-        raise InputError(f"{name} must have shape {want}, got {arr.shape}.")
+        raise InputError(f"{name} must have shape {want}, got {raw.shape}.")
+    arr = np.array(raw, dtype=dtype, order="C")  # a private copy: the caller's array stays theirs
     if dtype is float and not np.all(np.isfinite(arr)):
         raise InputError(f"{name} contains NaN or infinite values.")
     arr.setflags(write=False)
     return arr
+
+
+_KIND_NAMES = {"c": "complex", "b": "boolean", "U": "text", "S": "bytes", "O": "Python objects",
+               "V": "structured", "M": "dates", "m": "time spans", "f": "floating point"}
+
+
+def _check_inside(pos: np.ndarray, boundary: CircularWall) -> None:
+    """Every centre within the wall, |x| <= R: a centre outside has no meaning (its wall overlap exceeds
+    its radius, and it would be measured as pressure)."""
+    dist = np.hypot(pos[:, 0], pos[:, 1])
+    out = np.flatnonzero(dist > boundary.radius)
+    if out.size:
+        k = int(out[np.argmax(dist[out])])
+        raise InputError(f"{out.size} disk centre(s) lie outside the circular wall of radius "
+                         f"{boundary.radius:.6g} (disk {k} at distance {dist[k]:.6g} from the centre); "
+                         "enlarge the container or move the disks inside.")
+
+
+def _check_coincident(pos: np.ndarray, radii: np.ndarray, boundary: Boundary) -> None:
+    """No two centres closer than COINCIDENT_FRACTION of the smallest diameter (see there)."""
+    if pos.shape[0] < 2:
+        return
+    from scipy.spatial import cKDTree
+
+    cut = COINCIDENT_FRACTION * 2.0 * float(radii.min())
+    if isinstance(boundary, PeriodicBox):
+        tree = cKDTree(pos, boxsize=boundary.side)
+    else:
+        tree = cKDTree(pos)
+    pairs = tree.query_pairs(cut, output_type="ndarray")
+    if pairs.shape[0]:
+        i, j = (int(v) for v in pairs[0])
+        raise InputError(f"{pairs.shape[0]} pair(s) of disks have coincident centres (disks {i} and {j} "
+                         f"are closer than {cut:.3g} d_S), so their contact direction is undefined; "
+                         "move one of each pair.")
 
 
 @dataclass(frozen=True, eq=False)
@@ -36,7 +130,10 @@ class Packing:
 
     Parameters
     ----------
-    positions : (N, 2) disk centres, units of d_S (periodic: any values, stored wrapped into the box).
+    positions : (N, 2) disk centres, real numbers in units of d_S (integers are converted; complex, text
+        or NaN are refused). Circular wall: every centre within the wall, |x| <= R. Periodic: any values,
+        stored wrapped into [0, L)^2. No two centres may coincide (closer than ``COINCIDENT_FRACTION``
+        of the smallest diameter); overlapping disks are fine.
     radii : (N,) positive radii, units of d_S.
     boundary : :class:`CircularWall` or :class:`PeriodicBox`.
     law : :class:`LinearContact`.
@@ -46,6 +143,8 @@ class Packing:
         disk-disk contacts that carry one (pair i < j; zeta is the displacement of j's surface relative to
         i's, the force on i is +K_s zeta).
     wall_springs : (N, 2) tangential springs of the disk-wall contacts (zeros where none).
+
+    Every violation raises :class:`~jamkit.errors.InputError` (a ``ValueError``) saying what to change.
 
     >>> import jamkit
     >>> p = jamkit.Packing([[0.0, 0.0], [0.9, 0.0]], [0.5, 0.5], boundary=jamkit.CircularWall(radius=3.0))
@@ -74,15 +173,21 @@ class Packing:
             raise InputError("a packing needs at least one disk.")
         if np.any(radii <= 0):
             raise InputError(f"radii must be positive; found {int(np.sum(radii <= 0))} radius <= 0.")
-        pos = np.asarray(self.positions, dtype=float)
-        pos = _as_array("positions", pos, (2,))
+        pos = _as_array("positions", self.positions, (2,))
         if pos.shape[0] != n:
             raise InputError(f"positions has {pos.shape[0]} rows but radii has {n} entries.")
         if isinstance(self.boundary, PeriodicBox):
             if np.any(radii >= self.boundary.side / 2):
                 raise InputError("a disk diameter must be smaller than the periodic box side.")
-            if np.any((pos < 0) | (pos >= self.boundary.side)):
-                pos = _as_array("positions", self.boundary.wrap(pos), (2,))
+            side = self.boundary.side
+            if np.any((pos < 0) | (pos >= side)):
+                wrapped = self.boundary.wrap(pos)
+                # mod(-tiny, L) rounds to L itself: fold that one value back to 0 so that [0, L) holds.
+                wrapped[wrapped >= side] = 0.0
+                pos = _as_array("positions", wrapped, (2,))
+        else:
+            _check_inside(pos, self.boundary)
+        _check_coincident(pos, radii, self.boundary)
         object.__setattr__(self, "radii", radii)
         object.__setattr__(self, "positions", pos)
         for name, tail in (("velocities", (2,)),):
