@@ -7,6 +7,7 @@ convergence) is printed as one line on stderr and exits with status 2, without a
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import math
 import sys
@@ -15,6 +16,105 @@ from pathlib import Path
 from .errors import InputError, JamkitError
 
 EXIT_USER_ERROR = 2
+
+
+# --- argument types: each refuses a bad value with one sentence, before any work is done ----------
+
+def _number(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number.") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number.")
+    return value
+
+
+def _positive_number(text: str) -> float:
+    value = _number(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be a positive number.")
+    return value
+
+
+def _integer(text: str, what: str, minimum: int) -> int:
+    try:
+        value = int(text, 10)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{what} must be an integer >= {minimum}, got {text!r}.") from None
+    if value < minimum:
+        raise argparse.ArgumentTypeError(f"{what} must be an integer >= {minimum}, got {value}.")
+    return value
+
+
+def _disk_count(text: str) -> int:
+    """N: a positive integer whose run fits in the available memory (checked before allocating)."""
+    from .packing import require_memory
+
+    try:
+        value = int(text, 10)
+    except ValueError:
+        value = None
+    if value is None or value <= 0:
+        raise argparse.ArgumentTypeError(f"the number of disks N must be a positive integer, got {text!r}.")
+    try:
+        require_memory(value)
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return value
+
+
+def _seed(text: str) -> int:
+    return _integer(text, "a seed", 0)  # numpy seeds any non-negative integer, however large
+
+
+def _count(text: str) -> int:
+    return _integer(text, "a count", 1)
+
+
+def _steps(text: str) -> int:
+    return _integer(text, "a step limit", 1)
+
+
+def _output_file(text: str) -> str:
+    from .io import check_writable
+
+    try:
+        check_writable(text)
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text
+
+
+def _output_dir(text: str) -> str:
+    from .io import check_writable
+
+    try:
+        check_writable(text, directory=True)
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors: ``jamkit: error: <command>: <sentence>`` and exit status 2."""
+
+    def error(self, message: str):  # noqa: D401 - argparse's hook
+        message = " ".join(message.split())
+        self.exit(EXIT_USER_ERROR, f"jamkit: error: {self.prog}: {message} (see {self.prog} --help)\n")
+
+
+class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Append "(default: X)" to an option's help unless it has none worth saying (None, False) or
+    already says it."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if ("default" in text or action.default is None or action.default is False
+                or action.default == argparse.SUPPRESS or not action.option_strings):
+            return text
+        return super()._get_help_string(action)
+
 
 
 def _json_safe(obj):
@@ -247,109 +347,172 @@ def cmd_demo(a) -> int:
     return 0
 
 
+def _run_default(name: str):
+    """RunParams' default for ``name``: the one source of compress's and ensemble's defaults."""
+    from dataclasses import fields
+
+    from .runs import RunParams
+
+    return {f.name: f.default for f in fields(RunParams)}[name]
+
+
 def _add_run_options(s: argparse.ArgumentParser) -> None:
     """The options of a compression run shared by ``compress`` and ``ensemble`` (None = RunParams default)."""
-    s.add_argument("--n", type=int)
-    s.add_argument("--mu", type=float)
-    s.add_argument("--kn", type=float)
-    s.add_argument("--boundary", choices=["circle", "periodic"])
-    s.add_argument("--protocol", choices=["nonaffine", "affine", "affine-fixed"])
-    s.add_argument("--rho-start", type=float, dest="rho_start")
-    s.add_argument("--rho-end", type=float, dest="rho_end")
-    s.add_argument("--d-rho", type=float, dest="d_rho")
-    s.add_argument("--adaptive", action="store_true", help="fine steps near jamming, coarse elsewhere")
-    s.add_argument("--rescale-positions", action="store_true", help="rescale positions affinely before relaxing")
-    s.add_argument("--method", choices=["fire", "damped", "lbfgs"])
-    s.add_argument("--kernel", choices=["numba", "numpy"])
-    s.add_argument("--tol", type=float)
-    s.add_argument("--save-every", type=int, dest="save_every", help="keep every k-th packing file")
+    from .kernels import KERNELS
+    from .protocols import PROTOCOLS
+    from .relax import METHODS
+
+    d = _run_default
+    s.add_argument("--n", type=_disk_count, metavar="N",
+                   help=f"number of disks (default {d('n')}; not with --from)")
+    s.add_argument("--mu", type=_number, metavar="MU",
+                   help=f"Coulomb friction coefficient of disk-disk and disk-wall contacts (default {d('mu')})")
+    s.add_argument("--kn", type=_number, metavar="KN",
+                   help=f"normal stiffness K_n, force per length; reduced results do not depend on it "
+                        f"(default {d('kn')})")
+    s.add_argument("--boundary", choices=["circle", "periodic"],
+                   help=f"circular wall (the paper's container) or periodic square box (default {d('boundary')})")
+    s.add_argument("--protocol", choices=list(PROTOCOLS),
+                   help=f"nonaffine: shrink the container and relax (the paper's); affine: rescale positions "
+                        f"from the jamming point; affine-fixed: affine with the contact network kept "
+                        f"(default {d('protocol')})")
+    s.add_argument("--rho-start", type=_number, dest="rho_start", metavar="RHO",
+                   help=f"first volume density rho_V = disk area / container area (default {d('rho_start')})")
+    s.add_argument("--rho-end", type=_number, dest="rho_end", metavar="RHO",
+                   help=f"last volume density rho_V (default {d('rho_end')})")
+    s.add_argument("--d-rho", type=_number, dest="d_rho", metavar="DRHO",
+                   help=f"compression step in rho_V (default {d('d_rho')})")
+    s.add_argument("--adaptive", action="store_true",
+                   help="fine steps in rho_V near jamming, coarse elsewhere (default: uniform steps of --d-rho)")
+    s.add_argument("--rescale-positions", action="store_true",
+                   help="rescale positions affinely with the container before relaxing (default: positions kept)")
+    s.add_argument("--method", choices=list(METHODS),
+                   help=f"relaxation to static equilibrium at each state (default {d('method')})")
+    s.add_argument("--kernel", choices=list(KERNELS),
+                   help="force kernel (default: numba when it is installed, else numpy)")
+    s.add_argument("--tol", type=_number, metavar="TOL",
+                   help=f"equilibrium tolerance: largest net force (and torque / r) over the mean contact force, "
+                        f"dimensionless (default {d('tol')})")
+    s.add_argument("--save-every", type=_count, dest="save_every", metavar="K",
+                   help=f"keep the packing file of every K-th state, besides the last and the jamming bracket "
+                        f"(default {d('save_every')})")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="jamkit", description="Jammed soft-disk packings under isotropic compression.")
+    from .constants import DEFAULT_TOL
+    from .kernels import KERNELS
+    from .relax import METHODS
+    from .relax import relax
+    from .scene import RSA_LIMIT
+
+    ap = _Parser(prog="jamkit", description="Jammed soft-disk packings under isotropic compression. Units: "
+                 "small-disk diameter d_S = 1, areal mass density 1, time t0 = sqrt(m_S / K_n).",
+                 formatter_class=_HelpFormatter)
     ap.add_argument("--version", action="version", version=f"jamkit {_version()}")
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    s = sub.add_parser("init", help="write a random loose packing (no overlaps) to a file")
-    s.add_argument("--n", type=int, required=True)
-    s.add_argument("--rho", type=float, default=0.4, help="volume density rho_V (<= 0.5)")
-    s.add_argument("--mu", type=float, default=0.0)
-    s.add_argument("--kn", type=float, default=1.0)
-    s.add_argument("--seed", type=int, default=0)
-    s.add_argument("--boundary", choices=["circle", "periodic"], default="circle")
-    s.add_argument("--out", required=True)
+    def command(name: str, help: str) -> argparse.ArgumentParser:
+        return sub.add_parser(name, help=help, description=help, formatter_class=_HelpFormatter)
+
+    s = command("init", "write a random loose packing (no overlaps) to a file")
+    s.add_argument("--n", type=_disk_count, required=True, metavar="N", help="number of disks (50:50 bidisperse, "
+                   "radius ratio 1.4)")
+    s.add_argument("--rho", type=_number, default=0.4, metavar="RHO",
+                   help=f"volume density rho_V = disk area / container area (at most {RSA_LIMIT})")
+    s.add_argument("--mu", type=_number, default=0.0, metavar="MU", help="Coulomb friction coefficient")
+    s.add_argument("--kn", type=_number, default=1.0, metavar="KN", help="normal stiffness K_n, force per length")
+    s.add_argument("--seed", type=_seed, default=0, help="random seed, a non-negative integer")
+    s.add_argument("--boundary", choices=["circle", "periodic"], default="circle",
+                   help="circular wall or periodic square box")
+    s.add_argument("--out", required=True, type=_output_file, metavar="PACKING.npz", help="packing file to write")
     s.set_defaults(func=cmd_init)
 
-    s = sub.add_parser("relax", help="relax a packing to static equilibrium")
-    s.add_argument("input")
-    s.add_argument("--out", required=True)
-    s.add_argument("--method", default="fire", help="fire | damped | lbfgs")
-    s.add_argument("--tol", type=float, default=1e-6)
-    s.add_argument("--kernel", default=None, help="numba | numpy")
-    s.add_argument("--max-steps", type=int, default=200_000)
-    s.add_argument("--squeeze", type=float, default=None, metavar="RHO",
-                   help="first rescale container and positions affinely to this rho_V")
-    s.add_argument("--json", action="store_true")
+    s = command("relax", "relax a packing to static equilibrium")
+    s.add_argument("input", metavar="PACKING.npz", help="packing file to relax")
+    s.add_argument("--out", required=True, type=_output_file, metavar="PACKING.npz",
+                   help="packing file to write the relaxed state to")
+    s.add_argument("--method", default="fire", help=f"relaxation method: {' | '.join(METHODS)}")
+    s.add_argument("--tol", type=_number, default=DEFAULT_TOL, metavar="TOL",
+                   help="equilibrium tolerance: largest net force over the mean contact force, dimensionless")
+    s.add_argument("--kernel", default=None, help=f"force kernel: {' | '.join(KERNELS)} "
+                   "(default: numba when it is installed)")
+    s.add_argument("--max-steps", type=_steps, metavar="STEPS",
+                   default=inspect.signature(relax).parameters["max_steps"].default,
+                   help="step (or iteration) limit of the relaxation")
+    s.add_argument("--squeeze", type=_positive_number, default=None, metavar="RHO",
+                   help="first rescale container and positions affinely to this rho_V (default: no squeeze)")
+    s.add_argument("--json", action="store_true", help="print the report and measures as JSON")
     s.set_defaults(func=cmd_relax)
 
-    s = sub.add_parser("measure", help="measure a static packing")
-    s.add_argument("packing")
-    s.add_argument("--json", action="store_true")
+    s = command("measure", "measure a static packing")
+    s.add_argument("packing", metavar="PACKING.npz", help="packing file to measure")
+    s.add_argument("--json", action="store_true", help="print the measures as JSON")
     s.add_argument("--phi", action="store_true", help="also compute phi (exact union area; slower)")
     s.set_defaults(func=cmd_measure)
 
-    s = sub.add_parser("compress", help="isotropic compression run into a run directory")
+    s = command("compress", "isotropic compression run into a run directory")
     _add_run_options(s)
-    s.add_argument("--seed", type=int)
-    s.add_argument("--from", dest="from_packing", metavar="PACKING.npz", help="start from this packing")
-    s.add_argument("--out", required=True)
+    s.add_argument("--seed", type=_seed, help=f"random seed of the loose start, a non-negative integer "
+                   f"(default {_run_default('seed')})")
+    s.add_argument("--from", dest="from_packing", metavar="PACKING.npz",
+                   help="start from this packing instead of a random loose one")
+    s.add_argument("--out", required=True, type=_output_dir, metavar="RUNDIR",
+                   help="run directory to create (new or empty), or to continue with --resume")
     s.add_argument("--resume", action="store_true", help="continue a killed run in --out")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func=cmd_compress)
 
-    s = sub.add_parser("ensemble", help="the same compression for several seeds in parallel, and averages")
+    s = command("ensemble", "the same compression for several seeds in parallel, and averages")
     _add_run_options(s)
-    s.add_argument("--seeds", type=int, default=4, help="number of seeds")
-    s.add_argument("--first-seed", type=int, default=0)
-    s.add_argument("--workers", type=int, default=2)
-    s.add_argument("--scheduler", choices=["auto", "dask", "processes"], default="auto")
-    s.add_argument("--out", required=True)
+    s.add_argument("--seeds", type=_count, default=4, help="number of seeds (runs)")
+    s.add_argument("--first-seed", type=_seed, default=0, metavar="SEED",
+                   help="seeds are FIRST_SEED, FIRST_SEED + 1, ...")
+    s.add_argument("--workers", type=_count, default=2, help="number of parallel worker processes")
+    s.add_argument("--scheduler", choices=["auto", "dask", "processes"], default="auto",
+                   help="auto: dask when it is installed, else a process pool")
+    s.add_argument("--out", required=True, type=_output_dir, metavar="DIR",
+                   help="ensemble directory (one run directory per seed, and ensemble.csv)")
     s.set_defaults(func=cmd_ensemble, seed=None, from_packing=None)
 
-    s = sub.add_parser("plot", help="plot P*, Z, <U> (and K*) versus excess density of a run")
-    s.add_argument("rundir")
-    s.add_argument("--out", default=None)
+    s = command("plot", "plot P*, Z, <U> (and K*) versus excess density of a run")
+    s.add_argument("rundir", metavar="RUNDIR", help="run directory (or its states.csv)")
+    s.add_argument("--out", default=None, type=_output_file, metavar="FIGURE",
+                   help="figure file, format from its extension (default: RUNDIR/run.png)")
     s.set_defaults(func=cmd_plot)
 
-    s = sub.add_parser("draw", help="draw a packing with its force network")
-    s.add_argument("packing")
-    s.add_argument("--out", default=None)
+    s = command("draw", "draw a packing with its force network")
+    s.add_argument("packing", metavar="PACKING.npz", help="packing file to draw")
+    s.add_argument("--out", default=None, type=_output_file, metavar="FIGURE",
+                   help="figure file (default: the packing file's name with .png)")
     s.set_defaults(func=cmd_draw)
 
-    s = sub.add_parser("export", help="export a packing to extended XYZ (OVITO) or a LAMMPS data file")
-    s.add_argument("packing")
-    s.add_argument("--format", choices=["xyz", "lammps"], default="xyz")
-    s.add_argument("--out", required=True)
+    s = command("export", "export a packing to extended XYZ (OVITO) or a LAMMPS data file")
+    s.add_argument("packing", metavar="PACKING.npz", help="packing file to export")
+    s.add_argument("--format", choices=["xyz", "lammps"], default="xyz",
+                   help="xyz: extended XYZ (OVITO, ASE); lammps: LAMMPS data file, atom_style sphere")
+    s.add_argument("--out", required=True, type=_output_file, metavar="FILE", help="file to write")
     s.set_defaults(func=cmd_export)
 
-    s = sub.add_parser("theory-check", help="compare a run's states with the paper's formulas")
-    s.add_argument("rundir")
-    s.add_argument("--json", action="store_true")
+    s = command("theory-check", "compare a run's states with the paper's formulas")
+    s.add_argument("rundir", metavar="RUNDIR", help="run directory (or its states.csv)")
+    s.add_argument("--json", action="store_true", help="print the comparison as JSON")
     s.set_defaults(func=cmd_theory_check)
 
-    s = sub.add_parser("crosscheck", help="cross-check collision handling and hard-disk jamming against pymunk")
-    s.add_argument("--n", type=int, default=500)
-    s.add_argument("--seeds", type=int, default=5)
-    s.add_argument("--mu", type=float, default=0.0)
-    s.add_argument("--json", action="store_true")
+    s = command("crosscheck", "cross-check collision handling and hard-disk jamming against pymunk")
+    s.add_argument("--n", type=_disk_count, default=500, metavar="N", help="number of disks per scene")
+    s.add_argument("--seeds", type=_count, default=5, help="number of seeded scenes")
+    s.add_argument("--mu", type=_number, default=0.0, metavar="MU", help="Coulomb friction coefficient")
+    s.add_argument("--json", action="store_true", help="print the table as JSON")
     s.set_defaults(func=cmd_crosscheck)
 
-    s = sub.add_parser("demo", help="the main job: a small compression through jamming, a table and a figure")
-    s.add_argument("--n", type=int, default=300)
-    s.add_argument("--mu", type=float, default=0.0)
-    s.add_argument("--seed", type=int, default=1)
-    s.add_argument("--kernel", choices=["numba", "numpy"], default=None)
-    s.add_argument("--out", default="runs/demo")
+    s = command("demo", "the main job: a small compression through jamming, a table and a figure")
+    s.add_argument("--n", type=_disk_count, default=300, metavar="N", help="number of disks")
+    s.add_argument("--mu", type=_number, default=0.0, metavar="MU", help="Coulomb friction coefficient")
+    s.add_argument("--seed", type=_seed, default=1, help="random seed, a non-negative integer")
+    s.add_argument("--kernel", choices=list(KERNELS), default=None,
+                   help="force kernel (default: numba when it is installed)")
+    s.add_argument("--out", default="runs/demo", type=_output_dir, metavar="RUNDIR",
+                   help="run directory to create (must be new or empty)")
     s.set_defaults(func=cmd_demo)
     return ap
 
@@ -369,6 +532,12 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("jamkit: interrupted; finished states are on disk (use --resume).", file=sys.stderr)
         return 130
+    except OSError as exc:
+        # Last resort for a file system refusal no check foresaw (disk full, a path vanishing meanwhile):
+        # the user's environment, not a bug. Everything else is a bug and keeps its traceback.
+        where = f" {exc.filename!r}" if exc.filename else ""
+        print(f"jamkit: error: cannot access{where}: {exc.strerror or exc}.", file=sys.stderr)
+        return EXIT_USER_ERROR
 
 
 if __name__ == "__main__":  # pragma: no cover

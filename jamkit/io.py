@@ -194,8 +194,8 @@ def _read_npz(path: Path) -> dict[str, np.ndarray]:
     if kind != "npz":
         what = {"npy": "a single-array .npy file", "empty": "an empty file", "text": "a text file",
                 "binary": "a binary file of another format"}[kind]
-        raise InputError(f"{name} is {what}, not a jamkit packing file; expected a NumPy .npz archive "
-                         "written by jamkit (save_packing, jamkit init/relax/compress).")
+        raise InputError(f"{name} is {what}, not a readable .npz packing file; a packing file is the NumPy "
+                         ".npz archive that jamkit writes (save_packing, jamkit init/relax/compress).")
     try:
         with zipfile.ZipFile(path) as zf:
             size = sum(info.file_size for info in zf.infolist())

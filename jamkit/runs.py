@@ -32,7 +32,8 @@ from . import __version__
 from .errors import InputError, RunDirectoryError
 from .io import atomic_write_text, load_packing, save_packing, write_json
 from .measure import bulk_modulus, is_jammed
-from .packing import Packing
+from .kernels import KERNELS
+from .packing import Packing, require_memory
 from .protocols import PROTOCOLS, compress, find_jamming_point, refine_jamming
 from .relax import METHODS, relax
 from .scenarios import loose, squeeze
@@ -74,30 +75,55 @@ class RunParams:
     from_packing: str | None = None
 
     def __post_init__(self) -> None:
+        # Every field is checked for type as well as range: a hand-edited run.json arrives here as-is.
+        def real(name: str, low: float = -math.inf, low_ok: bool = True) -> float:
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise InputError(f"{name} must be a finite number, got {v!r}.")
+            if v < low or (v == low and not low_ok):
+                raise InputError(f"{name} must be {'>=' if low_ok else '>'} {low:g}, got {v!r}.")
+            return float(v)
+
+        def integer(name: str, low: int) -> int:
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < low:
+                raise InputError(f"{name} must be an integer >= {low}, got {v!r}.")
+            return v
+
+        def choice(name: str, options) -> None:
+            v = getattr(self, name)
+            if v not in options:
+                raise InputError(f"{name} must be one of {', '.join(map(repr, options))}, got {v!r}.")
+
         if isinstance(self.n, bool) or not isinstance(self.n, int) or self.n <= 0:
             raise InputError(f"N must be a positive integer, got {self.n!r}.")
-        if not (math.isfinite(self.mu) and self.mu >= 0):
+        require_memory(self.n, "a compression run")
+        if isinstance(self.mu, bool) or not isinstance(self.mu, (int, float)) or not (
+                math.isfinite(self.mu) and self.mu >= 0):
             raise InputError(f"friction coefficient mu must be >= 0, got {self.mu!r}.")
-        if not (math.isfinite(self.kn) and self.kn > 0):
+        if isinstance(self.kn, bool) or not isinstance(self.kn, (int, float)) or not (
+                math.isfinite(self.kn) and self.kn > 0):
             raise InputError(f"K_n must be > 0, got {self.kn!r}.")
-        if self.boundary not in ("circle", "periodic"):
-            raise InputError(f"boundary must be 'circle' or 'periodic', got {self.boundary!r}.")
-        if self.protocol not in PROTOCOLS:
-            raise InputError(f"protocol must be one of {', '.join(PROTOCOLS)}, got {self.protocol!r}.")
-        if self.method not in METHODS:
-            raise InputError(f"method must be one of {', '.join(METHODS)}, got {self.method!r}.")
-        if not (0 < self.rho_start and math.isfinite(self.rho_start)):
-            raise InputError(f"rho_start must be > 0, got {self.rho_start!r}.")
-        if not self.rho_end > self.rho_start:
+        real("size_ratio", 1.0)
+        if not 0.0 <= real("big_fraction") <= 1.0:
+            raise InputError(f"big_fraction must be in [0, 1], got {self.big_fraction!r}.")
+        integer("seed", 0)
+        choice("boundary", ("circle", "periodic"))
+        choice("protocol", PROTOCOLS)
+        choice("method", METHODS)
+        choice("kernel", (None, *KERNELS))
+        real("rho_start", 0.0, low_ok=False)
+        if not real("rho_end") > self.rho_start:
             raise InputError(f"rho_end ({self.rho_end}) must be larger than rho_start ({self.rho_start}).")
-        if not (self.d_rho > 0 and math.isfinite(self.d_rho)):
-            raise InputError(f"d_rho must be > 0, got {self.d_rho!r}.")
-        if not (self.tol > 0):
-            raise InputError(f"tol must be > 0, got {self.tol!r}.")
-        if not (isinstance(self.save_every, int) and self.save_every >= 1):
-            raise InputError(f"save_every must be a positive integer, got {self.save_every!r}.")
-        if self.kernel not in (None, "numba", "numpy"):
-            raise InputError(f"kernel must be 'numba' or 'numpy', got {self.kernel!r}.")
+        real("d_rho", 0.0, low_ok=False)
+        real("tol", 0.0, low_ok=False)
+        real("jamming_precision", 0.0, low_ok=False)
+        integer("save_every", 1)
+        for name in ("adaptive", "rescale_positions", "refine_jamming"):
+            if not isinstance(getattr(self, name), bool):
+                raise InputError(f"{name} must be true or false, got {getattr(self, name)!r}.")
+        if self.from_packing is not None and not isinstance(self.from_packing, str):
+            raise InputError(f"from_packing must be a file name, got {self.from_packing!r}.")
 
 
 @dataclass
@@ -144,7 +170,9 @@ def _to_float(text: str | None) -> float:
 
 def read_states(path: str | os.PathLike) -> dict[str, np.ndarray]:
     """Read a run's ``states.csv`` (``path`` is the file or its run directory) into a dict of float
-    columns; empty, 'None' or non-numeric cells (e.g. ``relax_reason``) become NaN.
+    columns; empty, 'None' or non-numeric cells (e.g. ``relax_reason``) become NaN. A file cut mid-row
+    (a row with fewer cells than the header, or no final newline) raises :class:`RunDirectoryError`
+    naming the line.
 
     >>> import tempfile, pathlib
     >>> with tempfile.TemporaryDirectory() as tmp:
@@ -159,16 +187,26 @@ def read_states(path: str | os.PathLike) -> dict[str, np.ndarray]:
         path = path / "states.csv"
     try:
         with open(path, newline="", encoding="utf-8") as fh:
-            reader = csv.DictReader(fh)
-            names = reader.fieldnames
-            rows = list(reader)
+            text = fh.read()
+        reader = csv.reader(_io.StringIO(text))
+        names = next(reader, None)
+        rows = list(reader)
     except OSError as exc:
         raise RunDirectoryError(f"cannot read {str(path)!r} ({exc.strerror}).") from None
     except (csv.Error, UnicodeDecodeError) as exc:
         raise RunDirectoryError(f"{str(path)!r} is not a readable CSV file ({exc}).") from None
     if not names:
         raise RunDirectoryError(f"{str(path)!r} is empty; a run writes a header line and one row per state.")
-    return {name.strip(): np.array([_to_float(r.get(name)) for r in rows], dtype=float) for name in names}
+    # A run writes whole lines, each ending in a newline; a short row or a missing final newline means
+    # the file was cut (a copy interrupted, a disk full) and its last state must not be read as data.
+    for k, row in enumerate(rows, start=2):
+        if len(row) != len(names):
+            raise RunDirectoryError(f"{str(path)!r} line {k} has {len(row)} of {len(names)} columns: the file "
+                                    "is cut or damaged; rewrite it from the run (jamkit compress --resume).")
+    if not text.endswith("\n"):
+        raise RunDirectoryError(f"{str(path)!r} line {len(rows) + 1} does not end in a newline: the file was "
+                                "cut mid-row; rewrite it from the run (jamkit compress --resume).")
+    return {name.strip(): np.array([_to_float(r[i]) for r in rows], dtype=float) for i, name in enumerate(names)}
 
 
 def _save_checkpoint(d: Path, p: Packing, rows: list[dict], extra: dict) -> None:

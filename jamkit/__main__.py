@@ -1,0 +1,7 @@
+"""``python -m jamkit``: the same command line as the ``jamkit`` script."""
+
+import sys
+
+from .cli import main
+
+sys.exit(main())
