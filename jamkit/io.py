@@ -27,9 +27,16 @@ FORMAT = "jamkit-packing"
 FORMAT_VERSION = 1
 
 
+def _exists(p: Path) -> bool:
+    try:
+        return p.exists()
+    except OSError:  # a name too long for the file system cannot exist
+        return False
+
+
 def _nearest_existing(path: Path) -> Path:
     p = path
-    while not p.exists() and p != p.parent:
+    while not _exists(p) and p != p.parent:
         p = p.parent
     return p
 
@@ -49,22 +56,22 @@ def check_writable(path: str | os.PathLike, *, directory: bool = False) -> Path:
         raise InputError("the output path is empty; give a file or directory name.")
     if "\x00" in str(path):
         raise InputError(f"output path {name} contains a NUL character.")
-    if path.exists():
-        if directory and not path.is_dir():
-            raise InputError(f"output {name} exists and is not a directory; choose another path.")
-        if not directory and path.is_dir():
-            raise InputError(f"output {name} is a directory; give a file name (e.g. {str(path / 'packing.npz')!r}).")
     base = _nearest_existing(path.absolute())
-    if not base.is_dir():
-        raise InputError(f"cannot write {name}: {str(base)!r} is a file, not a directory.")
     try:
-        name_max = os.pathconf(base, "PC_NAME_MAX")
+        name_max = os.pathconf(base if base.is_dir() else base.parent, "PC_NAME_MAX")
     except (OSError, ValueError, AttributeError):
         name_max = 255
     long = [part for part in path.parts if len(os.fsencode(part)) > name_max]
     if long:
         raise InputError(f"cannot write {name}: the name {long[0][:40]!r}... is longer than the {name_max} "
                          "bytes the file system allows.")
+    if path.exists():
+        if directory and not path.is_dir():
+            raise InputError(f"output {name} exists and is not a directory; choose another path.")
+        if not directory and path.is_dir():
+            raise InputError(f"output {name} is a directory; give the name of a file (in it or elsewhere).")
+    if not base.is_dir() and base != path.absolute():
+        raise InputError(f"cannot write {name}: {str(base)!r} is a file, not a directory.")
     target = path if path.exists() else base
     if not os.access(target, os.W_OK | (os.X_OK if target.is_dir() else 0)):
         raise InputError(f"cannot write {name}: no write permission in {str(target)!r}.")
