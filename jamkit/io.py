@@ -12,6 +12,7 @@ import json
 import os
 import tempfile
 import zipfile
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -218,8 +219,8 @@ def _read_npz(path: Path) -> dict[str, np.ndarray]:
             raise InputError(f"{name} contains pickled (object) arrays; jamkit packing files hold plain "
                              "numeric arrays only and are never unpickled, since unpickling can run code.") from None
         raise InputError(f"{name} is not a readable .npz packing file ({exc}).") from None
-    except (OSError, EOFError, zipfile.BadZipFile, KeyError, RuntimeError, NotImplementedError) as exc:
-        # truncated archives, bad CRCs, damaged member headers, unsupported compression
+    except (OSError, EOFError, zipfile.BadZipFile, zlib.error, KeyError, RuntimeError, NotImplementedError) as exc:
+        # truncated archives, bad CRCs, damaged deflate streams or member headers, unsupported compression
         raise InputError(f"{name} is a damaged .npz file ({type(exc).__name__}: {exc}); "
                          "write it again.") from None
 
