@@ -364,7 +364,8 @@ def _add_run_options(s: argparse.ArgumentParser) -> None:
 
     d = _run_default
     s.add_argument("--n", type=_disk_count, metavar="N",
-                   help=f"number of disks (default {d('n')}; not with --from)")
+                   help="number of disks (50:50 bidisperse, radius ratio 1.4); required, except that compress "
+                        "can start --from a packing instead (default: none)")
     s.add_argument("--mu", type=_number, metavar="MU",
                    help=f"Coulomb friction coefficient of disk-disk and disk-wall contacts (default {d('mu')})")
     s.add_argument("--kn", type=_number, metavar="KN",
@@ -455,7 +456,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=_seed, help=f"random seed of the loose start, a non-negative integer "
                    f"(default {_run_default('seed')})")
     s.add_argument("--from", dest="from_packing", metavar="PACKING.npz",
-                   help="start from this packing instead of a random loose one")
+                   help="start from this packing (default: a random loose start of --n disks)")
     s.add_argument("--out", required=True, type=_output_dir, metavar="RUNDIR",
                    help="run directory to create (new or empty), or to continue with --resume")
     s.add_argument("--resume", action="store_true", help="continue a killed run in --out")

@@ -373,3 +373,14 @@ def test_oserror_is_one_line(monkeypatch, capsys):
     assert main(["measure", "anything.npz"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["jamkit: error: cannot access '/somewhere/state.npz': No space left on device."]
+
+
+def test_a_failed_atomic_write_leaves_nothing_behind(tmp_path):
+    """The writer's own clean-up, behind the CLI's early checks: directories it created and its temporary
+    file go when the final rename fails (here: a name too long, met only at the rename)."""
+    from jamkit.io import atomic_write_bytes
+
+    target = tmp_path / "new" / "deeper" / (LONG_NAME + ".npz")
+    with pytest.raises(jamkit.InputError, match="cannot write"):
+        atomic_write_bytes(target, b"data")
+    assert list(tmp_path.iterdir()) == []
