@@ -106,6 +106,7 @@ def _run_dirs(d) -> None:
         return r
 
     make("cut_mid_row", header + "\n" + row + "\n" + row[: len(row) // 2], meta)
+    make("cut_in_last_cell", header + "\n" + row + "\n" + row[:-2], meta)
     make("short_row", header + "\n" + row + "\n" + row[: len(row) // 2] + "\n", meta)
     make("header_only_cut", header[:40], meta)
     make("empty_states", "", meta)
@@ -126,6 +127,7 @@ CASES = {
     "init n zero": ["init", "--n", "0", "--out", "{out}/i.npz"],
     "init n fractional": ["init", "--n", "2.5", "--out", "{out}/i.npz"],
     "init n text": ["init", "--n", "many", "--out", "{out}/i.npz"],
+    "init n 1e12": ["init", "--n", "1000000000000", "--out", "{out}/i.npz"],
     "init n ten million": ["init", "--n", "10000000", "--out", "{out}/i.npz"],
     "init n 1e15": ["init", "--n", "1000000000000000", "--out", "{out}/i.npz"],
     "init rho inf": ["init", "--n", "10", "--rho", "inf", "--out", "{out}/i.npz"],
@@ -205,6 +207,7 @@ CASES = {
     "export coincident": ["export", "{bad:coincident_pair}", "--out", "{out}/e.xyz"],
     # --- compress ---
     "compress n negative": ["compress", "--n", "-1", "--out", "{out}/run"],
+    "compress n 1e12": ["compress", "--n", "1000000000000", "--out", "{out}/run"],
     "compress n ten million": ["compress", "--n", "10000000", "--out", "{out}/run"],
     "compress no n": ["compress", "--out", "{out}/run"],
     "compress seed negative": ["compress", "--n", "10", "--seed", "-1", "--out", "{out}/run"],
@@ -243,12 +246,14 @@ CASES = {
     "crosscheck mu inf": ["crosscheck", "--mu", "inf"],
     # --- plot / theory-check: run directories ---
     "plot cut mid row": ["plot", "{run:cut_mid_row}", "--out", "{out}/p.png"],
+    "plot cut in last cell": ["plot", "{run:cut_in_last_cell}", "--out", "{out}/p.png"],
     "plot short row": ["plot", "{run:short_row}", "--out", "{out}/p.png"],
     "plot header cut": ["plot", "{run:header_only_cut}", "--out", "{out}/p.png"],
     "plot empty states": ["plot", "{run:empty_states}", "--out", "{out}/p.png"],
     "plot no states": ["plot", "{run:no_states}", "--out", "{out}/p.png"],
     "plot out is a directory": ["plot", "{run:cut_mid_row}", "--out", "{out}"],
     "theory-check cut mid row": ["theory-check", "{run:cut_mid_row}"],
+    "theory-check cut in last cell": ["theory-check", "{run:cut_in_last_cell}"],
     "theory-check short row": ["theory-check", "{run:short_row}"],
     "theory-check not a run": ["theory-check", "{out}"],
     # --- the top level ---
@@ -268,6 +273,61 @@ RUNDIR_CASES = {
     "compress resume checkpoint without rows": ["compress", "--resume", "--quiet",
                                                 "--out", "{run:checkpoint_without_rows}"],
 }
+
+
+#: The memory the suite pretends the machine has, so that the size cases give the same answers on a
+#: laptop and on a large CI node: N = 10^7 disks need 38 GiB at BYTES_PER_DISK and are refused.
+FAKE_AVAILABLE = 16 * 2**30
+
+
+@pytest.fixture(autouse=True)
+def _fixed_memory_and_a_tripwire(monkeypatch):
+    """Fixed available memory, and a tripwire on random placement: a size that slipped through would
+    otherwise spend an hour placing disks, so reaching placement with a huge N fails at once instead."""
+    import jamkit.packing
+    import jamkit.scene
+
+    monkeypatch.setattr(jamkit.packing, "available_memory_bytes", lambda: FAKE_AVAILABLE)
+    place = jamkit.scene._place
+
+    def guarded(radii, *args):
+        assert len(radii) <= 10**5, f"N = {len(radii)} reached random placement instead of being refused"
+        return place(radii, *args)
+
+    monkeypatch.setattr(jamkit.scene, "_place", guarded)
+
+
+@pytest.mark.parametrize("available, n_max", [(2**30, 2**30 // 4096), (FAKE_AVAILABLE, FAKE_AVAILABLE // 4096)])
+def test_memory_limit_boundary(monkeypatch, available, n_max):
+    """N refused exactly when N * 4 KiB exceeds the available memory, before any allocation."""
+    import jamkit.packing
+
+    monkeypatch.setattr(jamkit.packing, "available_memory_bytes", lambda: available)
+    jamkit.packing.require_memory(n_max)
+    with pytest.raises(jamkit.InputError, match=f"at most N = {n_max}"):
+        jamkit.packing.require_memory(n_max + 1)
+    with pytest.raises(jamkit.InputError, match="GiB"):
+        RunParams(n=n_max + 1)
+
+
+@pytest.mark.parametrize("argv", [
+    ["init", "--n", "10", "--rho", "inf", "--out", "i.npz"],
+    ["init", "--n", "10", "--mu", "nan", "--out", "i.npz"],
+    ["relax", "p.npz", "--out", "r.npz", "--tol", "inf"],
+    ["relax", "p.npz", "--out", "r.npz", "--squeeze", "inf"],
+    ["compress", "--n", "10", "--rho-end", "inf", "--out", "run"],
+    ["compress", "--n", "10", "--d-rho", "nan", "--out", "run"],
+    ["crosscheck", "--mu", "inf"],
+    ["demo", "--mu=-inf"],
+])
+def test_non_finite_numbers_are_refused_while_parsing(argv, capsys):
+    """Before any work is done: parsing alone refuses them (no command function runs). The library
+    refuses most of them too; this holds the command line to its own promise."""
+    from jamkit.cli import build_parser
+
+    with pytest.raises(SystemExit) as exc:
+        build_parser().parse_args(argv)
+    assert exc.value.code == 2 and "finite" in capsys.readouterr().err
 
 
 @pytest.fixture(scope="module")

@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 
 import jamkit
 from jamkit.io import load_packing, packing_arrays
-from jamkit.packing import COINCIDENT_FRACTION
+from jamkit.packing import COINCIDENT_FRACTION  # only to build inputs either side of it
 
 SETTINGS = settings(max_examples=60, suppress_health_check=[HealthCheck.too_slow], **DETERMINISTIC)
 
@@ -163,14 +163,18 @@ def test_complex_input_is_refused_without_a_warning(recwarn):
     assert not recwarn.list, "a complex input must be refused, not cast with a ComplexWarning"
 
 
-def test_coincidence_cut_is_relative_to_the_smallest_diameter():
-    """Just outside the cut is legal, just inside refused; scaling all lengths scales the cut."""
-    for scale in (1e-3, 1.0, 1e3):
-        cut = COINCIDENT_FRACTION * 2 * 0.5 * scale
-        wall = jamkit.CircularWall(radius=10.0 * scale)
-        jamkit.Packing([[0, 0], [1.5 * cut, 0]], [0.5 * scale, 0.7 * scale], boundary=wall)
+@pytest.mark.parametrize("scale", [1e-3, 1.0, 1e3])
+def test_coincidence_is_judged_relative_to_disk_size(scale):
+    """Where the line must lie, from the contact normal n = d/|d| of a pair: its round-off error is
+    eps |x| / |d| for centres of magnitude |x| (here ~1 disk size). At |d| = 1e-6 d the normal is good to
+    ~1e-10 and the pair is a legitimate overlapping start; at |d| = 1e-12 d it is wrong by ~1e-4 and at
+    d = 0 undefined, so those must be refused. Scaling every length must not move the line."""
+    wall = jamkit.CircularWall(radius=10.0 * scale)
+    radii = [0.5 * scale, 0.7 * scale]
+    jamkit.Packing([[0, 0], [1e-6 * scale, 0]], radii, boundary=wall)
+    for d in (1e-12 * scale, 0.0):
         with pytest.raises(jamkit.InputError, match="coincident"):
-            jamkit.Packing([[0, 0], [0.5 * cut, 0]], [0.5 * scale, 0.7 * scale], boundary=wall)
+            jamkit.Packing([[0, 0], [d, 0]], radii, boundary=wall)
 
 
 def test_periodic_coincidence_across_the_box_edge():
