@@ -22,7 +22,8 @@ from .errors import InputError
 from .law import LinearContact
 from .packing import Packing
 
-__all__ = ["save_packing", "load_packing", "check_writable", "atomic_write_bytes", "atomic_write_text", "write_xyz", "write_lammps_data"]
+__all__ = ["save_packing", "load_packing", "check_writable", "atomic_write_bytes", "atomic_write_text", "write_xyz",
+           "write_lammps_data"]
 
 FORMAT = "jamkit-packing"
 FORMAT_VERSION = 1
