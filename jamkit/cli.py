@@ -1,7 +1,9 @@
 """The ``jamkit`` command line: parsing, calling the library, printing. No physics lives here.
 
 Every :class:`~jamkit.errors.JamkitError` (bad input, unreadable file, numerical blow-up, no
-convergence) is printed as one line on stderr and exits with status 2, without a traceback.
+convergence) is printed as one line on stderr and exits with status 2, without a traceback; so are bad
+options (checked while parsing, before any work: the argument types below) and, as a last resort, an
+``OSError`` no check foresaw. Any other exception is a bug and keeps its traceback.
 """
 
 from __future__ import annotations
