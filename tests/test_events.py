@@ -105,7 +105,13 @@ def test_events_of_random_moves_are_set_differences_and_paired(boundary, seed, n
     rng = np.random.default_rng(seed)
     states = [p0]
     for _ in range(n_moves):
-        states.append(states[-1].replace(positions=states[-1].positions + scale * rng.standard_normal((p0.n, 2))))
+        pos = states[-1].positions + scale * rng.standard_normal((p0.n, 2))
+        if isinstance(p0.boundary, jamkit.CircularWall):
+            # A packing's centres lie within its wall: a move that would carry one out stops at the wall.
+            dist = np.hypot(pos[:, 0], pos[:, 1])
+            out = dist > p0.boundary.radius
+            pos[out] *= (p0.boundary.radius / dist[out])[:, None]
+        states.append(states[-1].replace(positions=pos))
 
     h = EventHandlers()
     open_pairs: set = set()
