@@ -93,11 +93,16 @@ _KIND_NAMES = {"c": "complex", "b": "boolean", "U": "text", "S": "bytes", "O": "
                "V": "structured", "M": "dates", "m": "time spans", "f": "floating point"}
 
 
+#: Centres may lie this far (relative to R) beyond a circular wall: a few units of round-off, so that a
+#: centre placed on the wall as R x / |x| is not refused for its last bit.
+WALL_ROUNDOFF = 8 * np.finfo(float).eps
+
+
 def _check_inside(pos: np.ndarray, boundary: CircularWall) -> None:
-    """Every centre within the wall, |x| <= R: a centre outside has no meaning (its wall overlap exceeds
-    its radius, and it would be measured as pressure)."""
+    """Every centre within the wall, |x| <= R (to round-off): a centre outside has no meaning (its wall
+    overlap exceeds its radius, and it would be measured as pressure)."""
     dist = np.hypot(pos[:, 0], pos[:, 1])
-    out = np.flatnonzero(dist > boundary.radius)
+    out = np.flatnonzero(dist > boundary.radius * (1 + WALL_ROUNDOFF))
     if out.size:
         k = int(out[np.argmax(dist[out])])
         raise InputError(f"{out.size} disk centre(s) lie outside the circular wall of radius "
@@ -131,8 +136,8 @@ class Packing:
     Parameters
     ----------
     positions : (N, 2) disk centres, real numbers in units of d_S (integers are converted; complex, text
-        or NaN are refused). Circular wall: every centre within the wall, |x| <= R. Periodic: any values,
-        stored wrapped into [0, L)^2. No two centres may coincide (closer than ``COINCIDENT_FRACTION``
+        or NaN are refused). Circular wall: every centre within the wall, |x| <= R (to round-off).
+        Periodic: any values, stored wrapped into [0, L)^2. No two centres may coincide (closer than ``COINCIDENT_FRACTION``
         of the smallest diameter); overlapping disks are fine.
     radii : (N,) positive radii, units of d_S.
     boundary : :class:`CircularWall` or :class:`PeriodicBox`.
@@ -216,7 +221,8 @@ class Packing:
         wall = np.zeros((n, 2)) if self.wall_springs is None else _as_array("wall_springs", self.wall_springs, (2,))
         if wall.shape[0] != n:
             raise InputError(f"wall_springs must have {n} rows.")
-        for name, value in (("spins", spins), ("spring_pairs", pairs), ("spring_vectors", vecs), ("wall_springs", wall)):
+        for name, value in (("spins", spins), ("spring_pairs", pairs), ("spring_vectors", vecs),
+                            ("wall_springs", wall)):
             object.__setattr__(self, name, value)
 
     # --- derived quantities -------------------------------------------------------------------

@@ -320,3 +320,12 @@ def test_an_archive_member_that_is_not_npy(tmp_path):
         zf.writestr("format.npy", b"\x93NUMPY\x01\x00garbage")
     with pytest.raises(jamkit.InputError):
         load_packing(path)
+
+
+def test_centres_projected_onto_the_wall_are_inside():
+    """x = R u / |u| lands within an ulp or two of the wall, either side: inside, to round-off."""
+    u = np.random.default_rng(4).standard_normal((400, 2))
+    R = 3.72492
+    pos = R * u / np.hypot(u[:, 0], u[:, 1])[:, None]
+    assert np.any(np.hypot(pos[:, 0], pos[:, 1]) > R)  # the case this test is for does occur
+    jamkit.Packing(pos, np.full(400, 0.5), boundary=jamkit.CircularWall(radius=R))
