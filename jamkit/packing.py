@@ -137,8 +137,8 @@ class Packing:
     ----------
     positions : (N, 2) disk centres, real numbers in units of d_S (integers are converted; complex, text
         or NaN are refused). Circular wall: every centre within the wall, |x| <= R (to round-off).
-        Periodic: any values, stored wrapped into [0, L)^2. No two centres may coincide (closer than ``COINCIDENT_FRACTION``
-        of the smallest diameter); overlapping disks are fine.
+        Periodic: any values, stored wrapped into [0, L)^2. No two centres may coincide (closer than
+        ``COINCIDENT_FRACTION`` of the smallest diameter); overlapping disks are fine.
     radii : (N,) positive radii, units of d_S.
     boundary : :class:`CircularWall` or :class:`PeriodicBox`.
     law : :class:`LinearContact`.
