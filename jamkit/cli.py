@@ -98,7 +98,7 @@ def cmd_measure(a) -> int:
 
 
 SUMMARY_COLUMNS = ["index", "rho_v", "delta_rho_v", "z", "z_no_rattlers", "p_star", "k_star", "u_mean",
-                   "relax_steps", "wall_seconds"]
+                   "relax_steps"]
 
 
 def _params_from_args(a):
@@ -110,59 +110,68 @@ def _params_from_args(a):
         given["adaptive"] = True
     if a.rescale_positions:
         given["rescale_positions"] = True
-    if a.from_packing:
-        given["from_packing"] = a.from_packing
     return given
 
 
+def _run_params(given: dict, from_packing: str | None, command: str):
+    """RunParams from the given options; with --from, N, boundary and rho_start come from the file."""
+    from .runs import RunParams, params_from_packing
+
+    if from_packing:
+        return params_from_packing(from_packing, **given)
+    if "n" not in given:
+        raise InputError(f"{command} needs --n N (the number of disks) or --from PACKING.npz.")
+    return RunParams(**given)
+
+
 def cmd_compress(a) -> int:
-    from .runs import RunParams, run_compression
+    from .runs import run_compression
 
     given = _params_from_args(a)
     if a.resume:
         res = _resume(a.out, given, a)
     else:
-        if "n" not in given and not a.from_packing:
-            raise InputError("compress needs --n N (the number of disks) or --from PACKING.npz.")
-        res = run_compression(a.out, RunParams(**given), progress=not a.quiet)
+        res = run_compression(a.out, _run_params(given, a.from_packing, "compress"), progress=not a.quiet)
     _summary(res)
     return 0
 
 
 def _resume(out, given, a):
-    import json as _json
-
     from .errors import RunDirectoryError
-    from .runs import run_compression
+    from .runs import RunDirectory, run_compression
 
-    meta_path = Path(out) / "run.json"
-    if not meta_path.is_file():
-        raise RunDirectoryError(f"cannot resume: {out!r} is not a jamkit run directory (no run.json).")
-    try:
-        stored = _json.loads(meta_path.read_text())["params"]
-    except (ValueError, KeyError):
-        raise RunDirectoryError(f"cannot resume: {str(meta_path)!r} is not a jamkit run description.") from None
+    with RunDirectory.open(out) as rd:  # validates the directory; the lock is taken again below
+        stored = rd.meta["params"]
+    if a.from_packing:
+        given["from_packing"] = a.from_packing
     clash = [k for k, v in given.items() if stored.get(k) != v]
     if clash:
         raise RunDirectoryError(f"--resume with parameters that differ from the run's: {', '.join(clash)}.")
     return run_compression(out, None, resume=True, progress=not a.quiet)
 
 
+def _jamming_line(jam) -> str:
+    if not jam:
+        return "jamming point: not reached in this range"
+    if jam.get("kind") == "at_or_below_start":
+        return (f"jamming point: at or below the start (rho_V = {jam['rho_vc_upper_bound']:.5f}, "
+                f"P* = {jam['p_star_start']:.3g}): the start is already jammed, so delta_rho_v is left empty")
+    return (f"jamming point: rho_VC = {jam['rho_vc']:.5f}   Z_C = {jam['z_c']:.3f}   "
+            f"Z_C (no rattlers) = {jam['z_c_no_rattlers']:.3f}   ({jam.get('kind', 'refined')})")
+
+
 def _summary(res) -> None:
     rows = res.rows
     print(f"\nrun directory: {res.directory}  ({len(rows)} states)")
-    jam = res.jamming
-    if jam:
-        print(f"jamming point: rho_VC = {jam['rho_vc']:.5f}   Z_C = {jam['z_c']:.3f}   "
-              f"Z_C (no rattlers) = {jam['z_c_no_rattlers']:.3f}")
-    else:
-        print("jamming point: not reached in this range")
+    print(_jamming_line(res.jamming))
     t = res.timings
-    print("timings: " + ", ".join(f"{k} {v:.2f} s" for k, v in t.items()))
+    print("timings: " + ", ".join(f"{k} {v:.2f} s" for k, v in t.items()) + " (per state: timings.csv)")
     stuck = [r["index"] for r in rows if r.get("relax_reason") not in ("converged", "force floor", "none")]
     if stuck:
         print(f"warning: {len(stuck)} state(s) hit the relaxation step limit and are not static "
               f"(indices {stuck[:10]}); see relax_residual in states.csv.", file=sys.stderr)
+    if not rows:
+        return
     step = max(1, len(rows) // 12)
     shown = rows[::step] + ([rows[-1]] if (len(rows) - 1) % step else [])
     print(format_table(shown, SUMMARY_COLUMNS))

@@ -1,27 +1,42 @@
 """Run directories: a compression written state by state, atomically, resumable after a kill.
 
-Layout of a run directory::
+Layout of a run directory (one :class:`RunDirectory` owns it)::
 
-    run.json        every parameter, seed, jamkit version, kernel and method, timings, status, jamming
-    states.csv      one row per static state (columns STATE_COLUMNS); derived from the checkpoint
-    checkpoint.npz  the last finished state's packing plus all rows so far: the single commit point
-    packings/       state_XXXXX.npz every ``save_every`` states, the last state, and the jamming bracket
+    run.json        parameters, start packing (N, boundary, law), jamkit version, status, jamming point
+    run.lock        advisory lock (fcntl.flock): one writer at a time
+    checkpoint.npz  the commit point: the last finished state's packing, every row so far, the timings,
+                    and, once the run has jammed, the jamming bracket's two packings (springs included)
+    states.csv      one row per static state (columns STATE_COLUMNS), rewritten from the checkpoint;
+                    deterministic: same parameters -> same bytes, killed and resumed or not
+    timings.csv     wall-clock seconds per state (TIMING_COLUMNS); the only file that measures time
+    packings/       state_XXXXX.npz every ``save_every`` states and the last; bracket_lower/upper.npz;
+                    jamming.npz (the refined jamming packing)
 
-Each finished state is committed by one atomic rename of ``checkpoint.npz``; ``states.csv`` is then
-rewritten from it (also atomically). A run killed at any moment resumes from the checkpoint and ends
-with the same ``states.csv`` as an uninterrupted run (``wall_seconds`` aside, which measures time).
+The life of a run is a small state machine: *created* (run.json, status "running", written only after
+every option has been validated; a start that fails before its first state leaves nothing behind) ->
+*states committed* one by one (each by one atomic rename of checkpoint.npz) -> *finished* (jamming
+point refined from the bracket stored in the checkpoint, status "complete"). ``--resume`` re-enters the
+machine wherever a kill left it: before the first state, between states, after the last state, or
+during the refinement, and ends with the same states.csv and jamming point as a run never killed.
+
 Derived columns are recomputed from the whole curve at every write: ``delta_rho_v`` = rho_V - rho_VC
-(first jammed state's rho_V while running; the bisected rho_VC at the end) and ``k_star`` (Eq. 30, see
-:func:`jamkit.measure.bulk_modulus`).
+(the first jammed state's rho_V while running; the refined rho_VC at the end; empty when the start is
+already jammed, since rho_VC is then only known to lie at or below the start) and ``k_star`` (Eq. 30,
+see :func:`jamkit.measure.bulk_modulus`).
 """
 
 from __future__ import annotations
 
 import csv
+import fcntl
+import hashlib
 import io as _io
 import json
 import math
 import os
+import shutil
+import signal
+import tempfile
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -29,23 +44,29 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .errors import InputError, RunDirectoryError
-from .io import atomic_write_text, load_packing, save_packing, write_json
+from .errors import InputError, JamkitError, RunDirectoryError
+from .io import atomic_write_text, load_packing, packing_arrays, save_packing, write_json
 from .measure import bulk_modulus, is_jammed
 from .packing import Packing
 from .protocols import PROTOCOLS, compress, find_jamming_point, refine_jamming
 from .relax import METHODS, relax
 from .scenarios import loose, squeeze
 
-__all__ = ["RunParams", "run_compression", "read_states", "STATE_COLUMNS"]
+__all__ = ["RunParams", "RunDirectory", "RunResult", "run_compression", "params_from_packing", "read_states",
+           "STATE_COLUMNS", "TIMING_COLUMNS"]
 
 RUN_FORMAT = "jamkit-run"
 LOOSE_RHO = 0.4
 STATE_COLUMNS = (
     "index", "rho_v", "delta_rho_v", "d_rho", "z", "z_no_rattlers", "n_rattlers", "n_wall_contacts",
     "n_contacts", "p_wall", "p_stress", "p_stress_branch", "p_star", "k_star", "u_mean", "u2_mean",
-    "cor_du", "d2_over_r2", "d2u_over_r2", "relax_steps", "relax_residual", "relax_reason", "wall_seconds",
+    "cor_du", "d2_over_r2", "d2u_over_r2", "relax_steps", "relax_residual", "relax_reason",
 )
+#: timings.csv: the state, its wall-clock seconds, and the session (0 = first, k = k-th resume) that made it.
+TIMING_COLUMNS = ("index", "wall_seconds", "session")
+#: A state counts as the last one when its rho_V is within this relative distance of rho_end
+#: (compress lands on rho_end exactly up to round-off of the stretch ratios).
+_END_RTOL = 1e-12
 
 
 @dataclass(frozen=True)
@@ -100,15 +121,68 @@ class RunParams:
             raise InputError(f"kernel must be 'numba' or 'numpy', got {self.kernel!r}.")
 
 
+def params_from_packing(path: str | os.PathLike, **overrides) -> RunParams:
+    """RunParams for a compression that starts from the packing file ``path`` (``--from``).
+
+    N, the boundary kind, the start density rho_start, the size ratio and big fraction, K_n and mu are
+    the file's; ``overrides`` may change mu and K_n (the law is then replaced for the run, and run.json
+    records both) and every protocol option, but not what the file fixes (N, boundary, rho_start).
+    """
+    p = load_packing(path)
+    fixed = _start_fields(p)
+    clash = [k for k in ("n", "boundary", "rho_start", "size_ratio", "big_fraction")
+             if k in overrides and overrides[k] != fixed[k]]
+    if clash:
+        raise InputError(f"--from {str(path)!r} fixes {', '.join(clash)} (the file has "
+                         + ", ".join(f"{k} = {fixed[k]!r}" for k in clash) + "); drop those options.")
+    fields = {**fixed, "mu": p.law.mu, "kn": p.law.kn, **overrides, "from_packing": str(path)}
+    return RunParams(**fields)
+
+
+def _start_fields(p: Packing) -> dict:
+    """The RunParams fields a start packing fixes."""
+    small = float(p.radii.min())
+    big = p.radii > small * (1 + 1e-9)
+    return dict(n=p.n, boundary=p.boundary.kind, rho_start=float(p.rho_v),
+                size_ratio=float(p.radii.max() / small), big_fraction=float(big.mean()))
+
+
+def _start_record(path: str, p: Packing, run_law) -> dict:
+    """What run.json says about a ``--from`` start: the file (path, sha256) and its N, boundary and law."""
+    law = p.law
+    return {
+        "file": str(Path(path).resolve()), "sha256": hashlib.sha256(Path(path).read_bytes()).hexdigest(),
+        "n": p.n, "rho_v": float(p.rho_v), "boundary": {"kind": p.boundary.kind, "size": float(p.boundary.size)},
+        "law": {"kn": law.kn, "mu": law.mu, "ks_ratio": law.ks_ratio, "normal_damping": law.normal_damping,
+                "tangential_damping": law.tangential_damping},
+        "law_replaced": run_law != (law.kn, law.mu),
+    }
+
+
 @dataclass
 class RunResult:
-    """What :func:`run_compression` returns: the rows of states.csv, the jamming point (dict or None)
-    and the timings in seconds."""
+    """What :func:`run_compression` returns: the rows of states.csv, the jamming point (dict or None;
+    see :meth:`RunDirectory.finish` for its ``kind``), the timings in seconds and the directory."""
 
     rows: list[dict]
     jamming: dict | None
     timings: dict = field(default_factory=dict)
     directory: Path | None = None
+
+
+@dataclass
+class Checkpoint:
+    """The committed state of a run: the last finished packing, every row and timing so far, the seconds
+    spent compressing (summed over sessions), and the jamming bracket once there is one: the packings of
+    the last unjammed and the first jammed state (``bracket`` holds their state indices)."""
+
+    packing: Packing
+    rows: list[dict]
+    timings: list[dict]
+    elapsed: float = 0.0
+    bracket: tuple[int, int] | None = None
+    lower: Packing | None = None
+    upper: Packing | None = None
 
 
 # --- file helpers -----------------------------------------------------------------------------------
@@ -121,13 +195,13 @@ def _fmt(v) -> str:
     return str(v)
 
 
-def _write_states(path: Path, rows: list[dict]) -> None:
+def _csv_text(columns, rows: list[dict]) -> str:
     buf = _io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(STATE_COLUMNS)
+    w.writerow(columns)
     for r in rows:
-        w.writerow([_fmt(r.get(k)) for k in STATE_COLUMNS])
-    atomic_write_text(path, buf.getvalue())
+        w.writerow([_fmt(r.get(k)) for k in columns])
+    return buf.getvalue()
 
 
 def _to_float(text: str | None) -> float:
@@ -171,32 +245,53 @@ def read_states(path: str | os.PathLike) -> dict[str, np.ndarray]:
     return {name.strip(): np.array([_to_float(r.get(name)) for r in rows], dtype=float) for name in names}
 
 
-def _save_checkpoint(d: Path, p: Packing, rows: list[dict], extra: dict) -> None:
-    """The commit point of a state: packing + every row + bookkeeping, in one atomic file."""
-    save_packing(p, d / "checkpoint.npz", compress=False, run_rows=np.array(json.dumps(rows, allow_nan=True)),
-                 run_extra=np.array(json.dumps(extra)))
+def _packing_bytes(p: Packing) -> np.ndarray:
+    """A packing as the bytes of its .npz file (to nest the bracket packings inside the checkpoint)."""
+    buf = _io.BytesIO()
+    np.savez(buf, **packing_arrays(p))
+    return np.frombuffer(buf.getvalue(), dtype=np.uint8)
 
 
-def _load_checkpoint(d: Path) -> tuple[Packing, list[dict], dict]:
-    path = d / "checkpoint.npz"
-    if not path.is_file():
-        raise RunDirectoryError(f"{str(d)!r} has no checkpoint.npz: no state was finished; start it afresh.")
-    p = load_packing(path)
-    with np.load(path) as z:
-        rows = json.loads(str(z["run_rows"]))
-        extra = json.loads(str(z["run_extra"]))
-    return p, rows, extra
+def _packing_from_bytes(data: np.ndarray) -> Packing:
+    with tempfile.TemporaryDirectory() as tmp:
+        f = Path(tmp) / "p.npz"
+        f.write_bytes(data.tobytes())
+        return load_packing(f)
 
 
-def _row(st) -> dict:
+def _kill_point(name: str) -> None:
+    """Test hook: ``JAMKIT_TEST_KILL_AT=name:k`` SIGKILLs this process at the k-th pass through the point
+    ``name`` ('start', 'checkpoint', 'commit', 'refined'); with ``JAMKIT_TEST_KILL_TOKEN=FILE`` only the
+    first process to create FILE dies (to kill one ensemble worker once). Unset, it costs a dict lookup."""
+    spec = os.environ.get("JAMKIT_TEST_KILL_AT")
+    if not spec:
+        return
+    _KILL_COUNTS[name] = _KILL_COUNTS.get(name, 0) + 1
+    for item in spec.split(","):
+        point, _, k = item.partition(":")
+        if point == name and _KILL_COUNTS[name] == int(k or 1):
+            token = os.environ.get("JAMKIT_TEST_KILL_TOKEN")
+            if token:
+                try:
+                    os.close(os.open(token, os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+                except FileExistsError:
+                    return
+            os.kill(os.getpid(), signal.SIGKILL)
+
+
+_KILL_COUNTS: dict[str, int] = {}
+
+
+def _row(st) -> tuple[dict, dict]:
+    """The states.csv row and the timings.csv row of a compression state."""
     m, rep = st.measures, st.relax_report
     row = {k: m.get(k) for k in STATE_COLUMNS if k in m}
-    row.update(index=st.index, d_rho=float(st.d_rho), wall_seconds=float(st.wall_seconds),
+    row.update(index=st.index, d_rho=float(st.d_rho),
                relax_steps=rep.steps if rep else 0, relax_residual=float(rep.residual) if rep else None,
                relax_reason=rep.reason if rep else "none")
     if isinstance(row.get("relax_residual"), float) and not math.isfinite(row["relax_residual"]):
         row["relax_residual"] = None
-    return row
+    return row, {"index": st.index, "wall_seconds": float(st.wall_seconds)}
 
 
 def _derive(rows: list[dict], rho_vc: float | None) -> None:
@@ -216,16 +311,224 @@ def _first_jammed(rows: list[dict]) -> int | None:
     return None
 
 
+def _is_last(rho_v: float, par: RunParams) -> bool:
+    return rho_v >= par.rho_end * (1 - _END_RTOL)
+
+
+# --- the run directory ------------------------------------------------------------------------------
+
+class RunDirectory:
+    """A run directory and the one process allowed to write it (see the module docstring).
+
+    Use :meth:`create` for a new run (after validating everything: it leaves nothing behind if it
+    fails) or :meth:`open` to resume one; both take the advisory lock, released by :meth:`close` (or
+    leaving a ``with`` block). :meth:`commit` records one finished state atomically; :meth:`finish`
+    writes the jamming point and marks the run complete.
+    """
+
+    LOCK = "run.lock"
+
+    def __init__(self, path: Path, meta: dict, created: bool = False):
+        self.path, self.meta, self._created_dir = path, meta, created
+        self._lock_fd: int | None = None
+        self._committed = False
+
+    # -- lifecycle ----------------------------------------------------------------------------------
+    @classmethod
+    def create(cls, path: str | os.PathLike, par: RunParams, start: dict | None = None) -> "RunDirectory":
+        """Create a new run directory for ``par`` (``start``: the ``--from`` record) and lock it.
+
+        ``path`` must not exist or be an empty directory. run.json is serialised before anything
+        touches the disk, so parameters JSON cannot hold (inf, nan) are refused without debris."""
+        d = Path(path)
+        meta = {"format": RUN_FORMAT, "jamkit_version": __version__, "params": asdict(par), "start": start,
+                "status": "running", "timings": {}, "jamming": None}
+        try:
+            json.dumps(meta, allow_nan=False)
+        except ValueError:
+            bad = [k for k, v in asdict(par).items() if isinstance(v, float) and not math.isfinite(v)]
+            raise InputError(f"run parameters must be finite numbers ({', '.join(bad) or 'a value'} is not).") from None
+        _check_empty(d, allow={cls.LOCK})  # a lock file alone: a start killed before writing run.json
+        try:
+            created = not d.exists()
+            d.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise RunDirectoryError(f"cannot create the run directory {str(d)!r} ({exc.strerror}); "
+                                    "choose another --out.") from None
+        rd = cls(d, meta, created)
+        try:
+            rd._lock()
+            _check_empty(d, allow={cls.LOCK})  # another process may have started here before we locked
+            rd._write_meta()
+        except BaseException:
+            rd.discard()
+            raise
+        _kill_point("start")
+        return rd
+
+    @classmethod
+    def open(cls, path: str | os.PathLike) -> "RunDirectory":
+        """Open an existing run directory to resume it (locks it, and rewrites states.csv and
+        timings.csv from the checkpoint in case a kill fell between the commit and those writes)."""
+        d = Path(path)
+        meta = _read_meta(d)
+        rd = cls(d, meta)
+        rd._lock()
+        try:
+            rd.params  # validates the stored parameters
+            ck = rd.checkpoint()
+            if ck is not None:
+                rd._write_tables(ck)
+        except BaseException:
+            rd.close()
+            raise
+        return rd
+
+    def close(self) -> None:
+        if self._lock_fd is not None:
+            os.close(self._lock_fd)  # closing the descriptor releases the flock
+            self._lock_fd = None
+
+    def __enter__(self) -> "RunDirectory":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def discard(self) -> None:
+        """Remove what :meth:`create` made, as long as no state was committed (a failed start)."""
+        if self._committed:
+            return
+        for name in ("run.json", "checkpoint.npz", "states.csv", "timings.csv", self.LOCK):
+            (self.path / name).unlink(missing_ok=True)
+        shutil.rmtree(self.path / "packings", ignore_errors=True)
+        self.close()
+        if self._created_dir:
+            try:
+                self.path.rmdir()
+            except OSError:
+                pass
+
+    def _lock(self) -> None:
+        self._lock_fd = acquire_lock(self.path / self.LOCK, f"{str(self.path)!r} is being written by another "
+                                     "jamkit process; wait for it to finish or choose another --out.")
+
+    # -- reading -----------------------------------------------------------------------------------
+    @property
+    def params(self) -> RunParams:
+        try:
+            return RunParams(**self.meta["params"])
+        except (TypeError, KeyError, InputError) as exc:
+            raise RunDirectoryError(f"{str(self.path / 'run.json')!r} holds no valid run parameters ({exc}).") from None
+
+    @property
+    def status(self) -> str:
+        return self.meta.get("status", "running")
+
+    def checkpoint(self) -> Checkpoint | None:
+        """The last committed state, or None when no state was finished yet."""
+        path = self.path / "checkpoint.npz"
+        if not path.is_file():
+            return None
+        try:
+            p = load_packing(path)
+            with np.load(path, allow_pickle=False) as z:
+                extra = json.loads(str(z["run_extra"]))
+                rows = json.loads(str(z["run_rows"]))
+                lower = _packing_from_bytes(z["bracket_lower"]) if "bracket_lower" in z.files else None
+                upper = _packing_from_bytes(z["bracket_upper"]) if "bracket_upper" in z.files else None
+            bracket = tuple(extra["bracket"]) if extra.get("bracket") else None
+            return Checkpoint(p, rows, extra["timings"], extra["elapsed"], bracket, lower, upper)
+        except (KeyError, ValueError, TypeError, InputError) as exc:
+            raise RunDirectoryError(f"{str(path)!r} is damaged ({exc}); start the run afresh in a new --out.") from None
+
+    def result(self) -> RunResult:
+        ck = self.checkpoint()
+        return RunResult(ck.rows if ck else [], self.meta.get("jamming"), self.meta.get("timings") or {}, self.path)
+
+    # -- writing -----------------------------------------------------------------------------------
+    def commit(self, ck: Checkpoint, save_packing_file: bool) -> None:
+        """Record the state ``ck.packing`` (the last of ``ck.rows``) atomically: the checkpoint's rename is
+        the commit; states.csv and timings.csv follow from it."""
+        index = ck.rows[-1]["index"]
+        if save_packing_file:
+            save_packing(ck.packing, self.path / "packings" / f"state_{index:05d}.npz")
+        extra = {"timings": ck.timings, "elapsed": ck.elapsed, "bracket": list(ck.bracket) if ck.bracket else None}
+        arrays = {"run_rows": np.array(json.dumps(ck.rows, allow_nan=True)), "run_extra": np.array(json.dumps(extra))}
+        if ck.lower is not None:
+            arrays.update(bracket_lower=_packing_bytes(ck.lower), bracket_upper=_packing_bytes(ck.upper))
+        (self.path / "packings").mkdir(exist_ok=True)
+        save_packing(ck.packing, self.path / "checkpoint.npz", compress=False, **arrays)
+        self._committed = True
+        _kill_point("checkpoint")
+        self._write_tables(ck)
+        _kill_point("commit")
+
+    def finish(self, jamming: dict | None, timings: dict, rows: list[dict], kernel_used: str) -> None:
+        rho_vc = jamming.get("rho_vc") if jamming else None
+        _derive(rows, rho_vc)
+        atomic_write_text(self.path / "states.csv", _csv_text(STATE_COLUMNS, rows))
+        self.meta.update(status="complete", timings=timings, jamming=jamming, kernel_used=kernel_used)
+        self.meta.pop("error", None)
+        self._write_meta()
+
+    def fail(self, exc: BaseException) -> None:
+        """Record why the run stopped (after at least one committed state); ``--resume`` retries it."""
+        self.meta.update(status="failed", error=str(exc))
+        self._write_meta()
+
+    def _write_tables(self, ck: Checkpoint) -> None:
+        atomic_write_text(self.path / "states.csv", _csv_text(STATE_COLUMNS, ck.rows))
+        atomic_write_text(self.path / "timings.csv", _csv_text(TIMING_COLUMNS, ck.timings))
+
+    def _write_meta(self) -> None:
+        write_json(self.path / "run.json", self.meta)
+
+
+def acquire_lock(path: Path, busy: str) -> int:
+    """Take the advisory lock ``fcntl.flock(LOCK_EX | LOCK_NB)`` on the file ``path`` (created if need be)
+    and return its descriptor (closing it, or the process dying, releases the lock); raise
+    :class:`RunDirectoryError` with the sentence ``busy`` when another process holds it."""
+    try:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError as exc:
+        raise RunDirectoryError(f"cannot create the lock file {str(path)!r} ({exc.strerror}).") from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        raise RunDirectoryError(busy) from None
+    return fd
+
+
+def _check_empty(d: Path, allow: set[str] = frozenset()) -> None:
+    if d.exists() and (not d.is_dir() or set(os.listdir(d)) - set(allow)):
+        raise RunDirectoryError(f"output directory {str(d)!r} exists and is not empty; choose another --out "
+                                "or pass --resume to continue the run in it.")
+
+
+def _read_meta(d: Path) -> dict:
+    meta_path = d / "run.json"
+    if not meta_path.is_file():
+        raise RunDirectoryError(f"cannot resume: {str(d)!r} is not a jamkit run directory (no run.json).")
+    try:
+        meta = json.loads(meta_path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError, OSError):
+        raise RunDirectoryError(f"cannot resume: {str(meta_path)!r} is not valid JSON.") from None
+    if not isinstance(meta, dict) or meta.get("format") != RUN_FORMAT or not isinstance(meta.get("params"), dict):
+        raise RunDirectoryError(f"cannot resume: {str(meta_path)!r} is not a jamkit run description.")
+    return meta
+
+
 # --- the run ----------------------------------------------------------------------------------------
 
-def _start_packing(par: RunParams) -> tuple[Packing, float]:
+def _start_packing(par: RunParams, start: Packing | None) -> tuple[Packing, float]:
     """The packing the recorded compression starts from, and the seconds it took to prepare it."""
     t = time.perf_counter()
-    if par.from_packing:
-        p = load_packing(par.from_packing)
-        if p.law.mu != par.mu or p.law.kn != par.kn:
-            p = p.replace(law=type(p.law)(kn=par.kn, mu=par.mu, ks_ratio=p.law.ks_ratio))
-        return p, time.perf_counter() - t
+    if start is not None:
+        if start.law.mu != par.mu or start.law.kn != par.kn:
+            start = start.replace(law=type(start.law)(kn=par.kn, mu=par.mu, ks_ratio=start.law.ks_ratio))
+        return start, time.perf_counter() - t
     base = loose(par.n, par.seed, rho_v=min(LOOSE_RHO, par.rho_start), mu=par.mu, kn=par.kn, boundary=par.boundary,
                  size_ratio=par.size_ratio, big_fraction=par.big_fraction)
     if par.protocol != "nonaffine":
@@ -239,110 +542,161 @@ def _start_packing(par: RunParams) -> tuple[Packing, float]:
     return base, time.perf_counter() - t
 
 
-def _prepare_dir(d: Path, par: RunParams, resume: bool) -> dict:
-    meta_path = d / "run.json"
-    if resume:
-        if not meta_path.is_file():
-            raise RunDirectoryError(f"cannot resume: {str(d)!r} is not a jamkit run directory (no run.json).")
-        try:
-            meta = json.loads(meta_path.read_text())
-        except json.JSONDecodeError:
-            raise RunDirectoryError(f"cannot resume: {str(meta_path)!r} is not valid JSON.") from None
-        if meta.get("format") != RUN_FORMAT:
-            raise RunDirectoryError(f"cannot resume: {str(meta_path)!r} is not a jamkit run description.")
-        return meta
-    if d.exists() and (not d.is_dir() or any(d.iterdir())):
-        raise RunDirectoryError(f"output directory {str(d)!r} exists and is not empty; choose another --out "
-                                "or pass --resume to continue the run in it.")
-    (d / "packings").mkdir(parents=True, exist_ok=True)
-    meta = {"format": RUN_FORMAT, "jamkit_version": __version__, "params": asdict(par), "status": "running",
-            "timings": {}, "jamming": None}
-    write_json(meta_path, meta)
-    return meta
+def _load_start(par: RunParams) -> Packing | None:
+    """The ``--from`` packing, checked against ``par`` (which must carry the file's N, boundary, rho_start;
+    :func:`params_from_packing` builds such params)."""
+    if not par.from_packing:
+        return None
+    p = load_packing(par.from_packing)
+    fixed = _start_fields(p)
+    bad = [k for k in ("n", "boundary") if getattr(par, k) != fixed[k]]
+    if not math.isclose(par.rho_start, fixed["rho_start"], rel_tol=1e-12):
+        bad.append("rho_start")
+    if bad:
+        raise InputError(f"the start packing {par.from_packing!r} has " + ", ".join(f"{k} = {fixed[k]!r}" for k in bad)
+                         + " but the run parameters say " + ", ".join(f"{k} = {getattr(par, k)!r}" for k in bad)
+                         + "; build them with jamkit.runs.params_from_packing.")
+    return p
 
 
-def run_compression(out: str | Path, par: RunParams | None = None, *, resume: bool = False,
+def run_compression(out: str | Path, par: RunParams | None = None, *, resume: bool | str = False,
                     progress: bool = False) -> RunResult:
     """Run (or resume) a compression into run directory ``out``; see the module docstring.
 
-    On resume the parameters come from ``out/run.json`` (``par`` must be None or equal to them).
+    ``resume=False`` starts a new run (``out`` must not exist or be empty); ``True`` continues the run in
+    ``out`` with its own parameters (``par`` must be None or equal to them); ``"auto"`` starts, resumes,
+    or returns a complete run with parameters ``par`` as it is. A ``--from`` start is given by
+    ``par.from_packing`` (see :func:`params_from_packing`).
     """
     d = Path(out)
+    if resume not in (False, True, "auto"):
+        raise InputError(f"resume must be False, True or 'auto', got {resume!r}.")
+    if resume == "auto":
+        resume = (d / "run.json").is_file()
     if resume:
-        meta = _prepare_dir(d, par, True)
-        stored = RunParams(**meta["params"])
+        rd = RunDirectory.open(d)
+        stored = rd.params
         if par is not None and par != stored:
+            rd.close()
             diff = [k for k in asdict(stored) if getattr(stored, k) != getattr(par, k)]
             raise RunDirectoryError(f"cannot resume {str(d)!r} with different parameters ({', '.join(diff)}); "
-                                    "resume with the run's own parameters.")
+                                    "resume with the run's own parameters or choose another --out.")
         par = stored
+        if rd.status == "complete":
+            with rd:
+                return rd.result()
+        start = _load_start(par) if rd.checkpoint() is None else None
     else:
         par = par or RunParams()
-        meta = _prepare_dir(d, par, False)
-    timings = meta.get("timings") or {}
-    if resume and (d / "checkpoint.npz").is_file():
-        p, rows, extra = _load_checkpoint(d)
-        start_fresh = False
-    else:
-        p, start_s = _start_packing(par)
+        start = _load_start(par)
+        if start is not None and not par.rho_end > start.rho_v:
+            raise InputError(f"rho_end = {par.rho_end!r} must exceed the start packing's rho_V = {start.rho_v:.6g}.")
+        record = _start_record(par.from_packing, start, (par.kn, par.mu)) if start is not None else None
+        rd = RunDirectory.create(d, par, record)
+    with rd:
+        try:
+            return _run(rd, par, start, progress)
+        except BaseException as exc:
+            if not rd._committed and rd.checkpoint() is None and not resume:
+                rd.discard()
+            elif isinstance(exc, JamkitError):
+                rd.fail(exc)
+            raise
+
+
+def _run(rd: RunDirectory, par: RunParams, start: Packing | None, progress: bool) -> RunResult:
+    timings = dict(rd.meta.get("timings") or {})
+    ck = rd.checkpoint()
+    session = 0 if ck is None else max((t.get("session", 0) for t in ck.timings), default=-1) + 1
+    if ck is None:
+        p, start_s = _start_packing(par, start)
         timings["start_seconds"] = start_s
-        meta["timings"] = timings
-        write_json(d / "run.json", meta)
-        rows, extra, start_fresh = [], {"elapsed": 0.0}, True
-    t_run, elapsed0 = time.perf_counter(), extra.get("elapsed", 0.0)
-    bar = _progress(par, p.rho_v, progress)
-    prev_packing = None
-    fj = _first_jammed(rows)
+        rd.meta["timings"] = timings
+        rd._write_meta()
+        ck = Checkpoint(p, [], [])
+    t_run, elapsed0 = time.perf_counter(), ck.elapsed
+    fresh = not ck.rows
+    if fresh or not _is_last(ck.rows[-1]["rho_v"], par):
+        _compress_into(rd, par, ck, fresh, session, t_run, elapsed0, progress)
+    timings["compression_seconds"] = ck.elapsed  # summed over sessions
+    jamming = _jamming(rd, par, ck, timings)
+    rd.finish(jamming, timings, ck.rows, _kernel_name(par.kernel))
+    return RunResult(ck.rows, jamming, timings, rd.path)
+
+
+def _compress_into(rd, par, ck: Checkpoint, fresh: bool, session: int, t_run: float, elapsed0: float,
+                   progress: bool) -> None:
+    """Compress from the checkpoint's state to rho_end, committing every state into ``ck`` and ``rd``."""
+    p0 = ck.packing
+    bar = _progress(par, p0.rho_v, progress)
+    fj = _first_jammed(ck.rows)
     states = compress(
-        p, par.rho_end, par.d_rho, protocol=par.protocol, adaptive=par.adaptive,
+        p0, par.rho_end, par.d_rho, protocol=par.protocol, adaptive=par.adaptive,
         rescale_positions=par.rescale_positions, method=par.method, tol=par.tol, kernel=par.kernel,
-        start_index=rows[-1]["index"] if rows else 0,
-        rho_first_jammed=None if fj is None else rows[fj]["rho_v"], relax_start=start_fresh,
+        start_index=ck.rows[-1]["index"] if ck.rows else 0,
+        rho_first_jammed=None if fj is None else ck.rows[fj]["rho_v"], relax_start=fresh,
     )
-    if not start_fresh:
+    if not fresh:
         next(states)  # the checkpoint state itself is already recorded
     for st in states:
-        rows.append(_row(st))
-        fj = _first_jammed(rows)
-        last = st.rho_v >= par.rho_end * (1 - 1e-12)
-        if st.index % par.save_every == 0 or last:
-            save_packing(st.packing, d / "packings" / f"state_{st.index:05d}.npz")
-        if fj is not None and fj == len(rows) - 1 and fj > 0 and prev_packing is not None:
-            # Keep the jamming bracket on disk for the bisection at the end.
-            save_packing(prev_packing, d / "packings" / f"state_{rows[fj - 1]['index']:05d}.npz")
-            save_packing(st.packing, d / "packings" / f"state_{st.index:05d}.npz")
-            extra["bracket"] = [rows[fj - 1]["index"], st.index]
-        _derive(rows, None if fj is None else rows[fj]["rho_v"])
-        extra["elapsed"] = elapsed0 + time.perf_counter() - t_run
-        _save_checkpoint(d, st.packing, rows, extra)
-        _write_states(d / "states.csv", rows)
-        prev_packing = st.packing
+        row, timing = _row(st)
+        prev = ck.packing
+        ck.rows.append(row)
+        ck.timings.append({**timing, "session": session})
+        fj = _first_jammed(ck.rows)
+        if fj is not None and fj == len(ck.rows) - 1 and fj > 0:
+            # The first jammed state: keep the bracket (last unjammed, first jammed) with the checkpoint.
+            ck.bracket, ck.lower, ck.upper = (ck.rows[fj - 1]["index"], st.index), prev, st.packing
+            save_packing(prev, rd.path / "packings" / "bracket_lower.npz")
+            save_packing(st.packing, rd.path / "packings" / "bracket_upper.npz")
+        ck.packing = st.packing
+        _derive(ck.rows, None if fj is None else ck.rows[fj]["rho_v"])
+        ck.elapsed = elapsed0 + time.perf_counter() - t_run
+        rd.commit(ck, st.index % par.save_every == 0 or _is_last(st.rho_v, par))
         if bar is not None:
-            bar.update(max(round((st.rho_v - p.rho_v) * 1e4) - bar.n, 0))
+            bar.update(max(round((st.rho_v - p0.rho_v) * 1e4) - bar.n, 0))
             bar.set_postfix_str(f"rho_V={st.rho_v:.4f} Z={st.measures['z']:.3f} P*={st.measures['p_star']:.3e}")
     if bar is not None:
         bar.close()
-    timings["compression_seconds"] = extra.get("elapsed", 0.0)  # summed over resumed sessions
-    jamming = meta.get("jamming")
-    if par.protocol == "nonaffine" and "bracket" in extra and par.refine_jamming and jamming is None:
-        t = time.perf_counter()
-        lo_i, hi_i = extra["bracket"]
-        lower = load_packing(d / "packings" / f"state_{lo_i:05d}.npz")
-        upper = load_packing(d / "packings" / f"state_{hi_i:05d}.npz")
-        jp = refine_jamming(lower, upper.rho_v, upper, precision=par.jamming_precision, method=par.method,
-                            tol=par.tol, kernel=par.kernel, rescale_positions=par.rescale_positions)
-        save_packing(jp.packing, d / "packings" / "jamming.npz")
-        jamming = jp.as_dict()
-        timings["jamming_seconds"] = time.perf_counter() - t
-    elif par.protocol != "nonaffine" and rows:
-        jamming = {"rho_vc": rows[0]["rho_v"], "z_c": rows[0]["z"], "z_c_no_rattlers": rows[0]["z_no_rattlers"],
-                   "p_star": rows[0]["p_star"], "note": "start state of the affine protocol"}
-    rho_vc = jamming["rho_vc"] if jamming else (rows[fj]["rho_v"] if fj is not None else None)
-    _derive(rows, rho_vc)
-    _write_states(d / "states.csv", rows)
-    meta.update(status="complete", timings=timings, jamming=jamming, kernel_used=_kernel_name(par.kernel))
-    write_json(d / "run.json", meta)
-    return RunResult(rows, jamming, timings, d)
+
+
+def _jamming(rd: RunDirectory, par: RunParams, ck: Checkpoint, timings: dict) -> dict | None:
+    """The run's jamming point, as a dict whose ``kind`` says which it is:
+
+    * 'refined': bisected inside the run's own bracket (last unjammed, first jammed state), starting
+      from the stored lower packing (:func:`jamkit.protocols.refine_jamming`);
+    * 'bracketed': the first jammed state (refinement switched off);
+    * 'at_or_below_start': the start state is already jammed; rho_VC is only bounded, ``rho_vc`` is None
+      and ``rho_vc_upper_bound`` the start's rho_V;
+    * 'affine_start': the affine protocols start at a jamming packing found beforehand;
+    None when the run never jammed.
+    """
+    rows = ck.rows
+    if not rows:
+        return None
+    if par.protocol != "nonaffine":
+        return {"kind": "affine_start", "rho_vc": rows[0]["rho_v"], "z_c": rows[0]["z"],
+                "z_c_no_rattlers": rows[0]["z_no_rattlers"], "p_star": rows[0]["p_star"],
+                "note": "start state of the affine protocol"}
+    fj = _first_jammed(rows)
+    if fj is None:
+        return None
+    if fj == 0:
+        return {"kind": "at_or_below_start", "rho_vc": None, "rho_vc_upper_bound": rows[0]["rho_v"],
+                "p_star_start": rows[0]["p_star"], "z_c": None, "z_c_no_rattlers": None,
+                "note": "the start packing is already jammed; start from a looser packing to locate rho_VC"}
+    lo_i, hi_i = ck.bracket
+    if not par.refine_jamming:
+        r = rows[fj]
+        return {"kind": "bracketed", "rho_vc": r["rho_v"], "z_c": r["z"], "z_c_no_rattlers": r["z_no_rattlers"],
+                "p_star": r["p_star"], "bracket": [rows[fj - 1]["rho_v"], r["rho_v"]], "bracket_states": [lo_i, hi_i]}
+    t = time.perf_counter()
+    jp = refine_jamming(ck.lower, ck.upper.rho_v, ck.upper, precision=par.jamming_precision, method=par.method,
+                        tol=par.tol, kernel=par.kernel, rescale_positions=par.rescale_positions)
+    _kill_point("refined")
+    save_packing(jp.packing, rd.path / "packings" / "jamming.npz")
+    timings["jamming_seconds"] = time.perf_counter() - t
+    return {"kind": "refined", **jp.as_dict(), "bracket_states": [lo_i, hi_i]}
 
 
 def _progress(par: RunParams, rho0: float, enabled: bool):
