@@ -228,28 +228,53 @@ def cmd_crosscheck(a) -> int:
 
 
 def cmd_ensemble(a) -> int:
-    from .ensemble import run_ensemble
+    from .ensemble import run_ensemble, run_ensemble_from
     from .runs import RunParams
 
     given = _params_from_args(a)
     given.pop("seed", None)
-    if "n" not in given:
-        raise InputError("ensemble needs --n N (the number of disks).")
-    seeds = list(range(a.first_seed, a.first_seed + a.seeds))
-    summary = run_ensemble(a.out, RunParams(**given), seeds, workers=a.workers, scheduler=a.scheduler)
-    print(f"ensemble of {len(seeds)} runs in {a.out}: rho_VC = {summary['rho_vc_mean']} "
-          f"+- {summary['rho_vc_sem']} (sem), Z_C = {summary['z_c_mean']}; averages in {a.out}/ensemble.csv")
+    if a.from_packing:
+        summary = run_ensemble_from(a.out, a.from_packing, given, workers=a.workers, scheduler=a.scheduler)
+    else:
+        if "n" not in given:
+            raise InputError("ensemble needs --n N (the number of disks) or --from PACKING.npz ...")
+        seeds = list(range(a.first_seed, a.first_seed + a.seeds))
+        summary = run_ensemble(a.out, RunParams(**given), seeds, workers=a.workers, scheduler=a.scheduler)
+    for line in _ensemble_lines(summary, a.out):
+        print(line)
+    if summary["failed"]:
+        print(f"jamkit: error: {len(summary['failed'])} of {summary['n_runs']} runs failed: "
+              + "; ".join(f"{Path(k).name}: {v}" for k, v in summary["failed"].items()), file=sys.stderr)
+        return 1
     return 0
 
 
+def _ensemble_lines(s: dict, out) -> list[str]:
+    """The printed summary of an ensemble: every mean with the number of runs it uses, every run left out."""
+    name = lambda dirs: ", ".join(Path(x).name for x in dirs)  # noqa: E731
+    rho = ("-" if s["rho_vc_mean"] is None else f"{s['rho_vc_mean']:.5f}"
+           + ("" if s["rho_vc_sem"] is None else f" +- {s['rho_vc_sem']:.5f} (sem)"))
+    z = "-" if s["z_c_mean"] is None else f"{s['z_c_mean']:.3f}"
+    lines = [f"ensemble of {s['n_runs']} runs in {out} ({s['scheduler']}): rho_VC = {rho} over {s['rho_vc_n']} runs, "
+             f"Z_C = {z} over {s['z_c_n']} runs; curves of {s['curves_n']} runs averaged in {out}/ensemble.csv"]
+    if s["no_jamming_point"]:
+        lines.append(f"left out (no jamming point in the range): {name(s['no_jamming_point'])}")
+    if s["jammed_at_start"]:
+        lines.append(f"left out (start already jammed, rho_VC unknown): {name(s['jammed_at_start'])}")
+    if s["retried"]:
+        lines.append(f"retried once after their worker process died: {name(s['retried'])}")
+    return lines
+
+
 def cmd_demo(a) -> int:
-    """The main job in one command: a small compression through jamming, a table and a figure."""
+    """The main job in one command: a small compression through jamming, a table and a figure. Run again
+    with the same options it reuses the finished run (or resumes a killed one) in --out."""
     from .plot import plot_run
     from .runs import RunParams, run_compression
 
     out = Path(a.out)
     par = RunParams(n=a.n, mu=a.mu, seed=a.seed, rho_start=0.70, rho_end=1.10, d_rho=0.01, kernel=a.kernel)
-    res = run_compression(out, par, progress=True)
+    res = run_compression(out, par, resume="auto", progress=True)
     _summary(res)
     fig = plot_run(out)
     print(f"figure: {fig}")
@@ -323,7 +348,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--workers", type=int, default=2)
     s.add_argument("--scheduler", choices=["auto", "dask", "processes"], default="auto")
     s.add_argument("--out", required=True)
-    s.set_defaults(func=cmd_ensemble, seed=None, from_packing=None)
+    s.add_argument("--from", dest="from_packing", nargs="+", metavar="PACKING.npz",
+                   help="one run per start packing (N, boundary, rho_start from each file) instead of seeds")
+    s.set_defaults(func=cmd_ensemble, seed=None)
 
     s = sub.add_parser("plot", help="plot P*, Z, <U> (and K*) versus excess density of a run")
     s.add_argument("rundir")

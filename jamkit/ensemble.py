@@ -1,48 +1,52 @@
-"""Ensembles: the same compression for several seeds, in parallel, and their average curves.
+"""Ensembles: the same compression for several seeds (or start packings), in parallel, and their averages.
 
-The paper averages over initial configurations (section 2, step 3). Each seed is an ordinary,
-resumable run directory ``OUT/seed_XXXX``; a killed ensemble resumes run by run. Runs execute in
-parallel on a ``dask.distributed`` local cluster when dask is installed (``pip install
-jamkit[dask]``; one single-threaded worker process per core), else on a process pool. The average is
-taken at equal excess density: each run's columns are interpolated linearly onto a common grid of
-Delta rho_V = rho_V - rho_VC (its own rho_VC), over the range every run covers, and ``ensemble.csv``
-holds the mean and the standard error of the mean (std / sqrt(n_runs)) of each column.
+The paper averages over initial configurations (section 2, step 3). Each member is an ordinary,
+resumable run directory ``OUT/seed_XXXX`` (or ``OUT/start_XXXX`` for ``--from`` starts); a killed
+ensemble resumes run by run, and the ensemble directory is locked against a second ensemble
+(``OUT/ensemble.lock``). Runs execute in parallel on a ``dask.distributed`` local cluster when dask
+is installed (``pip install jamkit[dask]``; one single-threaded worker process per core), else on a
+process pool. A run whose worker process dies (killed, out of memory) is retried once, resuming from
+its last committed state; a second death, or an error inside the run, is reported by name.
+
+The average is taken at equal excess density over the runs that have a jamming point: each run's
+columns are interpolated linearly onto a common grid of Delta rho_V = rho_V - rho_VC (its own rho_VC),
+over the range every such run covers, and ``ensemble.csv`` holds the mean and the standard error of
+the mean (std / sqrt(n_runs)) of each column. Nothing is averaged silently over fewer runs: the
+summary (``ensemble.json``) gives, for each mean, how many runs it uses, and names every run left out
+and why (failed, no jamming point in the range, start already jammed).
 """
 
 from __future__ import annotations
 
 import csv
 import io as _io
-import json
+import os
 import warnings
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict, replace
 from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError, RunDirectoryError
+from .errors import InputError, JamkitError, RunDirectoryError
 from .io import atomic_write_text, write_json
-from .runs import RunParams, read_states, run_compression
+from .runs import RunParams, acquire_lock, params_from_packing, read_states, run_compression
 
-__all__ = ["run_ensemble", "average_runs", "AVERAGED_COLUMNS"]
+__all__ = ["run_ensemble", "run_ensemble_from", "average_runs", "AVERAGED_COLUMNS"]
 
 AVERAGED_COLUMNS = ("rho_v", "z", "z_no_rattlers", "p_star", "k_star", "u_mean", "u2_mean", "cor_du")
+#: What a run's entry says when its worker process died on both attempts.
+_DIED_TWICE = "its worker process died twice (killed or out of memory); rerun the command to resume it"
 
 
 def _one(out: str, params: dict) -> dict:
-    """Run or resume one seed (in a worker process); returns its jamming point and timings."""
-    d = Path(out)
-    par = RunParams(**params)
-    if (d / "run.json").is_file():
-        meta = json.loads((d / "run.json").read_text())
-        if meta.get("params") != params:
-            raise RunDirectoryError(f"{out!r} holds a run with other parameters; use a new ensemble directory.")
-        if meta.get("status") == "complete":
-            return {"dir": out, "jamming": meta.get("jamming"), "timings": meta.get("timings")}
-        res = run_compression(d, None, resume=True)
-    else:
-        res = run_compression(d, par)
+    """Run, resume or reuse one member (in a worker process); returns its jamming point and timings, or
+    the sentence of the error that stopped it (so that the error crosses the process boundary intact)."""
+    try:
+        res = run_compression(Path(out), RunParams(**params), resume="auto")
+    except JamkitError as exc:
+        return {"dir": out, "error": str(exc)}
     return {"dir": out, "jamming": res.jamming, "timings": res.timings}
 
 
@@ -51,53 +55,148 @@ def run_ensemble(out: str | Path, par: RunParams, seeds: list[int], *, workers: 
     """Run ``par`` for every seed into ``out/seed_XXXX`` in parallel, then average (see module doc).
 
     ``scheduler``: 'dask' (dask.distributed LocalCluster), 'processes' (concurrent.futures) or 'auto'
-    (dask when it imports). Returns the summary written to ``out/ensemble.json``.
+    (dask when it imports). Returns the summary written to ``out/ensemble.json``: ``n_runs``,
+    ``failed`` {dir: reason}, ``retried`` [dir], ``no_jamming_point`` [dir], ``jammed_at_start`` [dir],
+    ``rho_vc_mean`` / ``rho_vc_sem`` / ``rho_vc_n``, ``z_c_mean`` / ``z_c_n``, ``curves_n`` (the runs
+    averaged in ensemble.csv) and the ``scheduler`` used.
     """
     if not seeds:
         raise InputError("an ensemble needs at least one seed.")
     if len(set(seeds)) != len(seeds):
         raise InputError("ensemble seeds must be distinct.")
-    if not isinstance(workers, int) or workers < 1:
+    jobs = [(str(Path(out) / f"seed_{s:04d}"), asdict(replace(par, seed=s))) for s in seeds]
+    return _run_members(Path(out), jobs, asdict(par), {"seeds": list(seeds)}, workers, scheduler,
+                        grid_step or par.d_rho)
+
+
+def run_ensemble_from(out: str | Path, starts: list[str], options: dict | None = None, *, workers: int = 2,
+                      scheduler: str = "auto", grid_step: float | None = None) -> dict:
+    """One run per start packing file into ``out/start_XXXX`` (``--from``), then average as
+    :func:`run_ensemble` does. N, boundary, rho_start and, unless ``options`` sets them, mu and K_n come
+    from each file (:func:`jamkit.runs.params_from_packing`); ``options`` sets everything else."""
+    if not starts:
+        raise InputError("an ensemble needs at least one start packing.")
+    if len(set(starts)) != len(starts):
+        raise InputError("ensemble start packings must be distinct files.")
+    options = dict(options or {})
+    members = [params_from_packing(f, **options) for f in starts]  # validates every file before any run
+    jobs = [(str(Path(out) / f"start_{i:04d}"), asdict(p)) for i, p in enumerate(members)]
+    return _run_members(Path(out), jobs, options, {"starts": [str(f) for f in starts]}, workers, scheduler,
+                        grid_step or members[0].d_rho)
+
+
+def _run_members(d: Path, jobs, params: dict, which: dict, workers: int, scheduler: str, grid_step: float) -> dict:
+    if scheduler not in ("auto", "dask", "processes"):
+        raise InputError(f"scheduler must be 'auto', 'dask' or 'processes', got {scheduler!r}.")
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise InputError(f"workers must be a positive integer, got {workers!r}.")
-    d = Path(out)
-    d.mkdir(parents=True, exist_ok=True)
-    jobs = [(str(d / f"seed_{s:04d}"), asdict(replace(par, seed=s))) for s in seeds]
-    results = _map(jobs, workers, scheduler)
-    dirs = [r["dir"] for r in results]
-    table = average_runs(dirs, grid_step=grid_step or par.d_rho)
-    _write_table(d / "ensemble.csv", table)
-    rho_vc = np.array([r["jamming"]["rho_vc"] for r in results if r["jamming"]])
-    summary = {
-        "params": asdict(par), "seeds": list(seeds), "runs": dirs,
-        "rho_vc_mean": float(rho_vc.mean()) if rho_vc.size else None,
-        "rho_vc_sem": float(rho_vc.std(ddof=1) / np.sqrt(rho_vc.size)) if rho_vc.size > 1 else None,
-        "z_c_mean": float(np.mean([r["jamming"]["z_c"] for r in results if r["jamming"]])) if rho_vc.size else None,
-    }
-    write_json(d / "ensemble.json", summary)
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise RunDirectoryError(f"cannot create the ensemble directory {str(d)!r} ({exc.strerror}).") from None
+    fd = acquire_lock(d / "ensemble.lock", f"{str(d)!r} is in use by another jamkit ensemble; wait for it to "
+                      "finish or choose another --out.")
+    try:
+        results, retried, used = _map(jobs, workers, scheduler)
+        summary = {"params": params, **which, **_summarise(d, jobs, results, retried, grid_step), "scheduler": used}
+        write_json(d / "ensemble.json", summary)
+    finally:
+        os.close(fd)
     return summary
 
 
-def _map(jobs, workers: int, scheduler: str) -> list[dict]:
-    if scheduler not in ("auto", "dask", "processes"):
-        raise InputError(f"scheduler must be 'auto', 'dask' or 'processes', got {scheduler!r}.")
+def _summarise(d: Path, jobs, results: dict, retried: list[str], grid_step: float) -> dict:
+    dirs = [out for out, _ in jobs]
+    failed = {out: results[out]["error"] for out in dirs if "error" in results[out]}
+    ok = [results[out] for out in dirs if out not in failed]
+    jammed_at_start = [r["dir"] for r in ok if r["jamming"] and r["jamming"].get("rho_vc") is None]
+    no_jam = [r["dir"] for r in ok if not r["jamming"]]
+    located = [r for r in ok if r["jamming"] and r["jamming"].get("rho_vc") is not None]
+    rho_vc = np.array([r["jamming"]["rho_vc"] for r in located])
+    z_c = np.array([r["jamming"]["z_c"] for r in located])
+    table = average_runs([r["dir"] for r in located], grid_step=grid_step) if located else None
+    if table is not None:
+        _write_table(d / "ensemble.csv", table)
+    else:
+        (d / "ensemble.csv").unlink(missing_ok=True)  # no stale averages from an earlier call
+    return {
+        "runs": dirs, "n_runs": len(dirs), "failed": failed, "retried": retried,
+        "no_jamming_point": no_jam, "jammed_at_start": jammed_at_start,
+        "rho_vc_mean": float(rho_vc.mean()) if rho_vc.size else None,
+        "rho_vc_sem": float(rho_vc.std(ddof=1) / np.sqrt(rho_vc.size)) if rho_vc.size > 1 else None,
+        "rho_vc_n": int(rho_vc.size),
+        "z_c_mean": float(z_c.mean()) if z_c.size else None, "z_c_n": int(z_c.size),
+        "curves_n": len(located) if table is not None else 0,
+    }
+
+
+def _map(jobs, workers: int, scheduler: str) -> tuple[dict, list[str], str]:
+    """Run every job; return {dir: result}, the dirs whose worker died once, and the scheduler used."""
     if scheduler in ("auto", "dask"):
         try:
+            import dask
             from dask.distributed import Client, LocalCluster
         except ImportError:
             if scheduler == "dask":
                 raise InputError("the dask scheduler needs dask.distributed: pip install jamkit[dask].") from None
         else:
             # One single-threaded process per worker: numba and NumPy are not shared across threads.
-            with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                              dashboard_address=None) as cluster, Client(cluster) as client:
-                futures = [client.submit(_one, out, params, pure=False) for out, params in jobs]
-                return client.gather(futures)
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        return list(pool.map(_one, *zip(*jobs)))
+            # allowed-failures = 1: a task whose worker dies is rescheduled once, then reported.
+            with dask.config.set({"distributed.scheduler.allowed-failures": 1}), \
+                    LocalCluster(n_workers=min(workers, len(jobs)), threads_per_worker=1, processes=True,
+                                 dashboard_address=None) as cluster, Client(cluster) as client:
+                return (*_dask_gather(client, jobs), f"dask LocalCluster ({cluster.scheduler_address})")
+    return (*_pool_map(jobs, workers), f"process pool ({workers} workers)")
+
+
+def _dask_gather(client, jobs) -> tuple[dict, list[str]]:
+    from distributed import KilledWorker
+
+    futures = {out: client.submit(_one, out, params, pure=False) for out, params in jobs}
+    results = {}
+    for out, fut in futures.items():
+        try:
+            results[out] = fut.result()
+        except KilledWorker:
+            results[out] = {"dir": out, "error": _DIED_TWICE}
+        except Exception as exc:  # anything else a worker raised: reported by name, never a traceback
+            results[out] = {"dir": out, "error": f"{type(exc).__name__}: {exc}"}
+    return results, []  # dask does not say which tasks it rescheduled
+
+
+def _pool_map(jobs, workers: int) -> tuple[dict, list[str]]:
+    results, pending, retried = {}, list(jobs), []
+    for attempt in (0, 1):
+        broken = []
+        with ProcessPoolExecutor(max_workers=min(workers, len(pending))) as pool:
+            futures = {pool.submit(_one, out, params): (out, params) for out, params in pending}
+            for fut in as_completed(futures):
+                out = futures[fut][0]
+                try:
+                    results[out] = fut.result()
+                except BrokenProcessPool:
+                    # Some worker died; every job still in the pool fails with it. Runs resume, so a
+                    # retry costs at most the states that were in progress.
+                    broken.append(futures[fut])
+                except Exception as exc:
+                    results[out] = {"dir": out, "error": f"{type(exc).__name__}: {exc}"}
+        if attempt == 0:
+            retried = [out for out, _ in broken]
+        pending = broken
+        if not pending:
+            break
+    for out, _ in pending:
+        results[out] = {"dir": out, "error": _DIED_TWICE}
+    return results, retried
 
 
 def average_runs(dirs: list[str | Path], grid_step: float = 0.005) -> dict[str, np.ndarray]:
-    """Mean and standard error of :data:`AVERAGED_COLUMNS` of several runs at equal Delta rho_V."""
+    """Mean and standard error of :data:`AVERAGED_COLUMNS` of several runs at equal Delta rho_V.
+
+    Every run must have a jamming point (a finite ``delta_rho_v`` column); ``n_runs`` in the result is
+    the number of runs each grid point averages (the same for all: only the shared range is used)."""
+    if not dirs:
+        raise InputError("average_runs needs at least one run directory.")
     curves = []
     for d in dirs:
         s = read_states(d)
