@@ -369,7 +369,8 @@ class RunDirectory:
     @classmethod
     def open(cls, path: str | os.PathLike) -> "RunDirectory":
         """Open an existing run directory to resume it (locks it, and rewrites states.csv and
-        timings.csv from the checkpoint in case a kill fell between the commit and those writes)."""
+        timings.csv of an unfinished run from the checkpoint, in case a kill fell between the commit and
+        those writes)."""
         d = Path(path)
         meta = _read_meta(d)
         rd = cls(d, meta)
@@ -377,7 +378,7 @@ class RunDirectory:
         try:
             rd.params  # validates the stored parameters
             ck = rd.checkpoint()
-            if ck is not None:
+            if ck is not None and rd.status != "complete":  # a complete run's states.csv is final
                 rd._write_tables(ck)
         except BaseException:
             rd.close()

@@ -26,7 +26,7 @@ from jamkit.runs import RunParams, run_compression
 
 # N = 48, rho_V 0.72 -> 0.86 in 8 states; it jams between state 3 (last unjammed) and state 4.
 FRICTIONLESS = RunParams(n=48, seed=1, rho_start=0.72, rho_end=0.86, d_rho=0.02, kernel="numpy")
-# The same at mu = 0.5: jams between states 0 and 1, so the bracket carries tangential springs.
+# The same at mu = 0.5 (spins and tangential springs in every checkpoint): jams between states 0 and 1.
 FRICTIONAL = RunParams(n=48, mu=0.5, seed=1, rho_start=0.72, rho_end=0.86, d_rho=0.02, kernel="numpy")
 N_STATES = 8
 
@@ -141,5 +141,5 @@ def test_kill_anywhere_frictionless(tmp_path, frictionless, kill):
 @pytest.mark.slow
 @pytest.mark.parametrize("kill", ["commit:1", "checkpoint:2", "commit:5", "checkpoint:8", "refined:1", 2.0, 3.5])
 def test_kill_anywhere_frictional(tmp_path, frictional, kill):
-    assert frictional[1]["bracket_states"] == [0, 1]  # the bracket's lower packing carries springs
+    assert frictional[1]["bracket_states"] == [0, 1]  # where the trials assume it
     _assert_same(_trial(tmp_path, FRICTIONAL, kill), frictional)

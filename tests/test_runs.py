@@ -9,6 +9,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from jamkit.errors import InputError, RunDirectoryError
@@ -20,10 +21,7 @@ ARGS = ["--n", "120", "--mu", "0.3", "--seed", "3", "--rho-start", "0.70", "--rh
 
 def _rows(d: Path):
     with open(d / "states.csv", newline="") as fh:
-        rows = list(csv.DictReader(fh))
-    for r in rows:
-        r.pop("wall_seconds")  # measures time, the only column that may differ
-    return rows
+        return list(csv.DictReader(fh))
 
 
 def _jamkit(*args, **kw):
@@ -48,7 +46,7 @@ def test_sigkill_then_resume_equals_uninterrupted_run(tmp_path):
     assert len(_rows(killed)) < n_full, "the run finished before it could be killed; make it longer"
     proc = _jamkit("compress", "--resume", "--out", str(killed), "--quiet")
     assert proc.wait(timeout=300) == 0, proc.stderr.read()
-    assert _rows(killed) == _rows(full)
+    assert (killed / "states.csv").read_bytes() == (full / "states.csv").read_bytes()
     a, b = (json.loads((d / "run.json").read_text()) for d in (full, killed))
     assert a["jamming"] == b["jamming"] and a["params"] == b["params"] and b["status"] == "complete"
 
@@ -81,3 +79,200 @@ def test_refuses_non_empty_out_and_bad_resume(tmp_path):
 def test_bad_parameters(bad):
     with pytest.raises(InputError):
         RunParams(**bad)
+
+
+# --- the run directory as a state machine -----------------------------------------------------------
+
+# Five states, the third (index 2) the first jammed; a coarse jamming precision keeps the refinement cheap.
+SMALL = RunParams(n=40, seed=2, rho_start=0.72, rho_end=0.86, d_rho=0.035, jamming_precision=1e-3, kernel="numpy")
+
+
+def _cli(*args):
+    from jamkit.cli import main
+    return main(list(args))
+
+
+def test_timings_live_apart_from_the_deterministic_states(tmp_path):
+    # Defect: a wall-clock column in states.csv (two identical runs then differ byte for byte).
+    a, b = tmp_path / "a", tmp_path / "b"
+    run_compression(a, SMALL)
+    run_compression(b, SMALL)
+    assert "wall_seconds" not in STATE_COLUMNS
+    assert (a / "states.csv").read_bytes() == (b / "states.csv").read_bytes()
+    with open(a / "timings.csv", newline="") as fh:
+        t = list(csv.DictReader(fh))
+    assert [int(r["index"]) for r in t] == [int(r["index"]) for r in _rows(a)]
+    assert all(float(r["wall_seconds"]) >= 0 and r["session"] == "0" for r in t)
+
+
+def _corrupt(tmp_path):
+    f = tmp_path / "corrupt.npz"
+    f.write_bytes(b"PK\x03\x04 not really a zip file")
+    return f
+
+
+@pytest.mark.parametrize("args", [
+    ["--from", "{tmp}/missing.npz"],
+    ["--from", "{corrupt}"],
+    ["--n", "20", "--tol", "inf"],
+    ["--n", "20", "--rho-start", "5"],
+    ["--n", "20", "--rho-end", "nan"],
+])
+def test_a_refused_start_leaves_nothing_behind(tmp_path, capsys, args):
+    # Defect: run.json / packings/ written before every option was validated (then the debris blocks
+    # both a fresh start and --resume).
+    corrupt = _corrupt(tmp_path)
+    out = tmp_path / "run"
+    args = [a.format(tmp=tmp_path, corrupt=corrupt) for a in args]
+    assert _cli("compress", *args, "--kernel", "numpy", "--quiet", "--out", str(out)) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("jamkit: error: ") and err.count("\n") == 1
+    assert not out.exists()
+
+
+def test_a_start_that_fails_while_preparing_leaves_nothing_behind(tmp_path, monkeypatch):
+    # Defect: a failure between creating the directory and the first committed state leaves a
+    # half-made run directory ("running", no checkpoint) behind.
+    from jamkit import runs
+    from jamkit.errors import ConvergenceError
+
+    def fail(*_):
+        raise ConvergenceError("the start did not relax.")
+    monkeypatch.setattr(runs, "_start_packing", fail)
+    with pytest.raises(ConvergenceError):
+        run_compression(tmp_path / "run", SMALL)
+    assert not (tmp_path / "run").exists()
+    pre = tmp_path / "empty"
+    pre.mkdir()
+    with pytest.raises(ConvergenceError):
+        run_compression(pre, SMALL)
+    assert pre.is_dir() and not any(pre.iterdir())  # the user's own empty directory stays, empty
+
+
+def test_a_failed_run_is_recorded_and_resumable(tmp_path, monkeypatch):
+    from jamkit import runs
+    from jamkit.errors import InstabilityError
+
+    ref = tmp_path / "ref"
+    run_compression(ref, SMALL)
+    real = runs.compress
+
+    def blow_up_after_three(*a, **k):
+        for i, st in enumerate(real(*a, **k)):
+            if i == 3:
+                raise InstabilityError("numerical blow-up (planted).")
+            yield st
+    monkeypatch.setattr(runs, "compress", blow_up_after_three)
+    d = tmp_path / "run"
+    with pytest.raises(InstabilityError):
+        run_compression(d, SMALL)
+    meta = json.loads((d / "run.json").read_text())
+    assert meta["status"] == "failed" and "planted" in meta["error"] and len(_rows(d)) == 3
+    monkeypatch.setattr(runs, "compress", real)
+    res = run_compression(d, None, resume=True)
+    assert json.loads((d / "run.json").read_text())["status"] == "complete"
+    assert (d / "states.csv").read_bytes() == (ref / "states.csv").read_bytes()
+    assert res.jamming == json.loads((ref / "run.json").read_text())["jamming"]
+
+
+def test_resume_of_a_complete_run_changes_nothing(tmp_path):
+    d = tmp_path / "run"
+    first = run_compression(d, SMALL)
+    before = {p.name: p.read_bytes() for p in d.iterdir() if p.is_file()}
+    again = run_compression(d, None, resume=True)
+    auto = run_compression(d, SMALL, resume="auto")
+    assert again.jamming == auto.jamming == first.jamming and len(again.rows) == len(first.rows)
+    assert {p.name: p.read_bytes() for p in d.iterdir() if p.is_file()} == before
+    with pytest.raises(RunDirectoryError, match="different parameters"):
+        run_compression(d, RunParams(**{**SMALL.__dict__, "seed": 3}), resume="auto")
+
+
+def test_demo_twice_reuses_its_run(tmp_path, capsys, monkeypatch):
+    # Defect: the second `jamkit demo` refuses the non-empty --out and suggests --resume, which demo
+    # does not accept.
+    from jamkit import runs
+
+    real = runs.RunParams
+    # The demo's own range (41 states to rho_V = 1.1) shortened to five states for test time.
+    monkeypatch.setattr(runs, "RunParams", lambda **kw: real(**{**kw, "rho_end": 0.9, "d_rho": 0.05}))
+    out = tmp_path / "demo"
+    args = ["demo", "--n", "24", "--kernel", "numpy", "--out", str(out)]
+    assert _cli(*args) == 0
+    states = (out / "states.csv").read_bytes()
+    ck = (out / "checkpoint.npz").stat().st_mtime_ns
+    assert _cli(*args) == 0
+    assert (out / "states.csv").read_bytes() == states
+    assert (out / "checkpoint.npz").stat().st_mtime_ns == ck  # reused, not recomputed
+    assert "jamming point" in capsys.readouterr().out
+
+
+# --- --from -------------------------------------------------------------------------------------------
+
+def _packing_file(tmp_path, name, rho, mu=0.0, boundary="periodic", n=36):
+    from jamkit.io import save_packing
+    from jamkit.scenarios import dense, loose
+
+    p = loose(n, 5, rho_v=rho, mu=mu, boundary=boundary) if rho <= 0.5 else \
+        dense(n, rho, 5, mu=mu, boundary=boundary, kernel="numpy")
+    f = tmp_path / name
+    save_packing(p, f)
+    return f, p
+
+
+def test_from_records_the_start_packing_and_keeps_its_law(tmp_path):
+    # Defects: run.json with the default n (500) and rho_start (0.7) for a --from start; the file's
+    # friction silently replaced by the default mu = 0.
+    f, p = _packing_file(tmp_path, "start.npz", 0.4, mu=0.3)
+    out = tmp_path / "run"
+    assert _cli("compress", "--from", str(f), "--rho-end", "0.5", "--d-rho", "0.05", "--kernel", "numpy",
+                "--quiet", "--out", str(out)) == 0
+    meta = json.loads((out / "run.json").read_text())
+    par, start = meta["params"], meta["start"]
+    assert (par["n"], par["boundary"], par["mu"]) == (36, "periodic", 0.3)
+    assert par["rho_start"] == pytest.approx(p.rho_v, rel=1e-12)
+    assert (start["n"], start["boundary"]["kind"], start["law"]["mu"], start["law_replaced"]) == (36, "periodic", 0.3, False)
+    assert start["boundary"]["size"] == pytest.approx(p.boundary.size)
+    # Override the friction: the law is replaced for the run and run.json says so.
+    out2 = tmp_path / "run2"
+    assert _cli("compress", "--from", str(f), "--mu", "0", "--rho-end", "0.45", "--d-rho", "0.05",
+                "--kernel", "numpy", "--quiet", "--out", str(out2)) == 0
+    meta2 = json.loads((out2 / "run.json").read_text())
+    assert meta2["params"]["mu"] == 0 and meta2["start"]["law"]["mu"] == 0.3 and meta2["start"]["law_replaced"]
+
+
+def test_from_refuses_options_the_file_fixes(tmp_path, capsys):
+    f, _ = _packing_file(tmp_path, "start.npz", 0.4)
+    assert _cli("compress", "--from", str(f), "--n", "99", "--quiet", "--out", str(tmp_path / "r")) == 2
+    assert "fixes n" in capsys.readouterr().err and not (tmp_path / "r").exists()
+
+
+def test_from_a_loose_start_measures_delta_rho_from_its_jamming_point(tmp_path):
+    # Defect: Delta rho_V measured from the start state: the unjammed states would get Delta rho_V >= 0.
+    f, _ = _packing_file(tmp_path, "start.npz", 0.4, boundary="circle", n=40)
+    out = tmp_path / "run"
+    assert _cli("compress", "--from", str(f), "--rho-end", "0.88", "--d-rho", "0.03", "--kernel", "numpy",
+                "--quiet", "--out", str(out)) == 0
+    jam = json.loads((out / "run.json").read_text())["jamming"]
+    s = read_states(out)
+    assert jam["kind"] == "refined"
+    jammed = s["p_star"] > 1e-8  # ZERO_PRESSURE
+    assert jammed.any() and (~jammed).any()
+    assert (s["delta_rho_v"][jammed] > 0).all() and (s["delta_rho_v"][~jammed] < 0).all()
+
+
+def test_from_a_jammed_start_says_so(tmp_path, capsys):
+    # Defects: "not reached in this range" for a start that is already jammed, and Delta rho_V measured
+    # from the start state as if it were the jamming point.
+    f, p = _packing_file(tmp_path, "jammed.npz", 0.90)
+    out = tmp_path / "run"
+    assert _cli("compress", "--from", str(f), "--rho-end", "0.96", "--d-rho", "0.02", "--kernel", "numpy",
+                "--quiet", "--out", str(out)) == 0
+    printed = capsys.readouterr().out
+    assert "at or below the start" in printed and "not reached" not in printed
+    jam = json.loads((out / "run.json").read_text())["jamming"]
+    assert jam["kind"] == "at_or_below_start" and jam["rho_vc"] is None
+    assert jam["rho_vc_upper_bound"] == pytest.approx(p.rho_v)
+    s = read_states(out)
+    assert s["p_star"][0] > 1e-8 and np.isnan(s["delta_rho_v"]).all()
+    # K* = rho dP/drho on the jammed branch: a packing well above jamming stiffens as it is compressed.
+    assert (s["k_star"] > 0).all()
