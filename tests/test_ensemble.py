@@ -1,21 +1,29 @@
-"""Ensembles: parallel runs on dask or a process pool give the same curves; averages at equal Delta rho_V."""
+"""Ensembles: parallel runs on dask or a process pool give the same curves; averages at equal Delta rho_V;
+no mean silently over fewer runs; a dead worker is retried once or reported; one ensemble per directory."""
 
 import csv
+import json
+import os
 
 import numpy as np
 import pytest
 
-from jamkit.ensemble import average_runs, run_ensemble
-from jamkit.errors import InputError
-from jamkit.runs import RunParams, read_states
+from jamkit.cli import main
+from jamkit.ensemble import average_runs, run_ensemble, run_ensemble_from
+from jamkit.errors import InputError, RunDirectoryError
+from jamkit.runs import RunParams, acquire_lock, read_states
 
 PAR = RunParams(n=60, rho_start=0.75, rho_end=0.92, d_rho=0.01, kernel="numba")
+# N = 48 frictionless: seed 2 jams at rho_VC = 0.784, seed 1 at 0.790 (measured with rho_end = 0.86);
+# a run ending at 0.787 brackets the first and not the second (margins 0.003, 30x the precision 1e-4).
+SPLIT = RunParams(n=48, rho_start=0.72, rho_end=0.787, d_rho=0.02, kernel="numpy")
 
 
 @pytest.mark.parametrize("scheduler", ["processes", "dask"])
 def test_ensemble_matches_serial_runs(tmp_path, scheduler):
     summary = run_ensemble(tmp_path / scheduler, PAR, [1, 2], workers=2, scheduler=scheduler)
-    assert len(summary["runs"]) == 2 and summary["rho_vc_mean"] > 0.7
+    assert summary["n_runs"] == summary["rho_vc_n"] == summary["curves_n"] == 2 and summary["rho_vc_mean"] > 0.7
+    assert summary["scheduler"].startswith({"processes": "process pool", "dask": "dask LocalCluster"}[scheduler])
     with open(tmp_path / scheduler / "ensemble.csv") as fh:
         rows = list(csv.DictReader(fh))
     assert rows and float(rows[-1]["n_runs"]) == 2
@@ -39,3 +47,76 @@ def test_bad_ensemble_input(tmp_path):
         run_ensemble(tmp_path, PAR, [], workers=1)
     with pytest.raises(InputError):
         run_ensemble(tmp_path, PAR, [1, 1], workers=1)
+
+
+def test_a_run_without_jamming_point_is_named_and_not_averaged(tmp_path, capsys):
+    # Defect: rho_VC averaged over the runs that have one while the summary says "ensemble of 2 runs".
+    out = tmp_path / "e"
+    assert main(["ensemble", "--n", "48", "--rho-start", "0.72", "--rho-end", "0.787", "--d-rho", "0.02",
+                 "--kernel", "numpy", "--seeds", "2", "--first-seed", "1", "--workers", "2",
+                 "--scheduler", "processes", "--out", str(out)]) == 0
+    s = json.loads((out / "ensemble.json").read_text())
+    assert s["n_runs"] == 2 and s["rho_vc_n"] == s["z_c_n"] == s["curves_n"] == 1
+    assert [os.path.basename(x) for x in s["no_jamming_point"]] == ["seed_0001"]
+    jam2 = json.loads((out / "seed_0002" / "run.json").read_text())["jamming"]
+    assert s["rho_vc_mean"] == jam2["rho_vc"] and s["rho_vc_sem"] is None
+    printed = capsys.readouterr().out
+    assert "over 1 runs" in printed and "no jamming point in the range): seed_0001" in printed
+
+
+def test_a_killed_worker_is_retried_once_and_resumes(tmp_path, monkeypatch):
+    # Defect: a dead process-pool worker ends the ensemble in a BrokenProcessPool traceback.
+    ref = run_ensemble(tmp_path / "ref", SPLIT, [2], workers=1, scheduler="processes")
+    monkeypatch.setenv("JAMKIT_TEST_KILL_AT", "commit:2")
+    monkeypatch.setenv("JAMKIT_TEST_KILL_TOKEN", str(tmp_path / "killed-once"))
+    s = run_ensemble(tmp_path / "e", SPLIT, [2], workers=1, scheduler="processes")
+    assert (tmp_path / "killed-once").exists()  # the hook did kill a worker
+    assert [os.path.basename(x) for x in s["retried"]] == ["seed_0002"] and not s["failed"]
+    assert s["rho_vc_mean"] == ref["rho_vc_mean"]
+    assert (tmp_path / "e" / "seed_0002" / "states.csv").read_bytes() == \
+        (tmp_path / "ref" / "seed_0002" / "states.csv").read_bytes()
+
+
+def test_a_worker_that_dies_twice_is_reported_in_one_line(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("JAMKIT_TEST_KILL_AT", "commit:1")  # every worker process dies at its first commit
+    out = tmp_path / "e"
+    rc = main(["ensemble", "--n", "20", "--rho-start", "0.5", "--rho-end", "0.6", "--d-rho", "0.05",
+               "--kernel", "numpy", "--seeds", "1", "--workers", "1", "--scheduler", "processes", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 1 and err.count("\n") == 1 and "Traceback" not in err
+    assert "1 of 1 runs failed: seed_0000: its worker process died twice" in err
+    assert json.loads((out / "ensemble.json").read_text())["failed"]
+
+
+def test_one_ensemble_per_directory(tmp_path):
+    # Defect: two ensembles into one --out both run.
+    d = tmp_path / "e"
+    d.mkdir()
+    fd = acquire_lock(d / "ensemble.lock", "held by the test")
+    try:
+        with pytest.raises(RunDirectoryError, match="another jamkit ensemble"):
+            run_ensemble(d, SPLIT, [1], workers=1, scheduler="processes")
+    finally:
+        os.close(fd)
+    assert not (d / "seed_0001").exists()
+
+
+def test_ensemble_from_start_packings(tmp_path, capsys):
+    # One run per start file; a start that is already jammed is named, not averaged as if at rho_VC.
+    from jamkit.io import save_packing
+    from jamkit.scenarios import dense, loose
+
+    loose_f, jammed_f = tmp_path / "loose.npz", tmp_path / "jammed.npz"
+    save_packing(loose(40, 1, rho_v=0.45), loose_f)
+    save_packing(dense(40, 0.9, 1, kernel="numpy"), jammed_f)
+    out = tmp_path / "e"
+    assert main(["ensemble", "--from", str(loose_f), str(jammed_f), "--rho-end", "0.95", "--d-rho", "0.05",
+                 "--kernel", "numpy", "--workers", "1", "--scheduler", "processes", "--out", str(out)]) == 0
+    s = json.loads((out / "ensemble.json").read_text())
+    assert s["starts"] == [str(loose_f), str(jammed_f)] and s["n_runs"] == 2 and s["rho_vc_n"] == 1
+    assert [os.path.basename(x) for x in s["jammed_at_start"]] == ["start_0001"]
+    meta = json.loads((out / "start_0000" / "run.json").read_text())
+    assert meta["params"]["n"] == 40 and meta["start"]["file"] == str(loose_f.resolve())
+    assert "start already jammed" in capsys.readouterr().out
+    with pytest.raises(InputError):
+        run_ensemble_from(tmp_path / "x", [])
