@@ -207,7 +207,7 @@ def one_run(par: RunParams, profile_to: Path | None = None) -> dict:
         "rho_vc": jam["rho_vc"] if jam else None,
         "first_state_jammed": bool(rows and rows[0]["p_star"] > 1e-8),
         "per_state": {"rho_v": [r["rho_v"] for r in rows], "relax_steps": [r["relax_steps"] for r in rows],
-                      "wall_seconds": [r["wall_seconds"] for r in rows], "p_star": [r["p_star"] for r in rows],
+                      "wall_seconds": [t["wall_seconds"] for t in res.state_timings], "p_star": [r["p_star"] for r in rows],
                       "n_rebuilds": [rp.n_rebuilds for rp in reps] if len(reps) == len(rows) else None},
     }
 

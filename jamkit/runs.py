@@ -162,12 +162,14 @@ def _start_record(path: str, p: Packing, run_law) -> dict:
 @dataclass
 class RunResult:
     """What :func:`run_compression` returns: the rows of states.csv, the jamming point (dict or None;
-    see :meth:`RunDirectory.finish` for its ``kind``), the timings in seconds and the directory."""
+    its ``kind`` is explained in :func:`_jamming`), the timings in seconds (run.json), the directory and
+    the per-state wall-clock seconds (the rows of timings.csv)."""
 
     rows: list[dict]
     jamming: dict | None
     timings: dict = field(default_factory=dict)
     directory: Path | None = None
+    state_timings: list[dict] = field(default_factory=list)  # the rows of timings.csv
 
 
 @dataclass
@@ -243,6 +245,16 @@ def read_states(path: str | os.PathLike) -> dict[str, np.ndarray]:
     if not names:
         raise RunDirectoryError(f"{str(path)!r} is empty; a run writes a header line and one row per state.")
     return {name.strip(): np.array([_to_float(r.get(name)) for r in rows], dtype=float) for name in names}
+
+
+def _save_checkpoint(path: Path, p: Packing, arrays: dict) -> None:
+    """The commit point of a state: its packing and the run's bookkeeping ``arrays``, in one atomic file
+    (uncompressed: it is rewritten at every state)."""
+    save_packing(p, path, compress=False, **arrays)
+
+
+def _write_states(path: Path, rows: list[dict]) -> None:
+    atomic_write_text(path, _csv_text(STATE_COLUMNS, rows))
 
 
 def _packing_bytes(p: Packing) -> np.ndarray:
@@ -445,7 +457,8 @@ class RunDirectory:
 
     def result(self) -> RunResult:
         ck = self.checkpoint()
-        return RunResult(ck.rows if ck else [], self.meta.get("jamming"), self.meta.get("timings") or {}, self.path)
+        return RunResult(ck.rows if ck else [], self.meta.get("jamming"), self.meta.get("timings") or {}, self.path,
+                         ck.timings if ck else [])
 
     # -- writing -----------------------------------------------------------------------------------
     def commit(self, ck: Checkpoint, save_packing_file: bool) -> None:
@@ -459,7 +472,7 @@ class RunDirectory:
         if ck.lower is not None:
             arrays.update(bracket_lower=_packing_bytes(ck.lower), bracket_upper=_packing_bytes(ck.upper))
         (self.path / "packings").mkdir(exist_ok=True)
-        save_packing(ck.packing, self.path / "checkpoint.npz", compress=False, **arrays)
+        _save_checkpoint(self.path / "checkpoint.npz", ck.packing, arrays)
         self._committed = True
         _kill_point("checkpoint")
         self._write_tables(ck)
@@ -468,7 +481,7 @@ class RunDirectory:
     def finish(self, jamming: dict | None, timings: dict, rows: list[dict], kernel_used: str) -> None:
         rho_vc = jamming.get("rho_vc") if jamming else None
         _derive(rows, rho_vc)
-        atomic_write_text(self.path / "states.csv", _csv_text(STATE_COLUMNS, rows))
+        _write_states(self.path / "states.csv", rows)
         self.meta.update(status="complete", timings=timings, jamming=jamming, kernel_used=kernel_used)
         self.meta.pop("error", None)
         self._write_meta()
@@ -479,7 +492,7 @@ class RunDirectory:
         self._write_meta()
 
     def _write_tables(self, ck: Checkpoint) -> None:
-        atomic_write_text(self.path / "states.csv", _csv_text(STATE_COLUMNS, ck.rows))
+        _write_states(self.path / "states.csv", ck.rows)
         atomic_write_text(self.path / "timings.csv", _csv_text(TIMING_COLUMNS, ck.timings))
 
     def _write_meta(self) -> None:
@@ -622,7 +635,7 @@ def _run(rd: RunDirectory, par: RunParams, start: Packing | None, progress: bool
     timings["compression_seconds"] = ck.elapsed  # summed over sessions
     jamming = _jamming(rd, par, ck, timings)
     rd.finish(jamming, timings, ck.rows, _kernel_name(par.kernel))
-    return RunResult(ck.rows, jamming, timings, rd.path)
+    return RunResult(ck.rows, jamming, timings, rd.path, ck.timings)
 
 
 def _compress_into(rd, par, ck: Checkpoint, fresh: bool, session: int, t_run: float, elapsed0: float,
