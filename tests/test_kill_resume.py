@@ -24,11 +24,12 @@ import pytest
 
 from jamkit.runs import RunParams, run_compression
 
-# N = 48, rho_V 0.72 -> 0.86 in 8 states; it jams between state 3 (last unjammed) and state 4.
-FRICTIONLESS = RunParams(n=48, seed=1, rho_start=0.72, rho_end=0.86, d_rho=0.02, kernel="numpy")
+# N = 40, rho_V 0.72 -> 0.84 in 7 states; it jams between state 3 (last unjammed) and state 4, and its
+# last state lands at rho_V = 0.8400000000000003 >= rho_end (the case a resume could not finish).
+FRICTIONLESS = RunParams(n=40, seed=2, rho_start=0.72, rho_end=0.84, d_rho=0.02, kernel="numpy")
 # The same at mu = 0.5 (spins and tangential springs in every checkpoint): jams between states 0 and 1.
 FRICTIONAL = RunParams(n=48, mu=0.5, seed=1, rho_start=0.72, rho_end=0.86, d_rho=0.02, kernel="numpy")
-N_STATES = 8
+N_STATES = 7
 
 
 def _cli_args(par: RunParams) -> list[str]:
@@ -101,14 +102,16 @@ def _assert_same(d: Path, ref) -> None:
 
 def test_reference_run_brackets_jamming_where_the_trials_expect(frictionless):
     # The kill points are placed relative to the jamming bracket; check it is where they assume.
-    _, jamming, status, has_jp = frictionless
+    states, jamming, status, has_jp = frictionless
     assert status == "complete" and has_jp and jamming["kind"] == "refined"
     assert jamming["bracket_states"] == [3, 4]
+    last = states.decode().splitlines()[-1].split(",")
+    assert last[0] == str(N_STATES - 1) and float(last[1]) >= FRICTIONLESS.rho_end
 
 
 @pytest.mark.parametrize("kill", [
     "commit:4",       # states.csv holds the last unjammed state (the case that lost the jamming point)
-    "checkpoint:8",   # the last state committed, states.csv and run.json not yet updated
+    "checkpoint:7",   # the last state committed, states.csv and run.json not yet updated
     "refined:1",      # the jamming point computed, run.json still 'running'
 ])
 def test_kill_and_resume_is_byte_identical(tmp_path, frictionless, kill):
