@@ -254,7 +254,23 @@ def _save_checkpoint(path: Path, p: Packing, arrays: dict) -> None:
 
 
 def _write_states(path: Path, rows: list[dict]) -> None:
-    atomic_write_text(path, _csv_text(STATE_COLUMNS, rows))
+    _write_derived(path, _csv_text(STATE_COLUMNS, rows))
+
+
+def _write_derived(path: Path, text: str) -> None:
+    """Replace ``path`` atomically (temporary file + rename) but without fsync: states.csv and
+    timings.csv are derived from the checkpoint (which is fsynced) and rewritten from it on resume, so
+    only the checkpoint needs to survive a crash of the machine; a killed process loses no page cache.
+    A state then costs two fsyncs (checkpoint, packing file) instead of four: fsync was a third of the
+    time of ``benchmarks/compression.py --quick`` on a busy disk."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
 
 
 def _packing_bytes(p: Packing) -> np.ndarray:
@@ -481,7 +497,8 @@ class RunDirectory:
     def finish(self, jamming: dict | None, timings: dict, rows: list[dict], kernel_used: str) -> None:
         rho_vc = jamming.get("rho_vc") if jamming else None
         _derive(rows, rho_vc)
-        _write_states(self.path / "states.csv", rows)
+        # fsynced: once run.json says "complete", resume no longer rewrites states.csv from the checkpoint.
+        atomic_write_text(self.path / "states.csv", _csv_text(STATE_COLUMNS, rows))
         self.meta.update(status="complete", timings=timings, jamming=jamming, kernel_used=kernel_used)
         self.meta.pop("error", None)
         self._write_meta()
@@ -493,7 +510,7 @@ class RunDirectory:
 
     def _write_tables(self, ck: Checkpoint) -> None:
         _write_states(self.path / "states.csv", ck.rows)
-        atomic_write_text(self.path / "timings.csv", _csv_text(TIMING_COLUMNS, ck.timings))
+        _write_derived(self.path / "timings.csv", _csv_text(TIMING_COLUMNS, ck.timings))
 
     def _write_meta(self) -> None:
         write_json(self.path / "run.json", self.meta)
