@@ -29,6 +29,7 @@ def _jamkit(*args, **kw):
                             stderr=subprocess.PIPE, text=True, **kw)
 
 
+@pytest.mark.slow  # ~15 s; the fast suite's kill trials are in test_kill_resume.py (numpy kernel, N = 40)
 def test_sigkill_then_resume_equals_uninterrupted_run(tmp_path):
     full, killed = tmp_path / "full", tmp_path / "killed"
     proc = _jamkit("compress", *ARGS, "--out", str(full))
