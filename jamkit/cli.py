@@ -143,7 +143,7 @@ def _resume(out, given, a):
     with RunDirectory.open(out) as rd:  # validates the directory; the lock is taken again below
         stored = rd.meta["params"]
     if a.from_packing:
-        given["from_packing"] = a.from_packing
+        given["from_packing"] = str(Path(a.from_packing).resolve())
     clash = [k for k, v in given.items() if stored.get(k) != v]
     if clash:
         raise RunDirectoryError(f"--resume with parameters that differ from the run's: {', '.join(clash)}.")
@@ -234,12 +234,14 @@ def cmd_ensemble(a) -> int:
     given = _params_from_args(a)
     given.pop("seed", None)
     if a.from_packing:
-        summary = run_ensemble_from(a.out, a.from_packing, given, workers=a.workers, scheduler=a.scheduler)
+        summary = run_ensemble_from(a.out, a.from_packing, given, workers=a.workers, scheduler=a.scheduler,
+                                    announce=_announce)
     else:
         if "n" not in given:
             raise InputError("ensemble needs --n N (the number of disks) or --from PACKING.npz ...")
         seeds = list(range(a.first_seed, a.first_seed + a.seeds))
-        summary = run_ensemble(a.out, RunParams(**given), seeds, workers=a.workers, scheduler=a.scheduler)
+        summary = run_ensemble(a.out, RunParams(**given), seeds, workers=a.workers, scheduler=a.scheduler,
+                               announce=_announce)
     for line in _ensemble_lines(summary, a.out):
         print(line)
     if summary["failed"]:
@@ -247,6 +249,10 @@ def cmd_ensemble(a) -> int:
               + "; ".join(f"{Path(k).name}: {v}" for k, v in summary["failed"].items()), file=sys.stderr)
         return 1
     return 0
+
+
+def _announce(line: str) -> None:
+    print(f"ensemble: {line}", file=sys.stderr, flush=True)
 
 
 def _ensemble_lines(s: dict, out) -> list[str]:
@@ -257,6 +263,7 @@ def _ensemble_lines(s: dict, out) -> list[str]:
     z = "-" if s["z_c_mean"] is None else f"{s['z_c_mean']:.3f}"
     lines = [f"ensemble of {s['n_runs']} runs in {out} ({s['scheduler']}): rho_VC = {rho} over {s['rho_vc_n']} runs, "
              f"Z_C = {z} over {s['z_c_n']} runs; curves of {s['curves_n']} runs averaged in {out}/ensemble.csv"]
+
     if s["no_jamming_point"]:
         lines.append(f"left out (no jamming point in the range): {name(s['no_jamming_point'])}")
     if s["jammed_at_start"]:
@@ -346,7 +353,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--seeds", type=int, default=4, help="number of seeds")
     s.add_argument("--first-seed", type=int, default=0)
     s.add_argument("--workers", type=int, default=2)
-    s.add_argument("--scheduler", choices=["auto", "dask", "processes"], default="auto")
+    s.add_argument("--scheduler", default="auto", metavar="auto|dask|processes|tcp://HOST:PORT",
+                   help="where the runs execute: a local dask cluster, a process pool, or a running dask scheduler")
     s.add_argument("--out", required=True)
     s.add_argument("--from", dest="from_packing", nargs="+", metavar="PACKING.npz",
                    help="one run per start packing (N, boundary, rho_start from each file) instead of seeds")

@@ -51,14 +51,18 @@ def _one(out: str, params: dict) -> dict:
 
 
 def run_ensemble(out: str | Path, par: RunParams, seeds: list[int], *, workers: int = 2,
-                 scheduler: str = "auto", grid_step: float | None = None) -> dict:
+                 scheduler: str = "auto", grid_step: float | None = None, client=None, announce=None) -> dict:
     """Run ``par`` for every seed into ``out/seed_XXXX`` in parallel, then average (see module doc).
 
-    ``scheduler``: 'dask' (dask.distributed LocalCluster), 'processes' (concurrent.futures) or 'auto'
-    (dask when it imports). Returns the summary written to ``out/ensemble.json``: ``n_runs``,
+    ``scheduler``: 'dask' (a dask.distributed LocalCluster with its dashboard on a free port),
+    'processes' (concurrent.futures), 'auto' (dask when it imports), or the address of a running dask
+    scheduler ('tcp://host:port'); ``client``: a ``dask.distributed.Client`` to use instead (left open).
+    Workers of a remote scheduler must import the same jamkit and see ``out`` on a shared file system.
+    ``announce``: called with one line naming the scheduler (and dashboard) once the runs are submitted.
+    Returns the summary written to ``out/ensemble.json``: ``n_runs``,
     ``failed`` {dir: reason}, ``retried`` [dir], ``no_jamming_point`` [dir], ``jammed_at_start`` [dir],
     ``rho_vc_mean`` / ``rho_vc_sem`` / ``rho_vc_n``, ``z_c_mean`` / ``z_c_n``, ``curves_n`` (the runs
-    averaged in ensemble.csv) and the ``scheduler`` used.
+    averaged in ensemble.csv), the ``scheduler`` used and its ``dashboard`` link (dask; else None).
     """
     if not seeds:
         raise InputError("an ensemble needs at least one seed.")
@@ -66,11 +70,12 @@ def run_ensemble(out: str | Path, par: RunParams, seeds: list[int], *, workers: 
         raise InputError("ensemble seeds must be distinct.")
     jobs = [(str(Path(out) / f"seed_{s:04d}"), asdict(replace(par, seed=s))) for s in seeds]
     return _run_members(Path(out), jobs, asdict(par), {"seeds": list(seeds)}, workers, scheduler,
-                        grid_step or par.d_rho)
+                        grid_step or par.d_rho, client, announce)
 
 
 def run_ensemble_from(out: str | Path, starts: list[str], options: dict | None = None, *, workers: int = 2,
-                      scheduler: str = "auto", grid_step: float | None = None) -> dict:
+                      scheduler: str = "auto", grid_step: float | None = None, client=None,
+                      announce=None) -> dict:
     """One run per start packing file into ``out/start_XXXX`` (``--from``), then average as
     :func:`run_ensemble` does. N, boundary, rho_start and, unless ``options`` sets them, mu and K_n come
     from each file (:func:`jamkit.runs.params_from_packing`); ``options`` sets everything else."""
@@ -82,12 +87,14 @@ def run_ensemble_from(out: str | Path, starts: list[str], options: dict | None =
     members = [params_from_packing(f, **options) for f in starts]  # validates every file before any run
     jobs = [(str(Path(out) / f"start_{i:04d}"), asdict(p)) for i, p in enumerate(members)]
     return _run_members(Path(out), jobs, options, {"starts": [str(f) for f in starts]}, workers, scheduler,
-                        grid_step or members[0].d_rho)
+                        grid_step or members[0].d_rho, client, announce)
 
 
-def _run_members(d: Path, jobs, params: dict, which: dict, workers: int, scheduler: str, grid_step: float) -> dict:
-    if scheduler not in ("auto", "dask", "processes"):
-        raise InputError(f"scheduler must be 'auto', 'dask' or 'processes', got {scheduler!r}.")
+def _run_members(d: Path, jobs, params: dict, which: dict, workers: int, scheduler: str, grid_step: float,
+                 client=None, announce=None) -> dict:
+    if not isinstance(scheduler, str) or (scheduler not in ("auto", "dask", "processes") and "://" not in scheduler):
+        raise InputError(f"scheduler must be 'auto', 'dask', 'processes' or a dask scheduler address such as "
+                         f"tcp://host:8786, got {scheduler!r}.")
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise InputError(f"workers must be a positive integer, got {workers!r}.")
     try:
@@ -97,8 +104,9 @@ def _run_members(d: Path, jobs, params: dict, which: dict, workers: int, schedul
     fd = acquire_lock(d / "ensemble.lock", f"{str(d)!r} is in use by another jamkit ensemble; wait for it to "
                       "finish or choose another --out.")
     try:
-        results, retried, used = _map(jobs, workers, scheduler)
-        summary = {"params": params, **which, **_summarise(d, jobs, results, retried, grid_step), "scheduler": used}
+        results, retried, used, dashboard = _map(jobs, workers, scheduler, client, announce or (lambda line: None))
+        summary = {"params": params, **which, **_summarise(d, jobs, results, retried, grid_step), "scheduler": used,
+                   "dashboard": dashboard}
         write_json(d / "ensemble.json", summary)
     finally:
         os.close(fd)
@@ -130,8 +138,11 @@ def _summarise(d: Path, jobs, results: dict, retried: list[str], grid_step: floa
     }
 
 
-def _map(jobs, workers: int, scheduler: str) -> tuple[dict, list[str], str]:
-    """Run every job; return {dir: result}, the dirs whose worker died once, and the scheduler used."""
+def _map(jobs, workers: int, scheduler: str, client, announce) -> tuple[dict, list[str], str, str | None]:
+    """Run every job; return {dir: result}, the dirs whose worker died once, the scheduler used and its
+    dashboard link."""
+    if client is not None or "://" in scheduler:
+        return _on_dask_scheduler(jobs, scheduler, client, announce)
     if scheduler in ("auto", "dask"):
         try:
             import dask
@@ -142,11 +153,42 @@ def _map(jobs, workers: int, scheduler: str) -> tuple[dict, list[str], str]:
         else:
             # One single-threaded process per worker: numba and NumPy are not shared across threads.
             # allowed-failures = 1: a task whose worker dies is rescheduled once, then reported.
+            # The dashboard takes a free port (":0"), so two ensembles on one machine do not collide.
             with dask.config.set({"distributed.scheduler.allowed-failures": 1}), \
                     LocalCluster(n_workers=min(workers, len(jobs)), threads_per_worker=1, processes=True,
-                                 dashboard_address=None) as cluster, Client(cluster) as client:
-                return (*_dask_gather(client, jobs), f"dask LocalCluster ({cluster.scheduler_address})")
-    return (*_pool_map(jobs, workers), f"process pool ({workers} workers)")
+                                 dashboard_address=":0") as cluster, Client(cluster) as client:
+                used = f"dask LocalCluster ({cluster.scheduler_address})"
+                announce(f"{len(jobs)} runs on {used}, dashboard {client.dashboard_link}")
+                results, retried = _dask_gather(client, jobs)
+                return results, retried, used, client.dashboard_link
+    used = f"process pool ({workers} workers)"
+    announce(f"{len(jobs)} runs on a {used}")
+    return (*_pool_map(jobs, workers), used, None)
+
+
+def _on_dask_scheduler(jobs, address: str, client, announce) -> tuple[dict, list[str], str, str | None]:
+    """A user's dask: their ``client`` (left open) or a new client of the scheduler at ``address``."""
+    try:
+        from dask.distributed import Client
+    except ImportError:
+        raise InputError("a dask scheduler needs dask.distributed: pip install jamkit[dask].") from None
+    if client is not None and not isinstance(client, Client):
+        raise InputError(f"client must be a dask.distributed.Client, got {type(client).__name__}.")
+    own = None
+    if client is None:
+        try:
+            client = own = Client(address, timeout="10s")
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise InputError(f"cannot reach the dask scheduler at {address} ({exc}); start it with "
+                             "`dask scheduler` or check the address.") from None
+    try:
+        used = f"dask scheduler ({client.scheduler.address})"
+        announce(f"{len(jobs)} runs on {used}, dashboard {client.dashboard_link}")
+        results, retried = _dask_gather(client, jobs)
+        return results, retried, used, client.dashboard_link
+    finally:
+        if own is not None:
+            own.close()
 
 
 def _dask_gather(client, jobs) -> tuple[dict, list[str]]:

@@ -135,7 +135,8 @@ def params_from_packing(path: str | os.PathLike, **overrides) -> RunParams:
     if clash:
         raise InputError(f"--from {str(path)!r} fixes {', '.join(clash)} (the file has "
                          + ", ".join(f"{k} = {fixed[k]!r}" for k in clash) + "); drop those options.")
-    fields = {**fixed, "mu": p.law.mu, "kn": p.law.kn, **overrides, "from_packing": str(path)}
+    # The absolute path: a resume from another working directory must find the same file.
+    fields = {**fixed, "mu": p.law.mu, "kn": p.law.kn, **overrides, "from_packing": str(Path(path).resolve())}
     return RunParams(**fields)
 
 

@@ -83,8 +83,9 @@ def test_a_worker_that_dies_twice_is_reported_in_one_line(tmp_path, monkeypatch,
     rc = main(["ensemble", "--n", "20", "--rho-start", "0.5", "--rho-end", "0.6", "--d-rho", "0.05",
                "--kernel", "numpy", "--seeds", "1", "--workers", "1", "--scheduler", "processes", "--out", str(out)])
     err = capsys.readouterr().err
-    assert rc == 1 and err.count("\n") == 1 and "Traceback" not in err
-    assert "1 of 1 runs failed: seed_0000: its worker process died twice" in err
+    report = [line for line in err.splitlines() if line.startswith("jamkit: error")]
+    assert rc == 1 and len(report) == 1 and "Traceback" not in err
+    assert "1 of 1 runs failed: seed_0000: its worker process died twice" in report[0]
     assert json.loads((out / "ensemble.json").read_text())["failed"]
 
 
@@ -120,3 +121,24 @@ def test_ensemble_from_start_packings(tmp_path, capsys):
     assert "start already jammed" in capsys.readouterr().out
     with pytest.raises(InputError):
         run_ensemble_from(tmp_path / "x", [])
+
+
+def test_a_given_dask_client_or_scheduler_address_is_used_and_recorded(tmp_path):
+    # Defect: the runs silently go to a fresh LocalCluster (or a process pool) instead of the user's dask.
+    distributed = pytest.importorskip("dask.distributed")
+    par = RunParams(n=20, rho_start=0.5, rho_end=0.6, d_rho=0.05, kernel="numpy")
+    # A cheap in-process scheduler with one single-threaded worker stands in for a remote one.
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  dashboard_address=":0") as cluster, distributed.Client(cluster) as client:
+        lines = []
+        s = run_ensemble(tmp_path / "c", par, [1], client=client, announce=lines.append)
+        assert s["scheduler"] == f"dask scheduler ({cluster.scheduler_address})" and s["dashboard"]
+        assert lines and cluster.scheduler_address in lines[0] and s["dashboard"] in lines[0]
+        assert client.status == "running"  # the user's client is left open
+        assert "one" in cluster.scheduler.task_prefixes  # the run (jamkit.ensemble._one) went through it
+        s2 = run_ensemble(tmp_path / "a", par, [1], scheduler=cluster.scheduler_address)
+        assert s2["scheduler"] == f"dask scheduler ({cluster.scheduler_address})"
+    saved = json.loads((tmp_path / "a" / "ensemble.json").read_text())
+    assert saved["scheduler"] == s2["scheduler"]
+    with pytest.raises(InputError, match="scheduler must be"):
+        run_ensemble(tmp_path / "x", par, [1], scheduler="threads")
