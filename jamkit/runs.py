@@ -647,18 +647,40 @@ def _run(rd: RunDirectory, par: RunParams, start: Packing | None, progress: bool
         rd._write_meta()
         ck = Checkpoint(p, [], [])
     t_run, elapsed0 = time.perf_counter(), ck.elapsed
-    fresh = not ck.rows
+    fresh, replay = not ck.rows, None
+    if not fresh and not _is_last(ck.rows[-1]["rho_v"], par) and not _resumable_from_any_state(par):
+        # The compression carries state of its own that the checkpoint does not hold: recompute the
+        # path from the start, checking it against the recorded states, and go on from there.
+        replay = Checkpoint(ck.packing, ck.rows, ck.timings)
+        ck = Checkpoint(_start_packing(par, _load_start(par))[0], [], [], elapsed=ck.elapsed)
+        fresh = True
     if fresh or not _is_last(ck.rows[-1]["rho_v"], par):
-        _compress_into(rd, par, ck, fresh, session, t_run, elapsed0, progress)
+        _compress_into(rd, par, ck, fresh, session, t_run, elapsed0, progress, replay)
     timings["compression_seconds"] = ck.elapsed  # summed over sessions
     jamming = _jamming(rd, par, ck, timings)
     rd.finish(jamming, timings, ck.rows, _kernel_name(par.kernel))
     return RunResult(ck.rows, jamming, timings, rd.path, ck.timings)
 
 
+def _resumable_from_any_state(par: RunParams) -> bool:
+    """Whether :func:`jamkit.protocols.compress` continues from any recorded state exactly as it would
+    have gone on: its next states then depend only on the state's packing, index and the first jammed
+    rho_V. Not so with ``adaptive`` (a fine walk towards a target set before the kill) or 'affine-fixed'
+    (the contact set of the start state); those resume by replaying the path from the start."""
+    return par.protocol in ("nonaffine", "affine") and not par.adaptive
+
+
+def _same_row(row: dict, recorded: dict) -> bool:
+    """``row`` equals the recorded one in every column it has (derived columns aside), NaN == NaN."""
+    keys = sorted(row)
+    return json.dumps([row[k] for k in keys]) == json.dumps([recorded.get(k) for k in keys])
+
+
 def _compress_into(rd, par, ck: Checkpoint, fresh: bool, session: int, t_run: float, elapsed0: float,
-                   progress: bool) -> None:
-    """Compress from the checkpoint's state to rho_end, committing every state into ``ck`` and ``rd``."""
+                   progress: bool, replay: Checkpoint | None = None) -> None:
+    """Compress from the checkpoint's state to rho_end, committing every state into ``ck`` and ``rd``.
+    With ``replay`` (the recorded checkpoint), ``ck`` is the start and the states already recorded are
+    recomputed, checked and kept with their original timings, not committed again."""
     p0 = ck.packing
     bar = _progress(par, p0.rho_v, progress)
     fj = _first_jammed(ck.rows)
@@ -673,8 +695,18 @@ def _compress_into(rd, par, ck: Checkpoint, fresh: bool, session: int, t_run: fl
     for st in states:
         row, timing = _row(st)
         prev = ck.packing
-        ck.rows.append(row)
-        ck.timings.append({**timing, "session": session})
+        replaying = replay is not None and len(ck.rows) < len(replay.rows)
+        if replaying:
+            recorded = replay.rows[len(ck.rows)]
+            if not _same_row(row, recorded):
+                raise RunDirectoryError(f"resuming {str(rd.path)!r} did not reproduce its recorded state "
+                                        f"{recorded.get('index')} (another jamkit version or machine?); "
+                                        "start the run afresh in a new --out.")
+            ck.rows.append(recorded)
+            ck.timings.append(replay.timings[len(ck.rows) - 1])
+        else:
+            ck.rows.append(row)
+            ck.timings.append({**timing, "session": session})
         fj = _first_jammed(ck.rows)
         if fj is not None and fj == len(ck.rows) - 1 and fj > 0:
             # The first jammed state: keep the bracket (last unjammed, first jammed) with the checkpoint.
@@ -684,7 +716,8 @@ def _compress_into(rd, par, ck: Checkpoint, fresh: bool, session: int, t_run: fl
         ck.packing = st.packing
         _derive(ck.rows, None if fj is None else ck.rows[fj]["rho_v"])
         ck.elapsed = elapsed0 + time.perf_counter() - t_run
-        rd.commit(ck, st.index % par.save_every == 0 or _is_last(st.rho_v, par))
+        if not replaying:
+            rd.commit(ck, st.index % par.save_every == 0 or _is_last(st.rho_v, par))
         if bar is not None:
             bar.update(max(round((st.rho_v - p0.rho_v) * 1e4) - bar.n, 0))
             bar.set_postfix_str(f"rho_V={st.rho_v:.4f} Z={st.measures['z']:.3f} P*={st.measures['p_star']:.3e}")

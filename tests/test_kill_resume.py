@@ -2,7 +2,9 @@
 its last state, after the jamming refinement and at random instants, then resumed, must end with the
 same states.csv bytes and the same jamming point as a run never killed.
 
-Kill points are made deterministic by the test hook in jamkit.runs (``JAMKIT_TEST_KILL_AT=point:k``):
+Trials (fast suite: 3; ``-m slow``: 37 more): frictionless at every state boundary, inside commits,
+after the refinement and at timer instants; mu = 0.5; adaptive steps (killed inside a fine walk);
+'affine-fixed'. Kill points are made deterministic by the test hook in jamkit.runs (``JAMKIT_TEST_KILL_AT=point:k``):
 'start' (run.json written, no state yet), 'checkpoint' (k-th checkpoint renamed, states.csv not yet
 rewritten), 'commit' (k-th state fully written), 'refined' (jamming point computed, run.json not yet
 complete). Timer kills land wherever the run happens to be.
@@ -30,11 +32,17 @@ FRICTIONLESS = RunParams(n=40, seed=2, rho_start=0.72, rho_end=0.84, d_rho=0.02,
 # The same at mu = 0.5 (spins and tangential springs in every checkpoint): jams between states 0 and 1.
 FRICTIONAL = RunParams(n=48, mu=0.5, seed=1, rho_start=0.72, rho_end=0.86, d_rho=0.02, kernel="numpy")
 N_STATES = 7
+# Adaptive steps: a coarse step overshoots into jamming at state 1 and is redone in steps of d_rho / 10
+# (states 2..); the fine walk's target lives inside the compression, not in the checkpoint.
+ADAPTIVE = RunParams(n=40, seed=2, rho_start=0.72, rho_end=0.84, d_rho=0.01, adaptive=True, kernel="numpy")
+# Affine compression counting only the start's contacts: the contact set lives inside the compression.
+AFFINE_FIXED = RunParams(n=40, seed=2, protocol="affine-fixed", rho_end=0.9, d_rho=0.01, kernel="numpy")
 
 
 def _cli_args(par: RunParams) -> list[str]:
     return ["--n", str(par.n), "--mu", str(par.mu), "--seed", str(par.seed), "--rho-start", str(par.rho_start),
-            "--rho-end", str(par.rho_end), "--d-rho", str(par.d_rho), "--kernel", par.kernel, "--quiet"]
+            "--rho-end", str(par.rho_end), "--d-rho", str(par.d_rho), "--kernel", par.kernel, "--quiet",
+            "--protocol", par.protocol] + (["--adaptive"] if par.adaptive else [])
 
 
 def _env(**extra):
@@ -71,6 +79,16 @@ def frictional(tmp_path_factory):
     return _reference(tmp_path_factory, FRICTIONAL)
 
 
+@pytest.fixture(scope="module")
+def adaptive(tmp_path_factory):
+    return _reference(tmp_path_factory, ADAPTIVE)
+
+
+@pytest.fixture(scope="module")
+def affine_fixed(tmp_path_factory):
+    return _reference(tmp_path_factory, AFFINE_FIXED)
+
+
 def _trial(tmp_path: Path, par: RunParams, kill: str | float) -> Path:
     """Start the run, kill it (at a hook point 'point:k' or after ``kill`` seconds), resume it."""
     d = tmp_path / f"killed_{kill}".replace(":", "_")
@@ -92,10 +110,10 @@ def _trial(tmp_path: Path, par: RunParams, kill: str | float) -> Path:
     return d
 
 
-def _assert_same(d: Path, ref) -> None:
+def _assert_same(d: Path, ref, jamming_file: bool = True) -> None:
     states, jamming, status, has_jp = _outcome(d)
     ref_states, ref_jamming, _, _ = ref
-    assert status == "complete" and has_jp
+    assert status == "complete" and has_jp == jamming_file
     assert jamming == ref_jamming
     assert states == ref_states, "states.csv differs from the uninterrupted run's"
 
@@ -116,6 +134,15 @@ def test_reference_run_brackets_jamming_where_the_trials_expect(frictionless):
 ])
 def test_kill_and_resume_is_byte_identical(tmp_path, frictionless, kill):
     _assert_same(_trial(tmp_path, FRICTIONLESS, kill), frictionless)
+
+
+@pytest.mark.slow  # ~45 states: 5-10 s
+def test_kill_inside_an_adaptive_fine_walk(tmp_path, adaptive):
+    # Defect: resuming from the checkpoint state restarts the adaptive schedule (a coarse step where the
+    # uninterrupted run was walking finely), so the states after the kill differ.
+    states = adaptive[0].decode().splitlines()
+    assert [r.split(",")[3] for r in states[2:4]] == ["0.04", "0.001"]  # d_rho: coarse, then the fine walk
+    _assert_same(_trial(tmp_path, ADAPTIVE, "commit:8"), adaptive)
 
 
 def test_second_writer_is_refused_while_a_run_holds_the_lock(tmp_path):
@@ -146,3 +173,48 @@ def test_kill_anywhere_frictionless(tmp_path, frictionless, kill):
 def test_kill_anywhere_frictional(tmp_path, frictional, kill):
     assert frictional[1]["bracket_states"] == [0, 1]  # where the trials assume it
     _assert_same(_trial(tmp_path, FRICTIONAL, kill), frictional)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kill", ["commit:3", "commit:20", "checkpoint:30", 2.5])
+def test_kill_anywhere_adaptive(tmp_path, adaptive, kill):
+    _assert_same(_trial(tmp_path, ADAPTIVE, kill), adaptive)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kill", ["commit:3", "commit:10"])
+def test_kill_anywhere_affine_fixed(tmp_path, affine_fixed, kill):
+    _assert_same(_trial(tmp_path, AFFINE_FIXED, kill), affine_fixed, jamming_file=False)
+
+
+def test_a_replay_that_does_not_reproduce_the_record_is_refused(tmp_path, monkeypatch):
+    # Defect: a replayed path that differs from the recorded states (another version, another machine)
+    # is silently spliced onto them.
+    import jamkit.runs as runs
+    from jamkit.errors import RunDirectoryError
+
+    par = RunParams(n=20, seed=1, rho_start=0.5, rho_end=0.6, d_rho=0.01, adaptive=True, kernel="numpy")
+    d = tmp_path / "r"
+    real = runs.compress
+
+    def killed_after_three(*a, **k):
+        for i, st in enumerate(real(*a, **k)):
+            if i == 3:
+                raise KeyboardInterrupt  # stands in for the kill: the states so far are committed
+            yield st
+    monkeypatch.setattr(runs, "compress", killed_after_three)
+    with pytest.raises(KeyboardInterrupt):
+        run_compression(d, par)
+    monkeypatch.setattr(runs, "compress", real)
+    monkeypatch.setattr(runs, "_start_packing", lambda par, start: _start_elsewhere(par, start, rho=0.501))
+    with pytest.raises(RunDirectoryError, match="did not reproduce its recorded state"):
+        run_compression(d, None, resume=True)
+
+
+def _start_elsewhere(par, start, rho):
+    """The run's start packing, prepared at another density: a replay that cannot match the record."""
+    from jamkit.relax import relax
+    from jamkit.scenarios import loose, squeeze
+
+    q, _ = relax(squeeze(loose(par.n, par.seed, rho_v=0.4), rho), kernel=par.kernel)
+    return q, 0.0
