@@ -38,7 +38,7 @@ import shutil
 import signal
 import tempfile
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -666,8 +666,20 @@ def _resumable_from_any_state(par: RunParams) -> bool:
     """Whether :func:`jamkit.protocols.compress` continues from any recorded state exactly as it would
     have gone on: its next states then depend only on the state's packing, index and the first jammed
     rho_V. Not so with ``adaptive`` (a fine walk towards a target set before the kill) or 'affine-fixed'
-    (the contact set of the start state); those resume by replaying the path from the start."""
-    return par.protocol in ("nonaffine", "affine") and not par.adaptive
+    (the contact set of the start state); those resume by replaying the path from the start, and so
+    does any option not listed in :data:`_MEMORYLESS_OPTIONS` that is set away from its default (a
+    new step schedule is replayed until it is shown to be memoryless and listed)."""
+    if par.protocol not in ("nonaffine", "affine") or par.adaptive:
+        return False
+    return all(f.name in _MEMORYLESS_OPTIONS or getattr(par, f.name) == f.default for f in fields(RunParams))
+
+
+#: RunParams fields whose values keep a compression resumable from any recorded state.
+_MEMORYLESS_OPTIONS = frozenset({
+    "n", "size_ratio", "big_fraction", "mu", "seed", "kn", "boundary", "protocol", "rho_start", "rho_end",
+    "d_rho", "adaptive", "rescale_positions", "method", "kernel", "tol", "save_every", "refine_jamming",
+    "jamming_precision", "from_packing",
+})
 
 
 def _same_row(row: dict, recorded: dict) -> bool:
