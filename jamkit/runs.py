@@ -468,7 +468,13 @@ class RunDirectory:
                 lower = _packing_from_bytes(z["bracket_lower"]) if "bracket_lower" in z.files else None
                 upper = _packing_from_bytes(z["bracket_upper"]) if "bracket_upper" in z.files else None
             bracket = tuple(extra["bracket"]) if extra.get("bracket") else None
-            return Checkpoint(p, rows, extra["timings"], extra["elapsed"], bracket, lower, upper)
+            timings = extra.get("timings")
+            if timings is None:  # written by jamkit before timings.csv: the timings were a column
+                timings = [{"index": r["index"], "wall_seconds": r.pop("wall_seconds", None), "session": 0}
+                           for r in rows]
+            if bracket is not None and lower is None:  # ... and kept the bracket in packings/ only
+                lower, upper = (load_packing(self.path / "packings" / f"state_{i:05d}.npz") for i in bracket)
+            return Checkpoint(p, rows, timings, extra["elapsed"], bracket, lower, upper)
         except (KeyError, ValueError, TypeError, InputError) as exc:
             raise RunDirectoryError(f"{str(path)!r} is damaged ({exc}); start the run afresh in a new --out.") from None
 
@@ -617,7 +623,7 @@ def run_compression(out: str | Path, par: RunParams | None = None, *, resume: bo
         if rd.status == "complete":
             with rd:
                 return rd.result()
-        start = _load_start(par) if rd.checkpoint() is None else None
+        start = None  # loaded by _run if no state was committed yet
     else:
         par = par or RunParams()
         start = _load_start(par)
@@ -641,7 +647,7 @@ def _run(rd: RunDirectory, par: RunParams, start: Packing | None, progress: bool
     ck = rd.checkpoint()
     session = 0 if ck is None else max((t.get("session", 0) for t in ck.timings), default=-1) + 1
     if ck is None:
-        p, start_s = _start_packing(par, start)
+        p, start_s = _start_packing(par, start if start is not None else _load_start(par))
         timings["start_seconds"] = start_s
         rd.meta["timings"] = timings
         rd._write_meta()
