@@ -231,7 +231,8 @@ def test_from_records_the_start_packing_and_keeps_its_law(tmp_path):
     par, start = meta["params"], meta["start"]
     assert (par["n"], par["boundary"], par["mu"]) == (36, "periodic", 0.3)
     assert par["rho_start"] == pytest.approx(p.rho_v, rel=1e-12)
-    assert (start["n"], start["boundary"]["kind"], start["law"]["mu"], start["law_replaced"]) == (36, "periodic", 0.3, False)
+    assert (start["n"], start["boundary"]["kind"], start["law"]["mu"]) == (36, "periodic", 0.3)
+    assert not start["law_replaced"]
     assert start["boundary"]["size"] == pytest.approx(p.boundary.size)
     # Override the friction: the law is replaced for the run and run.json says so.
     out2 = tmp_path / "run2"
