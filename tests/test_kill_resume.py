@@ -89,13 +89,20 @@ def affine_fixed(tmp_path_factory):
     return _reference(tmp_path_factory, AFFINE_FIXED)
 
 
+def _trial_killed(tmp_path: Path, par: RunParams, kill: str) -> Path:
+    """Start the run and let the hook kill it at ``kill`` ('point:k'); return its directory."""
+    d = tmp_path / f"killed_{kill}".replace(":", "_")
+    proc = _start(par, d, JAMKIT_TEST_KILL_AT=kill)
+    rc = proc.wait(timeout=120)
+    assert rc == -signal.SIGKILL, f"the hook {kill} did not fire (exit {rc}): {proc.stderr.read()}"
+    return d
+
+
 def _trial(tmp_path: Path, par: RunParams, kill: str | float) -> Path:
     """Start the run, kill it (at a hook point 'point:k' or after ``kill`` seconds), resume it."""
     d = tmp_path / f"killed_{kill}".replace(":", "_")
     if isinstance(kill, str):
-        proc = _start(par, d, JAMKIT_TEST_KILL_AT=kill)
-        rc = proc.wait(timeout=120)
-        assert rc == -signal.SIGKILL, f"the hook {kill} did not fire (exit {rc}): {proc.stderr.read()}"
+        _trial_killed(tmp_path, par, kill)
     else:
         proc = _start(par, d)
         try:
@@ -218,3 +225,21 @@ def _start_elsewhere(par, start, rho):
 
     q, _ = relax(squeeze(loose(par.n, par.seed, rho_v=0.4), rho), kernel=par.kernel)
     return q, 0.0
+
+
+def test_a_checkpoint_written_before_timings_csv_resumes(tmp_path, frictionless):
+    # Checkpoints of earlier jamkit versions carry the timings as a row column and the jamming bracket
+    # in packings/ only; a run killed under such a version must still finish with the same states.
+    import numpy as np
+
+    from jamkit.io import save_packing
+    from jamkit.runs import RunDirectory
+
+    d = _trial_killed(tmp_path, FRICTIONLESS, "commit:6")  # past the first jammed state (index 4)
+    ck = RunDirectory(d, {}).checkpoint()
+    rows = [{**r, "wall_seconds": t["wall_seconds"]} for r, t in zip(ck.rows, ck.timings)]
+    extra = {"elapsed": ck.elapsed, "bracket": list(ck.bracket)}
+    save_packing(ck.packing, d / "checkpoint.npz", compress=False, run_rows=np.array(json.dumps(rows)),
+                 run_extra=np.array(json.dumps(extra)))
+    run_compression(d, None, resume=True)
+    _assert_same(d, frictionless)
