@@ -4,7 +4,9 @@ same states.csv bytes and the same jamming point as a run never killed.
 
 Trials (fast suite: 3, plus a checkpoint of the earlier format; ``-m slow``: 30 more): frictionless at
 every state boundary, inside commits, after the refinement and at timer instants; mu = 0.5; adaptive
-steps (killed inside a fine walk); 'affine-fixed'. Kill points are made deterministic by the test hook in jamkit.runs (``JAMKIT_TEST_KILL_AT=point:k``):
+steps (killed inside a fine walk); 'affine-fixed'.
+
+Kill points are made deterministic by the test hook in jamkit.runs (``JAMKIT_TEST_KILL_AT=point:k``):
 'start' (run.json written, no state yet), 'checkpoint' (k-th checkpoint renamed, states.csv not yet
 rewritten), 'commit' (k-th state fully written), 'refined' (jamming point computed, run.json not yet
 complete). Timer kills land wherever the run happens to be.
