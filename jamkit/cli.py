@@ -200,7 +200,7 @@ def cmd_measure(a) -> int:
 
 
 SUMMARY_COLUMNS = ["index", "rho_v", "delta_rho_v", "z", "z_no_rattlers", "p_star", "k_star", "u_mean",
-                   "relax_steps", "wall_seconds"]
+                   "relax_steps"]
 
 
 def _params_from_args(a):
@@ -212,59 +212,68 @@ def _params_from_args(a):
         given["adaptive"] = True
     if a.rescale_positions:
         given["rescale_positions"] = True
-    if a.from_packing:
-        given["from_packing"] = a.from_packing
     return given
 
 
+def _run_params(given: dict, from_packing: str | None, command: str):
+    """RunParams from the given options; with --from, N, boundary and rho_start come from the file."""
+    from .runs import RunParams, params_from_packing
+
+    if from_packing:
+        return params_from_packing(from_packing, **given)
+    if "n" not in given:
+        raise InputError(f"{command} needs --n N (the number of disks) or --from PACKING.npz.")
+    return RunParams(**given)
+
+
 def cmd_compress(a) -> int:
-    from .runs import RunParams, run_compression
+    from .runs import run_compression
 
     given = _params_from_args(a)
     if a.resume:
         res = _resume(a.out, given, a)
     else:
-        if "n" not in given and not a.from_packing:
-            raise InputError("compress needs --n N (the number of disks) or --from PACKING.npz.")
-        res = run_compression(a.out, RunParams(**given), progress=not a.quiet)
+        res = run_compression(a.out, _run_params(given, a.from_packing, "compress"), progress=not a.quiet)
     _summary(res)
     return 0
 
 
 def _resume(out, given, a):
-    import json as _json
-
     from .errors import RunDirectoryError
-    from .runs import run_compression
+    from .runs import RunDirectory, run_compression
 
-    meta_path = Path(out) / "run.json"
-    if not meta_path.is_file():
-        raise RunDirectoryError(f"cannot resume: {out!r} is not a jamkit run directory (no run.json).")
-    try:
-        stored = _json.loads(meta_path.read_text())["params"]
-    except (ValueError, KeyError):
-        raise RunDirectoryError(f"cannot resume: {str(meta_path)!r} is not a jamkit run description.") from None
+    with RunDirectory.open(out) as rd:  # validates the directory; the lock is taken again below
+        stored = rd.meta["params"]
+    if a.from_packing:
+        given["from_packing"] = str(Path(a.from_packing).resolve())
     clash = [k for k, v in given.items() if stored.get(k) != v]
     if clash:
         raise RunDirectoryError(f"--resume with parameters that differ from the run's: {', '.join(clash)}.")
     return run_compression(out, None, resume=True, progress=not a.quiet)
 
 
+def _jamming_line(jam) -> str:
+    if not jam:
+        return "jamming point: not reached in this range"
+    if jam.get("kind") == "at_or_below_start":
+        return (f"jamming point: at or below the start (rho_V = {jam['rho_vc_upper_bound']:.5f}, "
+                f"P* = {jam['p_star_start']:.3g}): the start is already jammed, so delta_rho_v is left empty")
+    return (f"jamming point: rho_VC = {jam['rho_vc']:.5f}   Z_C = {jam['z_c']:.3f}   "
+            f"Z_C (no rattlers) = {jam['z_c_no_rattlers']:.3f}   ({jam.get('kind', 'refined')})")
+
+
 def _summary(res) -> None:
     rows = res.rows
     print(f"\nrun directory: {res.directory}  ({len(rows)} states)")
-    jam = res.jamming
-    if jam:
-        print(f"jamming point: rho_VC = {jam['rho_vc']:.5f}   Z_C = {jam['z_c']:.3f}   "
-              f"Z_C (no rattlers) = {jam['z_c_no_rattlers']:.3f}")
-    else:
-        print("jamming point: not reached in this range")
+    print(_jamming_line(res.jamming))
     t = res.timings
-    print("timings: " + ", ".join(f"{k} {v:.2f} s" for k, v in t.items()))
+    print("timings: " + ", ".join(f"{k} {v:.2f} s" for k, v in t.items()) + " (per state: timings.csv)")
     stuck = [r["index"] for r in rows if r.get("relax_reason") not in ("converged", "force floor", "none")]
     if stuck:
         print(f"warning: {len(stuck)} state(s) hit the relaxation step limit and are not static "
               f"(indices {stuck[:10]}); see relax_residual in states.csv.", file=sys.stderr)
+    if not rows:
+        return
     step = max(1, len(rows) // 12)
     shown = rows[::step] + ([rows[-1]] if (len(rows) - 1) % step else [])
     print(format_table(shown, SUMMARY_COLUMNS))
@@ -344,28 +353,60 @@ def cmd_crosscheck(a) -> int:
 
 
 def cmd_ensemble(a) -> int:
-    from .ensemble import run_ensemble
+    from .ensemble import run_ensemble, run_ensemble_from
     from .runs import RunParams
 
     given = _params_from_args(a)
     given.pop("seed", None)
-    if "n" not in given:
-        raise InputError("ensemble needs --n N (the number of disks).")
-    seeds = list(range(a.first_seed, a.first_seed + a.seeds))
-    summary = run_ensemble(a.out, RunParams(**given), seeds, workers=a.workers, scheduler=a.scheduler)
-    print(f"ensemble of {len(seeds)} runs in {a.out}: rho_VC = {summary['rho_vc_mean']} "
-          f"+- {summary['rho_vc_sem']} (sem), Z_C = {summary['z_c_mean']}; averages in {a.out}/ensemble.csv")
+    if a.from_packing:
+        summary = run_ensemble_from(a.out, a.from_packing, given, workers=a.workers, scheduler=a.scheduler,
+                                    announce=_announce)
+    else:
+        if "n" not in given:
+            raise InputError("ensemble needs --n N (the number of disks) or --from PACKING.npz ...")
+        seeds = list(range(a.first_seed, a.first_seed + a.seeds))
+        summary = run_ensemble(a.out, RunParams(**given), seeds, workers=a.workers, scheduler=a.scheduler,
+                               announce=_announce)
+    for line in _ensemble_lines(summary, a.out):
+        print(line)
+    if summary["failed"]:
+        print(f"jamkit: error: {len(summary['failed'])} of {summary['n_runs']} runs failed: "
+              + "; ".join(f"{Path(k).name}: {v}" for k, v in summary["failed"].items()), file=sys.stderr)
+        return 1
     return 0
 
 
+def _announce(line: str) -> None:
+    print(f"ensemble: {line}", file=sys.stderr, flush=True)
+
+
+def _ensemble_lines(s: dict, out) -> list[str]:
+    """The printed summary of an ensemble: every mean with the number of runs it uses, every run left out."""
+    name = lambda dirs: ", ".join(Path(x).name for x in dirs)  # noqa: E731
+    rho = ("-" if s["rho_vc_mean"] is None else f"{s['rho_vc_mean']:.5f}"
+           + ("" if s["rho_vc_sem"] is None else f" +- {s['rho_vc_sem']:.5f} (sem)"))
+    z = "-" if s["z_c_mean"] is None else f"{s['z_c_mean']:.3f}"
+    lines = [f"ensemble of {s['n_runs']} runs in {out} ({s['scheduler']}): rho_VC = {rho} over {s['rho_vc_n']} runs, "
+             f"Z_C = {z} over {s['z_c_n']} runs; curves of {s['curves_n']} runs averaged in {out}/ensemble.csv"]
+
+    if s["no_jamming_point"]:
+        lines.append(f"left out (no jamming point in the range): {name(s['no_jamming_point'])}")
+    if s["jammed_at_start"]:
+        lines.append(f"left out (start already jammed, rho_VC unknown): {name(s['jammed_at_start'])}")
+    if s["retried"]:
+        lines.append(f"retried once after their worker process died: {name(s['retried'])}")
+    return lines
+
+
 def cmd_demo(a) -> int:
-    """The main job in one command: a small compression through jamming, a table and a figure."""
+    """The main job in one command: a small compression through jamming, a table and a figure. Run again
+    with the same options it reuses the finished run (or resumes a killed one) in --out."""
     from .plot import plot_run
     from .runs import RunParams, run_compression
 
     out = Path(a.out)
     par = RunParams(n=a.n, mu=a.mu, seed=a.seed, rho_start=0.70, rho_end=1.10, d_rho=0.01, kernel=a.kernel)
-    res = run_compression(out, par, progress=True)
+    res = run_compression(out, par, resume="auto", progress=True)
     _summary(res)
     fig = plot_run(out)
     print(f"figure: {fig}")
@@ -496,11 +537,15 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--first-seed", type=_seed, default=0, metavar="SEED",
                    help="seeds are FIRST_SEED, FIRST_SEED + 1, ...")
     s.add_argument("--workers", type=_count, default=2, help="number of parallel worker processes")
-    s.add_argument("--scheduler", choices=["auto", "dask", "processes"], default="auto",
-                   help="auto: dask when it is installed, else a process pool")
+    s.add_argument("--scheduler", default="auto", metavar="auto|dask|processes|tcp://HOST:PORT",
+                   help="where the runs execute: auto (dask when it is installed, else a process pool), a local "
+                        "dask cluster, a process pool, or a running dask scheduler at an address")
     s.add_argument("--out", required=True, type=_output_dir, metavar="DIR",
                    help="ensemble directory (one run directory per seed, and ensemble.csv)")
-    s.set_defaults(func=cmd_ensemble, seed=None, from_packing=None)
+    s.add_argument("--from", dest="from_packing", nargs="+", metavar="PACKING.npz",
+                   help="one run per start packing (N, boundary, rho_start from each file) instead of seeds (default: "
+                        "random loose starts, one per seed)")
+    s.set_defaults(func=cmd_ensemble, seed=None)
 
     s = command("plot", "plot P*, Z, <U> (and K*) versus excess density of a run")
     s.add_argument("rundir", metavar="RUNDIR", help="run directory (or its states.csv)")
@@ -565,7 +610,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--kernel", choices=list(KERNELS), default=None,
                    help="force kernel (default: numba when it is installed)")
     s.add_argument("--out", default="runs/demo", type=_output_dir, metavar="RUNDIR",
-                   help="run directory to create (must be new or empty)")
+                   help="run directory (a finished run with the same options is shown again, a killed one "
+                        "resumed)")
     s.set_defaults(func=cmd_demo)
     return ap
 

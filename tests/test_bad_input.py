@@ -24,8 +24,6 @@ from jamkit.cli import main
 from jamkit.io import packing_arrays
 from jamkit.runs import STATE_COLUMNS, RunParams
 
-RUNDIR_XFAIL = pytest.mark.xfail(strict=True, reason="needs RunDirectory (branch rundir)")
-
 LONG_NAME = "x" * 300  # longer than any file system's 255-byte name limit
 
 
@@ -385,7 +383,6 @@ def test_bad_input_is_refused_in_one_line(argv, inputs, tmp_path, capsys):
     _check_refused(argv, inputs, tmp_path, capsys)
 
 
-@RUNDIR_XFAIL
 @pytest.mark.parametrize("argv", RUNDIR_CASES.values(), ids=RUNDIR_CASES.keys())
 def test_bad_input_needing_the_run_directory(argv, inputs, tmp_path, capsys):
     _check_refused(argv, inputs, tmp_path, capsys)
