@@ -104,7 +104,8 @@ SUMMARY_COLUMNS = ["index", "rho_v", "delta_rho_v", "z", "z_no_rattlers", "p_sta
 def _params_from_args(a):
 
     given = {k: getattr(a, k) for k in ("n", "mu", "seed", "kn", "boundary", "protocol", "rho_start", "rho_end",
-                                         "d_rho", "method", "kernel", "tol", "save_every")
+                                         "d_rho", "method", "kernel", "tol", "save_every", "stepwise_start",
+                                         "log_steps")
              if getattr(a, k) is not None}
     if a.adaptive:
         given["adaptive"] = True
@@ -263,6 +264,12 @@ def _add_run_options(s: argparse.ArgumentParser) -> None:
     s.add_argument("--kernel", choices=["numba", "numpy"])
     s.add_argument("--tol", type=float)
     s.add_argument("--save-every", type=int, dest="save_every", help="keep every k-th packing file")
+    s.add_argument("--stepwise-start", action="store_true", default=None, dest="stepwise_start",
+                   help="reach --rho-start by compressing the loose rho_V = 0.4 start in steps of --d-rho "
+                        "(the paper's protocol) instead of one affine squeeze")
+    s.add_argument("--log-steps", type=int, dest="log_steps", metavar="K",
+                   help="K log-spaced states per decade of Delta rho_V, from 1e-6 above a pressure-targeted "
+                        "jamming packing (P* ~ 1e-7) of the start up to --rho-end")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import dataclass, replace
 from typing import Iterator
 
@@ -27,13 +28,16 @@ import numpy as np
 
 from . import formulas
 from .boundary import PeriodicBox
-from .constants import DEFAULT_TOL
-from .errors import InputError
+from .constants import DEFAULT_TOL, ZERO_PRESSURE
+from .errors import ConvergenceError, InputError
 from .measure import Contacts, contacts, contact_statistics, is_jammed, measure
 from .packing import Packing
 from .relax import RelaxReport, relax
 
-__all__ = ["compress", "CompressionState", "find_jamming_point", "JammingPoint", "PROTOCOLS", "shrink"]
+__all__ = [
+    "compress", "CompressionState", "find_jamming_point", "refine_jamming", "jam_at_pressure",
+    "extrapolate_jamming", "JammingPoint", "PROTOCOLS", "shrink", "P_TARGET", "LOG_STEP_START",
+]
 
 PROTOCOLS = ("nonaffine", "affine", "affine-fixed")
 
@@ -43,12 +47,27 @@ PROTOCOLS = ("nonaffine", "affine", "affine-fixed")
 #: eigenvalue solve per state (~50 ms at N = 2000, a quarter of a frictional run).
 DT_CHECK_EVERY_RHO = 0.05
 
+#: Target pressure of a pressure-targeted jamming packing, P* = P / K_n (O'Hern, Silbert, Liu, Nagel,
+#: PRE 68, 011306 (2003), compress and decompress until the pressure is 1e-7 in units of the spring
+#: constant). It sits a decade above ZERO_PRESSURE = 1e-8, so every state in the target window counts
+#: as jammed, and three decades below the first jammed states of a run with d rho_V ~ 1e-3.
+P_TARGET = 1e-7
+#: A pressure-targeted packing is accepted when P_TARGET / f <= P* <= f P_TARGET with this f: for
+#: linear springs P* = a (rho_V - rho_VC), so the packing's excess density is known to the same factor.
+P_TARGET_FACTOR = 2.0
+#: First excess density Delta rho_V of log-spaced steps above a jamming packing (O'Hern et al. 2003
+#: study Delta phi from ~1e-6 up); a pressure-targeted packing sits at Delta rho_V ~ P_TARGET / a ~ 3e-7.
+LOG_STEP_START = 1e-6
+JAMMING_KINDS = ("bracketed", "pressure-targeted")
+
 
 @dataclass(frozen=True)
 class CompressionState:
     """One recorded state of a compression: its index, density, packing (static for 'nonaffine'),
     the measurements (:func:`jamkit.measure` keys plus ``d2u_over_r2``), the relaxation report (None for
-    the affine protocols), the increment d rho_V that led to it, and its wall time in seconds."""
+    the affine protocols), the increment d rho_V that led to it, its wall time in seconds, and a
+    ``flag`` ('' when all is well) naming what went wrong: 'relaxation did not converge' (after one
+    retry) or 'pressure fell' (a jammed state whose P* is below its predecessor's)."""
 
     index: int
     rho_v: float
@@ -57,6 +76,7 @@ class CompressionState:
     relax_report: RelaxReport | None
     d_rho: float
     wall_seconds: float
+    flag: str = ""
 
 
 def shrink(p: Packing, factor: float, rescale_positions: bool = False) -> Packing:
@@ -100,6 +120,33 @@ def _next_increment(rho: float, d_rho: float, adaptive: bool, rho_first_jammed: 
     return float(np.clip(0.5 * (rho - rho_first_jammed), 0.1 * d_rho, 4.0 * d_rho))
 
 
+class PressureDropWarning(UserWarning):
+    """A compression step ended with a lower pressure than the state before it, or its relaxation did
+    not converge: the state is recorded and flagged (CompressionState.flag), never silently."""
+
+
+def log_densities(rho_from: float, rho_end: float, per_decade: int, rho_jamming: float,
+                  start: float = LOG_STEP_START) -> np.ndarray:
+    """The target densities of log-spaced steps: rho_J + start * 10^(k / per_decade), k = 0, 1, ...,
+    those above ``rho_from`` and below ``rho_end``, then ``rho_end`` itself (units of rho_V).
+
+    >>> log_densities(0.84, 0.8410001, 1, 0.84).round(10).tolist()
+    [0.840001, 0.84001, 0.8401, 0.841, 0.8410001]
+    """
+    if not (isinstance(per_decade, (int, np.integer)) and per_decade >= 1):
+        raise InputError(f"log_steps (points per decade) must be a positive integer, got {per_decade!r}.")
+    if not (math.isfinite(start) and start > 0):
+        raise InputError(f"the first log step Delta rho_V must be > 0, got {start!r}.")
+    if rho_end <= rho_jamming + start:
+        raise InputError(f"rho_end = {rho_end!r} must exceed the jamming density {rho_jamming:.8g} by more than "
+                         f"the first log step {start:g}.")
+    k = np.arange(math.ceil(per_decade * math.log10((rho_end - rho_jamming) / start)))
+    grid = rho_jamming + start * 10.0 ** (k / per_decade)
+    eps = 1e-12 * rho_end
+    grid = grid[(grid > rho_from + eps) & (grid < rho_end - eps)]
+    return np.append(grid, rho_end)
+
+
 def compress(
     packing: Packing,
     rho_end: float,
@@ -114,6 +161,8 @@ def compress(
     start_index: int = 0,
     rho_first_jammed: float | None = None,
     relax_start: bool = True,
+    log_steps: int | None = None,
+    rho_jamming: float | None = None,
 ) -> Iterator[CompressionState]:
     """Compress ``packing`` from its rho_V to ``rho_end`` in steps of ``d_rho``; yield each state.
 
@@ -124,6 +173,15 @@ def compress(
     approach to jamming is resolved finely. ``start_index`` and ``rho_first_jammed`` let a resumed run
     continue its numbering and its adaptive schedule.
 
+    With ``log_steps`` = K the states sit at log-spaced excess densities instead,
+    rho_V = rho_J + LOG_STEP_START * 10^(k/K) (:func:`log_densities`), from Delta rho_V = 1e-6 above
+    the jamming density ``rho_jamming`` (default: the start's rho_V, e.g. a pressure-targeted jamming
+    packing) up to ``rho_end``; ``d_rho`` is then unused.
+
+    A relaxation that hits its step limit is continued once from where it stopped; a state that is
+    still unconverged, or jammed with a lower P* than the state before, is kept but flagged
+    (``CompressionState.flag``) and announced with a :class:`PressureDropWarning`.
+
     >>> import jamkit
     >>> from jamkit.scenarios import loose
     >>> states = list(compress(loose(30, seed=1), 0.45, 0.025, kernel="numpy"))
@@ -131,6 +189,12 @@ def compress(
     [0.4, 0.425, 0.45]
     """
     _check(packing, rho_end, d_rho, protocol)
+    grid = None
+    if log_steps is not None:
+        if adaptive:
+            raise InputError("choose either adaptive or log-spaced steps (log_steps), not both.")
+        rho_j = packing.rho_v if rho_jamming is None else float(rho_jamming)
+        grid = iter(log_densities(packing.rho_v, rho_end, log_steps, rho_j))
     t = time.perf_counter()
     p, report = packing, None
     if protocol == "nonaffine" and relax_start:
@@ -146,19 +210,29 @@ def compress(
     m = meas(p)
     if rho_first_jammed is None and is_jammed(m["p_star"]):
         rho_first_jammed = p.rho_v
-    yield CompressionState(start_index, p.rho_v, p, m, report, 0.0, time.perf_counter() - t)
+    yield CompressionState(start_index, p.rho_v, p, m, report, 0.0, time.perf_counter() - t,
+                           _flag(report, None, m, start_index))
+    prev_m = m
     index = start_index
     eps = 1e-12 * rho_end
     rho_checked = -math.inf
     while p.rho_v < rho_end - eps:
         rho = p.rho_v
-        step = min(_next_increment(rho, d_rho, adaptive, rho_first_jammed), rho_end - rho)
+        if grid is not None:
+            step = float(next(grid)) - rho
+        else:
+            step = min(_next_increment(rho, d_rho, adaptive, rho_first_jammed), rho_end - rho)
         t = time.perf_counter()
         if protocol == "nonaffine":
             check = rho + step >= rho_checked + DT_CHECK_EVERY_RHO
             rho_checked = rho + step if check else rho_checked
             q, report = relax(shrink(p, formulas.stretch_ratio(rho, step), rescale_positions),
                               method=method, tol=tol, kernel=kernel, check_dt=check, on_limit="flag")
+            if not report.converged:
+                # One more run of the step limit from where it stopped, before the state is flagged.
+                q, more = relax(q, method=method, tol=tol, kernel=kernel, check_dt=False, on_limit="flag")
+                report = replace(more, steps=report.steps + more.steps,
+                                 wall_seconds=report.wall_seconds + more.wall_seconds)
             m = meas(q)
             if adaptive and rho_first_jammed is None and is_jammed(m["p_star"]) and step > d_rho / 10 * 1.000001:
                 # Overshot into jamming with a coarse step: redo the approach finely from p.
@@ -167,7 +241,7 @@ def compress(
                 next(fine)  # p itself, already yielded
                 for st in fine:
                     index = st.index
-                    p = st.packing
+                    p, prev_m = st.packing, st.measures
                     if rho_first_jammed is None and is_jammed(st.measures["p_star"]):
                         rho_first_jammed = st.rho_v
                     yield st
@@ -176,10 +250,36 @@ def compress(
             q, report = shrink(p, formulas.stretch_ratio(rho, step), rescale_positions=True), None
             m = meas(q)
         index += 1
+        flag = _flag(report, prev_m, m, index)
+        prev_m = m
         if rho_first_jammed is None and is_jammed(m["p_star"]):
             rho_first_jammed = q.rho_v
         p = q
-        yield CompressionState(index, q.rho_v, q, m, report, step, time.perf_counter() - t)
+        yield CompressionState(index, q.rho_v, q, m, report, step, time.perf_counter() - t, flag)
+
+
+def compress_to(packing: Packing, rho_v: float, d_rho: float, **kwargs) -> Packing:
+    """The last state of :func:`compress` (non-affine, in steps of ``d_rho``) up to ``rho_v``: the
+    paper's stepwise compression from a loose start (section 2), used as a run's start."""
+    for st in compress(packing, rho_v, d_rho, **kwargs):
+        last = st
+    return last.packing
+
+
+def _flag(report: RelaxReport | None, before: dict | None, m: dict, index: int) -> str:
+    """'' or what went wrong in a step (announced as a PressureDropWarning)."""
+    why = []
+    if report is not None and not report.converged:
+        why.append("relaxation did not converge")
+    if before is not None and is_jammed(before["p_star"]) and m["p_star"] < before["p_star"]:
+        why.append("pressure fell")
+    if why:
+        warnings.warn(f"state {index}: {' and '.join(why)} (P* = {m['p_star']:.4g}"
+                      + (f", before {before['p_star']:.4g}" if before is not None else "") + ")"
+                      + (f", residual {report.residual:.3g} after {report.steps} steps" if report is not None
+                         and not report.converged else "") + "; the state is flagged in CompressionState.flag.",
+                      PressureDropWarning, stacklevel=3)
+    return "; ".join(why)
 
 
 def _restrict(c: Contacts, keep: tuple[np.ndarray, np.ndarray], n: int) -> Contacts:
@@ -196,11 +296,20 @@ def _restrict(c: Contacts, keep: tuple[np.ndarray, np.ndarray], n: int) -> Conta
 
 # --- jamming point ----------------------------------------------------------------------------------
 
+
+
 @dataclass(frozen=True)
 class JammingPoint:
-    """The jamming point of a compression: rho_VC within ``precision`` (the first jammed density found,
-    ``bracket`` = (last unjammed, first jammed) rho_V), Z_C with and without rattlers, P* there, the
-    packing at jamming, and how many trial relaxations it took (and how many hit their step limit)."""
+    """The jamming point of a compression, and which kind it is.
+
+    ``kind`` 'bracketed': rho_VC is the midpoint of ``bracket`` = (last unjammed, first jammed) rho_V,
+    narrowed by bisection inside the run's own bracket, so rho_VC = mid +- half the width; ``packing`` is
+    the first jammed packing found, at ``rho_packing`` (> rho_VC). ``kind`` 'pressure-targeted': the
+    packing at P* within a factor P_TARGET_FACTOR of the target (rho_VC = rho_packing, O'Hern's phi_J).
+    ``rho_vc_extrapolated``: where the least-squares line P* = a (rho_V - rho_VC) through the jammed
+    states found on the way reaches zero (None with fewer than two). Z_C with and without rattlers and
+    P* are those of ``packing``; ``n_relaxations`` counts the trial relaxations (``n_unconverged`` those
+    that hit their step limit)."""
 
     rho_vc: float
     z_c: float
@@ -210,72 +319,206 @@ class JammingPoint:
     packing: Packing
     n_relaxations: int
     n_unconverged: int = 0
+    kind: str = "bracketed"
+    rho_vc_extrapolated: float | None = None
+    rho_packing: float = math.nan
 
     def as_dict(self) -> dict:
         return dict(rho_vc=self.rho_vc, z_c=self.z_c, z_c_no_rattlers=self.z_c_no_rattlers,
                     p_star=self.p_star, bracket=list(self.bracket), n_relaxations=self.n_relaxations,
-                    n_unconverged=self.n_unconverged)
+                    n_unconverged=self.n_unconverged, kind=self.kind,
+                    rho_vc_extrapolated=self.rho_vc_extrapolated, rho_packing=self.rho_packing)
+
+
+def extrapolate_jamming(rho_v, p_star, first: int = 3) -> float | None:
+    """rho_VC where the least-squares line through the ``first`` jammed states (lowest rho_V) reaches
+    P* = 0.
+
+    Near jamming linear springs give :math:`P^* = a\\,(\\rho_V - \\rho_{VC})` (P* is linear in the mean
+    overlap, and <U> = K_U Delta rho_V, paper Fig. 4 / O'Hern et al. 2003); only states with
+    P* > ZERO_PRESSURE enter, and only the first few, because the slope a grows as contacts are added
+    (a line through states further up would land below rho_VC). Returns None with fewer than two
+    distinct jammed densities or a slope <= 0.
+
+    >>> round(extrapolate_jamming([0.841, 0.842, 0.843], [0.0, 4e-4, 8e-4]), 6)
+    0.841
+    """
+    rho, ps = np.asarray(rho_v, float), np.asarray(p_star, float)
+    keep = np.array([is_jammed(p) for p in ps], bool) if ps.size else np.zeros(0, bool)
+    order = np.argsort(rho[keep], kind="stable")[:first]
+    rho, ps = rho[keep][order], ps[keep][order]
+    if np.unique(rho).size < 2:
+        return None
+    a, b = np.polyfit(rho, ps, 1)
+    return float(-b / a) if a > 0 else None
+
+
+class _Trials:
+    """Relax trial states reached from a static packing by one change of container; count them."""
+
+    def __init__(self, method: str, tol: float, kernel: str | None, rescale_positions: bool):
+        self.kw = dict(method=method, tol=tol, kernel=kernel, on_limit="flag")
+        self.rescale = rescale_positions
+        self.count = self.unconverged = 0
+
+    def __call__(self, start: Packing, rho: float) -> tuple[Packing, float]:
+        """Relax ``start`` taken to density ``rho`` (compressed or, below it, decompressed); (packing, P*)."""
+        ratio = formulas.stretch_ratio(start.rho_v, rho - start.rho_v)
+        q, rep = relax(shrink(start, ratio, self.rescale), **self.kw)
+        self.count += 1
+        self.unconverged += not rep.converged
+        return q, float(measure(q)["p_star"])
+
+
+def _result(kind: str, rho_vc: float, bracket, q: Packing, jammed_points, trials: _Trials) -> JammingPoint:
+    m = measure(q)
+    rho_x = extrapolate_jamming(*zip(*jammed_points)) if jammed_points else None
+    return JammingPoint(float(rho_vc), m["z"], m["z_no_rattlers"], m["p_star"], (float(bracket[0]), float(bracket[1])),
+                        q, trials.count, trials.unconverged, kind, rho_x, q.rho_v)
 
 
 def refine_jamming(lower: Packing, upper_rho: float, upper: Packing, *, precision: float = 1e-4,
                    method: str = "fire", tol: float = DEFAULT_TOL, kernel: str | None = None,
-                   rescale_positions: bool = False, max_walk: int = 200) -> JammingPoint:
-    """Bisect between a static unjammed packing ``lower`` and a jammed one ``upper`` at ``upper_rho``.
+                   rescale_positions: bool = False) -> JammingPoint:
+    """Narrow a run's own jamming bracket by bisection; the 'bracketed' jamming point.
 
-    Each trial recompresses the current lower packing (shrinking its container, as the protocol does)
-    to the midpoint and relaxes it; a jammed midpoint becomes the new upper end, an unjammed one the new
-    lower start. Stops when the bracket is narrower than ``precision`` (in rho_V).
-
-    The packing reported at jamming must itself come from the fine path: after the bisection the walk
-    goes on from the last unjammed trial in steps of at most ``precision`` until it jams (at most
-    ``max_walk`` steps). Frictionless packings jam at the first of them; frictional ones are path
-    dependent, and a finer path can stay unjammed past the coarse upper end. A trial that hits the
-    relaxation step limit is classified by its pressure and counted in ``n_unconverged``.
+    ``lower`` is the run's last unjammed static state and ``upper`` (at ``upper_rho``) its first jammed
+    one. Each trial takes the current lower packing, springs and all, to the midpoint by the protocol's
+    own step (shrink the container, relax): a warm start one half-bracket away. A jammed midpoint
+    becomes the upper end, an unjammed one the lower end (and the next start). The bisection stops when
+    the bracket is at most ``precision`` wide: ceil(log2((upper_rho - lower.rho_v) / precision)) trials,
+    no walk. rho_VC is the final bracket's midpoint, so it lies inside the run's bracket and every
+    jammed state of the run sits above it (Delta rho_V > 0), even with friction, where the path of a
+    trial (one long step) can stay unjammed beyond the run's first jammed state: then the bracket only
+    shrinks from below.
     """
-    if not precision > 0:
+    if not (math.isfinite(precision) and precision > 0):
         raise InputError(f"precision must be > 0, got {precision!r}.")
-    lo_p, hi_p = lower, None
-    lo, hi = lower.rho_v, upper_rho
-    count = unconverged = 0
-
-    def trial(start: Packing, rho0: float, rho1: float) -> tuple[Packing, bool]:
-        nonlocal count, unconverged
-        q, rep = relax(shrink(start, formulas.stretch_ratio(rho0, rho1 - rho0), rescale_positions),
-                       method=method, tol=tol, kernel=kernel, on_limit="flag")
-        count += 1
-        unconverged += not rep.converged
-        return q, is_jammed(measure(q)["p_star"])
-
+    if not upper_rho > lower.rho_v:
+        raise InputError(f"the bracket's upper end rho_V = {upper_rho!r} must exceed its lower end "
+                         f"{lower.rho_v:.6g}.")
+    p_hi = float(measure(upper)["p_star"])
+    if is_jammed(measure(lower)["p_star"]) or not is_jammed(p_hi):
+        raise InputError("refine_jamming needs an unjammed lower state (P* = 0) and a jammed upper state "
+                         "(P* > 0); pass the run's last unjammed and first jammed states.")
+    trial = _Trials(method, tol, kernel, rescale_positions)
+    lo_p, lo, hi_p, hi = lower, lower.rho_v, upper, float(upper_rho)
+    jammed_points = [(hi, p_hi)]
     while hi - lo > precision:
         mid = 0.5 * (lo + hi)
-        q, jammed = trial(lo_p, lo, mid)
-        if jammed:
+        q, ps = trial(lo_p, mid)
+        if is_jammed(ps):
             hi, hi_p = mid, q
+            jammed_points.append((mid, ps))
         else:
             lo, lo_p = mid, q
-    # The jammed end may have been reached by a long step from an older lower end; the packing at
-    # jamming is the one reached from the final lower end by steps of at most `precision`.
-    for _ in range(max_walk):
-        step = min(precision, hi - lo) if hi - lo > 0 else precision
-        q, jammed = trial(lo_p, lo, lo + step)
-        if jammed:
-            hi, hi_p = lo + step, q
-            break
-        lo, lo_p = lo + step, q
-    else:
-        hi_p = hi_p or upper  # the fine path did not jam within max_walk steps: keep the bisection's end
-    m = measure(hi_p)
-    return JammingPoint(hi_p.rho_v, m["z"], m["z_no_rattlers"], m["p_star"], (lo, hi), hi_p, count, unconverged)
+    return _result("bracketed", 0.5 * (lo + hi), (lo, hi), hi_p, jammed_points, trial)
+
+
+def jam_at_pressure(packing: Packing, p_target: float = P_TARGET, *, within: float = P_TARGET_FACTOR,
+                    d_rho: float = 0.002, rho_max: float = 1.2, method: str = "fire",
+                    tol: float = DEFAULT_TOL, kernel: str | None = None, rescale_positions: bool = False,
+                    max_trials: int = 60) -> JammingPoint:
+    """The 'pressure-targeted' jamming packing: compress and decompress one configuration until its
+    relaxed reduced pressure P* is within a factor ``within`` of ``p_target`` (O'Hern et al. 2003).
+
+    Steps of ``d_rho`` (up from an unjammed start, down from a jammed one) first bracket the target
+    window. Each later trial takes the *current* configuration (the last trial's, springs and all) to a
+    new density: the secant root of P* = a (rho_V - rho_VC) through the last two jammed states inside the
+    bracket (exact for linear springs while the contact network holds), else the regula-falsi point
+    between the bracket's ends, else (outside the middle 98 % of the bracket, or after two trials that
+    did not halve it) the midpoint. A bracket that closes on a pressure jump (two configurations: an
+    unjammed one below and a jammed one far above the window, a hair apart) restarts the compression
+    from the unjammed one in steps ten times smaller. Well posed for frictionless packings; with
+    friction the answer depends on the path. Raises ConvergenceError after ``max_trials`` trials once
+    the window is bracketed.
+
+    >>> from jamkit.scenarios import loose
+    >>> jp = jam_at_pressure(loose(40, seed=3, rho_v=0.45, boundary="periodic"), 1e-5, d_rho=0.02, kernel="numpy")
+    >>> jp.kind, 0.5e-5 <= jp.p_star <= 2e-5
+    ('pressure-targeted', True)
+    """
+    if not (math.isfinite(within) and within > 1):
+        raise InputError(f"within must be a factor > 1, got {within!r}.")
+    if not (math.isfinite(p_target) and p_target / within > ZERO_PRESSURE):
+        raise InputError(f"the target pressure P* = {p_target!r} divided by within = {within:g} must exceed "
+                         f"the zero-pressure threshold {ZERO_PRESSURE:g}, or unjammed states would pass.")
+    if not (math.isfinite(d_rho) and d_rho > 0):
+        raise InputError(f"the density increment d_rho must be > 0, got {d_rho!r}.")
+    trial = _Trials(method, tol, kernel, rescale_positions)
+    lo_win, hi_win = p_target / within, p_target * within
+    cur, ps = trial(packing, packing.rho_v)
+    below = above = None                      # (rho_V, P*, packing) of the bracket's ends
+    history: list[tuple[float, float]] = []   # (rho_V, P*) of every trial, in order
+    unjammed_rho = -math.inf
+
+    def record(q: Packing, ps: float) -> bool:
+        nonlocal below, above, unjammed_rho
+        history.append((q.rho_v, ps))
+        if not is_jammed(ps):
+            unjammed_rho = max(unjammed_rho, q.rho_v)
+        if ps < lo_win:
+            below = (q.rho_v, ps, q)
+        elif ps > hi_win:
+            above = (q.rho_v, ps, q)
+        else:
+            return True
+        return False
+
+    def done(q: Packing) -> JammingPoint:
+        jammed = [h for h in history if is_jammed(h[1])]
+        first_jammed = min(r for r, _ in jammed)
+        return _result("pressure-targeted", q.rho_v, (unjammed_rho, first_jammed), q, jammed, trial)
+
+    if record(cur, ps):
+        return done(cur)
+    step, n_bracketed, last_width, stalled = d_rho, 0, math.inf, 0
+    while True:
+        if above is None or below is None:
+            rho = cur.rho_v + step if above is None else cur.rho_v - step
+            if rho > rho_max:
+                raise InputError(f"the packing did not reach P* = {p_target:g} below rho_V = {rho_max}; raise rho_max.")
+            if rho <= 0:
+                raise InputError("decompression reached rho_V = 0 without unjamming; the packing is not valid.")
+        else:
+            lo, hi = below[0], above[0]
+            width = hi - lo
+            if width <= 1e-9 * hi:
+                # A pressure jump: restart from the state below, in finer steps, on its own branch.
+                cur, above, step = below[2], None, step / 10
+                continue
+            if n_bracketed >= max_trials:
+                break
+            n_bracketed += 1
+            stalled = stalled + 1 if width > 0.5 * last_width else 0
+            last_width = min(last_width, width)
+            inside = [h for h in history if lo <= h[0] <= hi and is_jammed(h[1])][-2:]
+            if len(inside) == 2 and inside[0][0] != inside[1][0]:
+                (r0, p0), (r1, p1) = inside
+                rho = r1 + (p_target - p1) * (r1 - r0) / (p1 - p0)
+            else:
+                rho = lo + width * (p_target - below[1]) / (above[1] - below[1])
+            if stalled >= 2 or not (lo + 0.01 * width < rho < hi - 0.01 * width):
+                rho, stalled = 0.5 * (lo + hi), 0
+        cur, ps = trial(cur, rho)
+        if record(cur, ps):
+            return done(cur)
+    raise ConvergenceError(
+        f"no relaxed state with P* within a factor {within:g} of {p_target:g} after {trial.count} trials "
+        f"(bracket rho_V = {below[0]:.12g} .. {above[0]:.12g}, P* = {below[1]:.3g} .. {above[1]:.3g}); "
+        "widen the window (within) or raise max_trials.")
 
 
 def find_jamming_point(packing: Packing, *, d_rho: float = 0.002, precision: float = 1e-4,
                        rho_max: float = 1.2, method: str = "fire", tol: float = DEFAULT_TOL,
                        kernel: str | None = None) -> JammingPoint:
-    """Compress ``packing`` non-affinely in steps of ``d_rho`` until it jams, then bisect to ``precision``.
+    """Compress ``packing`` non-affinely in steps of ``d_rho`` until it jams, then narrow the bracket
+    between the last unjammed and the first jammed state to ``precision`` (:func:`refine_jamming`).
 
     >>> from jamkit.scenarios import loose
     >>> jp = find_jamming_point(loose(40, seed=3, rho_v=0.45), d_rho=0.02, precision=0.005, kernel="numpy")
-    >>> 0.6 < jp.rho_vc < 0.95 and jp.bracket[1] - jp.bracket[0] <= 0.005
+    >>> lo, hi = jp.bracket
+    >>> 0.6 < jp.rho_vc < 0.95 and hi - lo <= 0.005 and lo < jp.rho_vc < hi
     True
     """
     prev = None

@@ -33,7 +33,7 @@ from .errors import InputError, RunDirectoryError
 from .io import atomic_write_text, load_packing, save_packing, write_json
 from .measure import bulk_modulus, is_jammed
 from .packing import Packing
-from .protocols import PROTOCOLS, compress, find_jamming_point, refine_jamming
+from .protocols import PROTOCOLS, compress, compress_to, find_jamming_point, jam_at_pressure, refine_jamming
 from .relax import METHODS, relax
 from .scenarios import loose, squeeze
 
@@ -72,6 +72,8 @@ class RunParams:
     refine_jamming: bool = True
     jamming_precision: float = 1e-4
     from_packing: str | None = None
+    stepwise_start: bool = False
+    log_steps: int = 0
 
     def __post_init__(self) -> None:
         if isinstance(self.n, bool) or not isinstance(self.n, int) or self.n <= 0:
@@ -96,6 +98,10 @@ class RunParams:
             raise InputError(f"tol must be > 0, got {self.tol!r}.")
         if not (isinstance(self.save_every, int) and self.save_every >= 1):
             raise InputError(f"save_every must be a positive integer, got {self.save_every!r}.")
+        if isinstance(self.log_steps, bool) or not isinstance(self.log_steps, int) or self.log_steps < 0:
+            raise InputError(f"log_steps (points per decade, 0 = off) must be an integer >= 0, got {self.log_steps!r}.")
+        if self.log_steps and (self.adaptive or self.protocol != "nonaffine"):
+            raise InputError("log_steps works with the nonaffine protocol and without adaptive steps.")
         if self.kernel not in (None, "numba", "numpy"):
             raise InputError(f"kernel must be 'numba' or 'numpy', got {self.kernel!r}.")
 
@@ -232,10 +238,18 @@ def _start_packing(par: RunParams) -> tuple[Packing, float]:
         jp = find_jamming_point(base, d_rho=max(par.d_rho, 0.002), precision=par.jamming_precision,
                                 method=par.method, tol=par.tol, kernel=par.kernel)
         return jp.packing, time.perf_counter() - t
-    if par.rho_start > base.rho_v:
+    if par.rho_start > base.rho_v and par.stepwise_start:
+        # The paper's protocol: compressed in steps of d_rho from the loose start (not recorded).
+        base = compress_to(base, par.rho_start, par.d_rho, method=par.method, tol=par.tol, kernel=par.kernel,
+                           rescale_positions=par.rescale_positions)
+    elif par.rho_start > base.rho_v:
         # Preparing the start: an affine squeeze and one relaxation (the paper's path to rho_start
         # is not recorded; its cost is reported separately as start_seconds).
         base, _ = relax(squeeze(base, par.rho_start), method=par.method, tol=par.tol, kernel=par.kernel)
+    if par.log_steps:
+        # Log-spaced steps start from a pressure-targeted jamming packing (P* ~ P_TARGET).
+        base = jam_at_pressure(base, d_rho=par.d_rho, method=par.method, tol=par.tol, kernel=par.kernel,
+                               rescale_positions=par.rescale_positions).packing
     return base, time.perf_counter() - t
 
 
@@ -298,6 +312,7 @@ def run_compression(out: str | Path, par: RunParams | None = None, *, resume: bo
         rescale_positions=par.rescale_positions, method=par.method, tol=par.tol, kernel=par.kernel,
         start_index=rows[-1]["index"] if rows else 0,
         rho_first_jammed=None if fj is None else rows[fj]["rho_v"], relax_start=start_fresh,
+        log_steps=par.log_steps or None, rho_jamming=rows[0]["rho_v"] if rows else None,
     )
     if not start_fresh:
         next(states)  # the checkpoint state itself is already recorded

@@ -7,7 +7,7 @@ import pytest
 from jamkit import formulas
 from jamkit.errors import InputError
 from jamkit.measure import contacts, is_jammed
-from jamkit.protocols import compress, find_jamming_point, shrink
+from jamkit.protocols import compress, find_jamming_point, refine_jamming, shrink
 from jamkit.scenarios import dense, loose
 
 
@@ -71,7 +71,8 @@ def test_adaptive_is_fine_near_jamming_and_coarse_elsewhere():
 def test_jamming_point_bisection_brackets_the_transition():
     jp = find_jamming_point(loose(100, seed=5), d_rho=0.01, precision=2e-4, kernel="numba")
     lo, hi = jp.bracket
-    assert hi - lo <= 2e-4 and jp.rho_vc == pytest.approx(hi)
+    # rho_VC is the final bracket's midpoint; the packing reported is the bracket's jammed end.
+    assert hi - lo <= 2e-4 and lo < jp.rho_vc < hi and jp.rho_packing == pytest.approx(hi, abs=1e-12)
     assert is_jammed(jp.p_star)
     # A frictionless packing at jamming is close to isostatic: Z without rattlers near 4 minus the
     # wall's share (disks on the wall need fewer disk-disk contacts). Loose band for N = 100.
@@ -87,14 +88,20 @@ def test_bad_compression_input(bad):
         next(compress(loose(20, seed=1), args.pop("rho_end"), **args))
 
 
-def test_frictional_jamming_packing_comes_from_the_fine_path():
-    """With friction a coarse step can jam where the fine path does not: the reported packing must be
-    reached from the last unjammed state in steps <= precision, so it sits just above jamming
-    (P* of one small step, << the coarse step's)."""
-    jp = find_jamming_point(loose(100, seed=2, mu=10.0), d_rho=0.02, precision=2e-4, kernel="numba")
+def test_frictional_jamming_point_lies_in_the_compression_bracket():
+    """With friction a trial (one long step from the lower end) can stay unjammed beyond the path's
+    first jammed state; the jamming point must still lie inside the bracket the path gave, below its
+    first jammed state, so that no jammed state of the path gets Delta rho_V <= 0."""
+    states = []
+    for st in compress(loose(100, seed=2, mu=10.0), 1.0, 0.02, kernel="numba"):
+        states.append(st)
+        if is_jammed(st.measures["p_star"]):
+            break
+    lower, upper = states[-2], states[-1]
+    jp = refine_jamming(lower.packing, upper.rho_v, upper.packing, precision=2e-4, kernel="numba")
     lo, hi = jp.bracket
-    assert hi - lo <= 2e-4 + 1e-12 and jp.rho_vc == pytest.approx(hi)
-    assert is_jammed(jp.p_star) and jp.p_star < 2e-4
+    assert lower.rho_v <= lo < jp.rho_vc < hi <= upper.rho_v
+    assert hi - lo <= 2e-4 and is_jammed(jp.p_star)
 
 
 def test_affine_states_report_the_stress_pressure(jammed):
