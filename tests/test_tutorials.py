@@ -43,6 +43,7 @@ EXPECTED = {
     "fig10_contact_number_friction.py": ["fig10_contact_number_friction.png"],
     "fig11_pressure_friction.py": ["fig11_pressure_friction.png"],
     "fig12_bulk_modulus_friction.py": ["fig12_bulk_modulus_friction.png"],
+    "13_scaling_near_jamming.py": ["13_scaling_near_jamming.png"],
 }
 
 #: Generous per-script limit in smoke size (each takes seconds); none for the larger sizes.
