@@ -11,9 +11,26 @@ contacts, and the search for the jamming point.
   contacts may form.
 * **Affine without new contacts**: the same, counting only the contacts present at the start; every
   overlap then follows u = D - (D - u_0) sqrt(rho_0 / rho) (Eq. 25) and Z stays constant.
-* **Jamming point**: bracket rho_VC between the last zero-pressure state and the first finite-pressure
-  one, then bisect by recompressing from the saved lower state. "Zero pressure" means
-  P* <= ZERO_PRESSURE = 1e-8 (see :mod:`jamkit.constants` for why that number).
+* **Log-spaced steps** (``log_steps``): states at rho_J + 1e-6 * 10^(k/K) above a jamming packing, for
+  scaling laws over many decades of Delta rho_V.
+
+**The jamming point, two kinds** (:class:`JammingPoint` says which). "Zero pressure" means
+P* <= ZERO_PRESSURE = 1e-8 (see :mod:`jamkit.constants` for why that number).
+
+* *Bracketed* (:func:`refine_jamming`, what a recorded run reports): the run's own path gives a
+  bracket, its last unjammed and first jammed state; the bracket is narrowed by bisection, each trial
+  one protocol step from the current lower end (the stored static state, frictional springs included),
+  and rho_VC is the final bracket's midpoint. Why: a frictional packing's jamming density depends on
+  its path (a finer path can stay unjammed beyond a coarser one's first jammed state), so only a point
+  inside the run's own bracket is the run's jamming point; it guarantees Delta rho_V > 0 for every
+  jammed state of the run. Cost: ceil(log2(bracket / precision)) trial relaxations and no more.
+* *Pressure-targeted* (:func:`jam_at_pressure`): one configuration compressed and decompressed until
+  P* = P_TARGET = 1e-7 within a factor 2 (O'Hern et al., PRE 68, 011306 (2003)). Why: for frictionless
+  packings, above all in a periodic box, the question "the packing at vanishing pressure" is better
+  posed than "the first jammed state of one path", and it is the start that scaling studies need.
+* Both report the extrapolation of P*(rho_V) -> 0 through the first jammed states they found
+  (:func:`extrapolate_jamming`): linear springs give P* = a (rho_V - rho_VC) near jamming, so the
+  line's root estimates rho_VC more finely than the bracket when the path is frictionless.
 """
 
 from __future__ import annotations
