@@ -54,6 +54,7 @@ from .relax import RelaxReport, relax
 __all__ = [
     "compress", "CompressionState", "find_jamming_point", "refine_jamming", "jam_at_pressure",
     "extrapolate_jamming", "JammingPoint", "PROTOCOLS", "shrink", "P_TARGET", "LOG_STEP_START",
+    "compress_to", "log_densities", "PressureDropWarning", "JAMMING_MAX_HALVINGS", "trial_step_limit",
 ]
 
 PROTOCOLS = ("nonaffine", "affine", "affine-fixed")
@@ -75,6 +76,13 @@ P_TARGET_FACTOR = 2.0
 #: First excess density Delta rho_V of log-spaced steps above a jamming packing (O'Hern et al. 2003
 #: study Delta phi from ~1e-6 up); a pressure-targeted packing sits at Delta rho_V ~ P_TARGET / a ~ 3e-7.
 LOG_STEP_START = 1e-6
+#: A run's bracketed jamming search halves the run's own bracket (one step d_rho) at most this often,
+#: 16-fold: the trials just around jamming are the costliest relaxations of a run (10-30k steps each at
+#: N = 1000-2000), so four of them cost about what the compression's own approach to jamming costs.
+JAMMING_MAX_HALVINGS = 4
+#: Step limit of one bisection trial at N = 1000: about twice the costliest state of a recorded
+#: N = 1000 compression (29k steps at mu = 10, 0.70 -> 0.90); scaled with N by trial_step_limit.
+TRIAL_STEPS_N1000 = 60_000
 JAMMING_KINDS = ("bracketed", "pressure-targeted")
 
 
@@ -373,18 +381,29 @@ def extrapolate_jamming(rho_v, p_star, first: int = 3) -> float | None:
 class _Trials:
     """Relax trial states reached from a static packing by one change of container; count them."""
 
-    def __init__(self, method: str, tol: float, kernel: str | None, rescale_positions: bool):
+    def __init__(self, method: str, tol: float, kernel: str | None, rescale_positions: bool,
+                 max_steps: int | None = None):
         self.kw = dict(method=method, tol=tol, kernel=kernel, on_limit="flag")
+        if max_steps is not None:
+            self.kw["max_steps"] = max_steps
         self.rescale = rescale_positions
         self.count = self.unconverged = 0
+        self.converged = True  # of the last trial
 
     def __call__(self, start: Packing, rho: float) -> tuple[Packing, float]:
         """Relax ``start`` taken to density ``rho`` (compressed or, below it, decompressed); (packing, P*)."""
         ratio = formulas.stretch_ratio(start.rho_v, rho - start.rho_v)
         q, rep = relax(shrink(start, ratio, self.rescale), **self.kw)
         self.count += 1
+        self.converged = rep.converged
         self.unconverged += not rep.converged
         return q, float(measure(q)["p_star"])
+
+
+def trial_step_limit(n: int) -> int:
+    """Step limit of one bisection trial: TRIAL_STEPS_N1000 * (N / 1000)^0.65 (never below it), the
+    N-dependence of the steps per relaxation measured in PERFORMANCE-NOTES.md."""
+    return int(round(TRIAL_STEPS_N1000 * max(1.0, n / 1000) ** 0.65))
 
 
 def _result(kind: str, rho_vc: float, bracket, q: Packing, jammed_points, trials: _Trials) -> JammingPoint:
@@ -396,15 +415,21 @@ def _result(kind: str, rho_vc: float, bracket, q: Packing, jammed_points, trials
 
 def refine_jamming(lower: Packing, upper_rho: float, upper: Packing, *, precision: float = 1e-4,
                    method: str = "fire", tol: float = DEFAULT_TOL, kernel: str | None = None,
-                   rescale_positions: bool = False) -> JammingPoint:
+                   rescale_positions: bool = False, max_halvings: int | None = JAMMING_MAX_HALVINGS,
+                   trial_steps: int | None = None) -> JammingPoint:
     """Narrow a run's own jamming bracket by bisection; the 'bracketed' jamming point.
 
     ``lower`` is the run's last unjammed static state and ``upper`` (at ``upper_rho``) its first jammed
     one. Each trial takes the current lower packing, springs and all, to the midpoint by the protocol's
     own step (shrink the container, relax): a warm start one half-bracket away. A jammed midpoint
     becomes the upper end, an unjammed one the lower end (and the next start). The bisection stops when
-    the bracket is at most ``precision`` wide: ceil(log2((upper_rho - lower.rho_v) / precision)) trials,
-    no walk. rho_VC is the final bracket's midpoint, so it lies inside the run's bracket and every
+    the bracket is at most ``precision`` wide, or after ``max_halvings`` trials (default
+    JAMMING_MAX_HALVINGS = 4: a 16-fold narrower bracket, 3.1e-4 for a run step of 0.005; None: no
+    cap), or at the first trial that does not reach equilibrium within ``trial_steps`` (default
+    :func:`trial_step_limit`), whichever comes first; no walk. So the search costs a few relaxations
+    like the run's own near jamming, not more (a frictional packing just below jamming can creep for
+    10^5 steps). The bracket reached is reported; an unconverged trial is counted in ``n_unconverged``
+    and not used. rho_VC is the final bracket's midpoint, so it lies inside the run's bracket and every
     jammed state of the run sits above it (Delta rho_V > 0), even with friction, where the path of a
     trial (one long step) can stay unjammed beyond the run's first jammed state: then the bracket only
     shrinks from below.
@@ -418,12 +443,17 @@ def refine_jamming(lower: Packing, upper_rho: float, upper: Packing, *, precisio
     if is_jammed(measure(lower)["p_star"]) or not is_jammed(p_hi):
         raise InputError("refine_jamming needs an unjammed lower state (P* = 0) and a jammed upper state "
                          "(P* > 0); pass the run's last unjammed and first jammed states.")
-    trial = _Trials(method, tol, kernel, rescale_positions)
+    if max_halvings is not None and not (isinstance(max_halvings, int) and max_halvings >= 0):
+        raise InputError(f"max_halvings must be None or an integer >= 0, got {max_halvings!r}.")
+    trial = _Trials(method, tol, kernel, rescale_positions,
+                    trial_step_limit(lower.n) if trial_steps is None else trial_steps)
     lo_p, lo, hi_p, hi = lower, lower.rho_v, upper, float(upper_rho)
     jammed_points = [(hi, p_hi)]
-    while hi - lo > precision:
+    while hi - lo > precision and (max_halvings is None or trial.count < max_halvings):
         mid = 0.5 * (lo + hi)
         q, ps = trial(lo_p, mid)
+        if not trial.converged:
+            break  # not a static state: neither end may move to it
         if is_jammed(ps):
             hi, hi_p = mid, q
             jammed_points.append((mid, ps))
@@ -528,9 +558,10 @@ def jam_at_pressure(packing: Packing, p_target: float = P_TARGET, *, within: flo
 
 def find_jamming_point(packing: Packing, *, d_rho: float = 0.002, precision: float = 1e-4,
                        rho_max: float = 1.2, method: str = "fire", tol: float = DEFAULT_TOL,
-                       kernel: str | None = None) -> JammingPoint:
+                       kernel: str | None = None, max_halvings: int | None = None) -> JammingPoint:
     """Compress ``packing`` non-affinely in steps of ``d_rho`` until it jams, then narrow the bracket
-    between the last unjammed and the first jammed state to ``precision`` (:func:`refine_jamming`).
+    between the last unjammed and the first jammed state to ``precision`` (:func:`refine_jamming`; here
+    without a cap on the halvings unless ``max_halvings`` is given).
 
     >>> from jamkit.scenarios import loose
     >>> jp = find_jamming_point(loose(40, seed=3, rho_v=0.45), d_rho=0.02, precision=0.005, kernel="numpy")
@@ -544,6 +575,6 @@ def find_jamming_point(packing: Packing, *, d_rho: float = 0.002, precision: flo
             if prev is None:
                 raise InputError("the start packing is already jammed (P* > 0); start from a looser packing.")
             return refine_jamming(prev.packing, st.rho_v, st.packing, precision=precision, method=method,
-                                  tol=tol, kernel=kernel)
+                                  tol=tol, kernel=kernel, max_halvings=max_halvings)
         prev = st
     raise InputError(f"the packing did not jam below rho_V = {rho_max}; raise rho_max.")

@@ -12,7 +12,7 @@ import pytest
 from jamkit.cli import _params_from_args, build_parser
 from jamkit.io import load_packing
 from jamkit.measure import contacts, is_jammed, measure, rattlers
-from jamkit.protocols import (LOG_STEP_START, PressureDropWarning, _flag, compress,
+from jamkit.protocols import (JAMMING_MAX_HALVINGS, LOG_STEP_START, PressureDropWarning, _flag, compress,
                               extrapolate_jamming, jam_at_pressure, refine_jamming)
 from jamkit.relax import relax
 from jamkit.runs import RunParams, read_states, run_compression
@@ -45,10 +45,25 @@ def test_run_jamming_point_lies_in_the_runs_own_bracket(frictional_run):
 
 
 def test_run_jamming_search_does_not_rewalk(frictional_run):
-    """Cost: bisection only, ceil(log2(d_rho / precision)) trials (here 8), not a walk in precision
-    steps (the old refinement took up to 200 more)."""
+    """Cost: bisection only, at most JAMMING_MAX_HALVINGS trials (fewer than ceil(log2(d_rho /
+    precision)) = 8 here), not a walk in precision steps (the old refinement took up to 200 more)."""
     par, res, _ = frictional_run
-    assert res.jamming["n_relaxations"] <= math.ceil(math.log2(par.d_rho / par.jamming_precision))
+    assert res.jamming["n_relaxations"] <= min(JAMMING_MAX_HALVINGS,
+                                               math.ceil(math.log2(par.d_rho / par.jamming_precision)))
+
+
+def test_an_unconverged_trial_moves_neither_end():
+    """A trial that cannot reach equilibrium within its step limit is not a static state: the search
+    stops there and reports the bracket it had, with the run's own jammed state as the packing."""
+    states = []
+    for st in compress(loose(60, seed=1), 1.0, 0.02, kernel="numba"):
+        states.append(st)
+        if is_jammed(st.measures["p_star"]):
+            break
+    lower, upper = states[-2], states[-1]
+    jp = refine_jamming(lower.packing, upper.rho_v, upper.packing, precision=1e-4, kernel="numba", trial_steps=2)
+    assert jp.n_relaxations == 1 and jp.n_unconverged == 1
+    assert jp.bracket == (lower.rho_v, upper.rho_v) and jp.packing is upper.packing
 
 
 def test_refine_rejects_a_bracket_that_is_not_one():
@@ -70,7 +85,7 @@ def test_extrapolation_lands_in_the_bisected_bracket():
         if is_jammed(st.measures["p_star"]):
             break
     jp = refine_jamming(states[-2].packing, states[-1].rho_v, states[-1].packing, precision=1e-6,
-                        kernel="numba")
+                        kernel="numba", max_halvings=None)
     lo, hi = jp.bracket
     assert jp.rho_vc_extrapolated is not None
     assert lo - (hi - lo) <= jp.rho_vc_extrapolated <= hi

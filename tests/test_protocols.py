@@ -98,7 +98,9 @@ def test_frictional_jamming_point_lies_in_the_compression_bracket():
         if is_jammed(st.measures["p_star"]):
             break
     lower, upper = states[-2], states[-1]
-    jp = refine_jamming(lower.packing, upper.rho_v, upper.packing, precision=2e-4, kernel="numba")
+    # No cap on halvings and relax's own step limit: this test is about where the point lies, not cost.
+    jp = refine_jamming(lower.packing, upper.rho_v, upper.packing, precision=2e-4, kernel="numba",
+                        max_halvings=None, trial_steps=200_000)
     lo, hi = jp.bracket
     assert lower.rho_v <= lo < jp.rho_vc < hi <= upper.rho_v
     assert hi - lo <= 2e-4 and is_jammed(jp.p_star)
