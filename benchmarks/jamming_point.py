@@ -16,6 +16,23 @@ unjammed, first jammed state of states.csv) and no jammed state with Delta rho_V
     nice python benchmarks/jamming_point.py --quick                # N = 200, for a smoke check
 
 Writes ``benchmarks/out/jamming_point.json``.
+
+Results (N = 1000, seeds 1-3, commit fd27114, load 5-8 on 2 cores: times are noisy)
+-------
+=====  ==============  ===========  ==========  ==============  =================  ================
+mu     rho_VC (+-)     extrap.      Z_C         compression s   jamming search s   search / compr.
+=====  ==============  ===========  ==========  ==============  =================  ================
+0      0.8289-0.8303   0.8253-0.8301  3.61-3.68   5.4-7.5         5.5-6.1            0.74-1.13
+0.1    0.8102-0.8130   0.8101-0.8131  3.15-3.23   6.4-9.5         1.9-3.0            0.20-0.45
+0.5    0.7808-0.7833   0.7806-0.7834  2.58-2.68   6.1-8.8         2.5-7.5            0.39-1.23
+1      0.7673-0.7719   0.7661-0.7707  2.51-2.57   4.7-6.1         5.0-11.9           1.07-2.16
+10     0.7538-0.7588   (one point)  2.55-2.68   5.1-20.2        6.2-9.7            0.31-1.88
+=====  ==============  ===========  ==========  ==============  =================  ================
+
+Half-widths 1.6e-4 (4 halvings of 0.005) to 2.5e-3 (mu = 10: the first trial already creeps past its
+step limit, so the bracket stays the run's own). Every rho_VC lies in its run's bracket and every jammed
+state has Delta rho_V > 0 (smallest 1.1e-3). Before (main, 6-8 halvings plus the walk): mu = 10 seed 3
+took 102 s of search (6 unjammed trials of 58k-193k FIRE steps each) after 12 s of compression.
 """
 
 from __future__ import annotations
