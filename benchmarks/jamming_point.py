@@ -31,8 +31,10 @@ mu     rho_VC (+-)     extrap.      Z_C         compression s   jamming search s
 
 Half-widths 1.6e-4 (4 halvings of 0.005) to 2.5e-3 (mu = 10: the first trial already creeps past its
 step limit, so the bracket stays the run's own). Every rho_VC lies in its run's bracket and every jammed
-state has Delta rho_V > 0 (smallest 1.1e-3). Before (main, 6-8 halvings plus the walk): mu = 10 seed 3
-took 102 s of search (6 unjammed trials of 58k-193k FIRE steps each) after 12 s of compression.
+state has Delta rho_V > 0 (smallest 1.1e-3). On main (bisection plus the 1e-4 walk) mu = 10 took 340 s
+of search after ~8 s of compression (issue 9). With the bisection alone but no cap (6 halvings, commit
+9835bb2) mu = 10 seed 3 still took 102 s of search after 12 s of compression: 6 unjammed trials of
+58k-193k FIRE steps each (a frictional packing just below jamming creeps), search/compression 0.4-9.6.
 """
 
 from __future__ import annotations
