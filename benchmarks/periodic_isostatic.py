@@ -10,6 +10,7 @@ re-relaxing at tol = 1e-8, the trials and the seconds.
 
     nice python benchmarks/periodic_isostatic.py                  # N = 1024, seeds 0-11
     nice python benchmarks/periodic_isostatic.py --n 256 --seeds 4
+    nice python benchmarks/periodic_isostatic.py --force-floor 1e-15   # is the floor the cause?
 """
 
 from __future__ import annotations
@@ -57,7 +58,14 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=1024)
     ap.add_argument("--seeds", type=int, default=12)
     ap.add_argument("--p-target", type=float, default=1e-7)
+    ap.add_argument("--force-floor", type=float, default=None,
+                    help="diagnosis: replace jamkit.constants.FORCE_FLOOR (K_n d_S) for this process")
     args = ap.parse_args()
+    if args.force_floor is not None:
+        import jamkit.constants
+
+        jamkit.constants.FORCE_FLOOR = args.force_floor  # relax reads it at call time
+        print(f"FORCE_FLOOR set to {args.force_floor:g} K_n d_S for this measurement")
     print_machine()
     print(f"{'seed':>4} {'phi_J':>9} {'extrap':>9} {'P*':>8} {'N_prime':>7} {'Z_nr':>7} {'4-2/Np':>7} {'excess':>6} "
           f"{'u<cut':>5} | {'Z_nr re':>7} {'excess':>6} {'u<cut':>5} {'trials':>6} {'s':>6}", flush=True)
