@@ -6,7 +6,8 @@ factor 2). Printed per seed: phi_J (the packing's rho_V) and the extrapolation P
 rattlers), the non-rattler Z and the isostatic value 4 - 2/N' (a rigid periodic packing of N' disks
 needs N_c >= 2 (N' - 1) + 1 contacts), the excess N_c - (2N' - 1), the number of disk pairs among
 non-rattlers that overlap (u > 0) but fall below the contact cut CONTACT_OVERLAP, the same counts after
-re-relaxing at tol = 1e-8, the trials and the seconds.
+re-relaxing at tol = 1e-8 (with ``--force-floor`` F the re-relaxation's absolute floor is F instead of
+1e-11 K_n d_S: is the floor what stops it short?), the trials and the seconds.
 
     nice python benchmarks/periodic_isostatic.py                  # N = 1024, seeds 0-11
     nice python benchmarks/periodic_isostatic.py --n 256 --seeds 4
@@ -59,13 +60,13 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=12)
     ap.add_argument("--p-target", type=float, default=1e-7)
     ap.add_argument("--force-floor", type=float, default=None,
-                    help="diagnosis: replace jamkit.constants.FORCE_FLOOR (K_n d_S) for this process")
+                    help="diagnosis: the re-relaxation (tol 1e-8) uses this force floor (K_n d_S)")
     args = ap.parse_args()
-    if args.force_floor is not None:
-        import jamkit.constants
+    import jamkit.constants
 
-        jamkit.constants.FORCE_FLOOR = args.force_floor  # relax reads it at call time
-        print(f"FORCE_FLOOR set to {args.force_floor:g} K_n d_S for this measurement")
+    floor = jamkit.constants.FORCE_FLOOR
+    if args.force_floor is not None:
+        print(f"the re-relaxation uses FORCE_FLOOR = {args.force_floor:g} K_n d_S instead of {floor:g}")
     print_machine()
     print(f"{'seed':>4} {'phi_J':>9} {'extrap':>9} {'P*':>8} {'N_prime':>7} {'Z_nr':>7} {'4-2/Np':>7} {'excess':>6} "
           f"{'u<cut':>5} | {'Z_nr re':>7} {'excess':>6} {'u<cut':>5} {'trials':>6} {'s':>6}", flush=True)
@@ -75,7 +76,9 @@ def main() -> None:
         start, _ = relax(squeeze(loose(args.n, seed, boundary="periodic"), 0.80))
         jp = jam_at_pressure(start, args.p_target, d_rho=0.005)
         a = counts(jp.packing)
+        jamkit.constants.FORCE_FLOOR = floor if args.force_floor is None else args.force_floor  # read at call time
         b = counts(relax(jp.packing, tol=1e-8, on_limit="flag")[0])
+        jamkit.constants.FORCE_FLOOR = floor
         n_iso += a["excess"] >= 0 and b["excess"] >= 0
         ex = jp.rho_vc_extrapolated if jp.rho_vc_extrapolated is not None else float("nan")
         print(f"{seed:4d} {jp.rho_vc:9.6f} {ex:9.6f} {jp.p_star:8.2e} {a['n_prime']:7d} {a['z']:7.4f} {a['z_iso']:7.4f} "
