@@ -92,7 +92,7 @@ class CompressionState:
     the measurements (:func:`jamkit.measure` keys plus ``d2u_over_r2``), the relaxation report (None for
     the affine protocols), the increment d rho_V that led to it, its wall time in seconds, and a
     ``flag`` ('' when all is well) naming what went wrong: 'relaxation did not converge' (after one
-    retry) or 'pressure fell' (a jammed state whose P* is below its predecessor's)."""
+    retry) and/or 'pressure fell' (a jammed state whose P* is below its predecessor's)."""
 
     index: int
     rho_v: float
@@ -146,8 +146,9 @@ def _next_increment(rho: float, d_rho: float, adaptive: bool, rho_first_jammed: 
 
 
 class PressureDropWarning(UserWarning):
-    """A compression step ended with a lower pressure than the state before it, or its relaxation did
-    not converge: the state is recorded and flagged (CompressionState.flag), never silently."""
+    """A compression step's relaxation did not converge (after one retry), so its pressure, lower or not
+    than the state before, may be an artefact: the state is recorded, flagged (CompressionState.flag)
+    and announced, never silent."""
 
 
 def log_densities(rho_from: float, rho_end: float, per_decade: int, rho_jamming: float,
@@ -204,8 +205,9 @@ def compress(
     packing) up to ``rho_end``; ``d_rho`` is then unused.
 
     A relaxation that hits its step limit is continued once from where it stopped; a state that is
-    still unconverged, or jammed with a lower P* than the state before, is kept but flagged
-    (``CompressionState.flag``) and announced with a :class:`PressureDropWarning`.
+    still unconverged is kept, flagged (``CompressionState.flag``) and announced with a
+    :class:`PressureDropWarning`. A jammed state with a lower P* than the state before is flagged
+    'pressure fell' (after a converged relaxation that is a rearrangement, not an error).
 
     >>> import jamkit
     >>> from jamkit.scenarios import loose
@@ -292,13 +294,16 @@ def compress_to(packing: Packing, rho_v: float, d_rho: float, **kwargs) -> Packi
 
 
 def _flag(report: RelaxReport | None, before: dict | None, m: dict, index: int) -> str:
-    """'' or what went wrong in a step (announced as a PressureDropWarning)."""
+    """'' or what is special about a step. A fall of P* after a converged relaxation is a rearrangement
+    (physics: flagged only); after an unconverged one it may be an artefact, so every unconverged step
+    is announced with a PressureDropWarning."""
     why = []
-    if report is not None and not report.converged:
+    failed = report is not None and not report.converged
+    if failed:
         why.append("relaxation did not converge")
     if before is not None and is_jammed(before["p_star"]) and m["p_star"] < before["p_star"]:
         why.append("pressure fell")
-    if why:
+    if failed:
         warnings.warn(f"state {index}: {' and '.join(why)} (P* = {m['p_star']:.4g}"
                       + (f", before {before['p_star']:.4g}" if before is not None else "") + ")"
                       + (f", residual {report.residual:.3g} after {report.steps} steps" if report is not None

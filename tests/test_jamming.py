@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -164,11 +165,14 @@ def test_an_unconverged_step_is_flagged_loudly(monkeypatch):
     assert any("relaxation did not converge" in s.flag for s in states[1:])
 
 
-def test_a_pressure_drop_is_flagged():
-    with pytest.warns(PressureDropWarning, match="pressure fell"):
-        assert _flag(None, {"p_star": 1e-3}, {"p_star": 5e-4}, 7) == "pressure fell"
+def test_a_pressure_drop_is_flagged_and_announced_after_a_failed_relaxation():
+    failed = SimpleNamespace(converged=False, residual=3e-3, steps=400_000)
+    with pytest.warns(PressureDropWarning, match="did not converge and pressure fell"):
+        assert _flag(failed, {"p_star": 1e-3}, {"p_star": 5e-4}, 7) == "relaxation did not converge; pressure fell"
     with warnings.catch_warnings():
         warnings.simplefilter("error")
+        # After a converged relaxation a fall is a rearrangement: flagged, not announced.
+        assert _flag(None, {"p_star": 1e-3}, {"p_star": 5e-4}, 7) == "pressure fell"
         assert _flag(None, {"p_star": 0.0}, {"p_star": 0.0}, 7) == ""   # unjammed: nothing to fall
         assert _flag(None, {"p_star": 1e-4}, {"p_star": 2e-4}, 7) == ""
 
