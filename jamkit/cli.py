@@ -269,7 +269,7 @@ def _add_run_options(s: argparse.ArgumentParser) -> None:
                         "(the paper's protocol) instead of one affine squeeze")
     s.add_argument("--log-steps", type=int, dest="log_steps", metavar="K",
                    help="K log-spaced states per decade of Delta rho_V, from 1e-6 above a pressure-targeted "
-                        "jamming packing (P* ~ 1e-7) of the start up to --rho-end")
+                        "jamming packing (P* ~ 1e-7) of the start (or above the --from packing) up to --rho-end")
 
 
 def build_parser() -> argparse.ArgumentParser:

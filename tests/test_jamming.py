@@ -148,6 +148,18 @@ def test_log_steps_give_p_linear_in_delta_rho(targeted):
     assert abs(slope - 1) < 0.1
 
 
+def test_a_log_steps_run_starts_at_the_target_pressure(tmp_path):
+    """RunParams(log_steps=K): the recorded start is a pressure-targeted jamming packing (P* within a
+    factor 2 of 1e-7), and every later state is jammed, at Delta rho_V = 1e-6 * 10^(k/K) above it."""
+    res = run_compression(tmp_path / "log", RunParams(n=64, seed=1, boundary="periodic", rho_start=0.80,
+                                                      rho_end=0.86, d_rho=0.01, log_steps=2, kernel="numba"))
+    rho = np.array([r["rho_v"] for r in res.rows])
+    ps = np.array([r["p_star"] for r in res.rows])
+    assert 0.5e-7 <= ps[0] <= 2e-7
+    assert all(is_jammed(p) for p in ps)
+    np.testing.assert_allclose(rho[1:4] - rho[0], [1e-6, 10 ** -5.5, 1e-5], rtol=1e-6)
+
+
 def test_an_unconverged_step_is_flagged_loudly(monkeypatch):
     """A relaxation that hits its step limit (twice) may lower the pressure: it must not pass silently."""
     import jamkit.protocols as protocols
