@@ -34,7 +34,7 @@
 #    relaxed to static equilibrium;
 # 3. $\phi_J$ of each seed is where the straight line through its first three jammed states,
 #    $P^* = a(\phi - \phi_J)$, reaches zero (`jamkit.protocols.extrapolate_jamming`): the
-#    pressure-targeted packing itself sits a little above $\phi_J$, by $P^*/a \approx 3\cdot10^{-7}$.
+#    pressure-targeted packing itself sits a little above $\phi_J$, by $P^*/a$ (printed below).
 #
 # For $N'$ non-rattlers in a periodic box a rigid packing needs $2(N'-1)+1$ contacts (two coordinates
 # per disk minus the two global translations, plus one), so $Z_{\rm iso} = 4 - 2/N'$ for the
@@ -73,7 +73,8 @@ def seed_curves(run):
     phi_j = extrapolate_jamming(s["rho_v"], s["p_star"])
     n_prime = run.params["n"] - s["n_rattlers"]
     above = s["rho_v"] > phi_j
-    return dict(phi_j=phi_j, p_start=float(s["p_star"][0]), dphi=s["rho_v"][above] - phi_j,
+    return dict(phi_j=phi_j, p_start=float(s["p_star"][0]), start_gap=float(s["rho_v"][0] - phi_j),
+                dphi=s["rho_v"][above] - phi_j,
                 p=s["p_star"][above], dz=(s["z_no_rattlers"] - (4 - 2 / n_prime))[above],
                 n_prime=n_prime[above])
 
@@ -104,6 +105,7 @@ b_z, b_z_err = mean_err([f[0] for f in z_fits])
 print(f"N = {SCALING['n']}, {len(runs)} seeds, {SCALING['per_decade']} states per decade")
 print(f"phi_J = {phi_j:.5f} +- {phi_j_err:.5f}  (O'Hern et al. 2003: 0.842 for N -> infinity)")
 print("start pressures P* =", ", ".join(f"{c['p_start']:.2g}" for c in curves), f" (target {P_TARGET:g})")
+print(f"the pressure-targeted packings sit {np.mean([c['start_gap'] for c in curves]):.2g} above phi_J (mean)")
 print(f"P ~ dphi^b:          b = {b_p:.3f} +- {b_p_err:.3f}  (O'Hern et al. 2003: 1)")
 print(f"Z - Z_iso ~ dphi^b:  b = {b_z:.3f} +- {b_z_err:.3f}  (O'Hern et al. 2003: 1/2)")
 
