@@ -47,6 +47,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from _common import SIZE, cached_run, save
+from jamkit.constants import ZERO_PRESSURE
 from jamkit.protocols import P_TARGET, extrapolate_jamming
 from jamkit.runs import RunParams
 
@@ -74,23 +75,31 @@ def seed_curves(run):
     n_prime = run.params["n"] - s["n_rattlers"]
     above = s["rho_v"] > phi_j
     return dict(phi_j=phi_j, p_start=float(s["p_star"][0]), start_gap=float(s["rho_v"][0] - phi_j),
+                u_first=float(s["u_mean"][1]),
                 dphi=s["rho_v"][above] - phi_j,
                 p=s["p_star"][above], dz=(s["z_no_rattlers"] - (4 - 2 / n_prime))[above],
                 n_prime=n_prime[above])
 
 
 def power_law(x, y):
-    """Exponent and prefactor of y = c x^b, least squares in log-log."""
-    b, log_c = np.polyfit(np.log10(x), np.log10(y), 1)
+    """Exponent and prefactor of y = c x^b, least squares in log-log over the points with y > 0."""
+    ok = y > 0
+    b, log_c = np.polyfit(np.log10(x[ok]), np.log10(y[ok]), 1)
     return float(b), float(10 ** log_c)
 
 
 curves = [seed_curves(r) for r in runs]
-p_fits = [power_law(c["dphi"], c["p"]) for c in curves]
-z_fits = []
-for c in curves:
-    ok = (c["dz"] > 0) & (c["dphi"] * c["n_prime"] ** 2 > 1)
-    z_fits.append(power_law(c["dphi"][ok], c["dz"][ok]) if ok.sum() >= 3 else (np.nan, np.nan))
+# Jammed states only: a rearrangement can leave a state just above phi_J unjammed (P* = 0).
+p_fits = [power_law(c["dphi"], np.where(c["p"] > ZERO_PRESSURE, c["p"], 0.0)) for c in curves]
+
+
+def z_fit(c, crossover=1.0):
+    """Z - Z_iso = c dphi^b over the states with Z > Z_iso and dphi N'^2 > ``crossover``."""
+    ok = (c["dz"] > 0) & (c["dphi"] * c["n_prime"] ** 2 > crossover)
+    return power_law(c["dphi"][ok], c["dz"][ok]) if ok.sum() >= 3 else (np.nan, np.nan)
+
+
+z_fits = [z_fit(c) for c in curves]
 
 
 def mean_err(values):
@@ -108,6 +117,8 @@ print("start pressures P* =", ", ".join(f"{c['p_start']:.2g}" for c in curves), 
 print(f"the pressure-targeted packings sit {np.mean([c['start_gap'] for c in curves]):.2g} above phi_J (mean)")
 print(f"P ~ dphi^b:          b = {b_p:.3f} +- {b_p_err:.3f}  (O'Hern et al. 2003: 1)")
 print(f"Z - Z_iso ~ dphi^b:  b = {b_z:.3f} +- {b_z_err:.3f}  (O'Hern et al. 2003: 1/2)")
+b_z100, b_z100_err = mean_err([z_fit(c, 100.0)[0] for c in curves])
+print(f"  the same over dphi N'^2 > 100 only: b = {b_z100:.3f} +- {b_z100_err:.3f}")
 
 # %%
 fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
@@ -137,11 +148,18 @@ save(fig, "13_scaling_near_jamming.png")
 # %% [markdown]
 # ## What to look for
 #
-# * The pressure exponent is 1 to within the seed error: with linear springs the pressure of one
+# * The pressure exponent is 1 to within a few per cent: with linear springs the pressure of one
 #   contact network grows linearly with compression, and new contacts change the slope only a little.
+#   Now and then a state sits well below the line: a rearrangement (the compression found a softer
+#   network, `pressure fell` in jamkit's flags), occasionally even unjammed; those with P* = 0 are left
+#   out of the fit.
 # * The contact exponent is near 1/2 above the dotted line $\Delta\phi = 1/N^2$; below it $Z - Z_{\rm iso}$
 #   moves in steps of $2/N'$, one contact at a time, and with small $N$ (the smoke size) the fit has only
 #   a few points: its error bar says how far to trust it.
+# * The contact exponent comes out somewhat above 1/2 at these sizes. Near the crossover
+#   $\Delta\phi \sim 1/N'^2$ the excess is a handful of contacts (often none, and those states are left
+#   out of the log fit), and the curve joins the square-root law only gradually; the second fit, far
+#   above the crossover, shows how much of the difference that is.
 # * $\phi_J$ varies from seed to seed by about $N^{-1/2}$ (O'Hern et al.'s finite-size width) around
 #   the large-N value 0.842.
 #
