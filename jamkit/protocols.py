@@ -518,13 +518,14 @@ def jam_at_pressure(packing: Packing, p_target: float = P_TARGET, *, within: flo
         return False
 
     def done(q: Packing) -> JammingPoint:
-        jammed = [h for h in history if is_jammed(h[1])]
-        first_jammed = min(r for r, _ in jammed)
+        # The extrapolation uses the final branch only (after the last restart at a pressure jump).
+        jammed = [h for h in history[branch:] if is_jammed(h[1])]
+        first_jammed = min(r for r, p in history if is_jammed(p))
         return _result("pressure-targeted", q.rho_v, (unjammed_rho, first_jammed), q, jammed, trial)
 
     if record(cur, ps):
         return done(cur)
-    step, n_bracketed, last_width, stalled = d_rho, 0, math.inf, 0
+    step, n_bracketed, last_width, stalled, branch = d_rho, 0, math.inf, 0, 0
     while True:
         if above is None or below is None:
             rho = cur.rho_v + step if above is None else cur.rho_v - step
@@ -537,7 +538,7 @@ def jam_at_pressure(packing: Packing, p_target: float = P_TARGET, *, within: flo
             width = hi - lo
             if width <= 1e-9 * hi:
                 # A pressure jump: restart from the state below, in finer steps, on its own branch.
-                cur, above, step = below[2], None, step / 10
+                cur, above, step, branch = below[2], None, step / 10, len(history)
                 continue
             if n_bracketed >= max_trials:
                 break
