@@ -81,7 +81,8 @@ def main() -> None:
         jamkit.constants.FORCE_FLOOR = floor
         n_iso += a["excess"] >= 0 and b["excess"] >= 0
         ex = jp.rho_vc_extrapolated if jp.rho_vc_extrapolated is not None else float("nan")
-        print(f"{seed:4d} {jp.rho_vc:9.6f} {ex:9.6f} {jp.p_star:8.2e} {a['n_prime']:7d} {a['z']:7.4f} {a['z_iso']:7.4f} "
+        print(f"{seed:4d} {jp.rho_vc:9.6f} {ex:9.6f} {jp.p_star:8.2e} {a['n_prime']:7d} {a['z']:7.4f} "
+              f"{a['z_iso']:7.4f} "
               f"{a['excess']:6d} {a['below_cut']:5d} | {b['z']:7.4f} {b['excess']:6d} {b['below_cut']:5d} "
               f"{jp.n_relaxations:6d} {time.perf_counter() - t:6.1f}", flush=True)
     print(f"at least isostatic (excess >= 0) before and after re-relaxing: {n_iso} of {args.seeds} seeds")

@@ -369,7 +369,8 @@ def jamming_ensemble(n: int = 500, seeds: int = 5, mu: float = 0.0, *, progress:
     """jamkit's and pymunk's jamming points over ``seeds`` seeds of ``jamkit.scenarios.loose(n, seed, mu)``.
 
     jamkit: :func:`jamkit.protocols.find_jamming_point` (soft disks, rho_VC = midpoint of the bracket
-    between the last state with P* <= 1e-8 and the first with P* > 1e-8, bisected to 1e-4). pymunk: :func:`jamkit.backends.pymunk.compress_to_jamming` (hard disks
+    between the last state with P* <= 1e-8 and the first with P* > 1e-8, bisected to 1e-4).
+    pymunk: :func:`jamkit.backends.pymunk.compress_to_jamming` (hard disks
     compressed by the moving wall until it is blocked). Returns per-seed lists and their means and
     standard deviations.
     """

@@ -83,7 +83,6 @@ JAMMING_MAX_HALVINGS = 4
 #: Step limit of one bisection trial at N = 1000: about twice the costliest state of a recorded
 #: N = 1000 compression (29k steps at mu = 10, 0.70 -> 0.90); scaled with N by trial_step_limit.
 TRIAL_STEPS_N1000 = 60_000
-JAMMING_KINDS = ("bracketed", "pressure-targeted")
 
 
 @dataclass(frozen=True)
