@@ -12,6 +12,18 @@ re-relaxing at tol = 1e-8 (with ``--force-floor`` F the re-relaxation's absolute
     nice python benchmarks/periodic_isostatic.py                  # N = 1024, seeds 0-11
     nice python benchmarks/periodic_isostatic.py --n 256 --seeds 4
     nice python benchmarks/periodic_isostatic.py --force-floor 1e-15   # is the floor the cause?
+
+Results (N = 1024, branch jamming at cc5cf94, relaxation as on main: FIRE, absolute force floor 1e-11)
+-------
+* P* = 1e-7 (default target), seeds 0-11: 0 of 12 at least isostatic; N_c - (2N' - 1) = -1 .. -9,
+  N' = 954-974, 0-3 overlapping non-rattler pairs below the 1e-9 cut; re-relaxing at tol 1e-8 changes
+  nothing, also with the floor lowered to 1e-16 (seeds 0-3). phi_J = 0.8395-0.8443.
+* P* = 1e-6 (``--p-target 1e-6``), seeds 0-11: 11 of 12 isostatic or above (excess 0, 1, 0, 0, 1, 2,
+  1, 1, 0, 0, -2, 0); phi_J = 0.8411 +- 0.0015 (sd).
+* P* = 1e-5, seeds 0-2: excess 2, 5, 7 (as expected above jamming).
+So at P* -> 1e-7 the counts are not yet sound with the present relaxation (it stops at the absolute
+force floor, a relative residual ~1e-4 there); see issue 9 item 3 (relative thresholds, CG/Newton
+finish).
 """
 
 from __future__ import annotations
