@@ -13,7 +13,7 @@ import pytest
 from jamkit.cli import _params_from_args, build_parser
 from jamkit.io import load_packing
 from jamkit.measure import contacts, is_jammed, measure, rattlers
-from jamkit.protocols import (JAMMING_MAX_HALVINGS, LOG_STEP_START, PressureDropWarning, _flag, compress,
+from jamkit.protocols import (JAMMING_MAX_HALVINGS, LOG_STEP_START, PressureDropWarning, _flag, _Trials, compress,
                               extrapolate_jamming, jam_at_pressure, refine_jamming)
 from jamkit.relax import relax
 from jamkit.runs import RunParams, read_states, run_compression
@@ -221,3 +221,30 @@ def test_cli_passes_the_new_run_options():
     given = _params_from_args(a)
     assert given["stepwise_start"] is True and given["log_steps"] == 4
     assert "stepwise_start" not in _params_from_args(build_parser().parse_args(["compress", "--out", "x"]))
+
+
+def test_refinement_starts_from_the_stored_lower_state_springs_included(tmp_path):
+    """The run stores its bracket as packing files; refining from the stored lower state must be the
+    same as refining from the state in memory, tangential springs included. Dropping the springs (the
+    defect this guards against) changes the first trial, so the comparison can fail."""
+    from jamkit.io import save_packing
+
+    states = []
+    for st in compress(loose(80, seed=3, mu=0.5), 1.0, 0.02, kernel="numba"):
+        states.append(st)
+        if is_jammed(st.measures["p_star"]):
+            break
+    lower, upper = states[-2].packing, states[-1]
+    assert lower.spring_pairs is not None and len(lower.spring_pairs) > 0
+    save_packing(lower, tmp_path / "lower.npz")
+    stored = load_packing(tmp_path / "lower.npz")
+    a = refine_jamming(lower, upper.rho_v, upper.packing, precision=1e-4, kernel="numba", max_halvings=1)
+    b = refine_jamming(stored, upper.rho_v, upper.packing, precision=1e-4, kernel="numba", max_halvings=1)
+    assert (a.bracket, a.p_star, a.n_relaxations) == (b.bracket, b.p_star, 1)
+    # The first trial itself, from memory, from the file, and from the file without springs.
+    trial = _Trials("fire", 1e-6, "numba", False)
+    mid = 0.5 * (lower.rho_v + upper.rho_v)
+    qa, qb = trial(lower, mid)[0], trial(stored, mid)[0]
+    qc = trial(stored.replace(spring_pairs=None, spring_vectors=None, wall_springs=None), mid)[0]
+    assert np.array_equal(qa.positions, qb.positions)
+    assert not np.array_equal(qa.positions, qc.positions)
