@@ -49,7 +49,7 @@ from .io import atomic_write_text, load_packing, packing_arrays, save_packing, w
 from .measure import bulk_modulus, is_jammed
 from .kernels import KERNELS
 from .packing import Packing, require_memory
-from .protocols import PROTOCOLS, compress, find_jamming_point, refine_jamming
+from .protocols import PROTOCOLS, compress, compress_to, find_jamming_point, jam_at_pressure, refine_jamming
 from .relax import METHODS, relax
 from .scenarios import loose, squeeze
 
@@ -94,6 +94,8 @@ class RunParams:
     refine_jamming: bool = True
     jamming_precision: float = 1e-4
     from_packing: str | None = None
+    stepwise_start: bool = False
+    log_steps: int = 0
 
     def __post_init__(self) -> None:
         # Every field is checked for type as well as range: a hand-edited run.json arrives here as-is.
@@ -140,7 +142,11 @@ class RunParams:
         real("tol", 0.0, low_ok=False)
         real("jamming_precision", 0.0, low_ok=False)
         integer("save_every", 1)
-        for name in ("adaptive", "rescale_positions", "refine_jamming"):
+        if isinstance(self.log_steps, bool) or not isinstance(self.log_steps, int) or self.log_steps < 0:
+            raise InputError(f"log_steps (points per decade, 0 = off) must be an integer >= 0, got {self.log_steps!r}.")
+        if self.log_steps and (self.adaptive or self.protocol != "nonaffine"):
+            raise InputError("log_steps works with the nonaffine protocol and without adaptive steps.")
+        for name in ("adaptive", "rescale_positions", "refine_jamming", "stepwise_start"):
             if not isinstance(getattr(self, name), bool):
                 raise InputError(f"{name} must be true or false, got {getattr(self, name)!r}.")
         if self.from_packing is not None and not isinstance(self.from_packing, str):
@@ -612,10 +618,18 @@ def _start_packing(par: RunParams, start: Packing | None) -> tuple[Packing, floa
         jp = find_jamming_point(base, d_rho=max(par.d_rho, 0.002), precision=par.jamming_precision,
                                 method=par.method, tol=par.tol, kernel=par.kernel)
         return jp.packing, time.perf_counter() - t
-    if par.rho_start > base.rho_v:
+    if par.rho_start > base.rho_v and par.stepwise_start:
+        # The paper's protocol: compressed in steps of d_rho from the loose start (not recorded).
+        base = compress_to(base, par.rho_start, par.d_rho, method=par.method, tol=par.tol, kernel=par.kernel,
+                           rescale_positions=par.rescale_positions)
+    elif par.rho_start > base.rho_v:
         # Preparing the start: an affine squeeze and one relaxation (the paper's path to rho_start
         # is not recorded; its cost is reported separately as start_seconds).
         base, _ = relax(squeeze(base, par.rho_start), method=par.method, tol=par.tol, kernel=par.kernel)
+    if par.log_steps:
+        # Log-spaced steps start from a pressure-targeted jamming packing (P* ~ P_TARGET).
+        base = jam_at_pressure(base, d_rho=par.d_rho, method=par.method, tol=par.tol, kernel=par.kernel,
+                               rescale_positions=par.rescale_positions).packing
     return base, time.perf_counter() - t
 
 
@@ -723,7 +737,7 @@ def _resumable_from_any_state(par: RunParams) -> bool:
 _MEMORYLESS_OPTIONS = frozenset({
     "n", "size_ratio", "big_fraction", "mu", "seed", "kn", "boundary", "protocol", "rho_start", "rho_end",
     "d_rho", "adaptive", "rescale_positions", "method", "kernel", "tol", "save_every", "refine_jamming",
-    "jamming_precision", "from_packing",
+    "jamming_precision", "from_packing", "stepwise_start",
 })
 
 
@@ -746,6 +760,7 @@ def _compress_into(rd, par, ck: Checkpoint, fresh: bool, session: int, t_run: fl
         rescale_positions=par.rescale_positions, method=par.method, tol=par.tol, kernel=par.kernel,
         start_index=ck.rows[-1]["index"] if ck.rows else 0,
         rho_first_jammed=None if fj is None else ck.rows[fj]["rho_v"], relax_start=fresh,
+        log_steps=par.log_steps or None, rho_jamming=ck.rows[0]["rho_v"] if ck.rows else None,
     )
     if not fresh:
         next(states)  # the checkpoint state itself is already recorded
@@ -786,8 +801,10 @@ def _jamming(rd: RunDirectory, par: RunParams, ck: Checkpoint, timings: dict) ->
     """The run's jamming point, as a dict whose ``kind`` says which it is:
 
     * 'refined': bisected inside the run's own bracket (last unjammed, first jammed state), starting
-      from the stored lower packing (:func:`jamkit.protocols.refine_jamming`);
-    * 'bracketed': the first jammed state (refinement switched off);
+      from the stored lower packing (:func:`jamkit.protocols.refine_jamming`); rho_VC is the midpoint of
+      the final bracket (the protocol's kind 'bracketed', bisected);
+    * 'bracketed': refinement switched off; rho_VC is the midpoint of the run's own bracket, so that every
+      jammed state has Delta rho_V > 0;
     * 'at_or_below_start': the start state is already jammed; rho_VC is only bounded, ``rho_vc`` is None
       and ``rho_vc_upper_bound`` the start's rho_V;
     * 'affine_start': the affine protocols start at a jamming packing found beforehand;
@@ -810,7 +827,8 @@ def _jamming(rd: RunDirectory, par: RunParams, ck: Checkpoint, timings: dict) ->
     lo_i, hi_i = ck.bracket
     if not par.refine_jamming:
         r = rows[fj]
-        return {"kind": "bracketed", "rho_vc": r["rho_v"], "z_c": r["z"], "z_c_no_rattlers": r["z_no_rattlers"],
+        return {"kind": "bracketed", "rho_vc": 0.5 * (rows[fj - 1]["rho_v"] + r["rho_v"]), "rho_packing": r["rho_v"],
+                "z_c": r["z"], "z_c_no_rattlers": r["z_no_rattlers"],
                 "p_star": r["p_star"], "bracket": [rows[fj - 1]["rho_v"], r["rho_v"]], "bracket_states": [lo_i, hi_i]}
     t = time.perf_counter()
     jp = refine_jamming(ck.lower, ck.upper.rho_v, ck.upper, precision=par.jamming_precision, method=par.method,
@@ -818,7 +836,7 @@ def _jamming(rd: RunDirectory, par: RunParams, ck: Checkpoint, timings: dict) ->
     _kill_point("refined")
     save_packing(jp.packing, rd.path / "packings" / "jamming.npz")
     timings["jamming_seconds"] = time.perf_counter() - t
-    return {"kind": "refined", **jp.as_dict(), "bracket_states": [lo_i, hi_i]}
+    return {**jp.as_dict(), "kind": "refined", "bracket_states": [lo_i, hi_i]}
 
 
 def _progress(par: RunParams, rho0: float, enabled: bool):
