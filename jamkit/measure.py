@@ -20,12 +20,12 @@ from .packing import Packing
 __all__ = [
     "Contacts", "contacts", "rattlers", "stress_tensor", "measure", "MEASURE_KEYS", "union_area",
     "packing_fraction", "bulk_modulus", "normal_forces", "contact_statistics", "force_distribution",
-    "contact_number_density",
+    "contact_number_density", "pressure_slope", "overlap_fraction_eq6",
 ]
 
 #: Keys of :func:`measure`, identical to those of ``jamkit measure --json``.
 MEASURE_KEYS = (
-    "rho_v", "phi", "z", "z_no_rattlers", "n_rattlers", "n_wall_contacts", "p_wall", "p_stress",
+    "rho_v", "phi", "phi_eq6", "z", "z_with_wall", "z_no_rattlers", "n_rattlers", "n_wall_contacts", "p_wall", "p_stress",
     "p_stress_branch", "p_star", "u_mean", "u2_mean", "cor_du", "d2_over_r2", "n_contacts",
 )
 
@@ -189,8 +189,13 @@ def contact_statistics(p: Packing, c: Contacts | None = None) -> dict:
 def measure(p: Packing, phi: bool = False, c: Contacts | None = None) -> dict:
     """The bulk quantities of a static packing, keyed as ``jamkit measure --json`` (:data:`MEASURE_KEYS`).
 
-    rho_v (Eq. 5); phi (Eq. 6, exact union area, only when ``phi=True``, else None); z = 2 N_C / N with
-    rattlers (Eq. 7, disk-disk contacts); z_no_rattlers = 2 N_C' / (N - N_r) over non-rattlers;
+    rho_v (Eq. 5); phi = union area / A* (the exact union of the disks clipped to the container, see
+    :func:`packing_fraction`; only when ``phi=True``, else None); phi_eq6 = Eq. 6 as printed,
+    rho_V - A_overlap / A*, not clipped to the container (:func:`overlap_fraction_eq6`; with phi); z = 2 N_C / N with rattlers, N_C the
+    disk-disk contacts (the right-hand side of Eq. 7: this is the Z of the paper, whose Z_C = 3.79 counts
+    "contacts between disks"); z_with_wall = (2 N_C + N_W) / N = (1/N) sum_alpha Z_alpha, the left-hand
+    side of Eq. 7 with every disk's wall contact counted (larger by N_W / N, a boundary share that falls
+    as N^(-1/2)); z_no_rattlers = 2 N_C' / (N - N_r) over non-rattlers;
     p_wall = f_tot / (2 pi R) (Eq. 9; None in a periodic box); p_stress and p_stress_branch = -tr(T)/2
     (Eq. 11) of the exact and branch forms of Eq. 10; p_star = p_wall / K_n (p_stress / K_n periodic);
     u_mean, u2_mean, cor_du, d2_over_r2 over disk-disk contacts; n_contacts = N_C.
@@ -217,7 +222,9 @@ def measure(p: Packing, phi: bool = False, c: Contacts | None = None) -> dict:
     return {
         "rho_v": p.rho_v,
         "phi": packing_fraction(p) if phi else None,
+        "phi_eq6": overlap_fraction_eq6(p) if phi else None,
         "z": 2.0 * c.n_contacts / n,
+        "z_with_wall": (2.0 * c.n_contacts + c.wall_index.shape[0]) / n,
         "z_no_rattlers": 2.0 * int(keep.sum()) / (n - nr) if n > nr else 0.0,
         "n_rattlers": nr,
         "n_wall_contacts": int(c.wall_index.shape[0]),
@@ -418,20 +425,49 @@ def union_area(p: Packing) -> float:
 
 
 def packing_fraction(p: Packing) -> float:
-    """Volume fraction :math:`\\varphi = \\rho_V - A_\\mathrm{overlap}/A^*` (Eq. 6) = union area / A*."""
+    """Volume fraction :math:`\\varphi` = (area of the union of the disks, clipped to the container) / A*.
+
+    This is what the container holds: the part of a disk pressed into the wall (a wall overlap) is not
+    counted. The paper's Eq. 6, :math:`\\varphi = \\rho_V - A_\\mathrm{overlap}/A^*` with
+    A_overlap the disk-disk intersections, counts the parts of disks beyond the wall and so exceeds this
+    value by the disk area beyond the wall over A* (only where disks press into the wall; both agree in a
+    periodic box). Eq. 6 is :func:`overlap_fraction_eq6`. Regions covered by three disks are exact in both.
+    """
     return union_area(p) / p.boundary.area
 
 
+def overlap_fraction_eq6(p: Packing) -> float:
+    """Eq. 6 as printed: :math:`\\varphi_6 = \\rho_V - A_\\mathrm{overlap}/A^*`, with A_overlap the disk
+    area counted more than once (A minus the area of the union, not clipped to the container; a region
+    covered by k disks counts k - 1 times).
+
+    Differs from :func:`packing_fraction` by the disk area that lies beyond the container wall (over A*).
+    """
+    if isinstance(p.boundary, PeriodicBox):
+        return packing_fraction(p)
+    open_box = p.replace(boundary=CircularWall(radius=p.boundary.radius + 2.0 * float(p.radii.max())))
+    return union_area(open_box) / p.boundary.area
+
+
 # --- bulk modulus from a P*(rho_V) curve (Eqs. 15 and 30) ------------------------------------------
+
+def pressure_slope(x: np.ndarray, p_star: np.ndarray) -> np.ndarray:
+    """dP*/dx by the one finite-difference stencil jamkit uses for K* (runs and theory-check alike).
+
+    Second-order central differences on the actual spacing inside, first-order one-sided differences at
+    the two ends (``numpy.gradient(..., edge_order=1)``). Why first-order ends: P* has a kink at jamming
+    and is strongly curved just above it; a second-order one-sided formula extrapolates that curvature
+    into a slope that can even be negative at the first jammed state, while the first-order end is the
+    secant slope, between the true slopes at its two points. ``x`` strictly increasing, length >= 2.
+    """
+    return np.gradient(p_star, x, edge_order=1)
+
 
 def bulk_modulus(rho_v: np.ndarray, p_star: np.ndarray) -> np.ndarray:
     """Reduced bulk modulus :math:`K^* = \\rho_V\\, dP^*/d\\rho_V` (Eq. 15; Eq. 30 with rho_V = rho_VC + Δrho_V).
 
     Finite differences on the jammed part of the curve only (P* > ZERO_PRESSURE), because P* has a kink
-    at jamming: second-order central differences on the actual (possibly non-uniform) spacing inside,
-    first-order one-sided at the two ends (``numpy.gradient(..., edge_order=1)``): near jamming P* is
-    strongly curved and a second-order one-sided formula extrapolates that curvature into a negative
-    slope at the first jammed state.
+    at jamming, with the stencil of :func:`pressure_slope` (second-order inside, first-order ends).
     Unjammed states get K* = 0; a lone jammed state gets NaN.
 
     >>> rho = np.array([0.80, 0.85, 0.90, 0.95])
@@ -446,5 +482,5 @@ def bulk_modulus(rho_v: np.ndarray, p_star: np.ndarray) -> np.ndarray:
     if jam.size == 1:
         k[jam] = np.nan
     elif jam.size >= 2:
-        k[jam] = rho_v[jam] * np.gradient(p_star[jam], rho_v[jam], edge_order=1)
+        k[jam] = rho_v[jam] * pressure_slope(rho_v[jam], p_star[jam])
     return k

@@ -28,7 +28,8 @@ What must agree, and how well:
   Eq. 10); the difference is O(boundary/bulk), shrinking with N. p_stress (exact stress form with wall
   contacts) is the one that should match p_wall in mechanical equilibrium.
 * **K* by Eq. 30 on the Eq. 29 curve vs k_star: approximate** (inherits Eq. 29's assumptions, plus
-  finite-difference error of numpy.gradient with the actual Delta rho_V spacing, second-order edges).
+  finite-difference error; the stencil is :func:`jamkit.measure.pressure_slope`, the one the runs use
+  for k_star, so at the end states both sides carry the same first-order end error).
 
 Relative differences are (predicted - reference)/|reference|; 0 when both are 0, +-inf when only the
 reference is 0, NaN when either is NaN.
@@ -42,6 +43,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from . import formulas
+from .measure import pressure_slope
 
 __all__ = ["REQUIRED_KEYS", "compare_states", "fit_k_u", "format_table", "relative_difference", "check_run"]
 
@@ -150,14 +152,14 @@ def _k_from_eq29(delta, p29, rho_vc):
     """Eq. 30 on the Eq. 29 curve: (rho_VC + Delta rho_V) dP*/dDelta rho_V over the jammed states."""
     k = np.full_like(delta, np.nan)
     jammed = np.flatnonzero((delta > 0) & np.isfinite(p29))
-    if jammed.size < 3:  # second-order edges need three points; too few states is not an error
+    if jammed.size < 2:  # a slope needs two points; too few states is not an error
         return k
     order = jammed[np.argsort(delta[jammed], kind="stable")]
     x = delta[order]
     if np.any(np.diff(x) <= 0):
         raise ValueError("delta_rho_v has repeated values among jammed states; finite differences need "
                          "distinct abscissae (average repeated states first)")
-    slope = np.gradient(p29[order], x, edge_order=2)
+    slope = pressure_slope(x, p29[order])  # the same stencil as the runs' k_star
     k[order] = formulas.k_star_eq30(rho_vc, x, slope)
     return k
 

@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from jamkit import formulas, theory_check
+from jamkit import bulk_modulus, formulas, theory_check
 from jamkit.theory_check import REQUIRED_KEYS, compare_states, fit_k_u, format_table, relative_difference
 
 RHO_VC = 0.831
@@ -16,18 +16,21 @@ K_U = 0.345
 
 
 def synthetic_states(seed=0, n_disks=400, deltas=(-0.02, 0.0, 0.01, 0.03, 0.06, 0.1, 0.15, 0.2),
-                     wall_excess=0.01, periodic=False):
+                     wall_excess=0.01, periodic=False, with_contacts=False):
     """A fake compression run whose per-contact data obey the definitions exactly.
 
     Bidisperse disks (lambda = 1.4, k_B = 0.5); for each state random disk-disk contacts with reduced
     overlaps U around K_U Delta rho_V; the branch pressure is computed from its definition
     (1/2A*) sum u (D - u), the container area from rho_V. The wall pressure is the branch pressure
-    plus a small boundary excess, as a real container would give.
+    plus a small boundary excess, as a real container would give. ``k_star`` is what the solver's
+    :func:`jamkit.bulk_modulus` makes of the P* column. With ``with_contacts`` also returns, per state,
+    the per-contact arrays (D, U) the columns were computed from.
     """
     rng = np.random.default_rng(seed)
     radii = np.where(np.arange(n_disks) % 2 == 0, 0.7, 0.5)
     area = np.pi * np.sum(radii**2)
     cols = {k: [] for k in REQUIRED_KEYS}
+    per_contact = []
     for delta in deltas:
         rho = RHO_VC + delta
         a_star = area / rho
@@ -40,6 +43,7 @@ def synthetic_states(seed=0, n_disks=400, deltas=(-0.02, 0.0, 0.01, 0.03, 0.06, 
             u_red = K_U * delta * rng.uniform(0.5, 1.5, size=n_c)
             z = 2 * n_c / n_disks
         u = u_red * d
+        per_contact.append((d, u_red))
         p_branch = np.sum(u * (d - u)) / (2 * a_star)
         p_wall = np.nan if periodic else p_branch * (1 + wall_excess)
         p_stress = p_branch * (1 + wall_excess)
@@ -52,12 +56,9 @@ def synthetic_states(seed=0, n_disks=400, deltas=(-0.02, 0.0, 0.01, 0.03, 0.06, 
         for k, v in row.items():
             cols[k].append(v)
     out = {k: np.array(v, dtype=float) for k, v in cols.items()}
-    jam = out["delta_rho_v"] > 0
-    out["k_star"][:] = np.nan
-    x = out["delta_rho_v"][jam]
-    if x.size >= 3 and np.all(np.diff(x) > 0):  # measured K* as the solver computes it (Eq. 30)
-        out["k_star"][jam] = (RHO_VC + x) * np.gradient(out["p_star"][jam], x, edge_order=2)
-    return out
+    if np.all(np.diff(out["rho_v"]) > 0):  # measured K* as the solver computes it (Eq. 30)
+        out["k_star"] = bulk_modulus(out["rho_v"], out["p_star"])
+    return (out, per_contact) if with_contacts else out
 
 
 def _compare(states, **kw):
@@ -104,48 +105,64 @@ def test_k_u_fit_on_exact_linear_data():
     assert _compare(states, k_u=0.2)[0]["k_u"] == 0.2
 
 
-def test_k_star_from_eq30_on_eq29_matches_when_the_data_follow_eq29():
-    """If the measured P* is the Eq. 29 curve, K* by Eq. 30 must be its own finite difference."""
-    states = synthetic_states()
-    jam = states["delta_rho_v"] > 0
-    p29 = formulas.p_star_eq29(states["z"], RHO_VC, states["delta_rho_v"], K_U, formulas.d2_over_r2(1.4, 0.5))
-    states["p_star"] = np.where(jam, p29, 0.0)
-    states["k_star"] = np.where(jam, (RHO_VC + states["delta_rho_v"]) * 0, np.nan)
-    states["k_star"][jam] = (RHO_VC + states["delta_rho_v"][jam]) * np.gradient(
-        p29[jam], states["delta_rho_v"][jam], edge_order=2)
-    rows = _compare(states, k_u=K_U)
-    for row in _jammed(rows):
-        assert abs(row["rel_eq29_vs_p_star"]) < 1e-14
-        assert abs(row["rel_k_eq30_eq29_vs_k_star"]) < 1e-12
-
-
-def test_k_star_eq30_approaches_the_analytic_slope_for_constant_z():
-    delta = np.linspace(0.01, 0.3, 60)
+def test_k_star_stencil_on_the_eq29_curve_is_exact_for_a_cubic():
+    """With constant Z, Eq. 29 is the cubic P(x) = c x (1 - K_U x)(rho_C + x), x = Delta rho_V. On a
+    uniform grid of step h the stencil's errors are then known exactly (P1, P2, P3 the derivatives):
+    central differences give P1 + P3 h^2 / 6 inside, the first-order ends give P1 + P2 h / 2 + P3 h^2 / 6
+    at x_0 and P1 - P2 h / 2 + P3 h^2 / 6 at x_N. Eq. 30 multiplies by rho_C + x. Theory-check's K* on
+    the Eq. 29 curve and the runs' K* (:func:`jamkit.bulk_modulus` on P*(rho_V)) must both equal this to
+    round-off; a second-order end or any other stencil in either place is off by O(P2 h), ~1e-2 relative
+    at the ends here. (Replaces a test that compared theory-check's finite difference with a copy of it.)"""
+    h = 0.005
+    delta = 0.01 + h * np.arange(40)
     states = synthetic_states(deltas=tuple(delta))
-    states["z"] = np.full_like(delta, 4.0)
-    rows = _compare(states, k_u=K_U)
+    z = 4.0
+    states["z"] = np.full_like(delta, z)
     g = formulas.d2_over_r2(1.4, 0.5)
-    # d/dx of c (1 - k x)(rho_c + x) x Z, c = g k / 4 pi.
-    c = g * K_U / (4 * np.pi) * 4.0
-    slope = c * (RHO_VC + 2 * (1 - K_U * RHO_VC) * delta - 3 * K_U * delta**2)
-    got = np.array([r["k_eq30_eq29"] for r in rows])
-    np.testing.assert_allclose(got, (RHO_VC + delta) * slope, rtol=1e-3)
+    c = g * K_U * z / (4 * np.pi)
+    # P = c (rho_C x + (1 - K_U rho_C) x^2 - K_U x^3)
+    d1 = c * (RHO_VC + 2 * (1 - K_U * RHO_VC) * delta - 3 * K_U * delta**2)
+    d2 = c * (2 * (1 - K_U * RHO_VC) - 6 * K_U * delta)
+    d3 = -6 * K_U * c
+    slope = d1 + d3 * h**2 / 6
+    slope[0] = d1[0] + d2[0] * h / 2 + d3 * h**2 / 6
+    slope[-1] = d1[-1] - d2[-1] * h / 2 + d3 * h**2 / 6
+    expected = (RHO_VC + delta) * slope
+    got = np.array([r["k_eq30_eq29"] for r in _compare(states, k_u=K_U)])
+    np.testing.assert_allclose(got, expected, rtol=1e-11)
+    p29 = formulas.p_star_eq29(z, RHO_VC, delta, K_U, g)
+    np.testing.assert_allclose(bulk_modulus(RHO_VC + delta, p29), expected, rtol=1e-11)
+    assert abs(slope[0] / d1[0] - 1) > 1e-3  # not vacuous: the end error is resolved
 
 
 # ------------------------------------------------------------------- approximations ---
 
 
-def test_approximate_predictions_are_finite_and_sensible():
-    rows = _compare(synthetic_states())
-    for row in _jammed(rows):
+def test_approximation_errors_follow_from_the_per_contact_terms():
+    """The error of each approximate form is a known function of the contacts, so assert that instead
+    of a band. Eq. 21 sets <D^2 (U - U^2)> = <D^2><U - U^2>: relative to the exact Eq. 16 its error is
+    -Cov(D^2, U - U^2) / <D^2 (U - U^2)>. Eq. 29 (with Eq. 20's <D^2>/<r^2>, as p_eq21_eq20) further sets
+    <U> - <U^2> = K_U x (1 - K_U x): their ratio is K_U x (1 - K_U x) / (<U> - <U^2>). Both are computed
+    here from the raw contacts. Round-off: sums of <= 800 terms, ~1e-13 relative; we allow 1e-11.
+    (Replaces bands of 5 % and 30 % and an assertion of the wall excess the generator injects.)"""
+    states, per_contact = synthetic_states(with_contacts=True)
+    rows = _compare(states, k_u=K_U)
+    n_checked = 0
+    for row, (d, u) in zip(rows, per_contact):
+        if row["delta_rho_v"] <= 0:
+            continue
         for key in ("p_eq21", "p_eq21_eq20", "p_eq29", "k_eq30_eq29"):
             assert math.isfinite(row[key]) and row[key] > 0, key
-        # U is drawn independently of D here, so Eq. 21 (independence) is close; Eq. 29 adds the
-        # <U^2> ~ <U>^2 error of a +-50 % spread in U (~8 % of <U>^2, small next to <U>).
-        assert abs(row["rel_eq21_vs_branch"]) < 0.05
-        assert abs(row["rel_eq29_vs_branch"]) < 0.3
-        assert row["rel_p_wall_vs_branch"] == pytest.approx(0.01, rel=1e-9)
-        assert row["d2_over_r2_eq20"] == pytest.approx(146 / 37, rel=1e-15)
+        w = u - u**2
+        d2 = d**2
+        cov = float(np.mean(d2 * w) - np.mean(d2) * np.mean(w))
+        assert row["rel_eq21_vs_branch"] == pytest.approx(-cov / float(np.mean(d2 * w)), rel=1e-11, abs=1e-14)
+        x = row["delta_rho_v"]
+        assert row["p_eq29"] / row["p_eq21_eq20"] == pytest.approx(
+            K_U * x * (1 - K_U * x) / float(np.mean(u) - np.mean(u**2)), rel=1e-11)
+        assert row["d2_over_r2_eq20"] == pytest.approx(146 / 37, rel=1e-15)  # Eq. 20 at lambda = 1.4
+        n_checked += 1
+    assert n_checked >= 5
 
 
 def test_relative_difference_conventions():

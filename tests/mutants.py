@@ -1,0 +1,227 @@
+"""Mutation check: plant known physics defects and require the fast suite to fail for every one.
+
+Run from the repository root::
+
+    python -m tests.mutants            # every mutant
+    python -m tests.mutants lever_arm  # only the named ones
+    python -m tests.mutants --list     # the table of mutants and their anchors
+
+Each mutant is a list of exact text replacements (an *anchor* snippet and its defective version) in
+jamkit's sources, applied to every kernel where the defect applies. For each mutant the repository is
+copied to a temporary directory (the real files are never edited), the replacements are applied there
+and ``pytest -x`` runs in the copy, physics tests first, so that it stops at the first failure. numba
+recompiles because the copy has its own sources, its own ``__pycache__`` and its own ``NUMBA_CACHE_DIR``.
+
+The runner fails (exit status 1) when
+- an anchor does not occur in the source exactly as often as expected: "mutant X did not apply" (the
+  code it guards was edited; update the anchor, do not drop the mutant);
+- a mutant survives (the suite passed with the defect planted);
+- a mutant is "killed" only by a collection or import error (the mutant is broken, not caught).
+It prints, for each mutant, the test that killed it and the time taken.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: Tests that guard the physics directly, run first so that pytest -x stops early.
+PHYSICS_FIRST = (
+    "tests/test_physics_friction.py",
+    "tests/test_physics_objectivity.py",
+    "tests/test_exact_cases.py",
+    "tests/test_conservation.py",
+    "tests/test_measure.py",
+    "tests/test_union_area.py",
+    "tests/test_theory_check.py",
+    "tests/test_theory_vs_run.py",
+    "tests/test_kernels.py",
+)
+
+IGNORE = shutil.ignore_patterns(".git", "__pycache__", "*.pyc", ".ci-venv", ".venv", ".pytest_cache",
+                                ".hypothesis", "runs", "out", "*.egg-info", "build", "dist")
+
+
+@dataclass(frozen=True)
+class Edit:
+    """Replace ``old`` by ``new`` in ``path``; ``old`` must occur exactly ``count`` times."""
+
+    path: str
+    old: str
+    new: str
+    count: int = 1
+
+
+@dataclass(frozen=True)
+class Mutant:
+    name: str
+    defect: str
+    edits: tuple[Edit, ...]
+
+
+NP, NB = "jamkit/kernels/numpy_ref.py", "jamkit/kernels/numba_fast.py"
+
+MUTANTS: tuple[Mutant, ...] = (
+    Mutant("spring_rotation", "tangential springs are not rotated onto the new tangent (both kernels)", (
+        Edit(NP, "    return np.column_stack((px * s, py * s))", "    return zeta.copy()"),
+        Edit(NB, "    zx = px * s\n    zy = py * s\n", "    zx = zx + 0.0 * s\n    zy = zy + 0.0 * s\n"),
+    )),
+    Mutant("coulomb_cap", "Coulomb cap at 1.5 mu K_n u instead of mu K_n u (both kernels, pair and wall)", (
+        Edit(NP, "    limit = mu * fn_el\n", "    limit = 1.5 * mu * fn_el\n"),
+        Edit(NB, "    limit = mu * fn_el\n", "    limit = 1.5 * mu * fn_el\n"),
+    )),
+    Mutant("lever_arm_pair", "disk-disk lever arm r instead of r - u/2 (both kernels)", (
+        Edit(NP, "ai, aj = radii[i] - 0.5 * u, radii[j] - 0.5 * u", "ai, aj = radii[i] + 0.0 * u, radii[j] + 0.0 * u"),
+        Edit(NB, "        ai = ri - 0.5 * u\n        aj = radii[j] - 0.5 * u\n",
+             "        ai = ri + 0.0 * u\n        aj = radii[j] + 0.0 * u\n"),
+    )),
+    Mutant("lever_arm_wall", "disk-wall lever arm r instead of r - u/2 (both kernels)", (
+        Edit(NP, "        a = radii[k] - 0.5 * uw\n", "        a = radii[k] + 0.0 * uw\n"),
+        Edit(NB, "            a = radii[k] - 0.5 * u\n", "            a = radii[k] + 0.0 * u\n"),
+    )),
+    Mutant("wall_tangential_kinematics", "the disk's spin enters the wall slip with the wrong sign (both kernels)", (
+        Edit(NP, "ddx, ddy = -(dq[k, 0] + rot * wtx), -(dq[k, 1] + rot * wty)",
+             "ddx, ddy = -(dq[k, 0] - rot * wtx), -(dq[k, 1] - rot * wty)"),
+        Edit(NB, "            ddx = -(dq[k, 0] + rot * wtx)\n            ddy = -(dq[k, 1] + rot * wty)\n",
+             "            ddx = -(dq[k, 0] - rot * wtx)\n            ddy = -(dq[k, 1] - rot * wty)\n"),
+    )),
+    Mutant("pair_rotation_sign", "the spins enter the disk-disk slip with the wrong sign (both kernels)", (
+        Edit(NP, "    ddx = dq[j, 0] - dq[i, 0] - rot * tx\n", "    ddx = dq[j, 0] - dq[i, 0] + rot * tx\n"),
+        Edit(NP, "    ddy = dq[j, 1] - dq[i, 1] - rot * ty\n", "    ddy = dq[j, 1] - dq[i, 1] + rot * ty\n"),
+        Edit(NB, "        ddx = dq[j, 0] - dq[i, 0] - rot * tx\n", "        ddx = dq[j, 0] - dq[i, 0] + rot * tx\n"),
+        Edit(NB, "        ddy = dq[j, 1] - dq[i, 1] - rot * ty\n", "        ddy = dq[j, 1] - dq[i, 1] + rot * ty\n"),
+    )),
+    Mutant("moment_of_inertia", "I = m r^2 instead of m r^2 / 2 in the integrators (shared by both kernels)", (
+        Edit("jamkit/system.py", "([2.0 * inv_m] if self.frictional else [])", "([1.0 * inv_m] if self.frictional else [])"),
+    )),
+    Mutant("rattler_rule", "frictionless rattlers: fewer than 2 contacts instead of fewer than d + 1 = 3", (
+        Edit("jamkit/measure.py", "need = 2 if p.law.frictional else 3", "need = 2 if p.law.frictional else 2"),
+    )),
+    Mutant("union_area_clipping", "the union area is not clipped to the container", (
+        Edit("jamkit/measure.py", "        if d + r > R:  # part of circle i lies outside",
+             "        if False:  # part of circle i lies outside"),
+    )),
+    Mutant("k_star_stencil", "K* (runs and theory-check) with second-order one-sided ends instead of first-order", (
+        Edit("jamkit/measure.py", "return np.gradient(p_star, x, edge_order=1)",
+             "return np.gradient(p_star, x, edge_order=2)"),
+    )),
+    Mutant("stress_tangential_sign", "the tangential contact force enters the stress tensor with the wrong sign", (
+        Edit("jamkit/measure.py", "f_i = -c.fn[:, None] * c.normal + c.ft", "f_i = -c.fn[:, None] * c.normal - c.ft"),
+    )),
+    Mutant("pressure_sign", "P = +tr(T)/2 instead of -tr(T)/2 (Eq. 11)", (
+        Edit("jamkit/measure.py", "return float(-0.5 * np.trace(T)) + 0.0", "return float(0.5 * np.trace(T)) + 0.0"),
+    )),
+    Mutant("kernel_minimum_image", "periodic separations wrapped with floor instead of the minimum image (both kernels)", (
+        Edit(NP, "d = d - side * np.round(d / side)", "d = d - side * np.floor(d / side)"),
+        Edit(NB, "dx -= side * np.round(dx / side)", "dx -= side * np.floor(dx / side)", count=2),
+        Edit(NB, "dy -= side * np.round(dy / side)", "dy -= side * np.floor(dy / side)", count=2),
+    )),
+    Mutant("boundary_minimum_image", "PeriodicBox.displacement wraps with floor instead of the minimum image", (
+        Edit("jamkit/boundary.py", "return d - self.side * np.round(d / self.side)",
+             "return d - self.side * np.floor(d / self.side)"),
+    )),
+    Mutant("time_step_bound", "the stability check accepts dt up to 4 / omega_max instead of 2 / omega_max", (
+        Edit("jamkit/stability.py", "bound = 2.0 / om if om > 0 else math.inf", "bound = 4.0 / om if om > 0 else math.inf"),
+    )),
+)
+
+
+def _check_applies(m: Mutant, root: Path) -> list[str]:
+    """Problems with ``m``'s anchors in the sources under ``root`` (empty when it applies)."""
+    errors = []
+    for e in m.edits:
+        f = root / e.path
+        text = f.read_text() if f.exists() else ""
+        found = text.count(e.old)
+        if found != e.count:
+            errors.append(f"mutant {m.name} did not apply: {e.path} holds {found} (expected {e.count}) "
+                          f"copies of the anchor {e.old.strip()!r}")
+    return errors
+
+
+def _apply(m: Mutant, root: Path) -> None:
+    for e in m.edits:
+        f = root / e.path
+        f.write_text(f.read_text().replace(e.old, e.new))
+
+
+def _test_order(root: Path) -> list[str]:
+    first = [t for t in PHYSICS_FIRST if (root / t).exists()]
+    rest = sorted(str(p.relative_to(root)) for p in (root / "tests").glob("test_*.py"))
+    return first + [t for t in rest if t not in first] + ["jamkit"]
+
+
+_FAILED = re.compile(r"^(FAILED|ERROR) (\S+)", re.M)
+
+
+def run_mutant(m: Mutant, base: Path, work: Path) -> tuple[str, str, float]:
+    """Run the suite on a copy of ``base`` with ``m`` planted: (status, killer, seconds)."""
+    tree = work / m.name
+    shutil.copytree(base, tree, ignore=IGNORE)
+    _apply(m, tree)
+    env = dict(os.environ, PYTHONPATH=str(tree), NUMBA_CACHE_DIR=str(tree / ".numba-cache"),
+               PYTHONDONTWRITEBYTECODE="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1",
+               OMP_NUM_THREADS="1", MPLBACKEND="Agg")
+    cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-rfE", "--no-header", *_test_order(tree)]
+    t = time.perf_counter()
+    proc = subprocess.run(cmd, cwd=tree, env=env, capture_output=True, text=True)
+    dt = time.perf_counter() - t
+    shutil.rmtree(tree, ignore_errors=True)
+    out = proc.stdout + proc.stderr
+    if proc.returncode == 0:
+        return "SURVIVED", "-", dt
+    hits = _FAILED.findall(out)
+    if not hits:
+        return "BROKEN", out.strip().splitlines()[-1] if out.strip() else f"pytest exit {proc.returncode}", dt
+    kind, test = hits[0]
+    if kind == "ERROR" and "::" not in test:
+        return "BROKEN", f"collection error in {test}", dt
+    return "killed", test, dt
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m tests.mutants", description=__doc__.splitlines()[0])
+    ap.add_argument("names", nargs="*", help="run only these mutants")
+    ap.add_argument("--list", action="store_true", help="print the mutants and their anchors, run nothing")
+    args = ap.parse_args(argv)
+    chosen = [m for m in MUTANTS if not args.names or m.name in args.names]
+    unknown = set(args.names) - {m.name for m in MUTANTS}
+    if unknown:
+        print(f"unknown mutant(s): {', '.join(sorted(unknown))}", file=sys.stderr)
+        return 2
+    if args.list:
+        for m in chosen:
+            print(f"{m.name}: {m.defect}")
+            for e in m.edits:
+                print(f"    {e.path}: {e.old.strip()!r} -> {e.new.strip()!r}" + (f" (x{e.count})" if e.count != 1 else ""))
+        return 0
+    problems = [p for m in chosen for p in _check_applies(m, ROOT)]
+    if problems:
+        print("\n".join(problems), file=sys.stderr)
+        return 1
+    failed = 0
+    start = time.perf_counter()
+    print(f"{'mutant':28s} {'status':9s} {'seconds':>7s}  killed by")
+    with tempfile.TemporaryDirectory(prefix="jamkit-mutants-") as tmp:
+        for m in chosen:
+            status, killer, dt = run_mutant(m, ROOT, Path(tmp))
+            failed += status != "killed"
+            print(f"{m.name:28s} {status:9s} {dt:7.1f}  {killer}", flush=True)
+    print(f"{len(chosen) - failed} of {len(chosen)} mutants killed in {time.perf_counter() - start:.0f} s")
+    if failed:
+        print("FAIL: every planted defect must make the fast suite fail.", file=sys.stderr)
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
