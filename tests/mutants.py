@@ -26,6 +26,7 @@ import argparse
 import os
 import re
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -130,6 +131,10 @@ MUTANTS: tuple[Mutant, ...] = (
         Edit("jamkit/boundary.py", "return d - self.side * np.round(d / self.side)",
              "return d - self.side * np.floor(d / self.side)"),
     )),
+    Mutant("eq21_inputs", "theory-check feeds <U>^2 where Eq. 21 needs <U^2>", (
+        Edit("jamkit/theory_check.py", 'formulas.p_star_eq21(z, rho, cols["u_mean"], cols["u2_mean"], cols["d2_over_r2"])',
+             'formulas.p_star_eq21(z, rho, cols["u_mean"], cols["u_mean"] ** 2, cols["d2_over_r2"])'),
+    )),
     Mutant("time_step_bound", "the stability check accepts dt up to 4 / omega_max instead of 2 / omega_max", (
         Edit("jamkit/stability.py", "bound = 2.0 / om if om > 0 else math.inf", "bound = 4.0 / om if om > 0 else math.inf"),
     )),
@@ -168,16 +173,27 @@ def run_mutant(m: Mutant, base: Path, work: Path) -> tuple[str, str, float]:
     """Run the suite on a copy of ``base`` with ``m`` planted: (status, killer, seconds)."""
     tree = work / m.name
     shutil.copytree(base, tree, ignore=IGNORE)
+    problems = _check_applies(m, tree)
+    if problems:
+        shutil.rmtree(tree, ignore_errors=True)
+        return "NOT APPLIED", problems[0], 0.0
     _apply(m, tree)
     env = dict(os.environ, PYTHONPATH=str(tree), NUMBA_CACHE_DIR=str(tree / ".numba-cache"),
                PYTHONDONTWRITEBYTECODE="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1",
                OMP_NUM_THREADS="1", MPLBACKEND="Agg")
     cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-rfE", "--no-header", *_test_order(tree)]
     t = time.perf_counter()
-    proc = subprocess.run(cmd, cwd=tree, env=env, capture_output=True, text=True)
+    # Own process group, so that an interrupted runner does not leave a pytest behind.
+    proc = subprocess.Popen(cmd, cwd=tree, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True, start_new_session=True)
+    try:
+        out, _ = proc.communicate()
+    except BaseException:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+        raise
     dt = time.perf_counter() - t
     shutil.rmtree(tree, ignore_errors=True)
-    out = proc.stdout + proc.stderr
     if proc.returncode == 0:
         return "SURVIVED", "-", dt
     hits = _FAILED.findall(out)
@@ -212,9 +228,13 @@ def main(argv: list[str] | None = None) -> int:
     failed = 0
     start = time.perf_counter()
     print(f"{'mutant':28s} {'status':9s} {'seconds':>7s}  killed by")
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(1))  # unwind: clean up the copies and the child
     with tempfile.TemporaryDirectory(prefix="jamkit-mutants-") as tmp:
+        # A snapshot of the sources as they are now: edits made while the runner works do not leak in.
+        base = Path(tmp) / "_base"
+        shutil.copytree(ROOT, base, ignore=IGNORE)
         for m in chosen:
-            status, killer, dt = run_mutant(m, ROOT, Path(tmp))
+            status, killer, dt = run_mutant(m, base, Path(tmp))
             failed += status != "killed"
             print(f"{m.name:28s} {status:9s} {dt:7.1f}  {killer}", flush=True)
     print(f"{len(chosen) - failed} of {len(chosen)} mutants killed in {time.perf_counter() - start:.0f} s")

@@ -165,10 +165,12 @@ def test_paper_values():
     assert round(formulas.d2_over_r2(1.4, 0.5), 2) == 3.95
     assert formulas.stretch_ratio(0.8, 0.01) == pytest.approx(np.sqrt(0.8 / 0.81), rel=1e-15)
     assert formulas.sphere_stretch_ratio(0.8, 0.01) == pytest.approx((0.8 / 0.81) ** (1 / 3), rel=1e-15)
-    # Eq. 31 is Eq. 29 at the paper's constants.
-    z, delta = 4.5, 0.2
-    assert formulas.p_star_eq31(z, delta) == pytest.approx(
-        formulas.p_star_eq29(z, 0.831, delta, 0.345, 146 / 37), rel=1e-14)
+    # Eq. 31 against the paper's printed numbers, P* ~ 0.108 (1 - 0.345 x)(0.831 + x) x Z, not against
+    # Eq. 29 (both are generated from one sympy expression, so that comparison could not fail): the
+    # derived prefactor K_U <D^2>/<r^2> / (4 pi) must round to the printed 0.108 (3 digits: +-5e-4).
+    for z, delta in ((4.5, 0.2), (3.79, 0.01), (6.0, 0.6)):
+        shape = (1 - 0.345 * delta) * (0.831 + delta) * delta * z
+        assert abs(formulas.p_star_eq31(z, delta) / shape - 0.108) <= 5e-4
 
 
 def test_k_star_az_is_rho_times_slope_of_p_star_az_numerically():

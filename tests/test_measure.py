@@ -13,7 +13,7 @@ from conftest import net_force
 import jamkit
 from jamkit import scenarios
 from jamkit.constants import CONTACT_OVERLAP, FORCE_FLOOR
-from jamkit.measure import contact_statistics
+from jamkit.measure import contact_statistics, overlap_fraction_eq6
 
 EPS = np.finfo(float).eps
 
@@ -54,8 +54,19 @@ def test_wall_and_stress_pressures_agree_at_equilibrium(n, seed, mu):
     assert abs(m["p_stress"] - m["p_wall"] * (1 + uw_f / (2 * R))) <= q.n * fmax / (2 * math.pi * R)
     # P_a and P_stress differ by the wall-overlap correction, ~u_w/(2R) ~ 1e-3 here: not "equal".
     assert m["p_stress"] > m["p_wall"]
-    # And K_n * P* is P_a.
-    assert m["p_star"] == m["p_wall"] / q.law.kn
+    _assert_reduced_pressure_is_independent_of_kn(q)
+
+
+def _assert_reduced_pressure_is_independent_of_kn(q):
+    """The same configuration under a stiffer law: the forces scale with K_n, so P_a, P_stress and P_b
+    scale with K_n while P* does not (units of the README); only the rounding of the products differs
+    (a few eps). Replaces an assertion of the definition P* = P_a / K_n."""
+    stiff = q.replace(law=jamkit.LinearContact(kn=7.25 * q.law.kn, mu=q.law.mu))
+    m, ms = jamkit.measure(q), jamkit.measure(stiff)
+    assert ms["p_star"] == pytest.approx(m["p_star"], rel=8 * EPS)
+    for key in ("p_wall", "p_stress", "p_stress_branch"):
+        if m[key] is not None:  # p_wall is None in a periodic box
+            assert ms[key] == pytest.approx(7.25 * m[key], rel=8 * EPS)
 
 
 @pytest.mark.parametrize("mu", [0.0, 0.5])
@@ -79,7 +90,8 @@ def test_periodic_pressure_has_no_wall_and_both_forms_agree():
     q = scenarios.dense(150, rho_v=0.9, seed=1, boundary="periodic")
     m = jamkit.measure(q)
     assert m["p_wall"] is None and m["n_wall_contacts"] == 0
-    assert m["p_stress"] == m["p_stress_branch"] and m["p_star"] == m["p_stress"]
+    assert m["p_stress"] == m["p_stress_branch"]
+    _assert_reduced_pressure_is_independent_of_kn(q)
 
 
 def test_measure_keys_and_basic_values():
@@ -91,9 +103,18 @@ def test_measure_keys_and_basic_values():
     assert m["rho_v"] == pytest.approx(float(np.sum(radii**2)) / q.boundary.radius**2, rel=1e-14)
     assert m["rho_v"] == pytest.approx(0.88, rel=1e-14)
     assert 0 < m["phi"] < m["rho_v"]
-    c = jamkit.contacts(q)
-    assert m["z"] == 2 * c.n_contacts / q.n and m["n_contacts"] == c.n_contacts
-    assert m["u_mean"] == pytest.approx(float(np.mean(c.u / c.D)), rel=1e-14)
+    # Z and <U> against a brute-force count over all N (N - 1) / 2 pairs and all disks (the O(N^2) tier),
+    # not against jamkit.contacts: a pair is a contact when u > CONTACT_OVERLAP.
+    pos, r = q.positions, q.radii
+    i, j = np.triu_indices(q.n, 1)
+    u = r[i] + r[j] - np.hypot(*(pos[j] - pos[i]).T)
+    touch = u > CONTACT_OVERLAP
+    n_wall = int(np.sum(np.hypot(*pos.T) + r - q.boundary.radius > CONTACT_OVERLAP))
+    assert n_wall > 0 and touch.sum() > q.n
+    assert m["n_contacts"] == touch.sum() and m["n_wall_contacts"] == n_wall
+    assert m["z"] == pytest.approx(2 * touch.sum() / q.n, rel=1e-15)
+    assert m["z_with_wall"] == pytest.approx((2 * touch.sum() + n_wall) / q.n, rel=1e-15)
+    assert m["u_mean"] == pytest.approx(float(np.mean(u[touch] / (r[i] + r[j])[touch])), rel=1e-13)
     assert jamkit.measure(q)["phi"] is None
 
 
@@ -127,6 +148,10 @@ def test_union_area_is_clipped_by_the_container():
     r, R, d = 0.7, 5.0, 4.6
     p = jamkit.Packing([[d * math.cos(1.0), d * math.sin(1.0)]], [r], boundary=jamkit.CircularWall(R))
     assert jamkit.packing_fraction(p) == pytest.approx(_lens(R, r, d) / (math.pi * R**2), rel=1e-12)
+    # Eq. 6 as printed has no disk-disk overlap to subtract here: it is rho_V, the whole disk.
+    assert overlap_fraction_eq6(p) == pytest.approx(p.rho_v, rel=1e-12)
+    m = jamkit.measure(p, phi=True)
+    assert m["phi"] < m["phi_eq6"] == pytest.approx(p.rho_v, rel=1e-12)
 
 
 def _slice_union_area(pos, radii, h):

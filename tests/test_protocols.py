@@ -98,7 +98,25 @@ def test_frictional_jamming_packing_comes_from_the_fine_path():
 
 
 def test_affine_states_report_the_stress_pressure(jammed):
+    """An affine state is not in force balance, so its P* is the stress pressure (Eq. 10 exact form,
+    wall lever terms included), recomputed here by brute force from the start packing scaled by
+    lambda = sqrt(rho_0 / rho) (Eq. 23): P* = [sum_pairs u (D - u) + sum_wall u_w (r - u_w / 2)] / (2 A*)
+    over every overlapping pair (u > CONTACT_OVERLAP, the measurement cut) and wall contact. The scaled
+    positions carry a few eps of round-off per step: 1e-12 relative."""
+    from jamkit.constants import CONTACT_OVERLAP
     states = list(compress(jammed, jammed.rho_v + 0.1, 0.05, protocol="affine"))
+    r = jammed.radii
+    i, j = np.triu_indices(jammed.n, 1)
     for st in states[1:]:
+        lam = np.sqrt(jammed.rho_v / st.packing.rho_v)
+        pos = jammed.positions * lam
+        R = jammed.boundary.radius * lam
+        u = r[i] + r[j] - np.hypot(*(pos[j] - pos[i]).T)
+        u = u[u > CONTACT_OVERLAP]
+        D = (r[i] + r[j])[r[i] + r[j] - np.hypot(*(pos[j] - pos[i]).T) > CONTACT_OVERLAP]
+        uw = np.hypot(*pos.T) + r - R
+        on = uw > CONTACT_OVERLAP
+        expected = (np.sum(u * (D - u)) + np.sum(uw[on] * (r[on] - uw[on] / 2))) / (2 * np.pi * R**2)
         m = st.measures
-        assert m["p_star"] == m["p_stress"] / st.packing.law.kn
+        assert m["p_star"] == pytest.approx(expected, rel=1e-12)
+        assert abs(m["p_wall"] - expected) > 1e-3 * expected  # the wall alone is not the pressure here

@@ -51,9 +51,12 @@ def test_reduced_quantities_do_not_depend_on_kn(boundary):
     (qa, ra), (qb, rb) = runs
     assert ra.steps == rb.steps and ra.n_rebuilds == rb.n_rebuilds
     assert_same_static_state(qa, qb)
-    for q in (qa, qb):  # and the absolute pressure carries K_n: P* = P / K_n
-        m = jamkit.measure(q)
-        assert m["p_star"] == (m["p_wall"] if boundary == "circle" else m["p_stress"]) / q.law.kn
+    # P* does not depend on K_n, while the absolute pressures carry it (factor 1e3); both to the basin
+    # bound above (~2e-7 relative), allowed 1e-6.
+    ma, mb = jamkit.measure(qa), jamkit.measure(qb)
+    assert mb["p_star"] == pytest.approx(ma["p_star"], rel=1e-6)
+    for key in ("p_stress", "p_stress_branch") + (("p_wall",) if boundary == "circle" else ()):
+        assert mb[key] == pytest.approx(1e3 * ma[key], rel=1e-6)
 
 
 def test_frictional_fire_balances_forces_and_torques():
