@@ -133,7 +133,11 @@ def test_compress_to_jamming_reaches_a_blocked_hard_disk_packing():
     assert 0.76 < hj.rho_v < 0.86
     # Small packings jam looser and with more rattlers than N = 500 (the wall layer weighs more).
     assert 3.0 < hj.z_no_rattlers < 4.2 and 0 <= hj.rattler_fraction < 0.3
-    assert 1e-4 < hj.mean_overlap < 5e-4  # blocked just past the 1e-4 criterion: hard disks barely overlap
+    # Blocked past the 1e-4 stop criterion (that part holds by construction), and not far past it: the
+    # wall moves 5e-4 d_S between two checks, and no overlap can grow by more than the wall's travel
+    # plus the overlap correction's own error (~2e-5), so the mean stays below 1e-4 + 5e-4.
+    assert hj.mean_overlap > 1e-4
+    assert hj.mean_overlap < 1e-4 + 5e-4
     assert hj.packing.n == 120 and abs(hj.packing.rho_v / hj.rho_v - 1) < 1e-4  # circle of radius h vs n-gon
     with pytest.raises(InputError):
         compress_to_jamming(loose(20, 1), wall_speed=-1.0)
@@ -160,11 +164,28 @@ def test_run_crosscheck_validates_its_inputs(kw):
 def test_jamming_bands_add_systematic_and_three_standard_errors():
     summ = {f"{e}_{k}": (m, 0.01) for e in ("jamkit", "pymunk") for k, m in
             (("rho", 0.82), ("z_nr", 3.7), ("z", 3.6), ("rattlers", 0.05))}
+    summ.update(jamkit_z_gap=(3.6, 0.02), jamkit_rattlers_gap=(0.05, 0.0))
     b = cc.jamming_bands(dict(seeds=5, mu=0.0, summary=summ))
     se = math.sqrt(2 * 0.01**2 / 5)
     assert b["rho"][0] == pytest.approx(cc.SYSTEMATIC["rho"][0] + 3 * se)
-    assert b["z"][0] == pytest.approx(3.7 * cc.SYSTEMATIC["rattlers"][0] + cc.SYSTEMATIC["z_nr"][0] + 3 * se)
+    # Z with rattlers is compared only under one touching rule; it borrows the Z' allowance.
+    assert b["z_gap"][0] == pytest.approx(cc.SYSTEMATIC["z_nr"][0] + 3 * math.sqrt((0.02**2 + 0.01**2) / 5))
+    assert b["rattlers_gap"][0] == pytest.approx(cc.SYSTEMATIC["rattlers"][0] + 3 * math.sqrt(0.01**2 / 5))
+    assert "z" not in b
     assert cc.jamming_bands(dict(seeds=5, mu=0.5, summary=summ))["rho"][0] > b["rho"][0]
+
+
+def test_touching_numbers_count_gaps_and_overlaps():
+    """Three disks in a row and one apart, wall far: gaps -1e-3 (overlap), 5e-5 (touching at 1e-4) and
+    2e-4 (not touching); Z = 2 M / N by hand."""
+    import jamkit
+    r = 0.5
+    x = [0.0, 1.0 - 1e-3, 2.0 - 1e-3 + 5e-5, 3.0 - 1e-3 + 5e-5 + 2e-4]
+    p = jamkit.Packing([[xx, 0.0] for xx in x], [r] * 4, boundary=jamkit.CircularWall(20.0))
+    z, z_nr, fr = cc.touching_numbers(p, 1e-4)
+    assert z == pytest.approx(2 * 2 / 4) and fr == 1.0 and z_nr == 0.0  # all rattlers (< 3 contacts)
+    z, _, _ = cc.touching_numbers(p, 1e-3)
+    assert z == pytest.approx(2 * 3 / 4)
 
 
 # --- slow: the ensembles ----------------------------------------------------------------------------
@@ -177,7 +198,6 @@ def test_jamming_ensembles_agree_within_the_bands(mu):
     ens = cc.jamming_ensemble(500, 5, mu)
     bands = cc.jamming_bands(ens)
     s = ens["summary"]
-    for key in ("rho", "z_nr", "z", "rattlers"):
-        diff = abs(s[f"jamkit_{key}"][0] - s[f"pymunk_{key}"][0])
+    for key in ("rho", "z_nr", "z_gap", "rattlers_gap"):
+        diff = abs(s[f"jamkit_{key}"][0] - s[f"pymunk_{key.removesuffix('_gap')}"][0])
         assert diff <= bands[key][0], (key, diff, bands[key])
-    assert s["pymunk_mean_overlap"][0] < 1e-3

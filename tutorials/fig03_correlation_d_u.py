@@ -63,21 +63,23 @@ report("Fig. 3", [
     ("largest |Cor(D,U)|", float(np.nanmax(np.abs(cor_all))), None),
     ("<D^2>/<r^2> measured (mean)", float(np.nanmean(d2)), PAPER["d2_over_r2"]),
     ("<D^2>/<r^2> Eq. 20", D2_R2, PAPER["d2_over_r2"]),
+    ("measured / Eq. 20 - 1", float(np.nanmean(d2)) / D2_R2 - 1, None, "contacts over-sample big disks"),
 ])
 
 # %% [markdown]
 # ## What to look for
 #
-# * $\mathrm{Cor}(D,U)$ stays small, around $-0.1$, at every density: the size of a contact says
-#   little about how much it is compressed, so the factorisation behind Eq. 21 is a good one.
+# * $\mathrm{Cor}(D,U)$ stays small at every density (the table prints its mean and its largest
+#   magnitude at this size): the size of a contact says little about how much it is compressed, so
+#   the factorisation behind Eq. 21 is a good one.
 # * It is slightly *negative*: contacts between two big disks (large $D$) have about the same overlap
 #   $u$ as others, hence a smaller $U = u/D$.
 # * Right at jamming the contacts are few and the estimate is noisy; small systems scatter more.
-# * The measured $\langle D^2\rangle/\langle r^2\rangle$ is about 2–3 % above Eq. 20's 3.95: big
-#   disks have more neighbours than small ones, so contacts over-sample big disks, which Eq. 18
-#   ignores. Eq. 29 (Fig. 7) uses Eq. 20's value, as the paper does.
+# * The measured $\langle D^2\rangle/\langle r^2\rangle$ lies above Eq. 20's value (the table's
+#   "measured / Eq. 20 - 1" row): big disks have more neighbours than small ones, so contacts
+#   over-sample big disks, which Eq. 18 ignores. Eq. 29 (Fig. 7) uses Eq. 20's value, as the paper does.
 #
-# **Compared with the paper.** The paper calls $\mathrm{Cor}(D,U)$ "very close to zero"; we find
-# about $-0.10$ with 500 disks and $-0.09$ with 2000 — small, but not zero. With 120 disks it
-# scatters by $\pm 0.1$ from state to state. The measured $\langle D^2\rangle/\langle r^2\rangle$ is
-# 4.08 at every size, against Eq. 20's 3.95.
+# **Compared with the paper.** The paper calls $\mathrm{Cor}(D,U)$ "very close to zero"; the table
+# prints ours at the size you ran (slightly negative, small, but not zero), and small systems scatter
+# more from state to state. The measured $\langle D^2\rangle/\langle r^2\rangle$ is printed against
+# Eq. 20's value; run `JAMKIT_TUTORIAL_SIZE=paper` for the paper's size.

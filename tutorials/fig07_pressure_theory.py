@@ -26,7 +26,8 @@
 #   $\langle U\rangle_A$ and $\langle U^2\rangle_A$ of the affinely compressed packings
 #   (`jamkit.formulas.p_star_eq21`). Why not the wall force? An affinely compressed packing is
 #   *not* in mechanical equilibrium, so the wall force need not balance the stress inside: the run's
-#   `p_star` column ($P_a$) is about 2.5 times smaller than the stress pressure there. We print both.
+#   `p_star` column ($P_a$) differs from the stress pressure there (the table's last rows print the
+#   ratio). We print both.
 # * **Eq. 27**: affine compression without new contacts, $Z = Z_C$ and Eq. 26 for every overlap,
 #   $P^*_{AZ} = \frac{1}{4\pi} Z_C \frac{\langle D^2\rangle}{\langle r^2\rangle}\sqrt{\rho_{VC}}
 #   (\sqrt{\rho_V} - \sqrt{\rho_{VC}})$ — `jamkit.formulas.p_star_az`.
@@ -106,6 +107,8 @@ for d in (0.1, 0.3):
              ("  P_b (branch) / P_a", at(x, p_branch, d) / dem, 1.0),
              ("  K_U Delta rho_V / <U>", k_u * d / at(x, u_dem, d), 1.0),
              ("  3.95 / measured <D^2>/<r^2>", D2_R2 / at(x, d2_dem, d), 1.0),
+             ("  product of the three", at(x, p_branch, d) / dem * k_u * d / at(x, u_dem, d)
+              * D2_R2 / at(x, d2_dem, d), None, "compare Eq. 29 / DEM"),
              ("  affine: wall P_a / Eq. 21", at(xa, p_aff_wall, d) / at(xa, p_aff, d), None,
               "no force balance in an affine state")]
 report("Fig. 7", rows)
@@ -115,17 +118,19 @@ report("Fig. 7", rows)
 #
 # * **Eq. 29 follows the DEM curve** over the whole range, including the curvature near jamming,
 #   which comes from $Z(\Delta\rho_V)$: the theory is only as good as the measured $Z$ it is given.
-# * It lies somewhat low — about 11 % at $\Delta\rho_V = 0.1$ and 5 % at 0.3 for 500 disks — and the
-#   printed ratios say why: $P_b$ misses the wall's share of the stress (3–4 %, 2 % for 2000 disks),
-#   the straight line $K_U\Delta\rho_V$ is below the measured $\langle U\rangle$ at small
-#   $\Delta\rho_V$, and Eq. 20's 3.95 is below the measured 4.08 (Fig. 3).
-# * **Eq. 27 falls increasingly below** at large $\Delta\rho_V$ (about 20 % at 0.45): with $Z$ frozen
-#   at $Z_C$ the pressure grows only through the overlaps. The simulated "no new contacts" protocol
-#   lies on it.
+# * It lies somewhat low (the "Eq. 29 / DEM" rows at $\Delta\rho_V = 0.1$ and 0.3), and the printed
+#   ratios say why: $P_b$ misses the wall's share of the stress ("P_b / P_a", a boundary share that
+#   shrinks as the container grows), the straight line $K_U\Delta\rho_V$ is below the measured
+#   $\langle U\rangle$ at small $\Delta\rho_V$ ("K_U Delta rho_V / <U>"), and Eq. 20's value is
+#   below the measured $\langle D^2\rangle/\langle r^2\rangle$ (Fig. 3). The "product of the three"
+#   row multiplies them, next to "Eq. 29 / DEM".
+# * **Eq. 27 falls increasingly below** at large $\Delta\rho_V$ (compare its rows at 0.1 and 0.3):
+#   with $Z$ frozen at $Z_C$ the pressure grows only through the overlaps. The simulated "no new
+#   contacts" protocol lies on it.
 # * The **affine** curve is close to the DEM one: affine compression makes larger overlaps (Fig. 4)
 #   on fewer contacts (Fig. 5), and the two effects nearly cancel in $Z\langle U\rangle$.
 #
-# **Compared with the paper.** The same picture: Eq. 29 "gives precise prediction" (ours is 9–11 %
-# low at $\Delta\rho_V = 0.1$ and 3–5 % low at 0.3, for 2000 and 500 disks), the affine pressure is
-# close to the non-affine one (ours is 20–25 % above near jamming and 4–7 % at $\Delta\rho_V = 0.3$),
-# and Eq. 27 departs at large $\Delta\rho_V$.
+# **Compared with the paper.** The same picture: Eq. 29 "gives precise prediction" (ours is a few to
+# ten per cent low, shrinking with $\Delta\rho_V$: the "Eq. 29 / DEM" rows at the size you ran), the
+# affine pressure is close to the non-affine one ("affine (Eq. 21) / DEM"), and Eq. 27 departs at
+# large $\Delta\rho_V$. Run `JAMKIT_TUTORIAL_SIZE=paper` for the paper's size.
