@@ -105,6 +105,12 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant("moment_of_inertia", "I = m r^2 instead of m r^2 / 2 in the integrators (shared by both kernels)", (
         Edit("jamkit/system.py", "([2.0 * inv_m] if self.frictional else [])", "([1.0 * inv_m] if self.frictional else [])"),
     )),
+    Mutant("packing_inertia", "Packing.inertia = m r^2 instead of m r^2 / 2 (what the pymunk backend uses)", (
+        Edit("jamkit/packing.py", "return 0.5 * self.masses * self.radii**2", "return 1.0 * self.masses * self.radii**2"),
+    )),
+    Mutant("p_star_units", "P* = P_a instead of P_a / K_n", (
+        Edit("jamkit/measure.py", "        p_star = p_wall / p.law.kn\n", "        p_star = p_wall\n"),
+    )),
     Mutant("rattler_rule", "frictionless rattlers: fewer than 2 contacts instead of fewer than d + 1 = 3", (
         Edit("jamkit/measure.py", "need = 2 if p.law.frictional else 3", "need = 2 if p.law.frictional else 2"),
     )),

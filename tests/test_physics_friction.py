@@ -229,3 +229,20 @@ def test_spin_up_gives_the_moment_of_inertia_of_a_uniform_disk(kernel):
     tau = a * law.ks * 0.03
     assert q.spins[0] == pytest.approx(tau * t / inertia, rel=1e-4)
     assert q.velocities[0, 1] == pytest.approx(law.ks * 0.03 * t / m, rel=1e-4)
+
+
+def test_packing_inertia_is_the_second_moment_of_a_uniform_disk():
+    """I = integral of |x|^2 dm over a disk of areal density 1, by the midpoint rule in the radius
+    (2 pi int_0^r s^3 ds; the midpoint rule errs by r^4 pi / (4 n^2) relative ~ 1/(2 n^2)): the
+    independent number that Packing.inertia, the pymunk backend's bodies and the integrators' rotational
+    inverse mass 2/m (in translational units) must all agree with."""
+    r = np.array([0.5, 0.7])
+    p = jamkit.Packing([[0.0, 0.0], [2.0, 0.0]], r, boundary=jamkit.CircularWall(10.0), law=jamkit.LinearContact(mu=0.5))
+    n = 2000
+    for k, rk in enumerate(r):
+        s = (np.arange(n) + 0.5) * rk / n
+        second_moment = float(np.sum(2 * np.pi * s**3) * rk / n)
+        assert p.inertia[k] == pytest.approx(second_moment, rel=1e-6)
+    from jamkit.system import System
+    inv = System(p, "numpy").inv_mass  # rotational column: d(omega r)/dt = (tau / r) r^2 / I
+    np.testing.assert_allclose(inv[:, 2], r**2 / p.inertia, rtol=1e-14)
