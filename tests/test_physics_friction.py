@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 
 import jamkit
+from jamkit import scenarios
 from jamkit.dynamics import integrate
 from jamkit.kernels import get_kernel, kernel_params
 
@@ -246,3 +247,35 @@ def test_packing_inertia_is_the_second_moment_of_a_uniform_disk():
     from jamkit.system import System
     inv = System(p, "numpy").inv_mass  # rotational column: d(omega r)/dt = (tau / r) r^2 / I
     np.testing.assert_allclose(inv[:, 2], r**2 / p.inertia, rtol=1e-14)
+
+
+# --- the stress tensor, tangential forces included ------------------------------------------------------
+
+@pytest.mark.parametrize("mu", [0.5, 10.0])
+def test_stress_tensor_equals_the_boundary_traction_tensor(mu):
+    """Eq. 10 in full, not only its trace (the trace never sees tangential forces: they are
+    perpendicular to the branch and to the wall normal). For any state,
+    sum_alpha F_alpha (x) x_alpha = -sum_c f_i (x) x_ij + sum_w f_w (x) x_alpha (Newton's third law),
+    so the exact form T A* = sum_c f_i (x) x_ij + sum_w f_w (x) (r - u_w/2) n_w is also
+    T A* = sum_w f_w (x) x_C,w - sum_alpha F_alpha (x) x_alpha, with x_C,w = x_alpha + (r - u_w/2) n_w the
+    wall contact points: the wall tractions alone, plus the residual forces. Here F_alpha is summed from
+    the same contact forces, so the identity holds to round-off (a few eps of sum |f| |x|) in every
+    component; a wrong sign or lever of the tangential part breaks the deviatoric components."""
+    q = scenarios.dense(80, rho_v=0.9, seed=2, mu=mu)
+    c = jamkit.contacts(q)
+    assert np.hypot(*c.ft.T).max() > 1e-3 * c.fn.max()  # not vacuous: tangential forces are loaded
+    f_i = -c.fn[:, None] * c.normal + c.ft
+    f_w = -c.wall_fn[:, None] * c.wall_normal + c.wall_ft
+    F = np.zeros((q.n, 2))
+    np.add.at(F, c.pairs[:, 0], f_i)
+    np.add.at(F, c.pairs[:, 1], -f_i)
+    np.add.at(F, c.wall_index, f_w)
+    x = q.positions
+    x_c = x[c.wall_index] + (q.radii[c.wall_index] - 0.5 * c.wall_u)[:, None] * c.wall_normal
+    expected = (np.einsum("ka,kb->ab", f_w, x_c) - np.einsum("ka,kb->ab", F, x)) / q.boundary.area
+    T = jamkit.stress_tensor(q, c)
+    scale = (np.abs(f_i).sum() * np.abs(c.branch).max() + np.abs(f_w).sum() * q.boundary.radius) / q.boundary.area
+    n_terms = c.n_contacts + c.wall_index.size + q.n  # worst-case summation error: n_terms eps sum |terms|
+    assert np.abs(T - expected).max() <= n_terms * EPS * scale
+    deviatoric = T - 0.5 * np.trace(T) * np.eye(2)
+    assert np.abs(deviatoric).max() > 1e6 * EPS * scale  # the check sees more than the trace
