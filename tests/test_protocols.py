@@ -68,15 +68,37 @@ def test_adaptive_is_fine_near_jamming_and_coarse_elsewhere():
     assert d[-2] > d[first]                                  # and coarsened again deep in the jammed phase
 
 
+#: rho_VC of loose(100, seed) over seeds 100-111 (not the test's seed), measured once before the band
+#: was set (2026-12-15, commit of this test): ``[find_jamming_point(loose(100, seed=s), d_rho=0.01,
+#: precision=2e-4, kernel="numba").rho_vc for s in range(100, 112)]``: mean 0.80082, sample standard
+#: deviation 0.00424 (12 seeds). A new seed falls within 4 sqrt(s^2 + s^2/12) of the mean unless the
+#: protocol or the physics changed (4 sigma: a 6e-5 false alarm rate for a normal spread).
+RHO_VC_100 = (0.80082, 0.00424, 12)
+
+
 def test_jamming_point_bisection_brackets_the_transition():
+    from jamkit.measure import rattlers
     jp = find_jamming_point(loose(100, seed=5), d_rho=0.01, precision=2e-4, kernel="numba")
     lo, hi = jp.bracket
     assert hi - lo <= 2e-4 and jp.rho_vc == pytest.approx(hi)
     assert is_jammed(jp.p_star)
-    # A frictionless packing at jamming is close to isostatic: Z without rattlers near 4 minus the
-    # wall's share (disks on the wall need fewer disk-disk contacts). Loose band for N = 100.
-    assert 3.0 < jp.z_c_no_rattlers < 4.5
-    assert 0.70 < jp.rho_vc < 0.88
+    # Isostatic counting on the rigid (non-rattler) network: N' disks have 2 N' degrees of freedom and
+    # one zero mode (rotation about the container's centre: contacts are central, the wall circular).
+    # A rigid network needs at least 2 N' - 1 constraints (disk-disk plus disk-wall contacts). Above
+    # jamming the excess grows as Z - Z_C ~ Z_C sqrt(delta rho_V) (paper, Fig. 5); the packing is at
+    # most the bracket width w above it, so the excess is <= N' Z_C sqrt(w) / 2 contacts, allowed twice
+    # that (finite-size prefactor) plus one (positive pressure needs one more than the bare count).
+    q = jp.packing
+    c = contacts(q)
+    rat = rattlers(q, c)
+    n_rigid = q.n - int(rat.sum())
+    keep = ~rat[c.pairs[:, 0]] & ~rat[c.pairs[:, 1]]
+    constraints = int(keep.sum()) + int(np.sum(~rat[c.wall_index]))
+    excess = n_rigid * 3.79 * np.sqrt(hi - lo) + 1
+    assert 2 * n_rigid - 1 <= constraints <= 2 * n_rigid + excess
+    # rho_VC within 4 seed standard deviations of the ensemble of other seeds (RHO_VC_100).
+    mean, std, k = RHO_VC_100
+    assert abs(jp.rho_vc - mean) <= 4 * std * np.sqrt(1 + 1 / k)
 
 
 @pytest.mark.parametrize("bad", [dict(rho_end=0.3), dict(d_rho=0.0), dict(protocol="isotropic")])
