@@ -1,6 +1,7 @@
 """Theory against simulation: the paper's pressure and modulus formulas applied to measured states.
 
-NumPy only (the formulas come from the generated :mod:`jamkit.formulas`; no sympy here).
+No sympy here: the formulas come from the generated :mod:`jamkit.formulas`, the K* stencil from
+:func:`jamkit.measure.pressure_slope` (the one the runs use).
 
 Input: a mapping of equal-length 1-D arrays, one entry per state, with the columns of the solver's
 ``states.csv`` (:data:`REQUIRED_KEYS`). All pressures are reduced (divided by K_n):

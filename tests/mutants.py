@@ -10,7 +10,8 @@ Each mutant is a list of exact text replacements (an *anchor* snippet and its de
 jamkit's sources, applied to every kernel where the defect applies. For each mutant the repository is
 copied to a temporary directory (the real files are never edited), the replacements are applied there
 and ``pytest -x`` runs in the copy, physics tests first, so that it stops at the first failure. numba
-recompiles because the copy has its own sources, its own ``__pycache__`` and its own ``NUMBA_CACHE_DIR``.
+recompiles because the copy has its own sources and ``__pycache__``, and a mutant of a kernel its own
+``NUMBA_CACHE_DIR`` (see :func:`run_mutant`).
 
 The runner fails (exit status 1) when
 - an anchor does not occur in the source exactly as often as expected: "mutant X did not apply" (the
@@ -176,15 +177,24 @@ _FAILED = re.compile(r"^(FAILED|ERROR) (\S+)", re.M)
 
 
 def run_mutant(m: Mutant, base: Path, work: Path) -> tuple[str, str, float]:
-    """Run the suite on a copy of ``base`` with ``m`` planted: (status, killer, seconds)."""
-    tree = work / m.name
+    """Run the suite on a copy of ``base`` with ``m`` planted: (status, killer, seconds).
+
+    Every mutant runs in a fresh copy at the same path, ``work/tree``. numba's cache is keyed by that
+    path and each source file's time stamp, which the copy keeps, so mutants that leave the kernels
+    alone share one warm cache (``work/numba-shared``); a mutant that edits a kernel gets a cache of its
+    own, so that it is compiled from its own source and cannot leave stale machine code behind.
+    """
+    tree = work / "tree"
+    shutil.rmtree(tree, ignore_errors=True)
     shutil.copytree(base, tree, ignore=IGNORE)
+    touches_kernels = any(e.path.startswith("jamkit/kernels/") for e in m.edits)
+    cache = work / (f"numba-{m.name}" if touches_kernels else "numba-shared")
     problems = _check_applies(m, tree)
     if problems:
         shutil.rmtree(tree, ignore_errors=True)
         return "NOT APPLIED", problems[0], 0.0
     _apply(m, tree)
-    env = dict(os.environ, PYTHONPATH=str(tree), NUMBA_CACHE_DIR=str(tree / ".numba-cache"),
+    env = dict(os.environ, PYTHONPATH=str(tree), NUMBA_CACHE_DIR=str(cache),
                PYTHONDONTWRITEBYTECODE="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1",
                OMP_NUM_THREADS="1", MPLBACKEND="Agg")
     cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-rfE", "--no-header", *_test_order(tree)]
@@ -200,6 +210,8 @@ def run_mutant(m: Mutant, base: Path, work: Path) -> tuple[str, str, float]:
         raise
     dt = time.perf_counter() - t
     shutil.rmtree(tree, ignore_errors=True)
+    if touches_kernels:
+        shutil.rmtree(cache, ignore_errors=True)
     if proc.returncode == 0:
         return "SURVIVED", "-", dt
     hits = _FAILED.findall(out)
