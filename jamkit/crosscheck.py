@@ -573,9 +573,10 @@ def jamming_bands(ens: dict) -> dict:
       arrested network's missing constraints); rattlers at the same rule: the rattler allowance.
       jamkit's own Z (force-bearing contacts, u > 1e-9 d_S) is reported beside it, not compared: a
       relaxed rattler has no force-bearing contact (FIRE leaves it at the force floor, overlaps ~1e-11)
-      but rests within 1e-4 of its cage, where pymunk's rule counts its contacts. With friction
-      (mu = 0.5: rattler fraction ~0.2) that was the 11 % gap of Z with rattlers (2.55 against 2.85 at
-      N = 500); docs/pymunk.md has the measurement.
+      but rests within 1e-4 of its cage, where pymunk's rule counts its contacts. With friction that
+      was the whole 11 % gap of Z with rattlers at mu = 0.5, N = 500, 5 seeds: jamkit 2.547 +- 0.051
+      (force-bearing, 14.2 % rattlers) against pymunk 2.854 +- 0.048 (touching, 10.2 %); counted with
+      the same rule jamkit has 2.830 +- 0.043 and 10.1 % rattlers (docs/pymunk.md).
 
     The bands were fixed before the comparison they judge: the statistical part from the ensemble, the
     systematic parts from separate measurements of their causes (wall speed, touching gap, FIRE step).
