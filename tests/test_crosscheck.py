@@ -176,16 +176,22 @@ def test_jamming_bands_add_systematic_and_three_standard_errors():
 
 
 def test_touching_numbers_count_gaps_and_overlaps():
-    """Three disks in a row and one apart, wall far: gaps -1e-3 (overlap), 5e-5 (touching at 1e-4) and
-    2e-4 (not touching); Z = 2 M / N by hand."""
+    """Frictional disks (a rattler has fewer than 2 contacts). A row of four with gaps -1e-3 (overlap),
+    5e-5 (touching at gap_tol = 1e-4) and 2e-4 (not touching); and two overlapping disks each 5e-5 from
+    the wall. Worked by hand: the row has 2 touching pairs (3 at gap_tol = 1e-3) and, removed
+    iteratively, only rattlers; the wall pair holds each other against the wall (1 disk + 1 wall contact
+    each), so it is not. Z = 2 M / N counts disk-disk pairs only."""
     import jamkit
-    r = 0.5
+    r, R = 0.5, 5.0
     x = [0.0, 1.0 - 1e-3, 2.0 - 1e-3 + 5e-5, 3.0 - 1e-3 + 5e-5 + 2e-4]
-    p = jamkit.Packing([[xx, 0.0] for xx in x], [r] * 4, boundary=jamkit.CircularWall(20.0))
+    rho = R - r - 5e-5
+    th = math.asin((2 * r - 1e-3) / (2 * rho))
+    pos = [[xx - 1.5, 0.0] for xx in x] + [[rho * math.sin(a), rho * math.cos(a)] for a in (-th, th)]
+    p = jamkit.Packing(pos, [r] * 6, boundary=jamkit.CircularWall(R), law=jamkit.LinearContact(mu=0.5))
     z, z_nr, fr = cc.touching_numbers(p, 1e-4)
-    assert z == pytest.approx(2 * 2 / 4) and fr == 1.0 and z_nr == 0.0  # all rattlers (< 3 contacts)
-    z, _, _ = cc.touching_numbers(p, 1e-3)
-    assert z == pytest.approx(2 * 3 / 4)
+    assert z == pytest.approx(2 * 3 / 6) and fr == pytest.approx(4 / 6) and z_nr == pytest.approx(1.0)
+    z, z_nr, fr = cc.touching_numbers(p, 1e-3)
+    assert z == pytest.approx(2 * 4 / 6) and fr == pytest.approx(4 / 6)
 
 
 # --- slow: the ensembles ----------------------------------------------------------------------------

@@ -96,6 +96,9 @@ def test_jamming_point_bisection_brackets_the_transition():
     constraints = int(keep.sum()) + int(np.sum(~rat[c.wall_index]))
     excess = n_rigid * 3.79 * np.sqrt(hi - lo) + 1
     assert 2 * n_rigid - 1 <= constraints <= 2 * n_rigid + excess
+    # Not vacuous: most disks are in the rigid network (the ensemble below has Z / Z' ~ 0.95, i.e. ~5 %
+    # rattlers at N = 100; an empty network would pass the count trivially).
+    assert n_rigid >= 0.8 * q.n
     # rho_VC within 4 seed standard deviations of the ensemble of other seeds (RHO_VC_100).
     mean, std, k = RHO_VC_100
     assert abs(jp.rho_vc - mean) <= 4 * std * np.sqrt(1 + 1 / k)
