@@ -207,6 +207,41 @@ def test_driver_work_is_stored_energy_plus_dashpot_and_slip_work(kernel, xi_t):
     assert stats[0] == pytest.approx(0.5 * law.kn * u**2 + 0.5 * law.ks * (v * t_c) ** 2, rel=1e-9)
 
 
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_driver_work_on_a_normal_approach_is_spring_energy_plus_normal_dashpot_work(kernel):
+    """Disk j approaches disk i head-on at constant speed v from touching to overlap u_T = v T: the
+    driver's work is K_n u_T^2 / 2 (stored) + gamma_n v^2 T (normal dashpot, gamma_n = 2 xi sqrt(m* K_n)).
+    The spring force is linear in time and the dashpot force constant once the contact is open, so the
+    trapezoid rule on the kernel's forces is exact to round-off except across the onset (below)."""
+    r = np.array([0.5, 0.7])
+    xi, v, steps, T = 0.3, 0.02, 500, 1.0
+    law = jamkit.LinearContact(mu=0.5, normal_damping=xi)
+    p = jamkit.Packing([[0.0, 0.0], [r.sum(), 0.0]], r, boundary=jamkit.CircularWall(40.0), law=law)
+    meff = p.masses[0] * p.masses[1] / p.masses.sum()
+    gamma = 2 * xi * math.sqrt(meff * law.kn)
+    dt = T / steps
+    pos, springs, wall = np.array(p.positions), np.zeros((1, 2)), np.zeros((2, 2))
+    vel = np.zeros((2, 3))
+    vel[1, 0] = -v
+    f_old, work = np.zeros(2), 0.0
+    for k in range(1, steps + 1):
+        new = pos.copy()
+        new[1, 0] = r.sum() - v * k * dt
+        dq = np.zeros((2, 3))
+        dq[1, :2] = new[1] - pos[1]
+        f, springs, wall, _ = _call(kernel, p, new, dq, np.array([[0, 1]]), springs, wall, vel=vel)
+        # The first step starts at the touching state, where the contact force is 0 (the dashpot acts
+        # only on overlapping pairs).
+        work -= 0.5 * float(np.dot(f_old + f[1, :2], dq[1, :2]))
+        f_old = f[1, :2]
+        pos = new
+    u_t = v * T
+    expected = 0.5 * law.kn * u_t**2 + gamma * v**2 * T
+    # The first interval: the dashpot force jumps from 0 to gamma v at onset, so the trapezoid misses
+    # gamma v^2 dt / 2 there; that is the only discretisation error.
+    assert work == pytest.approx(expected - 0.5 * gamma * v**2 * dt, rel=1e-10)
+
+
 # --- moment of inertia -------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("kernel", KERNELS)
