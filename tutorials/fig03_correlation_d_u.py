@@ -72,14 +72,14 @@ report("Fig. 3", [
 # * $\mathrm{Cor}(D,U)$ stays small at every density (the table prints its mean and its largest
 #   magnitude at this size): the size of a contact says little about how much it is compressed, so
 #   the factorisation behind Eq. 21 is a good one.
-# * It is slightly *negative*: contacts between two big disks (large $D$) have about the same overlap
-#   $u$ as others, hence a smaller $U = u/D$.
+# * Where it is *negative* (at the larger sizes), the reason is that contacts between two big disks
+#   (large $D$) have about the same overlap $u$ as others, hence a smaller $U = u/D$.
 # * Right at jamming the contacts are few and the estimate is noisy; small systems scatter more.
 # * The measured $\langle D^2\rangle/\langle r^2\rangle$ lies above Eq. 20's value (the table's
 #   "measured / Eq. 20 - 1" row): big disks have more neighbours than small ones, so contacts
 #   over-sample big disks, which Eq. 18 ignores. Eq. 29 (Fig. 7) uses Eq. 20's value, as the paper does.
 #
 # **Compared with the paper.** The paper calls $\mathrm{Cor}(D,U)$ "very close to zero"; the table
-# prints ours at the size you ran (slightly negative, small, but not zero), and small systems scatter
-# more from state to state. The measured $\langle D^2\rangle/\langle r^2\rangle$ is printed against
+# prints ours at the size you ran (small, but not zero state by state: see its largest magnitude), and
+# small systems scatter more from state to state. The measured $\langle D^2\rangle/\langle r^2\rangle$ is printed against
 # Eq. 20's value; run `JAMKIT_TUTORIAL_SIZE=paper` for the paper's size.

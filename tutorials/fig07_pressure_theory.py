@@ -26,8 +26,8 @@
 #   $\langle U\rangle_A$ and $\langle U^2\rangle_A$ of the affinely compressed packings
 #   (`jamkit.formulas.p_star_eq21`). Why not the wall force? An affinely compressed packing is
 #   *not* in mechanical equilibrium, so the wall force need not balance the stress inside: the run's
-#   `p_star` column ($P_a$) differs from the stress pressure there (the table's last rows print the
-#   ratio). We print both.
+#   `p_star` column ($P_a$) differs from the pressure inside (the last row of each block of the table
+#   prints $P_a$ over Eq. 21's pressure). We print both.
 # * **Eq. 27**: affine compression without new contacts, $Z = Z_C$ and Eq. 26 for every overlap,
 #   $P^*_{AZ} = \frac{1}{4\pi} Z_C \frac{\langle D^2\rangle}{\langle r^2\rangle}\sqrt{\rho_{VC}}
 #   (\sqrt{\rho_V} - \sqrt{\rho_{VC}})$ — `jamkit.formulas.p_star_az`.
@@ -124,7 +124,8 @@ report("Fig. 7", rows)
 #   $\langle U\rangle$ at small $\Delta\rho_V$ ("K_U Delta rho_V / <U>"), and Eq. 20's value is
 #   below the measured $\langle D^2\rangle/\langle r^2\rangle$ (Fig. 3). The "product of the three"
 #   row multiplies them, next to "Eq. 29 / DEM".
-# * **Eq. 27 falls increasingly below** at large $\Delta\rho_V$ (compare its rows at 0.1 and 0.3):
+# * **Eq. 27 falls behind** as $\Delta\rho_V$ grows (its ratio to the DEM curve drops from the row
+#   at 0.1 to the row at 0.3):
 #   with $Z$ frozen at $Z_C$ the pressure grows only through the overlaps. The simulated "no new
 #   contacts" protocol lies on it.
 # * The **affine** curve is close to the DEM one: affine compression makes larger overlaps (Fig. 4)
