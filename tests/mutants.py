@@ -104,10 +104,12 @@ MUTANTS: tuple[Mutant, ...] = (
         Edit(NB, "        ddy = dq[j, 1] - dq[i, 1] - rot * ty\n", "        ddy = dq[j, 1] - dq[i, 1] + rot * ty\n"),
     )),
     Mutant("moment_of_inertia", "I = m r^2 instead of m r^2 / 2 in the integrators (shared by both kernels)", (
-        Edit("jamkit/system.py", "([2.0 * inv_m] if self.frictional else [])", "([1.0 * inv_m] if self.frictional else [])"),
+        Edit("jamkit/system.py", "([2.0 * inv_m] if self.frictional else [])",
+             "([1.0 * inv_m] if self.frictional else [])"),
     )),
     Mutant("packing_inertia", "Packing.inertia = m r^2 instead of m r^2 / 2 (what the pymunk backend uses)", (
-        Edit("jamkit/packing.py", "return 0.5 * self.masses * self.radii**2", "return 1.0 * self.masses * self.radii**2"),
+        Edit("jamkit/packing.py", "return 0.5 * self.masses * self.radii**2",
+             "return 1.0 * self.masses * self.radii**2"),
     )),
     Mutant("p_star_units", "P* = P_a instead of P_a / K_n", (
         Edit("jamkit/measure.py", "        p_star = p_wall / p.law.kn\n", "        p_star = p_wall\n"),
@@ -129,7 +131,8 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant("pressure_sign", "P = +tr(T)/2 instead of -tr(T)/2 (Eq. 11)", (
         Edit("jamkit/measure.py", "return float(-0.5 * np.trace(T)) + 0.0", "return float(0.5 * np.trace(T)) + 0.0"),
     )),
-    Mutant("kernel_minimum_image", "periodic separations wrapped with floor instead of the minimum image (both kernels)", (
+    Mutant("kernel_minimum_image",
+           "periodic separations wrapped with floor instead of the minimum image (both kernels)", (
         Edit(NP, "d = d - side * np.round(d / side)", "d = d - side * np.floor(d / side)"),
         Edit(NB, "dx -= side * np.round(dx / side)", "dx -= side * np.floor(dx / side)", count=2),
         Edit(NB, "dy -= side * np.round(dy / side)", "dy -= side * np.floor(dy / side)", count=2),
@@ -139,11 +142,13 @@ MUTANTS: tuple[Mutant, ...] = (
              "return d - self.side * np.floor(d / self.side)"),
     )),
     Mutant("eq21_inputs", "theory-check feeds <U>^2 where Eq. 21 needs <U^2>", (
-        Edit("jamkit/theory_check.py", 'formulas.p_star_eq21(z, rho, cols["u_mean"], cols["u2_mean"], cols["d2_over_r2"])',
+        Edit("jamkit/theory_check.py",
+             'formulas.p_star_eq21(z, rho, cols["u_mean"], cols["u2_mean"], cols["d2_over_r2"])',
              'formulas.p_star_eq21(z, rho, cols["u_mean"], cols["u_mean"] ** 2, cols["d2_over_r2"])'),
     )),
     Mutant("time_step_bound", "the stability check accepts dt up to 4 / omega_max instead of 2 / omega_max", (
-        Edit("jamkit/stability.py", "bound = 2.0 / om if om > 0 else math.inf", "bound = 4.0 / om if om > 0 else math.inf"),
+        Edit("jamkit/stability.py", "bound = 2.0 / om if om > 0 else math.inf",
+             "bound = 4.0 / om if om > 0 else math.inf"),
     )),
 )
 
@@ -237,7 +242,8 @@ def main(argv: list[str] | None = None) -> int:
         for m in chosen:
             print(f"{m.name}: {m.defect}")
             for e in m.edits:
-                print(f"    {e.path}: {e.old.strip()!r} -> {e.new.strip()!r}" + (f" (x{e.count})" if e.count != 1 else ""))
+                times = f" (x{e.count})" if e.count != 1 else ""
+                print(f"    {e.path}: {e.old.strip()!r} -> {e.new.strip()!r}{times}")
         return 0
     problems = [p for m in chosen for p in _check_applies(m, ROOT)]
     if problems:

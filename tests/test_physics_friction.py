@@ -273,7 +273,8 @@ def test_packing_inertia_is_the_second_moment_of_a_uniform_disk():
     independent number that Packing.inertia, the pymunk backend's bodies and the integrators' rotational
     inverse mass 2/m (in translational units) must all agree with."""
     r = np.array([0.5, 0.7])
-    p = jamkit.Packing([[0.0, 0.0], [2.0, 0.0]], r, boundary=jamkit.CircularWall(10.0), law=jamkit.LinearContact(mu=0.5))
+    p = jamkit.Packing([[0.0, 0.0], [2.0, 0.0]], r, boundary=jamkit.CircularWall(10.0),
+                       law=jamkit.LinearContact(mu=0.5))
     n = 2000
     for k, rk in enumerate(r):
         s = (np.arange(n) + 0.5) * rk / n

@@ -72,4 +72,5 @@ def test_theory_check_command_output(run):
     assert "rel_eq16_vs_branch" in text and len(text.splitlines()) > 10
     data = json.loads(check_run(run, as_json=True))
     assert isinstance(data, list) and "p_eq29" in data[-1]
-    assert all(math.isfinite(row["rel_eq21_vs_p_star"]) for row in data if row["delta_rho_v"] and row["delta_rho_v"] > 0)
+    jammed = [row for row in data if row["delta_rho_v"] and row["delta_rho_v"] > 0]
+    assert jammed and all(math.isfinite(row["rel_eq21_vs_p_star"]) for row in jammed)
