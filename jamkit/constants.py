@@ -41,6 +41,19 @@ FIRE_DT_MAX = 0.7
 #: Frictional scenes have the rotational degrees of freedom, whose tangential springs act through a
 #: lever arm on a smaller inertia: 2/omega_max drops to 0.58-0.65 t0, so the cap is 0.5 t0.
 FIRE_DT_MAX_FRICTIONAL = 0.5
+#: Damped dynamics' default time step (velocity Verlet with dashpots and Cundall damping), units of t0.
+DAMPED_DT = 0.3
+#: Default time steps are the caps above or STABILITY_SAFETY * 2/omega_max of the current pair list,
+#: whichever is smaller (omega_max from jamkit.stability, re-evaluated at every pair-list rebuild). Why
+#: 0.9: the bound is computed with the normals at the rebuild; until the next rebuild every disk moves
+#: less than SKIN / 2, so a listed pair's normal turns by at most theta ~ SKIN / |x_ij| <= 0.1 / 0.8 ~
+#: 0.12 rad. Each pair's term k b b^T of W then changes in norm by k |b|^2 sin(theta), so by Weyl's
+#: inequality omega_max^2 moves by at most sin(theta) times W's block-Gershgorin row sum, which is
+#: ~1.6-2 omega_max^2 in dense and random packings (2/omega_Gershgorin / (2/omega_max) = 0.70-0.74,
+#: measured): at most ~20-24 % in omega_max^2 if every normal turned the worst way at once. 0.9 admits
+#: 1/0.81 - 1 = 23 %; the realistic change is far smaller, and FIRE's uphill reset (dt halves when
+#: F.v < 0) and the in-run guard back it up.
+STABILITY_SAFETY = 0.9
 FIRE_N_MIN = 5
 FIRE_F_INC = 1.1
 FIRE_F_DEC = 0.5
@@ -53,6 +66,9 @@ ENERGY_BLOWUP_FACTOR = 100.0
 #: start. Stable runs never exceed their start (benchmarks/speed_vs_accuracy.py); just below 2/omega_max
 #: velocity Verlet heats the packing by 1.3-4.5x without diverging and would otherwise grind on.
 DAMPED_ENERGY_GROWTH = 1.5
-#: Blow-up detection: a reduced overlap U = u / D above this value means disks have passed through each
-#: other (the paper's densest states have <U> ~ 0.3).
+#: Blow-up detection: disks have passed through each other when the largest reduced overlap U = u / D
+#: closes this fraction of its start's gap to full overlap, U > U_0 + MAX_REDUCED_OVERLAP (1 - U_0). The
+#: guard judges the run, not the input: a random start may already hold U_0 ~ 0.95, and a dissipative
+#: relaxation only ever lowers the largest overlap. For a start without overlaps the limit is U = 0.75
+#: (the paper's densest states have <U> ~ 0.3).
 MAX_REDUCED_OVERLAP = 0.75

@@ -26,7 +26,7 @@ import numpy as np
 from . import constants as C
 from .errors import ConvergenceError, InputError, InstabilityError
 from .packing import Packing
-from .stability import check_time_step, omega_max
+from .stability import check_time_step, omega_max, stable_bound
 from .system import System
 from .dynamics import verlet_step
 
@@ -72,22 +72,29 @@ def _converged(res: float, fmax: float, tol: float, floor: float) -> str | None:
 
 
 class _Guard:
-    """Detects blow-up of a dissipative run and names the time step and the stable bound."""
+    """Detects blow-up of a dissipative run and names the time step and the stable bound.
 
-    def __init__(self, energy0: float, bound: float, packing: Packing, factor: float = C.ENERGY_BLOWUP_FACTOR):
-        self.limit = factor * max(energy0, 1e-300)
+    It judges the run against its own start, never the input: the energy may not grow ``factor``-fold
+    and the largest reduced overlap may not close more than MAX_REDUCED_OVERLAP of its start's gap to
+    full overlap (see jamkit.constants)."""
+
+    def __init__(self, stats0: tuple, bound: float, packing: Packing, factor: float = C.ENERGY_BLOWUP_FACTOR):
+        self.limit = factor * max(stats0[0], 1e-300)
         self.factor = factor
+        u0 = min(max(stats0[3], 0.0), 1.0) if math.isfinite(stats0[3]) else 0.0
+        self.u_limit = u0 + C.MAX_REDUCED_OVERLAP * (1.0 - u0)
         self.bound, self.packing, self.t0 = bound, packing, packing.time_unit
 
     def check(self, stats: tuple, dt: float, step: int, kinetic: float = 0.0) -> None:
         energy = stats[0] + kinetic
-        if energy <= self.limit and stats[3] <= C.MAX_REDUCED_OVERLAP:
+        if energy <= self.limit and stats[3] <= self.u_limit:
             return  # the common case, cheaply (NaN fails both comparisons and falls through)
         why = None
         if not all(math.isfinite(x) for x in stats) or not math.isfinite(kinetic):
             why = "forces or energy became non-finite"
-        elif stats[3] > C.MAX_REDUCED_OVERLAP:
-            why = f"disks passed through each other (largest u/D = {stats[3]:.3g})"
+        elif stats[3] > self.u_limit:
+            why = (f"disks passed through each other (largest u/D grew to {stats[3]:.3g}, limit "
+                   f"{self.u_limit:.3g} from the start's overlaps)")
         elif energy > self.limit and energy > 1e-12:
             why = f"the energy of a dissipative relaxation grew more than {self.factor:g}-fold"
         if why:
@@ -98,6 +105,51 @@ class _Guard:
                 f"numerical blow-up at step {step}: {why}; time step dt = {dt / self.t0:.4g} t0, stable bound "
                 f"2/omega_max = {self.bound / self.t0:.4g} t0. Lower the time step (dt_max) or the compression step."
             )
+
+
+def _checked_dt(dt_max) -> float | None:
+    """The user's dt_max (units of t0) as a float, or None for the default; InputError if not a step."""
+    if dt_max is None:
+        return None
+    if isinstance(dt_max, bool) or not isinstance(dt_max, (int, float, np.integer, np.floating)):
+        raise InputError(f"dt_max must be a positive number of time units t0, got {dt_max!r}.")
+    if not (math.isfinite(dt_max) and dt_max > 0):
+        raise InputError(f"dt_max must be a positive finite number of time units t0, got {dt_max!r}.")
+    return float(dt_max)
+
+
+class _StepLimit:
+    """The largest time step of a run (absolute time).
+
+    A ``dt_max`` the user set is checked once against 2/omega_max (``check_dt``) and refused above it. The
+    default is ``min(cap, STABILITY_SAFETY * 2/omega_max)`` of the current pair list, re-evaluated after
+    every rebuild (Gershgorin first, an eigenvalue solve only when that does not clear the cap); with
+    ``check_dt=False`` the default is the cap, unchecked (callers that re-check at their own pace)."""
+
+    def __init__(self, p: Packing, s: System, dt_max, cap: float, check_dt: bool):
+        self.p, self.s, t0 = p, s, p.time_unit
+        user = _checked_dt(dt_max)
+        self.adaptive = user is None and check_dt
+        self.cap = (cap if user is None else user) * t0
+        self.value, self.bound = self.cap, math.nan
+        if user is not None and check_dt:
+            self.bound = check_time_step(p, self.value)
+        elif self.adaptive:
+            self._update()
+        self.seen = s.n_rebuilds
+
+    def _update(self) -> None:
+        s = self.s
+        self.bound = stable_bound(self.p, s.pos, s.pairs, self.cap / C.STABILITY_SAFETY, s.skin)
+        self.value = min(self.cap, C.STABILITY_SAFETY * self.bound)
+
+    def refresh(self) -> bool:
+        """Re-evaluate after a rebuild; True when the value was re-evaluated."""
+        if not self.adaptive or self.s.n_rebuilds == self.seen:
+            return False
+        self.seen = self.s.n_rebuilds
+        self._update()
+        return True
 
 
 def relax(
@@ -169,21 +221,16 @@ def relax(
     return system.to_packing(at_rest=True), report
 
 
-def _bound(p: Packing, dt: float, check: bool) -> float:
-    return check_time_step(p, dt) if check else math.nan
-
-
 def _fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool):
     s = System(p.at_rest(), kernel)
     t0 = p.time_unit
-    default = C.FIRE_DT_MAX_FRICTIONAL if p.law.frictional else C.FIRE_DT_MAX
-    dt_max = (default if dt_max is None else float(dt_max)) * t0
-    bound = _bound(p, dt_max, check_dt)
+    limit = _StepLimit(p, s, dt_max, C.FIRE_DT_MAX_FRICTIONAL if p.law.frictional else C.FIRE_DT_MAX, check_dt)
+    dt_max = limit.value
     floor = C.FORCE_FLOOR * p.law.kn
     k = s.kernel
-    dt, alpha, npos = C.FIRE_DT0 * t0, C.FIRE_ALPHA0, 0
+    dt, alpha, npos = min(C.FIRE_DT0 * t0, dt_max), C.FIRE_ALPHA0, 0
     force, stats = s.forces()
-    guard = _Guard(stats[0], bound, p)
+    guard = _Guard(stats, limit.bound, p)
     reason, step = "max_steps", 0
     res = fmax = fbar = math.inf
     for step in range(max_steps + 1):
@@ -209,6 +256,9 @@ def _fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool
         c_f = alpha * math.sqrt(v2 / f2) if f2 > 0 else 0.0
         dmax2 = k.mix_drift(s.pos, s.vel, force, 1.0 - alpha, c_f, dt, s.dq, s.disp)
         s.maybe_rebuild(dmax2)
+        if limit.refresh():  # a new pair list: a new network, a new stable step
+            dt_max, guard.bound = limit.value, limit.bound
+            dt = min(dt, dt_max)
         force, stats = s.forces()
         guard.check(stats, dt, step)
     return s, (reason, step, res, fmax, fbar, stats)
@@ -219,8 +269,8 @@ def _damped(p: Packing, tol: float, kernel, max_steps: int, dt_max, damping: str
         raise InputError(f"damping must be 'local', 'viscous' or 'none', got {damping!r}.")
     s = System(p.at_rest(), kernel)
     t0 = p.time_unit
-    dt = (0.3 if dt_max is None else float(dt_max)) * t0
-    bound = _bound(p, dt, check_dt)
+    limit = _StepLimit(p, s, dt_max, C.DAMPED_DT, check_dt)
+    dt = limit.value
     if strength is None:
         strength = 0.7 if damping == "local" else 0.5
     if damping == "local" and not 0.0 <= strength < 1.0:
@@ -238,7 +288,7 @@ def _damped(p: Packing, tol: float, kernel, max_steps: int, dt_max, damping: str
     force = damp(force, s.vel)
     # A stable damped run never gains energy beyond round-off; growth by half its start is a blow-up
     # (just below 2/omega_max velocity Verlet heats up without diverging fast).
-    guard = _Guard(stats[0], bound, p, factor=C.DAMPED_ENERGY_GROWTH)
+    guard = _Guard(stats, limit.bound, p, factor=C.DAMPED_ENERGY_GROWTH)
     reason, step = "max_steps", 0
     res = fmax = fbar = math.inf
     for step in range(max_steps + 1):
@@ -258,6 +308,8 @@ def _damped(p: Packing, tol: float, kernel, max_steps: int, dt_max, damping: str
             break
         # Velocity Verlet; dashpots and damping see the half-step velocity.
         force, stats = verlet_step(s, force, dt, damp)
+        if limit.refresh():
+            dt, guard.bound = limit.value, limit.bound
         guard.check(stats, dt, step, s.kinetic_energy())
     return s, (reason, step, res, fmax, fbar, stats)
 

@@ -25,10 +25,15 @@ from .packing import Packing
 
 def _stiffness(p: Packing, skin: float) -> sp.csr_matrix:
     """Mass-weighted stiffness matrix W = M^{-1/2} K M^{-1/2} over potential contacts (sparse)."""
-    n, dof = p.n, 3 if p.law.frictional else 2
     pairs = verlet_pairs(p.positions, p.radii, p.boundary, skin)
+    return _stiffness_of(p, p.positions, pairs, skin)
+
+
+def _stiffness_of(p: Packing, positions: np.ndarray, pairs: np.ndarray, skin: float) -> sp.csr_matrix:
+    """W for the disks of ``p`` at ``positions`` over the listed ``pairs`` (and wall contacts within skin)."""
+    n, dof = p.n, 3 if p.law.frictional else 2
     i, j = pairs[:, 0], pairs[:, 1]
-    d = p.boundary.displacement(p.positions[j] - p.positions[i])
+    d = p.boundary.displacement(positions[j] - positions[i])
     dist = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-300)
     nx, ny = d[:, 0] / dist, d[:, 1] / dist
     rows, cols, vals = [], [], []
@@ -52,9 +57,9 @@ def _stiffness(p: Packing, skin: float) -> sp.csr_matrix:
         add(bi + [idx(i, 2), idx(j, 2)], [-tx, -ty, tx, ty, -ai / p.radii[i], -aj / p.radii[j]], ks)
     if not isinstance(p.boundary, PeriodicBox):
         knw = p.boundary.kn or kn
-        rr = np.hypot(p.positions[:, 0], p.positions[:, 1])
+        rr = np.hypot(positions[:, 0], positions[:, 1])
         k = np.flatnonzero(rr + p.radii > p.boundary.radius - skin)
-        wx, wy = p.positions[k, 0] / np.maximum(rr[k], 1e-300), p.positions[k, 1] / np.maximum(rr[k], 1e-300)
+        wx, wy = positions[k, 0] / np.maximum(rr[k], 1e-300), positions[k, 1] / np.maximum(rr[k], 1e-300)
         add([idx(k, 0), idx(k, 1)], [wx, wy], knw)
         if dof == 3:
             add([idx(k, 0), idx(k, 1), idx(k, 2)], [-wy, wx, np.ones_like(wx)], p.law.ks_ratio * knw)
@@ -65,9 +70,7 @@ def _stiffness(p: Packing, skin: float) -> sp.csr_matrix:
     return sp.csr_matrix((v, (r, c)), shape=(n * dof, n * dof))
 
 
-def omega_max(p: Packing, skin: float = SKIN, exact: bool = True) -> float:
-    """Highest angular frequency of the contact network (1/time); Gershgorin bound if not ``exact``."""
-    W = _stiffness(p, skin)
+def _omega(W: sp.csr_matrix, exact: bool) -> float:
     if W.nnz == 0:
         return 0.0
     if not exact:
@@ -79,13 +82,32 @@ def omega_max(p: Packing, skin: float = SKIN, exact: bool = True) -> float:
     return math.sqrt(max(lam, 0.0))
 
 
+def omega_max(p: Packing, skin: float = SKIN, exact: bool = True) -> float:
+    """Highest angular frequency of the contact network (1/time); Gershgorin bound if not ``exact``."""
+    return _omega(_stiffness(p, skin), exact)
+
+
+def stable_bound(p: Packing, positions: np.ndarray, pairs: np.ndarray, clear: float, skin: float = SKIN) -> float:
+    """The bound 2 / omega_max (absolute time) of the network listed in ``pairs`` at ``positions``.
+
+    Gershgorin first: its omega is an upper bound of omega_max, so 2 / omega_Gershgorin is a certified
+    lower bound of the true one; when that already reaches ``clear`` (the step the caller wants to take)
+    it is returned without an eigenvalue solve. Otherwise the largest eigenvalue is computed."""
+    W = _stiffness_of(p, positions, pairs, skin)
+    gersh = _omega(W, exact=False)
+    if gersh == 0.0:
+        return math.inf
+    if 2.0 / gersh >= clear:
+        return 2.0 / gersh
+    om = _omega(W, exact=True)
+    return 2.0 / om if om > 0 else math.inf
+
+
 def check_time_step(p: Packing, dt: float, skin: float = SKIN) -> float:
-    """Raise :class:`InstabilityError` if ``dt`` >= 2 / omega_max; return the bound 2 / omega_max."""
-    gersh = omega_max(p, skin, exact=False)
-    if gersh == 0.0 or dt < 2.0 / gersh:
-        return math.inf if gersh == 0.0 else 2.0 / gersh
-    om = omega_max(p, skin, exact=True)
-    bound = 2.0 / om if om > 0 else math.inf
+    """Raise :class:`InstabilityError` if ``dt`` >= 2 / omega_max; return the bound 2 / omega_max
+    (the Gershgorin lower bound of it when that already clears ``dt``)."""
+    bound = stable_bound(p, p.positions, verlet_pairs(p.positions, p.radii, p.boundary, skin),
+                         math.nextafter(dt, math.inf), skin)
     if dt >= bound:
         t0 = p.time_unit
         raise InstabilityError(
