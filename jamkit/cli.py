@@ -56,11 +56,13 @@ def _print_mapping(m: dict) -> None:
 def cmd_init(a) -> int:
     from .io import save_packing
     from .law import LinearContact
-    from .scene import random_loose_packing
+    from .scene import random_loose_packing, random_overlapping_packing
 
-    p = random_loose_packing(a.n, a.rho, boundary=a.boundary, law=LinearContact(kn=a.kn, mu=a.mu), seed=a.seed)
+    build = random_overlapping_packing if a.overlapping else random_loose_packing
+    p = build(a.n, a.rho, boundary=a.boundary, law=LinearContact(kn=a.kn, mu=a.mu), seed=a.seed)
     save_packing(p, a.out)
-    print(f"wrote {a.out}: N={p.n}, rho_V={p.rho_v:.4f}, {p.boundary.kind} boundary")
+    kind = "random overlapping" if a.overlapping else "random loose"
+    print(f"wrote {a.out}: {kind} start, N={p.n}, rho_V={p.rho_v:.4f}, {p.boundary.kind} boundary")
     return 0
 
 
@@ -270,9 +272,12 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--version", action="version", version=f"jamkit {_version()}")
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    s = sub.add_parser("init", help="write a random loose packing (no overlaps) to a file")
+    s = sub.add_parser("init", help="write a random start to a file: loose (no overlaps) or --overlapping")
     s.add_argument("--n", type=int, required=True)
-    s.add_argument("--rho", type=float, default=0.4, help="volume density rho_V (<= 0.5)")
+    s.add_argument("--rho", type=float, default=0.4,
+                   help="volume density rho_V (loose: <= 0.5; --overlapping: <= 1.6)")
+    s.add_argument("--overlapping", action="store_true",
+                   help="uniformly random centres, overlaps allowed (the fixed-density quench start; relax it)")
     s.add_argument("--mu", type=float, default=0.0)
     s.add_argument("--kn", type=float, default=1.0)
     s.add_argument("--seed", type=int, default=0)

@@ -26,7 +26,7 @@ import numpy as np
 from . import constants as C
 from .errors import ConvergenceError, InputError, InstabilityError
 from .packing import Packing
-from .stability import check_time_step, omega_max, stable_bound
+from .stability import block_gershgorin_omega, check_time_step, omega_max, stable_bound
 from .system import System
 from .dynamics import verlet_step
 
@@ -121,34 +121,52 @@ def _checked_dt(dt_max) -> float | None:
 class _StepLimit:
     """The largest time step of a run (absolute time).
 
-    A ``dt_max`` the user set is checked once against 2/omega_max (``check_dt``) and refused above it. The
-    default is ``min(cap, STABILITY_SAFETY * 2/omega_max)`` of the current pair list, re-evaluated after
-    every rebuild (Gershgorin first, an eigenvalue solve only when that does not clear the cap); with
-    ``check_dt=False`` the default is the cap, unchecked (callers that re-check at their own pace)."""
+    A ``dt_max`` the user set is checked once against 2/omega_max (``check_dt``) and refused above it.
+    The default is ``min(cap, STABILITY_SAFETY * B)`` with B a lower bound of 2/omega_max of the current
+    pair list, re-evaluated after every rebuild. B starts as the block-Gershgorin bound (O(M), valid for
+    any normals, ~0.55-0.7 of the true bound); the eigenvalue solve that sharpens it is deferred until the
+    integrator actually wants a larger step (``pending``), and FIRE asks for it at most once every
+    STABILITY_SOLVE_EVERY steps (the solve costs as much as a few hundred steps). With ``check_dt=False`` the default is the
+    cap, unchecked (callers that re-check at their own pace)."""
 
     def __init__(self, p: Packing, s: System, dt_max, cap: float, check_dt: bool):
         self.p, self.s, t0 = p, s, p.time_unit
         user = _checked_dt(dt_max)
         self.adaptive = user is None and check_dt
         self.cap = (cap if user is None else user) * t0
-        self.value, self.bound = self.cap, math.nan
+        self.value, self.bound, self.pending = self.cap, math.nan, False
+        self.last_solve = -C.STABILITY_SOLVE_EVERY
         if user is not None and check_dt:
             self.bound = check_time_step(p, self.value)
         elif self.adaptive:
-            self._update()
+            self._cheap()
         self.seen = s.n_rebuilds
 
-    def _update(self) -> None:
+    def _cheap(self) -> None:
         s = self.s
-        self.bound = stable_bound(self.p, s.pos, s.pairs, self.cap / C.STABILITY_SAFETY, s.skin)
-        self.value = min(self.cap, C.STABILITY_SAFETY * self.bound)
+        om = block_gershgorin_omega(self.p, s.pos, s.pairs, s.skin)
+        cheap = 2.0 / om if om > 0 else math.inf
+        self.value = min(self.cap, C.STABILITY_SAFETY * cheap)
+        self.pending = self.value < self.cap  # the network's own bound may allow more
+        self.bound = math.nan  # the exact bound is not known (the guard computes it for its message)
+
+    def resolve(self, step: int | None = None) -> float:
+        """Sharpen the bound with the eigenvalue solve (once per pair list, and at most once every
+        STABILITY_SOLVE_EVERY steps when ``step`` is given); return the current value."""
+        if self.pending and (step is None or step - self.last_solve >= C.STABILITY_SOLVE_EVERY):
+            self.last_solve = step if step is not None else self.last_solve
+            s = self.s
+            self.bound = stable_bound(self.p, s.pos, s.pairs, self.cap / C.STABILITY_SAFETY, s.skin)
+            self.value = min(self.cap, C.STABILITY_SAFETY * self.bound)
+            self.pending = False
+        return self.value
 
     def refresh(self) -> bool:
         """Re-evaluate after a rebuild; True when the value was re-evaluated."""
         if not self.adaptive or self.s.n_rebuilds == self.seen:
             return False
         self.seen = self.s.n_rebuilds
-        self._update()
+        self._cheap()
         return True
 
 
@@ -245,7 +263,11 @@ def _fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool
         if power > 0.0:
             npos += 1
             if npos > C.FIRE_N_MIN:
-                dt = min(dt * C.FIRE_F_INC, dt_max)
+                dt *= C.FIRE_F_INC
+                if dt > dt_max:
+                    if limit.pending:  # the cheap bound binds: ask the network for its own
+                        dt_max, guard.bound = limit.resolve(step), limit.bound
+                    dt = min(dt, dt_max)
                 alpha *= C.FIRE_F_ALPHA
         else:
             # Uphill: stop, shrink the step, restart the mixing; then take the MD step from rest.
@@ -270,7 +292,7 @@ def _damped(p: Packing, tol: float, kernel, max_steps: int, dt_max, damping: str
     s = System(p.at_rest(), kernel)
     t0 = p.time_unit
     limit = _StepLimit(p, s, dt_max, C.DAMPED_DT, check_dt)
-    dt = limit.value
+    dt = limit.resolve()  # velocity Verlet runs at its largest step throughout
     if strength is None:
         strength = 0.7 if damping == "local" else 0.5
     if damping == "local" and not 0.0 <= strength < 1.0:
@@ -309,7 +331,7 @@ def _damped(p: Packing, tol: float, kernel, max_steps: int, dt_max, damping: str
         # Velocity Verlet; dashpots and damping see the half-step velocity.
         force, stats = verlet_step(s, force, dt, damp)
         if limit.refresh():
-            dt, guard.bound = limit.value, limit.bound
+            dt, guard.bound = limit.resolve(), limit.bound
         guard.check(stats, dt, step, s.kinetic_energy())
     return s, (reason, step, res, fmax, fbar, stats)
 

@@ -8,9 +8,9 @@ import math
 from .law import LinearContact
 from .packing import Packing
 from .relax import relax
-from .scene import random_loose_packing
+from .scene import random_loose_packing, random_overlapping_packing
 
-__all__ = ["loose", "dense", "squeeze"]
+__all__ = ["loose", "overlapping", "dense", "squeeze"]
 
 
 def loose(n: int, seed: int = 0, *, rho_v: float = 0.4, mu: float = 0.0, kn: float = 1.0,
@@ -18,6 +18,15 @@ def loose(n: int, seed: int = 0, *, rho_v: float = 0.4, mu: float = 0.0, kn: flo
     """The paper's unjammed start: ``n`` bidisperse disks (lambda = 1.4, k_B = 0.5) placed at random."""
     return random_loose_packing(n, rho_v, boundary=boundary, law=LinearContact(kn=kn, mu=mu), seed=seed,
                                 size_ratio=size_ratio, big_fraction=big_fraction)
+
+
+def overlapping(n: int, seed: int = 0, *, rho_v: float = 0.9, mu: float = 0.0, kn: float = 1.0,
+                boundary: str = "circle", size_ratio: float = 1.4, big_fraction: float = 0.5) -> Packing:
+    """The fixed-density quench start: ``n`` bidisperse disks with uniformly random centres at ``rho_v``
+    (overlaps allowed; :func:`jamkit.scene.random_overlapping_packing`). ``relax`` it to get a static
+    packing at ``rho_v``."""
+    return random_overlapping_packing(n, rho_v, boundary=boundary, law=LinearContact(kn=kn, mu=mu), seed=seed,
+                                      size_ratio=size_ratio, big_fraction=big_fraction)
 
 
 def squeeze(p: Packing, rho_v: float) -> Packing:

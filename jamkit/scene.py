@@ -1,4 +1,4 @@
-"""Scenes: bidisperse radii and random loose starts without overlaps.
+"""Scenes: bidisperse radii, random loose starts without overlaps, and random overlapping starts.
 
 Units: small-disk diameter d_S = 1, so r_S = 0.5 and r_B = 0.5 * size_ratio.
 """
@@ -14,13 +14,17 @@ from .errors import InputError
 from .law import LinearContact
 from .packing import Packing
 
-__all__ = ["bidisperse_radii", "random_loose_packing", "SMALL_RADIUS", "RSA_LIMIT"]
+__all__ = ["bidisperse_radii", "random_loose_packing", "random_overlapping_packing", "SMALL_RADIUS", "RSA_LIMIT",
+           "OVERLAP_START_LIMIT"]
 
 SMALL_RADIUS = 0.5
 #: Random sequential addition of disks jams near rho ~ 0.547 (hard disks in the plane); in practice our
 #: placement gives up well before. Starts above this are refused with a suggestion.
 RSA_LIMIT = 0.5
 _ATTEMPTS_PER_DISK = 5000
+#: Densest random overlapping start offered (rho_V; the paper's runs end at 1.6). Beyond, most disks sit
+#: on top of several others and "relax from a random start" is no longer the question a user means.
+OVERLAP_START_LIMIT = 1.6
 
 
 def bidisperse_radii(n: int, size_ratio: float = 1.4, big_fraction: float = 0.5, seed: int = 0) -> np.ndarray:
@@ -48,6 +52,57 @@ def _check_n(n) -> int:
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n <= 0:
         raise InputError(f"the number of disks N must be a positive integer, got {n!r}.")
     return int(n)
+
+
+def _container(radii: np.ndarray, rho_v: float, boundary: str) -> Boundary:
+    """The container of area A* = pi sum r^2 / rho_V (Eq. 5)."""
+    area = math.pi * float(np.sum(radii**2)) / rho_v
+    if boundary == "circle":
+        return CircularWall(radius=math.sqrt(area / math.pi))
+    if boundary == "periodic":
+        return PeriodicBox(side=math.sqrt(area))
+    raise InputError(f"boundary must be 'circle' or 'periodic', got {boundary!r}.")
+
+
+def random_overlapping_packing(
+    n: int,
+    rho_v: float = 0.9,
+    *,
+    boundary: str = "circle",
+    law: LinearContact | None = None,
+    size_ratio: float = 1.4,
+    big_fraction: float = 0.5,
+    seed: int = 0,
+) -> Packing:
+    """The "quench from infinite temperature" start: disk centres uniformly at random, overlaps allowed.
+
+    The container is sized so that :math:`\rho_V = A / A^*` (Eq. 5) equals ``rho_v`` (any density in
+    (0, OVERLAP_START_LIMIT]); each centre is drawn independently and uniformly where its whole disk fits:
+    the periodic box, or the disk of radius R - r_i in the circular container (no disk-wall overlap at
+    the start). Radii as :func:`bidisperse_radii`. Relaxing this state at fixed density is the
+    fixed-density protocol of the jamming literature (O'Hern et al., PRE 68, 011306 (2003)).
+
+    >>> p = random_overlapping_packing(50, 0.9, seed=2)
+    >>> round(p.rho_v, 12)
+    0.9
+    """
+    n = _check_n(n)
+    if not (isinstance(rho_v, (int, float)) and 0.0 < rho_v <= OVERLAP_START_LIMIT):
+        raise InputError(f"a random overlapping start needs 0 < rho_V <= {OVERLAP_START_LIMIT}; got rho_V = {rho_v!r}.")
+    radii = bidisperse_radii(n, size_ratio, big_fraction, seed)
+    bnd = _container(radii, rho_v, boundary)
+    rng = np.random.default_rng(np.random.SeedSequence([seed, 104729]))
+    if isinstance(bnd, PeriodicBox):
+        positions = rng.random((n, 2)) * bnd.side
+    else:
+        room = bnd.radius - radii
+        if np.any(room <= 0):
+            raise InputError(f"the container (R = {bnd.radius:.3g} d_S) is smaller than a disk at rho_V = "
+                             f"{rho_v!r}; use more disks or a lower density.")
+        rad = room * np.sqrt(rng.random(n))  # area-uniform in the disk of radius R - r_i
+        ang = 2.0 * np.pi * rng.random(n)
+        positions = np.column_stack((rad * np.cos(ang), rad * np.sin(ang)))
+    return Packing(positions, radii, boundary=bnd, law=law or LinearContact())
 
 
 def random_loose_packing(
@@ -78,14 +133,7 @@ def random_loose_packing(
             f"place non-overlapping disks much denser); got rho_V = {rho_v!r}. Start lower and compress."
         )
     radii = bidisperse_radii(n, size_ratio, big_fraction, seed)
-    area = math.pi * float(np.sum(radii**2)) / rho_v
-    bnd: Boundary
-    if boundary == "circle":
-        bnd = CircularWall(radius=math.sqrt(area / math.pi))
-    elif boundary == "periodic":
-        bnd = PeriodicBox(side=math.sqrt(area))
-    else:
-        raise InputError(f"boundary must be 'circle' or 'periodic', got {boundary!r}.")
+    bnd = _container(radii, rho_v, boundary)
     rng = np.random.default_rng(np.random.SeedSequence([seed, 7919]))
     positions = _place(radii, bnd, rng)
     return Packing(positions, radii, boundary=bnd, law=law or LinearContact())

@@ -70,6 +70,31 @@ def _stiffness_of(p: Packing, positions: np.ndarray, pairs: np.ndarray, skin: fl
     return sp.csr_matrix((v, (r, c)), shape=(n * dof, n * dof))
 
 
+def block_gershgorin_omega(p: Packing, positions: np.ndarray, pairs: np.ndarray, skin: float = SKIN) -> float:
+    """An upper bound of omega_max that holds for *any* normals of the listed pairs (1/time), in O(M).
+
+    Block Gershgorin (Feingold & Varga 1962) on W with one (dof x dof) block per disk: lambda_max(W) <=
+    max_i (||W_ii|| + sum_j ||W_ij||). A listed pair adds k_n u u^T + k_s v v^T with the mass-weighted
+    normal and tangential rows u, v, whose disk-i parts have |u_i|^2 = 1/m_i and |v_i|^2 <= 3/m_i (the
+    rotational column weighs 2/m_i); so ||W_ij|| <= (k_n + 3 k_s)/sqrt(m_i m_j) and ||W_ii|| <= sum over
+    i's pairs of (k_n + 3 k_s)/m_i, plus (k_nw + 3 k_sw)/m_i for a disk within ``skin`` of the wall. No
+    normal enters, so the bound stays valid while the pair list does: disks may move and turn their
+    contacts until the next rebuild."""
+    n = p.n
+    m = p.masses
+    law = p.law
+    kt = 3.0 * law.ks if law.frictional else 0.0
+    i, j = pairs[:, 0], pairs[:, 1]
+    cross = 1.0 / np.sqrt(m[i] * m[j])
+    row = (law.kn + kt) * (np.bincount(i, 1.0 / m[i] + cross, n) + np.bincount(j, 1.0 / m[j] + cross, n))
+    if not isinstance(p.boundary, PeriodicBox):
+        knw = p.boundary.kn or law.kn
+        rr = np.hypot(positions[:, 0], positions[:, 1])
+        near = rr + p.radii > p.boundary.radius - skin
+        row = row + near * (knw * (1.0 + (3.0 * law.ks_ratio if law.frictional else 0.0)) / m)
+    return math.sqrt(float(row.max(initial=0.0)))
+
+
 def _omega(W: sp.csr_matrix, exact: bool) -> float:
     if W.nnz == 0:
         return 0.0

@@ -1,0 +1,102 @@
+"""Relaxation from any non-degenerate start (issue 8 item 1): random overlapping starts relax with the
+defaults, the time step follows the contact network's stability bound, only an explicit dt_max above the
+bound is refused, and both kernels take the same path from such a start."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import net_force
+
+import jamkit
+from jamkit import constants as C
+from jamkit import scenarios
+from jamkit.stability import omega_max
+
+
+def _largest_reduced_overlap(p) -> float:
+    c = jamkit.contacts(p)
+    return float(np.max(c.u / c.D))
+
+
+@pytest.mark.parametrize("boundary", ["circle", "periodic"])
+@pytest.mark.parametrize("mu", [0.0, 0.5])
+def test_random_overlapping_start_relaxes_with_the_defaults(boundary, mu):
+    """A uniformly random start at rho_V = 0.9 (some pairs nearly on top of each other: u/D > 0.9, above
+    the old input-overlap guard of 0.75) relaxes with every default. Checked independently of the report:
+    the net force (and torque / r) of the returned packing, recomputed by the reference kernel, is below
+    tol times the mean contact force, up to the relative round-off of a force sum (1e-9)."""
+    p = scenarios.overlapping(150, 4, rho_v=0.9, mu=mu, boundary=boundary)
+    assert _largest_reduced_overlap(p) > 0.9  # the start the old guard refused
+    q, rep = jamkit.relax(p)
+    assert rep.converged and rep.reason == "converged"
+    c = jamkit.contacts(q)
+    fbar = (c.fn.sum() + c.wall_fn.sum()) / (c.n_contacts + c.wall_index.size)
+    f = net_force(q)
+    assert np.abs(f).max() <= 1e-6 * fbar * (1 + 1e-9)
+
+
+def test_the_default_time_step_follows_the_network():
+    """At mu = 0.5 a random start's bound 2/omega_max lies below the frictional cap 0.5 t0 / 0.9, so the
+    default step is 0.9 of the bound (not the cap, which the old code then refused). Before the eigenvalue
+    solve the step is the block-Gershgorin one, which must lie below the true bound (it is a certified
+    lower bound of it). After relaxation the network is softer and the step returns to the cap."""
+    from jamkit.relax import _StepLimit
+    from jamkit.system import System
+
+    p = scenarios.overlapping(200, 1, rho_v=0.92, mu=0.5, boundary="periodic")
+    bound = 2.0 / omega_max(p)  # independent: the public function builds its own pair list
+    assert C.STABILITY_SAFETY * bound < C.FIRE_DT_MAX_FRICTIONAL * p.time_unit
+    lim = _StepLimit(p, System(p), None, C.FIRE_DT_MAX_FRICTIONAL, True)
+    assert lim.pending and lim.value < C.STABILITY_SAFETY * bound
+    assert lim.resolve() == pytest.approx(C.STABILITY_SAFETY * bound, rel=1e-5)  # eigsh tol 1e-6
+    assert not lim.pending and lim.value < bound
+    q, _ = jamkit.relax(p)
+    s = System(q)
+    lim.s, lim.seen = s, -1  # as after a rebuild: re-evaluated on the relaxed network
+    assert lim.refresh()
+    lim.resolve()
+    assert C.STABILITY_SAFETY * 2.0 / omega_max(q) > C.FIRE_DT_MAX_FRICTIONAL * q.time_unit
+    assert lim.value == C.FIRE_DT_MAX_FRICTIONAL * q.time_unit
+
+
+def test_an_explicit_dt_max_above_the_bound_is_refused_naming_it():
+    p = scenarios.overlapping(200, 1, rho_v=0.92, mu=0.5, boundary="periodic")
+    bound = 2.0 / omega_max(p) / p.time_unit
+    with pytest.raises(jamkit.InstabilityError, match=rf"2/omega_max = {bound:.4g} t0"):
+        jamkit.relax(p, dt_max=1.02 * bound)
+    _, rep = jamkit.relax(p, dt_max=0.8 * bound)
+    assert rep.converged
+
+
+@pytest.mark.parametrize("dt_max", [float("nan"), float("inf"), 0.0, -0.5, "0.5", True])
+@pytest.mark.parametrize("method", ["fire", "damped"])
+def test_bad_dt_max_is_an_input_error(dt_max, method):
+    p = scenarios.overlapping(30, 0, rho_v=0.5)
+    with pytest.raises(jamkit.InputError, match="dt_max"):
+        jamkit.relax(p, method=method, dt_max=dt_max)
+    with pytest.raises(jamkit.InputError, match="dt_max"):
+        jamkit.relax(p, method=method, dt_max=dt_max, check_dt=False)
+
+
+def test_overlap_guard_judges_growth_not_the_input():
+    """The guard still catches disks passing through each other during a run that starts overlapped:
+    FIRE with the check off and dt_max = 5 t0 (several times the bound) blows up and is named."""
+    p = scenarios.overlapping(100, 2, rho_v=0.9)
+    with pytest.raises(jamkit.InstabilityError, match="numerical blow-up at step"):
+        jamkit.relax(p, method="damped", dt_max=5.0, check_dt=False)
+
+
+@pytest.mark.parametrize("boundary", ["circle", "periodic"])
+@pytest.mark.parametrize("mu", [0.0, 0.5])
+def test_kernels_agree_from_a_random_start(boundary, mu):
+    """numba and NumPy relax the same random start along the same path: the same FIRE decisions (steps,
+    rebuilds) and the same final state. The kernels differ only in summation order (round-off ~1e-16
+    relative per step); over ~500-900 steps of a dissipative relaxation that grows to ~1e-11 d_S
+    (measured), so 1e-8 d_S leaves three decades and is still far below any physical difference (a
+    different minimum moves disks by O(0.1 d_S))."""
+    p = scenarios.overlapping(60, 3, rho_v=0.9, mu=mu, boundary=boundary)
+    qa, ra = jamkit.relax(p, kernel="numba", tol=1e-9)
+    qb, rb = jamkit.relax(p, kernel="numpy", tol=1e-9)
+    assert ra.steps == rb.steps and ra.n_rebuilds == rb.n_rebuilds
+    assert np.abs(qa.boundary.displacement(qa.positions - qb.positions)).max() < 1e-8
