@@ -4,6 +4,8 @@ bound is refused, and both kernels take the same path from such a start."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from conftest import net_force
@@ -19,15 +21,19 @@ def _largest_reduced_overlap(p) -> float:
     return float(np.max(c.u / c.D))
 
 
-@pytest.mark.parametrize("boundary", ["circle", "periodic"])
+@pytest.mark.parametrize("boundary, seed", [("circle", 0), ("periodic", 3)])
 @pytest.mark.parametrize("mu", [0.0, 0.5])
-def test_random_overlapping_start_relaxes_with_the_defaults(boundary, mu):
-    """A uniformly random start at rho_V = 0.9 (some pairs nearly on top of each other: u/D > 0.9, above
-    the old input-overlap guard of 0.75) relaxes with every default. Checked independently of the report:
-    the net force (and torque / r) of the returned packing, recomputed by the reference kernel, is below
-    tol times the mean contact force, up to the relative round-off of a force sum (1e-9)."""
-    p = scenarios.overlapping(150, 4, rho_v=0.9, mu=mu, boundary=boundary)
-    assert _largest_reduced_overlap(p) > 0.9  # the start the old guard refused
+def test_random_overlapping_start_relaxes_with_the_defaults(boundary, seed, mu):
+    """A uniformly random start at rho_V = 0.92 relaxes with every default. The seeds are chosen so that
+    the start is one the old code refused twice over: some pair nearly on top of each other (u/D > 0.9,
+    above the old input-overlap guard of 0.75) and a network bound 2/omega_max below the old fixed
+    default step (0.7 t0 frictionless, 0.5 t0 frictional). Checked independently of the report: the net
+    force (and torque / r) of the returned packing, recomputed by the reference kernel, is below tol
+    times the mean contact force, up to the relative round-off of a force sum (1e-9)."""
+    p = scenarios.overlapping(150, seed, rho_v=0.92, mu=mu, boundary=boundary)
+    assert _largest_reduced_overlap(p) > 0.9
+    old_default = C.FIRE_DT_MAX_FRICTIONAL if mu > 0 else C.FIRE_DT_MAX
+    assert 2.0 / omega_max(p) < old_default * p.time_unit
     q, rep = jamkit.relax(p)
     assert rep.converged and rep.reason == "converged"
     c = jamkit.contacts(q)
@@ -67,6 +73,54 @@ def test_an_explicit_dt_max_above_the_bound_is_refused_naming_it():
         jamkit.relax(p, dt_max=1.02 * bound)
     _, rep = jamkit.relax(p, dt_max=0.8 * bound)
     assert rep.converged
+
+
+@pytest.mark.parametrize("boundary", ["circle", "periodic"])
+@pytest.mark.parametrize("mu", [0.0, 0.5])
+@pytest.mark.parametrize("rho_v", [0.5, 0.9, 1.5])
+def test_the_cheap_bound_holds_for_any_normals_of_the_list(boundary, mu, rho_v):
+    """block_gershgorin_omega bounds omega_max from above for the listed pairs whatever their normals:
+    every disk is moved by up to SKIN / 2 in a random direction (the most a list allows before its
+    rebuild) and the exact omega_max of the *same* pair list at the moved positions, by a dense
+    eigenvalue solve, must not exceed the bound computed before the move."""
+    from jamkit.neighbors import verlet_pairs
+    from jamkit.stability import _stiffness_of, block_gershgorin_omega
+
+    p = scenarios.overlapping(60, 1, rho_v=rho_v, mu=mu, boundary=boundary)
+    pairs = verlet_pairs(p.positions, p.radii, p.boundary, C.SKIN)
+    bound = block_gershgorin_omega(p, p.positions, pairs)
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        ang = 2 * np.pi * rng.random(p.n)
+        moved = p.positions + 0.5 * C.SKIN * np.column_stack((np.cos(ang), np.sin(ang)))
+        lam = np.linalg.eigvalsh(_stiffness_of(p, moved, pairs, C.SKIN).toarray()).max()
+        assert math.sqrt(lam) <= bound * (1 + 1e-12)
+
+
+def test_the_cheap_bound_is_sharp_where_gershgorin_is_exact():
+    """Each term of the bound is needed: it equals omega_max for a ring of equal disks (alternating mode,
+    omega^2 = 4 K_n / m: the pair and cross terms), for one disk pressed on the wall (omega^2 = K_n / m:
+    the wall term); and for one frictional pair with K_s = 2 K_n, where the tangential-rotational mode
+    omega^2 = K_s (1 + 2) (2 / m) = 12 K_n / m dominates, it stays above it (the factor 3 of the tangential
+    rows)."""
+    from jamkit.neighbors import verlet_pairs
+    from jamkit.stability import block_gershgorin_omega
+
+    def bound_and_exact(p):
+        pairs = verlet_pairs(p.positions, p.radii, p.boundary, C.SKIN)
+        return block_gershgorin_omega(p, p.positions, pairs), omega_max(p)
+
+    m = math.pi * 0.25
+    ring = jamkit.Packing([[0.95 * k, 0.0] for k in range(10)], [0.5] * 10, boundary=jamkit.PeriodicBox(side=9.5))
+    b, e = bound_and_exact(ring)
+    assert e == pytest.approx(math.sqrt(4.0 / m), rel=1e-9) and b == pytest.approx(e, rel=1e-9)
+    wall = jamkit.Packing([[4.52, 0.0]], [0.5], boundary=jamkit.CircularWall(radius=5.0))
+    b, e = bound_and_exact(wall)
+    assert e == pytest.approx(math.sqrt(1.0 / m), rel=1e-9) and b == pytest.approx(e, rel=1e-9)
+    pair = jamkit.Packing([[0.0, 0.0], [0.95, 0.0]], [0.5, 0.5], boundary=jamkit.PeriodicBox(side=9.0),
+                          law=jamkit.LinearContact(mu=0.5, ks_ratio=2.0))
+    b, e = bound_and_exact(pair)
+    assert e == pytest.approx(math.sqrt(12.0 / m), rel=1e-9) and b >= e
 
 
 @pytest.mark.parametrize("dt_max", [float("nan"), float("inf"), 0.0, -0.5, "0.5", True])

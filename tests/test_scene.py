@@ -10,7 +10,8 @@ import pytest
 
 import jamkit
 from jamkit.neighbors import contact_pairs
-from jamkit.scene import RSA_LIMIT
+from jamkit import scenarios
+from jamkit.scene import RSA_LIMIT, random_overlapping_packing
 
 WALL = jamkit.CircularWall(radius=5.0)
 
@@ -82,6 +83,75 @@ def test_random_placement_failure_is_an_input_error():
 def test_random_loose_start_bad_boundary():
     with pytest.raises(jamkit.InputError, match="boundary must be"):
         jamkit.random_loose_packing(10, 0.3, boundary="square")
+
+
+# --- random overlapping start (the fixed-density quench) -------------------------------------------
+
+@pytest.mark.parametrize("boundary", ["circle", "periodic"])
+@pytest.mark.parametrize("rho", [0.3, 0.9, 1.5])
+def test_random_overlapping_start(boundary, rho):
+    """Eq. 5 holds exactly, the radii are the bidisperse mixture, every disk lies inside the circular
+    container (periodic: centres in the box), and the start is a pure function of the seed."""
+    p = random_overlapping_packing(300, rho, boundary=boundary, seed=4)
+    assert p.rho_v == pytest.approx(rho, rel=1e-13)
+    assert np.array_equal(np.sort(p.radii), np.sort(jamkit.bidisperse_radii(300, seed=4)))
+    if boundary == "circle":
+        assert np.all(np.hypot(*p.positions.T) + p.radii <= p.boundary.radius)
+    else:
+        assert np.all((p.positions >= 0) & (p.positions < p.boundary.side))
+    q = random_overlapping_packing(300, rho, boundary=boundary, seed=4)
+    assert np.array_equal(p.positions, q.positions)
+    assert not np.array_equal(p.positions, random_overlapping_packing(300, rho, boundary=boundary, seed=5).positions)
+    assert p.velocities is None and not p.law.frictional
+
+
+@pytest.mark.parametrize("boundary", ["circle", "periodic"])
+def test_random_overlapping_centres_are_uniform(boundary):
+    """Centres are uniform over the region each disk may occupy. Kolmogorov-Smirnov on the coordinate
+    that is U(0, 1) under that hypothesis: (|x| / (R - r_i))^2 in the circle (area-uniform radius),
+    x / L and y / L in the box. With N = 4000 the KS critical value at significance 1e-4 is
+    1.95 / sqrt(N) = 0.031; a radius drawn uniformly instead of area-uniformly gives D ~ 0.25."""
+    p = random_overlapping_packing(4000, 0.9, boundary=boundary, seed=11)
+    if boundary == "circle":
+        samples = [(np.hypot(*p.positions.T) / (p.boundary.radius - p.radii)) ** 2,
+                   (np.arctan2(p.positions[:, 1], p.positions[:, 0]) + np.pi) / (2 * np.pi)]
+    else:
+        samples = [p.positions[:, 0] / p.boundary.side, p.positions[:, 1] / p.boundary.side]
+    crit = 1.95 / math.sqrt(p.n)
+    for u in samples:
+        u = np.sort(u)
+        k = np.arange(1, u.size + 1) / u.size
+        assert max(np.max(k - u), np.max(u - (k - 1.0 / u.size))) < crit
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(rho_v=0.0), "0 < rho_V"), (dict(rho_v=-1.0), "0 < rho_V"), (dict(rho_v=1.7), "0 < rho_V"),
+    (dict(rho_v=float("nan")), "0 < rho_V"), (dict(rho_v="0.9"), "0 < rho_V"),
+    (dict(boundary="square"), "boundary must be"), (dict(n=0), "positive integer"),
+    (dict(n=1, rho_v=1.5), "smaller than a disk"),
+])
+def test_random_overlapping_start_bad_input(kwargs, match):
+    kwargs = {"n": 50, "rho_v": 0.9, **kwargs}
+    with pytest.raises(jamkit.InputError, match=match):
+        random_overlapping_packing(kwargs.pop("n"), kwargs.pop("rho_v"), **kwargs)
+
+
+def test_cli_init_overlapping(tmp_path, capsys):
+    """``jamkit init --overlapping --rho 0.9`` writes the same start as the library call; a density out of
+    range is one line on stderr and exit 2."""
+    from jamkit.cli import main
+    from jamkit.io import load_packing
+
+    out = tmp_path / "start.npz"
+    assert main(["init", "--n", "120", "--overlapping", "--rho", "0.9", "--boundary", "periodic",
+                 "--seed", "3", "--mu", "0.5", "--out", str(out)]) == 0
+    p = load_packing(out)
+    ref = scenarios.overlapping(120, 3, rho_v=0.9, mu=0.5, boundary="periodic")
+    assert np.array_equal(p.positions, ref.positions) and p.law.mu == 0.5
+    assert "random overlapping start" in capsys.readouterr().out
+    assert main(["init", "--n", "120", "--overlapping", "--rho", "2.5", "--out", str(tmp_path / "x.npz")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "rho_V" in err and not (tmp_path / "x.npz").exists()
 
 
 # --- Packing validation -------------------------------------------------------------------------
