@@ -9,23 +9,49 @@ from __future__ import annotations
 #: Default equilibrium tolerance: max |net force| (and |torque|/r) over the mean contact force.
 DEFAULT_TOL = 1e-6
 
-#: Absolute force floor, in units of K_n * d_S. Below jamming the mean contact force tends to zero and
-#: the ratio criterion is undefined; a packing whose largest residual force is below this floor counts
-#: as relaxed. 1e-11 corresponds to an overlap of 1e-11 diameters, about 100x the round-off of
-#: positions of order 50 (eps * 50 ~ 1e-14).
+#: The force floor of a relaxation, the criterion for packings without a force scale. Where the packing
+#: has one (jammed: the mean contact force f_bar > 0 converges), the criterion is relative, max |F| <=
+#: tol f_bar. Below jamming f_bar -> 0 with the overlaps and the ratio is undefined; a packing then counts
+#: as relaxed once its largest residual force reaches round-off: positions of magnitude L (the box side
+#: or the container radius, d_S) carry an error ~ eps L, so each contact force carries ~ K_n eps L and a
+#: disk's net force the sum of z such errors. Measured at the exact minimum (Newton-converged, periodic
+#: N = 128, P* = 1e-7): max |F| = 1.6 eps L K_n. The floor is
+#:
+#:     floor = min(FORCE_FLOOR, FORCE_FLOOR_ROUNDOFF * eps * L) * K_n,
+#:
+#: 10x that round-off, so it is reachable, and far below the tol f_bar of any packing with P* >~ 1e-8
+#: (f_bar ~ 1.2 P* K_n d_S: 1.2e-14 K_n at tol 1e-6 and P* = 1e-8, against 16 eps L = 1.1e-13 at L = 30;
+#: at P* = 1e-7 the relative criterion decides up to L ~ 30, N ~ 700). FORCE_FLOOR (units K_n d_S) is the
+#: old absolute floor, kept as an upper bound: 1e-11 is ~100x the round-off of positions of order 50.
 FORCE_FLOOR = 1e-11
+FORCE_FLOOR_ROUNDOFF = 16.0
 
-#: Smallest overlap, in units of d_S, that counts as a force-bearing contact in measurements. A packing
-#: relaxed below jamming stops at the force floor and keeps overlaps of order 1e-11 d_S that are
-#: numerical leftovers, not contacts. Jammed packings near jamming (delta rho_V ~ 1e-4) have <u> ~ 3e-5
-#: d_S and a force distribution flat near zero, so this cut drops a fraction ~ 1e-9 / 3e-5 ~ 3e-5 of
-#: real contacts (well under one contact at N = 5000) and carries ~1e-9 K_n of force each.
+#: Which overlaps are force-bearing contacts (jamkit.measure.contact_cut). With u_mean the mean overlap
+#: above round-off (u > CONTACT_ROUNDOFF eps L), a packing has a force scale when u_mean > ZERO_PRESSURE
+#: d_S (f_bar ~ 1.2 P* K_n d_S, measured: so P* >~ 1e-8, the jammed side), and then the cut is
+#:
+#:     u_cut = max(CONTACT_ROUNDOFF * eps * L, min(CONTACT_OVERLAP, CONTACT_FORCE_FRACTION * u_mean));
+#:
+#: without one (unjammed) it is CONTACT_OVERLAP.
+#: * CONTACT_OVERLAP (d_S): the absolute cut where forces are large, and below jamming. Jammed packings
+#:   near jamming (delta rho_V ~ 1e-4) have <u> ~ 3e-5 d_S and a force distribution flat near zero, so
+#:   this drops a fraction ~ 1e-9 / 3e-5 ~ 3e-5 of real contacts. Unjammed leftovers of the force floor
+#:   sit far below it (measured <= 700 eps L ~ 4e-12 d_S, frictional; <= 50 eps L frictionless).
+#: * As P* -> 0 a fixed cut drops real contacts (at P* = 1e-8, <u> ~ 1e-8: a tenth of them; the cause of
+#:   the hypostatic N = 1024 packing of issue 9), so the cut follows the force scale:
+#:   CONTACT_FORCE_FRACTION = 1e-4 is 100x the default tol, above the contact force a relaxation to tol
+#:   can leave on a one-contact rattler (<= tol f_bar), and drops a fraction <~ 1e-4 of real contacts
+#:   (weak forces are rarer still: P(f) ~ f^theta with theta > 0 near jamming).
+#: * CONTACT_ROUNDOFF: overlaps below 160 eps L (1.1e-12 d_S at L = 30, 10x the force floor's length
+#:   16 eps L) are round-off and never count.
 CONTACT_OVERLAP = 1e-9
+CONTACT_FORCE_FRACTION = 1e-4
+CONTACT_ROUNDOFF = 160.0
 
 #: Reduced pressure P* below which a relaxed state counts as unjammed ("zero pressure"). A relaxed
-#: unjammed state carries overlaps at the force floor (P* ~ Z * FORCE_FLOOR ~ 1e-10); the first jammed
-#: states of a run with d rho_V >= 1e-4 have <U> ~ 3e-5 and P* ~ 1e-5. 1e-8 sits between with two
-#: decades of margin on either side.
+#: unjammed state carries overlaps at the force floor (P* <~ 1e-12 with the round-off floor, and 0
+#: once contact_cut drops its leftovers); the first jammed states of a run with d rho_V >= 1e-4 have
+#: <U> ~ 3e-5 and P* ~ 1e-5. 1e-8 sits between with decades of margin on either side.
 ZERO_PRESSURE = 1e-8
 
 #: Verlet skin, in units of d_S (0.2 r_S). Pairs closer than r_i + r_j + SKIN are listed; the list is
@@ -59,6 +85,22 @@ STABILITY_SAFETY = 0.9
 #: price of ~200-400 FIRE steps, while a random start rebuilds its pair list every 3-15 steps; between
 #: solves the cheap bound is used, which is certified for any normals (jamkit.stability).
 STABILITY_SOLVE_EVERY = 200
+#: Newton finish (jamkit.newton, frictionless FIRE only): tried once FIRE has taken NEWTON_AFTER_STEPS
+#: steps and its residual is below NEWTON_SWITCH, then again every NEWTON_AFTER_STEPS steps if it did
+#: not reach tol. An ordinary relaxation (a 0.1 % shrink: 400-1500 steps) never reaches it and keeps
+#: FIRE's speed; the near-jamming ones that take 10^4-10^5 steps get the finish. Below NEWTON_SWITCH the
+#: contact set of a relaxation has settled (FIRE's residual of 1e-2 f_bar moves disks by ~1e-2 u), so
+#: Newton's quadratic convergence sets in.
+NEWTON_AFTER_STEPS = 3000
+NEWTON_SWITCH = 1e-2
+#: Newton iterations per attempt; quadratic convergence needs a handful, contact changes a few more.
+NEWTON_MAX_ITER = 40
+#: Step halvings of one Newton iteration before the attempt is given up (2^-20 ~ 1e-6 of the step).
+NEWTON_BACKTRACKS = 20
+#: Diagonal shift of the Newton system, units of K_n: far below the softest non-zero mode of a jammed
+#: packing at P* = 1e-9 (~P* K_n) yet enough to make the exact zero modes (box translations, rotation
+#: in the wall) solvable; F has no component along them, so they stay unexcited.
+NEWTON_SHIFT = 1e-12
 FIRE_N_MIN = 5
 FIRE_F_INC = 1.1
 FIRE_F_DEC = 0.5

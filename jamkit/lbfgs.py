@@ -12,10 +12,9 @@ import math
 import numpy as np
 from scipy.optimize import minimize
 
-from . import constants as C
 from .errors import InputError
 from .packing import Packing
-from .relax import _converged, _residual
+from .relax import _converged, _residual, force_floor
 from .system import System
 
 
@@ -28,7 +27,7 @@ def lbfgs_relax(p: Packing, tol: float, kernel, max_steps: int):
         raise InputError("lbfgs relaxes frictionless packings only (friction is path dependent, not an "
                          "energy minimum); use method='fire' or 'damped' for mu > 0.")
     s = System(p.at_rest(), kernel)
-    floor = C.FORCE_FLOOR * p.law.kn
+    floor = force_floor(p)
     state = {"reason": "max_steps", "res": math.inf, "fmax": math.inf, "fbar": 0.0, "stats": None, "it": 0}
     anchor = s.pos.copy()
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .boundary import CircularWall, PeriodicBox
-from .constants import CONTACT_OVERLAP, ZERO_PRESSURE
+from .constants import CONTACT_FORCE_FRACTION, CONTACT_OVERLAP, CONTACT_ROUNDOFF, ZERO_PRESSURE
 from .errors import InputError
 from .neighbors import carry_springs, contact_pairs
 from .packing import Packing
@@ -55,13 +55,44 @@ class Contacts:
         return int(self.pairs.shape[0])
 
 
+def contact_cut(p: Packing) -> float:
+    """Smallest overlap (units of d_S) that counts as a force-bearing contact in ``p``.
+
+    With :math:`\\bar u` the mean overlap above round-off (u > CONTACT_ROUNDOFF eps L, L the box side or
+    container radius): where the packing has a force scale (:math:`\\bar u` > ZERO_PRESSURE d_S, i.e.
+    P* >~ 1e-8 since f_bar ~ 1.2 P* K_n d_S), the cut is
+    :math:`\\max(\\mathrm{CONTACT\\_ROUNDOFF}\\,\\epsilon L, \\min(\\mathrm{CONTACT\\_OVERLAP}, c\\,\\bar u))`,
+    c = CONTACT_FORCE_FRACTION: the absolute 1e-9 d_S where forces are large, relative to them as
+    P* -> 0. Without one (unjammed: every overlap is a relaxation leftover) it is CONTACT_OVERLAP.
+    See :mod:`jamkit.constants` for the derivation."""
+    floor = CONTACT_ROUNDOFF * _EPS * p.boundary.size
+    pairs = contact_pairs(p.positions, p.radii, p.boundary, floor)
+    u = []
+    if pairs.shape[0]:
+        d = p.boundary.displacement(p.positions[pairs[:, 1]] - p.positions[pairs[:, 0]])
+        u.append(p.radii[pairs[:, 0]] + p.radii[pairs[:, 1]] - np.hypot(d[:, 0], d[:, 1]))
+    if isinstance(p.boundary, CircularWall):
+        wu = np.hypot(p.positions[:, 0], p.positions[:, 1]) + p.radii - p.boundary.radius
+        u.append(wu[wu > floor])
+    u = np.concatenate(u) if u else np.zeros(0)
+    u_mean = float(u.mean()) if u.size else 0.0
+    if u_mean <= ZERO_PRESSURE:
+        return CONTACT_OVERLAP
+    return max(floor, min(CONTACT_OVERLAP, CONTACT_FORCE_FRACTION * u_mean))
+
+
+_EPS = float(np.finfo(float).eps)
+
+
 def contacts(p: Packing) -> Contacts:
     """All force-bearing contacts of ``p``, with the forces of the linear law (Eqs. 1-4).
 
-    A contact is force-bearing when its overlap exceeds :data:`~jamkit.constants.CONTACT_OVERLAP`
-    (1e-9 d_S): smaller overlaps are the numerical leftovers of a relaxation stopped at the force floor.
+    A contact is force-bearing when its overlap exceeds :func:`contact_cut` (1e-9 d_S in ordinary
+    packings; relative to the mean overlap as P* -> 0): smaller overlaps are the numerical leftovers of
+    a relaxation stopped at its tolerance or force floor.
     """
-    pairs = contact_pairs(p.positions, p.radii, p.boundary, CONTACT_OVERLAP)
+    cut = contact_cut(p)
+    pairs = contact_pairs(p.positions, p.radii, p.boundary, cut)
     i, j = pairs[:, 0], pairs[:, 1]
     branch = p.boundary.displacement(p.positions[j] - p.positions[i])
     dist = np.hypot(branch[:, 0], branch[:, 1])
@@ -76,7 +107,7 @@ def contacts(p: Packing) -> Contacts:
     if isinstance(p.boundary, CircularWall):
         rr = np.hypot(p.positions[:, 0], p.positions[:, 1])
         wu = rr + p.radii - p.boundary.radius
-        k = np.flatnonzero(wu > CONTACT_OVERLAP)
+        k = np.flatnonzero(wu > cut)
         wn = p.positions[k] / rr[k, None]
         knw = p.boundary.kn or law.kn
         wfn = knw * wu[k]

@@ -29,6 +29,7 @@ from .packing import Packing
 from .stability import block_gershgorin_omega, check_time_step, omega_max, stable_bound
 from .system import System
 from .dynamics import verlet_step
+from .newton import newton_finish
 
 __all__ = ["relax", "RelaxReport", "METHODS"]
 
@@ -51,9 +52,19 @@ class RelaxReport:
     energy: float
     wall_seconds: float
     n_rebuilds: int
+    newton_iterations: int = 0
 
     def as_dict(self) -> dict:
         return asdict(self)
+
+
+def force_floor(p: Packing) -> float:
+    """The force floor of ``p`` (units K_n d_S, times K_n): round-off of its positions, see
+    :data:`jamkit.constants.FORCE_FLOOR_ROUNDOFF`."""
+    return min(C.FORCE_FLOOR, C.FORCE_FLOOR_ROUNDOFF * _EPS * p.boundary.size) * p.law.kn
+
+
+_EPS = float(np.finfo(float).eps)
 
 
 def _residual(max_f2: float, stats: tuple) -> tuple[float, float, float]:
@@ -182,6 +193,7 @@ def relax(
     damping: str = "local",
     damping_strength: float | None = None,
     check_dt: bool = True,
+    newton: bool = True,
 ) -> tuple[Packing, RelaxReport]:
     """Relax ``packing`` to static equilibrium; return the static packing (at rest) and a report.
 
@@ -193,13 +205,19 @@ def relax(
     tol : equilibrium tolerance, max residual over mean contact force (dimensionless).
     kernel : 'numba' (default when it imports) or 'numpy'.
     max_steps : step (or iteration) limit.
-    dt_max : largest FIRE time step / damped time step, in units of t0 = sqrt(m_S/K_n)
-        (defaults: FIRE 0.7 frictionless and 0.5 frictional, see jamkit.constants; damped 0.3).
+    dt_max : largest FIRE time step / damped time step, in units of t0 = sqrt(m_S/K_n); a positive
+        finite number, refused (InstabilityError naming the bound) when at or above 2/omega_max. Default:
+        0.9 of the network's own bound 2/omega_max, capped at FIRE 0.7 frictionless and 0.5 frictional
+        (the measured optimum), damped 0.3 (see jamkit.constants).
     on_limit : 'raise' (ConvergenceError at the step limit) or 'flag' (return, converged=False).
     damping, damping_strength : for 'damped' only: 'local' (Cundall coefficient, default 0.7),
         'viscous' (rate in 1/t0, default 0.5) or 'none' (contact dashpots only).
-    check_dt : check the time step against 2/omega_max before the run (costs an eigenvalue solve when
-        the cheap bound does not clear it; protocols re-check only as the contact network densifies).
+    check_dt : with ``dt_max`` given, check it against 2/omega_max before the run (refused above it);
+        with the default ``dt_max``, take the step from the current network's bound, re-evaluated at
+        every pair-list rebuild (see :class:`_StepLimit`). ``False``: the default cap, unchecked.
+    newton : frictionless FIRE only: when FIRE has been slow (NEWTON_AFTER_STEPS steps) and is close
+        (residual below NEWTON_SWITCH), finish with Newton's method on the elastic energy
+        (:mod:`jamkit.newton`); needed near jamming, where FIRE needs ~10^5 steps.
 
     >>> import jamkit
     >>> p = jamkit.Packing([[4.55, 5.0], [5.45, 5.0]], [0.5, 0.5], boundary=jamkit.PeriodicBox(side=10.0))
@@ -216,8 +234,9 @@ def relax(
     if not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
         raise InputError(f"max_steps must be a positive integer, got {max_steps!r}.")
     t_start = time.perf_counter()
+    n_newton = 0
     if method == "fire":
-        system, out = _fire(packing, tol, kernel, max_steps, dt_max, check_dt)
+        system, out, n_newton = _fire(packing, tol, kernel, max_steps, dt_max, check_dt, newton)
     elif method == "damped":
         system, out = _damped(packing, tol, kernel, max_steps, dt_max, damping, damping_strength, check_dt)
     else:
@@ -230,6 +249,7 @@ def relax(
         method=method, kernel=system.kernel.NAME, converged=converged, reason=reason, steps=int(steps),
         residual=float(res), max_force=float(fmax), mean_contact_force=float(fbar), n_contacts=int(stats[2]),
         energy=float(stats[0]), wall_seconds=time.perf_counter() - t_start, n_rebuilds=system.n_rebuilds,
+        newton_iterations=n_newton,
     )
     if not converged and on_limit == "raise":
         raise ConvergenceError(
@@ -239,18 +259,25 @@ def relax(
     return system.to_packing(at_rest=True), report
 
 
-def _fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool):
+def _fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool, newton: bool):
     s = System(p.at_rest(), kernel)
+    n_newton = 0
+
+    def criterion(max_f2: float, st: tuple):
+        r, fm, _ = _residual(max_f2, st)
+        return _converged(r, fm, tol, floor)
+
     t0 = p.time_unit
     limit = _StepLimit(p, s, dt_max, C.FIRE_DT_MAX_FRICTIONAL if p.law.frictional else C.FIRE_DT_MAX, check_dt)
     dt_max = limit.value
-    floor = C.FORCE_FLOOR * p.law.kn
+    floor = force_floor(p)
     k = s.kernel
     dt, alpha, npos = min(C.FIRE_DT0 * t0, dt_max), C.FIRE_ALPHA0, 0
     force, stats = s.forces()
     guard = _Guard(stats, limit.bound, p)
     reason, step = "max_steps", 0
     res = fmax = fbar = math.inf
+    next_newton = C.NEWTON_AFTER_STEPS if (newton and not p.law.frictional) else max_steps + 1
     for step in range(max_steps + 1):
         power, v2, f2, mt, mr = k.kick(s.vel, force, s.inv_mass, dt)
         res, fmax, fbar = _residual(max(mt, mr), stats)
@@ -260,6 +287,16 @@ def _fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool
             break
         if step == max_steps:
             break
+        if step >= next_newton and res <= C.NEWTON_SWITCH:
+            # FIRE has been slow and is close: finish with Newton on the energy (jamkit.newton).
+            why, its, force, stats = newton_finish(s, criterion)
+            n_newton += its
+            next_newton = step + C.NEWTON_AFTER_STEPS
+            if why:
+                res, fmax, fbar = _residual(float(np.max(np.sum(force**2, axis=1))), stats)
+                reason = why
+                break
+            # A failed attempt restored the state (velocities too): FIRE carries on as if never asked.
         if power > 0.0:
             npos += 1
             if npos > C.FIRE_N_MIN:
@@ -283,7 +320,7 @@ def _fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool
             dt = min(dt, dt_max)
         force, stats = s.forces()
         guard.check(stats, dt, step)
-    return s, (reason, step, res, fmax, fbar, stats)
+    return s, (reason, step, res, fmax, fbar, stats), n_newton
 
 
 def _damped(p: Packing, tol: float, kernel, max_steps: int, dt_max, damping: str, strength, check_dt: bool):
@@ -297,7 +334,7 @@ def _damped(p: Packing, tol: float, kernel, max_steps: int, dt_max, damping: str
         strength = 0.7 if damping == "local" else 0.5
     if damping == "local" and not 0.0 <= strength < 1.0:
         raise InputError(f"Cundall local damping must be in [0, 1), got {strength!r}.")
-    floor = C.FORCE_FLOOR * p.law.kn
+    floor = force_floor(p)
     s.use_vel = True
     sqrt_mk = np.sqrt(p.law.kn / s.inv_mass)
     contact_force = [None]  # the kernel's force before the global/local damping: what must balance

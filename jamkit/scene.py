@@ -76,7 +76,7 @@ def random_overlapping_packing(
 ) -> Packing:
     """The "quench from infinite temperature" start: disk centres uniformly at random, overlaps allowed.
 
-    The container is sized so that :math:`\rho_V = A / A^*` (Eq. 5) equals ``rho_v`` (any density in
+    The container is sized so that :math:`\\rho_V = A / A^*` (Eq. 5) equals ``rho_v`` (any density in
     (0, OVERLAP_START_LIMIT]); each centre is drawn independently and uniformly where its whole disk fits:
     the periodic box, or the disk of radius R - r_i in the circular container (no disk-wall overlap at
     the start). Radii as :func:`bidisperse_radii`. Relaxing this state at fixed density is the

@@ -1,0 +1,140 @@
+"""Newton finish for frictionless relaxations: the last decades of residual where FIRE crawls.
+
+Near jamming (P* -> 0) the softest modes of a packing have stiffness ~ P*, so FIRE, whose step is set
+by the stiffest mode, needs ~ (omega_max / omega_min) steps per decade and takes 10^5 steps or more. The
+elastic energy E = sum_c K_n u_c^2 / 2 (Eq. 1; walls included) is smooth while the contact set stays
+the same, and its Hessian is sparse, so Newton's method converges quadratically from a state FIRE has
+brought close. Per contact c between i and j (unit normal n from i to j, centre distance d, overlap u):
+
+.. math:: K_c = K_n\\, n n^T - \\frac{K_n u}{d}\\,(I - n n^T),\\qquad
+          H_{ii} \\mathrel{+}= K_c,\\; H_{jj} \\mathrel{+}= K_c,\\; H_{ij} = H_{ji} \\mathrel{-}= K_c,
+
+and per wall contact (outward normal w, centre radius rho): :math:`K_n w w^T + (K_n u / \\rho)(I - w w^T)`.
+The step solves (H + s I) dx = F by sparse LU, with a tiny shift s (NEWTON_SHIFT K_n) that leaves the
+exact zero modes (translations of the box, rotation in the wall) unexcited, since F has no component
+along them. Rattlers (fewer than 3 contacts, removed iteratively) are not part of the rigid network: they
+take the gradient step dx = F / K_n, which removes a single-contact rattler's overlap exactly. A
+backtracking line search on the energy (or on the largest force, whose round-off is smaller near the
+minimum) keeps every accepted step downhill. Units: forces K_n d_S, lengths d_S.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.linalg import spsolve
+
+from . import constants as C
+from .boundary import PeriodicBox
+
+__all__ = ["newton_finish"]
+
+
+def _contact_terms(s):
+    """Contacts (u > 0) of the system's pair list: (i, j, n (M, 2), u, d) and wall (k, w (K, 2), u, rho)."""
+    i, j = s.pairs[:, 0], s.pairs[:, 1]
+    dvec = s.boundary.displacement(s.pos[j] - s.pos[i])
+    d = np.hypot(dvec[:, 0], dvec[:, 1])
+    u = s.radii[i] + s.radii[j] - d
+    c = u > 0
+    pair = (i[c], j[c], dvec[c] / d[c, None], u[c], d[c])
+    if isinstance(s.boundary, PeriodicBox):
+        return pair, (np.zeros(0, np.int64), np.zeros((0, 2)), np.zeros(0), np.zeros(0))
+    rho = np.hypot(s.pos[:, 0], s.pos[:, 1])
+    uw = rho + s.radii - s.boundary.radius
+    k = np.flatnonzero(uw > 0)
+    return pair, (k, s.pos[k] / rho[k, None], uw[k], rho[k])
+
+
+def _rattlers(n: int, i: np.ndarray, j: np.ndarray, kw: np.ndarray) -> np.ndarray:
+    """Disks with fewer than 3 contacts among non-rattlers (walls count), by iterative removal."""
+    wall = np.bincount(kw, minlength=n)
+    alive = np.ones(n, bool)
+    while True:
+        keep = alive[i] & alive[j]
+        count = wall + np.bincount(i[keep], minlength=n) + np.bincount(j[keep], minlength=n)
+        new = alive & (count >= 3)
+        if np.array_equal(new, alive):
+            return ~alive
+        alive = new
+
+
+def _hessian(s, kn: float, knw: float):
+    """Sparse (2N, 2N) Hessian of the elastic energy with rattler rows replaced by K_n I; and the mask."""
+    n = s.pos.shape[0]
+    (i, j, nv, u, d), (kw, w, uw, rho) = _contact_terms(s)
+    ratt = _rattlers(n, i, j, kw)
+    live = ~(ratt[i] | ratt[j])
+    rows, cols, vals = [], [], []
+
+    def block(a, b, m):  # add the (M, 2, 2) blocks m at disk rows a, disk cols b
+        for p in range(2):
+            for q in range(2):
+                rows.append(2 * a + p)
+                cols.append(2 * b + q)
+                vals.append(m[:, p, q])
+
+    eye = np.eye(2)[None]
+    nn = nv[:, :, None] * nv[:, None, :]
+    kc = kn * nn - (kn * u / d)[:, None, None] * (eye - nn)
+    block(i, i, kc * ~ratt[i][:, None, None])  # a rattler's contact still stiffens its live neighbour
+    block(j, j, kc * ~ratt[j][:, None, None])
+    block(i[live], j[live], -kc[live])
+    block(j[live], i[live], -kc[live])
+    if kw.size:
+        ww = w[:, :, None] * w[:, None, :]
+        block(kw, kw, (knw * ww + (knw * uw / rho)[:, None, None] * (eye - ww)) * ~ratt[kw][:, None, None])
+    r = np.flatnonzero(ratt)
+    diag = np.full(2 * n, kn * C.NEWTON_SHIFT)
+    diag[2 * r] = diag[2 * r + 1] = kn
+    rows.append(np.arange(2 * n))
+    cols.append(np.arange(2 * n))
+    vals.append(diag)
+    H = sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(2 * n, 2 * n))
+    return H
+
+
+def newton_finish(s, criterion, max_iter: int = C.NEWTON_MAX_ITER):
+    """Newton iterations on the frictionless system ``s`` (velocities zeroed) until
+    ``criterion(max |F|^2, stats)`` returns a reason or the attempt fails.
+
+    ``criterion`` is the relaxation's own stopping rule, so the finish stops exactly where FIRE would. A
+    step is accepted when it lowers the largest force (backtracking from the full Newton step). An
+    attempt fails when no backtracked step helps, a step is not downhill, or ``max_iter`` iterations pass
+    (the contact set is still changing: Newton's model of the energy is not yet valid); ``s`` is then
+    restored to where the attempt began, so that a failed attempt costs FIRE nothing.
+    Returns (reason or None, iterations, force, stats)."""
+    kn = s.packing.law.kn
+    bnd = s.boundary
+    knw = kn if isinstance(bnd, PeriodicBox) or bnd.kn is None else bnd.kn
+    start = (s.pos.copy(), s.vel.copy(), s.disp.copy(), s.pairs, s.n_rebuilds)
+    s.vel[:] = 0.0
+    force, stats = s.forces()
+    it = 0
+    for it in range(1, max_iter + 1):
+        dx = spsolve(_hessian(s, kn, knw), force.ravel()).reshape(-1, 2)
+        if not (np.all(np.isfinite(dx)) and float(np.vdot(force, dx)) > 0):
+            break  # not a descent direction
+        f0 = float(np.max(np.sum(force**2, axis=1)))
+        x0 = s.pos.copy()
+        alpha, accepted = 1.0, False
+        for _ in range(C.NEWTON_BACKTRACKS):
+            s.pos[:] = x0 + alpha * dx
+            new_force, _ = s.forces()
+            if float(np.max(np.sum(new_force**2, axis=1))) < f0:
+                accepted = True
+                break
+            alpha *= 0.5
+        if not accepted:
+            break
+        s.disp += alpha * dx
+        s.maybe_rebuild(float(np.max(np.sum(s.disp**2, axis=1))))
+        force, stats = s.forces()
+        why = criterion(float(np.max(np.sum(force**2, axis=1))), stats)
+        if why:
+            return why, it, force, stats
+    pos, vel, disp, pairs, n_rebuilds = start
+    s.pos[:], s.vel[:], s.disp[:] = pos, vel, disp
+    s.pairs, s.n_rebuilds = pairs, n_rebuilds
+    force, stats = s.forces()
+    return None, it, force, stats

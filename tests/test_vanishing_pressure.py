@@ -1,0 +1,121 @@
+"""Soundness at vanishing pressure (issue 9 item 3): a frictionless periodic packing near jamming relaxes
+to the *relative* tolerance, not to a force floor; its contact count is isostatic; Newton's finish
+converges quadratically where FIRE crawls.
+
+The packings are made here (small, fast) by decompressing a jammed periodic packing towards a target
+P*: secant steps on P*(rho_V), each state relaxed with the defaults (see :func:`at_pressure`).
+"""
+
+from __future__ import annotations
+
+import functools
+import importlib
+import math
+
+import numpy as np
+import pytest
+from conftest import net_force
+
+import jamkit
+from jamkit import constants as C
+from jamkit import scenarios
+
+measure_module = importlib.import_module("jamkit.measure")
+
+#: z - z_iso = Z0 sqrt(delta phi) in 2D harmonic packings (O'Hern et al., PRE 68, 011306 (2003), Fig. 6:
+#: z0 ~ 3.5 +- 0.3 from fits over delta phi = 1e-6 ... 1e-1).
+Z0 = 3.5
+
+
+@functools.lru_cache(maxsize=None)
+def at_pressure(n: int, seed: int, target: float):
+    """A static frictionless periodic packing with P* within a factor 1.5 of ``target``, and the slope
+    dP*/d rho_V of the last secant (for delta phi = P* / slope). Starts from scenarios.dense at 0.86 and
+    decompresses (affine squeeze + relax); an unjammed trial moves the lower end of the bracket."""
+    p = scenarios.dense(n, 0.86, seed=seed, boundary="periodic")
+    jammed = [(p.rho_v, jamkit.measure(p)["p_star"], p)]
+    lo = 0.0
+    for _ in range(20):
+        r1, p1, q1 = jammed[-1]
+        slope = (p1 - jammed[-2][1]) / (r1 - jammed[-2][0]) if len(jammed) > 1 else p1 / 0.02
+        rho = r1 - (p1 - target) / slope
+        if rho <= lo + 0.1 * (r1 - lo):
+            rho = 0.5 * (lo + r1)
+        q, rep = jamkit.relax(scenarios.squeeze(q1, rho))
+        p_star = jamkit.measure(q)["p_star"]
+        if p_star > C.ZERO_PRESSURE:
+            jammed.append((rho, p_star, q))
+            if abs(math.log(p_star / target)) < math.log(1.5):
+                return q, rep, slope
+        else:
+            lo = rho
+    raise AssertionError("the pressure search did not reach its target")  # pragma: no cover
+
+
+def _mean_contact_force(q) -> float:
+    c = jamkit.contacts(q)
+    return float(c.fn.mean())
+
+
+def test_relaxation_reaches_the_relative_tolerance_at_p_1e_7():
+    """At P* ~ 1e-7 the mean contact force is ~1.2e-7 K_n d_S, so tol f_bar ~ 1.2e-13: below the old
+    absolute floor 1e-11, where the relaxation used to stop with a residual ~1e-4 f_bar (issue 9). Now
+    the floor is round-off (16 eps L ~ 4.8e-14 here, L = 13.4) and the relaxation reaches tol itself.
+    Checked from the packing, not the report: the reference kernel's net force over the mean contact
+    force (all contacts above round-off: at this pressure no contact is near the cut) is <= tol, up to a
+    force sum's relative round-off."""
+    q, rep, _ = at_pressure(128, 1, 1e-7)
+    assert rep.reason == "converged" and rep.residual <= C.DEFAULT_TOL
+    fmax = float(np.max(np.hypot(*net_force(q).T)))
+    assert fmax <= C.DEFAULT_TOL * _mean_contact_force(q) * (1 + 1e-9)
+
+
+@pytest.mark.parametrize("seed, target", [(1, 1e-7), (2, 3e-8), (5, 3e-8), (6, 3e-8)])
+def test_periodic_packings_near_jamming_are_isostatic(seed, target):
+    """Frictionless periodic packings at P* ~ 1e-7 ... 3e-8 are isostatic: the non-rattler contact number
+    N_c is at least 2 (N' - 1) + 1 (d(N' - 1) degrees of freedom with the box fixed, plus one for the
+    pressure), i.e. Z >= 4 - 2 / N', and exceeds it by no more than the excess O'Hern et al. measure,
+    N' z0 sqrt(delta phi) / 2 with delta phi = P* / (dP*/d rho_V), three times over (fluctuations of one
+    small packing), rounded up. The old absolute contact cut of 1e-9 d_S (~0.03 of the mean overlap at
+    P* = 3e-8) made seeds 2 and 5 hypostatic. Re-relaxing keeps exactly the same contacts."""
+    q, _, slope = at_pressure(128, seed, target)
+    m = jamkit.measure(q)
+    n_live = q.n - m["n_rattlers"]
+    n_c = round(m["z_no_rattlers"] * n_live / 2)
+    n_iso = 2 * (n_live - 1) + 1
+    excess = math.ceil(3 * n_live * Z0 * math.sqrt(m["p_star"] / slope) / 2)
+    assert n_iso <= n_c <= n_iso + excess
+    assert 4 - 2 / n_live <= m["z_no_rattlers"] <= 4 - 2 / n_live + 2 * excess / n_live
+    q2, _ = jamkit.relax(q)
+    assert np.array_equal(jamkit.contacts(q2).pairs, jamkit.contacts(q).pairs)
+
+
+def test_newton_finish_converges_quadratically(monkeypatch):
+    """From a state FIRE has brought to a residual of 1e-2 (P* ~ 1e-5), Newton's method on the energy
+    reaches tol = 1e-8 (tol f_bar ~ 1e-13, above the floor) in a handful of iterations: quadratic
+    convergence squares the residual each iteration (1e-2 -> 1e-4 -> 1e-8), so 4 iterations leave room
+    for a contact change. A Hessian that is off (e.g. without the -K_n u/d (I - n n) term, or without the
+    coupling blocks) converges only linearly and needs far more; FIRE needs thousands of steps."""
+    q, _, _ = at_pressure(128, 1, 1e-5)
+    start, _ = jamkit.relax(scenarios.squeeze(q, q.rho_v * (1 + 1e-7)), tol=1e-2)
+    monkeypatch.setattr(C, "NEWTON_AFTER_STEPS", 0)
+    monkeypatch.setattr(C, "NEWTON_SWITCH", 1.0)
+    _, rep = jamkit.relax(start, tol=1e-8)
+    assert rep.reason == "converged" and rep.residual <= 1e-8
+    assert rep.steps == 0 and 1 <= rep.newton_iterations <= 4
+
+
+def test_contact_cut_follows_the_force_scale():
+    """The cut is CONTACT_FORCE_FRACTION of the mean overlap at vanishing pressure, the absolute 1e-9 d_S
+    at ordinary pressure and for unjammed packings, whose leftovers must not count: this frictional one
+    stops at the force floor with overlaps up to ~700 eps L held by friction, above the round-off cut."""
+    q, _, _ = at_pressure(128, 2, 3e-8)
+    c = jamkit.contacts(q)
+    cut = measure_module.contact_cut(q)
+    assert cut < 1e-9 and cut == pytest.approx(C.CONTACT_FORCE_FRACTION * c.u.mean(), rel=1e-3)
+    dense = scenarios.dense(60, 0.9, seed=1, boundary="periodic")
+    assert measure_module.contact_cut(dense) == C.CONTACT_OVERLAP
+    loose = scenarios.squeeze(scenarios.loose(500, seed=1, rho_v=0.4, mu=0.5, boundary="periodic"), 0.8)
+    q_loose, rep = jamkit.relax(loose)
+    assert rep.reason == "force floor"
+    assert measure_module.contact_cut(q_loose) == C.CONTACT_OVERLAP and jamkit.measure(q_loose)["z"] == 0.0
