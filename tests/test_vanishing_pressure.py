@@ -90,13 +90,15 @@ def test_periodic_packings_near_jamming_are_isostatic(seed, target):
     assert np.array_equal(jamkit.contacts(q2).pairs, jamkit.contacts(q).pairs)
 
 
-def test_newton_finish_converges_quadratically(monkeypatch):
-    """From a state FIRE has brought to a residual of 1e-2 (P* ~ 1e-5), Newton's method on the energy
+@pytest.mark.parametrize("target", [1e-5, None])
+def test_newton_finish_converges_quadratically(monkeypatch, target):
+    """From a state FIRE has brought to a residual of 1e-2 (P* ~ 1e-5, and P* ~ 1e-2, where the geometric
+    term of the Hessian matters: u/d ~ 1e-2), Newton's method on the energy
     reaches tol = 1e-8 (tol f_bar ~ 1e-13, above the floor) in a handful of iterations: quadratic
     convergence squares the residual each iteration (1e-2 -> 1e-4 -> 1e-8), so 4 iterations leave room
     for a contact change. A Hessian that is off (e.g. without the -K_n u/d (I - n n) term, or without the
     coupling blocks) converges only linearly and needs far more; FIRE needs thousands of steps."""
-    q, _, _ = at_pressure(128, 1, 1e-5)
+    q = at_pressure(128, 1, target)[0] if target else scenarios.dense(128, 0.86, seed=1, boundary="periodic")
     start, _ = jamkit.relax(scenarios.squeeze(q, q.rho_v * (1 + 1e-7)), tol=1e-2)
     monkeypatch.setattr(C, "NEWTON_AFTER_STEPS", 0)
     monkeypatch.setattr(C, "NEWTON_SWITCH", 1.0)
