@@ -80,11 +80,6 @@ DAMPED_DT = 0.3
 #: 1/0.81 - 1 = 23 %; the realistic change is far smaller, and FIRE's uphill reset (dt halves when
 #: F.v < 0) and the in-run guard back it up.
 STABILITY_SAFETY = 0.9
-#: FIRE sharpens the cheap (block-Gershgorin, ~0.55-0.7 of the true) bound by an eigenvalue solve at most
-#: once every this many steps. A solve (stiffness matrix + Lanczos) costs 10-30 ms at N = 1000, the
-#: price of ~200-400 FIRE steps, while a random start rebuilds its pair list every 3-15 steps; between
-#: solves the cheap bound is used, which is certified for any normals (jamkit.stability).
-STABILITY_SOLVE_EVERY = 200
 #: Newton finish (jamkit.newton, frictionless FIRE only): tried once FIRE has taken NEWTON_AFTER_STEPS
 #: steps and its residual is below NEWTON_SWITCH, then again every NEWTON_AFTER_STEPS steps if it did
 #: not reach tol. An ordinary relaxation (a 0.1 % shrink: 400-1500 steps) never reaches it and keeps

@@ -4,15 +4,20 @@
 
 .. math:: \\max_\\alpha \\max(|F_\\alpha|, |\\tau_\\alpha| / r_\\alpha) \\le \\mathrm{tol}\\; \\bar f
 
-(the torque term only when mu > 0), or the largest residual below the absolute floor
-``FORCE_FLOOR * K_n * d_S`` (unjammed packings, where f̄ -> 0 and the ratio is undefined). The damped
+(the torque term only when mu > 0), or the largest residual below the round-off floor
+:func:`force_floor` = 16 eps L K_n (unjammed packings, where f̄ -> 0 and the ratio is undefined; see
+jamkit.constants.FORCE_FLOOR_ROUNDOFF). Frictionless FIRE runs that are slow and close finish with
+Newton's method on the elastic energy (:mod:`jamkit.newton`), so that tol is reached as P* -> 0. The damped
 method also requires the dashpot-equivalent force sqrt(m K_n) |v| of every disk below tol f̄, because a
 moving packing can pass through force balance. A step limit ends with :class:`ConvergenceError`, or
 with a report flagged ``converged=False`` when ``on_limit="flag"``; never with a silent success.
 
-**Stability.** Before a run the largest time step is checked against 2/omega_max
-(:mod:`jamkit.stability`); during a run, non-finite numbers, a 100-fold energy growth of a dissipative
-relaxation, or disks passing through each other (u/D > 0.75) raise :class:`InstabilityError`.
+**Stability.** The default time step is 0.9 of the current contact network's bound 2/omega_max
+(:mod:`jamkit.stability`), capped at the measured FIRE optimum and re-evaluated at every pair-list
+rebuild; a ``dt_max`` the user sets is checked against the bound and refused above it. During a run,
+non-finite numbers, a 100-fold energy growth of a dissipative relaxation, or disks passing through each
+other (the largest u/D closing 3/4 of its start's gap to 1) raise :class:`InstabilityError`: the guard
+judges the run against its start, never the input, so any non-degenerate start relaxes.
 """
 
 from __future__ import annotations
@@ -136,8 +141,9 @@ class _StepLimit:
     The default is ``min(cap, STABILITY_SAFETY * B)`` with B a lower bound of 2/omega_max of the current
     pair list, re-evaluated after every rebuild. B starts as the block-Gershgorin bound (O(M), valid for
     any normals, ~0.55-0.7 of the true bound); the eigenvalue solve that sharpens it is deferred until the
-    integrator actually wants a larger step (``pending``), and FIRE asks for it at most once every
-    STABILITY_SOLVE_EVERY steps (the solve costs as much as a few hundred steps). With ``check_dt=False`` the default is the
+    integrator actually wants a larger step (``pending``). Deferring never changes the trajectory: a
+    step below the cheap value is below the sharp one too, so the run is the one an eager solve at every
+    rebuild would give, and the same as with the cap unchecked wherever the cap is stable. With ``check_dt=False`` the default is the
     cap, unchecked (callers that re-check at their own pace)."""
 
     def __init__(self, p: Packing, s: System, dt_max, cap: float, check_dt: bool):
@@ -146,7 +152,6 @@ class _StepLimit:
         self.adaptive = user is None and check_dt
         self.cap = (cap if user is None else user) * t0
         self.value, self.bound, self.pending = self.cap, math.nan, False
-        self.last_solve = -C.STABILITY_SOLVE_EVERY
         if user is not None and check_dt:
             self.bound = check_time_step(p, self.value)
         elif self.adaptive:
@@ -161,11 +166,9 @@ class _StepLimit:
         self.pending = self.value < self.cap  # the network's own bound may allow more
         self.bound = math.nan  # the exact bound is not known (the guard computes it for its message)
 
-    def resolve(self, step: int | None = None) -> float:
-        """Sharpen the bound with the eigenvalue solve (once per pair list, and at most once every
-        STABILITY_SOLVE_EVERY steps when ``step`` is given); return the current value."""
-        if self.pending and (step is None or step - self.last_solve >= C.STABILITY_SOLVE_EVERY):
-            self.last_solve = step if step is not None else self.last_solve
+    def resolve(self) -> float:
+        """Sharpen the bound with the eigenvalue solve (once per pair list); return the current value."""
+        if self.pending:
             s = self.s
             self.bound = stable_bound(self.p, s.pos, s.pairs, self.cap / C.STABILITY_SAFETY, s.skin)
             self.value = min(self.cap, C.STABILITY_SAFETY * self.bound)
@@ -303,7 +306,7 @@ def _fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool
                 dt *= C.FIRE_F_INC
                 if dt > dt_max:
                     if limit.pending:  # the cheap bound binds: ask the network for its own
-                        dt_max, guard.bound = limit.resolve(step), limit.bound
+                        dt_max, guard.bound = limit.resolve(), limit.bound
                     dt = min(dt, dt_max)
                 alpha *= C.FIRE_F_ALPHA
         else:
@@ -316,6 +319,8 @@ def _fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool
         dmax2 = k.mix_drift(s.pos, s.vel, force, 1.0 - alpha, c_f, dt, s.dq, s.disp)
         s.maybe_rebuild(dmax2)
         if limit.refresh():  # a new pair list: a new network, a new stable step
+            if dt > limit.value:
+                limit.resolve()  # the cheap bound would bind right now
             dt_max, guard.bound = limit.value, limit.bound
             dt = min(dt, dt_max)
         force, stats = s.forces()

@@ -73,12 +73,15 @@ def test_negative_radius_file_is_a_user_error(tmp_path, packing_file):
     assert r.returncode == 2 and "radii must be positive" in r.stderr and "Traceback" not in r.stderr
 
 
-def test_overlapping_start_that_cannot_be_relaxed(tmp_path, packing_file):
-    # Two disks almost on top of each other: relaxing them is a numerical blow-up, reported as such.
+def test_overlapping_start_relaxes(tmp_path, packing_file):
+    # Two disks almost on top of each other (u/D = 0.999) are a non-degenerate start: the overlap guard
+    # judges growth during the run, not the input (issue 8), so the relaxation succeeds and separates them.
     p = load_packing(packing_file)
     pos = p.positions.copy()
     pos[1] = pos[0] + 1e-3
     save_packing(p.replace(positions=pos), tmp_path / "o.npz")
     r = run("relax", str(tmp_path / "o.npz"), "--out", str(tmp_path / "oo.npz"))
-    assert r.returncode == 2 and "Traceback" not in r.stderr
-    assert not (tmp_path / "oo.npz").exists(), "a blown-up relaxation must not be written as a result"
+    assert r.returncode == 0 and "Traceback" not in r.stderr
+    q = load_packing(tmp_path / "oo.npz")
+    d = q.positions[1] - q.positions[0]
+    assert np.hypot(*d) > 0.5 * (q.radii[0] + q.radii[1])  # pushed apart, not stuck on top of each other
