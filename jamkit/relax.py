@@ -143,8 +143,8 @@ class _StepLimit:
     any normals, ~0.55-0.7 of the true bound); the eigenvalue solve that sharpens it is deferred until the
     integrator actually wants a larger step (``pending``). Deferring never changes the trajectory: a
     step below the cheap value is below the sharp one too, so the run is the one an eager solve at every
-    rebuild would give, and the same as with the cap unchecked wherever the cap is stable. With ``check_dt=False`` the default is the
-    cap, unchecked (callers that re-check at their own pace)."""
+    rebuild would give, and the same as with the cap unchecked wherever the cap is stable. With
+    ``check_dt=False`` the default is the cap, unchecked (callers that re-check at their own pace)."""
 
     def __init__(self, p: Packing, s: System, dt_max, cap: float, check_dt: bool):
         self.p, self.s, t0 = p, s, p.time_unit

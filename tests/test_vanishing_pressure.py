@@ -109,15 +109,16 @@ def test_newton_finish_converges_quadratically(monkeypatch, target):
 
 def test_contact_cut_follows_the_force_scale():
     """The cut is CONTACT_FORCE_FRACTION of the mean overlap at vanishing pressure, the absolute 1e-9 d_S
-    at ordinary pressure and for unjammed packings, whose leftovers must not count: this frictional one
-    stops at the force floor with overlaps up to ~700 eps L held by friction, above the round-off cut."""
+    at ordinary pressure and for unjammed packings, whose leftovers must not count: here a pair left at
+    u = 1e-11 d_S (where a relaxation stopped at the old absolute force floor 1e-11 K_n d_S), far above
+    the round-off cut 160 eps L ~ 3.6e-13 d_S but without any force scale."""
     q, _, _ = at_pressure(128, 2, 3e-8)
     c = jamkit.contacts(q)
     cut = measure_module.contact_cut(q)
     assert cut < 1e-9 and cut == pytest.approx(C.CONTACT_FORCE_FRACTION * c.u.mean(), rel=1e-3)
     dense = scenarios.dense(60, 0.9, seed=1, boundary="periodic")
     assert measure_module.contact_cut(dense) == C.CONTACT_OVERLAP
-    loose = scenarios.squeeze(scenarios.loose(500, seed=1, rho_v=0.4, mu=0.5, boundary="periodic"), 0.8)
-    q_loose, rep = jamkit.relax(loose)
-    assert rep.reason == "force floor"
-    assert measure_module.contact_cut(q_loose) == C.CONTACT_OVERLAP and jamkit.measure(q_loose)["z"] == 0.0
+    leftover = jamkit.Packing([[2.0, 2.0], [3.0 - 1e-11, 2.0], [6.0, 6.0]], [0.5, 0.5, 0.5],
+                              boundary=jamkit.PeriodicBox(side=10.0))
+    assert measure_module.contact_cut(leftover) == C.CONTACT_OVERLAP
+    assert jamkit.measure(leftover)["z"] == 0.0
