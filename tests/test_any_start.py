@@ -154,3 +154,20 @@ def test_kernels_agree_from_a_random_start(boundary, mu):
     qb, rb = jamkit.relax(p, kernel="numpy", tol=1e-9)
     assert ra.steps == rb.steps and ra.n_rebuilds == rb.n_rebuilds
     assert np.abs(qa.boundary.displacement(qa.positions - qb.positions)).max() < 1e-8
+
+
+@pytest.mark.parametrize("mu, rho_v", [(0.0, 0.88), (0.5, 0.95)])
+def test_checked_default_step_follows_the_unchecked_path_where_the_cap_is_stable(mu, rho_v):
+    """Where 0.9 * 2/omega_max stays above the cap, the checked default (the network's bound, evaluated
+    lazily at every rebuild) must give bit for bit the run of the unchecked cap: compression protocols
+    check only every few states, and a resumed run must repeat the uninterrupted one exactly. The start
+    (a static packing squeezed by 2-10 %) rebuilds its pair list, so a bound that clipped the step at a
+    rebuild without sharpening it first would show."""
+    p = scenarios.dense(200, 0.86, seed=3, mu=mu)
+    start = scenarios.squeeze(p, rho_v)
+    cap = C.FIRE_DT_MAX_FRICTIONAL if mu > 0 else C.FIRE_DT_MAX
+    assert C.STABILITY_SAFETY * 2.0 / omega_max(start) > cap * start.time_unit
+    qa, ra = jamkit.relax(start, check_dt=True)
+    qb, rb = jamkit.relax(start, check_dt=False)
+    assert ra.n_rebuilds >= 1
+    assert ra.steps == rb.steps and np.array_equal(qa.positions, qb.positions)
