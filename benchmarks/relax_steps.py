@@ -47,7 +47,7 @@ def shrink_case() -> None:
                 p = scenarios.dense(2000, 0.86, seed=seed, mu=mu)
                 save_packing(p.replace(boundary=p.boundary.scaled(0.999)), f)
             start = load_packing(f)
-            jamkit.relax(start, max_steps=5)  # numba compiled, caches warm
+            jamkit.relax(start, max_steps=5, on_limit="flag")  # numba compiled, caches warm
             best = math.inf
             for _ in range(3):
                 t = time.perf_counter()

@@ -272,6 +272,8 @@ def _fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool
 
     t0 = p.time_unit
     limit = _StepLimit(p, s, dt_max, C.FIRE_DT_MAX_FRICTIONAL if p.law.frictional else C.FIRE_DT_MAX, check_dt)
+    if C.FIRE_DT0 * t0 > limit.value:
+        limit.resolve()  # a network so stiff that even the first step needs the sharp bound
     dt_max = limit.value
     floor = force_floor(p)
     k = s.kernel
