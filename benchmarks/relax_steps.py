@@ -72,6 +72,10 @@ def near_jamming(n: int = 1024, seeds=(1, 2, 3), target: float = 1e-7) -> None:
                 rho = 0.5 * (lo + r1)
             start = scenarios.squeeze(q1, rho)
             q, rep = jamkit.relax(start, on_limit="flag")
+            if not rep.converged:
+                print(f"  seed {seed}: a trial at rho_V = {rho:.9f} did not relax ({rep.reason}, residual "
+                      f"{rep.residual:.2e} after {rep.steps} steps, {rep.newton_iterations} Newton iterations)")
+                break
             ps = jamkit.measure(q)["p_star"]
             if ps > C.ZERO_PRESSURE:
                 jammed.append((rho, ps, q))
@@ -81,6 +85,8 @@ def near_jamming(n: int = 1024, seeds=(1, 2, 3), target: float = 1e-7) -> None:
                 lo = rho
         else:
             print(f"  seed {seed}: pressure search did not converge")
+            continue
+        if not rep.converged:
             continue
         print(f"near jamming N={n} seed={seed}: P* = {ps:.3g} after {time.perf_counter() - t0:.1f} s of search")
         for newton in (True, False):
