@@ -158,11 +158,13 @@ def _print_mapping(m: dict) -> None:
 def cmd_init(a) -> int:
     from .io import save_packing
     from .law import LinearContact
-    from .scene import random_loose_packing
+    from .scene import random_loose_packing, random_overlapping_packing
 
-    p = random_loose_packing(a.n, a.rho, boundary=a.boundary, law=LinearContact(kn=a.kn, mu=a.mu), seed=a.seed)
+    build = random_overlapping_packing if a.overlapping else random_loose_packing
+    p = build(a.n, a.rho, boundary=a.boundary, law=LinearContact(kn=a.kn, mu=a.mu), seed=a.seed)
     save_packing(p, a.out)
-    print(f"wrote {a.out}: N={p.n}, rho_V={p.rho_v:.4f}, {p.boundary.kind} boundary")
+    kind = "random overlapping" if a.overlapping else "random loose"
+    print(f"wrote {a.out}: {kind} start, N={p.n}, rho_V={p.rho_v:.4f}, {p.boundary.kind} boundary")
     return 0
 
 
@@ -478,7 +480,7 @@ def build_parser() -> argparse.ArgumentParser:
     from .kernels import KERNELS
     from .relax import METHODS
     from .relax import relax
-    from .scene import RSA_LIMIT
+    from .scene import OVERLAP_START_LIMIT, RSA_LIMIT
 
     ap = _Parser(prog="jamkit", description="Jammed soft-disk packings under isotropic compression. Units: "
                  "small-disk diameter d_S = 1, areal mass density 1, time t0 = sqrt(m_S / K_n).",
@@ -489,11 +491,15 @@ def build_parser() -> argparse.ArgumentParser:
     def command(name: str, help: str) -> argparse.ArgumentParser:
         return sub.add_parser(name, help=help, description=help, formatter_class=_HelpFormatter)
 
-    s = command("init", "write a random loose packing (no overlaps) to a file")
+    s = command("init", "write a random start to a file: loose (no overlaps) or --overlapping")
     s.add_argument("--n", type=_disk_count, required=True, metavar="N", help="number of disks (50:50 bidisperse, "
                    "radius ratio 1.4)")
     s.add_argument("--rho", type=_number, default=0.4, metavar="RHO",
-                   help=f"volume density rho_V = disk area / container area (at most {RSA_LIMIT})")
+                   help=f"volume density rho_V = disk area / container area (loose: at most {RSA_LIMIT}; "
+                        f"--overlapping: at most {OVERLAP_START_LIMIT})")
+    s.add_argument("--overlapping", action="store_true",
+                   help="uniformly random centres, overlaps allowed (the fixed-density quench start; relax it) "
+                        "(default: a loose start without overlaps)")
     s.add_argument("--mu", type=_number, default=0.0, metavar="MU", help="Coulomb friction coefficient")
     s.add_argument("--kn", type=_number, default=1.0, metavar="KN", help="normal stiffness K_n, force per length")
     s.add_argument("--seed", type=_seed, default=0, help="random seed, a non-negative integer")

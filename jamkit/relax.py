@@ -4,15 +4,20 @@
 
 .. math:: \\max_\\alpha \\max(|F_\\alpha|, |\\tau_\\alpha| / r_\\alpha) \\le \\mathrm{tol}\\; \\bar f
 
-(the torque term only when mu > 0), or the largest residual below the absolute floor
-``FORCE_FLOOR * K_n * d_S`` (unjammed packings, where f̄ -> 0 and the ratio is undefined). The damped
+(the torque term only when mu > 0), or the largest residual below the round-off floor
+:func:`force_floor` = 16 eps L K_n (unjammed packings, where f̄ -> 0 and the ratio is undefined; see
+jamkit.constants.FORCE_FLOOR_ROUNDOFF). Frictionless FIRE runs that are slow and close finish with
+Newton's method on the elastic energy (:mod:`jamkit.newton`), so that tol is reached as P* -> 0. The damped
 method also requires the dashpot-equivalent force sqrt(m K_n) |v| of every disk below tol f̄, because a
 moving packing can pass through force balance. A step limit ends with :class:`ConvergenceError`, or
 with a report flagged ``converged=False`` when ``on_limit="flag"``; never with a silent success.
 
-**Stability.** Before a run the largest time step is checked against 2/omega_max
-(:mod:`jamkit.stability`); during a run, non-finite numbers, a 100-fold energy growth of a dissipative
-relaxation, or disks passing through each other (u/D > 0.75) raise :class:`InstabilityError`.
+**Stability.** The default time step is 0.9 of the current contact network's bound 2/omega_max
+(:mod:`jamkit.stability`), capped at the measured FIRE optimum and re-evaluated at every pair-list
+rebuild; a ``dt_max`` the user sets is checked against the bound and refused above it. During a run,
+non-finite numbers, a 100-fold energy growth of a dissipative relaxation, or disks passing through each
+other (the largest u/D closing 3/4 of its start's gap to 1) raise :class:`InstabilityError`: the guard
+judges the run against its start, never the input, so any non-degenerate start relaxes.
 """
 
 from __future__ import annotations
@@ -26,9 +31,10 @@ import numpy as np
 from . import constants as C
 from .errors import ConvergenceError, InputError, InstabilityError
 from .packing import Packing
-from .stability import check_time_step, omega_max
+from .stability import block_gershgorin_omega, check_time_step, omega_max, stable_bound
 from .system import System
 from .dynamics import verlet_step
+from .newton import newton_finish
 
 __all__ = ["relax", "RelaxReport", "METHODS"]
 
@@ -51,9 +57,19 @@ class RelaxReport:
     energy: float
     wall_seconds: float
     n_rebuilds: int
+    newton_iterations: int = 0
 
     def as_dict(self) -> dict:
         return asdict(self)
+
+
+def force_floor(p: Packing) -> float:
+    """The force floor of ``p`` (units K_n d_S, times K_n): round-off of its positions, see
+    :data:`jamkit.constants.FORCE_FLOOR_ROUNDOFF`."""
+    return min(C.FORCE_FLOOR, C.FORCE_FLOOR_ROUNDOFF * _EPS * p.boundary.size) * p.law.kn
+
+
+_EPS = float(np.finfo(float).eps)
 
 
 def _residual(max_f2: float, stats: tuple) -> tuple[float, float, float]:
@@ -72,22 +88,29 @@ def _converged(res: float, fmax: float, tol: float, floor: float) -> str | None:
 
 
 class _Guard:
-    """Detects blow-up of a dissipative run and names the time step and the stable bound."""
+    """Detects blow-up of a dissipative run and names the time step and the stable bound.
 
-    def __init__(self, energy0: float, bound: float, packing: Packing, factor: float = C.ENERGY_BLOWUP_FACTOR):
-        self.limit = factor * max(energy0, 1e-300)
+    It judges the run against its own start, never the input: the energy may not grow ``factor``-fold
+    and the largest reduced overlap may not close more than MAX_REDUCED_OVERLAP of its start's gap to
+    full overlap (see jamkit.constants)."""
+
+    def __init__(self, stats0: tuple, bound: float, packing: Packing, factor: float = C.ENERGY_BLOWUP_FACTOR):
+        self.limit = factor * max(stats0[0], 1e-300)
         self.factor = factor
+        u0 = min(max(stats0[3], 0.0), 1.0) if math.isfinite(stats0[3]) else 0.0
+        self.u_limit = u0 + C.MAX_REDUCED_OVERLAP * (1.0 - u0)
         self.bound, self.packing, self.t0 = bound, packing, packing.time_unit
 
     def check(self, stats: tuple, dt: float, step: int, kinetic: float = 0.0) -> None:
         energy = stats[0] + kinetic
-        if energy <= self.limit and stats[3] <= C.MAX_REDUCED_OVERLAP:
+        if energy <= self.limit and stats[3] <= self.u_limit:
             return  # the common case, cheaply (NaN fails both comparisons and falls through)
         why = None
         if not all(math.isfinite(x) for x in stats) or not math.isfinite(kinetic):
             why = "forces or energy became non-finite"
-        elif stats[3] > C.MAX_REDUCED_OVERLAP:
-            why = f"disks passed through each other (largest u/D = {stats[3]:.3g})"
+        elif stats[3] > self.u_limit:
+            why = (f"disks passed through each other (largest u/D grew to {stats[3]:.3g}, limit "
+                   f"{self.u_limit:.3g} from the start's overlaps)")
         elif energy > self.limit and energy > 1e-12:
             why = f"the energy of a dissipative relaxation grew more than {self.factor:g}-fold"
         if why:
@@ -98,6 +121,67 @@ class _Guard:
                 f"numerical blow-up at step {step}: {why}; time step dt = {dt / self.t0:.4g} t0, stable bound "
                 f"2/omega_max = {self.bound / self.t0:.4g} t0. Lower the time step (dt_max) or the compression step."
             )
+
+
+def _checked_dt(dt_max) -> float | None:
+    """The user's dt_max (units of t0) as a float, or None for the default; InputError if not a step."""
+    if dt_max is None:
+        return None
+    if isinstance(dt_max, bool) or not isinstance(dt_max, (int, float, np.integer, np.floating)):
+        raise InputError(f"dt_max must be a positive number of time units t0, got {dt_max!r}.")
+    if not (math.isfinite(dt_max) and dt_max > 0):
+        raise InputError(f"dt_max must be a positive finite number of time units t0, got {dt_max!r}.")
+    return float(dt_max)
+
+
+class _StepLimit:
+    """The largest time step of a run (absolute time).
+
+    A ``dt_max`` the user set is checked once against 2/omega_max (``check_dt``) and refused above it.
+    The default is ``min(cap, STABILITY_SAFETY * B)`` with B a lower bound of 2/omega_max of the current
+    pair list, re-evaluated after every rebuild. B starts as the block-Gershgorin bound (O(M), valid for
+    any normals, ~0.55-0.7 of the true bound); the eigenvalue solve that sharpens it is deferred until the
+    integrator actually wants a larger step (``pending``). Deferring never changes the trajectory: a
+    step below the cheap value is below the sharp one too, so the run is the one an eager solve at every
+    rebuild would give, and the same as with the cap unchecked wherever the cap is stable. With
+    ``check_dt=False`` the default is the cap, unchecked (callers that re-check at their own pace)."""
+
+    def __init__(self, p: Packing, s: System, dt_max, cap: float, check_dt: bool):
+        self.p, self.s, t0 = p, s, p.time_unit
+        user = _checked_dt(dt_max)
+        self.adaptive = user is None and check_dt
+        self.cap = (cap if user is None else user) * t0
+        self.value, self.bound, self.pending = self.cap, math.nan, False
+        if user is not None and check_dt:
+            self.bound = check_time_step(p, self.value)
+        elif self.adaptive:
+            self._cheap()
+        self.seen = s.n_rebuilds
+
+    def _cheap(self) -> None:
+        s = self.s
+        om = block_gershgorin_omega(self.p, s.pos, s.pairs, s.skin)
+        cheap = 2.0 / om if om > 0 else math.inf
+        self.value = min(self.cap, C.STABILITY_SAFETY * cheap)
+        self.pending = self.value < self.cap  # the network's own bound may allow more
+        self.bound = math.nan  # the exact bound is not known (the guard computes it for its message)
+
+    def resolve(self) -> float:
+        """Sharpen the bound with the eigenvalue solve (once per pair list); return the current value."""
+        if self.pending:
+            s = self.s
+            self.bound = stable_bound(self.p, s.pos, s.pairs, self.cap / C.STABILITY_SAFETY, s.skin)
+            self.value = min(self.cap, C.STABILITY_SAFETY * self.bound)
+            self.pending = False
+        return self.value
+
+    def refresh(self) -> bool:
+        """Re-evaluate after a rebuild; True when the value was re-evaluated."""
+        if not self.adaptive or self.s.n_rebuilds == self.seen:
+            return False
+        self.seen = self.s.n_rebuilds
+        self._cheap()
+        return True
 
 
 def relax(
@@ -112,6 +196,7 @@ def relax(
     damping: str = "local",
     damping_strength: float | None = None,
     check_dt: bool = True,
+    newton: bool = True,
 ) -> tuple[Packing, RelaxReport]:
     """Relax ``packing`` to static equilibrium; return the static packing (at rest) and a report.
 
@@ -123,13 +208,19 @@ def relax(
     tol : equilibrium tolerance, max residual over mean contact force (dimensionless).
     kernel : 'numba' (default when it imports) or 'numpy'.
     max_steps : step (or iteration) limit.
-    dt_max : largest FIRE time step / damped time step, in units of t0 = sqrt(m_S/K_n)
-        (defaults: FIRE 0.7 frictionless and 0.5 frictional, see jamkit.constants; damped 0.3).
+    dt_max : largest FIRE time step / damped time step, in units of t0 = sqrt(m_S/K_n); a positive
+        finite number, refused (InstabilityError naming the bound) when at or above 2/omega_max. Default:
+        0.9 of the network's own bound 2/omega_max, capped at FIRE 0.7 frictionless and 0.5 frictional
+        (the measured optimum), damped 0.3 (see jamkit.constants).
     on_limit : 'raise' (ConvergenceError at the step limit) or 'flag' (return, converged=False).
     damping, damping_strength : for 'damped' only: 'local' (Cundall coefficient, default 0.7),
         'viscous' (rate in 1/t0, default 0.5) or 'none' (contact dashpots only).
-    check_dt : check the time step against 2/omega_max before the run (costs an eigenvalue solve when
-        the cheap bound does not clear it; protocols re-check only as the contact network densifies).
+    check_dt : with ``dt_max`` given, check it against 2/omega_max before the run (refused above it);
+        with the default ``dt_max``, take the step from the current network's bound, re-evaluated at
+        every pair-list rebuild (see :class:`_StepLimit`). ``False``: the default cap, unchecked.
+    newton : frictionless FIRE only: when FIRE has been slow (NEWTON_AFTER_STEPS steps) and is close
+        (residual below NEWTON_SWITCH), finish with Newton's method on the elastic energy
+        (:mod:`jamkit.newton`); needed near jamming, where FIRE needs ~10^5 steps.
 
     >>> import jamkit
     >>> p = jamkit.Packing([[4.55, 5.0], [5.45, 5.0]], [0.5, 0.5], boundary=jamkit.PeriodicBox(side=10.0))
@@ -146,8 +237,9 @@ def relax(
     if not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
         raise InputError(f"max_steps must be a positive integer, got {max_steps!r}.")
     t_start = time.perf_counter()
+    n_newton = 0
     if method == "fire":
-        system, out = _fire(packing, tol, kernel, max_steps, dt_max, check_dt)
+        system, out, n_newton = _fire(packing, tol, kernel, max_steps, dt_max, check_dt, newton)
     elif method == "damped":
         system, out = _damped(packing, tol, kernel, max_steps, dt_max, damping, damping_strength, check_dt)
     else:
@@ -160,6 +252,7 @@ def relax(
         method=method, kernel=system.kernel.NAME, converged=converged, reason=reason, steps=int(steps),
         residual=float(res), max_force=float(fmax), mean_contact_force=float(fbar), n_contacts=int(stats[2]),
         energy=float(stats[0]), wall_seconds=time.perf_counter() - t_start, n_rebuilds=system.n_rebuilds,
+        newton_iterations=n_newton,
     )
     if not converged and on_limit == "raise":
         raise ConvergenceError(
@@ -169,23 +262,27 @@ def relax(
     return system.to_packing(at_rest=True), report
 
 
-def _bound(p: Packing, dt: float, check: bool) -> float:
-    return check_time_step(p, dt) if check else math.nan
-
-
-def _fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool):
+def _fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool, newton: bool):
     s = System(p.at_rest(), kernel)
+    n_newton = 0
+
+    def criterion(max_f2: float, st: tuple):
+        r, fm, _ = _residual(max_f2, st)
+        return _converged(r, fm, tol, floor)
+
     t0 = p.time_unit
-    default = C.FIRE_DT_MAX_FRICTIONAL if p.law.frictional else C.FIRE_DT_MAX
-    dt_max = (default if dt_max is None else float(dt_max)) * t0
-    bound = _bound(p, dt_max, check_dt)
-    floor = C.FORCE_FLOOR * p.law.kn
+    limit = _StepLimit(p, s, dt_max, C.FIRE_DT_MAX_FRICTIONAL if p.law.frictional else C.FIRE_DT_MAX, check_dt)
+    if C.FIRE_DT0 * t0 > limit.value:
+        limit.resolve()  # a network so stiff that even the first step needs the sharp bound
+    dt_max = limit.value
+    floor = force_floor(p)
     k = s.kernel
-    dt, alpha, npos = C.FIRE_DT0 * t0, C.FIRE_ALPHA0, 0
+    dt, alpha, npos = min(C.FIRE_DT0 * t0, dt_max), C.FIRE_ALPHA0, 0
     force, stats = s.forces()
-    guard = _Guard(stats[0], bound, p)
+    guard = _Guard(stats, limit.bound, p)
     reason, step = "max_steps", 0
     res = fmax = fbar = math.inf
+    next_newton = C.NEWTON_AFTER_STEPS if (newton and not p.law.frictional) else max_steps + 1
     for step in range(max_steps + 1):
         power, v2, f2, mt, mr = k.kick(s.vel, force, s.inv_mass, dt)
         res, fmax, fbar = _residual(max(mt, mr), stats)
@@ -195,10 +292,24 @@ def _fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool
             break
         if step == max_steps:
             break
+        if step >= next_newton and res <= C.NEWTON_SWITCH:
+            # FIRE has been slow and is close: finish with Newton on the energy (jamkit.newton).
+            why, its, force, stats = newton_finish(s, criterion)
+            n_newton += its
+            next_newton = step + C.NEWTON_AFTER_STEPS
+            if why:
+                res, fmax, fbar = _residual(float(np.max(np.sum(force**2, axis=1))), stats)
+                reason = why
+                break
+            # A failed attempt restored the state (velocities too): FIRE carries on as if never asked.
         if power > 0.0:
             npos += 1
             if npos > C.FIRE_N_MIN:
-                dt = min(dt * C.FIRE_F_INC, dt_max)
+                dt *= C.FIRE_F_INC
+                if dt > dt_max:
+                    if limit.pending:  # the cheap bound binds: ask the network for its own
+                        dt_max, guard.bound = limit.resolve(), limit.bound
+                    dt = min(dt, dt_max)
                 alpha *= C.FIRE_F_ALPHA
         else:
             # Uphill: stop, shrink the step, restart the mixing; then take the MD step from rest.
@@ -209,9 +320,14 @@ def _fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool
         c_f = alpha * math.sqrt(v2 / f2) if f2 > 0 else 0.0
         dmax2 = k.mix_drift(s.pos, s.vel, force, 1.0 - alpha, c_f, dt, s.dq, s.disp)
         s.maybe_rebuild(dmax2)
+        if limit.refresh():  # a new pair list: a new network, a new stable step
+            if dt > limit.value:
+                limit.resolve()  # the cheap bound would bind right now
+            dt_max, guard.bound = limit.value, limit.bound
+            dt = min(dt, dt_max)
         force, stats = s.forces()
         guard.check(stats, dt, step)
-    return s, (reason, step, res, fmax, fbar, stats)
+    return s, (reason, step, res, fmax, fbar, stats), n_newton
 
 
 def _damped(p: Packing, tol: float, kernel, max_steps: int, dt_max, damping: str, strength, check_dt: bool):
@@ -219,13 +335,13 @@ def _damped(p: Packing, tol: float, kernel, max_steps: int, dt_max, damping: str
         raise InputError(f"damping must be 'local', 'viscous' or 'none', got {damping!r}.")
     s = System(p.at_rest(), kernel)
     t0 = p.time_unit
-    dt = (0.3 if dt_max is None else float(dt_max)) * t0
-    bound = _bound(p, dt, check_dt)
+    limit = _StepLimit(p, s, dt_max, C.DAMPED_DT, check_dt)
+    dt = limit.resolve()  # velocity Verlet runs at its largest step throughout
     if strength is None:
         strength = 0.7 if damping == "local" else 0.5
     if damping == "local" and not 0.0 <= strength < 1.0:
         raise InputError(f"Cundall local damping must be in [0, 1), got {strength!r}.")
-    floor = C.FORCE_FLOOR * p.law.kn
+    floor = force_floor(p)
     s.use_vel = True
     sqrt_mk = np.sqrt(p.law.kn / s.inv_mass)
     contact_force = [None]  # the kernel's force before the global/local damping: what must balance
@@ -238,7 +354,7 @@ def _damped(p: Packing, tol: float, kernel, max_steps: int, dt_max, damping: str
     force = damp(force, s.vel)
     # A stable damped run never gains energy beyond round-off; growth by half its start is a blow-up
     # (just below 2/omega_max velocity Verlet heats up without diverging fast).
-    guard = _Guard(stats[0], bound, p, factor=C.DAMPED_ENERGY_GROWTH)
+    guard = _Guard(stats, limit.bound, p, factor=C.DAMPED_ENERGY_GROWTH)
     reason, step = "max_steps", 0
     res = fmax = fbar = math.inf
     for step in range(max_steps + 1):
@@ -258,6 +374,8 @@ def _damped(p: Packing, tol: float, kernel, max_steps: int, dt_max, damping: str
             break
         # Velocity Verlet; dashpots and damping see the half-step velocity.
         force, stats = verlet_step(s, force, dt, damp)
+        if limit.refresh():
+            dt, guard.bound = limit.resolve(), limit.bound
         guard.check(stats, dt, step, s.kinetic_energy())
     return s, (reason, step, res, fmax, fbar, stats)
 

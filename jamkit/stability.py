@@ -25,10 +25,15 @@ from .packing import Packing
 
 def _stiffness(p: Packing, skin: float) -> sp.csr_matrix:
     """Mass-weighted stiffness matrix W = M^{-1/2} K M^{-1/2} over potential contacts (sparse)."""
-    n, dof = p.n, 3 if p.law.frictional else 2
     pairs = verlet_pairs(p.positions, p.radii, p.boundary, skin)
+    return _stiffness_of(p, p.positions, pairs, skin)
+
+
+def _stiffness_of(p: Packing, positions: np.ndarray, pairs: np.ndarray, skin: float) -> sp.csr_matrix:
+    """W for the disks of ``p`` at ``positions`` over the listed ``pairs`` (and wall contacts within skin)."""
+    n, dof = p.n, 3 if p.law.frictional else 2
     i, j = pairs[:, 0], pairs[:, 1]
-    d = p.boundary.displacement(p.positions[j] - p.positions[i])
+    d = p.boundary.displacement(positions[j] - positions[i])
     dist = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-300)
     nx, ny = d[:, 0] / dist, d[:, 1] / dist
     rows, cols, vals = [], [], []
@@ -52,9 +57,9 @@ def _stiffness(p: Packing, skin: float) -> sp.csr_matrix:
         add(bi + [idx(i, 2), idx(j, 2)], [-tx, -ty, tx, ty, -ai / p.radii[i], -aj / p.radii[j]], ks)
     if not isinstance(p.boundary, PeriodicBox):
         knw = p.boundary.kn or kn
-        rr = np.hypot(p.positions[:, 0], p.positions[:, 1])
+        rr = np.hypot(positions[:, 0], positions[:, 1])
         k = np.flatnonzero(rr + p.radii > p.boundary.radius - skin)
-        wx, wy = p.positions[k, 0] / np.maximum(rr[k], 1e-300), p.positions[k, 1] / np.maximum(rr[k], 1e-300)
+        wx, wy = positions[k, 0] / np.maximum(rr[k], 1e-300), positions[k, 1] / np.maximum(rr[k], 1e-300)
         add([idx(k, 0), idx(k, 1)], [wx, wy], knw)
         if dof == 3:
             add([idx(k, 0), idx(k, 1), idx(k, 2)], [-wy, wx, np.ones_like(wx)], p.law.ks_ratio * knw)
@@ -65,9 +70,32 @@ def _stiffness(p: Packing, skin: float) -> sp.csr_matrix:
     return sp.csr_matrix((v, (r, c)), shape=(n * dof, n * dof))
 
 
-def omega_max(p: Packing, skin: float = SKIN, exact: bool = True) -> float:
-    """Highest angular frequency of the contact network (1/time); Gershgorin bound if not ``exact``."""
-    W = _stiffness(p, skin)
+def block_gershgorin_omega(p: Packing, positions: np.ndarray, pairs: np.ndarray, skin: float = SKIN) -> float:
+    """An upper bound of omega_max that holds for *any* normals of the listed pairs (1/time), in O(M).
+
+    Block Gershgorin (Feingold & Varga 1962) on W with one (dof x dof) block per disk: lambda_max(W) <=
+    max_i (||W_ii|| + sum_j ||W_ij||). A listed pair adds k_n u u^T + k_s v v^T with the mass-weighted
+    normal and tangential rows u, v, whose disk-i parts have |u_i|^2 = 1/m_i and |v_i|^2 <= 3/m_i (the
+    rotational column weighs 2/m_i); so ||W_ij|| <= (k_n + 3 k_s)/sqrt(m_i m_j) and ||W_ii|| <= sum over
+    i's pairs of (k_n + 3 k_s)/m_i, plus (k_nw + 3 k_sw)/m_i for a disk within ``skin`` of the wall. No
+    normal enters, so the bound stays valid while the pair list does: disks may move and turn their
+    contacts until the next rebuild."""
+    n = p.n
+    m = p.masses
+    law = p.law
+    kt = 3.0 * law.ks if law.frictional else 0.0
+    i, j = pairs[:, 0], pairs[:, 1]
+    cross = 1.0 / np.sqrt(m[i] * m[j])
+    row = (law.kn + kt) * (np.bincount(i, 1.0 / m[i] + cross, n) + np.bincount(j, 1.0 / m[j] + cross, n))
+    if not isinstance(p.boundary, PeriodicBox):
+        knw = p.boundary.kn or law.kn
+        rr = np.hypot(positions[:, 0], positions[:, 1])
+        near = rr + p.radii > p.boundary.radius - skin
+        row = row + near * (knw * (1.0 + (3.0 * law.ks_ratio if law.frictional else 0.0)) / m)
+    return math.sqrt(float(row.max(initial=0.0)))
+
+
+def _omega(W: sp.csr_matrix, exact: bool) -> float:
     if W.nnz == 0:
         return 0.0
     if not exact:
@@ -79,13 +107,32 @@ def omega_max(p: Packing, skin: float = SKIN, exact: bool = True) -> float:
     return math.sqrt(max(lam, 0.0))
 
 
+def omega_max(p: Packing, skin: float = SKIN, exact: bool = True) -> float:
+    """Highest angular frequency of the contact network (1/time); Gershgorin bound if not ``exact``."""
+    return _omega(_stiffness(p, skin), exact)
+
+
+def stable_bound(p: Packing, positions: np.ndarray, pairs: np.ndarray, clear: float, skin: float = SKIN) -> float:
+    """The bound 2 / omega_max (absolute time) of the network listed in ``pairs`` at ``positions``.
+
+    Gershgorin first: its omega is an upper bound of omega_max, so 2 / omega_Gershgorin is a certified
+    lower bound of the true one; when that already reaches ``clear`` (the step the caller wants to take)
+    it is returned without an eigenvalue solve. Otherwise the largest eigenvalue is computed."""
+    W = _stiffness_of(p, positions, pairs, skin)
+    gersh = _omega(W, exact=False)
+    if gersh == 0.0:
+        return math.inf
+    if 2.0 / gersh >= clear:
+        return 2.0 / gersh
+    om = _omega(W, exact=True)
+    return 2.0 / om if om > 0 else math.inf
+
+
 def check_time_step(p: Packing, dt: float, skin: float = SKIN) -> float:
-    """Raise :class:`InstabilityError` if ``dt`` >= 2 / omega_max; return the bound 2 / omega_max."""
-    gersh = omega_max(p, skin, exact=False)
-    if gersh == 0.0 or dt < 2.0 / gersh:
-        return math.inf if gersh == 0.0 else 2.0 / gersh
-    om = omega_max(p, skin, exact=True)
-    bound = 2.0 / om if om > 0 else math.inf
+    """Raise :class:`InstabilityError` if ``dt`` >= 2 / omega_max; return the bound 2 / omega_max
+    (the Gershgorin lower bound of it when that already clears ``dt``)."""
+    bound = stable_bound(p, p.positions, verlet_pairs(p.positions, p.radii, p.boundary, skin),
+                         math.nextafter(dt, math.inf), skin)
     if dt >= bound:
         t0 = p.time_unit
         raise InstabilityError(

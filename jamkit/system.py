@@ -12,6 +12,7 @@ import numpy as np
 
 from .boundary import PeriodicBox
 from .constants import SKIN
+from .errors import InputError, InstabilityError
 from .kernels import get_kernel, kernel_params
 from .neighbors import carry_springs, verlet_pairs
 from .packing import Packing
@@ -94,6 +95,18 @@ class System:
 
     # --- back to an immutable packing ---------------------------------------------------------
     def to_packing(self, at_rest: bool = True) -> Packing:
+        """The stepped state as a (validated) Packing. A state that validation refuses (a centre pushed
+        through the wall, coincident or non-finite centres) came from the integration, not from the user:
+        it is reported as the numerical failure it is."""
+        try:
+            return self._to_packing(at_rest)
+        except InputError as exc:
+            raise InstabilityError(
+                f"the integration reached a state that is not a valid packing ({exc}) This is a numerical "
+                "blow-up or a disk driven through the wall: lower the time step or the compression step."
+            ) from None
+
+    def _to_packing(self, at_rest: bool) -> Packing:
         p = self.packing
         pos = self.boundary.wrap(self.pos)
         vel = None if at_rest else self.vel[:, :2].copy()

@@ -149,3 +149,16 @@ def test_fire_is_stable_just_below_the_bound():
     q, rep = jamkit.relax(p, dt_max=0.95 * bound, tol=1e-8)
     assert rep.converged
     assert math.isfinite(rep.energy)
+
+
+def test_a_stepped_state_outside_the_wall_is_an_instability_not_an_input_error():
+    # Defect: the workspace turned back into a Packing raised InputError ("centre outside the wall"),
+    # blaming the user's input for what the integration did.
+    from jamkit.errors import InstabilityError
+    from jamkit.system import System
+
+    p = jamkit.Packing([[0.0, 0.0], [1.5, 0.0]], [0.5, 0.5], boundary=jamkit.CircularWall(radius=3.0))
+    s = System(p, "numpy")
+    s.pos[1] = [3.5, 0.0]  # driven through the wall
+    with pytest.raises(InstabilityError, match="not a valid packing"):
+        s.to_packing()
