@@ -147,8 +147,8 @@ MUTANTS: tuple[Mutant, ...] = (
              'formulas.p_star_eq21(z, rho, cols["u_mean"], cols["u_mean"] ** 2, cols["d2_over_r2"])'),
     )),
     Mutant("time_step_bound", "the stability check accepts dt up to 4 / omega_max instead of 2 / omega_max", (
-        Edit("jamkit/stability.py", "bound = 2.0 / om if om > 0 else math.inf",
-             "bound = 4.0 / om if om > 0 else math.inf"),
+        Edit("jamkit/stability.py", "return 2.0 / om if om > 0 else math.inf",
+             "return 4.0 / om if om > 0 else math.inf"),
     )),
 )
 
