@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+from .errors import InputError
 from .law import LinearContact
 from .packing import Packing
 from .relax import relax
@@ -31,6 +32,8 @@ def overlapping(n: int, seed: int = 0, *, rho_v: float = 0.9, mu: float = 0.0, k
 
 def squeeze(p: Packing, rho_v: float) -> Packing:
     """Rescale boundary and positions affinely so that rho_V becomes ``rho_v`` (no relaxation)."""
+    if isinstance(rho_v, bool) or not isinstance(rho_v, (int, float)) or not (math.isfinite(rho_v) and rho_v > 0):
+        raise InputError(f"the target density rho_V must be a positive finite number, got {rho_v!r}.")
     f = math.sqrt(p.rho_v / rho_v)
     return p.replace(positions=p.positions * f, boundary=p.boundary.scaled(f))
 

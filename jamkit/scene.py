@@ -45,7 +45,14 @@ def bidisperse_radii(n: int, size_ratio: float = 1.4, big_fraction: float = 0.5,
     n_big = int(round(big_fraction * n))
     radii = np.full(n, SMALL_RADIUS)
     radii[:n_big] = SMALL_RADIUS * size_ratio
-    return np.random.default_rng(seed).permutation(radii)
+    return np.random.default_rng(_check_seed(seed)).permutation(radii)
+
+
+def _check_seed(seed) -> int:
+    """Seeds are non-negative integers (numpy's rule; refused here with a sentence, not numpy's error)."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise InputError(f"a seed must be a non-negative integer, got {seed!r}.")
+    return int(seed)
 
 
 def _check_n(n) -> int:

@@ -278,3 +278,20 @@ def test_boundary_geometry():
     assert b.area == 16.0 and b.with_area(4.0).side == 2.0
     d = b.displacement(np.array([[3.9, -2.1], [2.0, 0.0]]))
     assert np.allclose(d[0], [-0.1, 1.9]) and abs(abs(d[1, 0]) - 2.0) < 1e-15
+
+
+@pytest.mark.parametrize("seed", [-1, 1.5, "3", True])
+def test_a_bad_seed_is_an_input_error_not_numpy_s(seed):
+    # Defect: numpy's own ValueError/TypeError for a negative or non-integer seed leaked out of the API.
+    with pytest.raises(jamkit.InputError, match="seed"):
+        jamkit.random_loose_packing(10, 0.3, seed=seed)
+    with pytest.raises(jamkit.InputError, match="seed"):
+        jamkit.scene.random_overlapping_packing(10, 0.9, seed=seed)
+
+
+@pytest.mark.parametrize("rho", [0, -0.5, float("nan"), float("inf")])
+def test_squeeze_to_an_impossible_density_is_an_input_error(rho):
+    from jamkit.scenarios import loose, squeeze
+
+    with pytest.raises(jamkit.InputError, match="density"):
+        squeeze(loose(10, 1), rho)
