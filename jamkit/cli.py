@@ -414,6 +414,16 @@ def cmd_demo(a) -> int:
     return 0
 
 
+def cmd_reproduce(a) -> int:
+    """Every figure tutorial at one size, sharing their runs, and DIR/report.md (rerun: only what is missing)."""
+    from .reproduce import reproduce
+
+    res = reproduce(a.out, a.size, command=f"jamkit reproduce --size {a.size} --out {a.out}",
+                    progress=lambda line: print(line, flush=True))
+    print(f"{len(res.ran)} of {len(res.seconds)} tutorials ran now; report: {res.report}")
+    return 0
+
+
 def _run_default(name: str):
     """RunParams' default for ``name``: the one source of compress's and ensemble's defaults."""
     from dataclasses import fields
@@ -621,6 +631,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run directory (a finished run with the same options is shown again, a killed one "
                         "resumed)")
     s.set_defaults(func=cmd_demo)
+
+    s = command("reproduce", "run every figure tutorial at one size, sharing their runs, and write DIR/report.md: "
+                             "the figures and one table against the paper's values (rerun: only what is missing)")
+    s.add_argument("--size", default="small", metavar="SIZE",
+                   help="tutorial size: smoke (seconds), small (minutes) or paper (N = 2000, 4 seeds; see "
+                        "tutorials/README.md)")
+    s.add_argument("--out", required=True, type=_output_dir, metavar="DIR",
+                   help="output directory: report.md, figures, runs/, logs/ (a directory of another size is refused)")
+    s.set_defaults(func=cmd_reproduce)
     return ap
 
 

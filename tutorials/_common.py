@@ -9,7 +9,8 @@ Environment
 -----------
 ``JAMKIT_TUTORIAL_SIZE``  ``smoke`` | ``small`` (default) | ``paper``, see :data:`SIZES`.
 ``JAMKIT_TUTORIAL_OUT``   output directory (default ``tutorials/out/``): figures at the top level,
-                          cached runs under ``runs/<size>/``.
+                          cached runs under ``runs/<size>/``, each script's printed table as JSON
+                          under ``results/<size>/`` (read by ``jamkit reproduce``).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import shutil
 import sys
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import NamedTuple, Sequence
 
 import matplotlib
 
@@ -32,13 +34,14 @@ import jamkit  # noqa: E402
 from jamkit import formulas  # noqa: E402
 from jamkit.constants import ZERO_PRESSURE  # noqa: E402
 from jamkit.errors import ConvergenceError  # noqa: E402
-from jamkit.runs import RunParams, read_states, run_compression  # noqa: E402
+from jamkit.io import atomic_write_text  # noqa: E402
+from jamkit.runs import RunParams, params_from_packing, read_states, run_compression  # noqa: E402
 from jamkit.theory_check import fit_k_u  # noqa: E402
 
 __all__ = [
     "SIZES", "SIZE", "CFG", "OUT", "PAPER", "D2_R2", "RHO_START", "RHO_END", "Run", "cached_run",
     "nonaffine_runs", "affine_runs", "friction_runs", "mu_colours", "curve", "pooled", "fit_ku", "at",
-    "save", "report", "mean_of",
+    "save", "report", "mean_of", "per_seed", "Row", "RESULTS",
 ]
 
 # --- sizes -------------------------------------------------------------------------------------------
@@ -212,8 +215,9 @@ def affine_runs(protocol: str) -> list[Run]:
     runs = []
     for base in nonaffine_runs(0.0):
         seed = base.params["seed"]
-        par = RunParams(n=CFG["n"], mu=0.0, seed=seed, protocol=protocol, rho_start=base.rho_vc,
-                        rho_end=RHO_END, d_rho=CFG["d_rho"], from_packing=str(base.jamming_packing))
+        # The start density is the packing's own (rho_VC is the bracket's midpoint, not the packing's).
+        par = params_from_packing(base.jamming_packing, seed=seed, protocol=protocol, rho_end=RHO_END,
+                                  d_rho=CFG["d_rho"])
         runs.append(cached_run(par, f"{protocol}_mu0_seed{seed}", depends_on=base.jamming_packing))
     return runs
 
@@ -280,6 +284,12 @@ def mean_of(runs: list[Run], attr: str) -> float:
     return float(np.mean([getattr(r, attr) for r in runs]))
 
 
+def per_seed(runs: list[Run], quantity) -> list[float]:
+    """``quantity([run])`` for each run (seed) alone: the values whose mean and spread ``report`` prints,
+    e.g. ``per_seed(runs, fit_ku)`` or ``per_seed(runs, lambda rs: at(*curve(rs, "z"), 0.2))``."""
+    return [float(quantity([r])) for r in runs]
+
+
 def at(x: np.ndarray, y: np.ndarray, x0: float) -> float:
     """y(x0) by linear interpolation (NaN outside the data)."""
     return float(np.interp(x0, x, y, left=np.nan, right=np.nan))
@@ -302,15 +312,65 @@ def save(fig, name: str) -> Path:
     return path
 
 
-def report(title: str, rows: list[tuple]) -> None:
-    """Print a small table: (quantity, ours, paper[, note]); ``paper`` may be None."""
+class Row(NamedTuple):
+    """One printed number. ``ours``: a value, or one value per seed (from :func:`per_seed`; the table
+    prints their mean and spread); ``paper``: the paper's value or None; ``note``: printed after it;
+    ``cause``: the measured cause of a deviation from the paper, for ``jamkit reproduce``'s report."""
+
+    quantity: str
+    ours: float | Sequence[float] | None
+    paper: float | None = None
+    note: str = ""
+    cause: str = ""
+
+
+#: Where :func:`report` writes each table as JSON (``jamkit reproduce`` collects them).
+RESULTS = OUT / "results" / SIZE
+
+
+def _mean_spread(ours) -> tuple[list[float], float | None, float | None]:
+    """(values, mean, spread): spread is the sample standard deviation over seeds (ddof = 1), None
+    for a single value, since one seed says nothing about the scatter between seeds."""
+    if ours is None:
+        return [], None, None
+    values = [float(v) for v in np.atleast_1d(np.asarray(ours, float))]
+    mean = float(np.mean(values))
+    spread = float(np.std(values, ddof=1)) if len(values) > 1 else None
+    return values, mean, spread
+
+
+def _slug(title: str) -> str:
+    """'Fig. 2' -> 'fig02': the results file of a table."""
+    word, _, num = title.lower().replace(".", "").partition(" ")
+    return f"{word}{int(num):02d}" if num.isdigit() else "".join(c if c.isalnum() else "_" for c in title.lower())
+
+
+def report(title: str, rows: list[tuple]) -> Path:
+    """Print a small table of :class:`Row` (or tuples ``(quantity, ours, paper[, note[, cause]])``);
+    with per-seed values, print mean +- spread (sample standard deviation over the seeds). Also write
+    it to ``RESULTS/<fig..>.json`` (atomically) and return that path."""
+    rows = [Row(*r) for r in rows]
     print(f"\n{title}  (size '{SIZE}': N = {CFG['n']}, d_rho = {CFG['d_rho']}, "
           f"{len(CFG['seeds'])} seed{'s' if len(CFG['seeds']) > 1 else ''})")
-    w = max(len(r[0]) for r in rows)
-    print(f"  {'quantity'.ljust(w)}  {'jamkit':>10}  {'paper':>8}")
-    for row in rows:
-        label, ours, paper = row[:3]
-        note = f"  {row[3]}" if len(row) > 3 else ""
-        ours_s = f"{ours:10.4g}" if ours is not None else f"{'-':>10}"
-        paper_s = f"{paper:8.4g}" if paper is not None else f"{'-':>8}"
-        print(f"  {label.ljust(w)}  {ours_s}  {paper_s}{note}")
+    w = max(len(r.quantity) for r in rows)
+    print(f"  {'quantity'.ljust(w)}  {'jamkit':>17}  {'paper':>8}")
+    records, parent = [], ""
+    for r in rows:
+        # An indented label continues the one above it ("P* at 0.1" / "  Eq. 29 / DEM"): say so in the file.
+        name = r.quantity.strip()
+        if r.quantity[:1].isspace() and parent:
+            name = f"{parent}: {name}"
+        else:
+            parent = name
+        values, mean, spread = _mean_spread(r.ours)
+        ours_s = "-" if mean is None else f"{mean:.4g}" + ("" if spread is None else f" +- {spread:.2g}")
+        paper_s = f"{r.paper:8.4g}" if r.paper is not None else f"{'-':>8}"
+        note = f"  {r.note}" if r.note else ""
+        print(f"  {r.quantity.ljust(w)}  {ours_s:>17}  {paper_s}{note}")
+        records.append({"quantity": name, "values": values, "mean": mean, "spread": spread,
+                        "paper": r.paper, "note": r.note, "cause": r.cause})
+    path = RESULTS / f"{_slug(title)}.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(path, json.dumps({"title": title, "size": SIZE, "n": CFG["n"], "d_rho": CFG["d_rho"],
+                                        "seeds": list(CFG["seeds"]), "rows": records}, indent=1, allow_nan=True))
+    return path

@@ -34,7 +34,7 @@
 # %%
 import matplotlib.pyplot as plt
 
-from _common import CFG, PAPER, at, curve, fit_ku, mean_of, nonaffine_runs, report, save
+from _common import CFG, PAPER, Row, at, curve, fit_ku, mean_of, nonaffine_runs, per_seed, report, save
 
 # %% [markdown]
 # ## The runs
@@ -74,13 +74,18 @@ save(fig, "fig02_pressure_and_overlap.png")
 # is nearly linear in $\Delta\rho_V$ for both $\mu$, while $P^*$ is not (Fig. 4 looks closer).
 
 # %%
-rows = [("rho_VC(mu=0)", rho_vc[0.0], PAPER["rho_vc_0"]),
-        (f"rho_VC(mu={mus[1]:g})", rho_vc[mus[1]], PAPER["rho_vc_10"]),
-        ("K_U (mu=0)", fit_ku(runs[0.0]), PAPER["k_u"]),
-        (f"K_U (mu={mus[1]:g})", fit_ku(runs[mus[1]]), None)]
+WALL = ("finite size: the container wall leaves gaps next to it, and its weight falls with N (compare "
+        "the sizes in tutorials/README.md)")
+rows = [Row("rho_VC(mu=0)", [r.rho_vc for r in runs[0.0]], PAPER["rho_vc_0"], cause=WALL),
+        Row(f"rho_VC(mu={mus[1]:g})", [r.rho_vc for r in runs[mus[1]]],
+            PAPER["rho_vc_10"] if mus[1] == 10 else None,
+            cause=WALL + "; frictional jamming also depends on the compression path (step, relaxation)"),
+        Row("K_U (mu=0)", per_seed(runs[0.0], fit_ku), PAPER["k_u"],
+            cause="finite size: the disks next to the wall are compressed differently; K_U grows with N"),
+        Row(f"K_U (mu={mus[1]:g})", per_seed(runs[mus[1]], fit_ku))]
 for mu in mus:
-    x, p = curve(runs[mu], "p_star")
-    rows.append((f"P* at Delta rho_V = 0.3 (mu={mu:g})", at(x, p, 0.3), None))
+    rows.append(Row(f"P* at Delta rho_V = 0.3 (mu={mu:g})",
+                    per_seed(runs[mu], lambda rs: at(*curve(rs, "p_star"), 0.3))))
 report("Fig. 2", rows)
 
 # %% [markdown]
@@ -94,9 +99,10 @@ report("Fig. 2", rows)
 #   almost the same at the same $\Delta\rho_V$: friction lowers the pressure through the contact
 #   number $Z$ (Eq. 21), not through the overlaps.
 #
-# **Compared with the paper.** $\rho_{VC}(0)$ is 0.806 with 120 disks (`smoke`), 0.825 with 500
-# (`small`) and 0.834 with 2000 (`paper`), against 0.831: small packings jam lower, because the
-# container wall leaves gaps next to it, and the wall's weight falls with $N$. $\rho_{VC}(10)$ is
-# 0.72, 0.755 and 0.774 against 0.756. Frictional jamming depends on the path: with friction, the
-# jammed state and its density depend on how it was compressed (step size, relaxation), so
-# $\rho_{VC}(10)$ differs more between protocols than $\rho_{VC}(0)$ does.
+# **Compared with the paper.** The rows `rho_VC(mu=0)` and `rho_VC(mu=10)` above print our seed
+# mean (± the spread between seeds) next to the paper's 0.831 and 0.756; the table "Results against
+# the paper" in `tutorials/README.md` lists them for every size. Small packings jam lower, because the
+# container wall leaves gaps next to it, and the wall's weight falls with $N$: $\rho_{VC}(0)$ rises
+# towards the paper's value from `smoke` to `paper` size. Frictional jamming depends on the path as
+# well: with friction, the jammed state and its density depend on how it was compressed (step size,
+# relaxation), so $\rho_{VC}(10)$ differs more between protocols than $\rho_{VC}(0)$ does.

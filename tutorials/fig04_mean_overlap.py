@@ -37,7 +37,7 @@ import numpy as np
 
 from jamkit import formulas
 
-from _common import PAPER, affine_runs, curve, fit_ku, mean_of, nonaffine_runs, report, save
+from _common import PAPER, Row, affine_runs, curve, fit_ku, mean_of, nonaffine_runs, per_seed, report, save
 
 # %%
 nonaffine = nonaffine_runs(0.0)
@@ -72,13 +72,22 @@ save(fig, "fig04_mean_overlap.png")
 # %%
 eq26 = formulas.affine_fixed_reduced_overlap(rho_vc, rho_vc + grid)
 near = grid <= 0.05
+
+
+def initial_slope(rs):
+    return fit_ku(rs, max_delta=0.05)
+
+
+slope_na, slope_aff = per_seed(nonaffine, initial_slope), per_seed(affine, initial_slope)
 report("Fig. 4", [
-    ("K_U (non-affine, whole range)", k_u, PAPER["k_u"]),
-    ("initial slope, non-affine", fit_ku(nonaffine, max_delta=0.05), None),
-    ("initial slope, affine", fit_ku(affine, max_delta=0.05), None),
-    ("initial slope, Eq. 26", float(np.dot(grid[near], eq26[near]) / np.dot(grid[near], grid[near])), None),
-    ("max |simulated - Eq. 26|, no new contacts",
-     float(np.max(np.abs(uf - formulas.affine_fixed_reduced_overlap(rho_vc, rho_vc + xf)))), None),
+    Row("K_U (non-affine, whole range)", per_seed(nonaffine, fit_ku), PAPER["k_u"],
+        cause="finite size: the disks next to the wall are compressed differently; K_U grows with N"),
+    Row("initial slope, non-affine", slope_na),
+    Row("initial slope, affine", slope_aff),
+    Row("initial slope, affine / non-affine", [a / b for a, b in zip(slope_aff, slope_na)]),
+    Row("initial slope, Eq. 26", float(np.dot(grid[near], eq26[near]) / np.dot(grid[near], grid[near]))),
+    Row("max |simulated - Eq. 26|, no new contacts",
+        float(np.max(np.abs(uf - formulas.affine_fixed_reduced_overlap(rho_vc, rho_vc + xf))))),
 ])
 
 # %% [markdown]
@@ -88,12 +97,13 @@ report("Fig. 4", [
 #   them over the whole range.
 # * Both affine curves lie **above** the non-affine one: without relaxation the overlaps grow
 #   faster. Relaxation lets the packing find a lower-energy arrangement, with smaller overlaps
-#   spread over more contacts (Fig. 5). Near jamming the affine slope is about 1.6 times the
-#   non-affine one.
+#   spread over more contacts (Fig. 5). Near jamming the affine slope is well above the
+#   non-affine one (the row "initial slope, affine / non-affine").
 # * The simulated "no new contacts" protocol sits on Eq. 26 (up to the tiny overlaps already present
 #   at the jamming packing); letting new contacts form ('affine') lowers $\langle U\rangle$ only a
 #   little, because the new contacts start with zero overlap.
 #
-# **Compared with the paper.** Our $K_U$ is 0.29 with 120 disks, 0.327 with 500 and 0.343 with 2000,
-# against 0.345: it grows with $N$, as the disks next to the wall, which are compressed differently,
-# weigh less. The DEM points bend slightly: the initial slope (0.35–0.36) is above the global fit.
+# **Compared with the paper.** The row "K_U (non-affine, whole range)" prints our $K_U$ next to the
+# paper's 0.345 (README's results table: every size). It grows with $N$, as the disks next to the
+# wall, which are compressed differently, weigh less. The DEM points bend slightly: the row "initial
+# slope, non-affine" is above the global fit.

@@ -34,22 +34,25 @@
 import matplotlib.pyplot as plt
 import numpy as np
 
-from _common import PAPER, affine_runs, at, curve, mean_of, nonaffine_runs, pooled, report, save
+from _common import PAPER, Row, affine_runs, at, curve, mean_of, nonaffine_runs, per_seed, pooled, report, save
 
 # %%
 nonaffine = nonaffine_runs(0.0)
 affine = affine_runs("affine")
 z_c = mean_of(nonaffine, "z_c")
-z_c_norat = float(np.mean([r.jamming["z_c_no_rattlers"] for r in nonaffine]))
 
 # %% [markdown]
 # The fit: with $g = 1 + \sqrt{\Delta\rho_V}$ the model is $Z = Z_C\, g$, and least squares gives
 # $Z_C = \sum Z g / \sum g^2$.
 
 # %%
-dx, z_all = pooled(nonaffine, "z")
-g = 1 + np.sqrt(dx[dx < 0.26])
-z_c_fit = float(np.dot(z_all[dx < 0.26], g) / np.dot(g, g))
+def fit_z_c(rs):
+    dx, z_all = pooled(rs, "z")
+    g = 1 + np.sqrt(dx[dx < 0.26])
+    return float(np.dot(z_all[dx < 0.26], g) / np.dot(g, g))
+
+
+z_c_fit = fit_z_c(nonaffine)
 
 # %%
 fig, ax = plt.subplots(figsize=(5.5, 4))
@@ -71,14 +74,19 @@ save(fig, "fig05_contact_number.png")
 # ## The numbers
 
 # %%
+STEEP = ("Z is steep at jamming: Z_C depends on how close to rho_VC it is read (compare the rows); "
+         "wall contacts are not counted; finite size")
 report("Fig. 5", [
-    ("Z_C at the jamming packing (with rattlers)", z_c, PAPER["z_c"]),
-    ("Z_C without rattlers", z_c_norat, None, "isostatic value: 4 (minus wall and finite-N effects)"),
-    ("Z_C fitted, Delta rho_V < 0.26", z_c_fit, PAPER["z_c"]),
-    ("Z at the first jammed state", float(z[0]), None, f"Delta rho_V = {x[0]:.4f}"),
-    ("Z at Delta rho_V = 0.2, non-affine", at(x, z, 0.2), None),
-    ("Z at Delta rho_V = 0.2, affine", at(xa, za, 0.2), None),
-    ("Z at the densest state", float(z[-1]), None, f"Delta rho_V = {x[-1]:.3f}; Z_S = 6"),
+    Row("Z_C at the jamming packing (with rattlers)", [r.z_c for r in nonaffine], PAPER["z_c"], cause=STEEP),
+    Row("Z_C without rattlers", [r.jamming["z_c_no_rattlers"] for r in nonaffine], None,
+        "isostatic value: 4 (minus wall and finite-N effects)"),
+    Row("Z_C fitted, Delta rho_V < 0.26", per_seed(nonaffine, fit_z_c), PAPER["z_c"], cause=STEEP),
+    Row("Z at the first jammed state", [r.s["z"][r.jammed][0] for r in nonaffine], PAPER["z_c"],
+        f"Delta rho_V = {x[0]:.4f}", cause=STEEP),
+    Row("Z at Delta rho_V = 0.2, non-affine", per_seed(nonaffine, lambda rs: at(*curve(rs, "z"), 0.2))),
+    Row("Z at Delta rho_V = 0.2, affine", per_seed(affine, lambda rs: at(*curve(rs, "z"), 0.2))),
+    Row("Z at the densest state", [r.s["z"][-1] for r in nonaffine], None,
+        f"Delta rho_V = {x[-1]:.3f}; Z_S = 6"),
 ])
 
 # %% [markdown]
@@ -91,10 +99,10 @@ report("Fig. 5", [
 # * Z at jamming depends on how close to $\rho_{VC}$ it is measured: a few rattlers per hundred
 #   disks join the network within $\Delta\rho_V \sim 10^{-3}$, raising $Z$ quickly.
 #
-# **Compared with the paper.** With 500 disks (`small`) the first jammed state, $\Delta\rho_V \approx
-# 0.005$ above jamming, has $Z = 3.83$, close to the paper's $Z_C \approx 3.79$. The bisected jamming
-# packing, within $10^{-4}$ of $\rho_{VC}$, has only $Z \approx 3.57$ (3.74 without rattlers: the
-# isostatic 4 minus the wall's share), and the square-root fit gives $Z_C \approx 3.61$: $Z$ is so
-# steep at jamming that "$Z_C$" depends on how close to $\rho_{VC}$ one looks. With 2000 disks
-# (`paper`) the three values are 3.82, 3.70 and 3.75. $Z$ reaches 5.7 (500 disks) to 5.8 (2000)
-# at $\Delta\rho_V \approx 0.47$.
+# **Compared with the paper.** The first jammed state, one step $d\rho_V$ above jamming (the row
+# "Z at the first jammed state"), is close to the paper's $Z_C \approx 3.79$. The bisected jamming
+# packing, within $10^{-4}$ of $\rho_{VC}$, has a clearly lower $Z$ (the row "Z_C at the jamming
+# packing"; without rattlers it is closer to the isostatic 4 minus the wall's share), and the
+# square-root fit ("Z_C fitted") lies between them: $Z$ is so steep at jamming that "$Z_C$" depends
+# on how close to $\rho_{VC}$ one looks. The bisected and the fitted $Z_C$ rise towards the paper's
+# value as $N$ grows (README's results table). $Z$ at the densest state (last row) is below the saturation value 6.

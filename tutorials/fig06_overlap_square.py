@@ -30,7 +30,9 @@
 # %%
 import matplotlib.pyplot as plt
 
-from _common import at, curve, nonaffine_runs, report, save
+import numpy as np
+
+from _common import Row, at, curve, nonaffine_runs, report, save
 
 # %%
 runs = nonaffine_runs(0.0)
@@ -60,21 +62,23 @@ save(fig, "fig06_overlap_square.png")
 # at a few densities.
 
 # %%
+err = (u2 - u_sq) / (u - u2)
 rows = []
 for d in (0.05, 0.2, 0.4):
-    err = (at(x, u2, d) - at(x, u_sq, d)) / (at(x, u, d) - at(x, u2, d))
-    rows += [(f"<U^2>/<U>^2 at Delta rho_V = {d}", at(x, u2 / u_sq, d), None),
-             (f"relative error in <U - U^2> at {d}", err, None)]
+    rows += [Row(f"<U^2>/<U>^2 at Delta rho_V = {d}", at(x, u2 / u_sq, d)),
+             Row(f"relative error in <U - U^2> at {d}", at(x, err, d))]
+rows += [Row("largest <U^2>/<U>", float(np.max(u2 / u))),
+         Row("largest relative error in <U - U^2>", float(np.max(np.abs(err))))]
 report("Fig. 6", rows)
 
 # %% [markdown]
 # ## What to look for
 #
 # * On a linear scale the two curves are hard to tell apart; the ratio panel shows
-#   $\langle U^2\rangle$ is larger, by a factor of about 1.4 near jamming falling to about 1.15.
+#   $\langle U^2\rangle$ is larger, most near jamming (the rows "<U^2>/<U>^2" fall from 0.05 to 0.4).
 #   Near jamming the overlap distribution is broad (many contacts carry almost no force, a few carry
 #   a lot), so $\mathrm{Var}(U)$ is comparable to $\langle U\rangle^2$.
-# * That does not matter for the pressure: $\langle U^2\rangle/\langle U\rangle$ (blue) stays below
-#   about 0.16, so replacing $\langle U^2\rangle$ by $\langle U\rangle^2$ changes
-#   $\langle U - U^2\rangle$ by at most 2–3 % (the printed relative error).
+# * That does not matter for the pressure: $\langle U^2\rangle/\langle U\rangle$ (blue) stays small
+#   (the row "largest <U^2>/<U>"), so replacing $\langle U^2\rangle$ by $\langle U\rangle^2$ changes
+#   $\langle U - U^2\rangle$ by a few per cent at most (the row "largest relative error").
 #   The replacement slightly *over*-estimates $P^*$, because $\mathrm{Var}(U) > 0$.

@@ -40,7 +40,7 @@ import numpy as np
 from jamkit import formulas
 from jamkit.measure import bulk_modulus
 
-from _common import (D2_R2, PAPER, affine_runs, at, curve, fit_ku, mean_of, nonaffine_runs, report,
+from _common import (D2_R2, PAPER, Row, affine_runs, at, curve, fit_ku, mean_of, nonaffine_runs, report,
                      save)
 
 # %%
@@ -88,21 +88,28 @@ save(fig, "fig08_bulk_modulus.png")
 # $d\rho_V$ above jamming, not exactly at it.
 
 # %%
-rows = [("K*_C: K* at the first jammed state", float(k_dem[0]), PAPER["k_star_c"], f"Delta rho_V = {x[0]:.4f}"),
-        ("K* at jamming, affine", float(k_aff[0]), None),
-        ("K* at jamming, Eq. 28", float(k_28[0]), None)]
+k_28_paper_zc = formulas.k_star_az(PAPER["z_c"], rho_vc, rho_vc + grid, D2_R2)
+rows = [Row("K*_C: K* at the first jammed state", [r.s["k_star"][r.jammed][0] for r in nonaffine],
+            PAPER["k_star_c"], f"Delta rho_V = {x[0]:.4f}",
+            cause="a one-sided difference over the first step above jamming, where P* bends most; "
+                  "finite-difference noise (seed spread); finite size"),
+        Row("K* at jamming, affine", float(k_aff[0])),
+        Row("K* at jamming, Eq. 28", float(k_28[0])),
+        Row("K* DEM at the densest state / K*_C", float(k_dem[-1] / k_dem[0]), None,
+            f"Delta rho_V = {x[-1]:.3f}"),
+        Row("Eq. 28 with the paper's Z_C / with ours", float(k_28_paper_zc[0] / k_28[0]))]
 for d in (0.1, 0.3):
-    rows += [(f"K* DEM at Delta rho_V = {d}", at(x, k_dem, d), None),
-             (f"  Eqs. 29+30 at {d}", at(x, k_29, d), None),
-             (f"  affine at {d}", at(xa, k_aff, d), None),
-             (f"  Eq. 28 at {d}", at(grid, k_28, d), None)]
+    rows += [Row(f"K* DEM at Delta rho_V = {d}", at(x, k_dem, d)),
+             Row(f"  Eqs. 29+30 at {d}", at(x, k_29, d)),
+             Row(f"  affine at {d}", at(xa, k_aff, d)),
+             Row(f"  Eq. 28 at {d}", at(grid, k_28, d))]
 report("Fig. 8", rows)
 
 # %% [markdown]
 # ## What to look for
 #
-# * $K^*$ does not vanish at jamming: it jumps to a finite $K^*_C$ and then rises about threefold
-#   over the range. Finite differences of a measured curve are noisy; more seeds (size `paper`)
+# * $K^*$ does not vanish at jamming: it jumps to a finite $K^*_C$ and then rises severalfold
+#   over the range (the row "K* DEM at the densest state / K*_C"). Finite differences of a measured curve are noisy; more seeds (size `paper`)
 #   smooth them.
 # * **Eqs. 29 + 30** follow the DEM curve: the rise of $K^*$ comes mostly from the growth of $Z$,
 #   since $\langle U\rangle$ is linear.
@@ -110,7 +117,7 @@ report("Fig. 8", rows)
 # * **Affine** $K^*$ starts far above the non-affine one: right after jamming $\langle U\rangle$ grows
 #   about twice as fast under affine compression (Fig. 4). Relaxation makes the packing softer.
 #
-# **Compared with the paper.** Our $K^*_C$ is 0.29 (120 disks), 0.33 (500) and 0.28 (2000), against
-# the paper's 0.3; the shapes and the order of the four curves are the paper's. Eq. 28 uses the $Z_C$
-# of our bisected jamming packing (3.57 for 500 disks, Fig. 5); with the paper's 3.79 it would be 6 %
-# higher.
+# **Compared with the paper.** The first row prints our $K^*_C$ next to the paper's 0.3 (README's
+# results table: every size); the shapes and the order of the four curves are the paper's. Eq. 28
+# uses the $Z_C$ of our bisected jamming packing (Fig. 5), which is below the paper's 3.79; the row
+# "Eq. 28 with the paper's Z_C / with ours" says how much higher Eq. 28 would be with 3.79.

@@ -28,7 +28,7 @@
 import matplotlib.pyplot as plt
 import numpy as np
 
-from _common import PAPER, at, curve, fit_ku, friction_runs, mean_of, mu_colours, report, save
+from _common import PAPER, Row, at, curve, fit_ku, friction_runs, mu_colours, per_seed, report, save
 
 # %%
 runs = friction_runs()
@@ -40,7 +40,7 @@ for mu, rs in runs.items():
     x, u = curve(rs, "u_mean")
     ax.plot(x, u, "o-", ms=3, lw=0.8, color=colours[mu], label=rf"$\mu = {mu:g}$")
 grid = np.linspace(0, max(curve(rs, "u_mean")[0].max() for rs in runs.values()), 50)
-ax.plot(grid, PAPER["k_u"] * grid, "k--", lw=1, label=r"$0.345\,\Delta\rho_V$ (paper's $K_U$)")
+ax.plot(grid, PAPER["k_u"] * grid, "k--", lw=1, label=rf"${PAPER['k_u']}\,\Delta\rho_V$ (paper's $K_U$)")
 ax.set(xlabel=r"$\Delta\rho_V$", ylabel=r"$\langle U\rangle$")
 ax.legend()
 ax.set_title(r"Fig. 9: $\langle U\rangle$ for several $\mu$")
@@ -50,13 +50,20 @@ save(fig, "fig09_overlap_friction.png")
 # ## The numbers
 
 # %%
-rows = []
+WALL = ("finite size: the container wall leaves gaps next to it and its weight falls with N; with "
+        "friction, jamming also depends on the compression path")
+paper_rho_vc = {0.0: PAPER["rho_vc_0"], 10.0: PAPER["rho_vc_10"]}
+rows, k_u = [], {}
 for mu, rs in runs.items():
-    x, u = curve(rs, "u_mean")
-    rows += [(f"mu = {mu:g}: rho_VC", mean_of(rs, "rho_vc"), PAPER["rho_vc_0"] if mu == 0 else
-              (PAPER["rho_vc_10"] if mu == 10 else None)),
-             ("          K_U", fit_ku(rs), PAPER["k_u"] if mu == 0 else None),
-             ("          <U> at Delta rho_V = 0.2", at(x, u, 0.2), None)]
+    k_u[mu] = per_seed(rs, fit_ku)
+    rows += [Row(f"mu = {mu:g}: rho_VC", [r.rho_vc for r in rs], paper_rho_vc.get(mu),
+                 cause=WALL if mu in paper_rho_vc else ""),
+             Row(f"mu = {mu:g}: K_U", k_u[mu], PAPER["k_u"] if mu == 0 else None,
+                 cause="finite size: the disks next to the wall are compressed differently" if mu == 0 else ""),
+             Row(f"mu = {mu:g}: <U> at Delta rho_V = 0.2", per_seed(rs, lambda r1: at(*curve(r1, "u_mean"), 0.2)))]
+means = [float(np.mean(v)) for v in k_u.values()]
+rows.append(Row("K_U: largest / smallest over mu", max(means) / min(means), None,
+                "1 = no change with mu"))
 report("Fig. 9", rows)
 
 # %% [markdown]
@@ -71,5 +78,5 @@ report("Fig. 9", rows)
 #   friction can hold every contact, more friction changes nothing.
 #
 # **Compared with the paper.** The paper finds that $\langle U\rangle$ "changes by a very small amount"
-# with $\mu$. So do we: the fitted $K_U$ stays between 0.32 and 0.34 for 500 disks and between 0.34
-# and 0.35 for 2000, for every $\mu$ from 0 to 10.
+# with $\mu$. So do we: the fitted $K_U$ rows differ little between $\mu = 0$ and 10; the last row
+# prints the largest over the smallest.

@@ -26,7 +26,7 @@
 import matplotlib.pyplot as plt
 import numpy as np
 
-from _common import PAPER, at, curve, friction_runs, mean_of, mu_colours, report, save
+from _common import PAPER, Row, at, curve, friction_runs, mu_colours, per_seed, report, save
 
 # %%
 runs = friction_runs()
@@ -50,24 +50,24 @@ save(fig, "fig10_contact_number_friction.png")
 # %%
 rows = []
 for mu, rs in runs.items():
-    x, z = curve(rs, "z")
-    zc_nr = float(np.mean([r.jamming["z_c_no_rattlers"] for r in rs]))
-    rows += [(f"mu = {mu:g}: Z_C (with rattlers)", mean_of(rs, "z_c"), PAPER["z_c"] if mu == 0 else None),
-             ("          Z_C without rattlers", zc_nr, None),
-             ("          Z at Delta rho_V = 0.2", at(x, z, 0.2), None),
-             ("          Z at Delta rho_V = 0.4", at(x, z, 0.4), None)]
+    rows += [Row(f"mu = {mu:g}: Z_C (with rattlers)", [r.z_c for r in rs], PAPER["z_c"] if mu == 0 else None,
+                 cause="Z is steep at jamming (Fig. 5: Z_C depends on how close to rho_VC it is read); wall "
+                       "contacts are not counted; finite size" if mu == 0 else ""),
+             Row(f"mu = {mu:g}: Z_C without rattlers", [r.jamming["z_c_no_rattlers"] for r in rs])]
+    for d in (0.2, 0.4):
+        rows.append(Row(f"mu = {mu:g}: Z at Delta rho_V = {d}",
+                        per_seed(rs, lambda r1, d=d: at(*curve(r1, "z"), d))))
 report("Fig. 10", rows)
 
 # %% [markdown]
 # ## What to look for
 #
 # * At every $\Delta\rho_V$, $Z$ decreases with $\mu$, most between $\mu = 0$ and $\mu \approx 0.5$.
-# * Without rattlers, $Z_C$ moves from about 3.7 ($\mu = 0$) to about 2.9 (large $\mu$) for 500
-#   disks (3.9 to 3.0 for 2000): the isostatic 4 and 3, less the share of the wall contacts, which
-#   Z does not count. With
-#   rattlers it is lower, because frictional packings jam with more disks that carry no load.
+# * Without rattlers, $Z_C$ moves from near the isostatic 4 ($\mu = 0$) towards the isostatic 3
+#   (large $\mu$), less the share of the wall contacts, which Z does not count (the rows "Z_C without
+#   rattlers"). With rattlers it is lower, because frictional packings jam with more disks that carry
+#   no load.
 # * All curves rise steeply just after jamming and keep growing slowly far from it.
 #
 # **Compared with the paper.** As in the paper, $Z(\Delta\rho_V, \mu)$ "presents obvious decrease"
-# with $\mu$: at $\Delta\rho_V = 0.2$ we find $Z \approx 5.2$ for $\mu = 0$ and 4.2 for $\mu = 10$
-# (500 disks; 5.4 and 4.5 for 2000).
+# with $\mu$: compare the rows "Z at Delta rho_V = 0.2" of $\mu = 0$ and $\mu = 10$.

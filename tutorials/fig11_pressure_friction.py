@@ -27,10 +27,11 @@
 
 # %%
 import matplotlib.pyplot as plt
+import numpy as np
 
 from jamkit import formulas
 
-from _common import at, curve, friction_runs, mu_colours, report, save
+from _common import Row, at, curve, friction_runs, mu_colours, per_seed, report, save
 
 # %%
 runs = friction_runs()
@@ -58,27 +59,43 @@ save(fig, "fig11_pressure_friction.png")
 # ## The numbers
 
 # %%
-rows = []
+def ratio_eq31(d):
+    """Eq. 31 over the DEM pressure at Delta rho_V = d, of the runs ``rs`` (one seed or several)."""
+    def ratio(rs):
+        x, p = curve(rs, "p_star")
+        return at(*curve(rs, eq31), d) / at(x, p, d)
+    return ratio
+
+
+NEAR = ("low near jamming for the reasons of Eq. 29 (Fig. 7 prints its factors: branch vs wall pressure, "
+        "K_U Delta rho_V vs <U>, Eq. 20 vs measured <D^2>/<r^2>); Eq. 31 takes the paper's K_U and rho_VC")
+FAR = ("Eq. 31 takes the frictionless K_U = 0.345 and rho_VC = 0.831 for every mu, and <U> of large mu is "
+       "a little lower far from jamming (Fig. 9)")
+rows, low, high = [], [], []
 for mu, rs in runs.items():
-    x, p = curve(rs, "p_star")
-    _, p31 = curve(rs, eq31)
-    rows += [(f"mu = {mu:g}: P* DEM at Delta rho_V = 0.1", at(x, p, 0.1), None),
-             ("          Eq. 31 / DEM at 0.1", at(x, p31, 0.1) / at(x, p, 0.1), 1.0),
-             ("          P* DEM at Delta rho_V = 0.4", at(x, p, 0.4), None),
-             ("          Eq. 31 / DEM at 0.4", at(x, p31, 0.4) / at(x, p, 0.4), 1.0)]
+    r01, r04 = per_seed(rs, ratio_eq31(0.1)), per_seed(rs, ratio_eq31(0.4))
+    low.append(float(np.mean(r01)))
+    high.append(float(np.mean(r04)))
+    rows += [Row(f"mu = {mu:g}: P* DEM at Delta rho_V = 0.1", per_seed(rs, lambda r1: at(*curve(r1, "p_star"), 0.1))),
+             Row(f"mu = {mu:g}: Eq. 31 / DEM at 0.1", r01, 1.0, cause=NEAR),
+             Row(f"mu = {mu:g}: P* DEM at Delta rho_V = 0.4", per_seed(rs, lambda r1: at(*curve(r1, "p_star"), 0.4))),
+             Row(f"mu = {mu:g}: Eq. 31 / DEM at 0.4", r04, 1.0, cause=FAR)]
+rows += [Row("Eq. 31 / DEM at 0.1, range over mu", min(low), None, f"to {max(low):.3f}"),
+         Row("Eq. 31 / DEM at 0.4, range over mu", min(high), None, f"to {max(high):.3f}")]
 report("Fig. 11", rows)
 
 # %% [markdown]
 # ## What to look for
 #
 # * At fixed $\Delta\rho_V$ the pressure decreases with $\mu$, as the contact number does (Fig. 10).
-# * Eq. 31 follows the DEM points of every $\mu$, within about 10–15 % (for 500 disks: 5–13 % low at
-#   $\Delta\rho_V = 0.1$, 0–11 % high at 0.4). It over-estimates most at large $\Delta\rho_V$ and large
-#   $\mu$ — the paper sees the same and blames the assumption $\langle U\rangle \approx K_U\Delta\rho_V$
-#   with the frictionless $K_U$: Fig. 9 shows $\langle U\rangle$ of large $\mu$ a little lower there.
+# * Eq. 31 follows the DEM points of every $\mu$ within some 10-20 %: the last two rows print the
+#   range of "Eq. 31 / DEM" over $\mu$ at $\Delta\rho_V = 0.1$ and 0.4. It is low near jamming and
+#   over-estimates most at large $\Delta\rho_V$ and large $\mu$ — the paper sees the same and blames
+#   the assumption $\langle U\rangle \approx K_U\Delta\rho_V$ with the frictionless $K_U$: Fig. 9 shows
+#   $\langle U\rangle$ of large $\mu$ a little lower there.
 # * Eq. 31 uses the paper's constants ($K_U = 0.345$, $\rho_{VC} = 0.831$), not our fits; near jamming
 #   it is low for the same reasons as Eq. 29 in Fig. 7.
 #
 # **Compared with the paper.** The paper finds "most of the simulation data very close to the
-# prediction of Eq. 31 except for large $\Delta\rho_V$ and large $\mu$"; with 2000 disks we find
-# Eq. 31 9–16 % low at $\Delta\rho_V = 0.1$ and within 5 % at 0.4, the largest excess at $\mu = 10$.
+# prediction of Eq. 31 except for large $\Delta\rho_V$ and large $\mu$"; our rows "Eq. 31 / DEM" show
+# where, for this size (README's results table: every size).

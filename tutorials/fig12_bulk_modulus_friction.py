@@ -24,7 +24,7 @@
 # %%
 import matplotlib.pyplot as plt
 
-from _common import PAPER, at, curve, friction_runs, mu_colours, report, save
+from _common import PAPER, Row, at, curve, friction_runs, mu_colours, per_seed, report, save
 
 # %%
 runs = friction_runs()
@@ -50,10 +50,13 @@ save(fig, "fig12_bulk_modulus_friction.png")
 rows = []
 for mu, rs in runs.items():
     x, k = curve(rs, "k_star")
-    rows += [(f"mu = {mu:g}: K* at the first jammed state", float(k[0]), PAPER["k_star_c"] if mu == 0 else None,
-              f"Delta rho_V = {x[0]:.4f}"),
-             ("          K* at Delta rho_V = 0.1", at(x, k, 0.1), None),
-             ("          K* at Delta rho_V = 0.4", at(x, k, 0.4), None)]
+    rows.append(Row(f"mu = {mu:g}: K* at the first jammed state", [r.s["k_star"][r.jammed][0] for r in rs],
+                    PAPER["k_star_c"] if mu == 0 else None, f"Delta rho_V = {x[0]:.4f}",
+                    cause="a one-sided difference over the first step above jamming; finite-difference "
+                          "noise; finite size" if mu == 0 else ""))
+    for d in (0.1, 0.4):
+        rows.append(Row(f"mu = {mu:g}: K* at Delta rho_V = {d}",
+                        per_seed(rs, lambda r1, d=d: at(*curve(r1, "k_star"), d))))
 report("Fig. 12", rows)
 
 # %% [markdown]
@@ -67,5 +70,4 @@ report("Fig. 12", rows)
 #   modulus near $\rho_{VC}$ is lower.
 #
 # **Compared with the paper.** As in the paper, $K^*(\Delta\rho_V, \mu)$ decreases with $\mu$ at fixed
-# $\Delta\rho_V$: at $\Delta\rho_V = 0.1$, from 0.56 ($\mu = 0$) to 0.40 ($\mu = 10$) with 500 disks,
-# from 0.59 to 0.45 with 2000.
+# $\Delta\rho_V$: compare the rows "K* at Delta rho_V = 0.1" of $\mu = 0$ and $\mu = 10$.
