@@ -109,8 +109,8 @@ report("Fig. 8", rows)
 # ## What to look for
 #
 # * $K^*$ does not vanish at jamming: it jumps to a finite $K^*_C$ and then rises severalfold
-#   over the range (the row "K* DEM at the densest state / K*_C"). Finite differences of a measured curve are noisy; more seeds (size `paper`)
-#   smooth them.
+#   over the range (the row "K* DEM at the densest state / K*_C"). Finite differences of a measured
+#   curve are noisy; more seeds (size `paper`) smooth them.
 # * **Eqs. 29 + 30** follow the DEM curve: the rise of $K^*$ comes mostly from the growth of $Z$,
 #   since $\langle U\rangle$ is linear.
 # * **Eq. 28** is almost flat, because it keeps $Z = Z_C$: new contacts are what stiffens the packing.

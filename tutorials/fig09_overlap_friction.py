@@ -74,8 +74,8 @@ report("Fig. 9", rows)
 #   moves with $\mu$: Fig. 2.)
 # * The differences that remain are largest far from jamming and for large $\mu$; this is where the
 #   paper's Eq. 31 departs from the DEM pressure (Fig. 11).
-# * $\rho_{VC}$ falls quickly between $\mu = 0$ and $\mu \approx 0.5$ and then saturates: once
-#   friction can hold every contact, more friction changes nothing.
+# * $\rho_{VC}$ falls quickly between $\mu = 0$ and $\mu \approx 0.5$ and then saturates (the rows
+#   "rho_VC" of the table): once friction can hold every contact, more friction changes nothing.
 #
 # **Compared with the paper.** The paper finds that $\langle U\rangle$ "changes by a very small amount"
 # with $\mu$. So do we: the fitted $K_U$ rows differ little between $\mu = 0$ and 10; the last row

@@ -88,10 +88,10 @@ report("Fig. 11", rows)
 # ## What to look for
 #
 # * At fixed $\Delta\rho_V$ the pressure decreases with $\mu$, as the contact number does (Fig. 10).
-# * Eq. 31 follows the DEM points of every $\mu$ within some 10-20 %: the last two rows print the
-#   range of "Eq. 31 / DEM" over $\mu$ at $\Delta\rho_V = 0.1$ and 0.4. It is low near jamming and
-#   over-estimates most at large $\Delta\rho_V$ and large $\mu$ — the paper sees the same and blames
-#   the assumption $\langle U\rangle \approx K_U\Delta\rho_V$ with the frictionless $K_U$: Fig. 9 shows
+# * Eq. 31 follows the DEM points of every $\mu$: the last two rows print the range of "Eq. 31 / DEM"
+#   over $\mu$ at $\Delta\rho_V = 0.1$ and 0.4. It is low near jamming and over-estimates most at
+#   large $\Delta\rho_V$ and large $\mu$ — the paper sees the same and blames the assumption
+#   $\langle U\rangle \approx K_U\Delta\rho_V$ with the frictionless $K_U$: Fig. 9 shows
 #   $\langle U\rangle$ of large $\mu$ a little lower there.
 # * Eq. 31 uses the paper's constants ($K_U = 0.345$, $\rho_{VC} = 0.831$), not our fits; near jamming
 #   it is low for the same reasons as Eq. 29 in Fig. 7.
