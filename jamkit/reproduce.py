@@ -127,15 +127,22 @@ def _run_script(script: Path, out: Path, size: str, progress: Callable[[str], No
     with open(log, "w", encoding="utf-8") as fh:
         proc = subprocess.Popen([sys.executable, str(script)], cwd=out, env=env, stdout=subprocess.PIPE,
                                 stderr=subprocess.STDOUT, text=True, bufsize=1)
-        for line in proc.stdout:
-            fh.write(line)
-            fh.flush()
-            tail = (tail + [line.rstrip()])[-5:]
-            if line.startswith(("[run]", "[warning]", "[cache] resuming")):
-                progress(f"    {line.rstrip()}")
-            elif line.startswith("[figure] "):
-                figures.append(Path(line[len("[figure] "):].strip()).name)
-        rc = proc.wait()
+        try:
+            for line in proc.stdout:
+                fh.write(line)
+                fh.flush()
+                tail = (tail + [line.rstrip()])[-5:]
+                if line.startswith(("[run]", "[warning]", "[cache] resuming")):
+                    progress(f"    {line.rstrip()}")
+                elif line.startswith("[figure] "):
+                    figures.append(Path(line[len("[figure] "):].strip()).name)
+            rc = proc.wait()
+        finally:
+            # Interrupted (Ctrl-C): stop the tutorial too, so that a rerun does not meet it still
+            # holding its run directory's lock. Its finished states are on disk and resume.
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
     if rc != 0:
         last = next((t for t in reversed(tail) if t.strip()), "no output")
         raise JamkitError(f"tutorial {script.name} failed (exit status {rc}): {last.strip()} -- its whole output "
