@@ -198,7 +198,8 @@ def _figure_key(title: str) -> tuple:
 
 def format_report(results: list[dict], *, size: str, command: str, commit: str, version: str,
                   seconds: dict[str, float], figures: dict[str, list[str]]) -> str:
-    """The markdown of ``report.md``: provenance, the one table, then every figure with its printout."""
+    """The markdown of ``report.md``: provenance (``commit``: the commits the tutorials ran at; '+dirty'
+    marks uncommitted changes), the one table, then every figure with its printout."""
     results = sorted(results, key=lambda t: _figure_key(t["title"]))
     cfg = results[0] if results else {"n": "?", "d_rho": "?", "seeds": []}
     n_seeds = len(cfg["seeds"])
@@ -209,7 +210,7 @@ def format_report(results: list[dict], *, size: str, command: str, commit: str, 
         f"Size `{size}`: N = {cfg['n']} disks, dρ_V = {cfg['d_rho']}, {n_seeds} seed{'s' * (n_seeds != 1)} "
         f"(seeds {', '.join(map(str, cfg['seeds']))}).",
         "",
-        f"Made by `{command}` with jamkit {version} at commit `{commit}`; the tutorials took "
+        f"Made by `{command}` with jamkit {version}; the tutorials ran at commit `{commit}` and took "
         f"{total / 60:.1f} min of wall time in the sessions that ran them (per tutorial at the end).",
         "",
         "## Against the paper",
@@ -266,6 +267,7 @@ def reproduce(out: str | os.PathLike, size: str, *, command: str | None = None, 
         raise InputError(f"no figure tutorials (fig*.py) in {tutorials}.")
     seconds: dict[str, float] = {}
     ran: list[str] = []
+    commits: set[str] = set()
     figures_by_script: dict[str, list[str]] = {}
     for i, script in enumerate(scripts, 1):
         done = out / "done" / f"{script.stem}.json"
@@ -276,12 +278,14 @@ def reproduce(out: str | os.PathLike, size: str, *, command: str | None = None, 
             progress(f"[{i}/{len(scripts)}] {script.stem}: running (log: {out / 'logs' / (script.stem + '.log')})")
             t = time.perf_counter()
             figs = _run_script(script, out, size, progress)
-            rec = {"script": script.name, "size": size, "seconds": time.perf_counter() - t, "figures": figs}
+            rec = {"script": script.name, "size": size, "seconds": time.perf_counter() - t, "figures": figs,
+                   "commit": _commit(tutorials), "jamkit_version": __version__}
             done.parent.mkdir(exist_ok=True)
             atomic_write_text(done, json.dumps(rec, indent=1) + "\n")
             progress(f"[{i}/{len(scripts)}] {script.stem}: done in {rec['seconds']:.1f} s")
             ran.append(script.stem)
         seconds[script.stem] = rec["seconds"]
+        commits.add(rec.get("commit", "unknown"))
         figures_by_script[script.stem] = rec["figures"]
     results_dir = out / "results" / size
     results = [json.loads(p.read_text()) for p in sorted(results_dir.glob("*.json"))]
@@ -291,7 +295,7 @@ def reproduce(out: str | os.PathLike, size: str, *, command: str | None = None, 
         key = f"fig{_figure_key(t['title'])[1]:02d}"
         figures[t["title"]] = [f for stem, fs in figures_by_script.items() if stem.startswith(key) for f in fs]
     text = format_report(results, size=size, command=command or f"jamkit reproduce --size {size} --out {out}",
-                         commit=_commit(tutorials), version=__version__, seconds=seconds, figures=figures)
+                         commit=", ".join(sorted(commits)), version=__version__, seconds=seconds, figures=figures)
     report = out / "report.md"
     atomic_write_text(report, text)
     progress(f"report: {report}")
