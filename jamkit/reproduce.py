@@ -41,7 +41,11 @@ _RECORD = "reproduce.json"
 
 
 class TableRow(NamedTuple):
-    """One line of the report's table: a quantity the paper gives a value for."""
+    """One line of the report's table: a quantity the paper gives a value for.
+
+    >>> TableRow("Fig. 2", "K_U (mu=0)", 0.345, 0.3265, 0.0003, 2, "finite size").deviation
+    -0.0536
+    """
 
     figure: str
     quantity: str
