@@ -418,8 +418,13 @@ def cmd_reproduce(a) -> int:
     """Every figure tutorial at one size, sharing their runs, and DIR/report.md (rerun: only what is missing)."""
     from .reproduce import reproduce
 
-    res = reproduce(a.out, a.size, command=f"jamkit reproduce --size {a.size} --out {a.out}",
-                    progress=lambda line: print(line, flush=True))
+    try:
+        res = reproduce(a.out, a.size, command=f"jamkit reproduce --size {a.size} --out {a.out}",
+                        progress=lambda line: print(line, flush=True))
+    except KeyboardInterrupt:
+        print("jamkit: interrupted; run the same command again to rerun only the tutorials that had not "
+              "finished (their runs resume).", file=sys.stderr)
+        return 130
     print(f"{len(res.ran)} of {len(res.seconds)} tutorials ran now; report: {res.report}")
     return 0
 

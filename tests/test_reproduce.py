@@ -103,6 +103,18 @@ def test_cli_bad_size_is_one_line_and_exit_2(tmp_path, capsys):
     assert err.count("\n") == 1 and "unknown size 'huge'" in err and "Traceback" not in err
 
 
+def test_cli_interrupt_says_how_to_go_on(tmp_path, capsys, monkeypatch):
+    import jamkit.reproduce
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(jamkit.reproduce, "reproduce", interrupted)
+    assert main(["reproduce", "--size", "smoke", "--out", str(tmp_path / "r")]) == 130
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "run the same command again" in err and "--resume" not in err
+
+
 # --- tutorial prose -----------------------------------------------------------------------------------
 
 #: The figure tutorials whose prose item 5 of issue 14 covers (fig03 and fig07 were done before).
