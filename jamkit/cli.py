@@ -361,15 +361,16 @@ def cmd_ensemble(a) -> int:
 
     given = _params_from_args(a)
     given.pop("seed", None)
+    progress = not a.quiet and sys.stderr.isatty()  # a bar in a log file is noise
     if a.from_packing:
         summary = run_ensemble_from(a.out, a.from_packing, given, workers=a.workers, scheduler=a.scheduler,
-                                    announce=_announce)
+                                    announce=_announce, progress=progress)
     else:
         if "n" not in given:
             raise InputError("ensemble needs --n N (the number of disks) or --from PACKING.npz ...")
         seeds = list(range(a.first_seed, a.first_seed + a.seeds))
         summary = run_ensemble(a.out, RunParams(**given), seeds, workers=a.workers, scheduler=a.scheduler,
-                               announce=_announce)
+                               announce=_announce, progress=progress)
     for line in _ensemble_lines(summary, a.out):
         print(line)
     if summary["failed"]:
@@ -551,14 +552,17 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--first-seed", type=_seed, default=0, metavar="SEED",
                    help="seeds are FIRST_SEED, FIRST_SEED + 1, ...")
     s.add_argument("--workers", type=_count, default=2, help="number of parallel worker processes")
-    s.add_argument("--scheduler", default="auto", metavar="auto|dask|processes|tcp://HOST:PORT",
+    s.add_argument("--scheduler", default=None, metavar="auto|dask|processes|tcp://HOST:PORT",
                    help="where the runs execute: auto (dask when it is installed, else a process pool), a local "
-                        "dask cluster, a process pool, or a running dask scheduler at an address")
+                        "dask cluster, a process pool, or a running dask scheduler at an address (default: "
+                        "$JAMKIT_SCHEDULER when set, else auto)")
     s.add_argument("--out", required=True, type=_output_dir, metavar="DIR",
                    help="ensemble directory (one run directory per seed, and ensemble.csv)")
     s.add_argument("--from", dest="from_packing", nargs="+", metavar="PACKING.npz",
                    help="one run per start packing (N, boundary, rho_start from each file) instead of seeds (default: "
                         "random loose starts, one per seed)")
+    s.add_argument("--quiet", action="store_true", help="no progress bar over the runs (none either when "
+                   "stderr is not a terminal)")
     s.set_defaults(func=cmd_ensemble, seed=None)
 
     s = command("plot", "plot P*, Z, <U> (and K*) versus excess density of a run")

@@ -5,7 +5,8 @@ resumable run directory ``OUT/seed_XXXX`` (or ``OUT/start_XXXX`` for ``--from`` 
 ensemble resumes run by run, and the ensemble directory is locked against a second ensemble
 (``OUT/ensemble.lock``). Runs execute in parallel on a ``dask.distributed`` local cluster when dask
 is installed (``pip install jamkit[dask]``; one single-threaded worker process per core), else on a
-process pool. A run whose worker process dies (killed, out of memory) is retried once, resuming from
+process pool, or on a running dask scheduler given by address (``scheduler='tcp://host:8786'``, or the
+environment variable ``JAMKIT_SCHEDULER`` when no scheduler is given; the argument wins). A run whose worker process dies (killed, out of memory) is retried once, resuming from
 its last committed state; a second death, or an error inside the run, is reported by name.
 
 The average is taken at equal excess density over the runs that have a jamming point: each run's
@@ -21,6 +22,7 @@ from __future__ import annotations
 import csv
 import io as _io
 import os
+import sys
 import warnings
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
@@ -33,9 +35,14 @@ from .errors import InputError, JamkitError, RunDirectoryError
 from .io import atomic_write_text, write_json
 from .runs import RunParams, acquire_lock, params_from_packing, read_states, run_compression
 
-__all__ = ["run_ensemble", "run_ensemble_from", "average_runs", "AVERAGED_COLUMNS"]
+__all__ = ["run_ensemble", "run_ensemble_from", "average_runs", "resolve_scheduler", "AVERAGED_COLUMNS",
+           "SCHEDULER_ENV"]
 
 AVERAGED_COLUMNS = ("rho_v", "z", "z_no_rattlers", "p_star", "k_star", "u_mean", "u2_mean", "cor_du")
+#: Environment variable naming the scheduler when none is given (an address such as tcp://host:8786, or
+#: 'auto' / 'dask' / 'processes'); an explicit ``scheduler`` argument or ``--scheduler`` option wins.
+SCHEDULER_ENV = "JAMKIT_SCHEDULER"
+_SCHEDULER_KINDS = ("auto", "dask", "processes")
 #: What a run's entry says when its worker process died on both attempts.
 _DIED_TWICE = "its worker process died twice (killed or out of memory); rerun the command to resume it"
 
@@ -50,15 +57,36 @@ def _one(out: str, params: dict) -> dict:
     return {"dir": out, "jamming": res.jamming, "timings": res.timings}
 
 
+def resolve_scheduler(scheduler: str | None = None) -> str:
+    """The scheduler an ensemble uses: ``scheduler`` when given, else ``$JAMKIT_SCHEDULER`` when set and
+    not empty, else 'auto'. Raises InputError for anything but 'auto', 'dask', 'processes' or an address.
+
+    >>> resolve_scheduler("processes")
+    'processes'
+    """
+    source = "scheduler"
+    if scheduler is None:
+        scheduler = os.environ.get(SCHEDULER_ENV, "").strip() or "auto"
+        source = f"the environment variable {SCHEDULER_ENV}"
+    if not isinstance(scheduler, str) or (scheduler not in _SCHEDULER_KINDS and "://" not in scheduler):
+        raise InputError(f"{source} must be 'auto', 'dask', 'processes' or a dask scheduler address such as "
+                         f"tcp://host:8786, got {scheduler!r}.")
+    return scheduler
+
+
 def run_ensemble(out: str | Path, par: RunParams, seeds: list[int], *, workers: int = 2,
-                 scheduler: str = "auto", grid_step: float | None = None, client=None, announce=None) -> dict:
+                 scheduler: str | None = None, grid_step: float | None = None, client=None, announce=None,
+                 progress: bool = False) -> dict:
     """Run ``par`` for every seed into ``out/seed_XXXX`` in parallel, then average (see module doc).
 
     ``scheduler``: 'dask' (a dask.distributed LocalCluster with its dashboard on a free port),
     'processes' (concurrent.futures), 'auto' (dask when it imports), or the address of a running dask
-    scheduler ('tcp://host:port'); ``client``: a ``dask.distributed.Client`` to use instead (left open).
+    scheduler ('tcp://host:port'); None (the default) reads ``$JAMKIT_SCHEDULER``, else 'auto'
+    (:func:`resolve_scheduler`). A worker that dies mid-run costs at most its unfinished state: the
+    run is rescheduled and resumes from its run directory. ``client``: a ``dask.distributed.Client`` to use instead (left open).
     Workers of a remote scheduler must import the same jamkit and see ``out`` on a shared file system.
-    ``announce``: called with one line naming the scheduler (and dashboard) once the runs are submitted.
+    ``announce``: called with one line naming the scheduler (and dashboard) once the runs are submitted;
+    ``progress``: a tqdm bar on stderr counting finished runs.
     Returns the summary written to ``out/ensemble.json``: ``n_runs``,
     ``failed`` {dir: reason}, ``retried`` [dir], ``no_jamming_point`` [dir], ``jammed_at_start`` [dir],
     ``rho_vc_mean`` / ``rho_vc_sem`` / ``rho_vc_n``, ``z_c_mean`` / ``z_c_n``, ``curves_n`` (the runs
@@ -70,12 +98,12 @@ def run_ensemble(out: str | Path, par: RunParams, seeds: list[int], *, workers: 
         raise InputError("ensemble seeds must be distinct.")
     jobs = [(str(Path(out) / f"seed_{s:04d}"), asdict(replace(par, seed=s))) for s in seeds]
     return _run_members(Path(out), jobs, asdict(par), {"seeds": list(seeds)}, workers, scheduler,
-                        grid_step or par.d_rho, client, announce)
+                        grid_step or par.d_rho, client, announce, progress)
 
 
 def run_ensemble_from(out: str | Path, starts: list[str], options: dict | None = None, *, workers: int = 2,
-                      scheduler: str = "auto", grid_step: float | None = None, client=None,
-                      announce=None) -> dict:
+                      scheduler: str | None = None, grid_step: float | None = None, client=None,
+                      announce=None, progress: bool = False) -> dict:
     """One run per start packing file into ``out/start_XXXX`` (``--from``), then average as
     :func:`run_ensemble` does. N, boundary, rho_start and, unless ``options`` sets them, mu and K_n come
     from each file (:func:`jamkit.runs.params_from_packing`); ``options`` sets everything else."""
@@ -87,14 +115,12 @@ def run_ensemble_from(out: str | Path, starts: list[str], options: dict | None =
     members = [params_from_packing(f, **options) for f in starts]  # validates every file before any run
     jobs = [(str(Path(out) / f"start_{i:04d}"), asdict(p)) for i, p in enumerate(members)]
     return _run_members(Path(out), jobs, options, {"starts": [str(f) for f in starts]}, workers, scheduler,
-                        grid_step or members[0].d_rho, client, announce)
+                        grid_step or members[0].d_rho, client, announce, progress)
 
 
-def _run_members(d: Path, jobs, params: dict, which: dict, workers: int, scheduler: str, grid_step: float,
-                 client=None, announce=None) -> dict:
-    if not isinstance(scheduler, str) or (scheduler not in ("auto", "dask", "processes") and "://" not in scheduler):
-        raise InputError(f"scheduler must be 'auto', 'dask', 'processes' or a dask scheduler address such as "
-                         f"tcp://host:8786, got {scheduler!r}.")
+def _run_members(d: Path, jobs, params: dict, which: dict, workers: int, scheduler: str | None, grid_step: float,
+                 client=None, announce=None, progress: bool = False) -> dict:
+    scheduler = resolve_scheduler(scheduler)
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise InputError(f"workers must be a positive integer, got {workers!r}.")
     try:
@@ -104,7 +130,11 @@ def _run_members(d: Path, jobs, params: dict, which: dict, workers: int, schedul
     fd = acquire_lock(d / "ensemble.lock", f"{str(d)!r} is in use by another jamkit ensemble; wait for it to "
                       "finish or choose another --out.")
     try:
-        results, retried, used, dashboard = _map(jobs, workers, scheduler, client, announce or (lambda line: None))
+        from tqdm import tqdm
+
+        with tqdm(total=len(jobs), desc="ensemble", unit="run", disable=not progress, file=sys.stderr) as bar:
+            results, retried, used, dashboard = _map(jobs, workers, scheduler, client,
+                                                     announce or (lambda line: None), lambda: bar.update(1))
         summary = {"params": params, **which, **_summarise(d, jobs, results, retried, grid_step), "scheduler": used,
                    "dashboard": dashboard}
         write_json(d / "ensemble.json", summary)
@@ -138,11 +168,11 @@ def _summarise(d: Path, jobs, results: dict, retried: list[str], grid_step: floa
     }
 
 
-def _map(jobs, workers: int, scheduler: str, client, announce) -> tuple[dict, list[str], str, str | None]:
+def _map(jobs, workers: int, scheduler: str, client, announce, tick) -> tuple[dict, list[str], str, str | None]:
     """Run every job; return {dir: result}, the dirs whose worker died once, the scheduler used and its
-    dashboard link."""
+    dashboard link. ``tick()`` is called once per finished job (the progress bar)."""
     if client is not None or "://" in scheduler:
-        return _on_dask_scheduler(jobs, scheduler, client, announce)
+        return _on_dask_scheduler(jobs, scheduler, client, announce, tick)
     if scheduler in ("auto", "dask"):
         try:
             import dask
@@ -159,14 +189,14 @@ def _map(jobs, workers: int, scheduler: str, client, announce) -> tuple[dict, li
                                  dashboard_address=":0") as cluster, Client(cluster) as client:
                 used = f"dask LocalCluster ({cluster.scheduler_address})"
                 announce(f"{len(jobs)} runs on {used}, dashboard {client.dashboard_link}")
-                results, retried = _dask_gather(client, jobs)
+                results, retried = _dask_gather(client, jobs, tick)
                 return results, retried, used, client.dashboard_link
     used = f"process pool ({workers} workers)"
     announce(f"{len(jobs)} runs on a {used}")
-    return (*_pool_map(jobs, workers), used, None)
+    return (*_pool_map(jobs, workers, tick), used, None)
 
 
-def _on_dask_scheduler(jobs, address: str, client, announce) -> tuple[dict, list[str], str, str | None]:
+def _on_dask_scheduler(jobs, address: str, client, announce, tick) -> tuple[dict, list[str], str, str | None]:
     """A user's dask: their ``client`` (left open) or a new client of the scheduler at ``address``."""
     try:
         from dask.distributed import Client
@@ -184,19 +214,21 @@ def _on_dask_scheduler(jobs, address: str, client, announce) -> tuple[dict, list
     try:
         used = f"dask scheduler ({client.scheduler.address})"
         announce(f"{len(jobs)} runs on {used}, dashboard {client.dashboard_link}")
-        results, retried = _dask_gather(client, jobs)
+        results, retried = _dask_gather(client, jobs, tick)
         return results, retried, used, client.dashboard_link
     finally:
         if own is not None:
             own.close()
 
 
-def _dask_gather(client, jobs) -> tuple[dict, list[str]]:
-    from distributed import KilledWorker
+def _dask_gather(client, jobs, tick) -> tuple[dict, list[str]]:
+    from distributed import KilledWorker, as_completed as dask_completed
 
-    futures = {out: client.submit(_one, out, params, pure=False) for out, params in jobs}
+    futures = {client.submit(_one, out, params, pure=False): out for out, params in jobs}
     results = {}
-    for out, fut in futures.items():
+    for fut in dask_completed(list(futures)):
+        out = futures[fut]
+        tick()
         try:
             results[out] = fut.result()
         except KilledWorker:
@@ -206,7 +238,7 @@ def _dask_gather(client, jobs) -> tuple[dict, list[str]]:
     return results, []  # dask does not say which tasks it rescheduled
 
 
-def _pool_map(jobs, workers: int) -> tuple[dict, list[str]]:
+def _pool_map(jobs, workers: int, tick) -> tuple[dict, list[str]]:
     results, pending, retried = {}, list(jobs), []
     for attempt in (0, 1):
         broken = []
@@ -216,12 +248,14 @@ def _pool_map(jobs, workers: int) -> tuple[dict, list[str]]:
                 out = futures[fut][0]
                 try:
                     results[out] = fut.result()
+                    tick()
                 except BrokenProcessPool:
                     # Some worker died; every job still in the pool fails with it. Runs resume, so a
                     # retry costs at most the states that were in progress.
                     broken.append(futures[fut])
                 except Exception as exc:
                     results[out] = {"dir": out, "error": f"{type(exc).__name__}: {exc}"}
+                    tick()
         if attempt == 0:
             retried = [out for out, _ in broken]
         pending = broken
@@ -229,6 +263,7 @@ def _pool_map(jobs, workers: int) -> tuple[dict, list[str]]:
             break
     for out, _ in pending:
         results[out] = {"dir": out, "error": _DIED_TWICE}
+        tick()
     return results, retried
 
 
