@@ -283,9 +283,11 @@ def _summary(res) -> None:
 
 
 def cmd_plot(a) -> int:
-    from .plot import plot_run
+    from .plot import plot_ensemble, plot_run
 
-    out = plot_run(a.rundir, a.out)
+    d = Path(a.rundir)
+    is_ensemble = d.is_dir() and not (d / "states.csv").exists() and (d / "ensemble.json").exists()
+    out = (plot_ensemble if is_ensemble else plot_run)(a.rundir, a.out)
     print(f"wrote {out}")
     return 0
 
@@ -565,10 +567,13 @@ def build_parser() -> argparse.ArgumentParser:
                    "stderr is not a terminal)")
     s.set_defaults(func=cmd_ensemble, seed=None)
 
-    s = command("plot", "plot P*, Z, <U> (and K*) versus excess density of a run")
-    s.add_argument("rundir", metavar="RUNDIR", help="run directory (or its states.csv)")
+    s = command("plot", "plot P*, Z, <U> (and K*) versus excess density of a run, or an ensemble's means "
+                        "with their standard error")
+    s.add_argument("rundir", metavar="RUNDIR", help="run directory (or its states.csv), or an ensemble "
+                   "directory (its ensemble.csv)")
     s.add_argument("--out", default=None, type=_output_file, metavar="FIGURE",
-                   help="figure file, format from its extension (default: RUNDIR/run.png)")
+                   help="figure file, format from its extension (default: RUNDIR/run.png, or "
+                        "ENSEMBLE_DIR/ensemble.png)")
     s.set_defaults(func=cmd_plot)
 
     s = command("draw", "draw a packing with its force network")
@@ -579,7 +584,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="reference force for the line widths, units K_n d_S (default: this packing's largest "
                         "force); give the same value to compare pictures")
     s.add_argument("--color", default="species", metavar="MODE",
-                   help="colour disks by 'species' or by their own 'pressure'")
+                   help="colour disks by 'species' or by their own 'pressure', or colour the force lines by "
+                        "'force' (0 to --force-scale, with a colour bar)")
     _add_format_option(s)
     s.set_defaults(func=cmd_draw)
 

@@ -1,4 +1,5 @@
-"""Pictures: a run's curves versus the excess volume density, and a packing with its force network.
+"""Pictures: a run's (or an ensemble's) curves versus the excess volume density, and a packing with its
+force network.
 
 Figures are built on matplotlib's object API with the Agg canvas (``matplotlib.figure.Figure`` +
 ``FigureCanvasAgg``), so nothing here touches pyplot's global state, needs a display, or calls
@@ -28,8 +29,8 @@ from .measure import rattlers as _rattlers
 from .packing import Packing
 from .runs import read_states
 
-__all__ = ["plot_run", "draw_packing", "draw_on_axes", "Drawing", "force_widths", "max_force", "disk_pressure",
-           "REQUIRED_COLUMNS", "FORCE_REF_WIDTH", "FORCE_MAX_WIDTH", "COLOR_MODES"]
+__all__ = ["plot_run", "plot_ensemble", "draw_packing", "draw_on_axes", "Drawing", "force_widths", "max_force", "disk_pressure",
+           "REQUIRED_COLUMNS", "FORCE_REF_WIDTH", "FORCE_MAX_WIDTH", "COLOR_MODES", "FORCE_COLORMAP"]
 
 #: Columns :func:`plot_run` needs in ``states.csv``; ``delta_rho_v``, ``z_no_rattlers``, ``u2_mean``
 #: and ``k_star`` are drawn when present.
@@ -147,6 +148,100 @@ def plot_run(rundir: str | os.PathLike, out: str | os.PathLike | None = None) ->
     return _save(fig, rundir / "run.png" if out is None else Path(out))
 
 
+#: Panels of :func:`plot_ensemble`: (column, label) series per panel, with the y label.
+_ENSEMBLE_PANELS = (
+    ([("p_star", r"$P^*$")], r"$P^* = P/K_n$"),
+    ([("z", r"$Z$"), ("z_no_rattlers", r"$Z$ without rattlers")], r"$Z$"),
+    ([("u_mean", r"$\langle U\rangle$"), ("u2_mean", r"$\langle U^2\rangle$")], r"$\langle U\rangle$"),
+    ([("k_star", r"$K^*$")], r"$K^* = K/K_n$"),
+)
+
+
+def _ensemble_title(d: Path) -> str:
+    """Title from ensemble.json: the number of runs averaged, N, mu and the mean rho_VC with its sem."""
+    meta_path = d / "ensemble.json"
+    try:
+        meta = json.loads(meta_path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        return d.name
+    if not isinstance(meta, dict):
+        return d.name
+    params = meta.get("params") if isinstance(meta.get("params"), dict) else {}
+    parts = [f"ensemble of {meta.get('curves_n', '?')} of {meta.get('n_runs', '?')} runs"]
+    parts += [f"{label} = {params[k]}" for k, label in (("n", "N"), ("mu", "μ")) if params.get(k) is not None]
+    if isinstance(meta.get("rho_vc_mean"), (int, float)):
+        sem = meta.get("rho_vc_sem")
+        parts.append(f"ρ_VC = {meta['rho_vc_mean']:.4f}" + (f" ± {sem:.4f}" if isinstance(sem, (int, float)) else ""))
+    return ", ".join(parts)
+
+
+def plot_ensemble(ensdir: str | os.PathLike, out: str | os.PathLike | None = None) -> Path:
+    """Plot an ensemble's means of P*, Z, <U> (and K*) versus Δρ_V with their seed spread; return the file.
+
+    Reads ``ensdir/ensemble.csv`` (written by :func:`jamkit.ensemble.run_ensemble`: the mean of each
+    column over the runs at equal Δρ_V = ρ_V - ρ_VC, and its standard error ``COL_sem`` = std/sqrt(n)).
+    Each mean is a line with a band of ± 1 standard error of the mean (a 68 % interval for the ensemble
+    mean when the runs scatter normally); ``n_runs`` and ρ_VC ± sem go in the title. The default ``out``
+    is ``ensdir/ensemble.png``.
+
+    >>> import tempfile, pathlib
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     d = pathlib.Path(tmp)
+    ...     _ = (d / "ensemble.csv").write_text("delta_rho_v,n_runs,p_star,p_star_sem,z,z_sem,u_mean,u_mean_sem\\n"
+    ...                                         "0.0,2,0.001,0.0005,3.8,0.1,0.001,0.0002\\n"
+    ...                                         "0.02,2,0.01,0.002,4.4,0.1,0.007,0.001\\n")
+    ...     plot_ensemble(d).name
+    'ensemble.png'
+    """
+    d = Path(ensdir)
+    return _save(_ensemble_figure(d), d / "ensemble.png" if out is None else Path(out))
+
+
+def _ensemble_figure(d: Path) -> Figure:
+    table = d / "ensemble.csv"
+    if not table.is_file():
+        if (d / "ensemble.json").is_file():
+            raise RunDirectoryError(f"{str(d)!r} holds no ensemble.csv: no run of the ensemble has a jamming "
+                                    "point in its range (see ensemble.json); extend --rho-end and rerun.")
+        raise RunDirectoryError(f"{str(d)!r} holds neither ensemble.csv nor states.csv; pass a directory "
+                                "written by 'jamkit ensemble' or 'jamkit compress'.")
+    cols = read_states(table)
+    missing = [c for c in ("delta_rho_v", "p_star", "p_star_sem", "z", "z_sem") if c not in cols]
+    if missing:
+        raise RunDirectoryError(f"{str(table)!r} lacks the column(s) {', '.join(missing)}; it was not written "
+                                "by jamkit or is from an incompatible version.")
+    if cols["delta_rho_v"].size == 0:
+        raise RunDirectoryError(f"{str(table)!r} has no rows; the runs share no range of Δρ_V.")
+    order = np.argsort(cols["delta_rho_v"], kind="stable")
+    col = {k: v[order] for k, v in cols.items()}
+    x = col["delta_rho_v"]
+    panels = [(series, ylabel) for series, ylabel in _ENSEMBLE_PANELS if _finite_any(col.get(series[0][0]))]
+    fig = Figure(figsize=(4.0 * len(panels), 3.6), layout="constrained")
+    axes = fig.subplots(1, len(panels), squeeze=False)[0]
+    for ax, (series, ylabel) in zip(axes, panels):
+        for key, label in series:
+            y = col.get(key)
+            if not _finite_any(y):
+                continue
+            sem = col.get(key + "_sem", np.full(y.shape, np.nan))
+            ok = np.isfinite(x) & np.isfinite(y)
+            line, = ax.plot(x[ok], y[ok], "-", lw=1.2, label=f"{label}, mean")
+            band = ok & np.isfinite(sem)
+            if band.any():
+                ax.fill_between(x[band], (y - sem)[band], (y + sem)[band], color=line.get_color(), alpha=0.3,
+                                lw=0, label="± 1 sem")
+        ax.set_xlabel(r"$\Delta\rho_V = \rho_V - \rho_{VC}$")
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize="small")
+    n = col.get("n_runs")
+    title = _ensemble_title(d)
+    if n is not None and np.isfinite(n).any():
+        title += f" (each mean over {int(np.nanmin(n))} runs)"
+    fig.suptitle(title)
+    return fig
+
+
 def _periodic_images(pos: np.ndarray, r: np.ndarray, side: float) -> tuple[np.ndarray, np.ndarray]:
     """Indices and shifted centres of the periodic images of disks that cross the box edges."""
     idx, cen = [np.arange(pos.shape[0])], [pos]
@@ -172,16 +267,19 @@ FORCE_REF_WIDTH = 0.1
 #: ("lines must not cover most of the disks"), whatever reference force a picture is given.
 FORCE_MAX_WIDTH = 0.14
 
-#: Disk colourings of :func:`draw_on_axes`.
-COLOR_MODES = ("species", "pressure")
+#: Colourings of :func:`draw_on_axes`: disks by species or by their pressure, or force lines by |f|.
+COLOR_MODES = ("species", "pressure", "force")
+#: Colour map of force lines with ``color='force'`` (light = weak, dark = strong, over light disks).
+FORCE_COLORMAP = "inferno_r"
 
 
 class Drawing(NamedTuple):
     """The artists :func:`draw_on_axes` added: ``disks`` (EllipseCollection, one ellipse per disk and
     periodic image), ``forces`` (PolyCollection, one quadrilateral per force line, or None),
     ``angles`` (LineCollection of body-angle marks, or None), ``outline`` (the container patch),
-    ``legend`` and ``scale_bar`` (or None), and ``force_scale``, the reference force in K_n d_S drawn
-    FORCE_REF_WIDTH wide (NaN when nothing carries force)."""
+    ``legend`` and ``scale_bar`` (or None), ``force_scale``, the reference force in K_n d_S drawn
+    FORCE_REF_WIDTH wide (NaN when nothing carries force), and ``colors``, the ScalarMappable of the
+    colour scale (disk pressure or force; None with ``color='species'``)."""
 
     disks: EllipseCollection
     forces: PolyCollection | None
@@ -190,6 +288,7 @@ class Drawing(NamedTuple):
     legend: object | None
     scale_bar: object | None
     force_scale: float
+    colors: object | None = None
 
 
 def force_widths(f: np.ndarray, force_scale: float) -> np.ndarray:
@@ -246,18 +345,21 @@ def draw_on_axes(ax, packing: Packing, *, forces: bool = True, rattlers: bool = 
                  limits: tuple[float, float] | None = None, colorbar: bool = True) -> Drawing:
     """Draw ``packing`` on a matplotlib Axes: disks, container, force network; return the artists.
 
-    Disks: small and big in two colours (``color='species'``; a disk is small when its radius equals
-    the smallest) or coloured by :func:`disk_pressure` (``color='pressure'``, colour range 0 to
-    ``pressure_scale`` in K_n, default the largest of this state); with ``rattlers`` the rattlers
+    Disks: small and big in two colours (``color='species'`` or ``'force'``; a disk is small when its
+    radius equals the smallest) or coloured by :func:`disk_pressure` (``color='pressure'``, colour range
+    0 to ``pressure_scale`` in K_n, default the largest of this state); with ``rattlers`` the rattlers
     (:func:`jamkit.measure.rattlers`) grey. Forces: each disk-disk contact is a bar between the centres
     and each wall contact a bar from the centre to the contact point, of width
     :func:`force_widths` (data units, d_S): ``force_scale`` (K_n d_S) is drawn FORCE_REF_WIDTH wide,
     default the largest force of this state; pass one value for several pictures to compare them.
+    With ``color='force'`` the lines are also coloured by |f| on the same absolute scale,
+    :data:`FORCE_COLORMAP` from 0 to ``force_scale`` (stronger forces take the top colour, as their
+    widths are capped), so the same force has the same colour in every picture of one scale.
     In a periodic box a contact across the edge is drawn from each end, clipped to the box.
     ``angles`` (N,) adds a mark from each centre showing the body's angle (pymunk's debug draw).
     ``legend`` labels the colours; ``scale_bar`` draws a bar of the reference force below the
     container. ``limits`` fixes the axis range (lo, hi) in d_S (frames of a movie), default the
-    container's. ``colorbar`` adds the pressure colour bar (``color='pressure'``; once per figure).
+    container's. ``colorbar`` adds the colour bar of pressure or force (once per figure).
 
     >>> import jamkit
     >>> from matplotlib.figure import Figure
@@ -279,7 +381,7 @@ def draw_on_axes(ax, packing: Packing, *, forces: bool = True, rattlers: bool = 
     pos, r = p.positions, p.radii
     c = _contacts(p)
     small = r <= r.min() * (1 + 1e-9)
-    if color == "species":
+    if color in ("species", "force"):
         face = np.where(small[:, None], np.array(_rgba(_SMALL_COLOUR)), np.array(_rgba(_BIG_COLOUR)))
         mappable = None
     else:
@@ -317,6 +419,14 @@ def draw_on_axes(ax, packing: Packing, *, forces: bool = True, rattlers: bool = 
         disks.set_clip_path(clip)  # after add_collection, which would reset it to the axes box
     fmax = max_force(p, c)
     ref = force_scale if force_scale is not None else (fmax if fmax > 0 else float("nan"))
+    force_colors = None
+    if color == "force":
+        from matplotlib.cm import ScalarMappable
+        from matplotlib.colors import Normalize
+
+        # One absolute scale, the widths' f_ref: a picture's own largest force must not set the colours.
+        force_colors = mappable = ScalarMappable(Normalize(0.0, ref if np.isfinite(ref) else 1.0, clip=True),
+                                                 FORCE_COLORMAP)
     bars = None
     if forces and fmax > 0:
         i, j = c.pairs[:, 0], c.pairs[:, 1]
@@ -332,9 +442,10 @@ def draw_on_axes(ax, packing: Packing, *, forces: bool = True, rattlers: bool = 
             a_pts.append(pos[k])
             b_pts.append(pos[k] + (r[k] - 0.5 * c.wall_u)[:, None] * c.wall_normal)
             fs.append(c.wall_fn)
-        w = force_widths(np.concatenate(fs), ref)
-        bars = PolyCollection(_bars(np.concatenate(a_pts), np.concatenate(b_pts), w), facecolors=_FORCE_COLOUR,
-                              edgecolors="none", zorder=2)
+        f_all = np.concatenate(fs)
+        w = force_widths(f_all, ref)
+        bars = PolyCollection(_bars(np.concatenate(a_pts), np.concatenate(b_pts), w), edgecolors="none", zorder=2,
+                              facecolors=_FORCE_COLOUR if force_colors is None else force_colors.to_rgba(f_all))
         ax.add_collection(bars)
         bars.set_clip_path(clip)
     marks = None
@@ -352,7 +463,8 @@ def draw_on_axes(ax, packing: Packing, *, forces: bool = True, rattlers: bool = 
         y = view_lo - margin - 0.5 * bar_room
         x0 = view_lo
         bar = PolyCollection(_bars(np.array([[x0, y]]), np.array([[x0 + length, y]]), np.array([FORCE_REF_WIDTH])),
-                             facecolors=_FORCE_COLOUR, edgecolors="none", zorder=4)
+                             facecolors=_FORCE_COLOUR if force_colors is None else force_colors.to_rgba([ref]),
+                             edgecolors="none", zorder=4)
         ax.add_collection(bar)
         ax.text(x0 + 1.05 * length, y, f"|f| = {ref:.3g} $K_n d_S$ (widths capped at "
                 f"{FORCE_MAX_WIDTH / FORCE_REF_WIDTH:g}x)", va="center", fontsize="small")
@@ -361,18 +473,23 @@ def draw_on_axes(ax, packing: Packing, *, forces: bool = True, rattlers: bool = 
         from matplotlib.patches import Patch
 
         handles = []
-        if color == "species":
+        if color in ("species", "force"):
             handles += [Patch(fc=_SMALL_COLOUR, ec="#404040", label=f"small, r = {r.min():g}"),
                         Patch(fc=_BIG_COLOUR, ec="#404040", label=f"big, r = {r.max():g}")]
         if rattlers and rat.any():
             handles.append(Patch(fc=_RATTLER_COLOUR, ec="#404040", label="rattler"))
         if bars is not None:
-            handles.append(Patch(fc=_FORCE_COLOUR, label="normal force (width ∝ |f|)"))
+            handles.append(Patch(fc=_FORCE_COLOUR if force_colors is None else force_colors.to_rgba(ref),
+                                 label="normal force (width ∝ |f|)" if force_colors is None else
+                                 "normal force (width and colour ∝ |f|)"))
         if handles:
             leg = ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
     if mappable is not None and colorbar:
-        ax.figure.colorbar(mappable, ax=ax, shrink=0.7, label=r"disk pressure / $K_n$")
-    return Drawing(disks, bars, marks, outline, leg, bar, float(ref))
+        if force_colors is None:
+            ax.figure.colorbar(mappable, ax=ax, shrink=0.7, label=r"disk pressure / $K_n$")
+        else:
+            ax.figure.colorbar(mappable, ax=ax, shrink=0.7, extend="max", label=r"normal force $|f|$ / $K_n d_S$")
+    return Drawing(disks, bars, marks, outline, leg, bar, float(ref), mappable)
 
 
 def draw_packing(packing: Packing, out: str | os.PathLike, *, forces: bool = True, rattlers: bool = True,
@@ -383,7 +500,8 @@ def draw_packing(packing: Packing, out: str | os.PathLike, *, forces: bool = Tru
     The picture is :func:`draw_on_axes`: force lines of width :func:`force_widths` relative to
     ``force_scale`` (K_n d_S; default the largest force of this packing; give the same value to
     several pictures to compare them, e.g. :func:`max_force` of the densest), a legend and a force
-    scale bar; disks coloured by ``color`` ('species' or 'pressure'). Returns the file.
+    scale bar; ``color``: disks by 'species' or 'pressure', or 'force' (force lines coloured by |f|
+    on the same scale, with a colour bar). Returns the file.
 
     >>> import jamkit, tempfile, pathlib
     >>> p = jamkit.Packing([[-0.45, 0], [0.45, 0]], [0.5, 0.7], boundary=jamkit.CircularWall(radius=1.3))

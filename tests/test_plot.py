@@ -248,3 +248,94 @@ def test_disk_pressure_sums_to_the_contact_stress_pressure():
 def test_draw_packing_fixed_force_scale_and_pressure(tmp_path):
     p = dense(30, 0.9, seed=2, kernel="numpy")
     assert _is_png(draw_packing(p, tmp_path / "a.png", force_scale=0.01, color="pressure"))
+
+
+def test_same_force_same_colour_on_a_fixed_scale():
+    """Colour by force (issue 11 item 4): frames A and B of test_same_force_same_width share a contact of
+    force 0.05; B also has one of 0.2. On one scale (f_ref = 0.2) the shared contact has one colour in
+    both frames, and B's stronger contact a different one. Per-picture colour ranges (0 to the picture's
+    own largest force) would give the shared contact the top colour in A and a pale one in B."""
+    from matplotlib import colormaps
+
+    from jamkit.plot import FORCE_COLORMAP, draw_on_axes
+
+    box = jamkit.PeriodicBox(side=20.0)
+    a = jamkit.Packing([[5.0, 5.0], [5.95, 5.0]], [0.5, 0.5], boundary=box)
+    b = jamkit.Packing([[5.0, 5.0], [5.95, 5.0], [10.0, 10.0], [10.8, 10.0]], [0.5] * 4, boundary=box)
+    da = draw_on_axes(_axes(), a, force_scale=0.2, color="force")
+    db = draw_on_axes(_axes(), b, force_scale=0.2, color="force")
+    ca, cb = da.forces.get_facecolors(), db.forces.get_facecolors()
+    np.testing.assert_array_equal(ca[0], cb[0])
+    assert np.abs(cb[1] - cb[0]).max() > 0.1  # 0.05 and 0.2 are told apart (cmap steps ~ 1/256 apart)
+    # The reference force is the top of the scale, also for the scale bar; a weaker force sits below it.
+    cmap = colormaps[FORCE_COLORMAP]
+    np.testing.assert_allclose(cb[1], cmap(1.0))
+    np.testing.assert_allclose(db.scale_bar.get_facecolors()[0], cmap(1.0))
+    assert not np.allclose(ca[0], cmap(1.0))
+    assert len(da.disks.axes.figure.axes) == 2  # the force colour bar
+    assert db.colors.norm.vmax == 0.2
+    # Without a fixed scale each picture's own largest force takes the top colour.
+    free_a = draw_on_axes(_axes(), a, color="force").forces.get_facecolors()
+    np.testing.assert_allclose(free_a[0], cmap(1.0))
+
+
+def test_cli_draw_colour_by_force(tmp_path, capsys):
+    from jamkit.cli import main
+    from jamkit.io import save_packing
+
+    f = tmp_path / "p.npz"
+    save_packing(dense(30, 0.9, seed=2, kernel="numpy"), f)
+    assert main(["draw", str(f), "--color", "force", "--force-scale", "0.01", "--out", str(tmp_path / "p.png")]) == 0
+    assert _is_png(tmp_path / "p.png")
+
+
+def _two_run_ensemble(d, slopes=(1.0, 3.0)):
+    """An ensemble directory of two synthetic runs with P* = s * Delta rho_V and Z = 4 + s * Delta rho_V."""
+    from jamkit.ensemble import _write_table, average_runs
+
+    x = np.linspace(0.0, 0.1, 11)
+    runs = []
+    for k, s in enumerate(slopes):
+        r = d / f"seed_{k:04d}"
+        r.mkdir(parents=True)
+        rows = ["rho_v,delta_rho_v,z,z_no_rattlers,p_star,k_star,u_mean,u2_mean,cor_du"]
+        rows += [f"{0.8 + v},{v},{4 + s * v},{4 + s * v},{s * v},,{0.1 * s * v},{0.01 * s * v},"
+                 for v in x]
+        (r / "states.csv").write_text("\n".join(rows) + "\n")
+        runs.append(r)
+    _write_table(d / "ensemble.csv", average_runs(runs, grid_step=0.01))
+    (d / "ensemble.json").write_text(json.dumps({"n_runs": 2, "curves_n": 2, "params": {"n": 36, "mu": 0.0},
+                                                 "rho_vc_mean": 0.8, "rho_vc_sem": 0.001}))
+    return x
+
+
+def test_plot_ensemble_band_is_the_standard_error_of_the_mean(tmp_path):
+    """For two runs the mean +- 1 sem (std with ddof = 1 over sqrt(2)) runs exactly from one run's curve
+    to the other's: P* = 1 x and 3 x give the band [x, 3x]. A band of +- std (sqrt 2 wider), or of
+    another column's sem, misses those edges."""
+    from jamkit.plot import _ensemble_figure
+
+    x = _two_run_ensemble(tmp_path)
+    fig = _ensemble_figure(tmp_path)
+    ax = fig.axes[0]
+    assert ax.get_ylabel() == "$P^* = P/K_n$"
+    (band,) = [c for c in ax.collections if c.get_label() == "± 1 sem"]
+    v = band.get_paths()[0].vertices
+    for xi in x[1:-1]:
+        ys = v[np.isclose(v[:, 0], xi, atol=1e-12), 1]
+        assert ys.min() == pytest.approx(1.0 * xi, abs=1e-12) and ys.max() == pytest.approx(3.0 * xi, abs=1e-12)
+    (mean,) = [ln for ln in ax.get_lines() if ln.get_label().endswith("mean")]
+    np.testing.assert_allclose(mean.get_ydata(), 2.0 * mean.get_xdata(), atol=1e-12)
+    assert "ensemble of 2 of 2 runs" in fig._suptitle.get_text()
+    assert len(fig.axes) == 3  # K* is empty in these runs: no empty panel
+
+
+def test_cli_plot_of_an_ensemble_directory(tmp_path, capsys):
+    from jamkit.cli import main
+
+    _two_run_ensemble(tmp_path)
+    assert main(["plot", str(tmp_path)]) == 0
+    assert _is_png(tmp_path / "ensemble.png") and "ensemble.png" in capsys.readouterr().out
+    (tmp_path / "ensemble.csv").unlink()
+    assert main(["plot", str(tmp_path)]) == 2
+    assert "no ensemble.csv" in capsys.readouterr().err
