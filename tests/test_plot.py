@@ -290,7 +290,8 @@ def test_cli_draw_colour_by_force(tmp_path, capsys):
 
 
 def _two_run_ensemble(d, slopes=(1.0, 3.0)):
-    """An ensemble directory of two synthetic runs with P* = s * Delta rho_V and Z = 4 + s * Delta rho_V."""
+    """An ensemble directory of two synthetic runs with P* = s * Delta rho_V and Z = 4 + 10 s Delta rho_V
+    (a spread of Z unlike that of P*, so that a band drawn from the wrong column shows)."""
     from jamkit.ensemble import _write_table, average_runs
 
     x = np.linspace(0.0, 0.1, 11)
@@ -299,7 +300,7 @@ def _two_run_ensemble(d, slopes=(1.0, 3.0)):
         r = d / f"seed_{k:04d}"
         r.mkdir(parents=True)
         rows = ["rho_v,delta_rho_v,z,z_no_rattlers,p_star,k_star,u_mean,u2_mean,cor_du"]
-        rows += [f"{0.8 + v},{v},{4 + s * v},{4 + s * v},{s * v},,{0.1 * s * v},{0.01 * s * v},"
+        rows += [f"{0.8 + v},{v},{4 + 10 * s * v},{4 + 10 * s * v},{s * v},,{0.1 * s * v},{0.01 * s * v},"
                  for v in x]
         (r / "states.csv").write_text("\n".join(rows) + "\n")
         runs.append(r)
