@@ -38,6 +38,8 @@ REQUIRED_COLUMNS = ("rho_v", "p_star", "z", "u_mean")
 
 _SMALL_COLOUR = "#9ecae1"
 _BIG_COLOUR = "#fdae6b"
+_PALE_SMALL = "#eff3ff"
+_PALE_BIG = "#bdd7e7"
 _RATTLER_COLOUR = "#d9d9d9"
 _FORCE_COLOUR = "#b2182b"
 
@@ -382,7 +384,9 @@ def draw_on_axes(ax, packing: Packing, *, forces: bool = True, rattlers: bool = 
     c = _contacts(p)
     small = r <= r.min() * (1 + 1e-9)
     if color in ("species", "force"):
-        face = np.where(small[:, None], np.array(_rgba(_SMALL_COLOUR)), np.array(_rgba(_BIG_COLOUR)))
+        # Under coloured force lines, pale disks: the lines' light (weak) end must stay visible.
+        small_c, big_c = (_SMALL_COLOUR, _BIG_COLOUR) if color == "species" else (_PALE_SMALL, _PALE_BIG)
+        face = np.where(small[:, None], np.array(_rgba(small_c)), np.array(_rgba(big_c)))
         mappable = None
     else:
         from matplotlib.cm import ScalarMappable
@@ -474,8 +478,8 @@ def draw_on_axes(ax, packing: Packing, *, forces: bool = True, rattlers: bool = 
 
         handles = []
         if color in ("species", "force"):
-            handles += [Patch(fc=_SMALL_COLOUR, ec="#404040", label=f"small, r = {r.min():g}"),
-                        Patch(fc=_BIG_COLOUR, ec="#404040", label=f"big, r = {r.max():g}")]
+            handles += [Patch(fc=small_c, ec="#404040", label=f"small, r = {r.min():g}"),
+                        Patch(fc=big_c, ec="#404040", label=f"big, r = {r.max():g}")]
         if rattlers and rat.any():
             handles.append(Patch(fc=_RATTLER_COLOUR, ec="#404040", label="rattler"))
         if bars is not None:
@@ -488,7 +492,9 @@ def draw_on_axes(ax, packing: Packing, *, forces: bool = True, rattlers: bool = 
         if force_colors is None:
             ax.figure.colorbar(mappable, ax=ax, shrink=0.7, label=r"disk pressure / $K_n$")
         else:
-            ax.figure.colorbar(mappable, ax=ax, shrink=0.7, extend="max", label=r"normal force $|f|$ / $K_n d_S$")
+            # Below the picture, beside the force scale bar it extends.
+            ax.figure.colorbar(mappable, ax=ax, location="bottom", shrink=0.6, extend="max",
+                               label=r"normal force $|f|$ / $K_n d_S$")
     return Drawing(disks, bars, marks, outline, leg, bar, float(ref), mappable)
 
 
@@ -524,7 +530,7 @@ def draw_packing(packing: Packing, out: str | os.PathLike, *, forces: bool = Tru
         title = f"N = {packing.n}, ρ_V = {packing.rho_v:.4f}, μ = {packing.law.mu:g}, contacts = {c.n_contacts}"
         if rattlers:
             title += f", rattlers = {int(_rattlers(packing, c).sum())}"
-    ax.set_title(title, fontsize="medium")
+    fig.suptitle(title, fontsize="medium")  # the figure's width: the legend beside the axes leaves them narrow
     del d
     return _save(fig, out)
 
