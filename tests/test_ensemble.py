@@ -142,3 +142,39 @@ def test_a_given_dask_client_or_scheduler_address_is_used_and_recorded(tmp_path)
     assert saved["scheduler"] == s2["scheduler"]
     with pytest.raises(InputError, match="scheduler must be"):
         run_ensemble(tmp_path / "x", par, [1], scheduler="threads")
+
+
+CHEAP = RunParams(n=20, rho_start=0.5, rho_end=0.6, d_rho=0.05, kernel="numpy")
+
+
+def test_scheduler_from_the_environment_and_the_option_wins(tmp_path, monkeypatch):
+    # Defects: $JAMKIT_SCHEDULER ignored; or it overrides an explicit scheduler.
+    monkeypatch.setenv("JAMKIT_SCHEDULER", "processes")
+    assert run_ensemble(tmp_path / "env", CHEAP, [1], workers=1)["scheduler"].startswith("process pool")
+    monkeypatch.setenv("JAMKIT_SCHEDULER", "threads")
+    with pytest.raises(InputError, match="environment variable JAMKIT_SCHEDULER must be"):
+        run_ensemble(tmp_path / "bad", CHEAP, [1], workers=1)
+    assert not (tmp_path / "bad").exists()  # refused before anything is written
+    assert run_ensemble(tmp_path / "opt", CHEAP, [1], workers=1, scheduler="processes")["scheduler"].startswith(
+        "process pool")
+    assert main(["ensemble", "--n", "20", "--rho-start", "0.5", "--rho-end", "0.6", "--d-rho", "0.05", "--kernel",
+                 "numpy", "--seeds", "1", "--workers", "1", "--scheduler", "processes", "--out",
+                 str(tmp_path / "cli")]) == 0
+    monkeypatch.setenv("JAMKIT_SCHEDULER", "processes")
+    assert main(["ensemble", "--n", "20", "--rho-start", "0.5", "--rho-end", "0.6", "--d-rho", "0.05", "--kernel",
+                 "numpy", "--seeds", "1", "--workers", "1", "--out", str(tmp_path / "cli-env")]) == 0
+    assert json.loads((tmp_path / "cli-env" / "ensemble.json").read_text())["scheduler"].startswith("process pool")
+
+
+def test_progress_bar_counts_finished_runs(tmp_path, capsys):
+    # Defect: a bar that never advances (or none at all) over the seeds.
+    run_ensemble(tmp_path / "p", CHEAP, [1, 2], workers=1, scheduler="processes", progress=True)
+    err = capsys.readouterr().err
+    assert "ensemble" in err and "2/2" in err
+    run_ensemble(tmp_path / "q", CHEAP, [1, 2], workers=1, scheduler="processes")
+    assert "2/2" not in capsys.readouterr().err  # progress=False (the default): quiet
+    # The CLI shows no bar when stderr is not a terminal (here: captured), so logs stay clean.
+    assert main(["ensemble", "--n", "20", "--rho-start", "0.5", "--rho-end", "0.6", "--d-rho", "0.05", "--kernel",
+                 "numpy", "--seeds", "2", "--workers", "1", "--scheduler", "processes", "--out",
+                 str(tmp_path / "cli")]) == 0
+    assert "2/2" not in capsys.readouterr().err
