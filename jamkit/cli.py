@@ -286,7 +286,8 @@ def cmd_plot(a) -> int:
     from .plot import plot_ensemble, plot_run
 
     d = Path(a.rundir)
-    is_ensemble = d.is_dir() and not (d / "states.csv").exists() and (d / "ensemble.json").exists()
+    is_ensemble = d.is_dir() and not (d / "states.csv").exists() and any(
+        (d / f).exists() for f in ("ensemble.json", "ensemble.csv"))
     out = (plot_ensemble if is_ensemble else plot_run)(a.rundir, a.out)
     print(f"wrote {out}")
     return 0

@@ -6,8 +6,11 @@ ensemble resumes run by run, and the ensemble directory is locked against a seco
 (``OUT/ensemble.lock``). Runs execute in parallel on a ``dask.distributed`` local cluster when dask
 is installed (``pip install jamkit[dask]``; one single-threaded worker process per core), else on a
 process pool, or on a running dask scheduler given by address (``scheduler='tcp://host:8786'``, or the
-environment variable ``JAMKIT_SCHEDULER`` when no scheduler is given; the argument wins). A run whose worker process dies (killed, out of memory) is retried once, resuming from
-its last committed state; a second death, or an error inside the run, is reported by name.
+environment variable ``JAMKIT_SCHEDULER`` when no scheduler is given; the argument wins). A run
+whose worker process dies (killed, out of memory) is retried, resuming from its last committed state:
+once on a local cluster or process pool, as often as a given scheduler's own
+``distributed.scheduler.allowed-failures`` allows (dask's default 3); a further death, or an error
+inside the run, is reported by name.
 
 The average is taken at equal excess density over the runs that have a jamming point: each run's
 columns are interpolated linearly onto a common grid of Delta rho_V = rho_V - rho_VC (its own rho_VC),
@@ -83,7 +86,8 @@ def run_ensemble(out: str | Path, par: RunParams, seeds: list[int], *, workers: 
     'processes' (concurrent.futures), 'auto' (dask when it imports), or the address of a running dask
     scheduler ('tcp://host:port'); None (the default) reads ``$JAMKIT_SCHEDULER``, else 'auto'
     (:func:`resolve_scheduler`). A worker that dies mid-run costs at most its unfinished state: the
-    run is rescheduled and resumes from its run directory. ``client``: a ``dask.distributed.Client`` to use instead (left open).
+    run is rescheduled and resumes from its run directory. ``client``: a ``dask.distributed.Client`` to
+    use instead (left open).
     Workers of a remote scheduler must import the same jamkit and see ``out`` on a shared file system.
     ``announce``: called with one line naming the scheduler (and dashboard) once the runs are submitted;
     ``progress``: a tqdm bar on stderr counting finished runs.

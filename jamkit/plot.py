@@ -29,8 +29,9 @@ from .measure import rattlers as _rattlers
 from .packing import Packing
 from .runs import read_states
 
-__all__ = ["plot_run", "plot_ensemble", "draw_packing", "draw_on_axes", "Drawing", "force_widths", "max_force", "disk_pressure",
-           "REQUIRED_COLUMNS", "FORCE_REF_WIDTH", "FORCE_MAX_WIDTH", "COLOR_MODES", "FORCE_COLORMAP"]
+__all__ = ["plot_run", "plot_ensemble", "draw_packing", "draw_on_axes", "Drawing", "force_widths", "max_force",
+           "disk_pressure", "REQUIRED_COLUMNS", "FORCE_REF_WIDTH", "FORCE_MAX_WIDTH", "COLOR_MODES",
+           "FORCE_COLORMAP"]
 
 #: Columns :func:`plot_run` needs in ``states.csv``; ``delta_rho_v``, ``z_no_rattlers``, ``u2_mean``
 #: and ``k_star`` are drawn when present.

@@ -94,7 +94,14 @@ def test_ensemble_on_a_real_cluster_survives_a_killed_worker(tmp_path, cluster):
     out = tmp_path / "e"
     runs = [out / f"seed_{s:04d}" for s in SEEDS]
     box = {}
-    thread = threading.Thread(target=lambda: box.update(s=run_ensemble(out, PAR, SEEDS, scheduler=address)))
+
+    def ensemble():
+        try:
+            box["s"] = run_ensemble(out, PAR, SEEDS, scheduler=address)
+        except BaseException as exc:  # re-raised in the test's thread below
+            box["error"] = exc
+
+    thread = threading.Thread(target=ensemble)
     thread.start()
     # Kill w0 once two runs (one per worker) have committed states and neither has finished: w0 is then
     # mid-run with states on disk.
@@ -112,6 +119,8 @@ def test_ensemble_on_a_real_cluster_survives_a_killed_worker(tmp_path, cluster):
     workers["w0"].wait(timeout=30)
     thread.join(timeout=STARTUP * 2)
     assert not thread.is_alive(), "the ensemble did not finish after a worker died"
+    if "error" in box:
+        raise box["error"]
     s = box["s"]
     assert s["scheduler"] == f"dask scheduler ({address})" and not s["failed"]
     assert all(_complete(r) for r in runs)
