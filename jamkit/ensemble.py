@@ -136,9 +136,14 @@ def _run_members(d: Path, jobs, params: dict, which: dict, workers: int, schedul
     try:
         from tqdm import tqdm
 
+        announce = announce or (lambda line: None)
+
+        def say(line: str) -> None:  # the bar steps aside for the line, then redraws below it
+            with tqdm.external_write_mode(file=sys.stderr):
+                announce(line)
+
         with tqdm(total=len(jobs), desc="ensemble", unit="run", disable=not progress, file=sys.stderr) as bar:
-            results, retried, used, dashboard = _map(jobs, workers, scheduler, client,
-                                                     announce or (lambda line: None), lambda: bar.update(1))
+            results, retried, used, dashboard = _map(jobs, workers, scheduler, client, say, lambda: bar.update(1))
         summary = {"params": params, **which, **_summarise(d, jobs, results, retried, grid_step), "scheduler": used,
                    "dashboard": dashboard}
         write_json(d / "ensemble.json", summary)
