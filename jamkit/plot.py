@@ -20,6 +20,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import EllipseCollection, LineCollection, PolyCollection
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Rectangle
+from matplotlib.ticker import MaxNLocator
 
 from .boundary import CircularWall
 from .errors import InputError, RunDirectoryError
@@ -183,9 +184,10 @@ def plot_ensemble(ensdir: str | os.PathLike, out: str | os.PathLike | None = Non
 
     Reads ``ensdir/ensemble.csv`` (written by :func:`jamkit.ensemble.run_ensemble`: the mean of each
     column over the runs at equal Δρ_V = ρ_V - ρ_VC, and its standard error ``COL_sem`` = std/sqrt(n)).
-    Each mean is a line with a band of ± 1 standard error of the mean (a 68 % interval for the ensemble
-    mean when the runs scatter normally); ``n_runs`` and ρ_VC ± sem go in the title. The default ``out``
-    is ``ensdir/ensemble.png``.
+    Each mean is a line in two bands: ± 1 standard error of the mean (dark; a 68 % interval for the
+    ensemble mean when the runs scatter normally) and ± 1 standard deviation of the runs,
+    sem * sqrt(n_runs) (light; the seed-to-seed spread of one run). ``n_runs`` and ρ_VC ± sem go in
+    the title. The default ``out`` is ``ensdir/ensemble.png``.
 
     >>> import tempfile, pathlib
     >>> with tempfile.TemporaryDirectory() as tmp:
@@ -218,21 +220,28 @@ def _ensemble_figure(d: Path) -> Figure:
     order = np.argsort(cols["delta_rho_v"], kind="stable")
     col = {k: v[order] for k, v in cols.items()}
     x = col["delta_rho_v"]
+    n_runs = col["n_runs"] if "n_runs" in col else np.full(x.shape, np.nan)
     panels = [(series, ylabel) for series, ylabel in _ENSEMBLE_PANELS if _finite_any(col.get(series[0][0]))]
     fig = Figure(figsize=(4.0 * len(panels), 3.6), layout="constrained")
     axes = fig.subplots(1, len(panels), squeeze=False)[0]
     for ax, (series, ylabel) in zip(axes, panels):
+        first = True  # the bands are labelled once per panel: their meaning is the same for each series
         for key, label in series:
             y = col.get(key)
             if not _finite_any(y):
                 continue
             sem = col.get(key + "_sem", np.full(y.shape, np.nan))
+            std = sem * np.sqrt(n_runs)  # sem = std / sqrt(n) (ensemble.py): the run-to-run scatter
             ok = np.isfinite(x) & np.isfinite(y)
             line, = ax.plot(x[ok], y[ok], "-", lw=1.2, label=f"{label}, mean")
             band = ok & np.isfinite(sem)
             if band.any():
-                ax.fill_between(x[band], (y - sem)[band], (y + sem)[band], color=line.get_color(), alpha=0.3,
-                                lw=0, label="± 1 sem")
+                ax.fill_between(x[band], (y - std)[band], (y + std)[band], color=line.get_color(), alpha=0.12,
+                                lw=0, label="± 1 std (runs)" if first else "_nolegend_")
+                ax.fill_between(x[band], (y - sem)[band], (y + sem)[band], color=line.get_color(), alpha=0.35,
+                                lw=0, label="± 1 sem" if first else "_nolegend_")
+                first = False
+        ax.xaxis.set_major_locator(MaxNLocator(5))
         ax.set_xlabel(r"$\Delta\rho_V = \rho_V - \rho_{VC}$")
         ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)

@@ -312,8 +312,8 @@ def _two_run_ensemble(d, slopes=(1.0, 3.0)):
 
 def test_plot_ensemble_band_is_the_standard_error_of_the_mean(tmp_path):
     """For two runs the mean +- 1 sem (std with ddof = 1 over sqrt(2)) runs exactly from one run's curve
-    to the other's: P* = 1 x and 3 x give the band [x, 3x]. A band of +- std (sqrt 2 wider), or of
-    another column's sem, misses those edges."""
+    to the other's: P* = 1 x and 3 x give the band [x, 3x]; the spread band is +- std = sqrt(2) x. A
+    sem band of +- std (sqrt 2 wider), or of another column's sem, misses those edges."""
     from jamkit.plot import _ensemble_figure
 
     x = _two_run_ensemble(tmp_path)
@@ -325,6 +325,13 @@ def test_plot_ensemble_band_is_the_standard_error_of_the_mean(tmp_path):
     for xi in x[1:-1]:
         ys = v[np.isclose(v[:, 0], xi, atol=1e-12), 1]
         assert ys.min() == pytest.approx(1.0 * xi, abs=1e-12) and ys.max() == pytest.approx(3.0 * xi, abs=1e-12)
+    # The runs' own spread: std (ddof = 1) of {x, 3x} is sqrt(2) x around the mean 2x.
+    (spread,) = [c for c in ax.collections if c.get_label() == "± 1 std (runs)"]
+    v = spread.get_paths()[0].vertices
+    for xi in x[1:-1]:
+        ys = v[np.isclose(v[:, 0], xi, atol=1e-12), 1]
+        assert ys.min() == pytest.approx((2 - np.sqrt(2)) * xi, abs=1e-12)
+        assert ys.max() == pytest.approx((2 + np.sqrt(2)) * xi, abs=1e-12)
     (mean,) = [ln for ln in ax.get_lines() if ln.get_label().endswith("mean")]
     np.testing.assert_allclose(mean.get_ydata(), 2.0 * mean.get_xdata(), atol=1e-12)
     assert "ensemble of 2 of 2 runs" in fig._suptitle.get_text()
