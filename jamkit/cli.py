@@ -283,9 +283,12 @@ def _summary(res) -> None:
 
 
 def cmd_plot(a) -> int:
-    from .plot import plot_run
+    from .plot import plot_ensemble, plot_run
 
-    out = plot_run(a.rundir, a.out)
+    d = Path(a.rundir)
+    is_ensemble = d.is_dir() and not (d / "states.csv").exists() and any(
+        (d / f).exists() for f in ("ensemble.json", "ensemble.csv"))
+    out = (plot_ensemble if is_ensemble else plot_run)(a.rundir, a.out)
     print(f"wrote {out}")
     return 0
 
@@ -361,15 +364,16 @@ def cmd_ensemble(a) -> int:
 
     given = _params_from_args(a)
     given.pop("seed", None)
+    progress = not a.quiet and sys.stderr.isatty()  # a bar in a log file is noise
     if a.from_packing:
         summary = run_ensemble_from(a.out, a.from_packing, given, workers=a.workers, scheduler=a.scheduler,
-                                    announce=_announce)
+                                    announce=_announce, progress=progress)
     else:
         if "n" not in given:
             raise InputError("ensemble needs --n N (the number of disks) or --from PACKING.npz ...")
         seeds = list(range(a.first_seed, a.first_seed + a.seeds))
         summary = run_ensemble(a.out, RunParams(**given), seeds, workers=a.workers, scheduler=a.scheduler,
-                               announce=_announce)
+                               announce=_announce, progress=progress)
     for line in _ensemble_lines(summary, a.out):
         print(line)
     if summary["failed"]:
@@ -566,20 +570,26 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--first-seed", type=_seed, default=0, metavar="SEED",
                    help="seeds are FIRST_SEED, FIRST_SEED + 1, ...")
     s.add_argument("--workers", type=_count, default=2, help="number of parallel worker processes")
-    s.add_argument("--scheduler", default="auto", metavar="auto|dask|processes|tcp://HOST:PORT",
+    s.add_argument("--scheduler", default=None, metavar="auto|dask|processes|tcp://HOST:PORT",
                    help="where the runs execute: auto (dask when it is installed, else a process pool), a local "
-                        "dask cluster, a process pool, or a running dask scheduler at an address")
+                        "dask cluster, a process pool, or a running dask scheduler at an address (default: "
+                        "$JAMKIT_SCHEDULER when set, else auto)")
     s.add_argument("--out", required=True, type=_output_dir, metavar="DIR",
                    help="ensemble directory (one run directory per seed, and ensemble.csv)")
     s.add_argument("--from", dest="from_packing", nargs="+", metavar="PACKING.npz",
                    help="one run per start packing (N, boundary, rho_start from each file) instead of seeds (default: "
                         "random loose starts, one per seed)")
+    s.add_argument("--quiet", action="store_true", help="no progress bar over the runs (none either when "
+                   "stderr is not a terminal)")
     s.set_defaults(func=cmd_ensemble, seed=None)
 
-    s = command("plot", "plot P*, Z, <U> (and K*) versus excess density of a run")
-    s.add_argument("rundir", metavar="RUNDIR", help="run directory (or its states.csv)")
+    s = command("plot", "plot P*, Z, <U> (and K*) versus excess density of a run, or an ensemble's means "
+                        "with their standard error")
+    s.add_argument("rundir", metavar="RUNDIR", help="run directory (or its states.csv), or an ensemble "
+                   "directory (its ensemble.csv)")
     s.add_argument("--out", default=None, type=_output_file, metavar="FIGURE",
-                   help="figure file, format from its extension (default: RUNDIR/run.png)")
+                   help="figure file, format from its extension (default: RUNDIR/run.png, or "
+                        "ENSEMBLE_DIR/ensemble.png)")
     s.set_defaults(func=cmd_plot)
 
     s = command("draw", "draw a packing with its force network")
@@ -590,7 +600,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="reference force for the line widths, units K_n d_S (default: this packing's largest "
                         "force); give the same value to compare pictures")
     s.add_argument("--color", default="species", metavar="MODE",
-                   help="colour disks by 'species' or by their own 'pressure'")
+                   help="colour disks by 'species' or by their own 'pressure', or colour the force lines by "
+                        "'force' (0 to --force-scale, with a colour bar)")
     _add_format_option(s)
     s.set_defaults(func=cmd_draw)
 
