@@ -8,19 +8,19 @@ time unit t0 = sqrt(m_S / K_n). Reduced quantities (P* = P/K_n, K* = K/K_n, U = 
 
 __version__ = "0.1.0"
 
+from .bodies import Arbiter, Body, Circle, moment_for_circle
 from .boundary import CircularWall, PeriodicBox
 from .errors import ConvergenceError, InputError, InstabilityError, JamkitError, RunDirectoryError
+from .events import ContactEvents, EventHandlers, contact_events
 from .io import load_packing, save_packing, write_lammps_data, write_xyz
 from .law import LinearContact, damping_ratio_from_restitution, restitution_from_damping_ratio
 from .measure import MEASURE_KEYS, bulk_modulus, contacts, measure, packing_fraction, rattlers, stress_tensor
 from .packing import Packing
-from .relax import RelaxReport, relax
-from .scene import bidisperse_radii, random_loose_packing
-from .events import ContactEvents, EventHandlers, contact_events
-from .bodies import Arbiter, Body, Circle, moment_for_circle
-from .space import Space
 from .protocols import CompressionState, JammingPoint, compress, find_jamming_point
+from .relax import RelaxReport, relax
 from .runs import RunParams, read_states, run_compression
+from .scene import bidisperse_radii, random_loose_packing
+from .space import Space
 
 __all__ = [
     "CircularWall", "PeriodicBox", "LinearContact", "Packing", "relax", "RelaxReport", "measure",
@@ -28,6 +28,7 @@ __all__ = [
     "save_packing", "load_packing", "write_xyz", "write_lammps_data", "bidisperse_radii",
     "random_loose_packing", "damping_ratio_from_restitution", "restitution_from_damping_ratio",
     "JamkitError", "InputError", "InstabilityError", "ConvergenceError", "RunDirectoryError",
-    "Space", "Body", "Circle", "Arbiter", "moment_for_circle", "ContactEvents", "EventHandlers", "contact_events", "compress", "CompressionState",
+    "Space", "Body", "Circle", "Arbiter", "moment_for_circle", "ContactEvents", "EventHandlers", "contact_events",
+    "compress", "CompressionState",
     "find_jamming_point", "JammingPoint", "RunParams", "run_compression", "read_states",
 ]

@@ -347,7 +347,8 @@ def cmd_theory_check(a) -> int:
 
 def cmd_crosscheck(a) -> int:
     try:
-        from .crosscheck import format_table as ctable, run_crosscheck
+        from .crosscheck import format_table as ctable
+        from .crosscheck import run_crosscheck
     except ImportError as exc:
         raise InputError(f"the pymunk cross-check needs pymunk: pip install jamkit[pymunk] ({exc}).") from None
     rows = run_crosscheck(n=a.n, seeds=a.seeds, mu=a.mu, progress=not a.json)
@@ -497,8 +498,7 @@ def _add_run_options(s: argparse.ArgumentParser) -> None:
 def build_parser() -> argparse.ArgumentParser:
     from .constants import DEFAULT_TOL
     from .kernels import KERNELS
-    from .relax import METHODS
-    from .relax import relax
+    from .relax import METHODS, relax
     from .scene import OVERLAP_START_LIMIT, RSA_LIMIT
 
     ap = _Parser(prog="jamkit", description="Jammed soft-disk packings under isotropic compression. Units: "
@@ -612,7 +612,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--fps", type=_positive_number, default=4.0, help="frames per second")
     s.add_argument("--every", type=_count, default=1, help="use every k-th saved state")
     s.add_argument("--color", default="species", metavar="MODE",
-                   help="colour disks by 'species' or by their own 'pressure'")
+                   help="colour disks by 'species' or by their own 'pressure', or force lines by 'force'")
     s.add_argument("--force-scale", type=_positive_number, default=None, metavar="F", dest="force_scale",
                    help="reference force for the line widths, units K_n d_S (default: the densest frame's "
                         "largest force, one scale for the whole movie)")

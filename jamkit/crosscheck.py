@@ -461,8 +461,8 @@ def run_crosscheck(n: int = 500, seeds: int = 5, mu: float = 0.0, progress: bool
 
     # 1. geometry
     say("contact geometry ...", flush=True)
-    from .scenarios import loose, squeeze
     from .relax import relax
+    from .scenarios import loose, squeeze
 
     dense, _ = relax(squeeze(loose(n, 0), 0.88), tol=1e-3, on_limit="flag")
     g = compare_contact_geometry(dense)

@@ -231,7 +231,8 @@ def _on_dask_scheduler(jobs, address: str, client, announce, tick) -> tuple[dict
 
 
 def _dask_gather(client, jobs, tick) -> tuple[dict, list[str]]:
-    from distributed import KilledWorker, as_completed as dask_completed
+    from distributed import KilledWorker
+    from distributed import as_completed as dask_completed
 
     futures = {client.submit(_one, out, params, pure=False): out for out, params in jobs}
     results = {}

@@ -224,9 +224,9 @@ def measure(p: Packing, phi: bool = False, c: Contacts | None = None) -> dict:
     :func:`packing_fraction`; only when ``phi=True``, else None); phi_eq6 = Eq. 6 as printed,
     rho_V - A_overlap / A*, not clipped to the container (:func:`overlap_fraction_eq6`; with phi);
     z = 2 N_C / N with rattlers, N_C the disk-disk contacts (the right-hand side of Eq. 7: this is the Z
-    of the paper, whose Z_C = 3.79 counts "contacts between disks"); z_with_wall = (2 N_C + N_W) / N = (1/N) sum_alpha Z_alpha, the left-hand
-    side of Eq. 7 with every disk's wall contact counted (larger by N_W / N, a boundary share that falls
-    as N^(-1/2)); z_no_rattlers = 2 N_C' / (N - N_r) over non-rattlers;
+    of the paper, whose Z_C = 3.79 counts "contacts between disks"); z_with_wall = (2 N_C + N_W) / N =
+    (1/N) sum_alpha Z_alpha, the left-hand side of Eq. 7 with every disk's wall contact counted (larger
+    by N_W / N, a boundary share that falls as N^(-1/2)); z_no_rattlers = 2 N_C' / (N - N_r) over non-rattlers;
     p_wall = f_tot / (2 pi R) (Eq. 9; None in a periodic box); p_stress and p_stress_branch = -tr(T)/2
     (Eq. 11) of the exact and branch forms of Eq. 10; p_star = p_wall / K_n (p_stress / K_n periodic);
     u_mean, u2_mean, cor_du, d2_over_r2 over disk-disk contacts; n_contacts = N_C.

@@ -29,12 +29,12 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from . import constants as C
+from .dynamics import verlet_step
 from .errors import ConvergenceError, InputError, InstabilityError
+from .newton import newton_finish
 from .packing import Packing
 from .stability import block_gershgorin_omega, check_time_step, omega_max, stable_bound
 from .system import System
-from .dynamics import verlet_step
-from .newton import newton_finish
 
 __all__ = ["relax", "RelaxReport", "METHODS"]
 

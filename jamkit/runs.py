@@ -46,8 +46,8 @@ import numpy as np
 from . import __version__
 from .errors import InputError, JamkitError, RunDirectoryError
 from .io import atomic_write_text, load_packing, packing_arrays, save_packing, write_json
-from .measure import bulk_modulus, is_jammed
 from .kernels import KERNELS
+from .measure import bulk_modulus, is_jammed
 from .packing import Packing, require_memory
 from .protocols import PROTOCOLS, compress, compress_to, find_jamming_point, jam_at_pressure, refine_jamming
 from .relax import METHODS, relax
@@ -447,7 +447,7 @@ class RunDirectory:
         d = Path(path)
         meta = _read_meta(d)
         rd = cls(d, meta)
-        rd.params  # validate the stored parameters and checkpoint before anything is touched
+        _ = rd.params  # validate the stored parameters and checkpoint before anything is touched
         rd.checkpoint()
         rd._lock()
         try:

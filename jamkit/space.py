@@ -412,7 +412,7 @@ class Space:
         >>> Space().on("teleport", print)
         Traceback (most recent call last):
         ...
-        jamkit.errors.InputError: unknown event 'teleport'; valid events are 'contact_began', 'contact_ended', 'static', 'jammed'.
+        jamkit.errors.InputError: unknown event 'teleport'; valid events are 'contact_began', 'contact_ended', ...
         """
         if name in ("begin", "pre_solve", "post_solve", "separate"):
             raise InputError(f"unknown event {name!r}: pymunk's collision callbacks are registered with "

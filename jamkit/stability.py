@@ -42,7 +42,9 @@ def _stiffness_of(p: Packing, positions: np.ndarray, pairs: np.ndarray, skin: fl
     def add(b_idx, b_val, k):
         for a in range(len(b_idx)):
             for c in range(len(b_idx)):
-                rows.append(b_idx[a]); cols.append(b_idx[c]); vals.append(k * b_val[a] * b_val[c])
+                rows.append(b_idx[a])
+                cols.append(b_idx[c])
+                vals.append(k * b_val[a] * b_val[c])
     kn, ks = p.law.kn, p.law.ks
     m = p.masses
     w = np.repeat(1.0 / np.sqrt(m), dof)

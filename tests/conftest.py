@@ -16,7 +16,6 @@ import functools
 import numpy as np
 
 import jamkit as _jamkit
-
 from jamkit import scenarios
 from jamkit.kernels import kernel_params, numpy_ref
 from jamkit.neighbors import verlet_pairs

@@ -12,7 +12,8 @@ from jamkit.cli import main
 from jamkit.scenarios import dense
 
 EXPECTED_KEYS = ["rho_v", "phi", "phi_eq6", "z", "z_with_wall", "z_no_rattlers", "n_rattlers", "n_wall_contacts",
-                 "p_wall", "p_stress", "p_stress_branch", "p_star", "u_mean", "u2_mean", "cor_du", "d2_over_r2", "n_contacts"]
+                 "p_wall", "p_stress", "p_stress_branch", "p_star", "u_mean", "u2_mean", "cor_du", "d2_over_r2",
+                 "n_contacts"]
 
 
 def run(*args):

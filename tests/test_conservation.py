@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import (DETERMINISTIC, assert_same_static_state, call_kernel, hessian, near_static_start, random_scene)
+from conftest import DETERMINISTIC, assert_same_static_state, call_kernel, hessian, near_static_start, random_scene
 from hypothesis import given, settings
 from hypothesis import strategies as st
 

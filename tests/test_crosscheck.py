@@ -27,11 +27,11 @@ from hypothesis import strategies as st
 
 pytest.importorskip("pymunk")
 
+from conftest import DETERMINISTIC  # noqa: E402
+
 from jamkit import crosscheck as cc  # noqa: E402
 from jamkit.errors import InputError  # noqa: E402
 from jamkit.scenarios import loose  # noqa: E402
-
-from conftest import DETERMINISTIC  # noqa: E402
 
 CASES = cc.collision_cases()
 

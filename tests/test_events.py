@@ -12,8 +12,15 @@ from hypothesis import strategies as st
 
 import jamkit
 from jamkit.errors import InputError
-from jamkit.events import (EVENT_NAMES, ContactEvents, EventHandlers, contact_events, contact_set,
-                           diff_contacts, wall_contacts)
+from jamkit.events import (
+    EVENT_NAMES,
+    ContactEvents,
+    EventHandlers,
+    contact_events,
+    contact_set,
+    diff_contacts,
+    wall_contacts,
+)
 from jamkit.scenarios import loose, squeeze
 
 

@@ -13,12 +13,20 @@ import pytest
 from jamkit.cli import _params_from_args, build_parser
 from jamkit.io import load_packing
 from jamkit.measure import contacts, is_jammed, measure, rattlers
-from jamkit.protocols import (JAMMING_MAX_HALVINGS, LOG_STEP_START, PressureDropWarning, _flag, _Trials, compress,
-                              extrapolate_jamming, jam_at_pressure, refine_jamming)
+from jamkit.protocols import (
+    JAMMING_MAX_HALVINGS,
+    LOG_STEP_START,
+    PressureDropWarning,
+    _flag,
+    _Trials,
+    compress,
+    extrapolate_jamming,
+    jam_at_pressure,
+    refine_jamming,
+)
 from jamkit.relax import relax
 from jamkit.runs import RunParams, read_states, run_compression
 from jamkit.scenarios import loose
-
 
 # --- the run's own jamming point ---------------------------------------------------------------------
 

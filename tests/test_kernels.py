@@ -13,8 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import (DETERMINISTIC, call_kernel, distance_to_minimum, near_static_start, p_star_gradient,
-                      random_scene)
+from conftest import DETERMINISTIC, call_kernel, distance_to_minimum, near_static_start, p_star_gradient, random_scene
 from hypothesis import given, settings
 from hypothesis import strategies as st
 

@@ -19,6 +19,8 @@ from hypothesis import strategies as st
 
 pymunk = pytest.importorskip("pymunk")
 
+from conftest import DETERMINISTIC  # noqa: E402
+
 import jamkit  # noqa: E402
 from jamkit import constants  # noqa: E402
 from jamkit.backends import pymunk as pm  # noqa: E402
@@ -27,8 +29,6 @@ from jamkit.errors import InputError  # noqa: E402
 from jamkit.measure import contacts  # noqa: E402
 from jamkit.neighbors import contact_pairs  # noqa: E402
 from jamkit.scenarios import loose, squeeze  # noqa: E402
-
-from conftest import DETERMINISTIC  # noqa: E402
 
 GEOM = TOLERANCES["geometry"]
 

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 import jamkit
-from jamkit.neighbors import contact_pairs
 from jamkit import scenarios
+from jamkit.neighbors import contact_pairs
 from jamkit.scene import RSA_LIMIT, random_overlapping_packing
 
 WALL = jamkit.CircularWall(radius=5.0)

@@ -124,7 +124,7 @@ def test_add_disks_builds_and_validates():
     space = Space(boundary=jamkit.CircularWall(radius=3.0), law=jamkit.LinearContact(mu=0.5), kernel="numpy")
     assert space.n == 0 and "n=0" in repr(space)
     with pytest.raises(InputError, match="add_disks"):
-        space.packing
+        _ = space.packing
     space.add_disks([[0.0, 0.0]], [0.5])
     space.add_disks([[0.95, 0.0], [-1.0, 0.0]], [0.5, 0.5], velocities=[[0.0, 0.1], [0.0, 0.0]])
     p = space.packing

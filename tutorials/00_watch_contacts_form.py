@@ -38,13 +38,12 @@ from collections import defaultdict
 
 import matplotlib.pyplot as plt
 import numpy as np
+from _common import CFG, OUT, SIZE, save
 
 import jamkit
 from jamkit.measure import contacts, rattlers
 from jamkit.plot import draw_packing, max_force
 from jamkit.scenarios import loose
-
-from _common import CFG, OUT, SIZE, save
 
 # %% [markdown]
 # ## A loose start

@@ -45,8 +45,8 @@
 # %%
 import matplotlib.pyplot as plt
 import numpy as np
-
 from _common import SIZE, cached_run, save
+
 from jamkit.constants import ZERO_PRESSURE
 from jamkit.protocols import P_TARGET, extrapolate_jamming
 from jamkit.runs import RunParams
@@ -122,7 +122,7 @@ print(f"  the same over dphi N'^2 > 100 only: b = {b_z100:.3f} +- {b_z100_err:.3
 
 # %%
 fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
-for c, (bp, cp), (bz, cz) in zip(curves, p_fits, z_fits):
+for c in curves:
     ax1.loglog(c["dphi"], c["p"], "o", ms=3, alpha=0.6)
     ok = c["dz"] > 0
     ax2.loglog(c["dphi"][ok], c["dz"][ok], "o", ms=3, alpha=0.6)

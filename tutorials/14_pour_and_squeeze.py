@@ -35,13 +35,12 @@
 # %%
 import matplotlib.pyplot as plt
 import numpy as np
+from _common import CFG, OUT, SIZE, save
 
 import jamkit
 from jamkit.animate import Curves, animate_packings
 from jamkit.live import LiveView
 from jamkit.plot import draw_packing, max_force
-
-from _common import CFG, OUT, SIZE, save
 
 # %% [markdown]
 # ## Build the scene, pymunk style
@@ -106,7 +105,7 @@ dt, steps_per_frame = 0.1, 40  # dt well below the stable bound 2/omega_max ~ 1 
 frames = 30 if SIZE == "smoke" else 60
 view = LiveView(space)
 t, n_touch, kinetic = [], [], []
-for frame in range(frames):
+for _frame in range(frames):
     space.step(dt, steps_per_frame)
     view.update()
     v = space.packing.velocities

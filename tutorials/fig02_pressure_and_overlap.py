@@ -33,7 +33,6 @@
 
 # %%
 import matplotlib.pyplot as plt
-
 from _common import CFG, PAPER, Row, at, curve, fit_ku, mean_of, nonaffine_runs, per_seed, report, save
 
 # %% [markdown]

@@ -36,7 +36,6 @@
 # %%
 import matplotlib.pyplot as plt
 import numpy as np
-
 from _common import D2_R2, PAPER, curve, nonaffine_runs, pooled, report, save
 
 # %%

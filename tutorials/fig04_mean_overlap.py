@@ -34,10 +34,9 @@
 # %%
 import matplotlib.pyplot as plt
 import numpy as np
+from _common import PAPER, Row, affine_runs, curve, fit_ku, mean_of, nonaffine_runs, per_seed, report, save
 
 from jamkit import formulas
-
-from _common import PAPER, Row, affine_runs, curve, fit_ku, mean_of, nonaffine_runs, per_seed, report, save
 
 # %%
 nonaffine = nonaffine_runs(0.0)

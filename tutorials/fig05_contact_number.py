@@ -33,7 +33,6 @@
 # %%
 import matplotlib.pyplot as plt
 import numpy as np
-
 from _common import PAPER, Row, affine_runs, at, curve, mean_of, nonaffine_runs, per_seed, pooled, report, save
 
 # %%

@@ -29,9 +29,7 @@
 
 # %%
 import matplotlib.pyplot as plt
-
 import numpy as np
-
 from _common import Row, at, curve, nonaffine_runs, report, save
 
 # %%

@@ -38,11 +38,9 @@
 # %%
 import matplotlib.pyplot as plt
 import numpy as np
+from _common import D2_R2, PAPER, affine_runs, at, curve, fit_ku, mean_of, nonaffine_runs, report, save
 
 from jamkit import formulas
-
-from _common import (D2_R2, PAPER, affine_runs, at, curve, fit_ku, mean_of, nonaffine_runs, report,
-                     save)
 
 # %%
 nonaffine = nonaffine_runs(0.0)

@@ -36,12 +36,10 @@
 # %%
 import matplotlib.pyplot as plt
 import numpy as np
+from _common import D2_R2, PAPER, Row, affine_runs, at, curve, fit_ku, mean_of, nonaffine_runs, report, save
 
 from jamkit import formulas
 from jamkit.measure import bulk_modulus
-
-from _common import (D2_R2, PAPER, Row, affine_runs, at, curve, fit_ku, mean_of, nonaffine_runs, report,
-                     save)
 
 # %%
 nonaffine = nonaffine_runs(0.0)

@@ -27,7 +27,6 @@
 # %%
 import matplotlib.pyplot as plt
 import numpy as np
-
 from _common import PAPER, Row, at, curve, fit_ku, friction_runs, mu_colours, per_seed, report, save
 
 # %%

@@ -28,10 +28,9 @@
 # %%
 import matplotlib.pyplot as plt
 import numpy as np
+from _common import Row, at, curve, friction_runs, mu_colours, per_seed, report, save
 
 from jamkit import formulas
-
-from _common import Row, at, curve, friction_runs, mu_colours, per_seed, report, save
 
 # %%
 runs = friction_runs()

@@ -23,7 +23,6 @@
 
 # %%
 import matplotlib.pyplot as plt
-
 from _common import PAPER, Row, at, curve, friction_runs, mu_colours, per_seed, report, save
 
 # %%

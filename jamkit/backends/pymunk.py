@@ -21,7 +21,8 @@ at the corners. A disk at distance :math:`\\rho` from the centre, at angle :math
 from the nearest chord normal, overlaps the circle by :math:`u = \\rho + r - R` and the segment by
 :math:`u_\\mathrm{seg} = \\rho\\cos\\delta + r - R`, so :math:`0 \\le u - u_\\mathrm{seg} \\le
 R(1 - \\cos(\\pi/n))` (:func:`ring_error`) and the normals differ by at most :math:`\\pi/n`. The default
-``n`` keeps this below :data:`RING_TOLERANCE`; the geometry check uses :data:`GEOMETRY_RING_TOLERANCE`. Polygon area :math:`A^* = n h^2 \\tan(\\pi/n)`.
+``n`` keeps this below :data:`RING_TOLERANCE`; the geometry check uses :data:`GEOMETRY_RING_TOLERANCE`.
+Polygon area :math:`A^* = n h^2 \\tan(\\pi/n)`.
 
 **Material.** pymunk combines the two shapes of a contact by *multiplying* their ``friction`` and
 ``elasticity``; each disk gets :math:`\\sqrt{\\mu}` and :math:`\\sqrt{e}` so that a disk pair has
@@ -306,7 +307,8 @@ class PymunkScene:
                 c, sn = self._wall_dirs[k]
                 body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
                 body.position = (float((R + s) * c), float((R + s) * sn))
-                seg = pymunk.Segment(body, (float(half * sn), float(-half * c)), (float(-half * sn), float(half * c)), s)
+                a, b = (float(half * sn), float(-half * c)), (float(-half * sn), float(half * c))
+                seg = pymunk.Segment(body, a, b, s)
                 seg.friction, seg.elasticity = fw, el
                 seg.filter = _WALL_FILTER  # neighbouring segments overlap; they must not collide
                 space.add(body, seg)

@@ -155,7 +155,8 @@ def frictional_forces(pos, vel, dq, radii, masses, pairs, springs, wall_springs,
         fw_el = knw * uw
         fw = fw_el - 2.0 * params[P_XIN] * np.sqrt(masses[k] * knw) * vn if params[P_XIN] > 0 else fw_el
         gamma_w = 2.0 * params[P_XIT] * np.sqrt(masses[k] * ksw)
-        ftx, fty, zw = _tangential(wall_springs[k], ddx, ddy, vx - vn * wx, vy - vn * wy, wx, wy, fw_el, ksw, muw, gamma_w)
+        ftx, fty, zw = _tangential(wall_springs[k], ddx, ddy, vx - vn * wx, vy - vn * wy, wx, wy, fw_el, ksw, muw,
+                                   gamma_w)
         new_wall[k] = zw
         force[k, 0] += -fw * wx + ftx
         force[k, 1] += -fw * wy + fty
