@@ -261,8 +261,11 @@ def _jamming_line(jam) -> str:
     if jam.get("kind") == "at_or_below_start":
         return (f"jamming point: at or below the start (rho_V = {jam['rho_vc_upper_bound']:.5f}, "
                 f"P* = {jam['p_star_start']:.3g}): the start is already jammed, so delta_rho_v is left empty")
-    return (f"jamming point: rho_VC = {jam['rho_vc']:.5f}   Z_C = {jam['z_c']:.3f}   "
+    line = (f"jamming point: rho_VC = {jam['rho_vc']:.5f}   Z_C = {jam['z_c']:.3f}   "
             f"Z_C (no rattlers) = {jam['z_c_no_rattlers']:.3f}   ({jam.get('kind', 'refined')})")
+    if jam.get("rho_vc_extrapolated") is not None:
+        line += f"; P* -> 0 extrapolated from the first jammed states: {jam['rho_vc_extrapolated']:.5f}"
+    return line
 
 
 def _summary(res) -> None:

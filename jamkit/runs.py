@@ -808,6 +808,8 @@ def _jamming(rd: RunDirectory, par: RunParams, ck: Checkpoint, timings: dict) ->
     * 'at_or_below_start': the start state is already jammed; rho_VC is only bounded, ``rho_vc`` is None
       and ``rho_vc_upper_bound`` the start's rho_V;
     * 'affine_start': the affine protocols start at a jamming packing found beforehand;
+    * 'pressure-targeted' / 'given_start': a log-steps run starts at its jamming packing (found by
+      :func:`jamkit.protocols.jam_at_pressure`, or the ``--from`` packing);
     None when the run never jammed.
     """
     rows = ck.rows
@@ -817,6 +819,14 @@ def _jamming(rd: RunDirectory, par: RunParams, ck: Checkpoint, timings: dict) ->
         return {"kind": "affine_start", "rho_vc": rows[0]["rho_v"], "z_c": rows[0]["z"],
                 "z_c_no_rattlers": rows[0]["z_no_rattlers"], "p_star": rows[0]["p_star"],
                 "note": "start state of the affine protocol"}
+    if par.log_steps:
+        # A log-steps run starts at its jamming packing: pressure-targeted (jam_at_pressure), or the
+        # --from packing the user gives as one; Delta rho_V is measured from it.
+        r0 = rows[0]
+        kind = "given_start" if par.from_packing else "pressure-targeted"
+        return {"kind": kind, "rho_vc": r0["rho_v"], "p_star": r0["p_star"], "z_c": r0["z"],
+                "z_c_no_rattlers": r0["z_no_rattlers"],
+                "note": "log-spaced steps start at this jamming packing; delta_rho_v is measured from it"}
     fj = _first_jammed(rows)
     if fj is None:
         return None

@@ -166,6 +166,9 @@ def test_a_log_steps_run_starts_at_the_target_pressure(tmp_path):
     assert 0.5e-7 <= ps[0] <= 2e-7
     assert all(is_jammed(p) for p in ps)
     np.testing.assert_allclose(rho[1:4] - rho[0], [1e-6, 10 ** -5.5, 1e-5], rtol=1e-6)
+    # The run's jamming point is that start, and the excess density is measured from it.
+    assert res.jamming["kind"] == "pressure-targeted" and res.jamming["rho_vc"] == rho[0]
+    np.testing.assert_allclose([r["delta_rho_v"] for r in res.rows], rho - rho[0], rtol=0, atol=1e-15)
 
 
 def test_an_unconverged_step_is_flagged_loudly(monkeypatch):
