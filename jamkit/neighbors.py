@@ -1,7 +1,11 @@
-"""Verlet pair lists from scipy's cKDTree, and carrying tangential springs across rebuilds.
+"""Verlet pair lists (a numba cell list, scipy's cKDTree as the reference), and carrying tangential
+springs across rebuilds.
 
 A pair (i < j) is listed when its centre distance is below r_i + r_j + skin; the list stays valid until
 some disk has moved more than skin / 2, because two disks must then close a gap of more than the skin.
+:func:`verlet_pairs` builds it with the cell list of :mod:`jamkit.cells` (2-3x faster than cKDTree at
+N = 2000-20000, benchmarks/pairlist.py) and falls back to the cKDTree path where a cell list does not
+fit; both return the identical array (tests/test_cells.py).
 """
 
 from __future__ import annotations
@@ -10,6 +14,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .boundary import Boundary, PeriodicBox
+from .cells import cell_pairs
 
 __all__ = ["verlet_pairs", "carry_springs", "contact_pairs"]
 
@@ -25,6 +30,12 @@ def _tree(pos: np.ndarray, boundary: Boundary) -> cKDTree:
 
 def verlet_pairs(pos: np.ndarray, radii: np.ndarray, boundary: Boundary, skin: float) -> np.ndarray:
     """Pairs (M, 2) int64, i < j, sorted, with centre distance < r_i + r_j + skin (minimum image)."""
+    pairs = cell_pairs(pos, radii, boundary, skin)
+    return _kdtree_pairs(pos, radii, boundary, skin) if pairs is None else pairs
+
+
+def _kdtree_pairs(pos: np.ndarray, radii: np.ndarray, boundary: Boundary, skin: float) -> np.ndarray:
+    """The reference builder of :func:`verlet_pairs`: cKDTree query, exact filter, sort by (i, j)."""
     n = pos.shape[0]
     if n < 2:
         return np.zeros((0, 2), np.int64)
