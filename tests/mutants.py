@@ -100,8 +100,8 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant("pair_rotation_sign", "the spins enter the disk-disk slip with the wrong sign (both kernels)", (
         Edit(NP, "    ddx = dq[j, 0] - dq[i, 0] - rot * tx\n", "    ddx = dq[j, 0] - dq[i, 0] + rot * tx\n"),
         Edit(NP, "    ddy = dq[j, 1] - dq[i, 1] - rot * ty\n", "    ddy = dq[j, 1] - dq[i, 1] + rot * ty\n"),
-        Edit(NB, "        ddx = dq[j, 0] - dq[i, 0] - rot * tx\n", "        ddx = dq[j, 0] - dq[i, 0] + rot * tx\n"),
-        Edit(NB, "        ddy = dq[j, 1] - dq[i, 1] - rot * ty\n", "        ddy = dq[j, 1] - dq[i, 1] + rot * ty\n"),
+        Edit(NB, "        ddx = dq[j, 0] - dqix - rot * tx\n", "        ddx = dq[j, 0] - dqix + rot * tx\n"),
+        Edit(NB, "        ddy = dq[j, 1] - dqiy - rot * ty\n", "        ddy = dq[j, 1] - dqiy + rot * ty\n"),
     )),
     Mutant("moment_of_inertia", "I = m r^2 instead of m r^2 / 2 in the integrators (shared by both kernels)", (
         Edit("jamkit/system.py", "([2.0 * inv_m] if self.frictional else [])",

@@ -129,13 +129,16 @@ def frictionless_forces(pos, vel, radii, masses, pairs, params):
 
 @njit(cache=True, inline="always")
 def _tangential(zx, zy, ddx, ddy, vtx, vty, nx, ny, fn_el, ks, mu, gamma_t):
+    # Speed notes (same formulas as numpy_ref, round-off apart): the rotation's length ratio
+    # |z| / |z_t| is one square root of a quotient, skipped for a spring that is zero (a new contact);
+    # the Coulomb test compares squares, so the third square root is taken only when the contact slides.
     # Rotate the spring onto the current tangent, keeping its length.
     zn = zx * nx + zy * ny
     px = zx - zn * nx
     py = zy - zn * ny
-    old = math.sqrt(zx * zx + zy * zy)
-    new = math.sqrt(px * px + py * py)
-    s = old / new if new > 0.0 else 0.0
+    old2 = zx * zx + zy * zy
+    new2 = px * px + py * py
+    s = math.sqrt(old2 / new2) if new2 > 0.0 else 0.0
     zx = px * s
     zy = py * s
     dn = ddx * nx + ddy * ny
@@ -144,9 +147,9 @@ def _tangential(zx, zy, ddx, ddy, vtx, vty, nx, ny, fn_el, ks, mu, gamma_t):
     ftx = ks * zx + gamma_t * vtx
     fty = ks * zy + gamma_t * vty
     limit = mu * fn_el
-    mag = math.sqrt(ftx * ftx + fty * fty)
-    if mag > limit:
-        s = limit / mag
+    mag2 = ftx * ftx + fty * fty
+    if mag2 > limit * limit:
+        s = limit / math.sqrt(mag2)
         ftx *= s
         fty *= s
         if ks > 0.0:
@@ -162,7 +165,7 @@ def _tangential(zx, zy, ddx, ddy, vtx, vty, nx, ny, fn_el, ks, mu, gamma_t):
 def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, params):
     n = pos.shape[0]
     force = np.zeros((n, 3))
-    torque = np.zeros(n)
+    inv_r = 1.0 / radii
     new_springs = np.zeros_like(springs)
     new_wall = np.zeros_like(wall_springs)
     kn = params[P_KN]
@@ -173,7 +176,9 @@ def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, param
     damped = xin > 0.0 or xit > 0.0
     periodic = params[P_KIND] == KIND_PERIODIC
     side = params[P_SIZE]
-    # Speed notes as in _frictionless: per-i partial sums in registers, one division for the normal.
+    # Speed notes as in _frictionless: per-i partial sums in registers, one division for the normal;
+    # the i side of a pair (its dq and spin increment) is loaded once per i; 1/r is computed once per
+    # disk, and torques are accumulated directly as tau / r in the force's third column.
     usq = 0.0
     zsq = 0.0
     usum = 0.0
@@ -186,6 +191,9 @@ def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, param
     xi = 0.0
     yi = 0.0
     ri = 0.0
+    dqix = 0.0
+    dqiy = 0.0
+    wi = 0.0
     for p in range(pairs.shape[0]):
         i = pairs[p, 0]
         j = pairs[p, 1]
@@ -193,7 +201,7 @@ def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, param
             if cur >= 0:
                 force[cur, 0] += fix_acc
                 force[cur, 1] += fiy_acc
-                torque[cur] += ti_acc
+                force[cur, 2] += ti_acc * inv_r[cur]
             cur = i
             fix_acc = 0.0
             fiy_acc = 0.0
@@ -201,6 +209,9 @@ def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, param
             xi = pos[i, 0]
             yi = pos[i, 1]
             ri = radii[i]
+            dqix = dq[i, 0]
+            dqiy = dq[i, 1]
+            wi = dq[i, 2] * inv_r[i]  # d theta_i
         dx = pos[j, 0] - xi
         dy = pos[j, 1] - yi
         if periodic:
@@ -219,16 +230,16 @@ def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, param
         ty = nx
         ai = ri - 0.5 * u
         aj = radii[j] - 0.5 * u
-        rot = dq[j, 2] / radii[j] * aj + dq[i, 2] / ri * ai
-        ddx = dq[j, 0] - dq[i, 0] - rot * tx
-        ddy = dq[j, 1] - dq[i, 1] - rot * ty
+        rot = dq[j, 2] * inv_r[j] * aj + wi * ai
+        ddx = dq[j, 0] - dqix - rot * tx
+        ddy = dq[j, 1] - dqiy - rot * ty
         fe = kn * u
         fn = fe
         vtx = 0.0
         vty = 0.0
         gamma_t = 0.0
         if damped:  # relative contact-point velocity, only needed by the dashpots
-            vrot = vel[j, 2] / radii[j] * aj + vel[i, 2] / ri * ai
+            vrot = vel[j, 2] * inv_r[j] * aj + vel[i, 2] * inv_r[i] * ai
             vx = vel[j, 0] - vel[i, 0] - vrot * tx
             vy = vel[j, 1] - vel[i, 1] - vrot * ty
             vn = vx * nx + vy * ny
@@ -249,7 +260,7 @@ def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, param
         force[j, 1] -= fiy
         cross = nx * fty - ny * ftx
         ti_acc += ai * cross
-        torque[j] += aj * cross
+        force[j, 2] += aj * cross * inv_r[j]
         usq += u * u
         zsq += zx * zx + zy * zy
         usum += u
@@ -259,7 +270,7 @@ def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, param
     if cur >= 0:
         force[cur, 0] += fix_acc
         force[cur, 1] += fiy_acc
-        torque[cur] += ti_acc
+        force[cur, 2] += ti_acc * inv_r[cur]
     energy = 0.5 * kn * usq + 0.5 * ks * zsq
     fsum = kn * usum
     if not periodic:
@@ -280,7 +291,7 @@ def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, param
             wtx = -wy
             wty = wx
             a = radii[k] - 0.5 * u
-            rot = dq[k, 2] / radii[k] * a
+            rot = dq[k, 2] * inv_r[k] * a
             ddx = -(dq[k, 0] + rot * wtx)
             ddy = -(dq[k, 1] + rot * wty)
             fe = knw * u
@@ -289,7 +300,7 @@ def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, param
             vty = 0.0
             gamma_t = 0.0
             if damped:
-                vrot = vel[k, 2] / radii[k] * a
+                vrot = vel[k, 2] * inv_r[k] * a
                 vx = -(vel[k, 0] + vrot * wtx)
                 vy = -(vel[k, 1] + vrot * wty)
                 vn = vx * wx + vy * wy
@@ -303,14 +314,12 @@ def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, param
             new_wall[k, 1] = zy
             force[k, 0] += -fw * wx + ftx
             force[k, 1] += -fw * wy + fty
-            torque[k] += a * (wx * fty - wy * ftx)
+            force[k, 2] += a * (wx * fty - wy * ftx) * inv_r[k]
             energy += 0.5 * knw * u * u + 0.5 * ksw * (zx * zx + zy * zy)
             fsum += fe
             ncont += 1
             if u > umax * (2.0 * radii[k]):
                 umax = u / (2.0 * radii[k])
-    for k in range(n):
-        force[k, 2] = torque[k] / radii[k]
     # A tuple of floats: cheaper to unpack in the Python loop than a small array.
     return force, new_springs, new_wall, (energy, fsum, float(ncont), umax)
 
