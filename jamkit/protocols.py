@@ -49,6 +49,7 @@ from .constants import DEFAULT_TOL, ZERO_PRESSURE
 from .errors import ConvergenceError, InputError
 from .measure import Contacts, contacts, contact_statistics, is_jammed, measure
 from .packing import Packing
+from .predict import PREDICTORS, predict_extrapolate, predict_linear
 from .relax import RelaxReport, relax
 
 __all__ = [
@@ -193,6 +194,7 @@ def compress(
     relax_start: bool = True,
     log_steps: int | None = None,
     rho_jamming: float | None = None,
+    predictor: str = "none",
 ) -> Iterator[CompressionState]:
     """Compress ``packing`` from its rho_V to ``rho_end`` in steps of ``d_rho``; yield each state.
 
@@ -208,6 +210,11 @@ def compress(
     the jamming density ``rho_jamming`` (default: the start's rho_V, e.g. a pressure-targeted jamming
     packing) up to ``rho_end``; ``d_rho`` is then unused.
 
+    ``predictor`` ('none', 'linear' or 'extrapolate'; non-affine only) moves the disks towards the next
+    static state before each relaxation (:mod:`jamkit.predict`). Measured at N = 2000, rho_V = 0.86
+    (benchmarks/predictor.py) it saves 2-17 % of the FIRE steps and no wall time, so the default is
+    'none'; the static state of an elastic step is the same either way (tests/test_predict.py).
+
     A relaxation that hits its step limit is continued once from where it stopped; a state that is
     still unconverged is kept, flagged (``CompressionState.flag``) and announced with a
     :class:`PressureDropWarning`. A jammed state with a lower P* than the state before is flagged
@@ -220,6 +227,11 @@ def compress(
     [0.4, 0.425, 0.45]
     """
     _check(packing, rho_end, d_rho, protocol)
+    if predictor not in PREDICTORS:
+        raise InputError(f"unknown predictor {predictor!r}; choose one of {', '.join(PREDICTORS)}.")
+    if predictor == "linear" and packing.law.frictional:
+        raise InputError("predictor='linear' is for frictionless packings (mu = 0); use 'extrapolate' or 'none'.")
+    last_move = None  # (non-affine displacement of the last step, its d_rho) for 'extrapolate'
     grid = None
     if log_steps is not None:
         if adaptive:
@@ -257,18 +269,25 @@ def compress(
         if protocol == "nonaffine":
             check = rho + step >= rho_checked + DT_CHECK_EVERY_RHO
             rho_checked = rho + step if check else rho_checked
-            q, report = relax(shrink(p, formulas.stretch_ratio(rho, step), rescale_positions),
-                              method=method, tol=tol, kernel=kernel, check_dt=check, on_limit="flag")
+            start = shrink(p, formulas.stretch_ratio(rho, step), rescale_positions)
+            begin = start
+            if predictor == "linear":
+                begin = predict_linear(start).packing
+            elif predictor == "extrapolate" and last_move is not None:
+                begin = predict_extrapolate(start, last_move[0], step / last_move[1]).packing
+            q, report = relax(begin, method=method, tol=tol, kernel=kernel, check_dt=check, on_limit="flag")
             if not report.converged:
                 # One more run of the step limit from where it stopped, before the state is flagged.
                 q, more = relax(q, method=method, tol=tol, kernel=kernel, check_dt=False, on_limit="flag")
                 report = replace(more, steps=report.steps + more.steps,
                                  wall_seconds=report.wall_seconds + more.wall_seconds)
+            if predictor == "extrapolate":
+                last_move = (start.boundary.displacement(q.positions - start.positions), step)
             m = meas(q)
             if adaptive and rho_first_jammed is None and is_jammed(m["p_star"]) and step > d_rho / 10 * 1.000001:
                 # Overshot into jamming with a coarse step: redo the approach finely from p.
                 fine = compress(p, rho + step, d_rho / 10, protocol=protocol, method=method, tol=tol,
-                                kernel=kernel, start_index=index, relax_start=False)
+                                kernel=kernel, start_index=index, relax_start=False, predictor=predictor)
                 next(fine)  # p itself, already yielded
                 for st in fine:
                     index = st.index
