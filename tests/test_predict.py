@@ -93,14 +93,15 @@ def test_prediction_never_raises_the_energy(step):
 
 
 def test_prediction_of_a_frictional_step_loads_the_springs():
-    # The predicted displacement is a tangential slip of every sticking contact: the springs of the
-    # predicted packing must carry it (zero springs before, nonzero after).
+    # The predicted displacement (half of the step's own relaxation: downhill, so it is accepted) is a
+    # tangential slip of the sticking contacts: the predicted packing's springs must carry it (all
+    # springs zero before, nonzero after).
     q = scenarios.dense(60, 0.95, seed=2, mu=0.5, boundary="periodic")
-    q = q.replace(spring_pairs=None, spring_vectors=None, wall_springs=None)
-    g = np.random.default_rng(3)
-    pred = predict.predict_extrapolate(shrink(q, 0.999), g.normal(0.0, 1e-4, (q.n, 2)))
-    if pred.accepted:
-        assert pred.packing.spring_vectors is not None and np.abs(pred.packing.spring_vectors).max() > 0
+    start = shrink(q, 0.999).replace(spring_pairs=None, spring_vectors=None, wall_springs=None)
+    relaxed, _ = jamkit.relax(start)
+    pred = predict.predict_extrapolate(start, 0.5 * start.boundary.displacement(relaxed.positions - start.positions))
+    assert pred.accepted
+    assert pred.packing.spring_vectors is not None and np.abs(pred.packing.spring_vectors).max() > 0
 
 
 def test_bad_predictor_options_fail_loudly():
