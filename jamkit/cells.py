@@ -7,8 +7,11 @@ visited in index order and each one's partners j > i are inserted in order into 
 output is sorted by (i, j) in one pass (rows are short: a handful of partners). The result is the sorted (M, 2) int64 array i < j the kernels expect, identical to the
 cKDTree path (tests/test_cells.py), so the choice of builder changes no result.
 
-Memory: the bins cost 3 int64 per disk (cell index, sorted order, and the row counts) plus one per cell
-(cells ~ area / c^2 <= N), i.e. <= 32 bytes per disk above the output itself (16 bytes per pair).
+Memory (bytes per disk): the list itself is 16 bytes per pair, 27 B per disk at rho_V = 0.86 (1.67
+pairs per disk with the default skin) and 52 B at rho_V = 1.6 (3.24 pairs). A build holds, briefly, the
+bins (cell index and sorted order, 8 B each per disk; start and fill offsets, 8 B each per cell, cells
+<= 4 N + 64) and a buffer of 4 N + 16 pairs (64 B per disk) that is trimmed to the list: <= ~150 B per
+disk above the list, freed when the build returns.
 """
 
 from __future__ import annotations
@@ -127,7 +130,8 @@ def cell_pairs(pos: np.ndarray, radii: np.ndarray, boundary: Boundary, skin: flo
     x, y = np.ascontiguousarray(pos[:, 0], dtype=float), np.ascontiguousarray(pos[:, 1], dtype=float)
     cell, order, start = _bin(bx, by, x0, y0, inv, nx, ny)
     r = np.ascontiguousarray(radii, dtype=float)
-    capacity = 8 * n  # ~3 pairs per disk at rho_V = 0.86, ~5 at 1.6: one pass nearly always suffices
+    # 1.67 pairs per disk at rho_V = 0.86, 3.24 at 1.6 (skin 0.1): one pass nearly always suffices.
+    capacity = 4 * n + 16
     while True:
         out, m = _pairs(x, y, r, float(skin), cell, order, start, nx, ny, periodic, side, capacity)
         if m <= capacity:
