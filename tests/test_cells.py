@@ -29,13 +29,14 @@ def brute_pairs(pos, radii, boundary, skin):
 
 
 @pytest.mark.parametrize("boundary", ["circle", "periodic"])
-@pytest.mark.parametrize("rho", [0.5, 0.86, 1.4])
-def test_cell_list_is_the_verlet_list(boundary, rho):
+@pytest.mark.parametrize("rho, skin", [(0.5, 0.1), (0.86, 0.1), (1.4, 0.1), (0.86, 1.0)])
+def test_cell_list_is_the_verlet_list(boundary, rho, skin):
+    # skin 1.0 lists ~5 partners per disk, more than the first buffer (4 N pairs): the retry path.
     p = scenarios.squeeze(scenarios.loose(300, seed=3, boundary=boundary), rho)
-    got = cell_pairs(p.positions, p.radii, p.boundary, 0.1)
+    got = cell_pairs(p.positions, p.radii, p.boundary, skin)
     assert got is not None and got.dtype == np.int64
-    np.testing.assert_array_equal(got, brute_pairs(p.positions, p.radii, p.boundary, 0.1))
-    np.testing.assert_array_equal(got, _kdtree_pairs(p.positions, p.radii, p.boundary, 0.1))
+    np.testing.assert_array_equal(got, brute_pairs(p.positions, p.radii, p.boundary, skin))
+    np.testing.assert_array_equal(got, _kdtree_pairs(p.positions, p.radii, p.boundary, skin))
 
 
 def test_periodic_pairs_across_the_edges_and_unwrapped_positions():
