@@ -109,6 +109,27 @@ def summarise(rows):
     return out
 
 
+def paired(rows):
+    """Per predictor and kind of link: median steps of the same links without and with it, the median
+    of the per-link ratio, and median CPU seconds (prediction included) without and with it."""
+    out = []
+    for name in ("linear", "extrapolate"):
+        for plastic in (False, True):
+            mine = {(r["seed"], r["link"]): r for r in rows if r["predictor"] == name and r["plastic"] == plastic}
+            if not mine:
+                continue
+            base = {(r["seed"], r["link"]): r for r in rows if r["predictor"] == "none" and (r["seed"], r["link"]) in mine}
+            keys = sorted(mine)
+            cpu = lambda r: r["predict_cpu"] + r["relax_cpu"]  # noqa: E731
+            out.append(dict(predictor=name, kind="plastic" if plastic else "elastic", links=len(keys),
+                            steps_none=statistics.median(base[k]["steps"] for k in keys),
+                            steps_with=statistics.median(mine[k]["steps"] for k in keys),
+                            ratio=statistics.median(mine[k]["steps"] / base[k]["steps"] for k in keys),
+                            cpu_none=statistics.median(cpu(base[k]) for k in keys),
+                            cpu_with=statistics.median(cpu(mine[k]) for k in keys)))
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=2000)
@@ -131,6 +152,13 @@ def main(argv=None) -> int:
             pl = f"{v['median_steps_plastic']} ({v['n_plastic']})"
             print(f"{mu:>4g} {name:<12} {v['median_steps']:>7} {el:>13} {pl:>13} {v['median_cpu_seconds']:>7.3f} "
                   f"{str(v['accepted']):>9} {v['max_distance_to_plain']:>9.2e}")
+        pr = paired(rows)
+        res["results"][str(mu)]["paired"] = pr
+        print(f"\npaired (same links): {'predictor':<12} {'kind':<8} {'links':>5} {'steps none':>10} "
+              f"{'with':>6} {'ratio':>6} {'cpu s none':>10} {'with':>6}")
+        for v in pr:
+            print(f"{'':<21}{v['predictor']:<12} {v['kind']:<8} {v['links']:>5} {v['steps_none']:>10} "
+                  f"{v['steps_with']:>6} {v['ratio']:>6.3f} {v['cpu_none']:>10.3f} {v['cpu_with']:>6.3f}")
         print(flush=True)
     OUT.mkdir(exist_ok=True)
     (OUT / "predictor.json").write_text(json.dumps(res, indent=1, default=str))

@@ -15,6 +15,14 @@ from . import KIND_PERIODIC, P_KIND, P_KN, P_KNW, P_KS, P_KSW, P_MU, P_MUW, P_SI
 
 NAME = "numba"
 
+#: The one fast-math flag the frictional kernel uses: a * b + c may be fused into one multiply-add (FMA),
+#: which rounds once instead of twice, so results move by round-off only (held to the NumPy reference at
+#: 1e-12 by tests/test_kernels.py) and stay bit-identical run to run on one machine. It makes the
+#: frictional kernel 21-25 % faster (benchmarks/kernel_ab.py); the frictionless one gained nothing
+#: measurable, so it is left without. No reassociation (sums keep pair order) and
+#: no finite-math assumption (the blow-up guard relies on NaN and inf propagating).
+_CONTRACT = {"contract"}
+
 
 @njit(cache=True)
 def _frictionless(pos, vel, has_vel, radii, masses, pairs, params):
@@ -127,7 +135,7 @@ def frictionless_forces(pos, vel, radii, masses, pairs, params):
     return _frictionless(pos, vel, True, radii, masses, pairs, params)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", fastmath=_CONTRACT)
 def _tangential(zx, zy, ddx, ddy, vtx, vty, nx, ny, fn_el, ks, mu, gamma_t):
     # Speed notes (same formulas as numpy_ref, round-off apart): the rotation's length ratio
     # |z| / |z_t| is one square root of a quotient, skipped for a spring that is zero (a new contact);
@@ -161,7 +169,7 @@ def _tangential(zx, zy, ddx, ddy, vtx, vty, nx, ny, fn_el, ks, mu, gamma_t):
     return ftx, fty, zx, zy
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=_CONTRACT)
 def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, params):
     n = pos.shape[0]
     force = np.zeros((n, 3))
