@@ -118,7 +118,8 @@ def paired(rows):
             mine = {(r["seed"], r["link"]): r for r in rows if r["predictor"] == name and r["plastic"] == plastic}
             if not mine:
                 continue
-            base = {(r["seed"], r["link"]): r for r in rows if r["predictor"] == "none" and (r["seed"], r["link"]) in mine}
+            base = {(r["seed"], r["link"]): r for r in rows
+                    if r["predictor"] == "none" and (r["seed"], r["link"]) in mine}
             keys = sorted(mine)
             cpu = lambda r: r["predict_cpu"] + r["relax_cpu"]  # noqa: E731
             out.append(dict(predictor=name, kind="plastic" if plastic else "elastic", links=len(keys),

@@ -22,8 +22,10 @@ the disks close to the new minimum first; FIRE then only finishes. Two predictor
 
 Either prediction is *accepted* only when it lowers the elastic energy (halving the step up to
 ``MAX_HALVINGS`` times); otherwise the shrunk packing is returned unchanged. The static state is still
-the one FIRE reaches to its tolerance: a predictor only changes where the relaxation starts
-(tests/test_predict.py holds the reached state to the tolerance's own distance to the minimum).
+the one FIRE reaches to its tolerance where the minimum is unique: a predictor only changes where the
+relaxation starts (tests/test_predict.py holds the reached state to the tolerance's own distance to the
+minimum). Near jamming, where a step opens and closes contacts, a different start can end in a
+different minimum; benchmarks/README.md measures how often and how far, and why predictors are opt-in.
 """
 
 from __future__ import annotations

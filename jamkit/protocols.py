@@ -212,8 +212,9 @@ def compress(
 
     ``predictor`` ('none', 'linear' or 'extrapolate'; non-affine only) moves the disks towards the next
     static state before each relaxation (:mod:`jamkit.predict`). Measured at N = 2000, rho_V = 0.86
-    (benchmarks/predictor.py) it saves 2-17 % of the FIRE steps and no wall time, so the default is
-    'none'; the static state of an elastic step is the same either way (tests/test_predict.py).
+    (benchmarks/predictor.py) it saves 0-16 % of the FIRE steps and no wall time, and near jamming a
+    step with contact changes can end in another minimum than without it, so the default is 'none'
+    (where the minimum is unique the state is the same: tests/test_predict.py).
 
     A relaxation that hits its step limit is continued once from where it stopped; a state that is
     still unconverged is kept, flagged (``CompressionState.flag``) and announced with a
