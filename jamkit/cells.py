@@ -5,7 +5,8 @@ Disks are binned by a counting sort into square cells of side >= c = 2 r_max + s
 closer than r_i + r_j + skin lies in the same or an adjacent cell (3 x 3 stencil). Disks i are
 visited in index order and each one's partners j > i are inserted in order into its row, so the
 output is sorted by (i, j) in one pass (rows are short: a handful of partners). The result is the
-sorted (M, 2) int64 array i < j the kernels expect, identical to the cKDTree path (tests/test_cells.py), so the choice of builder changes no result.
+sorted (M, 2) int64 array i < j the kernels expect, identical to the cKDTree path (tests/test_cells.py),
+so the choice of builder changes no result.
 
 Memory (bytes per disk): the list itself is 16 bytes per pair, 27 B per disk at rho_V = 0.86 (1.67
 pairs per disk with the default skin) and 52 B at rho_V = 1.6 (3.24 pairs). A build holds, briefly, the
