@@ -150,6 +150,12 @@ MUTANTS: tuple[Mutant, ...] = (
         Edit("jamkit/stability.py", "bound = 2.0 / om if om > 0 else math.inf",
              "bound = 4.0 / om if om > 0 else math.inf"),
     )),
+    Mutant("cell_stencil", "the cell list scans 2 x 3 neighbour cells instead of 3 x 3 (pairs are missed)", (
+        Edit("jamkit/cells.py", "        for a in range(-1, 2):\n", "        for a in range(0, 2):\n"),
+    )),
+    Mutant("predictor_guard", "a prediction is accepted even when it raises the elastic energy", (
+        Edit("jamkit/predict.py", "        if energy < energy0:\n", "        if True:\n"),
+    )),
 )
 
 
