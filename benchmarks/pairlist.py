@@ -16,6 +16,7 @@ wall-clock time, not CPU time); the wall-clock medians are in the JSON.
 
     python benchmarks/pairlist.py            # N = 2000, 5000, 20000
     python benchmarks/pairlist.py --big      # also N = 100000
+    python benchmarks/pairlist.py --relax    # also whole FIRE relaxations of a 0.1 % shrink, N = 2000, 5000
 
 Writes ``benchmarks/out/pairlist.json``.
 """
@@ -115,10 +116,34 @@ def bench(n, boundary, repeats):
                 kernel_stored=stored, kernel_morton=morton)
 
 
+def bench_relax(n, repeats):
+    """CPU seconds of FIRE relaxing a 0.1 % shrink of ``scenarios.dense(n, 0.86)`` with the System's pair
+    lists from the cell list and from cKDTree (``jamkit.system.verlet_pairs`` swapped), alternating."""
+    import jamkit.system as system_module
+
+    q = scenarios.dense(n, 0.86, seed=0)
+    start = q.replace(boundary=q.boundary.scaled(0.999))
+    builders = {"cells": system_module.verlet_pairs, "cKDTree": _kdtree_pairs}
+    t = {k: [] for k in builders}
+    steps = rebuilds = None
+    try:
+        for _ in range(repeats):
+            for name, fn in builders.items():
+                system_module.verlet_pairs = fn
+                c0 = time.process_time()
+                _, rep = jamkit.relax(start, tol=1e-6)
+                t[name].append(time.process_time() - c0)
+                steps, rebuilds = rep.steps, rep.n_rebuilds
+    finally:
+        system_module.verlet_pairs = builders["cells"]
+    return dict(n=n, steps=steps, rebuilds=rebuilds, **{f"{k}_s": statistics.median(v) for k, v in t.items()})
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--big", action="store_true", help="also N = 100000")
     ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--relax", action="store_true", help="also time whole relaxations, cells vs cKDTree")
     a = ap.parse_args(argv)
     info = _machine.print_machine()
     sizes = [2000, 5000, 20000] + ([100000] if a.big else [])
@@ -135,8 +160,17 @@ def main(argv=None) -> int:
                   f"{ks['frictionless']['ns_per_contact']:>8.2f} {km['frictionless']['ns_per_contact']:>9.2f} "
                   f"{ks['frictional']['ns_per_contact']:>8.2f} {km['frictional']['ns_per_contact']:>9.2f}",
                   flush=True)
+    relax_rows = []
+    if a.relax:
+        print(f"\n{'N':>6} {'steps':>6} {'rebuilds':>8} {'cells s':>8} {'cKDTree s':>9} {'ratio':>6}")
+        for n in (2000, 5000):
+            r = bench_relax(n, 3)
+            relax_rows.append(r)
+            print(f"{n:>6} {r['steps']:>6} {r['rebuilds']:>8} {r['cells_s']:>8.3f} {r['cKDTree_s']:>9.3f} "
+                  f"{r['cKDTree_s'] / r['cells_s']:>6.2f}", flush=True)
     OUT.mkdir(exist_ok=True)
-    (OUT / "pairlist.json").write_text(json.dumps(dict(machine=info, rows=rows), indent=1, default=str))
+    (OUT / "pairlist.json").write_text(json.dumps(dict(machine=info, rows=rows, relax=relax_rows), indent=1,
+                                                  default=str))
     return 0
 
 
