@@ -129,3 +129,14 @@ def test_compression_with_a_predictor_reaches_the_same_states(kind):
     for a, b in zip(plain, pred):
         assert a.measures["z"] == b.measures["z"]
         assert b.measures["p_star"] == pytest.approx(a.measures["p_star"], rel=1e-4)
+
+
+def test_frictional_compression_with_extrapolation_converges():
+    # The frictional path of compress(predictor='extrapolate'): every state is relaxed to the tolerance
+    # (torques included) and carries springs; the first step has no previous displacement to extrapolate.
+    q = scenarios.dense(60, 0.95, seed=2, mu=0.5, boundary="periodic")
+    states = list(compress(q, q.rho_v + 0.003, 0.001, relax_start=False, predictor="extrapolate"))
+    assert len(states) == 4
+    for st in states[1:]:
+        assert st.relax_report.converged  # residual <= tol (forces and torques) or the force floor
+        assert st.packing.spring_vectors is not None
