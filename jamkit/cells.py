@@ -101,11 +101,13 @@ def _pairs(x, y, radii, skin, cell, order, start, nx, ny, periodic, side, capaci
 def cell_pairs(pos: np.ndarray, radii: np.ndarray, boundary: Boundary, skin: float) -> np.ndarray | None:
     """Pairs (M, 2) int64, i < j, sorted, with centre distance < r_i + r_j + skin (minimum image in a
     periodic box); None where a cell list does not fit, and the caller uses the cKDTree path: a periodic
-    box with fewer than 3 cells per side (the 3 x 3 stencil would visit a cell twice), or disks spread
-    over more than 4 N + 64 cells (mostly empty cells cost more than they save)."""
+    box with fewer than 3 cells per side (the 3 x 3 stencil would visit a cell twice), disks spread
+    over more than 4 N + 64 cells (mostly empty cells cost more than they save), or non-finite positions."""
     n = pos.shape[0]
     if n < 2:
         return np.zeros((0, 2), np.int64)
+    if not np.isfinite(pos).all():
+        return None  # a blown-up state: no grid to bin it on; the caller's path and guard report it
     cutoff = 2.0 * float(radii.max()) + skin
     if isinstance(boundary, PeriodicBox):
         side = float(boundary.side)

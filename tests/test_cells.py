@@ -75,3 +75,13 @@ def test_small_box_falls_back_and_verlet_pairs_stays_exact():
     np.testing.assert_array_equal(verlet_pairs(pos, radii, box, 0.1), brute_pairs(pos, radii, box, 0.1))
     one = verlet_pairs(np.zeros((1, 2)), np.array([0.5]), jamkit.CircularWall(radius=2.0), 0.1)
     assert one.shape == (0, 2)
+
+
+def test_cell_list_declines_what_it_cannot_bin():
+    # Non-finite positions (a blown-up state) and disks spread over far more cells than disks.
+    wall = jamkit.CircularWall(radius=1e6)
+    radii = np.full(3, 0.5)
+    assert cell_pairs(np.array([[0.0, 0.0], [np.nan, 0.0], [1.0, 0.0]]), radii, wall, 0.1) is None
+    assert cell_pairs(np.array([[0.0, 0.0], [1e5, 0.0], [0.9, 0.0]]), radii, wall, 0.1) is None
+    np.testing.assert_array_equal(verlet_pairs(np.array([[0.0, 0.0], [1e5, 0.0], [0.9, 0.0]]), radii, wall, 0.1),
+                                  [[0, 2]])
