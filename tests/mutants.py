@@ -100,8 +100,8 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant("pair_rotation_sign", "the spins enter the disk-disk slip with the wrong sign (both kernels)", (
         Edit(NP, "    ddx = dq[j, 0] - dq[i, 0] - rot * tx\n", "    ddx = dq[j, 0] - dq[i, 0] + rot * tx\n"),
         Edit(NP, "    ddy = dq[j, 1] - dq[i, 1] - rot * ty\n", "    ddy = dq[j, 1] - dq[i, 1] + rot * ty\n"),
-        Edit(NB, "        ddx = dq[j, 0] - dq[i, 0] - rot * tx\n", "        ddx = dq[j, 0] - dq[i, 0] + rot * tx\n"),
-        Edit(NB, "        ddy = dq[j, 1] - dq[i, 1] - rot * ty\n", "        ddy = dq[j, 1] - dq[i, 1] + rot * ty\n"),
+        Edit(NB, "        ddx = dq[j, 0] - dqix - rot * tx\n", "        ddx = dq[j, 0] - dqix + rot * tx\n"),
+        Edit(NB, "        ddy = dq[j, 1] - dqiy - rot * ty\n", "        ddy = dq[j, 1] - dqiy + rot * ty\n"),
     )),
     Mutant("moment_of_inertia", "I = m r^2 instead of m r^2 / 2 in the integrators (shared by both kernels)", (
         Edit("jamkit/system.py", "([2.0 * inv_m] if self.frictional else [])",
@@ -149,6 +149,12 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant("time_step_bound", "the stability check accepts dt up to 4 / omega_max instead of 2 / omega_max", (
         Edit("jamkit/stability.py", "return 2.0 / om if om > 0 else math.inf",
              "return 4.0 / om if om > 0 else math.inf"),
+    )),
+    Mutant("cell_stencil", "the cell list scans 2 x 3 neighbour cells instead of 3 x 3 (pairs are missed)", (
+        Edit("jamkit/cells.py", "        for a in range(-1, 2):\n", "        for a in range(0, 2):\n"),
+    )),
+    Mutant("predictor_guard", "a prediction is accepted even when it raises the elastic energy", (
+        Edit("jamkit/predict.py", "        if energy < energy0:\n", "        if True:\n"),
     )),
 )
 
