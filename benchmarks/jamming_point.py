@@ -52,9 +52,8 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _machine import print_machine  # noqa: E402
-
 import numpy as np  # noqa: E402
+from _machine import print_machine  # noqa: E402
 
 from jamkit.constants import ZERO_PRESSURE  # noqa: E402
 from jamkit.runs import RunParams, read_states, run_compression  # noqa: E402

@@ -37,7 +37,6 @@ from pathlib import Path  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _machine  # noqa: E402
-
 import numpy as np  # noqa: E402
 
 import jamkit  # noqa: E402

@@ -91,7 +91,6 @@ from pathlib import Path  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _machine  # noqa: E402
-
 import numpy as np  # noqa: E402
 
 from jamkit import constants as C  # noqa: E402
@@ -157,7 +156,7 @@ def timed_relax(p, kwargs, tol, max_steps, repeats, long_run=10.0):
 
     A run longer than ``long_run`` seconds is not repeated (its median is the single time)."""
     times, q, rep, outcome = [], None, None, "ok"
-    for k in range(repeats):
+    for _ in range(repeats):
         t = time.perf_counter()
         try:
             q, rep = relax(p, tol=tol, kernel=KERNEL, max_steps=max_steps, on_limit="flag", **kwargs)
@@ -327,7 +326,7 @@ def main(argv=None) -> int:
     print("== jamkit speed-vs-accuracy benchmark" + (" (--quick)" if quick else ""))
     machine0 = _machine.print_machine()
     t = time.perf_counter()
-    for label, kw in METHODS_QUICK:  # load the numba functions before any timing
+    for _label, kw in METHODS_QUICK:  # load the numba functions before any timing
         relax(squeeze(loose(40, 0), 0.9), tol=1e-4, kernel=KERNEL, **kw)
     print(f"warm-up: {time.perf_counter() - t:.1f} s")
     scenes, info = build_scenes(n, a.seed)

@@ -47,7 +47,7 @@ from . import formulas
 from .boundary import PeriodicBox
 from .constants import DEFAULT_TOL, ZERO_PRESSURE
 from .errors import ConvergenceError, InputError
-from .measure import Contacts, contacts, contact_statistics, is_jammed, measure
+from .measure import Contacts, contact_statistics, contacts, is_jammed, measure
 from .packing import Packing
 from .predict import PREDICTORS, predict_extrapolate, predict_linear
 from .relax import RelaxReport, relax

@@ -86,7 +86,7 @@ def test_prediction_never_raises_the_energy(step):
     start, _ = step
     g = np.random.default_rng(0)
     e0 = _forces(start)[1]
-    for trial in range(5):
+    for _ in range(5):
         pred = predict.predict_extrapolate(start, g.normal(0.0, 0.2, (start.n, 2)))
         assert _forces(pred.packing)[1] <= e0
         assert pred.accepted or pred.packing is start
