@@ -93,21 +93,27 @@ _KIND_NAMES = {"c": "complex", "b": "boolean", "U": "text", "S": "bytes", "O": "
                "V": "structured", "M": "dates", "m": "time spans", "f": "floating point"}
 
 
-#: Centres may lie this far (relative to R) beyond a circular wall: a few units of round-off, so that a
-#: centre placed on the wall as R x / |x| is not refused for its last bit.
+#: Disks may reach this far (relative to R) beyond a circular wall: a few units of round-off, so that a
+#: disk placed exactly against the limit is not refused for its last bit.
 WALL_ROUNDOFF = 8 * np.finfo(float).eps
 
 
-def _check_inside(pos: np.ndarray, boundary: CircularWall) -> None:
-    """Every centre within the wall, |x| <= R (to round-off): a centre outside has no meaning (its wall
-    overlap exceeds its radius, and it would be measured as pressure)."""
+def _check_inside(pos: np.ndarray, radii: np.ndarray, boundary: CircularWall) -> None:
+    """Every disk overlaps the inside of the wall, |x_alpha| < R + r_alpha (to round-off).
+
+    A soft wall lets a centre pass the wall in dense static states: at rho_V ~ 1.5 a small disk pressed
+    against the wall by big ones carries a wall overlap u_w = |x| + r - R above r (its centre beyond R),
+    and the linear wall force K_n u_w still pushes it back along x/|x|. A disk wholly outside
+    (u_w >= 2 r, no part of it in the container) is no contact of the model; it would only be measured
+    as pressure. Such disks are refused."""
     dist = np.hypot(pos[:, 0], pos[:, 1])
-    out = np.flatnonzero(dist > boundary.radius * (1 + WALL_ROUNDOFF))
+    reach = dist - radii
+    out = np.flatnonzero(reach >= boundary.radius * (1 + WALL_ROUNDOFF))
     if out.size:
-        k = int(out[np.argmax(dist[out])])
-        raise InputError(f"{out.size} disk centre(s) lie outside the circular wall of radius "
-                         f"{boundary.radius:.6g} (disk {k} at distance {dist[k]:.6g} from the centre); "
-                         "enlarge the container or move the disks inside.")
+        k = int(out[np.argmax(reach[out])])
+        raise InputError(f"{out.size} disk(s) lie wholly outside the circular wall of radius "
+                         f"{boundary.radius:.6g} (disk {k}, radius {radii[k]:.3g}, centred at distance "
+                         f"{dist[k]:.6g} from the centre); enlarge the container or move the disks inside.")
 
 
 def _check_coincident(pos: np.ndarray, radii: np.ndarray, boundary: Boundary) -> None:
@@ -191,7 +197,7 @@ class Packing:
                 wrapped[wrapped >= side] = 0.0
                 pos = _as_array("positions", wrapped, (2,))
         else:
-            _check_inside(pos, self.boundary)
+            _check_inside(pos, radii, self.boundary)
         _check_coincident(pos, radii, self.boundary)
         object.__setattr__(self, "radii", radii)
         object.__setattr__(self, "positions", pos)

@@ -112,7 +112,7 @@ def shrink(p: Packing, factor: float, rescale_positions: bool = False) -> Packin
     try:
         return p.replace(boundary=p.boundary.scaled(factor))
     except InputError as exc:  # the only check a valid packing can fail here: centres left outside the wall
-        raise InputError(f"shrinking the container by the factor {factor:.6g} leaves disk centres outside the "
+        raise InputError(f"shrinking the container by the factor {factor:.6g} leaves disks wholly outside the "
                          f"wall ({exc}) The previous state was not relaxed far enough from the wall: lower the "
                          "compression step d_rho, or rescale positions with the container.") from None
 

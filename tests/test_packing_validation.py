@@ -129,8 +129,9 @@ def _break(kind: str, positions: np.ndarray, radii: np.ndarray, boundary, rng):
         if isinstance(boundary, jamkit.PeriodicBox):
             boundary = jamkit.CircularWall(radius=boundary.side / 2)
             pos = pos - boundary.radius  # some centres may already be inside: move one out
+        # wholly outside: the centre at least R + r_k from the wall's centre
         ang = 2 * np.pi * rng.random()
-        pos[k] = boundary.radius * (1 + 1e-12 + rng.random()) * np.array([np.cos(ang), np.sin(ang)])
+        pos[k] = (boundary.radius + rad[k]) * (1 + 1e-12 + rng.random()) * np.array([np.cos(ang), np.sin(ang)])
     return pos, rad, boundary
 
 
@@ -330,3 +331,16 @@ def test_centres_projected_onto_the_wall_are_inside():
     pos = R * u / np.hypot(u[:, 0], u[:, 1])[:, None]
     assert np.any(np.hypot(pos[:, 0], pos[:, 1]) > R)  # the case this test is for does occur
     jamkit.Packing(pos, np.full(400, 0.5), boundary=jamkit.CircularWall(radius=R))
+
+
+def test_a_centre_beyond_the_wall_of_a_disk_still_in_contact_is_legal():
+    """Dense static states (rho_V ~ 1.5) press small disks into the soft wall by more than their radius:
+    the centre lies beyond R while the disk still overlaps the inside. Such a packing is valid; a disk
+    wholly outside (centre at R + r or more) is not."""
+    wall = jamkit.CircularWall(radius=5.0)
+    r = np.array([0.5, 0.5])
+    deep = np.array([[0.0, 0.0], [5.0 + 0.3, 0.0]])           # u_w = 0.8 > r: centre beyond the wall
+    p = jamkit.Packing(deep, r, boundary=wall)
+    assert np.hypot(*p.positions[1]) > wall.radius
+    with pytest.raises(jamkit.InputError, match="wholly outside"):
+        jamkit.Packing(np.array([[0.0, 0.0], [5.0 + 0.6, 0.0]]), r, boundary=wall)   # wholly outside

@@ -159,6 +159,6 @@ def test_a_stepped_state_outside_the_wall_is_an_instability_not_an_input_error()
 
     p = jamkit.Packing([[0.0, 0.0], [1.5, 0.0]], [0.5, 0.5], boundary=jamkit.CircularWall(radius=3.0))
     s = System(p, "numpy")
-    s.pos[1] = [3.5, 0.0]  # driven through the wall
+    s.pos[1] = [4.0, 0.0]  # driven through the wall, wholly outside
     with pytest.raises(InstabilityError, match="not a valid packing"):
         s.to_packing()
