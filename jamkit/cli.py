@@ -78,24 +78,22 @@ def _steps(text: str) -> int:
     return _integer(text, "a step limit", 1)
 
 
-def _output_file(text: str) -> str:
+def _writable(text: str, directory: bool) -> str:
     from .io import check_writable
 
     try:
-        check_writable(text)
+        check_writable(text, directory=directory)
     except InputError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
     return text
+
+
+def _output_file(text: str) -> str:
+    return _writable(text, directory=False)
 
 
 def _output_dir(text: str) -> str:
-    from .io import check_writable
-
-    try:
-        check_writable(text, directory=True)
-    except InputError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
-    return text
+    return _writable(text, directory=True)
 
 
 class _Parser(argparse.ArgumentParser):
