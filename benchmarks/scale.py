@@ -1,0 +1,269 @@
+"""Cost per quasi-static state against N, side by side with LAMMPS when ``lmp`` is on the PATH (issue 13, 3-4).
+
+One quasi-static state = the paper's step: a static packing at rho_V ~ 0.85 (``scenarios.dense``, circle
+container, seed 0) whose wall radius is multiplied by 0.999 (``protocols.shrink``, positions kept, as a
+compression does), relaxed by ``jamkit.relax`` with every default (FIRE, tol = max |F| / mean |f_c| <= 1e-6,
+numba kernel, the time-step check). ``--states`` successive shrinks per N; every one starts from a packing
+relaxed by jamkit itself, so all are steady states. Per N the script prints the median CPU time
+(``time.process_time``) and wall time per state, the median FIRE steps per state, and bytes per disk: the
+tracemalloc peak of the allocations made during one more relaxation of the same shrink, capped at
+``MEM_STEPS`` steps (the arrays are all allocated in the first steps), divided by N. The growth exponent is
+the least-squares slope of log(CPU median) against log N, and pairwise between consecutive sizes.
+
+LAMMPS (``/work/shared/peers/lammps``: ``in.relax``, ``pack_circle_N.data``), for the sizes in
+``--lammps-sizes`` whose data file exists: copied to a temporary directory and run serially as its README
+documents (``-var nshrink states+1 -var tol 1e-4``: mean |F| / mean |f_c| < 1e-4, looser than jamkit's
+criterion). The first relaxation starts from a state relaxed in another model and is dropped; the others'
+``Loop time`` (wall) and steps are the LAMMPS side. The ratio is LAMMPS wall median / jamkit wall median in
+the same run (LAMMPS reports wall time per run; its CPU time is only known for the whole process).
+
+    python benchmarks/scale.py                          # N = 2000, 5000, 20000; LAMMPS at 2000 and 5000
+    python benchmarks/scale.py --big                    # also N = 100000 (minutes per state)
+    python benchmarks/scale.py --sizes 2000 --states 2  # smoke run
+    python benchmarks/scale.py --lammps-sizes 2000      # LAMMPS only at N = 2000 (--lammps-sizes none: off)
+
+Starts are cached in ``benchmarks/out/scale_start_n{N}_mu{mu}_seed{seed}.npz`` (building one at N = 20000
+relaxes a loose start to rho_V 0.85, which costs more than the states). Writes ``benchmarks/out/scale.json``
+and ``benchmarks/out/scale.png``.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _name in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS"):
+    os.environ[_name] = "1"  # before numpy is imported: threaded BLAS on 2 shared cores is much slower
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import math  # noqa: E402
+import re  # noqa: E402
+import shutil  # noqa: E402
+import statistics  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+import tracemalloc  # noqa: E402
+from dataclasses import asdict, dataclass  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import _machine  # noqa: E402
+import numpy as np  # noqa: E402
+
+import jamkit  # noqa: E402
+from jamkit import scenarios  # noqa: E402
+from jamkit.io import load_packing, save_packing  # noqa: E402
+from jamkit.protocols import shrink  # noqa: E402
+
+OUT = Path(__file__).resolve().parent / "out"
+LAMMPS_DIR = Path("/work/shared/peers/lammps")
+RHO_V = 0.85            # the density of the LAMMPS packings
+SHRINK = 0.999          # 0.1 % radius shrink per state, the paper's quasi-static step
+LAMMPS_TOL = 1.0e-4     # in.relax's documented criterion (mean ratio)
+MEM_STEPS = 200         # steps of the tracemalloc run: every work array exists after the first rebuild
+
+
+@dataclass
+class JamkitRow:
+    n: int
+    mu: float
+    states: int
+    cpu_s: float          # median CPU seconds per state
+    wall_s: float         # median wall seconds per state
+    steps: float          # median FIRE steps per state
+    rebuilds: float       # median pair-list rebuilds per state
+    bytes_per_disk: float
+    cpu_all: list
+    wall_all: list
+    steps_all: list
+
+
+@dataclass
+class LammpsRow:
+    n: int
+    mu: float
+    states: int           # steady states (first relaxation dropped)
+    wall_s: float         # median Loop time per steady state
+    steps: float          # median steps per steady state
+    wall_all: list
+    steps_all: list
+    first_wall_s: float   # the dropped first relaxation
+    process_cpu_s: float  # CPU seconds of the whole lmp process (all states, setup included)
+
+
+def start_packing(n: int, mu: float, seed: int):
+    """The cached static packing at RHO_V (built once with ``scenarios.dense``)."""
+    f = OUT / f"scale_start_n{n}_mu{mu:g}_seed{seed}.npz"
+    if f.exists():
+        return load_packing(f)
+    t = time.perf_counter()
+    p = scenarios.dense(n, RHO_V, seed=seed, mu=mu)
+    save_packing(p, f)
+    print(f"  built the start at N = {n} in {time.perf_counter() - t:.1f} s -> {f.name}", flush=True)
+    return p
+
+
+def bytes_per_disk(start, n: int) -> float:
+    """tracemalloc peak of the allocations made by a relaxation of ``start`` (capped at MEM_STEPS), per disk."""
+    tracemalloc.start()
+    try:
+        jamkit.relax(start, max_steps=MEM_STEPS, on_limit="flag")
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    return peak / n
+
+
+def jamkit_row(n: int, mu: float, seed: int, states: int) -> JamkitRow:
+    p = start_packing(n, mu, seed)
+    cpu, wall, steps, rebuilds = [], [], [], []
+    for k in range(states):
+        begin = shrink(p, SHRINK)
+        t_cpu, t_wall = time.process_time(), time.perf_counter()
+        p, rep = jamkit.relax(begin)
+        wall.append(time.perf_counter() - t_wall)
+        cpu.append(time.process_time() - t_cpu)
+        steps.append(rep.steps)
+        rebuilds.append(rep.n_rebuilds)
+        print(f"  jamkit N={n} state {k + 1}: {rep.steps} steps, {rep.n_rebuilds} rebuilds, "
+              f"CPU {cpu[-1]:.3f} s, wall {wall[-1]:.3f} s", flush=True)
+    bpd = bytes_per_disk(shrink(p, SHRINK), n)
+    return JamkitRow(n, mu, states, statistics.median(cpu), statistics.median(wall), statistics.median(steps),
+                     statistics.median(rebuilds), bpd, cpu, wall, steps)
+
+
+_LOOP = re.compile(r"^Loop time of ([0-9.eE+-]+) on \d+ procs for (\d+) steps")
+
+
+def lammps_row(lmp: str, n: int, mu: float, states: int) -> LammpsRow | None:
+    """Run in.relax on pack_circle_{n}.data in a temporary directory; None if the data file is missing."""
+    data = LAMMPS_DIR / f"pack_circle_{n}.data"
+    if not data.exists():
+        print(f"  LAMMPS N={n}: no {data.name} in {LAMMPS_DIR}, skipped", flush=True)
+        return None
+    with tempfile.TemporaryDirectory(prefix="jamkit-lmp-") as tmp:
+        shutil.copy(LAMMPS_DIR / "in.relax", tmp)
+        shutil.copy(data, tmp)
+        cmd = [lmp, "-in", "in.relax", "-var", "N", str(n), "-var", "mu", repr(mu), "-var", "nshrink",
+               str(states + 1), "-var", "tol", repr(LAMMPS_TOL), "-log", "log", "-screen", "none"]
+        print(f"  LAMMPS N={n}: {' '.join(cmd)}", flush=True)
+        proc = subprocess.Popen(cmd, cwd=tmp)
+        _, status, usage = os.wait4(proc.pid, 0)
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        log = (Path(tmp) / "log").read_text(errors="replace") if (Path(tmp) / "log").exists() else ""
+    if proc.returncode != 0:
+        raise RuntimeError(f"lmp exited with {proc.returncode} at N = {n}; the end of its log:\n{log[-2000:]}")
+    loops = [(float(m.group(1)), int(m.group(2))) for m in map(_LOOP.match, log.splitlines()) if m]
+    if len(loops) != states + 1:
+        raise RuntimeError(f"expected {states + 1} 'Loop time' lines from lmp at N = {n}, found {len(loops)}.")
+    for line in log.splitlines():
+        if line.startswith("RELAX_RESULT"):
+            print(f"    {line}", flush=True)
+    steady = loops[1:]
+    wall = [t for t, _ in steady]
+    steps = [s for _, s in steady]
+    return LammpsRow(n, mu, len(steady), statistics.median(wall), statistics.median(steps), wall, steps,
+                     loops[0][0], usage.ru_utime + usage.ru_stime)
+
+
+def growth_exponent(ns, costs) -> float:
+    """Least-squares slope of log(cost) against log(N): cost ~ N^slope."""
+    if len(ns) < 2:
+        return math.nan
+    return float(np.polyfit(np.log(ns), np.log(costs), 1)[0])
+
+
+def chart(rows: list[JamkitRow], lrows: list[LammpsRow], exponent: float, path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4.2))
+    ns = np.array([r.n for r in rows], float)
+    ax.loglog(ns, [r.cpu_s for r in rows], "o-", label="jamkit CPU s / state (FIRE, tol 1e-6)")
+    ax.loglog(ns, [r.wall_s for r in rows], "o:", mfc="none", label="jamkit wall s / state")
+    if len(rows) >= 2 and math.isfinite(exponent):
+        c = np.exp(np.polyfit(np.log(ns), np.log([r.cpu_s for r in rows]), 1)[1])
+        grid = np.geomspace(ns.min(), ns.max(), 20)
+        ax.loglog(grid, c * grid**exponent, "k--", lw=0.8, label=f"fit N^{exponent:.2f}")
+    if lrows:
+        ax.loglog([r.n for r in lrows], [r.wall_s for r in lrows], "s", color="C3",
+                  label="LAMMPS wall s / state (tol mean 1e-4)")
+    ax.set_xlabel("N (disks)")
+    ax.set_ylabel("seconds per 0.1 % shrink state")
+    ax.set_title("cost per quasi-static state, rho_V 0.85, circle")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[2000, 5000, 20000])
+    ap.add_argument("--big", action="store_true", help="also N = 100000")
+    ap.add_argument("--states", type=int, default=3, help="successive shrinks per N (median over them)")
+    ap.add_argument("--mu", type=float, default=0.0)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--lammps-sizes", nargs="+", default=None,
+                    help="N for the LAMMPS side (default: every size with a data file; 'none' to skip)")
+    a = ap.parse_args()
+    if a.states < 1:
+        ap.error("--states must be at least 1.")
+    sizes = sorted(set(a.sizes + ([100_000] if a.big else [])))
+    OUT.mkdir(exist_ok=True)
+    info = _machine.print_machine()
+
+    print(f"jamkit: 0.1 % shrinks at rho_V {RHO_V}, mu = {a.mu:g}, {a.states} states per N", flush=True)
+    warm = shrink(start_packing(sizes[0], a.mu, a.seed), SHRINK)
+    jamkit.relax(warm, max_steps=5, on_limit="flag")  # numba compiled and cached before any timing
+    rows = [jamkit_row(n, a.mu, a.seed, a.states) for n in sizes]
+
+    lmp = shutil.which("lmp")
+    if a.lammps_sizes is None:
+        lsizes = [n for n in sizes if (LAMMPS_DIR / f"pack_circle_{n}.data").exists()]
+    elif a.lammps_sizes == ["none"]:
+        lsizes = []
+    else:
+        lsizes = [int(x) for x in a.lammps_sizes]
+    lrows: list[LammpsRow] = []
+    if lmp is None:
+        print("LAMMPS: no lmp on the PATH, side by side skipped", flush=True)
+    elif lsizes:
+        print(f"LAMMPS ({lmp}): in.relax, mu = {a.mu:g}, {a.states} steady states per N", flush=True)
+        lrows = [r for r in (lammps_row(lmp, n, a.mu, a.states) for n in lsizes) if r is not None]
+
+    exponent = growth_exponent([r.n for r in rows], [r.cpu_s for r in rows])
+    by_n = {r.n: r for r in lrows}
+    print()
+    print("| N | jamkit CPU s/state | wall s/state | FIRE steps | rebuilds | bytes/disk | "
+          "LAMMPS wall s/state (steps) | ratio LAMMPS/jamkit (wall) |")
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for r in rows:
+        lr = by_n.get(r.n)
+        lam = f"{lr.wall_s:.3g} ({lr.steps:.0f})" if lr else "-"
+        ratio = f"{lr.wall_s / r.wall_s:.1f}x" if lr else "-"
+        print(f"| {r.n} | {r.cpu_s:.3g} | {r.wall_s:.3g} | {r.steps:.0f} | {r.rebuilds:.0f} | "
+              f"{r.bytes_per_disk:.0f} | {lam} | {ratio} |")
+    print()
+    pairs = [f"{p.n}->{q.n}: N^{growth_exponent([p.n, q.n], [p.cpu_s, q.cpu_s]):.2f}"
+             for p, q in zip(rows, rows[1:])]
+    print(f"growth of the CPU cost per state: N^{exponent:.2f} (least squares)"
+          + (f"; pairwise {', '.join(pairs)}" if pairs else ""))
+    if len(lrows) >= 2:
+        print(f"LAMMPS wall per state: N^{growth_exponent([r.n for r in lrows], [r.wall_s for r in lrows]):.2f}")
+    end_load = _machine.machine_info()["load_average"]
+    print(f"load at the end: {end_load}", flush=True)
+
+    chart(rows, lrows, exponent, OUT / "scale.png")
+    (OUT / "scale.json").write_text(json.dumps({
+        "machine": info, "load_average_end": end_load, "rho_v": RHO_V, "shrink": SHRINK,
+        "lammps_tol": LAMMPS_TOL, "growth_exponent_cpu": exponent,
+        "jamkit": [asdict(r) for r in rows], "lammps": [asdict(r) for r in lrows]}, indent=1))
+    print(f"wrote {OUT / 'scale.json'} and {OUT / 'scale.png'}")
+
+
+if __name__ == "__main__":
+    main()
