@@ -73,7 +73,8 @@ class JamkitRow:
     cpu_s: float          # median CPU seconds per state
     wall_s: float         # median wall seconds per state
     steps: float          # median FIRE steps per state
-    rebuilds: float       # median pair-list rebuilds per state
+    rebuilds: float       # median pair-list rebuilds per state (each one re-checks the time step)
+    newton: float         # median Newton-finish iterations per state
     bytes_per_disk: float
     cpu_all: list
     wall_all: list
@@ -118,7 +119,7 @@ def bytes_per_disk(start, n: int) -> float:
 
 def jamkit_row(n: int, mu: float, seed: int, states: int) -> JamkitRow:
     p = start_packing(n, mu, seed)
-    cpu, wall, steps, rebuilds = [], [], [], []
+    cpu, wall, steps, rebuilds, newton = [], [], [], [], []
     for k in range(states):
         begin = shrink(p, SHRINK)
         t_cpu, t_wall = time.process_time(), time.perf_counter()
@@ -127,11 +128,13 @@ def jamkit_row(n: int, mu: float, seed: int, states: int) -> JamkitRow:
         cpu.append(time.process_time() - t_cpu)
         steps.append(rep.steps)
         rebuilds.append(rep.n_rebuilds)
+        newton.append(rep.newton_iterations)
         print(f"  jamkit N={n} state {k + 1}: {rep.steps} steps, {rep.n_rebuilds} rebuilds, "
+              f"{rep.newton_iterations} Newton iterations, "
               f"CPU {cpu[-1]:.3f} s, wall {wall[-1]:.3f} s", flush=True)
     bpd = bytes_per_disk(shrink(p, SHRINK), n)
     return JamkitRow(n, mu, states, statistics.median(cpu), statistics.median(wall), statistics.median(steps),
-                     statistics.median(rebuilds), bpd, cpu, wall, steps)
+                     statistics.median(rebuilds), statistics.median(newton), bpd, cpu, wall, steps)
 
 
 _LOOP = re.compile(r"^Loop time of ([0-9.eE+-]+) on \d+ procs for (\d+) steps")
@@ -204,7 +207,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[2000, 5000, 20000])
     ap.add_argument("--big", action="store_true", help="also N = 100000")
-    ap.add_argument("--states", type=int, default=3, help="successive shrinks per N (median over them)")
+    ap.add_argument("--states", type=int, default=5, help="successive shrinks per N (median over them)")
     ap.add_argument("--mu", type=float, default=0.0)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--lammps-sizes", nargs="+", default=None,
@@ -218,7 +221,7 @@ def main() -> None:
 
     print(f"jamkit: 0.1 % shrinks at rho_V {RHO_V}, mu = {a.mu:g}, {a.states} states per N", flush=True)
     warm = shrink(start_packing(sizes[0], a.mu, a.seed), SHRINK)
-    jamkit.relax(warm, max_steps=5, on_limit="flag")  # numba compiled and cached before any timing
+    jamkit.relax(warm)  # a whole untimed relaxation: every numba path (rebuild, finish) compiled first
     rows = [jamkit_row(n, a.mu, a.seed, a.states) for n in sizes]
 
     lmp = shutil.which("lmp")
@@ -238,19 +241,19 @@ def main() -> None:
     exponent = growth_exponent([r.n for r in rows], [r.cpu_s for r in rows])
     by_n = {r.n: r for r in lrows}
     print()
-    print("| N | jamkit CPU s/state | wall s/state | FIRE steps | rebuilds | bytes/disk | "
+    print("| N | jamkit CPU s/state | wall s/state | FIRE steps | rebuilds | Newton its | bytes/disk | "
           "LAMMPS wall s/state (steps) | ratio LAMMPS/jamkit (wall) |")
-    print("|---:|---:|---:|---:|---:|---:|---:|---:|")
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for r in rows:
         lr = by_n.get(r.n)
         lam = f"{lr.wall_s:.3g} ({lr.steps:.0f})" if lr else "-"
         ratio = f"{lr.wall_s / r.wall_s:.1f}x" if lr else "-"
-        print(f"| {r.n} | {r.cpu_s:.3g} | {r.wall_s:.3g} | {r.steps:.0f} | {r.rebuilds:.0f} | "
+        print(f"| {r.n} | {r.cpu_s:.3g} | {r.wall_s:.3g} | {r.steps:.0f} | {r.rebuilds:.0f} | {r.newton:.0f} | "
               f"{r.bytes_per_disk:.0f} | {lam} | {ratio} |")
     print()
     pairs = [f"{p.n}->{q.n}: N^{growth_exponent([p.n, q.n], [p.cpu_s, q.cpu_s]):.2f}"
              for p, q in zip(rows, rows[1:])]
-    print(f"growth of the CPU cost per state: N^{exponent:.2f} (least squares)"
+    print(f"growth of the CPU cost per state: N^{exponent:.2f} (least squares over {len(rows)} sizes)"
           + (f"; pairwise {', '.join(pairs)}" if pairs else ""))
     if len(lrows) >= 2:
         print(f"LAMMPS wall per state: N^{growth_exponent([r.n for r in lrows], [r.wall_s for r in lrows]):.2f}")
