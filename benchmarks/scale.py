@@ -7,7 +7,8 @@ numba kernel, the time-step check). ``--states`` successive shrinks per N; every
 relaxed by jamkit itself, so all are steady states. Per N the script prints the median CPU time
 (``time.process_time``) and wall time per state, the median FIRE steps per state, and bytes per disk: the
 tracemalloc peak of the allocations made during one more relaxation of the same shrink, capped at
-``MEM_STEPS`` steps (the arrays are all allocated in the first steps), divided by N. The growth exponent is
+``MEM_STEPS`` steps (the arrays are all allocated in the first steps), divided by N (numba's own
+allocations are not traced, so the process's peak RSS after each N is printed as well). The growth exponent is
 the least-squares slope of log(CPU median) against log N, and pairwise between consecutive sizes.
 
 LAMMPS (``/work/shared/peers/lammps``: ``in.relax``, ``pack_circle_N.data``), for the sizes in
@@ -38,6 +39,7 @@ import argparse  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
 import re  # noqa: E402
+import resource  # noqa: E402
 import shutil  # noqa: E402
 import statistics  # noqa: E402
 import subprocess  # noqa: E402
@@ -75,7 +77,8 @@ class JamkitRow:
     steps: float          # median FIRE steps per state
     rebuilds: float       # median pair-list rebuilds per state (each one re-checks the time step)
     newton: float         # median Newton-finish iterations per state
-    bytes_per_disk: float
+    bytes_per_disk: float  # tracemalloc peak / N (Python and numpy allocations; numba's NRT is not traced)
+    peak_rss_mib: float   # peak RSS of the process after this N (monotone: includes smaller N and the start)
     cpu_all: list
     wall_all: list
     steps_all: list
@@ -133,8 +136,9 @@ def jamkit_row(n: int, mu: float, seed: int, states: int) -> JamkitRow:
               f"{rep.newton_iterations} Newton iterations, "
               f"CPU {cpu[-1]:.3f} s, wall {wall[-1]:.3f} s", flush=True)
     bpd = bytes_per_disk(shrink(p, SHRINK), n)
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # Linux reports KiB
     return JamkitRow(n, mu, states, statistics.median(cpu), statistics.median(wall), statistics.median(steps),
-                     statistics.median(rebuilds), statistics.median(newton), bpd, cpu, wall, steps)
+                     statistics.median(rebuilds), statistics.median(newton), bpd, rss, cpu, wall, steps)
 
 
 _LOOP = re.compile(r"^Loop time of ([0-9.eE+-]+) on \d+ procs for (\d+) steps")
@@ -241,15 +245,15 @@ def main() -> None:
     exponent = growth_exponent([r.n for r in rows], [r.cpu_s for r in rows])
     by_n = {r.n: r for r in lrows}
     print()
-    print("| N | jamkit CPU s/state | wall s/state | FIRE steps | rebuilds | Newton its | bytes/disk | "
+    print("| N | jamkit CPU s/state | wall s/state | FIRE steps | rebuilds | Newton its | bytes/disk | peak RSS MiB | "
           "LAMMPS wall s/state (steps) | ratio LAMMPS/jamkit (wall) |")
-    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for r in rows:
         lr = by_n.get(r.n)
         lam = f"{lr.wall_s:.3g} ({lr.steps:.0f})" if lr else "-"
         ratio = f"{lr.wall_s / r.wall_s:.1f}x" if lr else "-"
         print(f"| {r.n} | {r.cpu_s:.3g} | {r.wall_s:.3g} | {r.steps:.0f} | {r.rebuilds:.0f} | {r.newton:.0f} | "
-              f"{r.bytes_per_disk:.0f} | {lam} | {ratio} |")
+              f"{r.bytes_per_disk:.0f} | {r.peak_rss_mib:.0f} | {lam} | {ratio} |")
     print()
     pairs = [f"{p.n}->{q.n}: N^{growth_exponent([p.n, q.n], [p.cpu_s, q.cpu_s]):.2f}"
              for p, q in zip(rows, rows[1:])]
