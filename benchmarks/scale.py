@@ -8,7 +8,10 @@ relaxed by jamkit itself, so all are steady states. Per N the script prints the 
 (``time.process_time``) and wall time per state, the median FIRE steps per state, and bytes per disk: the
 tracemalloc peak of the allocations made during one more relaxation of the same shrink, capped at
 ``MEM_STEPS`` steps (the arrays are all allocated in the first steps), divided by N (numba's own
-allocations are not traced, so the process's peak RSS after each N is printed as well). The growth exponent is
+allocations are not traced, so the process's peak RSS after each N is printed as well). Where the time
+goes: the self wall time of the pair-list rebuilds, the time-step checks (Gershgorin estimate after every
+rebuild, an eigenvalue solve when it binds) and the Newton finish, summed over the states; "fire" is the rest
+(force kernel, integrator, stopping rule). The growth exponent is
 the least-squares slope of log(CPU median) against log N, and pairwise between consecutive sizes.
 
 LAMMPS (``/work/shared/peers/lammps``: ``in.relax``, ``pack_circle_N.data``), for the sizes in
@@ -51,6 +54,8 @@ from dataclasses import asdict, dataclass  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+import importlib  # noqa: E402
+
 import _machine  # noqa: E402
 import numpy as np  # noqa: E402
 
@@ -58,6 +63,10 @@ import jamkit  # noqa: E402
 from jamkit import scenarios  # noqa: E402
 from jamkit.io import load_packing, save_packing  # noqa: E402
 from jamkit.protocols import shrink  # noqa: E402
+
+# importlib: the package re-exports the function jamkit.relax, which shadows the submodule attribute.
+_relax = importlib.import_module("jamkit.relax")
+_system = importlib.import_module("jamkit.system")
 
 OUT = Path(__file__).resolve().parent / "out"
 LAMMPS_DIR = Path("/work/shared/peers/lammps")
@@ -74,6 +83,7 @@ class JamkitRow:
     states: int
     cpu_s: float          # median CPU seconds per state
     wall_s: float         # median wall seconds per state
+    split: dict           # summed self wall seconds over the states: rebuild, dt_check, newton, fire (the rest)
     steps: float          # median FIRE steps per state
     rebuilds: float       # median pair-list rebuilds per state (each one re-checks the time step)
     newton: float         # median Newton-finish iterations per state
@@ -95,6 +105,47 @@ class LammpsRow:
     steps_all: list
     first_wall_s: float   # the dropped first relaxation
     process_cpu_s: float  # CPU seconds of the whole lmp process (all states, setup included)
+
+
+SPLIT = ("rebuild", "dt_check", "newton")
+
+
+class SelfTimes:
+    """Self wall time of a few jamkit functions, patched in this process only (jamkit is not modified):
+    the pair-list rebuild, the exact time-step bound (eigenvalue solve, once per pair list) and the Gershgorin
+    estimate, and the Newton finish. Nested calls are subtracted from their caller, so the parts add up."""
+
+    def __init__(self):
+        self.t = dict.fromkeys(SPLIT, 0.0)
+        self._stack: list[list] = []
+        self._saved: list = []
+
+    def _wrap(self, name, fn):
+        def timed(*args, **kwargs):
+            t0 = time.perf_counter()
+            self._stack.append([name, 0.0])
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                inner = self._stack.pop()[1]
+                elapsed = time.perf_counter() - t0
+                self.t[name] += elapsed - inner
+                if self._stack:
+                    self._stack[-1][1] += elapsed
+        return timed
+
+    def __enter__(self):
+        for obj, attr, name in ((_system.System, "rebuild", "rebuild"), (_relax, "stable_bound", "dt_check"),
+                                (_relax, "block_gershgorin_omega", "dt_check"),
+                                (_relax, "newton_finish", "newton")):
+            self._saved.append((obj, attr, getattr(obj, attr)))
+            setattr(obj, attr, self._wrap(name, getattr(obj, attr)))
+        return self
+
+    def __exit__(self, *exc):
+        for obj, attr, old in reversed(self._saved):
+            setattr(obj, attr, old)
+        return False
 
 
 def start_packing(n: int, mu: float, seed: int):
@@ -123,12 +174,14 @@ def bytes_per_disk(start, n: int) -> float:
 def jamkit_row(n: int, mu: float, seed: int, states: int) -> JamkitRow:
     p = start_packing(n, mu, seed)
     cpu, wall, steps, rebuilds, newton = [], [], [], [], []
+    timer = SelfTimes()
     for k in range(states):
         begin = shrink(p, SHRINK)
-        t_cpu, t_wall = time.process_time(), time.perf_counter()
-        p, rep = jamkit.relax(begin)
-        wall.append(time.perf_counter() - t_wall)
-        cpu.append(time.process_time() - t_cpu)
+        with timer:
+            t_cpu, t_wall = time.process_time(), time.perf_counter()
+            p, rep = jamkit.relax(begin)
+            wall.append(time.perf_counter() - t_wall)
+            cpu.append(time.process_time() - t_cpu)
         steps.append(rep.steps)
         rebuilds.append(rep.n_rebuilds)
         newton.append(rep.newton_iterations)
@@ -137,7 +190,12 @@ def jamkit_row(n: int, mu: float, seed: int, states: int) -> JamkitRow:
               f"CPU {cpu[-1]:.3f} s, wall {wall[-1]:.3f} s", flush=True)
     bpd = bytes_per_disk(shrink(p, SHRINK), n)
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # Linux reports KiB
-    return JamkitRow(n, mu, states, statistics.median(cpu), statistics.median(wall), statistics.median(steps),
+    split = {k: round(v, 4) for k, v in timer.t.items()}
+    split["fire"] = round(sum(wall) - sum(timer.t.values()), 4)
+    print(f"  jamkit N={n} split of {sum(wall):.2f} s over {states} states: "
+          + ", ".join(f"{k} {v / sum(wall):.0%}" for k, v in split.items()), flush=True)
+    return JamkitRow(n, mu, states, statistics.median(cpu), statistics.median(wall), split,
+                     statistics.median(steps),
                      statistics.median(rebuilds), statistics.median(newton), bpd, rss, cpu, wall, steps)
 
 
