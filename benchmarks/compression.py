@@ -70,7 +70,7 @@ import numpy as np  # noqa: E402
 # importlib, not "import jamkit.relax as ...": jamkit re-exports functions named like their modules
 # (jamkit.relax is the function), which shadows the submodule attribute.
 _protocols = importlib.import_module("jamkit.protocols")
-_relax = importlib.import_module("jamkit.relax")
+_steplimit = importlib.import_module("jamkit.relax.steplimit")
 _runs = importlib.import_module("jamkit.runs")
 _system = importlib.import_module("jamkit.system")
 _jio = importlib.import_module("jamkit.io")
@@ -153,7 +153,7 @@ class _Instrumented:
         self._patch(_runs, "compress", phase("compression", _runs.compress))
         self._patch(_runs, "refine_jamming", phase("jamming", _runs.refine_jamming))
         self._patch(_system.System, "rebuild", s.wrap("rebuild", _system.System.rebuild))
-        self._patch(_relax, "_bound", s.wrap("dt_check", _relax._bound))
+        self._patch(_steplimit, "stable_bound", s.wrap("dt_check", _steplimit.stable_bound))
         return s
 
     def __exit__(self, *exc):

@@ -29,7 +29,7 @@ import numpy as np  # noqa: E402
 
 import jamkit  # noqa: E402
 from jamkit import scenarios  # noqa: E402
-from jamkit.kernels import kernel_params, numba_fast  # noqa: E402
+from jamkit.kernels import KernelStats, kernel_params, numba_fast  # noqa: E402
 from jamkit.system import System  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -68,11 +68,11 @@ def main(argv=None) -> int:
         }
         for name, call in calls.items():
             fo, fn = call(old)[0], call(numba_fast)[0]
-            stats = call(old)[-1]
-            scale = stats[1] / stats[2]  # mean contact force: net forces of a static packing cancel to ~0
+            stats = KernelStats._make(call(old)[-1])
+            scale = stats.normal_force_sum / stats.n_contacts  # mean contact force: net forces of a static packing cancel to ~0
             diff = np.abs(fo - fn).max() / scale
             assert diff <= 1e-12, f"kernels disagree by {diff:.2e} of the mean contact force"
-            ncont = call(numba_fast)[-1][2]
+            ncont = KernelStats._make(call(numba_fast)[-1]).n_contacts
             batch = 200
             t = {"old": [], "new": []}
             for _ in range(a.repeats):

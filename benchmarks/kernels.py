@@ -22,7 +22,7 @@ How it measures (the machine has 2 shared, noisy cores):
   their first step): set-up, the time-step check and the first force call cancel; the pair-list rebuilds
   at the rate a real relaxation has them, the stopping rule and the blow-up guard are included;
 * the step breakdown times ``System.forces``, ``kick`` and ``mix_drift`` alone on the same arrays; the
-  rest of a step is the Python loop of ``relax._fire`` (criterion, FIRE bookkeeping, guard, rebuild test);
+  rest of a step is the Python loop of ``jamkit.relax.fire`` (criterion, FIRE bookkeeping, guard, rebuild test);
 * "relax after 0.1 % shrink": a static packing's wall radius is multiplied by 0.999 (positions kept) and
   FIRE relaxes it to tol = 1e-6 (default settings, time-step check included); this is repeated on a chain
   of successive shrinks for several seeds, the quasi-static step of the paper's protocol.
@@ -53,6 +53,7 @@ import numpy as np  # noqa: E402
 
 import jamkit  # noqa: E402
 from jamkit import scenarios  # noqa: E402
+from jamkit.kernels import KernelStats  # noqa: E402
 from jamkit.system import System  # noqa: E402
 
 OUT = Path(__file__).resolve().parent / "out"
@@ -109,7 +110,7 @@ def bench_forces(p, repeats: int) -> list[dict]:
                 stats = call()[1]
             call()  # warm (numba compiles or loads its cache on the first call)
             per_call = _timed(call, batch=200 if kernel == "numba" else 20, repeats=repeats)
-            contacts = int(stats[2])
+            contacts = int(KernelStats._make(stats).n_contacts)
             rows.append(dict(kernel=kernel, law="frictional" if frictional else "frictionless",
                              contacts=contacts, pairs=int(s.pairs.shape[0]),
                              call_us=per_call["cpu"] * 1e6, call_us_wall=per_call["wall"] * 1e6,

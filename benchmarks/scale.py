@@ -65,7 +65,8 @@ from jamkit.io import load_packing, save_packing  # noqa: E402
 from jamkit.protocols import shrink  # noqa: E402
 
 # importlib: the package re-exports the function jamkit.relax, which shadows the submodule attribute.
-_relax = importlib.import_module("jamkit.relax")
+_steplimit = importlib.import_module("jamkit.relax.steplimit")
+_fire = importlib.import_module("jamkit.relax.fire")
 _system = importlib.import_module("jamkit.system")
 
 OUT = Path(__file__).resolve().parent / "out"
@@ -135,9 +136,9 @@ class SelfTimes:
         return timed
 
     def __enter__(self):
-        for obj, attr, name in ((_system.System, "rebuild", "rebuild"), (_relax, "stable_bound", "dt_check"),
-                                (_relax, "block_gershgorin_omega", "dt_check"),
-                                (_relax, "newton_finish", "newton")):
+        for obj, attr, name in ((_system.System, "rebuild", "rebuild"), (_steplimit, "stable_bound", "dt_check"),
+                                (_steplimit, "block_gershgorin_omega", "dt_check"),
+                                (_fire, "newton_finish", "newton")):
             self._saved.append((obj, attr, getattr(obj, attr)))
             setattr(obj, attr, self._wrap(name, getattr(obj, attr)))
         return self

@@ -69,6 +69,16 @@ FIRE_DT_MAX = 0.7
 FIRE_DT_MAX_FRICTIONAL = 0.5
 #: Damped dynamics' default time step (velocity Verlet with dashpots and Cundall damping), units of t0.
 DAMPED_DT = 0.3
+#: Damped dynamics' default strengths (benchmarks/speed_vs_accuracy.py, N = 2000, tol 1e-6).
+#: * CUNDALL_DAMPING (dimensionless, in [0, 1)): Cundall's local damping force -c |F| sign(v) per
+#:   component. 0.7 is Cundall's own choice (PFC) and the fastest of 0.3 / 0.7 / 0.9 measured: 7.5k steps
+#:   on a dense packing, 63k near jamming (0.3: 72k; 0.9: not in 100k); 0.3 under-damps and ends in
+#:   another static state (P* off by 1e-2).
+#: * VISCOUS_DAMPING_RATE (units 1/t0): global damping force -rate m v. 0.05 under-damps (6.1k steps, but
+#:   another static state, P* off by 1e-2) and 2/t0 creeps (no 1e-6 in 100k steps); 0.5 lies between
+#:   (33k steps on the dense packing): a safe default, not a fast one.
+CUNDALL_DAMPING = 0.7
+VISCOUS_DAMPING_RATE = 0.5
 #: Default time steps are the caps above or STABILITY_SAFETY * 2/omega_max of the current pair list,
 #: whichever is smaller (omega_max from jamkit.stability, re-evaluated at every pair-list rebuild). Why
 #: 0.9: the bound is computed with the normals at the rebuild; until the next rebuild every disk moves

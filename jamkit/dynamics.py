@@ -9,16 +9,18 @@ from __future__ import annotations
 
 import numpy as np
 
+from .kernels import KernelStats
 from .packing import Packing
 from .stability import check_time_step
 from .system import System
 
-__all__ = ["integrate", "total_energy"]
+__all__ = ["integrate", "verlet_step"]
 
 
-def verlet_step(s: System, force: np.ndarray, dt: float, damp=None) -> tuple[np.ndarray, np.ndarray]:
+def verlet_step(s: System, force: np.ndarray, dt: float, damp=None) -> tuple[np.ndarray, KernelStats]:
     """One velocity-Verlet step of ``s`` in place; ``damp(force, vel)`` adds a velocity-dependent damping
-    force evaluated with the half-step velocity. Returns the new (damped) force and the kernel stats."""
+    force evaluated with the half-step velocity. Returns the new (damped) force and the
+    :class:`~jamkit.kernels.KernelStats`."""
     s.vel += 0.5 * dt * force * s.inv_mass
     np.multiply(s.vel, dt, out=s.dq)
     s.pos += s.dq[:, :2]
@@ -49,17 +51,11 @@ def integrate(p: Packing, dt: float, n_steps: int, kernel: str | None = None, *,
         check_time_step(p, dt)
     s = System(p, kernel)
     force, stats = s.forces()
-    energies = [stats[0] + s.kinetic_energy()] if record_energy else None
+    energies = [stats.energy + s.kinetic_energy()] if record_energy else None
     for _ in range(int(n_steps)):
         force, stats = verlet_step(s, force, dt)
         if record_energy:
-            energies.append(stats[0] + s.kinetic_energy())
+            energies.append(stats.energy + s.kinetic_energy())
     q = s.to_packing(at_rest=False)
     return (q, np.array(energies)) if record_energy else q
 
-
-def total_energy(p: Packing, kernel: str | None = None) -> float:
-    """Kinetic (translational + rotational) plus elastic energy of ``p`` (units of K_n d_S^2)."""
-    s = System(p, kernel)
-    _, stats = s.forces()
-    return float(stats[0] + s.kinetic_energy())

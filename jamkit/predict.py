@@ -147,7 +147,7 @@ def _accept(p: Packing, dx: np.ndarray, method: str, energy0: float, move) -> Pr
 def _spring_energy(p: Packing) -> float:
     """Elastic energy the kernel reports (normal and tangential springs), units K_n d_S^2."""
     _, stats = System(p).forces()
-    return float(stats[0])
+    return float(stats.energy)
 
 
 def predict_linear(p: Packing, shift: float = LINEAR_SHIFT) -> Prediction:

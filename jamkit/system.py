@@ -13,7 +13,7 @@ import numpy as np
 from .boundary import PeriodicBox
 from .constants import SKIN
 from .errors import InputError, InstabilityError
-from .kernels import get_kernel, kernel_params
+from .kernels import KernelStats, get_kernel, kernel_params
 from .neighbors import carry_springs, verlet_pairs
 from .packing import Packing
 
@@ -66,17 +66,19 @@ class System:
 
     # --- forces -------------------------------------------------------------------------------
     def forces(self):
-        """Generalised force (N, dof) and stats at the current positions; updates springs (dq consumed)."""
+        """Generalised force (N, dof) and :class:`~jamkit.kernels.KernelStats` at the current positions; updates
+        springs (dq consumed)."""
         k = self.kernel
         if self.frictional:
             force, self.springs, self.wall_springs, stats = k.frictional_forces(
                 self.pos, self.vel, self.dq, self.radii, self.masses, self.pairs, self.springs,
                 self.wall_springs, self.params)
         else:
-            return k.frictionless_forces(
+            force, stats = k.frictionless_forces(
                 self.pos, self.vel if self.use_vel else None, self.radii, self.masses, self.pairs, self.params)
+            return force, KernelStats._make(stats)
         self.dq[:] = 0.0  # the springs have absorbed this displacement (frictionless kernels ignore dq)
-        return force, stats
+        return force, KernelStats._make(stats)
 
     def in_contact(self) -> np.ndarray:
         """Mask of disks touching another disk or the wall at the current positions."""

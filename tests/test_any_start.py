@@ -47,13 +47,13 @@ def test_the_default_time_step_follows_the_network():
     default step is 0.9 of the bound (not the cap, which the old code then refused). Before the eigenvalue
     solve the step is the block-Gershgorin one, which must lie below the true bound (it is a certified
     lower bound of it). After relaxation the network is softer and the step returns to the cap."""
-    from jamkit.relax import _StepLimit
+    from jamkit.relax.steplimit import StepLimit
     from jamkit.system import System
 
     p = scenarios.overlapping(200, 1, rho_v=0.92, mu=0.5, boundary="periodic")
     bound = 2.0 / omega_max(p)  # independent: the public function builds its own pair list
     assert C.STABILITY_SAFETY * bound < C.FIRE_DT_MAX_FRICTIONAL * p.time_unit
-    lim = _StepLimit(p, System(p), None, C.FIRE_DT_MAX_FRICTIONAL, True)
+    lim = StepLimit(p, System(p), None, C.FIRE_DT_MAX_FRICTIONAL, True)
     assert lim.pending and lim.value < C.STABILITY_SAFETY * bound
     assert lim.resolve() == pytest.approx(C.STABILITY_SAFETY * bound, rel=1e-5)  # eigsh tol 1e-6
     assert not lim.pending and lim.value < bound

@@ -22,7 +22,7 @@ import pytest
 import jamkit
 from jamkit import scenarios
 from jamkit.dynamics import integrate
-from jamkit.kernels import get_kernel, kernel_params
+from jamkit.kernels import KernelStats, get_kernel, kernel_params
 
 KERNELS = ["numba", "numpy"]
 EPS = np.finfo(float).eps
@@ -204,7 +204,8 @@ def test_driver_work_is_stored_energy_plus_dashpot_and_slip_work(kernel, xi_t):
     expected = 0.5 * law.ks * (v * t_c) ** 2 + gamma * v**2 * t_c + mu * law.kn * u * v * (T - t_c)
     assert abs(work - expected) <= mu * law.kn * u * v * dt + 1e-9 * expected
     # The stored energy the kernel reports is the normal plus the spring energy at the cap.
-    assert stats[0] == pytest.approx(0.5 * law.kn * u**2 + 0.5 * law.ks * (v * t_c) ** 2, rel=1e-9)
+    energy = KernelStats._make(stats).energy
+    assert energy == pytest.approx(0.5 * law.kn * u**2 + 0.5 * law.ks * (v * t_c) ** 2, rel=1e-9)
 
 
 @pytest.mark.parametrize("kernel", KERNELS)

@@ -23,7 +23,7 @@ from jamkit.system import System
 
 def _forces(p):
     f, stats = System(p, "numpy").forces()
-    return f, float(stats[0])
+    return f, float(stats.energy)
 
 
 def _hessian(p, h=1e-7):

@@ -10,12 +10,16 @@ Every kernel module provides
 
 ``vel``, ``dq`` and the frictional ``force`` are generalised (N, 3) arrays whose third column is the
 rotational part in translational units: omega r, r dtheta, tau / r. ``pairs`` (M, 2) is a Verlet pair
-list (i < j); ``springs`` (M, 2) the tangential springs aligned with it. ``stats`` is the tuple of
-floats ``(elastic energy, sum of contact normal forces, number of contacts, max reduced overlap u/D)``.
-``params`` is built by :func:`kernel_params`. Kernels contain no physics beyond jamkit.law.
+list (i < j); ``springs`` (M, 2) the tangential springs aligned with it. ``stats`` is the plain tuple of
+floats ``(elastic energy, sum of contact normal forces, number of contacts, max reduced overlap u/D)``
+(a plain tuple because numba returns one cheaply); :meth:`jamkit.system.System.forces` hands it on as a
+:class:`KernelStats`. ``params`` is built by :func:`kernel_params`. Kernels contain no physics beyond
+jamkit.law.
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 
@@ -27,6 +31,25 @@ P_KN, P_KS, P_MU, P_XIN, P_XIT, P_KNW, P_KSW, P_MUW, P_KIND, P_SIZE = range(10)
 KIND_CIRCLE, KIND_PERIODIC = 0.0, 1.0
 
 KERNELS = ("numba", "numpy")
+
+
+class KernelStats(NamedTuple):
+    """The scalars a force evaluation reports beside the forces, over disk-disk and disk-wall contacts
+    (contact c has overlap u_c > 0; a disk-wall contact has D = 2 r, a disk-disk one D = r_i + r_j).
+
+    ``energy``: elastic energy E = sum_c K_n u_c^2 / 2 (+ K_s |xi_c|^2 / 2 with friction), units K_n d_S^2.
+    ``normal_force_sum``: sum_c K_n u_c of the elastic normal forces (no dashpots), units K_n d_S.
+    ``n_contacts``: number of contacts (a float, as the kernels count it).
+    ``max_overlap``: largest reduced overlap max_c u_c / D_c (dimensionless; 0 without contacts).
+
+    >>> KernelStats(0.5, 1.0, 1.0, 0.01).normal_force_sum
+    1.0
+    """
+
+    energy: float
+    normal_force_sum: float
+    n_contacts: float
+    max_overlap: float
 
 
 def kernel_params(packing) -> np.ndarray:

@@ -12,23 +12,28 @@ import math
 import numpy as np
 from scipy.optimize import minimize
 
-from .errors import InputError
-from .packing import Packing
-from .relax import _converged, _residual, force_floor
-from .system import System
+from ..errors import InputError
+from ..packing import Packing
+from ..system import System
+from .criterion import Residual, force_floor, residual, stop_reason
+from .outcome import MethodOutcome
+
+__all__ = ["lbfgs_relax"]
 
 
 class _Stop(Exception):
     pass
 
 
-def lbfgs_relax(p: Packing, tol: float, kernel, max_steps: int):
+def lbfgs_relax(p: Packing, tol: float, kernel, max_steps: int) -> MethodOutcome:
+    """Minimise the elastic energy of frictionless ``p`` until :func:`~.criterion.stop_reason` holds
+    (``max_steps`` counts L-BFGS iterations)."""
     if p.law.frictional:
         raise InputError("lbfgs relaxes frictionless packings only (friction is path dependent, not an "
                          "energy minimum); use method='fire' or 'damped' for mu > 0.")
     s = System(p.at_rest(), kernel)
     floor = force_floor(p)
-    state = {"reason": "max_steps", "res": math.inf, "fmax": math.inf, "fbar": 0.0, "stats": None, "it": 0}
+    state = {"reason": "max_steps", "residual": Residual(math.inf, math.inf, 0.0), "stats": None, "it": 0}
     anchor = s.pos.copy()
 
     def fun(x):
@@ -40,15 +45,14 @@ def lbfgs_relax(p: Packing, tol: float, kernel, max_steps: int):
             anchor[:] = s.pos
         force, stats = s.forces()
         state["force"], state["stats"] = force, stats
-        return stats[0], -force.ravel()
+        return stats.energy, -force.ravel()
 
     def check(x) -> None:
         """Our stopping rule at x (scipy's own rules are off); raises _Stop when it holds."""
         fun(x)
         force, stats = state["force"], state["stats"]
-        res, fmax, fbar = _residual(float(np.max(np.sum(force**2, axis=1))), stats)
-        state.update(res=res, fmax=fmax, fbar=fbar)
-        why = _converged(res, fmax, tol, floor)
+        state["residual"] = residual(float(np.max(np.sum(force**2, axis=1))), stats)
+        why = stop_reason(state["residual"], tol, floor)
         if why:
             state["reason"] = why
             raise _Stop
@@ -66,4 +70,4 @@ def lbfgs_relax(p: Packing, tol: float, kernel, max_steps: int):
             state["reason"] = f"stalled ({out.message})"
     except _Stop:
         pass
-    return s, (state["reason"], state["it"], state["res"], state["fmax"], state["fbar"], state["stats"])
+    return MethodOutcome(s, state["reason"], state["it"], state["residual"], state["stats"])
