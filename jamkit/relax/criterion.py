@@ -29,6 +29,7 @@ from ..stability import omega_max
 __all__ = ["Residual", "force_floor", "residual", "stop_reason", "Guard"]
 
 _EPS = float(np.finfo(float).eps)
+_tuple_new = tuple.__new__  # builds a NamedTuple without its generated __new__'s Python frame (per step)
 
 
 class Residual(NamedTuple):
@@ -50,7 +51,7 @@ def residual(max_f2: float, stats: KernelStats) -> Residual:
     fmax = math.sqrt(max_f2)
     ncont = stats.n_contacts
     fbar = stats.normal_force_sum / ncont if ncont > 0 else 0.0
-    return Residual((fmax / fbar if fbar > 0 else math.inf), fmax, fbar)
+    return _tuple_new(Residual, ((fmax / fbar if fbar > 0 else math.inf), fmax, fbar))
 
 
 def stop_reason(r: Residual, tol: float, floor: float) -> str | None:
