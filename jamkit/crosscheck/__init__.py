@@ -12,32 +12,10 @@ absolute pressures cannot be compared with jamkit's soft disks. Three things can
    pressure leaves zero, so rho_VC and Z_C must agree within bands set by the ensemble spread and by
    the two engines' different physics.
 
-Analytic two-disk impact (uniform disks, :math:`I = m r^2 / 2`)
---------------------------------------------------------------
-Disk 0 and disk 1 touch with unit normal n from 0 to 1 and tangent :math:`t = (-n_y, n_x)`. The
-relative velocity of the contact points (1 relative to 0) has components
-
-.. math:: g_n = (v_1 - v_0)\\cdot n, \\qquad g_t = (v_1 - v_0)\\cdot t - \\omega_0 r_0 - \\omega_1 r_1,
-
-(:math:`g_n < 0`: approach). An impulse :math:`J = J_n n + J_t t` on disk 1 (-J on disk 0) changes
-:math:`v_1` by :math:`J/m_1`, :math:`v_0` by :math:`-J/m_0` and both spins by :math:`-r_k J_t / I_k`, so
-
-.. math:: \\Delta g_n = J_n / m^*, \\qquad \\Delta g_t = J_t\\,(1/m^* + r_0^2/I_0 + r_1^2/I_1) = 3 J_t / m^*
-
-with :math:`m^* = m_0 m_1/(m_0 + m_1)`: for uniform disks the tangential effective mass is
-:math:`m^*/3` (for solid spheres it would be :math:`2m^*/7`). Newton's restitution
-:math:`g_n' = -e\\,g_n` gives :math:`J_n = (1+e)\\,m^*|g_n|`. Stopping the slip (rolling without
-sliding at the contact) needs :math:`|J_t| = m^*|g_t|/3`; Coulomb allows :math:`|J_t| \\le \\mu J_n`. Hence
-
-* **stick** if :math:`|g_t| \\le 3\\mu(1+e)|g_n|`: :math:`g_t' = 0`;
-* **slide** throughout otherwise: :math:`J_t = -\\mu J_n\\,\\mathrm{sgn}\\,g_t`,
-  :math:`g_t' = g_t - 3\\mu(1+e)|g_n|\\,\\mathrm{sgn}\\,g_t`.
-
-In 2D the slip direction cannot reverse (slip decreases monotonically and, once zero, the rigid contact
-sticks), so Newton's and Poisson's hypotheses agree here. We report the normal restitution
-:math:`e_n = -g_n'/g_n`, the tangential restitution :math:`\\beta = -g_t'/g_t` (rigid: 0 when sticking,
-:math:`3\\mu(1+e)|g_n|/|g_t| - 1 \\in (-1, 0)` when sliding) and the slip ratio
-:math:`s = |J_t| / (\\mu J_n)` (1: slid throughout; rigid stick: :math:`|g_t|/(3\\mu(1+e)|g_n|) < 1`).
+The harness lives here: the engine runs of each case (:func:`pymunk_collision`, :func:`soft_collision`),
+the cases themselves, the geometry and jamming comparisons and the whole table (:func:`run_crosscheck`).
+What they are compared against is in :mod:`jamkit.crosscheck.reference` (the analytic rigid impact,
+derived there), and every tolerance with its reason in :mod:`jamkit.crosscheck.tolerances`.
 
 The soft model differs in the tangential direction
 --------------------------------------------------
@@ -63,13 +41,21 @@ from __future__ import annotations
 
 import math
 import statistics
-from dataclasses import dataclass
 
 import numpy as np
 
-from .boundary import CircularWall
-from .errors import InputError
-from .packing import Packing
+from ..boundary import CircularWall
+from ..errors import InputError
+from ..packing import Packing
+from .reference import (
+    CollisionOutcome,
+    check_impact,
+    collision_outcome,
+    contact_velocity,
+    impact_frame,
+    rigid_collision,
+)
+from .tolerances import SYSTEMATIC, TOLERANCES, jamming_bands
 
 __all__ = [
     "CollisionOutcome", "rigid_collision", "pymunk_collision", "soft_collision", "collision_outcome",
@@ -77,137 +63,15 @@ __all__ = [
     "run_crosscheck", "format_table", "TOLERANCES", "SYSTEMATIC", "jamming_bands", "touching_numbers",
 ]
 
-#: Tolerances of the cross-checks, each with its reason (see the module docstring and docs/pymunk.md).
-TOLERANCES = {
-    # Geometry: coordinates are O(R) ~ 15 d_S; both engines compute |x_j - x_i| and (x_j - x_i)/|.| in
-    # double precision by different sequences of operations: ~ 10 eps R ~ 3e-14. 1e-11 leaves margin.
-    "geometry": 1e-11,
-    # Normal restitution in pymunk: one impulse, exact up to the solver's round-off.
-    "pymunk_e": 1e-9,
-    # Tangential outcome in pymunk (beta, slip) with the exact-normal placement: round-off.
-    "pymunk_t": 1e-9,
-    # Soft solver at dt = t_c / 400 and epsilon = 1e-5: O(dt) from the dashpot force jump at contact
-    # onset (measured |e_n error| 8.5e-4 at t_c/400, halving with dt; docs/pymunk.md) and O(pi epsilon
-    # g_t/g_n) ~ 1e-4 from the normal turning during the contact.
-    "soft_e": 3e-3,
-    # beta in the sliding regime: measured <= 2e-4 at t_c/400.
-    "soft_t": 2e-3,
-    # Stick/slip class of the soft contact: "slid throughout" when the slip ratio |J_t|/(mu J_n) is within
-    # this of 1. Sliding cases reach 1 - 8e-4 at t_c/400 (O(dt)); the sticking case at 0.8 of the
-    # threshold stays at 1 - 2e-2.
-    "slip_class": 5e-3,
-}
-
-
-# --- collisions -------------------------------------------------------------------------------------
-
-@dataclass(frozen=True)
-class CollisionOutcome:
-    """Outcome of a two-disk impact in the frame of the impact normal (see the module docstring).
-
-    ``g_n``, ``g_t`` before and ``g_n_out``, ``g_t_out`` after (contact-point relative velocity of disk 1
-    relative to disk 0), impulses on disk 1 ``j_n``, ``j_t``, normal restitution ``e_n = -g_n_out/g_n``,
-    tangential restitution ``beta = -g_t_out/g_t`` (NaN if g_t = 0), slip ratio
-    ``slip = |j_t| / (mu j_n)`` (NaN if mu = 0), and the ``regime`` ('stick' or 'slide') by the rigid
-    criterion :math:`|g_t| \\le 3\\mu(1+e)|g_n|`.
-    """
-
-    g_n: float
-    g_t: float
-    g_n_out: float
-    g_t_out: float
-    j_n: float
-    j_t: float
-    e_n: float
-    beta: float
-    slip: float
-    regime: str
-
-
-def _frame(radii, normal):
-    r = np.asarray(radii, float).reshape(2)
-    if np.any(r <= 0):
-        raise InputError("radii must be positive.")
-    n = np.asarray(normal, float).reshape(2)
-    norm = float(np.hypot(n[0], n[1]))
-    if norm == 0:
-        raise InputError("the impact normal must be a non-zero vector.")
-    n = n / norm
-    return r, n, np.array([-n[1], n[0]]), math.pi * r**2
-
-
-def _contact_velocity(r, n, t, v, w):
-    g = v[1] - v[0]
-    return float(g @ n), float(g @ t - w[0] * r[0] - w[1] * r[1])
-
-
-def collision_outcome(radii, v_in, w_in, v_out, w_out, *, normal=(1.0, 0.0), restitution: float = 1.0,
-                      mu: float = 0.0) -> CollisionOutcome:
-    """The :class:`CollisionOutcome` of velocities (2, 2) and spins (2,) before and after an impact."""
-    r, n, t, m = _frame(radii, normal)
-    v_in, v_out = np.asarray(v_in, float).reshape(2, 2), np.asarray(v_out, float).reshape(2, 2)
-    w_in, w_out = np.asarray(w_in, float).reshape(2), np.asarray(w_out, float).reshape(2)
-    gn, gt = _contact_velocity(r, n, t, v_in, w_in)
-    gn2, gt2 = _contact_velocity(r, n, t, v_out, w_out)
-    J = m[1] * (v_out[1] - v_in[1])
-    jn, jt = float(J @ n), float(J @ t)
-    slide = abs(gt) > 3.0 * mu * (1.0 + restitution) * abs(gn)
-    return CollisionOutcome(
-        g_n=gn, g_t=gt, g_n_out=gn2, g_t_out=gt2, j_n=jn, j_t=jt, e_n=-gn2 / gn,
-        beta=(-gt2 / gt) if gt != 0 else math.nan,
-        slip=(abs(jt) / (mu * jn)) if mu * jn > 0 else math.nan,
-        regime="slide" if slide else "stick",
-    )
-
-
-def _check_collision(velocities, spins, restitution, mu):
-    v = np.asarray(velocities, float).reshape(2, 2)
-    w = np.asarray(spins, float).reshape(2)
-    if not (np.all(np.isfinite(v)) and np.all(np.isfinite(w))):
-        raise InputError("velocities and spins must be finite.")
-    if not 0.0 <= restitution <= 1.0:
-        raise InputError(f"restitution e must be in [0, 1], got {restitution!r}.")
-    if not (math.isfinite(mu) and mu >= 0):
-        raise InputError(f"friction mu must be >= 0, got {mu!r}.")
-    return v, w
-
-
-def rigid_collision(radii, velocities, spins=(0.0, 0.0), *, normal=(1.0, 0.0), restitution: float = 1.0,
-                    mu: float = 0.0) -> CollisionOutcome:
-    """The analytic rigid-body impact of two uniform disks (module docstring): Newton restitution e,
-    Coulomb friction mu, stick when :math:`|g_t| \\le 3\\mu(1+e)|g_n|`.
-
-    >>> o = rigid_collision([0.5, 0.5], [[0, 0], [-1.0, 0.5]], restitution=0.5, mu=0.5)
-    >>> o.regime, round(o.e_n, 12), round(o.g_t_out, 12)
-    ('stick', 0.5, 0.0)
-    >>> o = rigid_collision([0.5, 0.5], [[0, 0], [-1.0, 3.0]], restitution=0.5, mu=0.5)
-    >>> o.regime, round(o.g_t_out, 12), round(o.slip, 12)
-    ('slide', 0.75, 1.0)
-    """
-    v, w = _check_collision(velocities, spins, restitution, mu)
-    r, n, t, m = _frame(radii, normal)
-    gn, gt = _contact_velocity(r, n, t, v, w)
-    if gn >= 0:
-        raise InputError("the disks must approach: (v_1 - v_0) . n < 0.")
-    mstar = m[0] * m[1] / (m[0] + m[1])
-    jn = (1.0 + restitution) * mstar * (-gn)
-    jt_stick = -mstar * gt / 3.0
-    jt = jt_stick if abs(jt_stick) <= mu * jn else -math.copysign(mu * jn, gt)
-    J = jn * n + jt * t
-    inertia = 0.5 * m * r**2
-    v_out = np.array([v[0] - J / m[0], v[1] + J / m[1]])
-    w_out = w - r * jt / inertia
-    return collision_outcome(r, v, w, v_out, w_out, normal=n, restitution=restitution, mu=mu)
-
 
 def pymunk_collision(radii, velocities, spins=(0.0, 0.0), *, normal=(1.0, 0.0), restitution: float = 1.0,
                      mu: float = 0.0, dt: float = 1e-3, approach: float = 0.0) -> CollisionOutcome:
     """The same impact in pymunk (:func:`jamkit.backends.pymunk.two_disk_collision`): pair elasticity
     e and friction mu (sqrt of each on each shape). ``approach`` = 0 resolves the impact with the exact
     normal; ``approach`` > 0 flies the disks in and converges as O(dt)."""
-    from .backends.pymunk import two_disk_collision
+    from ..backends.pymunk import two_disk_collision
 
-    v, w = _check_collision(velocities, spins, restitution, mu)
+    v, w = check_impact(velocities, spins, restitution, mu)
     v_out, w_out = two_disk_collision(radii, v, w, normal=normal, restitution=restitution, mu=mu, dt=dt,
                                       approach=approach)
     return collision_outcome(radii, v, w, v_out, w_out, normal=normal, restitution=restitution, mu=mu)
@@ -220,18 +84,18 @@ def soft_collision(radii, velocities, spins=(0.0, 0.0), *, normal=(1.0, 0.0), re
     K_s = K_n/2) integrated by :func:`jamkit.dynamics.integrate` with dt = t_c / ``steps_per_contact``,
     t_c = pi / omega_d the duration of a head-on contact. Velocities are scaled to
     :math:`|g| = \\epsilon D \\omega_0` for the run and scaled back (the rigid outcome is linear in them)."""
-    from .dynamics import integrate
-    from .law import LinearContact
+    from ..dynamics import integrate
+    from ..law import LinearContact
 
-    v, w = _check_collision(velocities, spins, restitution, mu)
-    r, n, t, m = _frame(radii, normal)
+    v, w = check_impact(velocities, spins, restitution, mu)
+    r, n, t, m = impact_frame(radii, normal)
     if not (isinstance(steps_per_contact, (int, np.integer)) and steps_per_contact >= 4):
         raise InputError("steps_per_contact must be an integer >= 4.")
     if not 0 < epsilon < 0.1:
         raise InputError("epsilon must be in (0, 0.1): the soft run must stay quasi-rigid.")
     if restitution <= 0:
         raise InputError("the soft contact needs restitution e > 0 (e = 0 is an overdamped contact).")
-    gn, gt = _contact_velocity(r, n, t, v, w)
+    gn, gt = contact_velocity(r, n, t, v, w)
     if gn >= 0:
         raise InputError("the disks must approach: (v_1 - v_0) . n < 0.")
     law = LinearContact.with_restitution(restitution, mu=mu, kn=kn)
@@ -309,10 +173,10 @@ def compare_contact_geometry(packing: Packing, *, n_segments: int | None = None)
     segment ring ``ring_depth`` (largest jamkit - pymunk depth, must lie in [0, ``ring_bound``]),
     ``ring_normal`` (largest normal difference, must be <= ``ring_normal_bound`` = 2 sin(pi/2n)).
     """
-    from . import constants
-    from .backends.pymunk import GEOMETRY_RING_TOLERANCE, contact_geometry, ring_error, segments_for
-    from .measure import contacts
-    from .neighbors import contact_pairs
+    from .. import constants
+    from ..backends.pymunk import GEOMETRY_RING_TOLERANCE, contact_geometry, ring_error, segments_for
+    from ..measure import contacts
+    from ..neighbors import contact_pairs
 
     if not isinstance(packing, Packing) or not isinstance(packing.boundary, CircularWall):
         raise InputError("compare_contact_geometry needs a jamkit.Packing in a CircularWall.")
@@ -370,8 +234,8 @@ def touching_numbers(p: Packing, gap_tol: float) -> tuple[float, float, float]:
     (:func:`jamkit.backends.pymunk.compress_to_jamming`), applied to a jamkit packing. Z counts disk-disk
     contacts only (2 M / N, Eq. 7); rattlers by :func:`jamkit.rattlers` on these contact lists.
     """
-    from .measure import Contacts, rattlers
-    from .neighbors import verlet_pairs
+    from ..measure import Contacts, rattlers
+    from ..neighbors import verlet_pairs
 
     pos, r = p.positions, p.radii
     pairs = verlet_pairs(pos, r, p.boundary, max(float(gap_tol), 0.0))
@@ -401,15 +265,15 @@ def jamming_ensemble(n: int = 500, seeds: int = 5, mu: float = 0.0, *, progress:
     standard deviations. ``jamkit_*_gap`` are jamkit's packings counted with pymunk's touching rule
     (:func:`touching_numbers` at pymunk's ``gap_tol``), so that Z is compared like with like.
     """
-    from .backends.pymunk import compress_to_jamming
-    from .protocols import find_jamming_point
-    from .scenarios import loose
+    from ..backends.pymunk import compress_to_jamming
+    from ..protocols import find_jamming_point
+    from ..scenarios import loose
 
     rows = []
     for s in range(seeds):
         start = loose(n, s, mu=mu)
         jp = find_jamming_point(start, kernel=kernel)
-        from .measure import measure
+        from ..measure import measure
 
         m = measure(jp.packing)
         hj = compress_to_jamming(start, **(pymunk_options or {}))
@@ -461,8 +325,8 @@ def run_crosscheck(n: int = 500, seeds: int = 5, mu: float = 0.0, progress: bool
 
     # 1. geometry
     say("contact geometry ...", flush=True)
-    from .relax import relax
-    from .scenarios import loose, squeeze
+    from ..relax import relax
+    from ..scenarios import loose, squeeze
 
     dense, _ = relax(squeeze(loose(n, 0), 0.88), tol=1e-3, on_limit="flag")
     g = compare_contact_geometry(dense)
@@ -530,76 +394,6 @@ def run_crosscheck(n: int = 500, seeds: int = 5, mu: float = 0.0, progress: bool
     rows.append(_row(f"jamming mu={mu}: pymunk residual overlap (mean, d_S)", None, s["pymunk_mean_overlap"][0],
                      None, True, "the protocol's stop criterion (> 1e-4): reported, not a check"))
     return rows
-
-
-#: Systematic allowances of the jamming comparison, (frictionless, frictional); see :func:`jamming_bands`.
-SYSTEMATIC = {
-    "rho": (0.006, 0.015),
-    "z_nr": (0.15, 0.15),
-    "rattlers": (0.04, 0.08),
-}
-#: Keys compared like with like under pymunk's touching rule, and the allowance each borrows.
-_GAP_KEYS = {"z_gap": "z_nr", "rattlers_gap": "rattlers"}
-
-
-def jamming_bands(ens: dict) -> dict:
-    """Tolerance bands for the ensemble means, jamkit versus pymunk: band = systematic + 3 SE.
-
-    **Statistical part.** SE is the standard error of the difference of the two ensemble means,
-    :math:`\\sqrt{(s_j^2 + s_p^2)/k}` over k seeds (N = 500: s(rho) ~ 0.002-0.005, s(Z') ~ 0.01-0.04).
-
-    **Systematic part** (:data:`SYSTEMATIC`), from the different physics, measured in docs/pymunk.md:
-
-    * rho_VC, frictionless 0.006: pymunk's hard disks are compressed at a finite rate by a moving wall
-      and jam where the wall is blocked (dynamic arrest); jamkit's soft disks are minimised after each
-      step (FIRE, quasi-static). Measured (seed 0): blocking densities 0.8157, 0.8178, 0.8193, 0.8217 at
-      wall speeds 0.005, 0.002, 0.001 (default), 0.0005, against jamkit's 0.821-0.822: slower
-      compression approaches the quasi-static value from below, and the default sits ~0.003 below it
-      (ensemble mean difference 0.0026-0.004). jamkit's own per-seed values moved by up to 0.0035 when
-      its FIRE step changed. 0.006 covers both.
-    * rho_VC, frictional 0.015: in addition pymunk's Coulomb contact is rigid (it sticks at once, no
-      tangential compliance) while jamkit's tangential spring K_s = K_n/2 first loads elastically, and
-      FIRE is not a physical dynamics for the tangential degrees of freedom. Frictional jamming densities
-      depend on the protocol at the 0.01 level: measured difference 0.007-0.009; jamkit's own per-seed
-      values moved by up to 0.008 when its FIRE step changed; pymunk's rate dependence is 0.001.
-    * Z without rattlers 0.15 (both): a packing arrested by a moving wall is fragile: it blocks the
-      compression with a slightly hypostatic network (measured ~15 missing constraints of ~940 at
-      N = 500, Z' lower by 0.11), whereas a minimised packing is isostatic; plus the choice of the
-      "touching" gap (Z' changes by <= 0.05 between gap 1e-6 and 1e-4 d_S, a plateau).
-    * rattler fraction 0.04 / 0.08: rattlers are the disks with fewer than 3 (2 with friction) contacts;
-      their number follows the weakest contacts, which the two "touching" criteria (overlap > 1e-9 d_S
-      of a packing at P* ~ 1e-8 against gap < 1e-4 d_S of a hard packing) count differently.
-    * Z with rattlers is compared like with like only: jamkit's packings counted with pymunk's touching
-      rule (gap < 1e-4 d_S, :func:`touching_numbers`), against pymunk's. Allowance: the Z' one (the
-      arrested network's missing constraints); rattlers at the same rule: the rattler allowance.
-      jamkit's own Z (force-bearing contacts, u > 1e-9 d_S) is reported beside it, not compared: a
-      relaxed rattler has no force-bearing contact (FIRE leaves it at the force floor, overlaps ~1e-11)
-      but rests within 1e-4 of its cage, where pymunk's rule counts its contacts. With friction that
-      was the whole 11 % gap of Z with rattlers at mu = 0.5, N = 500, 5 seeds: jamkit 2.547 +- 0.051
-      (force-bearing, 14.2 % rattlers) against pymunk 2.854 +- 0.048 (touching, 10.2 %); counted with
-      the same rule jamkit has 2.830 +- 0.043 and 10.1 % rattlers (docs/pymunk.md).
-
-    The bands were fixed before the comparison they judge: the statistical part from the ensemble, the
-    systematic parts from separate measurements of their causes (wall speed, touching gap, FIRE step).
-    """
-    k = ens["seeds"]
-    col = 1 if ens["mu"] > 0 else 0
-    s = ens["summary"]
-    out = {}
-
-    def se(key):
-        return math.sqrt((s[f"jamkit_{key}"][1] ** 2 + s[f"pymunk_{key}"][1] ** 2) / k)
-
-    for key, pair in SYSTEMATIC.items():
-        out[key] = (pair[col] + 3 * se(key), f"systematic {pair[col]} + 3 SE {3 * se(key):.2g}")
-    for key, borrowed in _GAP_KEYS.items():
-        if f"jamkit_{key}" not in s:
-            continue
-        base = key.removesuffix("_gap")
-        e = math.sqrt((s[f"jamkit_{key}"][1] ** 2 + s[f"pymunk_{base}"][1] ** 2) / k)
-        sys_k = SYSTEMATIC[borrowed][col]
-        out[key] = (sys_k + 3 * e, f"systematic {sys_k} + 3 SE {3 * e:.2g} (same touching rule)")
-    return out
 
 
 def _fmt(v) -> str:
