@@ -56,6 +56,77 @@ def test_the_core_does_not_import_pymunk():
     assert out.stdout.split() == ["False", "False"], out.stderr
 
 
+def test_a_pymunk_without_the_private_symbol_fails_at_import_with_a_jamkit_error():
+    """The shim checks pymunk's private API when the backend is imported: a pymunk whose cffi module
+    lacks cpShapesCollide must stop there with a sentence naming the symbol and the checked versions."""
+    code = (
+        "import types, pymunk.batch, pymunk._chipmunk_cffi as c\n"
+        "c.lib = types.SimpleNamespace()\n"
+        "import jamkit.errors\n"
+        "try:\n"
+        "    import jamkit.backends.pymunk\n"
+        "except jamkit.errors.JamkitError as e:\n"
+        "    print('OK', e)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.stdout.startswith("OK"), out.stdout + out.stderr
+    assert "cpShapesCollide" in out.stdout and "7.4.0" in out.stdout
+
+
+def test_private_api_check_names_a_missing_function_or_attribute():
+    from types import SimpleNamespace
+
+    from jamkit.backends.pymunk import _chipmunk
+    from jamkit.errors import JamkitError
+
+    _chipmunk.check_private_api()  # the installed pymunk has them
+    with pytest.raises(JamkitError, match="cpShapesCollide"):
+        _chipmunk.check_private_api(lib=SimpleNamespace())
+    with pytest.raises(JamkitError, match=r"Shape\._shape"):
+        _chipmunk.check_private_api(shape=object())
+
+
+def test_only_the_shim_touches_pymunks_private_api():
+    """cffi module, C functions (cp...) and the C-pointer attributes of pymunk objects appear in
+    jamkit/backends/pymunk/_chipmunk.py only (jamkit's own Space has ``_shape``/``_space`` attributes of
+    its own, so those are looked for in the backend alone)."""
+    import re
+    from pathlib import Path
+
+    root = Path(jamkit.__file__).parent
+    shim = root / "backends" / "pymunk" / "_chipmunk.py"
+    anywhere = re.compile(r"_chipmunk_cffi|\bcp[A-Z]\w*\(")
+    backend_only = re.compile(r"\._shape\b|\._space\b|\._body\b")
+    for f in root.rglob("*.py"):
+        if f == shim:
+            continue
+        text = f.read_text()
+        assert not anywhere.search(text), f
+        if "backends" in f.parts:
+            assert not backend_only.search(text), f
+
+
+def test_collide_is_chipmunks_circle_segment_test():
+    """A disk of radius 0.5 at the origin against the vertical segment x = a (radius 0): distance
+    a - 0.5 along +x when they touch (a < 0.5), None when they do not (worked by hand)."""
+    from jamkit.backends.pymunk import _chipmunk
+
+    disk = pymunk.Circle(pymunk.Body(1.0, 1.0), 0.5)
+    disk.cache_bb()
+    wall = pymunk.Body(body_type=pymunk.Body.STATIC)
+    for a, expect in ((0.4, -0.1), (0.6, None)):
+        seg = pymunk.Segment(wall, (a, -1.0), (a, 1.0), 0.0)
+        seg.cache_bb()
+        hit = _chipmunk.collide(disk, seg)
+        if expect is None:
+            assert hit is None
+        else:
+            assert hit.distance == pytest.approx(expect, abs=1e-15)
+            assert hit.normal == pytest.approx((1.0, 0.0), abs=1e-15)
+            assert hit.point_a == pytest.approx((0.5, 0.0), abs=1e-15)
+            assert hit.point_b == pytest.approx((0.4, 0.0), abs=1e-15)
+
+
 # --- the scene ------------------------------------------------------------------------------------
 
 def test_scene_has_the_same_masses_moments_and_pair_materials():
@@ -236,6 +307,27 @@ def test_fast_wall_does_not_tunnel_below_the_documented_step():
     pos = scene.positions
     assert np.all(scene.wall_gaps(pos) > -0.2)
     assert np.all(np.hypot(pos[:, 0], pos[:, 1]) < scene.apothem)
+
+
+def test_a_contact_probe_before_the_first_step_leaves_the_trajectory_bit_identical():
+    """contacts() before any step runs a collision pass of dt = 1e-300 with every velocity zeroed and
+    the overlap correction off: no impulse, so no cached impulse for the next step's warm start (which
+    scales them by dt / 1e-300) and no trace on the trajectory. A dense frictional packing (many
+    overlapping contacts, where a non-zero probe impulse would be amplified ~1e298)."""
+    rng = np.random.default_rng(1)
+    p = squeeze(loose(200, 7, mu=0.3), 0.85)
+    p = p.replace(velocities=rng.normal(0, 0.1, (200, 2)), spins=rng.normal(0, 0.1, 200))
+    states = []
+    for probe in (True, False):
+        scene = pm.PymunkScene(p)
+        scene.set_wall_speed(0.01)
+        if probe:
+            c = scene.contacts()
+            assert c.n_contacts > 100 and np.all(c.impulse == 0) and np.all(c.wall_impulse == 0)
+        scene.step(0.02, 50)
+        states.append(scene.state())
+    for a, b in zip(*states):
+        assert np.array_equal(a, b)
 
 
 def test_contacts_after_a_step_are_those_of_the_current_positions():

@@ -1,15 +1,15 @@
 """The one place that touches pymunk's private API (its cffi binding of Chipmunk2D).
 
-Everything else in :mod:`jamkit.backends.pymunk` uses pymunk's public API. Two things the public API
-cannot do, each wrapped here with the reason:
+Everything else in :mod:`jamkit.backends.pymunk` uses pymunk's public API. One thing the public API
+cannot do: :func:`collide`, pymunk's pairwise collision routine for two shapes that may *not* touch. The
+public ``Shape.shapes_collide`` builds a ``ContactPointSet`` that asserts a contact exists (``assert
+_points.count in (1, 2)``: an ``AssertionError`` for a separated pair, and under ``python -O`` a contact
+set built from an empty result), so a geometry check cannot ask it "do these touch?". Testing first
+with the public ``point_query`` would put a different routine in front of the one under test.
 
-* :func:`collide`: pymunk's pairwise collision routine for two shapes that may *not* touch. The public
-  ``Shape.shapes_collide`` builds a ``ContactPointSet`` that asserts a contact exists (``assert
-  _points.count in (1, 2)``; an ``AssertionError`` for a separated pair, and under ``python -O`` a set
-  read from uninitialised points), so a geometry check cannot ask it "do these touch?".
-* :func:`forget_last_time_step`: reset the space's stored previous time step. ``Space.current_time_step``
-  is read-only; Chipmunk scales the warm-start impulses of the next step by dt / dt_previous, which
-  after a probe step of 1e-300 would multiply them by ~1e298 (see ``PymunkScene._probe``).
+(A second private call, ``cpSpaceSetCurrentTimeStep`` after ``PymunkScene._probe``, was removed: the
+probe leaves every cached impulse exactly 0, so the warm start it guarded against is 0 either way;
+``tests/test_pymunk_backend.py`` holds the trajectory with and without a probe bit-identical.)
 
 Checked against pymunk 7.4.0 (Chipmunk 2.4.1 fork), the version installed for the tests; the
 ``shapes_collide`` assertion was first met in 7.3.
@@ -36,8 +36,8 @@ except ImportError as _exc:  # pragma: no cover - exercised in a subprocess test
 CHECKED_VERSIONS = ("7.4.0",)
 
 #: The C functions used, and the private attributes that hold the C pointers of pymunk objects.
-PRIVATE_FUNCTIONS = ("cpShapesCollide", "cpSpaceSetCurrentTimeStep")
-PRIVATE_ATTRIBUTES = {"Shape": "_shape", "Space": "_space"}
+PRIVATE_FUNCTIONS = ("cpShapesCollide",)
+PRIVATE_ATTRIBUTES = {"Shape": "_shape"}
 
 
 def _missing(what: str) -> JamkitError:
@@ -47,20 +47,18 @@ def _missing(what: str) -> JamkitError:
         f"pip install 'pymunk=={CHECKED_VERSIONS[-1]}'.")
 
 
-def check_private_api(lib=None, shape=None, space=None) -> None:
+def check_private_api(lib=None, shape=None) -> None:
     """Raise :class:`~jamkit.errors.JamkitError` if a private symbol this shim uses is missing.
 
-    ``lib``, ``shape``, ``space`` default to pymunk's cffi module, a fresh ``Circle`` and ``Space``
-    (the arguments exist so that a test can hand in objects without them)."""
+    ``lib`` and ``shape`` default to pymunk's cffi module and a fresh ``Circle`` (the arguments exist so
+    that a test can hand in objects without them)."""
     lib = _lib if lib is None else lib
     for name in PRIVATE_FUNCTIONS:
         if not hasattr(lib, name):
             raise _missing(f"private C function {name} in pymunk._chipmunk_cffi.lib")
     shape = pymunk.Circle(None, 1.0) if shape is None else shape
-    space = pymunk.Space() if space is None else space
-    for obj, kind in ((shape, "Shape"), (space, "Space")):
-        if not hasattr(obj, PRIVATE_ATTRIBUTES[kind]):
-            raise _missing(f"private attribute {kind}.{PRIVATE_ATTRIBUTES[kind]} (the C pointer)")
+    if not hasattr(shape, PRIVATE_ATTRIBUTES["Shape"]):
+        raise _missing(f"private attribute Shape.{PRIVATE_ATTRIBUTES['Shape']} (the C pointer)")
 
 
 class Contact(NamedTuple):
@@ -83,13 +81,6 @@ def collide(shape_a, shape_b) -> Contact | None:
     pt = cps.points[0]
     return Contact((cps.normal.x, cps.normal.y), (pt.pointA.x, pt.pointA.y), (pt.pointB.x, pt.pointB.y),
                    pt.distance)
-
-
-def forget_last_time_step(space) -> None:
-    """Set the space's stored previous time step to 0, so that the next step does not rescale its
-    warm-start impulses (Chipmunk: dt_coef = 0 when the previous dt is 0)."""
-    # Private: Space.current_time_step has no setter in pymunk 7.
-    _lib.cpSpaceSetCurrentTimeStep(space._space, 0.0)
 
 
 check_private_api()

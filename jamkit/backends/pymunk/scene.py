@@ -35,7 +35,6 @@ import pymunk.batch as _batch
 from ...boundary import CircularWall, PeriodicBox
 from ...errors import InputError
 from ...packing import Packing
-from ._chipmunk import forget_last_time_step
 from .ring import WALL_THICKNESS, ring_area, segments_for
 
 __all__ = ["WALL", "PymunkContacts", "PymunkEvents", "PymunkScene"]
@@ -398,9 +397,10 @@ class PymunkScene:
 
         All velocities are set to zero and the overlap correction off, then the space steps by 1e-300:
         the position update x += (v + v_bias) dt leaves every coordinate unchanged to the last bit,
-        collisions are detected at these positions and the solver applies no impulse. Velocities and
-        the correction are restored afterwards, and the stored previous time step is reset to 0 so
-        that the next real step does not rescale the probe's (zero) warm-start impulses by dt / 1e-300.
+        collisions are detected at these positions and the solver applies no impulse (every relative
+        velocity and bias velocity is 0). Velocities and the correction are restored afterwards. The
+        next step warm-starts from the probe's cached impulses scaled by dt / 1e-300; they are exactly
+        0, so the trajectory is bit-identical to one without a probe (tested).
         """
         saved = [(b.velocity, b.angular_velocity) for b in self.bodies]
         wall_v = [b.velocity for b in self.wall_bodies]
@@ -411,7 +411,6 @@ class PymunkScene:
         self.space.collision_bias = 1.0
         self.space.step(1e-300)
         self.space.collision_bias = bias
-        forget_last_time_step(self.space)
         for b, (v, w) in zip(self.bodies, saved):
             b.velocity, b.angular_velocity = v, w
         for b, v in zip(self.wall_bodies, wall_v):
