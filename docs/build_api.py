@@ -28,7 +28,7 @@ def public_modules() -> list[str]:
     import jamkit
     from jamkit.errors import JamkitError
 
-    names = [m.name for m in pkgutil.walk_packages(jamkit.__path__, "jamkit.")]
+    names = [m.name for m in pkgutil.walk_packages(jamkit.__path__, "jamkit.", onerror=lambda name: None)]
     found = ["jamkit"]
     for name in sorted(n for n in names if not any(part.startswith("_") for part in n.split("."))):
         try:

@@ -56,6 +56,22 @@ def test_the_core_does_not_import_pymunk():
     assert out.stdout.split() == ["False", "False"], out.stderr
 
 
+def test_the_api_reference_leaves_the_backend_out_without_pymunk():
+    """docs/build_api.py walks jamkit's packages; the backend is a package, whose import raises
+    InputError without pymunk: the walk must list it as left out, not stop."""
+    from pathlib import Path
+
+    build_api = Path(__file__).resolve().parents[1] / "docs" / "build_api.py"
+    code = (
+        "import sys, importlib.util; sys.modules['pymunk'] = None; sys.modules['pymunk.batch'] = None\n"
+        f"spec = importlib.util.spec_from_file_location('build_api', {str(build_api)!r})\n"
+        "m = importlib.util.module_from_spec(spec); spec.loader.exec_module(m)\n"
+        "print(' '.join(n for n in m.public_modules() if 'pymunk' in n))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.stdout.split() == ["!jamkit.backends.pymunk"], out.stdout + out.stderr
+
+
 def test_a_pymunk_without_the_private_symbol_fails_at_import_with_a_jamkit_error():
     """The shim checks pymunk's private API when the backend is imported: a pymunk whose cffi module
     lacks cpShapesCollide must stop there with a sentence naming the symbol and the checked versions."""
