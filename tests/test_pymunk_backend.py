@@ -183,6 +183,26 @@ def test_bulk_reads_match_the_per_body_api():
     assert np.array_equal(scene.positions, pos)
 
 
+def test_bulk_writes_match_the_per_body_api():
+    """set_velocities writes every disk in one C loop; each body must then hold its own row, and the
+    wall segments keep their velocity."""
+    rng = np.random.default_rng(5)
+    p = loose(150, 4, mu=0.3)
+    scene = pm.PymunkScene(p)
+    scene.set_wall_speed(0.01)
+    wall_v = [tuple(b.velocity) for b in scene.wall_bodies]
+    v, w = rng.normal(0, 0.1, (150, 2)), rng.normal(0, 0.1, 150)
+    scene.set_velocities(v, w)
+    assert np.array_equal(np.array([tuple(b.velocity) for b in scene.bodies]), v)
+    assert np.array_equal(np.array([b.angular_velocity for b in scene.bodies]), w)
+    assert [tuple(b.velocity) for b in scene.wall_bodies] == wall_v
+    scene.set_velocities(spins=np.zeros(150))  # velocities kept
+    assert np.array_equal(scene.velocities, v) and np.array_equal(scene.spins, np.zeros(150))
+    for bad in (dict(velocities=np.zeros((149, 2))), dict(spins=np.full(150, np.nan))):
+        with pytest.raises(InputError):
+            scene.set_velocities(**bad)
+
+
 def test_bad_input_is_refused_with_input_errors():
     p = loose(10, 0)
     for kw in (dict(restitution=1.5), dict(mu=-1.0), dict(iterations=0), dict(collision_slop=-1.0),

@@ -166,8 +166,7 @@ def two_disk_collision(radii, velocities, spins=(0.0, 0.0), *, normal=(1.0, 0.0)
     scene = PymunkScene(p, restitution=restitution, mu=mu, open_space=True, iterations=iterations,
                         collision_slop=0.0)
     if mu == 0:
-        for b, wk in zip(scene.bodies, w):
-            b.angular_velocity = float(wk)
+        scene.set_velocities(spins=w)  # a frictionless Packing carries no spins; pymunk's disks still turn
     steps = int(math.ceil(approach / dt)) + 20
     scene.step(dt, steps)
     _, vel, spin = scene.state()

@@ -267,37 +267,63 @@ class PymunkScene:
     def _separate(self, arbiter, space, data) -> None:
         self.events.ended.append(self._pair(arbiter))
 
-    # --- bulk reads ---------------------------------------------------------------------------
-    def _bodies(self, fields, width: int) -> tuple[np.ndarray, np.ndarray]:
+    # --- bulk reads and writes ----------------------------------------------------------------
+    def _read_all(self, fields, width: int) -> tuple[np.ndarray, np.ndarray]:
+        """Every body in pymunk's iteration order: its disk index (or WALL) (B,) and values (B, width)."""
         buf = self._buf
         buf.clear()
         _batch.get_space_bodies(self.space, _BF.BODY_ID | fields, buf)
         ids = np.frombuffer(buf.int_buf(), dtype=np.uintp)
-        vals = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(-1, width)
-        idx = self._id_index[np.searchsorted(self._ids, ids)]
+        vals = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(-1, width).copy()
+        return self._id_index[np.searchsorted(self._ids, ids)], vals
+
+    def _write_all(self, fields, vals: np.ndarray) -> None:
+        """Write (B, width) values to every body, in the order :meth:`_read_all` returns them."""
+        buf = _batch.Buffer()  # a fresh one: it borrows our array, which a reused buffer would grow
+        buf.set_float_buf(np.ascontiguousarray(vals, dtype=np.float64).reshape(-1))
+        _batch.set_space_bodies(self.space, fields, buf)
+
+    def _bodies(self, fields, width: int) -> np.ndarray:
+        idx, vals = self._read_all(fields, width)
         disk = idx >= 0
         out = np.empty((self.n, width))
         out[idx[disk]] = vals[disk]
-        return out, vals[~disk]
+        return out
+
+    def set_velocities(self, velocities=None, spins=None) -> None:
+        """Set the disks' velocities (N, 2) and/or spins (N,) in one bulk write (``None``: keep them);
+        the wall keeps its own."""
+        fields = _BF.VELOCITY | _BF.ANGULAR_VELOCITY
+        idx, vals = self._read_all(fields, 3)
+        disk = idx >= 0
+        for name, new, cols, width in (("velocities", velocities, slice(0, 2), 2), ("spins", spins, slice(2, 3), 1)):
+            if new is None:
+                continue
+            a = np.asarray(new, dtype=float)
+            if a.size != self.n * width or not np.all(np.isfinite(a)):
+                raise InputError(f"{name} must be {self.n * width} finite numbers ({self.n} disks), got shape "
+                                 f"{a.shape}.")
+            vals[disk, cols] = a.reshape(self.n, width)[idx[disk]]
+        self._write_all(fields, vals)
 
     @property
     def positions(self) -> np.ndarray:
         """(N, 2) disk centres (d_S)."""
-        return self._bodies(_BF.POSITION, 2)[0]
+        return self._bodies(_BF.POSITION, 2)
 
     @property
     def velocities(self) -> np.ndarray:
         """(N, 2) disk velocities."""
-        return self._bodies(_BF.VELOCITY, 2)[0]
+        return self._bodies(_BF.VELOCITY, 2)
 
     @property
     def spins(self) -> np.ndarray:
         """(N,) disk angular velocities."""
-        return self._bodies(_BF.ANGULAR_VELOCITY, 1)[0][:, 0]
+        return self._bodies(_BF.ANGULAR_VELOCITY, 1)[:, 0]
 
     def state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Positions (N, 2), velocities (N, 2) and spins (N,) in one bulk read."""
-        out, _ = self._bodies(_BF.POSITION | _BF.VELOCITY | _BF.ANGULAR_VELOCITY, 5)
+        out = self._bodies(_BF.POSITION | _BF.VELOCITY | _BF.ANGULAR_VELOCITY, 5)
         return out[:, :2].copy(), out[:, 2:4].copy(), out[:, 4].copy()
 
     # --- the wall -----------------------------------------------------------------------------
@@ -402,19 +428,14 @@ class PymunkScene:
         next step warm-starts from the probe's cached impulses scaled by dt / 1e-300; they are exactly
         0, so the trajectory is bit-identical to one without a probe (tested).
         """
-        saved = [(b.velocity, b.angular_velocity) for b in self.bodies]
-        wall_v = [b.velocity for b in self.wall_bodies]
-        for b in self.bodies + self.wall_bodies:
-            b.velocity = (0.0, 0.0)
-            b.angular_velocity = 0.0
+        fields = _BF.VELOCITY | _BF.ANGULAR_VELOCITY
+        _, saved = self._read_all(fields, 3)
+        self._write_all(fields, np.zeros_like(saved))
         bias = self.space.collision_bias
         self.space.collision_bias = 1.0
         self.space.step(1e-300)
         self.space.collision_bias = bias
-        for b, (v, w) in zip(self.bodies, saved):
-            b.velocity, b.angular_velocity = v, w
-        for b, v in zip(self.wall_bodies, wall_v):
-            b.velocity = v
+        self._write_all(fields, saved)
         self._dirty = False
 
     # --- stepping -----------------------------------------------------------------------------
