@@ -18,9 +18,11 @@ unit) are parameters of :class:`PymunkScene`; what each does to a packing is mea
 **Units.** Lengths in d_S, masses m = pi r^2. pymunk has no stiffness, hence no t0; times and velocities
 are in whatever unit the caller's velocities use.
 
-**Bulk reads.** Positions, velocities and contacts are read with ``pymunk.batch`` (one C loop over the
-bodies or arbiters, into a buffer numpy views), 20-50 times faster than the per-body Python API
-(measured: N = 500, 0.02 ms against 0.44 ms; N = 5000, 0.13 ms against 6.9 ms).
+**Bulk I/O.** Positions, velocities, spins and contacts are read, and velocities and spins written
+(:meth:`PymunkScene.set_velocities`), with ``pymunk.batch``: one C loop over the bodies or arbiters,
+into or out of a buffer numpy views. ``python benchmarks/pymunk_io.py`` (2-core shared machine, best of
+7): reading x, v and spins at N = 500 takes 0.07 ms against 0.79 ms body by body, at N = 5000 0.50 ms
+against 28 ms; writing v and spins 0.10 against 0.58 ms and 0.81 against 26 ms.
 """
 
 from __future__ import annotations
