@@ -11,7 +11,7 @@ Where the engines are expected to differ, and why (docs/pymunk.md):
   stiffness); jamkit's soft disks are minimised after each compression step and jam where P* leaves
   zero. Arrested packings sit slightly looser (rho lower by ~0.003) and are slightly hypostatic (Z'
   lower by ~0.1); with friction, rigid Coulomb contacts against tangential springs shift rho_J by ~0.01.
-  The bands (:func:`jamkit.crosscheck.jamming_bands`) are these systematic allowances plus 3 standard
+  The bands (:func:`jamkit.crosscheck.tolerances.jamming_bands`) are these systematic allowances plus 3 standard
   errors of the ensemble means.
 """
 

@@ -294,6 +294,25 @@ def test_ring_depth_deficit_is_bounded_by_the_polygon_error(n_seg):
     assert set(np.flatnonzero(rr + p.radii - p.boundary.radius > bound)) <= set(k.tolist())
 
 
+def test_touching_counts_gaps_below_the_tolerance_against_disks_and_chords():
+    """Worked by hand: a row of three disks (r = 0.5) with gaps -1e-3 (overlap) and 5e-5 along y = 0 on
+    the left, a fourth 3e-4 beyond the third, and a disk on the +x axis 5e-5 inside the chord whose
+    normal is (1, 0) (chord 0 of the ring, inner surface x = h = R). At gap_tol = 1e-4 the first two
+    pairs and the wall disk touch; the 3e-4 pair does not (nor at twice the tolerance)."""
+    r, R = 0.5, 6.0
+    x = [-4.0, -4.0 + 1.0 - 1e-3]
+    x += [x[-1] + 1.0 + 5e-5, x[-1] + 2.0 + 5e-5 + 3e-4]
+    pos = [[xx, 0.0] for xx in x] + [[R - r - 5e-5, 0.0]]
+    p = jamkit.Packing(pos, [r] * 5, boundary=jamkit.CircularWall(radius=R))
+    scene = pm.PymunkScene(p, n_segments=64)
+    t = pm.touching(scene, 1e-4)
+    assert t.pairs.tolist() == [[0, 1], [1, 2]]
+    np.testing.assert_allclose(t.gap, [-1e-3, 5e-5], rtol=0, atol=1e-12)  # round-off of O(R) coordinates
+    assert t.wall_index.tolist() == [4]
+    np.testing.assert_allclose(t.wall_gap, [5e-5], rtol=0, atol=1e-12)
+    assert pm.touching(scene, 1e-3).pairs.tolist() == [[0, 1], [1, 2], [2, 3]]
+
+
 def test_segments_for_meets_its_tolerance():
     for R in (3.0, 15.0, 40.0):
         n = pm.segments_for(R, 1e-5)

@@ -180,7 +180,7 @@ def compare_contact_geometry(packing: Packing, *, n_segments: int | None = None)
 
     if not isinstance(packing, Packing) or not isinstance(packing.boundary, CircularWall):
         raise InputError("compare_contact_geometry needs a jamkit.Packing in a CircularWall.")
-    cut = getattr(constants, "CONTACT_OVERLAP", 0.0)
+    cut = constants.CONTACT_OVERLAP
     jk = contacts(packing)
     raw = contact_pairs(packing.positions, packing.radii, packing.boundary)
     pm = contact_geometry(packing, wall="tangent")
@@ -266,6 +266,7 @@ def jamming_ensemble(n: int = 500, seeds: int = 5, mu: float = 0.0, *, progress:
     (:func:`touching_numbers` at pymunk's ``gap_tol``), so that Z is compared like with like.
     """
     from ..backends.pymunk import compress_to_jamming
+    from ..measure import measure
     from ..protocols import find_jamming_point
     from ..scenarios import loose
 
@@ -273,8 +274,6 @@ def jamming_ensemble(n: int = 500, seeds: int = 5, mu: float = 0.0, *, progress:
     for s in range(seeds):
         start = loose(n, s, mu=mu)
         jp = find_jamming_point(start, kernel=kernel)
-        from ..measure import measure
-
         m = measure(jp.packing)
         hj = compress_to_jamming(start, **(pymunk_options or {}))
         zg, zg_nr, fr_g = touching_numbers(jp.packing, hj.gap_tol)
