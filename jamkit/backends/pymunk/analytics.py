@@ -41,8 +41,8 @@ def contact_geometry(packing: Packing, *, wall: str = "tangent", n_segments: int
       line is exactly R - |x_k|, so its depth is jamkit's :math:`u = |x_k| + r_k - R` and its normal the
       radial direction. Contacts of a disk with another disk's tangent segment are discarded.
     * ``wall='ring'``: the scene's segment ring (the container pymunk simulates; default
-      :data:`GEOMETRY_RING_TOLERANCE`), depths within :func:`ring_error` below jamkit's and normals within
-      pi/n. A disk pressed into the ring also touches neighbouring chords: see
+      :data:`GEOMETRY_RING_TOLERANCE`), depths within :func:`~jamkit.backends.pymunk.ring.ring_error`
+      below jamkit's and normals within pi/n. A disk pressed into the ring also touches neighbouring chords: see
       :meth:`PymunkContacts.deepest_wall`.
 
     >>> import jamkit

@@ -133,7 +133,7 @@ class PymunkEvents:
 
 
 class PymunkScene:
-    """A :class:`jamkit.Packing` rebuilt as a pymunk ``Space`` (see the module docstring for geometry).
+    """A :class:`jamkit.Packing` rebuilt as a pymunk ``Space`` (the ring: :mod:`jamkit.backends.pymunk.ring`).
 
     Parameters
     ----------
