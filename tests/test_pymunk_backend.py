@@ -56,6 +56,93 @@ def test_the_core_does_not_import_pymunk():
     assert out.stdout.split() == ["False", "False"], out.stderr
 
 
+def test_the_api_reference_leaves_the_backend_out_without_pymunk():
+    """docs/build_api.py walks jamkit's packages; the backend is a package, whose import raises
+    InputError without pymunk: the walk must list it as left out, not stop."""
+    from pathlib import Path
+
+    build_api = Path(__file__).resolve().parents[1] / "docs" / "build_api.py"
+    code = (
+        "import sys, importlib.util; sys.modules['pymunk'] = None; sys.modules['pymunk.batch'] = None\n"
+        f"spec = importlib.util.spec_from_file_location('build_api', {str(build_api)!r})\n"
+        "m = importlib.util.module_from_spec(spec); spec.loader.exec_module(m)\n"
+        "print(' '.join(n for n in m.public_modules() if 'pymunk' in n))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.stdout.split() == ["!jamkit.backends.pymunk"], out.stdout + out.stderr
+
+
+def test_a_pymunk_without_the_private_symbol_fails_at_import_with_a_jamkit_error():
+    """The shim checks pymunk's private API when the backend is imported: a pymunk whose cffi module
+    lacks cpShapesCollide must stop there with a sentence naming the symbol and the checked versions."""
+    code = (
+        "import types, pymunk.batch, pymunk._chipmunk_cffi as c\n"
+        "c.lib = types.SimpleNamespace()\n"
+        "import jamkit.errors\n"
+        "try:\n"
+        "    import jamkit.backends.pymunk\n"
+        "except jamkit.errors.JamkitError as e:\n"
+        "    print('OK', e)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.stdout.startswith("OK"), out.stdout + out.stderr
+    assert "cpShapesCollide" in out.stdout and "7.4.0" in out.stdout
+
+
+def test_private_api_check_names_a_missing_function_or_attribute():
+    from types import SimpleNamespace
+
+    from jamkit.backends.pymunk import _chipmunk
+    from jamkit.errors import JamkitError
+
+    _chipmunk.check_private_api()  # the installed pymunk has them
+    with pytest.raises(JamkitError, match="cpShapesCollide"):
+        _chipmunk.check_private_api(lib=SimpleNamespace())
+    with pytest.raises(JamkitError, match=r"Shape\._shape"):
+        _chipmunk.check_private_api(shape=object())
+
+
+def test_only_the_shim_touches_pymunks_private_api():
+    """cffi module, C functions (cp...) and the C-pointer attributes of pymunk objects appear in
+    jamkit/backends/pymunk/_chipmunk.py only (jamkit's own Space has ``_shape``/``_space`` attributes of
+    its own, so those are looked for in the backend alone)."""
+    import re
+    from pathlib import Path
+
+    root = Path(jamkit.__file__).parent
+    shim = root / "backends" / "pymunk" / "_chipmunk.py"
+    anywhere = re.compile(r"_chipmunk_cffi|\bcp[A-Z]\w*\(")
+    backend_only = re.compile(r"\._shape\b|\._space\b|\._body\b")
+    for f in root.rglob("*.py"):
+        if f == shim:
+            continue
+        text = f.read_text()
+        assert not anywhere.search(text), f
+        if "backends" in f.parts:
+            assert not backend_only.search(text), f
+
+
+def test_collide_is_chipmunks_circle_segment_test():
+    """A disk of radius 0.5 at the origin against the vertical segment x = a (radius 0): distance
+    a - 0.5 along +x when they touch (a < 0.5), None when they do not (worked by hand)."""
+    from jamkit.backends.pymunk import _chipmunk
+
+    disk = pymunk.Circle(pymunk.Body(1.0, 1.0), 0.5)
+    disk.cache_bb()
+    wall = pymunk.Body(body_type=pymunk.Body.STATIC)
+    for a, expect in ((0.4, -0.1), (0.6, None)):
+        seg = pymunk.Segment(wall, (a, -1.0), (a, 1.0), 0.0)
+        seg.cache_bb()
+        hit = _chipmunk.collide(disk, seg)
+        if expect is None:
+            assert hit is None
+        else:
+            assert hit.distance == pytest.approx(expect, abs=1e-15)
+            assert hit.normal == pytest.approx((1.0, 0.0), abs=1e-15)
+            assert hit.point_a == pytest.approx((0.5, 0.0), abs=1e-15)
+            assert hit.point_b == pytest.approx((0.4, 0.0), abs=1e-15)
+
+
 # --- the scene ------------------------------------------------------------------------------------
 
 def test_scene_has_the_same_masses_moments_and_pair_materials():
@@ -94,6 +181,26 @@ def test_bulk_reads_match_the_per_body_api():
     assert np.array_equal(vel, np.array([tuple(b.velocity) for b in scene.bodies]))
     assert np.array_equal(spin, np.array([b.angular_velocity for b in scene.bodies]))
     assert np.array_equal(scene.positions, pos)
+
+
+def test_bulk_writes_match_the_per_body_api():
+    """set_velocities writes every disk in one C loop; each body must then hold its own row, and the
+    wall segments keep their velocity."""
+    rng = np.random.default_rng(5)
+    p = loose(150, 4, mu=0.3)
+    scene = pm.PymunkScene(p)
+    scene.set_wall_speed(0.01)
+    wall_v = [tuple(b.velocity) for b in scene.wall_bodies]
+    v, w = rng.normal(0, 0.1, (150, 2)), rng.normal(0, 0.1, 150)
+    scene.set_velocities(v, w)
+    assert np.array_equal(np.array([tuple(b.velocity) for b in scene.bodies]), v)
+    assert np.array_equal(np.array([b.angular_velocity for b in scene.bodies]), w)
+    assert [tuple(b.velocity) for b in scene.wall_bodies] == wall_v
+    scene.set_velocities(spins=np.zeros(150))  # velocities kept
+    assert np.array_equal(scene.velocities, v) and np.array_equal(scene.spins, np.zeros(150))
+    for bad in (dict(velocities=np.zeros((149, 2))), dict(spins=np.full(150, np.nan))):
+        with pytest.raises(InputError):
+            scene.set_velocities(**bad)
 
 
 def test_bad_input_is_refused_with_input_errors():
@@ -187,6 +294,25 @@ def test_ring_depth_deficit_is_bounded_by_the_polygon_error(n_seg):
     assert set(np.flatnonzero(rr + p.radii - p.boundary.radius > bound)) <= set(k.tolist())
 
 
+def test_touching_counts_gaps_below_the_tolerance_against_disks_and_chords():
+    """Worked by hand: a row of three disks (r = 0.5) with gaps -1e-3 (overlap) and 5e-5 along y = 0 on
+    the left, a fourth 3e-4 beyond the third, and a disk on the +x axis 5e-5 inside the chord whose
+    normal is (1, 0) (chord 0 of the ring, inner surface x = h = R). At gap_tol = 1e-4 the first two
+    pairs and the wall disk touch; the 3e-4 pair does not (nor at twice the tolerance)."""
+    r, R = 0.5, 6.0
+    x = [-4.0, -4.0 + 1.0 - 1e-3]
+    x += [x[-1] + 1.0 + 5e-5, x[-1] + 2.0 + 5e-5 + 3e-4]
+    pos = [[xx, 0.0] for xx in x] + [[R - r - 5e-5, 0.0]]
+    p = jamkit.Packing(pos, [r] * 5, boundary=jamkit.CircularWall(radius=R))
+    scene = pm.PymunkScene(p, n_segments=64)
+    t = pm.touching(scene, 1e-4)
+    assert t.pairs.tolist() == [[0, 1], [1, 2]]
+    np.testing.assert_allclose(t.gap, [-1e-3, 5e-5], rtol=0, atol=1e-12)  # round-off of O(R) coordinates
+    assert t.wall_index.tolist() == [4]
+    np.testing.assert_allclose(t.wall_gap, [5e-5], rtol=0, atol=1e-12)
+    assert pm.touching(scene, 1e-3).pairs.tolist() == [[0, 1], [1, 2], [2, 3]]
+
+
 def test_segments_for_meets_its_tolerance():
     for R in (3.0, 15.0, 40.0):
         n = pm.segments_for(R, 1e-5)
@@ -236,6 +362,27 @@ def test_fast_wall_does_not_tunnel_below_the_documented_step():
     pos = scene.positions
     assert np.all(scene.wall_gaps(pos) > -0.2)
     assert np.all(np.hypot(pos[:, 0], pos[:, 1]) < scene.apothem)
+
+
+def test_a_contact_probe_before_the_first_step_leaves_the_trajectory_bit_identical():
+    """contacts() before any step runs a collision pass of dt = 1e-300 with every velocity zeroed and
+    the overlap correction off: no impulse, so no cached impulse for the next step's warm start (which
+    scales them by dt / 1e-300) and no trace on the trajectory. A dense frictional packing (many
+    overlapping contacts, where a non-zero probe impulse would be amplified ~1e298)."""
+    rng = np.random.default_rng(1)
+    p = squeeze(loose(200, 7, mu=0.3), 0.85)
+    p = p.replace(velocities=rng.normal(0, 0.1, (200, 2)), spins=rng.normal(0, 0.1, 200))
+    states = []
+    for probe in (True, False):
+        scene = pm.PymunkScene(p)
+        scene.set_wall_speed(0.01)
+        if probe:
+            c = scene.contacts()
+            assert c.n_contacts > 100 and np.all(c.impulse == 0) and np.all(c.wall_impulse == 0)
+        scene.step(0.02, 50)
+        states.append(scene.state())
+    for a, b in zip(*states):
+        assert np.array_equal(a, b)
 
 
 def test_contacts_after_a_step_are_those_of_the_current_positions():
