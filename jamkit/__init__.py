@@ -6,8 +6,7 @@ and a pymunk-style teaching facade. Units: small-disk diameter d_S = 1, areal ma
 time unit t0 = sqrt(m_S / K_n). Reduced quantities (P* = P/K_n, K* = K/K_n, U = u/D) do not depend on K_n.
 """
 
-__version__ = "0.1.0"
-
+from ._version import __version__ as __version__
 from .bodies import Arbiter, Body, Circle, moment_for_circle
 from .boundary import CircularWall, PeriodicBox
 from .errors import ConvergenceError, InputError, InstabilityError, JamkitError, RunDirectoryError

@@ -15,6 +15,7 @@ import math
 import sys
 from pathlib import Path
 
+from ._version import __version__
 from .errors import InputError, JamkitError
 
 EXIT_USER_ERROR = 2
@@ -505,7 +506,7 @@ def build_parser() -> argparse.ArgumentParser:
     ap = _Parser(prog="jamkit", description="Jammed soft-disk packings under isotropic compression. Units: "
                  "small-disk diameter d_S = 1, areal mass density 1, time t0 = sqrt(m_S / K_n).",
                  formatter_class=_HelpFormatter)
-    ap.add_argument("--version", action="version", version=f"jamkit {_version()}")
+    ap.add_argument("--version", action="version", version=f"jamkit {__version__}")
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     def command(name: str, help: str) -> argparse.ArgumentParser:
@@ -664,11 +665,6 @@ def build_parser() -> argparse.ArgumentParser:
                    help="output directory: report.md, figures, runs/, logs/ (a directory of another size is refused)")
     s.set_defaults(func=cmd_reproduce)
     return ap
-
-
-def _version() -> str:
-    from . import __version__
-    return __version__
 
 
 def main(argv: list[str] | None = None) -> int:

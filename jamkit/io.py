@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ._version import __version__
 from .boundary import Boundary, CircularWall, PeriodicBox, boundary_from_record
 from .errors import InputError
 from .law import LinearContact
@@ -132,11 +133,6 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> None:
     atomic_write_bytes(path, text.encode("utf-8"))
 
 
-def _version() -> str:
-    from . import __version__
-    return __version__
-
-
 def save_packing(p: Packing, path: str | os.PathLike, *, compress: bool = True, **extra: np.ndarray) -> None:
     """Save ``p`` to a ``.npz`` packing file (atomically); ``extra`` arrays are stored alongside.
     ``compress=False`` skips zlib (15x faster for a file that is rewritten every state)."""
@@ -151,7 +147,7 @@ def packing_arrays(p: Packing) -> dict[str, np.ndarray]:
     wall_kn = b.kn if isinstance(b, CircularWall) and b.kn is not None else np.nan
     wall_mu = b.mu if isinstance(b, CircularWall) and b.mu is not None else np.nan
     arrays = dict(
-        format=np.array(FORMAT), format_version=np.array(FORMAT_VERSION), jamkit_version=np.array(_version()),
+        format=np.array(FORMAT), format_version=np.array(FORMAT_VERSION), jamkit_version=np.array(__version__),
         positions=p.positions, radii=p.radii,
         boundary_kind=np.array(b.kind), boundary_size=np.array(b.size),
         wall_kn=np.array(wall_kn), wall_mu=np.array(wall_mu),
@@ -348,7 +344,7 @@ def _record(p: Packing) -> dict[str, str]:
         v = float(arrays[key])
         if not np.isnan(v):
             rec[key] = repr(v)
-    rec["jamkit_version"] = _version()
+    rec["jamkit_version"] = __version__
     return rec
 
 

@@ -43,7 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
+from ._version import __version__
 from .errors import InputError, JamkitError, RunDirectoryError
 from .io import atomic_write_text, load_packing, packing_arrays, save_packing, write_json
 from .kernels import KERNELS
