@@ -1,4 +1,5 @@
-"""Named tolerances and defaults, with units, in one place.
+"""Named tolerances and defaults, with units, in one place: the library's signatures, RunParams and the
+command line's options all read their defaults here (tests/test_defaults.py holds them to it).
 
 Units (see README): small-disk diameter d_S = 1 (r_S = 0.5), areal mass density 1 (m = pi r^2),
 time unit t0 = sqrt(m_S / K_n) with m_S the smallest disk mass.
@@ -8,6 +9,27 @@ from __future__ import annotations
 
 #: Default equilibrium tolerance: max |net force| (and |torque|/r) over the mean contact force.
 DEFAULT_TOL = 1e-6
+
+#: Volume density rho_V of the random loose start (no overlaps) that compressions begin from: below
+#: the placement limit jamkit.scene.RSA_LIMIT = 0.5 with room to spare (random sequential addition
+#: slows sharply near it), and far below jamming (rho_VC ~ 0.84), so the start is unjammed.
+LOOSE_RHO = 0.4
+#: Default relaxation method (a name of jamkit.relax.METHODS), compression protocol (of
+#: jamkit.protocols.PROTOCOLS) and boundary (of jamkit.scene.boundary_names()): FIRE relaxes
+#: frictionless and frictional packings alike (L-BFGS needs mu = 0, damped dynamics is slower);
+#: nonaffine compression in a circular wall is the paper's set-up.
+DEFAULT_METHOD = "fire"
+DEFAULT_PROTOCOL = "nonaffine"
+DEFAULT_BOUNDARY = "circle"
+#: Default compression step in rho_V (RunParams.d_rho, Space.compress_to): the paper's resolution of
+#: its curves away from jamming.
+D_RHO = 0.005
+#: The paper's mixture: big-to-small radius ratio lambda = r_B / r_S and number fraction k_B of big disks.
+SIZE_RATIO = 1.4
+BIG_FRACTION = 0.5
+#: Default density rho_V of a random overlapping start (the fixed-density quench): above jamming
+#: (rho_VC ~ 0.84), so that its relaxation ends jammed.
+OVERLAP_RHO = 0.9
 
 #: The force floor of a relaxation, the criterion for packings without a force scale. Where the packing
 #: has one (jammed: the mean contact force f_bar > 0 converges), the criterion is relative, max |F| <=

@@ -44,6 +44,16 @@ from pathlib import Path
 import numpy as np
 
 from ._version import __version__
+from .constants import (
+    BIG_FRACTION,
+    D_RHO,
+    DEFAULT_BOUNDARY,
+    DEFAULT_METHOD,
+    DEFAULT_PROTOCOL,
+    DEFAULT_TOL,
+    LOOSE_RHO,
+    SIZE_RATIO,
+)
 from .errors import InputError, JamkitError, RunDirectoryError
 from .io import atomic_write_text, load_packing, packing_arrays, save_packing, write_json
 from .kernels import KERNELS
@@ -52,12 +62,12 @@ from .packing import Packing, require_memory
 from .protocols import PROTOCOLS, compress, compress_to, find_jamming_point, jam_at_pressure, refine_jamming
 from .relax import METHODS, relax
 from .scenarios import loose, squeeze
+from .scene import boundary_names
 
 __all__ = ["RunParams", "RunDirectory", "RunResult", "run_compression", "params_from_packing", "read_states",
            "STATE_COLUMNS", "TIMING_COLUMNS"]
 
 RUN_FORMAT = "jamkit-run"
-LOOSE_RHO = 0.4
 STATE_COLUMNS = (
     "index", "rho_v", "delta_rho_v", "d_rho", "z", "z_no_rattlers", "n_rattlers", "n_wall_contacts",
     "n_contacts", "p_wall", "p_stress", "p_stress_branch", "p_star", "k_star", "u_mean", "u2_mean",
@@ -75,21 +85,21 @@ class RunParams:
     """Everything that determines a compression run (units: lengths d_S, K_n force per length)."""
 
     n: int = 500
-    size_ratio: float = 1.4
-    big_fraction: float = 0.5
+    size_ratio: float = SIZE_RATIO
+    big_fraction: float = BIG_FRACTION
     mu: float = 0.0
     seed: int = 0
     kn: float = 1.0
-    boundary: str = "circle"
-    protocol: str = "nonaffine"
+    boundary: str = DEFAULT_BOUNDARY
+    protocol: str = DEFAULT_PROTOCOL
     rho_start: float = 0.70
     rho_end: float = 1.2
-    d_rho: float = 0.005
+    d_rho: float = D_RHO
     adaptive: bool = False
     rescale_positions: bool = False
-    method: str = "fire"
+    method: str = DEFAULT_METHOD
     kernel: str | None = None
-    tol: float = 1e-6
+    tol: float = DEFAULT_TOL
     save_every: int = 1
     refine_jamming: bool = True
     jamming_precision: float = 1e-4
@@ -131,7 +141,7 @@ class RunParams:
         if not 0.0 <= real("big_fraction") <= 1.0:
             raise InputError(f"big_fraction must be in [0, 1], got {self.big_fraction!r}.")
         integer("seed", 0)
-        choice("boundary", ("circle", "periodic"))
+        choice("boundary", boundary_names())
         choice("protocol", PROTOCOLS)
         choice("method", METHODS)
         choice("kernel", (None, *KERNELS))

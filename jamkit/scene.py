@@ -10,12 +10,13 @@ import math
 import numpy as np
 
 from .boundary import Boundary, CircularWall, PeriodicBox
+from .constants import BIG_FRACTION, DEFAULT_BOUNDARY, LOOSE_RHO, OVERLAP_RHO, SIZE_RATIO
 from .errors import InputError
 from .law import LinearContact
 from .packing import Packing
 
 __all__ = ["bidisperse_radii", "random_loose_packing", "random_overlapping_packing", "SMALL_RADIUS", "RSA_LIMIT",
-           "OVERLAP_START_LIMIT"]
+           "OVERLAP_START_LIMIT", "boundary_names"]
 
 SMALL_RADIUS = 0.5
 #: Random sequential addition of disks jams near rho ~ 0.547 (hard disks in the plane); in practice our
@@ -27,7 +28,8 @@ _ATTEMPTS_PER_DISK = 5000
 OVERLAP_START_LIMIT = 1.6
 
 
-def bidisperse_radii(n: int, size_ratio: float = 1.4, big_fraction: float = 0.5, seed: int = 0) -> np.ndarray:
+def bidisperse_radii(n: int, size_ratio: float = SIZE_RATIO, big_fraction: float = BIG_FRACTION,
+                     seed: int = 0) -> np.ndarray:
     """Radii of a 50:50-style bidisperse mixture in random order.
 
     ``round(big_fraction * n)`` disks of radius ``0.5 * size_ratio``, the rest of radius 0.5 (units of
@@ -61,6 +63,17 @@ def _check_n(n) -> int:
     return int(n)
 
 
+def boundary_names() -> tuple[str, ...]:
+    """The names of the boundaries a scene can be built in (``boundary=`` here, RunParams, the CLI's
+    ``--boundary`` choices): each class's ``kind``.
+
+    >>> boundary_names()
+    ('circle', 'periodic')
+    """
+    # TODO(merge): tuple(jamkit.boundary.BOUNDARIES) once that registry lands.
+    return (CircularWall.kind, PeriodicBox.kind)
+
+
 def _container(radii: np.ndarray, rho_v: float, boundary: str) -> Boundary:
     """The container of area A* = pi sum r^2 / rho_V (Eq. 5)."""
     area = math.pi * float(np.sum(radii**2)) / rho_v
@@ -68,17 +81,17 @@ def _container(radii: np.ndarray, rho_v: float, boundary: str) -> Boundary:
         return CircularWall(radius=math.sqrt(area / math.pi))
     if boundary == "periodic":
         return PeriodicBox(side=math.sqrt(area))
-    raise InputError(f"boundary must be 'circle' or 'periodic', got {boundary!r}.")
+    raise InputError(f"boundary must be one of {', '.join(map(repr, boundary_names()))}, got {boundary!r}.")
 
 
 def random_overlapping_packing(
     n: int,
-    rho_v: float = 0.9,
+    rho_v: float = OVERLAP_RHO,
     *,
-    boundary: str = "circle",
+    boundary: str = DEFAULT_BOUNDARY,
     law: LinearContact | None = None,
-    size_ratio: float = 1.4,
-    big_fraction: float = 0.5,
+    size_ratio: float = SIZE_RATIO,
+    big_fraction: float = BIG_FRACTION,
     seed: int = 0,
 ) -> Packing:
     """The "quench from infinite temperature" start: disk centres uniformly at random, overlaps allowed.
@@ -114,15 +127,16 @@ def random_overlapping_packing(
 
 def random_loose_packing(
     n: int,
-    rho_v: float = 0.3,
+    rho_v: float = LOOSE_RHO,
     *,
-    boundary: str = "circle",
+    boundary: str = DEFAULT_BOUNDARY,
     law: LinearContact | None = None,
-    size_ratio: float = 1.4,
-    big_fraction: float = 0.5,
+    size_ratio: float = SIZE_RATIO,
+    big_fraction: float = BIG_FRACTION,
     seed: int = 0,
 ) -> Packing:
-    """The paper's unjammed initial state: disks placed at random without overlap at density ``rho_v``.
+    """The paper's unjammed initial state: disks placed at random without overlap at density ``rho_v``
+    (default :data:`jamkit.constants.LOOSE_RHO`).
 
     The container is sized so that :math:`\\rho_V = A / A^*` (Eq. 5) equals ``rho_v``; disks are added one
     at a time at uniformly random positions (random sequential addition, big disks first), rejecting any

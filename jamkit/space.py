@@ -23,7 +23,6 @@ d_S, forces in K_n d_S, time in the unit of the packing's velocities (that of
 
 from __future__ import annotations
 
-import importlib
 import math
 from typing import Callable
 
@@ -31,13 +30,15 @@ import numpy as np
 
 from .bodies import Arbiter, Body, Circle, ContactPoint, Vec2, Wall
 from .boundary import Boundary, CircularWall, PeriodicBox
-from .constants import DEFAULT_TOL
+from .constants import D_RHO, DEFAULT_METHOD, DEFAULT_PROTOCOL, DEFAULT_TOL
 from .dynamics import verlet_step
 from .errors import InputError, InstabilityError
 from .events import ContactEvents, Event, EventHandlers
+from .kernels import KERNELS
 from .law import LinearContact
 from .measure import Contacts, contacts, is_jammed, measure
 from .packing import Packing
+from .protocols import compress
 from .relax import RelaxReport, relax
 from .stability import check_time_step
 from .system import System
@@ -94,8 +95,8 @@ class Space:
             raise InputError("boundary must be a jamkit.CircularWall or a jamkit.PeriodicBox.")
         if law is not None and not isinstance(law, LinearContact):
             raise InputError("law must be a jamkit.LinearContact.")
-        if kernel not in (None, "numba", "numpy"):
-            raise InputError(f"unknown kernel {kernel!r}; choose 'numba' or 'numpy'.")
+        if kernel is not None and kernel not in KERNELS:
+            raise InputError(f"unknown kernel {kernel!r}; choose one of {', '.join(map(repr, KERNELS))}.")
         self._packing = packing
         self._boundary = boundary
         self._law = law if law is not None else LinearContact()
@@ -682,7 +683,7 @@ class Space:
         self.time += dt * int(n_steps)
         return self._after(s.to_packing(at_rest=False), post_solve=True)
 
-    def relax(self, method: str = "fire", tol: float = DEFAULT_TOL, *, max_steps: int = 200_000,
+    def relax(self, method: str = DEFAULT_METHOD, tol: float = DEFAULT_TOL, *, max_steps: int = 200_000,
               dt_max: float | None = None, on_limit: str = "raise", damping: str = "local",
               damping_strength: float | None = None) -> RelaxReport:
         """Relax to static equilibrium with :func:`jamkit.relax` (same parameters, the Space's kernel).
@@ -705,8 +706,8 @@ class Space:
             self.handlers.emit("static", q, report=report)
         return report
 
-    def compress_to(self, rho_v: float, d_rho: float = 0.005, *, protocol: str = "nonaffine",
-                    adaptive: bool = False, method: str = "fire", tol: float = DEFAULT_TOL) -> list:
+    def compress_to(self, rho_v: float, d_rho: float = D_RHO, *, protocol: str = DEFAULT_PROTOCOL,
+                    adaptive: bool = False, method: str = DEFAULT_METHOD, tol: float = DEFAULT_TOL) -> list:
         """Compress to volume density ``rho_v`` with :func:`jamkit.protocols.compress`; return its states.
 
         Each yielded ``CompressionState`` becomes the Space's packing in turn; its contact events are
@@ -723,10 +724,9 @@ class Space:
         >>> [round(st.rho_v, 3) for st in states]
         [0.4, 0.425, 0.45]
         """
-        protocols = importlib.import_module("jamkit.protocols")
         p = self._begin()
         states = []
-        for state in protocols.compress(p, rho_v, d_rho, protocol=protocol, adaptive=adaptive, method=method,
+        for state in compress(p, rho_v, d_rho, protocol=protocol, adaptive=adaptive, method=method,
                                         tol=tol, kernel=self.kernel):
             self._after(state.packing)
             report = state.relax_report
