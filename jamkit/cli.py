@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import argparse
 import inspect
-import json
 import math
 import sys
 from pathlib import Path
 
 from ._version import __version__
 from .errors import InputError, JamkitError
+from .report import format_mapping, format_table, json_text
 
 EXIT_USER_ERROR = 2
 
@@ -118,39 +118,6 @@ class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
 
 
 
-def _json_safe(obj):
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, dict):
-        return {k: _json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_json_safe(v) for v in obj]
-    return obj
-
-
-def _fmt(v) -> str:
-    if v is None:
-        return "-"
-    if isinstance(v, float):
-        if not math.isfinite(v):
-            return "nan"
-        return f"{v:.6g}"
-    return str(v)
-
-
-def format_table(rows: list[dict], columns: list[str]) -> str:
-    """A plain fixed-width text table of ``rows`` restricted to ``columns``."""
-    cells = [[_fmt(r.get(c)) for c in columns] for r in rows]
-    widths = [max(len(c), *(len(row[k]) for row in cells)) if cells else len(c) for k, c in enumerate(columns)]
-    line = lambda vals: "  ".join(v.rjust(w) for v, w in zip(vals, widths))  # noqa: E731
-    return "\n".join([line(columns), line(["-" * w for w in widths])] + [line(r) for r in cells])
-
-
-def _print_mapping(m: dict) -> None:
-    width = max(len(k) for k in m)
-    for k, v in m.items():
-        print(f"{k.ljust(width)}  {_fmt(v)}")
-
 
 # --- commands ------------------------------------------------------------------------------------
 
@@ -180,11 +147,11 @@ def cmd_relax(a) -> int:
     save_packing(q, a.out)
     out = {"report": rep.as_dict(), "measure": measure(q)}
     if a.json:
-        print(json.dumps(_json_safe(out), indent=2))
+        print(json_text(out))
     else:
         print(f"relaxed {a.input} -> {a.out}: {rep.reason} after {rep.steps} steps "
               f"(residual {rep.residual:.3g}, {rep.wall_seconds:.3g} s, kernel {rep.kernel})")
-        _print_mapping(out["measure"])
+        print(format_mapping(out["measure"]))
     return 0
 
 
@@ -194,9 +161,9 @@ def cmd_measure(a) -> int:
 
     m = measure(load_packing(a.packing, format=a.format), phi=a.phi)
     if a.json:
-        print(json.dumps(_json_safe(m), indent=2))
+        print(json_text(m))
     else:
-        _print_mapping(m)
+        print(format_mapping(m))
     return 0
 
 
@@ -355,7 +322,7 @@ def cmd_crosscheck(a) -> int:
         raise InputError(f"the pymunk cross-check needs pymunk: pip install jamkit[pymunk] ({exc}).") from None
     rows = run_crosscheck(n=a.n, seeds=a.seeds, mu=a.mu, progress=not a.json)
     if a.json:
-        print(json.dumps(_json_safe(rows), indent=2))
+        print(json_text(rows))
     else:
         print(ctable(rows))
     return 0 if all(r.get("passed", True) for r in rows) else 1

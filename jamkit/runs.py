@@ -232,7 +232,8 @@ class Checkpoint:
 
 # --- file helpers -----------------------------------------------------------------------------------
 
-def _fmt(v) -> str:
+def _csv_cell(v) -> str:
+    """A states.csv cell: floats by repr (they read back bit for bit), None as an empty cell."""
     if v is None:
         return ""
     if isinstance(v, float):
@@ -245,7 +246,7 @@ def _csv_text(columns, rows: list[dict]) -> str:
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(columns)
     for r in rows:
-        w.writerow([_fmt(r.get(k)) for k in columns])
+        w.writerow([_csv_cell(r.get(k)) for k in columns])
     return buf.getvalue()
 
 

@@ -38,12 +38,15 @@ reference is 0, NaN when either is NaN.
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Mapping
 
 import numpy as np
 
-from . import formulas
+from . import formulas, report
+from .constants import BIG_FRACTION, SIZE_RATIO
+from .errors import InputError, RunDirectoryError
 from .measure import pressure_slope
 
 __all__ = ["REQUIRED_KEYS", "compare_states", "fit_k_u", "format_table", "relative_difference", "check_run"]
@@ -239,23 +242,13 @@ def compare_states(states, *, size_ratio, big_fraction, rho_vc, k_u=None) -> lis
     return rows
 
 
-def _cell(value):
-    if isinstance(value, float) and math.isnan(value):
-        return "nan"
-    return f"{value:.5g}"
-
-
 def format_table(rows, columns=DEFAULT_COLUMNS) -> str:
     """Fixed-width text table of ``rows`` (from :func:`compare_states`) for the given columns."""
     rows = list(rows)
     missing = sorted({c for c in columns for r in rows if c not in r})
     if missing:
-        raise ValueError(f"rows lack the columns {missing}; pass rows from compare_states or other columns")
-    cells = [[_cell(r[c]) for c in columns] for r in rows]
-    widths = [max([len(c)] + [len(row[j]) for row in cells]) for j, c in enumerate(columns)]
-    lines = ["  ".join(c.rjust(w) for c, w in zip(columns, widths))]
-    lines.append("  ".join("-" * w for w in widths))
-    lines += ["  ".join(v.rjust(w) for v, w in zip(row, widths)) for row in cells]
+        raise InputError(f"rows lack the columns {missing}; pass rows from compare_states or other columns.")
+    lines = [report.format_table(rows, columns, digits=5)]
     if rows:
         lines.append(f"K_U = {rows[0]['k_u']:.6g}, <D^2>/<r^2> (Eq. 20) = {rows[0]['d2_over_r2_eq20']:.6g}")
     return "\n".join(lines) + "\n"
@@ -267,10 +260,8 @@ def check_run(rundir, as_json: bool = False) -> str:
     Reads ``states.csv`` (pressures divided by the run's K_n to make them reduced) and ``run.json``
     (size ratio, fraction of big disks, and rho_VC from the jamming search).
     """
-    import json
     from pathlib import Path
 
-    from .errors import RunDirectoryError
     from .runs import read_states
 
     d = Path(rundir)
@@ -287,10 +278,8 @@ def check_run(rundir, as_json: bool = False) -> str:
     kn = float(par.get("kn", 1.0))
     for key in ("p_wall", "p_stress", "p_stress_branch"):
         cols[key] = cols[key] / kn
-    rows = compare_states(cols, size_ratio=float(par.get("size_ratio", 1.4)),
-                          big_fraction=float(par.get("big_fraction", 0.5)), rho_vc=float(jam["rho_vc"]))
+    rows = compare_states(cols, size_ratio=float(par.get("size_ratio", SIZE_RATIO)),
+                          big_fraction=float(par.get("big_fraction", BIG_FRACTION)), rho_vc=float(jam["rho_vc"]))
     if as_json:
-        clean = [{k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in r.items()}
-                 for r in rows]
-        return json.dumps(clean, indent=2)
+        return report.json_text(rows)
     return format_table(rows)
