@@ -208,17 +208,12 @@ def cmd_compress(a) -> int:
 
 
 def _resume(out, given, a):
-    from .errors import RunDirectoryError
-    from .runs import RunDirectory, run_compression
+    """Continue the run in ``out``; the options typed with --resume must be the run's own."""
+    from .runs import run_compression
 
-    with RunDirectory.open(out) as rd:  # validates the directory; the lock is taken again below
-        stored = rd.meta["params"]
     if a.from_packing:
-        given["from_packing"] = str(Path(a.from_packing).resolve())
-    clash = [k for k, v in given.items() if stored.get(k) != v]
-    if clash:
-        raise RunDirectoryError(f"--resume with parameters that differ from the run's: {', '.join(clash)}.")
-    return run_compression(out, None, resume=True, progress=not a.quiet)
+        given["from_packing"] = a.from_packing
+    return run_compression(out, None, resume=True, given=given, progress=not a.quiet)
 
 
 def _jamming_line(jam) -> str:
@@ -405,6 +400,12 @@ def cmd_reproduce(a) -> int:
     return 0
 
 
+def _default(func, name: str):
+    """The default of parameter ``name`` of the library function ``func``: the one source of an option's
+    default where the command calls that function."""
+    return inspect.signature(func).parameters[name].default
+
+
 def _run_default(name: str):
     """RunParams' default for ``name``: the one source of compress's and ensemble's defaults."""
     from dataclasses import fields
@@ -416,9 +417,11 @@ def _run_default(name: str):
 
 def _add_run_options(s: argparse.ArgumentParser) -> None:
     """The options of a compression run shared by ``compress`` and ``ensemble`` (None = RunParams default)."""
+    from .constants import LOOSE_RHO
     from .kernels import KERNELS
-    from .protocols import PROTOCOLS
+    from .protocols import LOG_STEP_START, P_TARGET, PROTOCOLS
     from .relax import METHODS
+    from .scene import boundary_names
 
     d = _run_default
     s.add_argument("--n", type=_disk_count, metavar="N",
@@ -429,9 +432,9 @@ def _add_run_options(s: argparse.ArgumentParser) -> None:
     s.add_argument("--kn", type=_number, metavar="KN",
                    help=f"normal stiffness K_n, force per length; reduced results do not depend on it "
                         f"(default {d('kn')})")
-    s.add_argument("--boundary", choices=["circle", "periodic"],
+    s.add_argument("--boundary", choices=boundary_names(),
                    help=f"circular wall (the paper's container) or periodic square box (default {d('boundary')})")
-    s.add_argument("--protocol", choices=list(PROTOCOLS),
+    s.add_argument("--protocol", choices=PROTOCOLS,
                    help=f"nonaffine: shrink the container and relax (the paper's); affine: rescale positions "
                         f"from the jamming point; affine-fixed: affine with the contact network kept "
                         f"(default {d('protocol')})")
@@ -445,9 +448,9 @@ def _add_run_options(s: argparse.ArgumentParser) -> None:
                    help="fine steps in rho_V near jamming, coarse elsewhere (default: uniform steps of --d-rho)")
     s.add_argument("--rescale-positions", action="store_true",
                    help="rescale positions affinely with the container before relaxing (default: positions kept)")
-    s.add_argument("--method", choices=list(METHODS),
+    s.add_argument("--method", choices=METHODS,
                    help=f"relaxation to static equilibrium at each state (default {d('method')})")
-    s.add_argument("--kernel", choices=list(KERNELS),
+    s.add_argument("--kernel", choices=KERNELS,
                    help="force kernel (default: numba when it is installed, else numpy)")
     s.add_argument("--tol", type=_number, metavar="TOL",
                    help=f"equilibrium tolerance: largest net force (and torque / r) over the mean contact force, "
@@ -456,19 +459,24 @@ def _add_run_options(s: argparse.ArgumentParser) -> None:
                    help=f"keep the packing file of every K-th state, besides the last and the jamming bracket "
                         f"(default {d('save_every')})")
     s.add_argument("--stepwise-start", action="store_true", default=None, dest="stepwise_start",
-                   help="reach --rho-start by compressing the loose rho_V = 0.4 start in steps of --d-rho "
+                   help=f"reach --rho-start by compressing the loose rho_V = {LOOSE_RHO} start in steps of --d-rho "
                         "(the paper's protocol; default: one affine squeeze and one relaxation)")
     s.add_argument("--log-steps", type=_count, dest="log_steps", metavar="K",
-                   help="K log-spaced states per decade of Delta rho_V, from 1e-6 above a pressure-targeted "
-                        "jamming packing (P* ~ 1e-7) of the start (or above the --from packing) up to --rho-end; "
+                   help=f"K log-spaced states per decade of Delta rho_V, from {LOG_STEP_START:g} above a "
+                        f"pressure-targeted jamming packing (P* ~ {P_TARGET:g}) of the start (or above the --from "
+                        "packing) up to --rho-end; "
                         f"0 means uniform steps of --d-rho (default {d('log_steps')})")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .constants import DEFAULT_TOL
+    from .constants import DEFAULT_BOUNDARY, DEFAULT_METHOD, DEFAULT_TOL, LOOSE_RHO
+    from .ensemble import run_ensemble
     from .kernels import KERNELS
+    from .law import LinearContact
     from .relax import METHODS, relax
-    from .scene import OVERLAP_START_LIMIT, RSA_LIMIT
+    from .scene import OVERLAP_START_LIMIT, RSA_LIMIT, boundary_names, random_loose_packing
+
+    law = LinearContact()  # the law's defaults are init's
 
     ap = _Parser(prog="jamkit", description="Jammed soft-disk packings under isotropic compression. Units: "
                  "small-disk diameter d_S = 1, areal mass density 1, time t0 = sqrt(m_S / K_n).",
@@ -482,16 +490,17 @@ def build_parser() -> argparse.ArgumentParser:
     s = command("init", "write a random start to a file: loose (no overlaps) or --overlapping")
     s.add_argument("--n", type=_disk_count, required=True, metavar="N", help="number of disks (50:50 bidisperse, "
                    "radius ratio 1.4)")
-    s.add_argument("--rho", type=_number, default=0.4, metavar="RHO",
+    s.add_argument("--rho", type=_number, default=LOOSE_RHO, metavar="RHO",
                    help=f"volume density rho_V = disk area / container area (loose: at most {RSA_LIMIT}; "
                         f"--overlapping: at most {OVERLAP_START_LIMIT})")
     s.add_argument("--overlapping", action="store_true",
                    help="uniformly random centres, overlaps allowed (the fixed-density quench start; relax it) "
                         "(default: a loose start without overlaps)")
-    s.add_argument("--mu", type=_number, default=0.0, metavar="MU", help="Coulomb friction coefficient")
-    s.add_argument("--kn", type=_number, default=1.0, metavar="KN", help="normal stiffness K_n, force per length")
-    s.add_argument("--seed", type=_seed, default=0, help="random seed, a non-negative integer")
-    s.add_argument("--boundary", choices=["circle", "periodic"], default="circle",
+    s.add_argument("--mu", type=_number, default=law.mu, metavar="MU", help="Coulomb friction coefficient")
+    s.add_argument("--kn", type=_number, default=law.kn, metavar="KN", help="normal stiffness K_n, force per length")
+    s.add_argument("--seed", type=_seed, default=_default(random_loose_packing, "seed"),
+                   help="random seed, a non-negative integer")
+    s.add_argument("--boundary", choices=boundary_names(), default=DEFAULT_BOUNDARY,
                    help="circular wall or periodic square box")
     s.add_argument("--out", required=True, type=_output_file, metavar="PACKING.npz", help="packing file to write")
     s.set_defaults(func=cmd_init)
@@ -500,13 +509,14 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("input", metavar="PACKING", help="packing file to relax (.npz, extended XYZ or LAMMPS data)")
     s.add_argument("--out", required=True, type=_output_file, metavar="PACKING.npz",
                    help="packing file to write the relaxed state to")
-    s.add_argument("--method", default="fire", help=f"relaxation method: {' | '.join(METHODS)}")
+    s.add_argument("--method", choices=METHODS, default=DEFAULT_METHOD,
+                   help=f"relaxation method: {' | '.join(METHODS)}")
     s.add_argument("--tol", type=_number, default=DEFAULT_TOL, metavar="TOL",
                    help="equilibrium tolerance: largest net force over the mean contact force, dimensionless")
-    s.add_argument("--kernel", default=None, help=f"force kernel: {' | '.join(KERNELS)} "
+    s.add_argument("--kernel", choices=KERNELS, default=None, help=f"force kernel: {' | '.join(KERNELS)} "
                    "(default: numba when it is installed)")
     s.add_argument("--max-steps", type=_steps, metavar="STEPS",
-                   default=inspect.signature(relax).parameters["max_steps"].default,
+                   default=_default(relax, "max_steps"),
                    help="step (or iteration) limit of the relaxation")
     s.add_argument("--squeeze", type=_positive_number, default=None, metavar="RHO",
                    help="first rescale container and positions affinely to this rho_V (default: no squeeze)")
@@ -538,7 +548,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--seeds", type=_count, default=4, help="number of seeds (runs)")
     s.add_argument("--first-seed", type=_seed, default=0, metavar="SEED",
                    help="seeds are FIRST_SEED, FIRST_SEED + 1, ...")
-    s.add_argument("--workers", type=_count, default=2, help="number of parallel worker processes")
+    s.add_argument("--workers", type=_count, default=_default(run_ensemble, "workers"),
+                   help="number of parallel worker processes")
     s.add_argument("--scheduler", default=None, metavar="auto|dask|processes|tcp://HOST:PORT",
                    help="where the runs execute: auto (dask when it is installed, else a process pool), a local "
                         "dask cluster, a process pool, or a running dask scheduler at an address (default: "
@@ -616,7 +627,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--n", type=_disk_count, default=300, metavar="N", help="number of disks")
     s.add_argument("--mu", type=_number, default=0.0, metavar="MU", help="Coulomb friction coefficient")
     s.add_argument("--seed", type=_seed, default=1, help="random seed, a non-negative integer")
-    s.add_argument("--kernel", choices=list(KERNELS), default=None,
+    s.add_argument("--kernel", choices=KERNELS, default=None,
                    help="force kernel (default: numba when it is installed)")
     s.add_argument("--out", default="runs/demo", type=_output_dir, metavar="RUNDIR",
                    help="run directory (a finished run with the same options is shown again, a killed one "

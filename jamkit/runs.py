@@ -38,6 +38,7 @@ import shutil
 import signal
 import tempfile
 import time
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
@@ -534,6 +535,19 @@ class RunDirectory:
         except (KeyError, ValueError, TypeError, InputError) as exc:
             raise RunDirectoryError(f"{str(path)!r} is damaged ({exc}); start the run afresh in a new --out.") from None
 
+    def check_resume(self, given: Mapping) -> None:
+        """Refuse to resume with run parameters that differ from the run's own: ``given`` holds the
+        ones a caller states (a full ``asdict(RunParams)``, or only the options a user typed); each must
+        equal the stored value. A ``from_packing`` path is compared as an absolute path, as stored."""
+        stored = asdict(self.params)
+        given = dict(given)
+        if given.get("from_packing"):
+            given["from_packing"] = str(Path(given["from_packing"]).resolve())
+        clash = [k for k, v in given.items() if k not in stored or stored[k] != v]
+        if clash:
+            raise RunDirectoryError(f"cannot resume {str(self.path)!r} with different parameters ({', '.join(clash)}); "
+                                    "resume with the run's own parameters or choose another --out.")
+
     def result(self) -> RunResult:
         ck = self.checkpoint()
         return RunResult(ck.rows if ck else [], self.meta.get("jamming"), self.meta.get("timings") or {}, self.path,
@@ -662,13 +676,15 @@ def _load_start(par: RunParams) -> Packing | None:
 
 
 def run_compression(out: str | Path, par: RunParams | None = None, *, resume: bool | str = False,
-                    progress: bool = False) -> RunResult:
+                    given: Mapping | None = None, progress: bool = False) -> RunResult:
     """Run (or resume) a compression into run directory ``out``; see the module docstring.
 
     ``resume=False`` starts a new run (``out`` must not exist or be empty); ``True`` continues the run in
     ``out`` with its own parameters (``par`` must be None or equal to them); ``"auto"`` starts, resumes,
     or returns a complete run with parameters ``par`` as it is. A ``--from`` start is given by
-    ``par.from_packing`` (see :func:`params_from_packing`).
+    ``par.from_packing`` (see :func:`params_from_packing`). ``given``: on resume, some run parameters
+    (field name -> value, e.g. the options typed with ``--resume``) that must equal the run's own
+    (:meth:`RunDirectory.check_resume`).
     """
     d = Path(out)
     if resume not in (False, True, "auto"):
@@ -677,13 +693,12 @@ def run_compression(out: str | Path, par: RunParams | None = None, *, resume: bo
         resume = (d / "run.json").is_file()
     if resume:
         rd = RunDirectory.open(d)
-        stored = rd.params
-        if par is not None and par != stored:
+        try:
+            rd.check_resume({**(asdict(par) if par is not None else {}), **(given or {})})
+        except BaseException:
             rd.close()
-            diff = [k for k in asdict(stored) if getattr(stored, k) != getattr(par, k)]
-            raise RunDirectoryError(f"cannot resume {str(d)!r} with different parameters ({', '.join(diff)}); "
-                                    "resume with the run's own parameters or choose another --out.")
-        par = stored
+            raise
+        par = rd.params
         if rd.status == "complete":
             with rd:
                 return rd.result()

@@ -46,7 +46,7 @@ def test_relax_roundtrip(tmp_path, packing_file, capsys):
 
 @pytest.mark.parametrize("args,needle", [
     (["measure", "does-not-exist.npz"], "does not exist"),
-    (["relax", "{p}", "--out", "{tmp}/o.npz", "--method", "newton"], "unknown relaxation method"),
+    (["relax", "{p}", "--out", "{tmp}/o.npz", "--method", "newton"], "invalid choice: 'newton'"),
     (["relax", "{p}", "--out", "{tmp}/o.npz", "--tol", "-1"], "tol must be"),
     (["init", "--n", "-5", "--out", "{tmp}/i.npz"], "positive integer"),
     (["init", "--n", "10", "--mu", "-1", "--out", "{tmp}/i.npz"], "mu must be >= 0"),
