@@ -625,7 +625,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = command("demo", "the main job: a small compression through jamming, a table and a figure")
     s.add_argument("--n", type=_disk_count, default=300, metavar="N", help="number of disks")
-    s.add_argument("--mu", type=_number, default=0.0, metavar="MU", help="Coulomb friction coefficient")
+    s.add_argument("--mu", type=_number, default=_run_default("mu"), metavar="MU", help="Coulomb friction coefficient")
     s.add_argument("--seed", type=_seed, default=1, help="random seed, a non-negative integer")
     s.add_argument("--kernel", choices=KERNELS, default=None,
                    help="force kernel (default: numba when it is installed)")

@@ -159,6 +159,7 @@ def test_command_defaults_are_the_library_defaults():
         assert rel[key] == _signature_default(relax, key), key
     assert (rel["tol"], rel["method"]) == (C.DEFAULT_TOL, C.DEFAULT_METHOD)
     assert _defaults("ensemble")["workers"] == _signature_default(run_ensemble, "workers")
+    assert _defaults("demo")["mu"] == RunParams().mu  # demo builds RunParams from its options
     anim = _defaults("animate")
     for key in ("fps", "every", "color", "force_scale"):
         assert anim[key] == _signature_default(animate_run, key), key

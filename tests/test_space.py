@@ -3,7 +3,6 @@ protocol contract (with a fake compress, and with the real one when it imports).
 
 from __future__ import annotations
 
-import sys
 import types
 
 import numpy as np
@@ -202,7 +201,7 @@ def _fake_protocols(calls: list):
 
 def test_compress_to_follows_the_contract(monkeypatch):
     calls = []
-    monkeypatch.setitem(sys.modules, "jamkit.protocols", _fake_protocols(calls))
+    monkeypatch.setattr(jamkit.space, "compress", _fake_protocols(calls).compress)
     space = Space(loose(30, seed=5), kernel="numpy")
     log = _recorder(space)
     states = space.compress_to(0.9, 0.1, protocol="affine", adaptive=True, method="damped", tol=1e-5)
@@ -225,7 +224,7 @@ def test_compress_to_follows_the_contract(monkeypatch):
 
 
 def test_compress_to_events_match_consecutive_states(monkeypatch):
-    monkeypatch.setitem(sys.modules, "jamkit.protocols", _fake_protocols([]))
+    monkeypatch.setattr(jamkit.space, "compress", _fake_protocols([]).compress)
     space = Space(loose(30, seed=6), kernel="numpy")
     per_state = []
     space.on("contact_began", lambda ev: per_state.append(("b", ev.packing, _pairs(ev.pairs))))
