@@ -16,7 +16,7 @@ DEFAULT_TOL = 1e-6
 LOOSE_RHO = 0.4
 #: Default relaxation method (a name of jamkit.relax.METHODS), compression protocol (of
 #: jamkit.protocols.PROTOCOLS) and boundary (of jamkit.scene.boundary_names()): FIRE relaxes
-#: frictionless and frictional packings alike (L-BFGS needs mu = 0, damped dynamics is slower);
+#: frictionless and frictional packings alike (L-BFGS needs mu = 0; damped dynamics is the paper's DEM process);
 #: nonaffine compression in a circular wall is the paper's set-up.
 DEFAULT_METHOD = "fire"
 DEFAULT_PROTOCOL = "nonaffine"

@@ -224,6 +224,24 @@ def test_every_conventional_parameter_defaults_to_its_constant():
     assert _signature_default(jamkit.Space.compress_to, "d_rho") == C.D_RHO
 
 
+def test_wrappers_keep_the_defaults_of_what_they_wrap():
+    """Space.relax and Space.compress_to pass their options on to jamkit.relax and protocols.compress:
+    a parameter both have must default alike. Defect caught: ``max_steps=200_000`` in Space.relax
+    drifting from relax's own limit."""
+    from jamkit.protocols import compress
+
+    for wrapper, wrapped in ((jamkit.Space.relax, relax), (jamkit.Space.compress_to, compress),
+                             (jamkit.scenarios.loose, random_loose_packing),
+                             (jamkit.scenarios.overlapping, random_overlapping_packing)):
+        outer = inspect.signature(wrapper).parameters
+        inner = inspect.signature(wrapped).parameters
+        shared = [k for k in outer if k in inner and outer[k].default is not inspect.Parameter.empty
+                  and inner[k].default is not inspect.Parameter.empty]
+        assert len(shared) >= 2, wrapper
+        for k in shared:
+            assert outer[k].default == inner[k].default, f"{wrapper.__qualname__}({k}) vs {wrapped.__qualname__}"
+
+
 def test_version_has_one_source():
     """pyproject reads jamkit/_version.py; the package face and the files jamkit writes carry it."""
     from jamkit import _version
