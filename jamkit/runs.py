@@ -38,12 +38,23 @@ import shutil
 import signal
 import tempfile
 import time
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
 
-from . import __version__
+from ._version import __version__
+from .constants import (
+    BIG_FRACTION,
+    D_RHO,
+    DEFAULT_BOUNDARY,
+    DEFAULT_METHOD,
+    DEFAULT_PROTOCOL,
+    DEFAULT_TOL,
+    LOOSE_RHO,
+    SIZE_RATIO,
+)
 from .errors import InputError, JamkitError, RunDirectoryError
 from .io import atomic_write_text, load_packing, packing_arrays, save_packing, write_json
 from .kernels import KERNELS
@@ -52,12 +63,12 @@ from .packing import Packing, require_memory
 from .protocols import PROTOCOLS, compress, compress_to, find_jamming_point, jam_at_pressure, refine_jamming
 from .relax import METHODS, relax
 from .scenarios import loose, squeeze
+from .scene import boundary_names
 
 __all__ = ["RunParams", "RunDirectory", "RunResult", "run_compression", "params_from_packing", "read_states",
            "STATE_COLUMNS", "TIMING_COLUMNS"]
 
 RUN_FORMAT = "jamkit-run"
-LOOSE_RHO = 0.4
 STATE_COLUMNS = (
     "index", "rho_v", "delta_rho_v", "d_rho", "z", "z_no_rattlers", "n_rattlers", "n_wall_contacts",
     "n_contacts", "p_wall", "p_stress", "p_stress_branch", "p_star", "k_star", "u_mean", "u2_mean",
@@ -75,21 +86,21 @@ class RunParams:
     """Everything that determines a compression run (units: lengths d_S, K_n force per length)."""
 
     n: int = 500
-    size_ratio: float = 1.4
-    big_fraction: float = 0.5
+    size_ratio: float = SIZE_RATIO
+    big_fraction: float = BIG_FRACTION
     mu: float = 0.0
     seed: int = 0
     kn: float = 1.0
-    boundary: str = "circle"
-    protocol: str = "nonaffine"
+    boundary: str = DEFAULT_BOUNDARY
+    protocol: str = DEFAULT_PROTOCOL
     rho_start: float = 0.70
     rho_end: float = 1.2
-    d_rho: float = 0.005
+    d_rho: float = D_RHO
     adaptive: bool = False
     rescale_positions: bool = False
-    method: str = "fire"
+    method: str = DEFAULT_METHOD
     kernel: str | None = None
-    tol: float = 1e-6
+    tol: float = DEFAULT_TOL
     save_every: int = 1
     refine_jamming: bool = True
     jamming_precision: float = 1e-4
@@ -131,7 +142,7 @@ class RunParams:
         if not 0.0 <= real("big_fraction") <= 1.0:
             raise InputError(f"big_fraction must be in [0, 1], got {self.big_fraction!r}.")
         integer("seed", 0)
-        choice("boundary", ("circle", "periodic"))
+        choice("boundary", boundary_names())
         choice("protocol", PROTOCOLS)
         choice("method", METHODS)
         choice("kernel", (None, *KERNELS))
@@ -222,7 +233,8 @@ class Checkpoint:
 
 # --- file helpers -----------------------------------------------------------------------------------
 
-def _fmt(v) -> str:
+def _csv_cell(v) -> str:
+    """A states.csv cell: floats by repr (they read back bit for bit), None as an empty cell."""
     if v is None:
         return ""
     if isinstance(v, float):
@@ -235,7 +247,7 @@ def _csv_text(columns, rows: list[dict]) -> str:
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(columns)
     for r in rows:
-        w.writerow([_fmt(r.get(k)) for k in columns])
+        w.writerow([_csv_cell(r.get(k)) for k in columns])
     return buf.getvalue()
 
 
@@ -523,6 +535,19 @@ class RunDirectory:
         except (KeyError, ValueError, TypeError, InputError) as exc:
             raise RunDirectoryError(f"{str(path)!r} is damaged ({exc}); start the run afresh in a new --out.") from None
 
+    def check_resume(self, given: Mapping) -> None:
+        """Refuse to resume with run parameters that differ from the run's own: ``given`` holds the
+        ones a caller states (a full ``asdict(RunParams)``, or only the options a user typed); each must
+        equal the stored value. A ``from_packing`` path is compared as an absolute path, as stored."""
+        stored = asdict(self.params)
+        given = dict(given)
+        if given.get("from_packing"):
+            given["from_packing"] = str(Path(given["from_packing"]).resolve())
+        clash = [k for k, v in given.items() if k not in stored or stored[k] != v]
+        if clash:
+            raise RunDirectoryError(f"cannot resume {str(self.path)!r} with different parameters ({', '.join(clash)}); "
+                                    "resume with the run's own parameters or choose another --out.")
+
     def result(self) -> RunResult:
         ck = self.checkpoint()
         return RunResult(ck.rows if ck else [], self.meta.get("jamming"), self.meta.get("timings") or {}, self.path,
@@ -651,13 +676,15 @@ def _load_start(par: RunParams) -> Packing | None:
 
 
 def run_compression(out: str | Path, par: RunParams | None = None, *, resume: bool | str = False,
-                    progress: bool = False) -> RunResult:
+                    given: Mapping | None = None, progress: bool = False) -> RunResult:
     """Run (or resume) a compression into run directory ``out``; see the module docstring.
 
     ``resume=False`` starts a new run (``out`` must not exist or be empty); ``True`` continues the run in
     ``out`` with its own parameters (``par`` must be None or equal to them); ``"auto"`` starts, resumes,
     or returns a complete run with parameters ``par`` as it is. A ``--from`` start is given by
-    ``par.from_packing`` (see :func:`params_from_packing`).
+    ``par.from_packing`` (see :func:`params_from_packing`). ``given``: on resume, some run parameters
+    (field name -> value, e.g. the options typed with ``--resume``) that must equal the run's own
+    (:meth:`RunDirectory.check_resume`).
     """
     d = Path(out)
     if resume not in (False, True, "auto"):
@@ -666,13 +693,12 @@ def run_compression(out: str | Path, par: RunParams | None = None, *, resume: bo
         resume = (d / "run.json").is_file()
     if resume:
         rd = RunDirectory.open(d)
-        stored = rd.params
-        if par is not None and par != stored:
+        try:
+            rd.check_resume({**(asdict(par) if par is not None else {}), **(given or {})})
+        except BaseException:
             rd.close()
-            diff = [k for k in asdict(stored) if getattr(stored, k) != getattr(par, k)]
-            raise RunDirectoryError(f"cannot resume {str(d)!r} with different parameters ({', '.join(diff)}); "
-                                    "resume with the run's own parameters or choose another --out.")
-        par = stored
+            raise
+        par = rd.params
         if rd.status == "complete":
             with rd:
                 return rd.result()
