@@ -1,11 +1,12 @@
-"""The linear contact law of the paper (Eqs. 1-4), as parameters and pure functions of arrays.
+"""The linear contact law of the paper (Eqs. 1-4): its parameters, and the dashpot <-> restitution conversions.
 
 Normal force :math:`f_n = K_n u` along the normal (Eq. 3), tangential spring :math:`K_s = r K_n` on the
 accumulated tangential displacement :math:`\\zeta`, capped by Coulomb's :math:`\\mu K_n u` (Eq. 4).
 Optional dashpots in parallel with both springs, each given by its damping ratio
 :math:`\\xi` (coefficient :math:`\\gamma = 2 \\xi \\sqrt{m_\\mathrm{eff} K}` per contact). The Coulomb cap
 uses the elastic normal force :math:`K_n u` so that it does not depend on the damping. Forces in units
-of :math:`K_n d_S` when ``kn = 1``.
+of :math:`K_n d_S` when ``kn = 1``. The forces themselves are written out in the kernels
+(:mod:`jamkit.kernels`), which read these parameters through ``kernel_params``.
 """
 
 from __future__ import annotations
@@ -13,16 +14,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
 from .errors import InputError
 
 __all__ = [
     "LinearContact",
     "damping_ratio_from_restitution",
     "restitution_from_damping_ratio",
-    "normal_force",
-    "coulomb_cap",
 ]
 
 
@@ -113,17 +110,3 @@ class LinearContact:
         xi = damping_ratio_from_restitution(e)
         return cls(normal_damping=xi, tangential_damping=xi, **kwargs)
 
-
-def normal_force(overlap: np.ndarray, kn: float) -> np.ndarray:
-    """Magnitude of the elastic normal force :math:`f_n = K_n u` for ``u > 0`` (Eq. 3), else 0."""
-    return kn * np.maximum(overlap, 0.0)
-
-
-def coulomb_cap(trial: np.ndarray, limit: np.ndarray) -> np.ndarray:
-    """Cap tangential force vectors ``trial`` (M, 2) at magnitudes ``limit`` (M,) (Eq. 4).
-
-    :math:`f_s = \\min(|f_s^\\mathrm{trial}|, \\mu f_n)\\, \\hat f_s^\\mathrm{trial}`.
-    """
-    mag = np.hypot(trial[:, 0], trial[:, 1])
-    scale = np.where(mag > limit, limit / np.where(mag > 0, mag, 1.0), 1.0)
-    return trial * scale[:, None]

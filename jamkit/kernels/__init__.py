@@ -12,7 +12,7 @@ Every kernel module provides
 rotational part in translational units: omega r, r dtheta, tau / r. ``pairs`` (M, 2) is a Verlet pair
 list (i < j); ``springs`` (M, 2) the tangential springs aligned with it. ``stats`` is the tuple of
 floats ``(elastic energy, sum of contact normal forces, number of contacts, max reduced overlap u/D)``.
-``params`` is built by :func:`kernel_params`. Kernels contain no physics beyond jamkit.law.
+``params`` is built by :func:`kernel_params`. Each kernel writes out the law of jamkit.law (Eqs. 1-4), no more.
 """
 
 from __future__ import annotations
