@@ -50,6 +50,9 @@ def _vec2(angle):
 # --------------------------------------------------------------------------------------- 3.1 ---
 
 
+# Derivations call each other (Eq. 21 builds on Eq. 16, ...): each builder is cached, so that each
+# record is built once.
+@lru_cache(maxsize=None)
 def eq05() -> Derivation:
     """Eq. 5 [identity; dimensionless]: volume density rho_V = total disk area / container area, for a
     bidisperse set in a circle.
@@ -74,6 +77,7 @@ def eq05() -> Derivation:
     )
 
 
+@lru_cache(maxsize=None)
 def eq06() -> Derivation:
     """Eq. 6 [definition; dimensionless]: volume fraction phi = rho_V minus the intersection area per
     container area.
@@ -107,6 +111,7 @@ def _handshake_sample():
     return sum(counts), len(pairs), len(walls)
 
 
+@lru_cache(maxsize=None)
 def eq07() -> Derivation:
     """Eq. 7 [identity; dimensionless]: average contact number Z = (1/N) sum_alpha Z_alpha ~ 2 N_C / N.
     """
@@ -133,6 +138,7 @@ def eq07() -> Derivation:
     )
 
 
+@lru_cache(maxsize=None)
 def eq08() -> Derivation:
     """Eq. 8 [identity; 1/area]: contact number density rho_NC = N_C / A* = Z rho_V / (2 <A_G>)."""
     subs = {n.Z: 2 * n.N_C / n.N, n.rho_v: n.A / n.A_star, n.A_G: n.A / n.N}
@@ -156,6 +162,7 @@ def eq08() -> Derivation:
 # --------------------------------------------------------------------------------------- 3.2 ---
 
 
+@lru_cache(maxsize=None)
 def eq09() -> Derivation:
     """Eq. 9 [definition; force/length]: wall pressure P_a = total normal wall force / container
     perimeter.
@@ -183,6 +190,7 @@ def _pair_vectors():
     return xa, xb, xc, f, normal
 
 
+@lru_cache(maxsize=None)
 def eq10() -> Derivation:
     """Eq. 10 [identity; force x length (per pair)]: stress tensor: sum over disks of f (x_C - x_alpha)
     ~ sum over contacts of f x^{alpha alphabar}.
@@ -217,6 +225,7 @@ def eq10() -> Derivation:
     )
 
 
+@lru_cache(maxsize=None)
 def eq11() -> Derivation:
     """Eq. 11 [definition; force/length]: stress-tensor pressure P_b = |tr(T)/2| (2D: trace over the
     dimension).
@@ -235,6 +244,7 @@ def eq11() -> Derivation:
     )
 
 
+@lru_cache(maxsize=None)
 def eq12() -> Derivation:
     """Eq. 12 [derivation; force/length]: P = (1/2A*) sum f_n x = (1/2) rho_NC <f_n (r^alpha +
     r^alphabar - u)>.
@@ -268,6 +278,7 @@ def eq12() -> Derivation:
     )
 
 
+@lru_cache(maxsize=None)
 def eq13() -> Derivation:
     """Eq. 13 [derivation; force/length]: P = (1/2) rho_NC <(D - u) f_n> with D = r^alpha + r^alphabar.
     """
@@ -284,6 +295,7 @@ def eq13() -> Derivation:
     )
 
 
+@lru_cache(maxsize=None)
 def eq14() -> Derivation:
     """Eq. 14 [identity; area]: dA* = -A* d rho_V / rho_V (at fixed disk area A)."""
     a_star_of_rho = n.A / n.rho_v
@@ -306,6 +318,7 @@ def eq14() -> Derivation:
     )
 
 
+@lru_cache(maxsize=None)
 def eq15() -> Derivation:
     """Eq. 15 [identity; force/length]: bulk modulus K = -A* dP/dA* = rho_V dP/d rho_V."""
     definition = -n.A_star * sp.diff(P_of(n.A / n.A_star), n.A_star)
@@ -329,6 +342,7 @@ def eq15() -> Derivation:
 # --------------------------------------------------------------------------------------- 3.3 ---
 
 
+@lru_cache(maxsize=None)
 def eq16() -> Derivation:
     """Eq. 16 [derivation; dimensionless (P/K_n)]: P* = (1/4 pi) Z rho_V <D^2 (U - U^2)> / <r^2>."""
     p = eq13().rhs
@@ -361,6 +375,7 @@ def _radius_density(var):
     return n.k_B * sp.DiracDelta(var - n.r_B) + n.k_S * sp.DiracDelta(var - n.r_S)
 
 
+@lru_cache(maxsize=None)
 def eq17() -> Derivation:
     """Eq. 17 [definition; 1/length]: bidisperse radius distribution p_r(r) = k_B delta(r - r_B) + k_S
     delta(r - r_S).
@@ -378,6 +393,7 @@ def eq17() -> Derivation:
     )
 
 
+@lru_cache(maxsize=None)
 def eq18() -> Derivation:
     """Eq. 18 [assumption; 1/length^2]: the two radii of a contacting pair are independent, each
     distributed as p_r.
@@ -396,6 +412,7 @@ def eq18() -> Derivation:
     )
 
 
+@lru_cache(maxsize=None)
 def eq19() -> Derivation:
     """Eq. 19 [derivation; 1/length]: distribution of the radii sum D of a contact (three delta peaks).
     """
@@ -425,6 +442,7 @@ def eq19() -> Derivation:
     )
 
 
+@lru_cache(maxsize=None)
 def eq20() -> Derivation:
     """Eq. 20 [derivation; dimensionless]: <D^2>/<r^2> for bidisperse disks as a function of size ratio
     lambda and k_B.
@@ -466,6 +484,7 @@ def eq20() -> Derivation:
     )
 
 
+@lru_cache(maxsize=None)
 def eq21() -> Derivation:
     """Eq. 21 [derivation; dimensionless (P/K_n)]: P* = (1/4 pi) (<D^2>/<r^2>) Z rho_V <U - U^2>."""
     p16 = eq16().rhs
@@ -486,6 +505,7 @@ def eq21() -> Derivation:
     )
 
 
+@lru_cache(maxsize=None)
 def eq22() -> Derivation:
     """Eq. 22 [derivation; dimensionless]: stretch ratio R_new/R of the container radius that raises
     rho_V to rho_V + d rho_V.
@@ -513,6 +533,7 @@ def eq22() -> Derivation:
     )
 
 
+@lru_cache(maxsize=None)
 def eq23() -> Derivation:
     """Eq. 23 [identity; length]: overlap after one affine step x -> lambda x at fixed radii: u + du =
     D - lambda x.
@@ -533,6 +554,7 @@ def eq23() -> Derivation:
     )
 
 
+@lru_cache(maxsize=None)
 def eq24() -> Derivation:
     """Eq. 24 [derivation; dimensionless]: affine compression: du/(D - u) = d rho_V / (2 rho_V)."""
     stretch = eq22().rhs
@@ -563,6 +585,7 @@ def _affine_ode(dimension=2):
     return u_of, sp.Eq(u_of(n.rho_v).diff(n.rho_v), (n.D - u_of(n.rho_v)) / (dimension * n.rho_v))
 
 
+@lru_cache(maxsize=None)
 def eq25() -> Derivation:
     """Eq. 25 [derivation; length]: overlap under affine compression without new contacts: u = D - (D -
     u0) sqrt(rho_V0/rho_V).
@@ -587,6 +610,7 @@ def eq25() -> Derivation:
     )
 
 
+@lru_cache(maxsize=None)
 def eq26() -> Derivation:
     """Eq. 26 [derivation; length]: from the jamming point (u0 = 0 at rho_VC): u = (1 -
     sqrt(rho_VC/rho_V)) D.
@@ -612,6 +636,7 @@ def affine_reduced_overlap():
     return sp.simplify(eq26().rhs / n.D)
 
 
+@lru_cache(maxsize=None)
 def eq27() -> Derivation:
     """Eq. 27 [derivation; dimensionless (P/K_n)]: reduced pressure for affine compression without new
     contacts.
@@ -641,6 +666,7 @@ def eq27() -> Derivation:
     )
 
 
+@lru_cache(maxsize=None)
 def eq28() -> Derivation:
     """Eq. 28 [derivation; dimensionless (K/K_n)]: reduced bulk modulus for affine compression without
     new contacts.
@@ -662,6 +688,7 @@ def eq28() -> Derivation:
     )
 
 
+@lru_cache(maxsize=None)
 def eq29() -> Derivation:
     """Eq. 29 [derivation; dimensionless (P/K_n)]: P* with linear mean overlap <U> = K_U Delta rho_V
     and <U^2> ~ <U>^2.
@@ -689,6 +716,7 @@ def eq29() -> Derivation:
     )
 
 
+@lru_cache(maxsize=None)
 def eq30() -> Derivation:
     """Eq. 30 [derivation; dimensionless (K/K_n)]: K* = (rho_VC + Delta rho_V) dP*/d Delta rho_V."""
     k15 = n.rho_v * sp.diff(P_star_of(n.rho_v - n.rho_vc), n.rho_v)  # P* as a function of Delta rho_V
@@ -714,6 +742,7 @@ def paper_d2_over_r2():
     return eq20().rhs.subs({n.lam: SIZE_RATIO_PAPER, n.k_B: BIG_FRACTION_PAPER})
 
 
+@lru_cache(maxsize=None)
 def eq31() -> Derivation:
     """Eq. 31 [derivation; dimensionless (P/K_n)]: Eq. 29 with the paper's numbers: K_U = 0.345, rho_VC
     = 0.831, <D^2>/<r^2> from Eq. 20.
@@ -741,19 +770,19 @@ def eq31() -> Derivation:
     )
 
 
+#: The derivation builders of section 3, in equation order (Eqs. 5-31).
+BUILDERS = (
+    eq05, eq06, eq07, eq08, eq09, eq10, eq11, eq12, eq13, eq14, eq15, eq16, eq17, eq18, eq19, eq20, eq21,
+    eq22, eq23, eq24, eq25, eq26, eq27, eq28, eq29, eq30, eq31,
+)
+
+
 @lru_cache(maxsize=None)
 def all_derivations() -> dict[str, Derivation]:
     """Every equation of section 3, keyed by its number as a string, in order."""
-    builders = [globals()[f"eq{k:02d}"] for k in range(5, 32)]
-    return {d.number: d for d in (b() for b in builders)}
+    return {d.number: d for d in (b() for b in BUILDERS)}
 
 
 def derivation(number) -> Derivation:
     """The derivation of one equation (``16`` or ``"16"``)."""
     return all_derivations()[str(number)]
-
-
-# Derivations call each other (Eq. 21 builds on Eq. 16, ...): build each record once.
-for _name in [f"eq{_k:02d}" for _k in range(5, 32)]:
-    globals()[_name] = lru_cache(maxsize=None)(globals()[_name])
-del _name
