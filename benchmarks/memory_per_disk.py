@@ -10,8 +10,9 @@ import resource
 import sys
 
 from jamkit.measure import measure
+from jamkit.protocols import squeeze_to
 from jamkit.relax import relax
-from jamkit.scenarios import loose, squeeze
+from jamkit.scenarios import loose
 
 
 def peak_rss_bytes() -> int:
@@ -19,7 +20,7 @@ def peak_rss_bytes() -> int:
 
 
 def one_state(n: int) -> None:
-    q, _ = relax(squeeze(loose(n, 1), 0.86), max_steps=300, on_limit="flag")
+    q, _ = relax(squeeze_to(loose(n, 1), 0.86), max_steps=300, on_limit="flag")
     measure(q)
 
 

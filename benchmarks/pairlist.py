@@ -1,7 +1,7 @@
 """Pair-list builders and disk order (issue 13, item 2): cKDTree vs the numba cell list, and the force
 kernels' cost per contact with disks in their stored (random) order vs sorted along a Morton curve.
 
-Scenes: ``scenarios.squeeze(scenarios.loose(N, seed=0), rho_V = 0.86)`` (the affine squeeze of the
+Scenes: ``protocols.squeeze_to(scenarios.loose(N, seed=0), rho_V = 0.86)`` (the affine squeeze of the
 paper's random start; static relaxation is not needed to time a pair list or a kernel call), in a
 circular wall and in a periodic box, N = 2000, 5000, 20000 (and 100000 with --big).
 
@@ -45,6 +45,7 @@ from jamkit.cells import cell_pairs  # noqa: E402
 from jamkit.constants import SKIN  # noqa: E402
 from jamkit.kernels import kernel_params, numba_fast  # noqa: E402
 from jamkit.neighbors import _kdtree_pairs  # noqa: E402
+from jamkit.protocols import squeeze_to  # noqa: E402
 
 OUT = Path(__file__).resolve().parent / "out"
 
@@ -98,7 +99,7 @@ def _kernel_costs(p, pairs, repeats):
 
 
 def bench(n, boundary, repeats):
-    p = scenarios.squeeze(scenarios.loose(n, seed=0, boundary=boundary), 0.86)
+    p = squeeze_to(scenarios.loose(n, seed=0, boundary=boundary), 0.86)
     pos, radii, bnd = p.positions, p.radii, p.boundary
     a = _kdtree_pairs(pos, radii, bnd, SKIN)
     b = cell_pairs(pos, radii, bnd, SKIN)

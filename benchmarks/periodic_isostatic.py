@@ -45,9 +45,9 @@ from _machine import print_machine  # noqa: E402
 from jamkit.constants import CONTACT_OVERLAP  # noqa: E402
 from jamkit.measure import contacts, rattlers  # noqa: E402
 from jamkit.neighbors import verlet_pairs  # noqa: E402
-from jamkit.protocols import jam_at_pressure  # noqa: E402
+from jamkit.protocols import jam_at_pressure, squeeze_to  # noqa: E402
 from jamkit.relax import relax  # noqa: E402
-from jamkit.scenarios import loose, squeeze  # noqa: E402
+from jamkit.scenarios import loose  # noqa: E402
 
 
 def counts(p) -> dict:
@@ -84,7 +84,7 @@ def main() -> None:
     n_iso = 0
     for seed in range(args.seeds):
         t = time.perf_counter()
-        start, _ = relax(squeeze(loose(args.n, seed, boundary="periodic"), 0.80))
+        start, _ = relax(squeeze_to(loose(args.n, seed, boundary="periodic"), 0.80))
         jp = jam_at_pressure(start, args.p_target, d_rho=0.005)
         a = counts(jp.packing)
         jamkit.constants.FORCE_FLOOR = floor if args.force_floor is None else args.force_floor  # read at call time

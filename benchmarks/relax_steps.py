@@ -32,6 +32,7 @@ import jamkit  # noqa: E402
 from jamkit import constants as C  # noqa: E402
 from jamkit import scenarios  # noqa: E402
 from jamkit.io import load_packing, save_packing  # noqa: E402
+from jamkit.protocols import squeeze_to  # noqa: E402
 
 OUT = Path(__file__).resolve().parent / "out"
 
@@ -70,7 +71,7 @@ def near_jamming(n: int = 1024, seeds=(1, 2, 3), target: float = 1e-7) -> None:
             rho = r1 - (p1 - target) / slope
             if rho <= lo + 0.1 * (r1 - lo):
                 rho = 0.5 * (lo + r1)
-            start = scenarios.squeeze(q1, rho)
+            start = squeeze_to(q1, rho)
             q, rep = jamkit.relax(start, on_limit="flag")
             if not rep.converged:
                 print(f"  seed {seed}: a trial at rho_V = {rho:.9f} did not relax ({rep.reason}, residual "

@@ -1,7 +1,7 @@
 """Cost per quasi-static state against N, side by side with LAMMPS when ``lmp`` is on the PATH (issue 13, 3-4).
 
 One quasi-static state = the paper's step: a static packing at rho_V ~ 0.85 (``scenarios.dense``, circle
-container, seed 0) whose wall radius is multiplied by 0.999 (``protocols.shrink``, positions kept, as a
+container, seed 0) whose wall radius is multiplied by 0.999 (``protocols.scale_container``, positions kept, as a
 compression does), relaxed by ``jamkit.relax`` with every default (FIRE, tol = max |F| / mean |f_c| <= 1e-6,
 numba kernel, the time-step check). ``--states`` successive shrinks per N; every one starts from a packing
 relaxed by jamkit itself, so all are steady states. Per N the script prints the median CPU time
@@ -62,7 +62,7 @@ import numpy as np  # noqa: E402
 import jamkit  # noqa: E402
 from jamkit import scenarios  # noqa: E402
 from jamkit.io import load_packing, save_packing  # noqa: E402
-from jamkit.protocols import shrink  # noqa: E402
+from jamkit.protocols import scale_container  # noqa: E402
 
 # importlib: the package re-exports the function jamkit.relax, which shadows the submodule attribute.
 _relax = importlib.import_module("jamkit.relax")
@@ -176,7 +176,7 @@ def jamkit_row(n: int, mu: float, seed: int, states: int) -> JamkitRow:
     cpu, wall, steps, rebuilds, newton = [], [], [], [], []
     timer = SelfTimes()
     for k in range(states):
-        begin = shrink(p, SHRINK)
+        begin = scale_container(p, SHRINK)
         with timer:
             t_cpu, t_wall = time.process_time(), time.perf_counter()
             p, rep = jamkit.relax(begin)
@@ -188,7 +188,7 @@ def jamkit_row(n: int, mu: float, seed: int, states: int) -> JamkitRow:
         print(f"  jamkit N={n} state {k + 1}: {rep.steps} steps, {rep.n_rebuilds} rebuilds, "
               f"{rep.newton_iterations} Newton iterations, "
               f"CPU {cpu[-1]:.3f} s, wall {wall[-1]:.3f} s", flush=True)
-    bpd = bytes_per_disk(shrink(p, SHRINK), n)
+    bpd = bytes_per_disk(scale_container(p, SHRINK), n)
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # Linux reports KiB
     split = {k: round(v, 4) for k, v in timer.t.items()}
     split["fire"] = round(sum(wall) - sum(timer.t.values()), 4)
@@ -282,7 +282,7 @@ def main() -> None:
     info = _machine.print_machine()
 
     print(f"jamkit: 0.1 % shrinks at rho_V {RHO_V}, mu = {a.mu:g}, {a.states} states per N", flush=True)
-    warm = shrink(start_packing(sizes[0], a.mu, a.seed), SHRINK)
+    warm = scale_container(start_packing(sizes[0], a.mu, a.seed), SHRINK)
     jamkit.relax(warm)  # a whole untimed relaxation: every numba path (rebuild, finish) compiled first
     rows = [jamkit_row(n, a.mu, a.seed, a.states) for n in sizes]
 

@@ -97,9 +97,9 @@ from jamkit import constants as C  # noqa: E402
 from jamkit import formulas  # noqa: E402
 from jamkit.errors import ConvergenceError, InstabilityError  # noqa: E402
 from jamkit.measure import contacts, measure, rattlers  # noqa: E402
-from jamkit.protocols import find_jamming_point, shrink  # noqa: E402
+from jamkit.protocols import find_jamming_point, scale_container, squeeze_to  # noqa: E402
 from jamkit.relax import relax  # noqa: E402
-from jamkit.scenarios import dense, loose, squeeze  # noqa: E402
+from jamkit.scenarios import dense, loose  # noqa: E402
 from jamkit.stability import omega_max  # noqa: E402
 
 OUT = Path(__file__).resolve().parent / "out"
@@ -126,15 +126,15 @@ def build_scenes(n: int, seed: int) -> tuple[dict, dict]:
     info = {}
     t = time.perf_counter()
     base = dense(n, 0.86, seed=seed, kernel=KERNEL)
-    a = shrink(base, 0.999)  # 0.1 % of the radius, positions kept: one quasi-static step
+    a = scale_container(base, 0.999)  # 0.1 % of the radius, positions kept: one quasi-static step
     info["dense"] = {"rho_v": a.rho_v, "build_seconds": time.perf_counter() - t,
                      "description": f"dense({n}, 0.86, seed={seed}), radius shrunk by 0.1 %"}
     t = time.perf_counter()
-    p0, _ = relax(squeeze(loose(n, seed), 0.75), kernel=KERNEL)
+    p0, _ = relax(squeeze_to(loose(n, seed), 0.75), kernel=KERNEL)
     jp = find_jamming_point(p0, d_rho=0.005, precision=1e-4, kernel=KERNEL)
     rho_vc = 0.5 * (jp.bracket[0] + jp.bracket[1])
     target = rho_vc + 1e-3
-    b = shrink(jp.packing, formulas.stretch_ratio(jp.packing.rho_v, target - jp.packing.rho_v))
+    b = scale_container(jp.packing, formulas.stretch_ratio(jp.packing.rho_v, target - jp.packing.rho_v))
     info["nearjam"] = {"rho_v": b.rho_v, "rho_vc": rho_vc, "rho_vc_bracket": list(jp.bracket),
                        "delta_rho_v": b.rho_v - rho_vc, "build_seconds": time.perf_counter() - t,
                        "description": f"jamming point of loose({n}, seed={seed}) (bisected to 1e-4), "
@@ -327,7 +327,7 @@ def main(argv=None) -> int:
     machine0 = _machine.print_machine()
     t = time.perf_counter()
     for _label, kw in METHODS_QUICK:  # load the numba functions before any timing
-        relax(squeeze(loose(40, 0), 0.9), tol=1e-4, kernel=KERNEL, **kw)
+        relax(squeeze_to(loose(40, 0), 0.9), tol=1e-4, kernel=KERNEL, **kw)
     print(f"warm-up: {time.perf_counter() - t:.1f} s")
     scenes, info = build_scenes(n, a.seed)
     for name, i in info.items():

@@ -156,7 +156,7 @@ def _print_mapping(m: dict) -> None:
 def cmd_init(a) -> int:
     from .io import save_packing
     from .law import LinearContact
-    from .scene import random_loose_packing, random_overlapping_packing
+    from .scenarios import random_loose_packing, random_overlapping_packing
 
     build = random_overlapping_packing if a.overlapping else random_loose_packing
     p = build(a.n, a.rho, boundary=a.boundary, law=LinearContact(kn=a.kn, mu=a.mu), seed=a.seed)
@@ -173,8 +173,8 @@ def cmd_relax(a) -> int:
 
     p = load_packing(a.input, format=a.format)
     if a.squeeze is not None:
-        from .scenarios import squeeze
-        p = squeeze(p, a.squeeze)
+        from .protocols import squeeze_to
+        p = squeeze_to(p, a.squeeze)
     q, rep = relax(p, method=a.method, tol=a.tol, kernel=a.kernel, max_steps=a.max_steps)
     save_packing(q, a.out)
     out = {"report": rep.as_dict(), "measure": measure(q)}
@@ -500,7 +500,7 @@ def build_parser() -> argparse.ArgumentParser:
     from .constants import DEFAULT_TOL
     from .kernels import KERNELS
     from .relax import METHODS, relax
-    from .scene import OVERLAP_START_LIMIT, RSA_LIMIT
+    from .scenarios import OVERLAP_START_LIMIT, RSA_LIMIT
 
     ap = _Parser(prog="jamkit", description="Jammed soft-disk packings under isotropic compression. Units: "
                  "small-disk diameter d_S = 1, areal mass density 1, time t0 = sqrt(m_S / K_n).",

@@ -43,7 +43,7 @@ The soft model differs in the tangential direction
 --------------------------------------------------
 jamkit's contact has a tangential spring :math:`K_s = K_n/2` capped at :math:`\\mu K_n u` (Eq. 4) and
 dashpots with damping ratio :math:`\\xi(e)`. Normal: the linear spring-dashpot contact gives exactly
-:math:`g_n' = -e g_n` (contact ends at u = 0; :func:`jamkit.damping_ratio_from_restitution`), so e_n
+:math:`g_n' = -e g_n` (contact ends at u = 0; :func:`jamkit.law.damping_ratio_from_restitution`), so e_n
 matches as dt -> 0. Tangential: the cap uses the elastic force, and over a contact
 :math:`\\int K_n u\\,dt = J_n` exactly (the dashpot impulse :math:`\\gamma\\int \\dot u\\,dt` vanishes
 because u starts and ends at 0); so *when the contact slides throughout*, :math:`J_t = \\mu J_n` as in
@@ -461,10 +461,11 @@ def run_crosscheck(n: int = 500, seeds: int = 5, mu: float = 0.0, progress: bool
 
     # 1. geometry
     say("contact geometry ...", flush=True)
+    from .protocols import squeeze_to
     from .relax import relax
-    from .scenarios import loose, squeeze
+    from .scenarios import loose
 
-    dense, _ = relax(squeeze(loose(n, 0), 0.88), tol=1e-3, on_limit="flag")
+    dense, _ = relax(squeeze_to(loose(n, 0), 0.88), tol=1e-3, on_limit="flag")
     g = compare_contact_geometry(dense)
     tol = TOLERANCES["geometry"]
     rows.append(_row("geometry: disk pairs (u > 1e-9)", g["n_pairs"], g["n_pairs"] if g["pairs_equal"] else -1, 0,

@@ -492,7 +492,7 @@ def write_xyz(p: Packing, path: str | os.PathLike, forces: bool = True) -> None:
     >>> import os, tempfile, jamkit
     >>> p = jamkit.Packing([[0.0, 0.0], [0.9, 0.0]], [0.5, 0.7], boundary=jamkit.CircularWall(radius=3.0))
     >>> path = os.path.join(tempfile.mkdtemp(), "p.xyz")
-    >>> jamkit.write_xyz(p, path)
+    >>> jamkit.io.write_xyz(p, path)
     >>> q = jamkit.load_packing(path)
     >>> q.boundary, bool(abs(q.positions - p.positions).max() <= 6 * 2.3e-16)
     (CircularWall(radius=3.0, kn=None, mu=None), True)
@@ -687,7 +687,7 @@ def write_lammps_data(p: Packing, path: str | os.PathLike) -> None:
     >>> import os, tempfile, jamkit
     >>> p = jamkit.Packing([[0.0, 0.0], [0.9, 0.0]], [0.5, 0.7], boundary=jamkit.PeriodicBox(side=4.0))
     >>> path = os.path.join(tempfile.mkdtemp(), "p.data")
-    >>> jamkit.write_lammps_data(p, path)
+    >>> jamkit.io.write_lammps_data(p, path)
     >>> [line.split()[2:4] for line in open(path).read().splitlines()[-2:]]  # diameter, density 3/(4r)
     [['1.0', '1.5'], ['1.4', '1.0714285714285714']]
     >>> jamkit.load_packing(path).positions.tolist() == p.positions.tolist()

@@ -54,7 +54,7 @@ from .relax import RelaxReport, relax
 
 __all__ = [
     "compress", "CompressionState", "find_jamming_point", "refine_jamming", "jam_at_pressure",
-    "extrapolate_jamming", "JammingPoint", "PROTOCOLS", "shrink", "P_TARGET", "LOG_STEP_START",
+    "extrapolate_jamming", "JammingPoint", "PROTOCOLS", "scale_container", "squeeze_to", "P_TARGET", "LOG_STEP_START",
     "compress_to", "log_densities", "PressureDropWarning", "JAMMING_MAX_HALVINGS", "trial_step_limit",
 ]
 
@@ -104,9 +104,18 @@ class CompressionState:
     flag: str = ""
 
 
-def shrink(p: Packing, factor: float, rescale_positions: bool = False) -> Packing:
-    """Shrink the boundary by ``factor`` (< 1); positions are kept, or rescaled with it (always in a
-    periodic box, whose positions live in the box)."""
+def scale_container(p: Packing, factor: float, *, rescale_positions: bool = False) -> Packing:
+    """One protocol step's container change: lengths of the boundary times ``factor`` (< 1 compresses:
+    rho_V becomes rho_V / factor^2). Disk positions are kept (the non-affine step: new overlaps at the
+    wall, for relax to resolve), or with ``rescale_positions`` multiplied by ``factor`` too (the affine
+    step; always in a periodic box, whose positions live in the box). No relaxation.
+
+    >>> from jamkit.scenarios import loose
+    >>> p = loose(20, seed=1)
+    >>> q = scale_container(p, 0.99)
+    >>> bool((q.positions == p.positions).all()), round(q.rho_v * 0.99**2 / p.rho_v, 12)
+    (True, 1.0)
+    """
     if rescale_positions or isinstance(p.boundary, PeriodicBox):
         return p.replace(positions=p.positions * factor, boundary=p.boundary.scaled(factor))
     try:
@@ -115,6 +124,20 @@ def shrink(p: Packing, factor: float, rescale_positions: bool = False) -> Packin
         raise InputError(f"shrinking the container by the factor {factor:.6g} leaves disks wholly outside the "
                          f"wall ({exc}) The previous state was not relaxed far enough from the wall: lower the "
                          "compression step d_rho, or rescale positions with the container.") from None
+
+
+def squeeze_to(p: Packing, rho_v: float) -> Packing:
+    """The affine squeeze to a density: :func:`scale_container` with positions rescaled, by the stretch
+    ratio :math:`\\sqrt{\\rho_V / \\rho_V'}` that makes rho_V (Eq. 5) equal ``rho_v`` (a target, not a
+    step; ``rho_v`` below the current density expands). No relaxation: overlaps grow with it.
+
+    >>> from jamkit.scenarios import loose
+    >>> round(squeeze_to(loose(20, seed=1), 0.86).rho_v, 12)
+    0.86
+    """
+    if isinstance(rho_v, bool) or not isinstance(rho_v, (int, float)) or not (math.isfinite(rho_v) and rho_v > 0):
+        raise InputError(f"the target density rho_V must be a positive finite number, got {rho_v!r}.")
+    return scale_container(p, math.sqrt(p.rho_v / rho_v), rescale_positions=True)
 
 
 def _check(p: Packing, rho_end: float, d_rho: float, protocol: str) -> None:
@@ -270,7 +293,7 @@ def compress(
         if protocol == "nonaffine":
             check = rho + step >= rho_checked + DT_CHECK_EVERY_RHO
             rho_checked = rho + step if check else rho_checked
-            start = shrink(p, formulas.stretch_ratio(rho, step), rescale_positions)
+            start = scale_container(p, formulas.stretch_ratio(rho, step), rescale_positions=rescale_positions)
             begin = start
             if predictor == "linear":
                 begin = predict_linear(start).packing
@@ -298,7 +321,7 @@ def compress(
                     yield st
                 continue
         else:
-            q, report = shrink(p, formulas.stretch_ratio(rho, step), rescale_positions=True), None
+            q, report = scale_container(p, formulas.stretch_ratio(rho, step), rescale_positions=True), None
             m = meas(q)
         index += 1
         flag = _flag(report, prev_m, m, index)
@@ -422,7 +445,7 @@ class _Trials:
     def __call__(self, start: Packing, rho: float) -> tuple[Packing, float]:
         """Relax ``start`` taken to density ``rho`` (compressed or, below it, decompressed); (packing, P*)."""
         ratio = formulas.stretch_ratio(start.rho_v, rho - start.rho_v)
-        q, rep = relax(shrink(start, ratio, self.rescale), **self.kw)
+        q, rep = relax(scale_container(start, ratio, rescale_positions=self.rescale), **self.kw)
         self.count += 1
         self.converged = rep.converged
         self.unconverged += not rep.converged

@@ -49,9 +49,9 @@ from .io import atomic_write_text, load_packing, packing_arrays, save_packing, w
 from .kernels import KERNELS
 from .measure import bulk_modulus, is_jammed
 from .packing import Packing, require_memory
-from .protocols import PROTOCOLS, compress, compress_to, find_jamming_point, jam_at_pressure, refine_jamming
+from .protocols import PROTOCOLS, compress, compress_to, find_jamming_point, jam_at_pressure, refine_jamming, squeeze_to
 from .relax import METHODS, relax
-from .scenarios import loose, squeeze
+from .scenarios import loose
 
 __all__ = ["RunParams", "RunDirectory", "RunResult", "run_compression", "params_from_packing", "read_states",
            "STATE_COLUMNS", "TIMING_COLUMNS"]
@@ -625,7 +625,7 @@ def _start_packing(par: RunParams, start: Packing | None) -> tuple[Packing, floa
     elif par.rho_start > base.rho_v:
         # Preparing the start: an affine squeeze and one relaxation (the paper's path to rho_start
         # is not recorded; its cost is reported separately as start_seconds).
-        base, _ = relax(squeeze(base, par.rho_start), method=par.method, tol=par.tol, kernel=par.kernel)
+        base, _ = relax(squeeze_to(base, par.rho_start), method=par.method, tol=par.tol, kernel=par.kernel)
     if par.log_steps:
         # Log-spaced steps start from a pressure-targeted jamming packing (P* ~ P_TARGET).
         base = jam_at_pressure(base, d_rho=par.d_rho, method=par.method, tol=par.tol, kernel=par.kernel,

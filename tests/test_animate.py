@@ -14,13 +14,14 @@ from jamkit.animate import animate_packings, animate_run, movie_scales
 from jamkit.errors import InputError, RunDirectoryError
 from jamkit.io import save_packing
 from jamkit.live import LiveView
-from jamkit.scenarios import dense, squeeze
+from jamkit.protocols import squeeze_to
+from jamkit.scenarios import dense
 
 
 def _frames():
     # One packing squeezed in three steps (no relaxation needed for a picture): forces grow with rho_V.
     p = dense(20, 0.86, seed=1, kernel="numpy")
-    return [squeeze(p, rho) for rho in (0.86, 0.88, 0.90)]
+    return [squeeze_to(p, rho) for rho in (0.86, 0.88, 0.90)]
 
 
 def _gif_frames(path) -> int:

@@ -13,6 +13,7 @@ from conftest import net_force
 import jamkit
 from jamkit import constants as C
 from jamkit import scenarios
+from jamkit.protocols import squeeze_to
 from jamkit.stability import omega_max
 
 
@@ -164,7 +165,7 @@ def test_checked_default_step_follows_the_unchecked_path_where_the_cap_is_stable
     (a static packing squeezed by 2-10 %) rebuilds its pair list, so a bound that clipped the step at a
     rebuild without sharpening it first would show."""
     p = scenarios.dense(200, 0.86, seed=3, mu=mu)
-    start = scenarios.squeeze(p, rho_v)
+    start = squeeze_to(p, rho_v)
     cap = C.FIRE_DT_MAX_FRICTIONAL if mu > 0 else C.FIRE_DT_MAX
     assert C.STABILITY_SAFETY * 2.0 / omega_max(start) > cap * start.time_unit
     qa, ra = jamkit.relax(start, check_dt=True)

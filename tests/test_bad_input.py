@@ -283,16 +283,16 @@ def _fixed_memory_and_a_tripwire(monkeypatch):
     """Fixed available memory, and a tripwire on random placement: a size that slipped through would
     otherwise spend an hour placing disks, so reaching placement with a huge N fails at once instead."""
     import jamkit.packing
-    import jamkit.scene
+    import jamkit.scenarios
 
     monkeypatch.setattr(jamkit.packing, "available_memory_bytes", lambda: FAKE_AVAILABLE)
-    place = jamkit.scene._place
+    place = jamkit.scenarios._place
 
     def guarded(radii, *args):
         assert len(radii) <= 10**5, f"N = {len(radii)} reached random placement instead of being refused"
         return place(radii, *args)
 
-    monkeypatch.setattr(jamkit.scene, "_place", guarded)
+    monkeypatch.setattr(jamkit.scenarios, "_place", guarded)
 
 
 @pytest.mark.parametrize("available, n_max", [(2**30, 2**30 // 4096), (FAKE_AVAILABLE, FAKE_AVAILABLE // 4096)])

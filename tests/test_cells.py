@@ -11,6 +11,7 @@ import jamkit
 from jamkit import scenarios
 from jamkit.cells import cell_pairs
 from jamkit.neighbors import _kdtree_pairs, verlet_pairs
+from jamkit.protocols import squeeze_to
 
 
 def brute_pairs(pos, radii, boundary, skin):
@@ -32,7 +33,7 @@ def brute_pairs(pos, radii, boundary, skin):
 @pytest.mark.parametrize("rho, skin", [(0.5, 0.1), (0.86, 0.1), (1.4, 0.1), (0.86, 1.0)])
 def test_cell_list_is_the_verlet_list(boundary, rho, skin):
     # skin 1.0 lists ~5 partners per disk, more than the first buffer (4 N pairs): the retry path.
-    p = scenarios.squeeze(scenarios.loose(300, seed=3, boundary=boundary), rho)
+    p = squeeze_to(scenarios.loose(300, seed=3, boundary=boundary), rho)
     got = cell_pairs(p.positions, p.radii, p.boundary, skin)
     assert got is not None and got.dtype == np.int64
     np.testing.assert_array_equal(got, brute_pairs(p.positions, p.radii, p.boundary, skin))

@@ -152,14 +152,14 @@ def test_restitution_matches_the_dashpot(xi, wall):
     (gamma dt / 2 m_eff)(1 + e) = xi h (1 + e), with h = omega0 dt, gamma = 2 xi sqrt(m_eff K_n); (2) the
     spring force is continuous, so the rest of the scheme (and the dashpot seeing the half-step velocity)
     errs at O(h^2), bounded by h^2 (the undamped case shows 0.12 h^2). Tolerance: xi h (1 + e) + h^2."""
-    e_exact = jamkit.restitution_from_damping_ratio(xi)
+    e_exact = jamkit.law.restitution_from_damping_ratio(xi)
     for h in (0.05, 0.02, 0.005):
         e = {k: _collide(xi, h, wall, k) for k in ("numba", "numpy")}
         assert e["numba"] == pytest.approx(e["numpy"], rel=1e-10)
         assert abs(e["numba"] - e_exact) <= xi * h * (1 + e_exact) + h * h, f"h = {h}: e = {e['numba']}"
     # and the damping ratio <-> restitution maps are inverse to each other
     if xi > 0:
-        assert jamkit.damping_ratio_from_restitution(e_exact) == pytest.approx(xi, rel=1e-12)
+        assert jamkit.law.damping_ratio_from_restitution(e_exact) == pytest.approx(xi, rel=1e-12)
 
 
 # --- the Coulomb cap at every step ---------------------------------------------------------------

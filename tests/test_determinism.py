@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import jamkit
-from jamkit.protocols import compress
-from jamkit.scenarios import loose, squeeze
+from jamkit.protocols import compress, squeeze_to
+from jamkit.scenarios import loose
 
 
 def _digest(p: jamkit.Packing) -> str:
@@ -23,7 +23,7 @@ def _digest(p: jamkit.Packing) -> str:
 @pytest.mark.parametrize("mu", [0.0, 0.5])
 def test_same_seed_same_bits(kernel, mu):
     def once():
-        states = list(compress(squeeze(loose(60, seed=7, mu=mu), 0.8), 0.9, 0.05, kernel=kernel))
+        states = list(compress(squeeze_to(loose(60, seed=7, mu=mu), 0.8), 0.9, 0.05, kernel=kernel))
         return _digest(states[-1].packing)
 
     assert once() == once()

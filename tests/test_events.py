@@ -21,7 +21,8 @@ from jamkit.events import (
     diff_contacts,
     wall_contacts,
 )
-from jamkit.scenarios import loose, squeeze
+from jamkit.protocols import squeeze_to
+from jamkit.scenarios import loose
 
 
 def _pairs_set(a):
@@ -31,7 +32,7 @@ def _pairs_set(a):
 @functools.lru_cache(maxsize=None)
 def _scene(boundary: str) -> jamkit.Packing:
     # 30 disks squeezed affinely to rho_V = 0.8 (no relaxation): many overlaps, some wall contacts.
-    return squeeze(loose(30, seed=4, boundary=boundary), 0.8)
+    return squeeze_to(loose(30, seed=4, boundary=boundary), 0.8)
 
 
 # --- contact lists -------------------------------------------------------------------------------

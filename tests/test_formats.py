@@ -56,7 +56,7 @@ def _frictionless(boundary):
 
 
 def _write(p, path, fmt):
-    (jamkit.write_xyz if fmt == "xyz" else jamkit.write_lammps_data)(p, path)
+    (jamkit.io.write_xyz if fmt == "xyz" else jamkit.io.write_lammps_data)(p, path)
 
 
 def _assert_same_setup(p, r):
@@ -116,7 +116,7 @@ def test_springs_are_not_carried_and_this_is_why_the_measures_survive(tmp_path, 
     """The text formats drop the tangential springs: the stress tensor's off-diagonal (friction) part
     goes, its trace (the pressure every measure uses) stays."""
     q = frictional_circle
-    jamkit.write_lammps_data(q, tmp_path / "q.data")
+    jamkit.io.write_lammps_data(q, tmp_path / "q.data")
     r = jamkit.load_packing(tmp_path / "q.data")
     assert r.spring_vectors.shape[0] == 0 and not np.any(r.wall_springs)
     T, Tr = jamkit.stress_tensor(q), jamkit.stress_tensor(r)
@@ -133,7 +133,7 @@ def test_xyz_follows_the_extended_xyz_specification(tmp_path):
     starts at 0 (ASE ignores Origin)."""
     p = _frictionless("circle")
     path = tmp_path / "p.xyz"
-    jamkit.write_xyz(p, path)
+    jamkit.io.write_xyz(p, path)
     lines = path.read_text().splitlines()
     assert int(lines[0]) == p.n and len(lines) == p.n + 2
     info = dict(tok.split("=", 1) for tok in shlex.split(lines[1]))
@@ -194,7 +194,7 @@ def test_format_from_content_and_extension(tmp_path):
     jamkit.save_packing(p, tmp_path / "q.xyz")
     for name in ("q", "q.xyz"):
         assert np.array_equal(jamkit.load_packing(tmp_path / name).positions, p.positions)
-    jamkit.write_xyz(p, tmp_path / "p.xyz")
+    jamkit.io.write_xyz(p, tmp_path / "p.xyz")
     with pytest.raises(jamkit.InputError, match="must not be given as well"):
         jamkit.load_packing(tmp_path / "p.xyz", format="xyz:periodic")
     with pytest.raises(jamkit.InputError, match="unknown packing format"):
@@ -234,7 +234,7 @@ def test_cli_reads_text_formats_and_errors_in_one_line(tmp_path, capsys):
     from jamkit.cli import main
 
     p = _frictionless("periodic")
-    jamkit.write_lammps_data(p, tmp_path / "p.data")
+    jamkit.io.write_lammps_data(p, tmp_path / "p.data")
     (tmp_path / "p.txt").write_bytes((tmp_path / "p.data").read_bytes())
     assert main(["measure", str(tmp_path / "p.txt"), "--format", "lammps", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["p_star"] == jamkit.measure(p)["p_star"]
@@ -298,7 +298,7 @@ def test_lammps_reads_the_data_file_with_jamkit_masses_and_forces(tmp_path, boun
     shaken = p.positions + np.random.default_rng(0).uniform(-0.02, 0.02, size=p.positions.shape)
     p = p.replace(positions=shaken, law=jamkit.LinearContact(kn=2.0))
     data = tmp_path / "p.data"
-    jamkit.write_lammps_data(p, data)
+    jamkit.io.write_lammps_data(p, data)
     text = data.read_text().splitlines()
     script = [ln[4:] for ln in text if ln.startswith("#   ")]
     script = [ln.split("#")[0].replace("THIS_FILE", str(data)) for ln in script]

@@ -114,7 +114,7 @@ def test_xyz_export(tmp_path):
     net disk-disk contact force; in a periodic box those forces sum to zero (Newton's third law)."""
     p = scenarios.dense(50, rho_v=0.9, seed=1, boundary="periodic")
     path = tmp_path / "p.xyz"
-    jamkit.write_xyz(p, path)
+    jamkit.io.write_xyz(p, path)
     lines = path.read_text().splitlines()
     assert int(lines[0]) == p.n and len(lines) == p.n + 2
     assert 'Properties=species:S:1:pos:R:3:radius:R:1:masses:R:1:force:R:2' in lines[1]
@@ -132,7 +132,7 @@ def test_xyz_export(tmp_path):
 def test_lammps_data_export(tmp_path):
     p = near_static_start(60, 2, "circle")
     path = tmp_path / "p.data"
-    jamkit.write_lammps_data(p, path)
+    jamkit.io.write_lammps_data(p, path)
     text = path.read_text().splitlines()
     assert f"{p.n} atoms" in text and "2 atom types" in text
     atoms = text[text.index("Atoms # sphere") + 2:]

@@ -222,10 +222,11 @@ def test_a_replay_that_does_not_reproduce_the_record_is_refused(tmp_path, monkey
 
 def _start_elsewhere(par, start, rho):
     """The run's start packing, prepared at another density: a replay that cannot match the record."""
+    from jamkit.protocols import squeeze_to
     from jamkit.relax import relax
-    from jamkit.scenarios import loose, squeeze
+    from jamkit.scenarios import loose
 
-    q, _ = relax(squeeze(loose(par.n, par.seed, rho_v=0.4), rho), kernel=par.kernel)
+    q, _ = relax(squeeze_to(loose(par.n, par.seed, rho_v=0.4), rho), kernel=par.kernel)
     return q, 0.0
 
 

@@ -17,7 +17,7 @@ import jamkit
 from jamkit import predict, scenarios
 from jamkit.errors import InputError
 from jamkit.measure import rattlers
-from jamkit.protocols import compress, shrink
+from jamkit.protocols import compress, scale_container
 from jamkit.system import System
 
 
@@ -44,7 +44,7 @@ def step():
     """An elastic 0.1 % compression step of a rattler-free periodic packing: its start and its minimum."""
     q = scenarios.dense(120, 1.2, seed=1, boundary="periodic", tol=1e-10)
     assert not rattlers(q).any()  # precondition of the bound: no zero modes but the translations
-    start = shrink(q, 0.999)
+    start = scale_container(q, 0.999)
     ref, rep = jamkit.relax(start, tol=1e-10)  # at the force floor: the minimum to ~1e-11 d_S
     assert rep.converged
     return start, ref
@@ -97,7 +97,7 @@ def test_prediction_of_a_frictional_step_loads_the_springs():
     # tangential slip of the sticking contacts: the predicted packing's springs must carry it (all
     # springs zero before, nonzero after).
     q = scenarios.dense(60, 0.95, seed=2, mu=0.5, boundary="periodic")
-    start = shrink(q, 0.999).replace(spring_pairs=None, spring_vectors=None, wall_springs=None)
+    start = scale_container(q, 0.999).replace(spring_pairs=None, spring_vectors=None, wall_springs=None)
     relaxed, _ = jamkit.relax(start)
     pred = predict.predict_extrapolate(start, 0.5 * start.boundary.displacement(relaxed.positions - start.positions))
     assert pred.accepted

@@ -7,7 +7,7 @@ import pytest
 from jamkit import formulas
 from jamkit.errors import InputError
 from jamkit.measure import contacts, is_jammed
-from jamkit.protocols import compress, find_jamming_point, refine_jamming, shrink
+from jamkit.protocols import compress, find_jamming_point, refine_jamming, scale_container
 from jamkit.scenarios import dense, loose
 
 
@@ -18,7 +18,7 @@ def jammed():
 
 def test_stretch_ratio_lands_on_the_requested_density(jammed):
     rho = jammed.rho_v
-    q = shrink(jammed, formulas.stretch_ratio(rho, 0.005))
+    q = scale_container(jammed, formulas.stretch_ratio(rho, 0.005))
     # The derived ratio sqrt(rho / (rho + d rho)) is exact: only round-off of a square root remains.
     assert q.rho_v == pytest.approx(rho + 0.005, rel=1e-14)
 

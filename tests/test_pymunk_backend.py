@@ -28,7 +28,8 @@ from jamkit.crosscheck import TOLERANCES, collision_cases, pymunk_collision, rig
 from jamkit.errors import InputError  # noqa: E402
 from jamkit.measure import contacts  # noqa: E402
 from jamkit.neighbors import contact_pairs  # noqa: E402
-from jamkit.scenarios import loose, squeeze  # noqa: E402
+from jamkit.protocols import squeeze_to  # noqa: E402
+from jamkit.scenarios import loose  # noqa: E402
 
 GEOM = TOLERANCES["geometry"]
 
@@ -153,7 +154,7 @@ def test_contact_geometry_is_identical_to_jamkits_with_the_wall(seed, n, density
 def test_a_relaxed_dense_packing_has_identical_geometry():
     from jamkit.crosscheck import compare_contact_geometry
 
-    p, _ = jamkit.relax(squeeze(loose(150, 3), 0.9), tol=1e-4)
+    p, _ = jamkit.relax(squeeze_to(loose(150, 3), 0.9), tol=1e-4)
     g = compare_contact_geometry(p)
     assert g["pairs_equal"] and g["raw_pairs_equal"] and g["wall_equal"]
     assert g["n_pairs"] > 250 and g["n_wall"] > 20
@@ -239,7 +240,7 @@ def test_fast_wall_does_not_tunnel_below_the_documented_step():
 
 
 def test_contacts_after_a_step_are_those_of_the_current_positions():
-    p = squeeze(loose(150, 7), 0.8)
+    p = squeeze_to(loose(150, 7), 0.8)
     scene = pm.PymunkScene(p)
     scene.set_wall_speed(0.01)
     scene.step(0.02, 10)

@@ -14,7 +14,8 @@ import pytest
 import jamkit
 from jamkit.dynamics import integrate
 from jamkit.errors import InputError, InstabilityError
-from jamkit.scenarios import loose, squeeze
+from jamkit.protocols import squeeze_to
+from jamkit.scenarios import loose
 
 EPS = np.finfo(float).eps
 
@@ -86,7 +87,7 @@ def test_bad_values_raise_input_errors():
 
 
 def test_step_without_gravity_or_damping_is_integrate_bit_for_bit():
-    p = squeeze(loose(30, seed=4), 0.85)
+    p = squeeze_to(loose(30, seed=4), 0.85)
     p = p.replace(velocities=np.random.default_rng(1).normal(0, 0.01, (30, 2)))
     space = jamkit.Space(p, kernel="numpy")
     space.step(0.05, n_steps=40)
@@ -310,7 +311,7 @@ def test_frictional_spin_advances_the_angle():
 def test_light_bodies_tighten_the_stable_time_step():
     """A body 100x lighter than pi r^2 raises omega_max by 10: a dt stable for the packing's masses
     is refused for the bodies' (the bound check scales with the lightest mass ratio)."""
-    p = squeeze(loose(20, seed=2, boundary="periodic"), 0.9)
+    p = squeeze_to(loose(20, seed=2, boundary="periodic"), 0.9)
     bound = jamkit.stability.check_time_step(p, 1e-3)
     space = jamkit.Space(p, kernel="numpy")
     space.step(0.5 * bound)  # fine with the default masses
@@ -327,7 +328,7 @@ def test_debug_draw_under_agg_draws_every_disk_contact_and_angle():
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    space = jamkit.Space(squeeze(loose(30, seed=5), 0.9), kernel="numpy")
+    space = jamkit.Space(squeeze_to(loose(30, seed=5), 0.9), kernel="numpy")
     c = space.contacts
     fig = Figure()
     FigureCanvasAgg(fig)

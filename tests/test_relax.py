@@ -17,6 +17,7 @@ from conftest import assert_same_static_state, near_static_start, net_force
 import jamkit
 from jamkit import scenarios
 from jamkit.constants import FORCE_FLOOR
+from jamkit.protocols import squeeze_to
 
 
 @pytest.mark.parametrize("boundary", ["circle", "periodic"])
@@ -85,7 +86,7 @@ def test_unjammed_packing_stops_at_the_force_floor():
     """Below jamming the mean contact force goes to zero; the absolute floor ends the relaxation."""
     p = scenarios.loose(80, seed=1, rho_v=0.4)
     # a few overlaps to remove: squeeze the loose start a little
-    p = scenarios.squeeze(p, 0.6)
+    p = squeeze_to(p, 0.6)
     q, rep = jamkit.relax(p)
     assert rep.converged
     assert jamkit.measure(q)["p_star"] < 1e-8

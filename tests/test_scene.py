@@ -11,7 +11,7 @@ import pytest
 import jamkit
 from jamkit import scenarios
 from jamkit.neighbors import contact_pairs
-from jamkit.scene import RSA_LIMIT, random_overlapping_packing
+from jamkit.scenarios import RSA_LIMIT, random_overlapping_packing
 
 WALL = jamkit.CircularWall(radius=5.0)
 
@@ -243,15 +243,15 @@ def test_law_properties_and_restitution_maps():
     assert not jamkit.LinearContact().frictional
     e = 0.6
     law = jamkit.LinearContact.with_restitution(e, kn=5.0)
-    assert law.normal_damping == law.tangential_damping == pytest.approx(jamkit.damping_ratio_from_restitution(e))
-    assert jamkit.restitution_from_damping_ratio(law.normal_damping) == pytest.approx(e, rel=1e-12)
-    assert jamkit.damping_ratio_from_restitution(1.0) == 0.0
+    assert law.normal_damping == law.tangential_damping == pytest.approx(jamkit.law.damping_ratio_from_restitution(e))
+    assert jamkit.law.restitution_from_damping_ratio(law.normal_damping) == pytest.approx(e, rel=1e-12)
+    assert jamkit.law.damping_ratio_from_restitution(1.0) == 0.0
     for bad in (0.0, -0.2, 1.5):
         with pytest.raises(jamkit.InputError, match="restitution"):
-            jamkit.damping_ratio_from_restitution(bad)
+            jamkit.law.damping_ratio_from_restitution(bad)
     for bad in (1.0, -0.1, 2.0):
         with pytest.raises(jamkit.InputError, match="damping ratio"):
-            jamkit.restitution_from_damping_ratio(bad)
+            jamkit.law.restitution_from_damping_ratio(bad)
 
 
 @pytest.mark.parametrize("make, match", [
@@ -286,12 +286,13 @@ def test_a_bad_seed_is_an_input_error_not_numpy_s(seed):
     with pytest.raises(jamkit.InputError, match="seed"):
         jamkit.random_loose_packing(10, 0.3, seed=seed)
     with pytest.raises(jamkit.InputError, match="seed"):
-        jamkit.scene.random_overlapping_packing(10, 0.9, seed=seed)
+        jamkit.scenarios.random_overlapping_packing(10, 0.9, seed=seed)
 
 
 @pytest.mark.parametrize("rho", [0, -0.5, float("nan"), float("inf")])
 def test_squeeze_to_an_impossible_density_is_an_input_error(rho):
-    from jamkit.scenarios import loose, squeeze
+    from jamkit.protocols import squeeze_to
+    from jamkit.scenarios import loose
 
     with pytest.raises(jamkit.InputError, match="density"):
-        squeeze(loose(10, 1), rho)
+        squeeze_to(loose(10, 1), rho)

@@ -13,7 +13,8 @@ import jamkit
 from jamkit.errors import InputError
 from jamkit.events import contact_events, contact_set, wall_contacts
 from jamkit.measure import is_jammed
-from jamkit.scenarios import loose, squeeze
+from jamkit.protocols import squeeze_to
+from jamkit.scenarios import loose
 from jamkit.space import Space
 
 
@@ -77,7 +78,7 @@ def test_many_steps_in_one_call_report_net_change_box2d_style():
 
 
 def test_first_call_reports_contacts_present_as_began():
-    p = squeeze(loose(20, seed=2, boundary="periodic"), 0.8)
+    p = squeeze_to(loose(20, seed=2, boundary="periodic"), 0.8)
     space = Space(p, kernel="numpy")
     log = _recorder(space)
     space.step(0.01)
@@ -86,7 +87,7 @@ def test_first_call_reports_contacts_present_as_began():
 
 
 def test_relax_fires_contact_events_then_static():
-    p = squeeze(loose(30, seed=1), 0.86)
+    p = squeeze_to(loose(30, seed=1), 0.86)
     space = Space(p, kernel="numpy")
     log = _recorder(space)
     report = space.relax(tol=1e-6)
@@ -103,14 +104,14 @@ def test_relax_fires_contact_events_then_static():
 
 
 def test_relax_not_converged_with_flag_does_not_fire_static():
-    space = Space(squeeze(loose(30, seed=1), 0.9), kernel="numpy")
+    space = Space(squeeze_to(loose(30, seed=1), 0.9), kernel="numpy")
     log = _recorder(space)
     report = space.relax(max_steps=3, on_limit="flag")
     assert not report.converged and "static" not in [n for n, _ in log]
 
 
 def test_measure_contacts_and_properties_delegate_to_core():
-    p = squeeze(loose(25, seed=3), 0.85)
+    p = squeeze_to(loose(25, seed=3), 0.85)
     space = Space(p)
     got, want = space.measure(), jamkit.measure(p)
     assert got.keys() == want.keys()
@@ -154,13 +155,13 @@ def test_add_disks_builds_and_validates():
 
 
 def test_step_rejects_unstable_time_step():
-    space = Space(squeeze(loose(20, seed=2, boundary="periodic"), 0.9), kernel="numpy")
+    space = Space(squeeze_to(loose(20, seed=2, boundary="periodic"), 0.9), kernel="numpy")
     with pytest.raises(jamkit.InstabilityError):
         space.step(5.0)
 
 
 def test_set_packing_and_context_manager_end_open_contacts():
-    p = squeeze(loose(20, seed=2, boundary="periodic"), 0.8)
+    p = squeeze_to(loose(20, seed=2, boundary="periodic"), 0.8)
     log = []
     with Space(p, kernel="numpy") as space:
         space.on("contact_ended", lambda ev: log.append(_pairs(ev.pairs)))
@@ -192,7 +193,7 @@ def _fake_protocols(calls: list):
         q, report = jamkit.relax(packing, kernel="numpy")
         yield _FakeState(rho_v=q.rho_v, packing=q, measures=jamkit.measure(q), relax_report=report)
         for rho in np.arange(0.6, rho_end + 1e-9, d_rho):
-            s = squeeze(q, float(rho))
+            s = squeeze_to(q, float(rho))
             yield _FakeState(rho_v=s.rho_v, packing=s, measures=jamkit.measure(s), relax_report=None)
 
     mod = types.ModuleType("jamkit.protocols")

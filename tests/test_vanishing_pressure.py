@@ -19,6 +19,7 @@ from conftest import net_force
 import jamkit
 from jamkit import constants as C
 from jamkit import scenarios
+from jamkit.protocols import squeeze_to
 
 measure_module = importlib.import_module("jamkit.measure")
 
@@ -41,7 +42,7 @@ def at_pressure(n: int, seed: int, target: float):
         rho = r1 - (p1 - target) / slope
         if rho <= lo + 0.1 * (r1 - lo):
             rho = 0.5 * (lo + r1)
-        q, rep = jamkit.relax(scenarios.squeeze(q1, rho))
+        q, rep = jamkit.relax(squeeze_to(q1, rho))
         p_star = jamkit.measure(q)["p_star"]
         if p_star > C.ZERO_PRESSURE:
             jammed.append((rho, p_star, q))
@@ -99,7 +100,7 @@ def test_newton_finish_converges_quadratically(monkeypatch, target):
     for a contact change. A Hessian that is off (e.g. without the -K_n u/d (I - n n) term, or without the
     coupling blocks) converges only linearly and needs far more; FIRE needs thousands of steps."""
     q = at_pressure(128, 1, target)[0] if target else scenarios.dense(128, 0.86, seed=1, boundary="periodic")
-    start, _ = jamkit.relax(scenarios.squeeze(q, q.rho_v * (1 + 1e-7)), tol=1e-2)
+    start, _ = jamkit.relax(squeeze_to(q, q.rho_v * (1 + 1e-7)), tol=1e-2)
     monkeypatch.setattr(C, "NEWTON_AFTER_STEPS", 0)
     monkeypatch.setattr(C, "NEWTON_SWITCH", 1.0)
     _, rep = jamkit.relax(start, tol=1e-8)
