@@ -124,7 +124,7 @@ class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
 def cmd_init(a) -> int:
     from .io import save_packing
     from .law import LinearContact
-    from .scene import random_loose_packing, random_overlapping_packing
+    from .scenarios import random_loose_packing, random_overlapping_packing
 
     build = random_overlapping_packing if a.overlapping else random_loose_packing
     p = build(a.n, a.rho, boundary=a.boundary, law=LinearContact(kn=a.kn, mu=a.mu), seed=a.seed)
@@ -141,8 +141,8 @@ def cmd_relax(a) -> int:
 
     p = load_packing(a.input, format=a.format)
     if a.squeeze is not None:
-        from .scenarios import squeeze
-        p = squeeze(p, a.squeeze)
+        from .protocols import squeeze_to
+        p = squeeze_to(p, a.squeeze)
     q, rep = relax(p, method=a.method, tol=a.tol, kernel=a.kernel, max_steps=a.max_steps)
     save_packing(q, a.out)
     out = {"report": rep.as_dict(), "measure": measure(q)}
@@ -421,7 +421,7 @@ def _add_run_options(s: argparse.ArgumentParser) -> None:
     from .kernels import KERNELS
     from .protocols import LOG_STEP_START, P_TARGET, PROTOCOLS
     from .relax import METHODS
-    from .scene import boundary_names
+    from .scenarios import boundary_names
 
     d = _run_default
     s.add_argument("--n", type=_disk_count, metavar="N",
@@ -474,7 +474,7 @@ def build_parser() -> argparse.ArgumentParser:
     from .kernels import KERNELS
     from .law import LinearContact
     from .relax import METHODS, relax
-    from .scene import OVERLAP_START_LIMIT, RSA_LIMIT, boundary_names, random_loose_packing
+    from .scenarios import OVERLAP_START_LIMIT, RSA_LIMIT, boundary_names, random_loose_packing
 
     law = LinearContact()  # the law's defaults are init's
 

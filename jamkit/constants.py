@@ -11,11 +11,11 @@ from __future__ import annotations
 DEFAULT_TOL = 1e-6
 
 #: Volume density rho_V of the random loose start (no overlaps) that compressions begin from: below
-#: the placement limit jamkit.scene.RSA_LIMIT = 0.5 with room to spare (random sequential addition
+#: the placement limit jamkit.scenarios.RSA_LIMIT = 0.5 with room to spare (random sequential addition
 #: slows sharply near it), and far below jamming (rho_VC ~ 0.84), so the start is unjammed.
 LOOSE_RHO = 0.4
 #: Default relaxation method (a name of jamkit.relax.METHODS), compression protocol (of
-#: jamkit.protocols.PROTOCOLS) and boundary (of jamkit.scene.boundary_names()): FIRE relaxes
+#: jamkit.protocols.PROTOCOLS) and boundary (of jamkit.scenarios.boundary_names()): FIRE relaxes
 #: frictionless and frictional packings alike (L-BFGS needs mu = 0; damped dynamics is the paper's DEM process);
 #: nonaffine compression in a circular wall is the paper's set-up.
 DEFAULT_METHOD = "fire"

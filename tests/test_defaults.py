@@ -28,7 +28,7 @@ from jamkit.protocols import PROTOCOLS
 from jamkit.relax import METHODS, relax
 from jamkit.report import format_number, format_table
 from jamkit.runs import RunDirectory, RunParams
-from jamkit.scene import boundary_names, random_loose_packing, random_overlapping_packing
+from jamkit.scenarios import boundary_names, random_loose_packing, random_overlapping_packing
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -77,7 +77,7 @@ def test_every_choices_list_is_a_registry():
 @pytest.mark.parametrize("module,name,dest", [
     ("jamkit.relax", "METHODS", "method"), ("jamkit.kernels", "KERNELS", "kernel"),
     ("jamkit.protocols", "PROTOCOLS", "protocol"), ("jamkit.io", "READ_FORMATS", "format"),
-    ("jamkit.scene", "boundary_names", "boundary"),
+    ("jamkit.scenarios", "boundary_names", "boundary"),
 ])
 def test_choices_follow_the_registry(monkeypatch, module, name, dest):
     """A name added to a registry appears in every matching option of a freshly built parser. Defect

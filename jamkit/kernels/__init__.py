@@ -13,8 +13,8 @@ rotational part in translational units: omega r, r dtheta, tau / r. ``pairs`` (M
 list (i < j); ``springs`` (M, 2) the tangential springs aligned with it. ``stats`` is the plain tuple of
 floats ``(elastic energy, sum of contact normal forces, number of contacts, max reduced overlap u/D)``
 (a plain tuple because numba returns one cheaply); :meth:`jamkit.system.System.forces` hands it on as a
-:class:`KernelStats`. ``params`` is built by :func:`kernel_params`. Kernels contain no physics beyond
-jamkit.law.
+:class:`KernelStats`. ``params`` is built by :func:`kernel_params`. Each kernel writes out the law of
+jamkit.law (Eqs. 1-4), no more.
 """
 
 from __future__ import annotations
