@@ -182,7 +182,7 @@ def test_run_params_read_the_constants():
 
 #: Parameters that share a conventional name but mean something else, with the reason.
 OTHER_MEANING = {
-    "jamkit.backends.pymunk.segments_for:tol",  # a geometric tolerance of the wall polygon, d_S
+    "jamkit.backends.pymunk.ring.segments_for:tol",  # a geometric tolerance of the wall polygon, d_S
     "jamkit.space.Space.__init__:boundary",  # a Boundary object (None: from the packing), not a name
 }
 CONVENTIONAL = {"tol": C.DEFAULT_TOL, "method": C.DEFAULT_METHOD, "protocol": C.DEFAULT_PROTOCOL,

@@ -25,9 +25,6 @@ PACKAGE = ROOT / "jamkit"
 #: Known circles, each broken here by one named edge (importer, imported) that another slice of issue 10
 #: removes; the test also fails once an edge below no longer exists, so that the list only shrinks.
 KNOWN_EDGES = {
-    # __version__ read from the package face (io.py inside a function); item 3 gives it its own module.
-    ("jamkit.runs", "jamkit"): "__version__ from the package face",
-    ("jamkit.io", "jamkit"): "__version__ from the package face",
     # The kernels read the params layout (P_KN, ...) from their package's face, which loads them lazily.
     ("jamkit.kernels.numba_fast", "jamkit.kernels"): "params layout from the kernels' face",
     ("jamkit.kernels.numpy_ref", "jamkit.kernels"): "params layout from the kernels' face",
@@ -150,6 +147,8 @@ def test_no_module_imports_a_private_name_of_another():
     for name, (path, _) in module_files().items():
         for node in ast.walk(_parse(path)):
             if isinstance(node, ast.ImportFrom) and (node.level or (node.module or "").startswith("jamkit")):
+                if node.level == 1 and node.module is None:
+                    continue  # `from . import _shim`: a package's private submodule is its own to import
                 bad += [f"{name}: {alias.name}" for alias in node.names
                         if alias.name.startswith("_") and not alias.name.startswith("__")]
     assert not bad, "private names imported across modules: " + ", ".join(bad)
