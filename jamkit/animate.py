@@ -25,7 +25,6 @@ from matplotlib import animation
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from .boundary import CircularWall
 from .errors import InputError, RunDirectoryError
 from .io import load_packing
 from .packing import Packing
@@ -76,8 +75,8 @@ def movie_scales(packings: Sequence[Packing]) -> MovieScales:
     if f <= 0:  # nothing carries force even at the densest state: any positive scale draws nothing
         f = max((max_force(p) for p in packings), default=0.0) or 1.0
     pressure = float(disk_pressure(densest).max(initial=0.0)) or 1.0
-    lo = min(-p.boundary.radius if isinstance(p.boundary, CircularWall) else 0.0 for p in packings)
-    hi = max(p.boundary.radius if isinstance(p.boundary, CircularWall) else p.boundary.side for p in packings)
+    lo = min(p.boundary.cell().lo for p in packings)
+    hi = max(p.boundary.cell().hi for p in packings)
     return MovieScales(float(f), pressure, (float(lo), float(hi)))
 
 

@@ -22,7 +22,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .boundary import Boundary, PeriodicBox
+from .boundary import Boundary
 
 __all__ = ["cell_pairs"]
 
@@ -109,8 +109,8 @@ def cell_pairs(pos: np.ndarray, radii: np.ndarray, boundary: Boundary, skin: flo
     if not np.isfinite(pos).all():
         return None  # a blown-up state: no grid to bin it on; the caller's path and guard report it
     cutoff = 2.0 * float(radii.max()) + skin
-    if isinstance(boundary, PeriodicBox):
-        side = float(boundary.side)
+    if boundary.period is not None:
+        side = float(boundary.period)
         ncell = int(side / cutoff)
         if ncell < 3:
             return None

@@ -26,7 +26,6 @@ from typing import Callable
 
 import numpy as np
 
-from .boundary import CircularWall
 from .constants import CONTACT_OVERLAP
 from .errors import InputError
 from .neighbors import contact_pairs
@@ -72,11 +71,8 @@ def wall_contacts(packing: Packing) -> np.ndarray:
     >>> wall_contacts(p).tolist()
     [1]
     """
-    b = packing.boundary
-    if not isinstance(b, CircularWall):
-        return _EMPTY_INDEX.copy()
-    rr = np.hypot(packing.positions[:, 0], packing.positions[:, 1])
-    return np.flatnonzero(rr + packing.radii - b.radius > CONTACT_OVERLAP).astype(np.int64)
+    w = packing.boundary.wall_contacts(packing.positions, packing.radii, skin=-CONTACT_OVERLAP)
+    return w.index.astype(np.int64)
 
 
 @dataclass(frozen=True)

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .boundary import Boundary, CircularWall, PeriodicBox, boundary_from_record
+from .boundary import BOUNDARIES, Boundary, boundary_from_record
 from .errors import InputError
 from .law import LinearContact
 from .packing import Packing
@@ -147,14 +147,13 @@ def save_packing(p: Packing, path: str | os.PathLike, *, compress: bool = True, 
 
 def packing_arrays(p: Packing) -> dict[str, np.ndarray]:
     """The named arrays of a packing file."""
-    b, law = p.boundary, p.law
-    wall_kn = b.kn if isinstance(b, CircularWall) and b.kn is not None else np.nan
-    wall_mu = b.mu if isinstance(b, CircularWall) and b.mu is not None else np.nan
+    b, law = p.boundary.record(), p.law
     arrays = dict(
         format=np.array(FORMAT), format_version=np.array(FORMAT_VERSION), jamkit_version=np.array(_version()),
         positions=p.positions, radii=p.radii,
-        boundary_kind=np.array(b.kind), boundary_size=np.array(b.size),
-        wall_kn=np.array(wall_kn), wall_mu=np.array(wall_mu),
+        boundary_kind=np.array(b["kind"]), boundary_size=np.array(b["size"]),
+        wall_kn=np.array(np.nan if b["kn"] is None else b["kn"]),
+        wall_mu=np.array(np.nan if b["mu"] is None else b["mu"]),
         kn=np.array(law.kn), mu=np.array(law.mu), ks_ratio=np.array(law.ks_ratio),
         normal_damping=np.array(law.normal_damping), tangential_damping=np.array(law.tangential_damping),
     )
@@ -278,8 +277,9 @@ def load_packing(path: str | os.PathLike, format: str | None = None,
         raise InputError(f"{str(path)!r} is an .npz file but not a jamkit packing file (no 'format' field "
                          f"saying {FORMAT!r}).")
     try:
-        boundary = boundary_from_record(_field(data, "boundary_kind", text=True), _field(data, "boundary_size"),
-                                        _field(data, "wall_kn", optional=True), _field(data, "wall_mu", optional=True))
+        boundary = boundary_from_record({
+            "kind": _field(data, "boundary_kind", text=True), "size": _field(data, "boundary_size"),
+            "kn": _field(data, "wall_kn", optional=True), "mu": _field(data, "wall_mu", optional=True)})
         law = LinearContact(**{k: _field(data, k) for k in
                                ("kn", "mu", "ks_ratio", "normal_damping", "tangential_damping")})
         for key in ("positions", "radii"):
@@ -369,7 +369,8 @@ def _law_and_boundary(rec: dict[str, str], where: str):
                         tangential_damping=num("tangential_damping", default.tangential_damping))
     if "boundary_size" not in rec:
         raise InputError(f"{where}: the jamkit record has boundary={rec['boundary']} but no boundary_size.")
-    boundary = boundary_from_record(rec["boundary"], num("boundary_size"), num("wall_kn"), num("wall_mu"))
+    boundary = boundary_from_record({"kind": rec["boundary"], "size": num("boundary_size"),
+                                     "kn": num("wall_kn"), "mu": num("wall_mu")})
     return law, boundary
 
 
@@ -383,16 +384,14 @@ def _box_container(container: str | Boundary, lo: np.ndarray, length: np.ndarray
     """Boundary and origin shift for a file without jamkit's record: ``"periodic"`` = the box itself,
     ``"circle"`` = the circle inscribed in the box, centred in it; a Boundary is used as given (positions
     in jamkit's frame, the circle centred at the origin)."""
-    if isinstance(container, (CircularWall, PeriodicBox)):
+    if isinstance(container, Boundary):
         return container, np.zeros(2)
-    if container not in ("circle", "periodic"):
-        raise InputError(f"container must be 'circle', 'periodic' or a boundary, got {container!r}.")
+    if not isinstance(container, str) or container not in BOUNDARIES:
+        raise InputError(f"container must be {', '.join(map(repr, BOUNDARIES))} or a boundary, got {container!r}.")
     if not (np.all(length > 0) and length[0] == length[1]):
         raise InputError(f"{where}: the box is {length[0]:g} x {length[1]:g}; jamkit reads a square box as "
                          f"a periodic box or as the circle inscribed in it, so the box must be square.")
-    if container == "periodic":
-        return PeriodicBox(side=float(length[0])), lo
-    return CircularWall(radius=float(length[0]) / 2), lo + length / 2
+    return BOUNDARIES[container].from_cell(lo, length)
 
 
 def _no_second_container(container, where: str) -> None:
@@ -451,14 +450,12 @@ def _xyz_frame(p: Packing, forces: bool, info: dict[str, str] | None = None) -> 
     if p.velocities is not None:
         cols.append("velo:R:2")
     rec = _record(p)
-    if p.boundary.kind == "circle":
-        # ASE ignores Origin, so the cell starts at 0 for every reader: positions are shifted by R and
-        # the wall's centre is stated (the reader shifts back).
-        R = p.boundary.radius
-        L, shift, pbc = 2 * R, np.array([R, R]), "F F F"
-        rec["wall_center"] = f'"{R!r} {R!r}"'
-    else:
-        L, shift, pbc = p.boundary.side, np.zeros(2), "T T F"
+    lo, hi, periodic = p.boundary.cell()
+    # ASE ignores Origin, so the cell starts at 0 for every reader: positions are shifted by -lo and a
+    # walled container's centre is stated (the reader shifts back).
+    L, shift, pbc = hi - lo, np.array([-lo, -lo]), ("T T F" if periodic else "F F F")
+    if not periodic:
+        rec["wall_center"] = f'"{-lo!r} {-lo!r}"'
     pos = p.positions + shift
     header = (f'Lattice="{L!r} 0.0 0.0 0.0 {L!r} 0.0 0.0 0.0 1.0" Properties={":".join(cols)} pbc="{pbc}" '
               + " ".join(f"{k}={v}" for k, v in {**rec, **(info or {})}.items()))
@@ -606,14 +603,12 @@ def _xyz_parse_frame(lines: list[str], k: int, n: int, where: str, container) ->
     if "boundary" in info:  # jamkit's record
         _no_second_container(container, f"{where} line {k + 2}")
         law, boundary = _law_and_boundary(info, f"{where} line {k + 2}")
-        shift = np.zeros(2)
-        if boundary.kind == "circle":
-            try:
-                shift = np.array([float(x) for x in info.get("wall_center", "0 0").split()])
-            except ValueError:
-                shift = np.zeros(0)
-            if shift.size != 2:
-                raise InputError(f"{where} line {k + 2}: wall_center={info['wall_center']!r} is not two numbers.")
+        try:  # a walled container's centre in the file's frame (absent for a periodic box: no shift)
+            shift = np.array([float(x) for x in info.get("wall_center", "0 0").split()])
+        except ValueError:
+            shift = np.zeros(0)
+        if shift.size != 2:
+            raise InputError(f"{where} line {k + 2}: wall_center={info['wall_center']!r} is not two numbers.")
     else:
         law = LinearContact()
         if container is None:
@@ -623,7 +618,7 @@ def _xyz_parse_frame(lines: list[str], k: int, n: int, where: str, container) ->
                 raise InputError(f"{where} line {k + 2}: no jamkit record and no periodic cell (pbc); say "
                                  f"which container the disks are in: --format xyz:circle (the circle "
                                  f"inscribed in the Lattice cell) or xyz:periodic, or container= a boundary.")
-        if lattice is None and not isinstance(container, (CircularWall, PeriodicBox)):
+        if lattice is None and not isinstance(container, Boundary):
             raise InputError(f"{where} line {k + 2}: no Lattice cell to take the {container} container from.")
         origin = np.array([float(x) for x in info.get("origin", "0 0 0").split()][:2]) if lattice is not None \
             else np.zeros(2)
@@ -700,25 +695,10 @@ def write_lammps_data(p: Packing, path: str | os.PathLike) -> None:
     law = p.law
     # LAMMPS's Hooke contact is F_n = K_n u like jamkit's; friction needs the history variant (springs).
     pair = "hooke/history" if law.frictional else "hooke"
-    if b.kind == "circle":
-        lo, hi = -b.radius, b.radius
-        wall_kn = b.kn if b.kn is not None else law.kn
-        wall_mu = b.mu if b.mu is not None else law.mu
-        notes = [
-            f"# A circular wall of radius {b.radius!r} centred at (0, 0); jamkit's linear law there has",
-            f"# K_n = {wall_kn!r}, K_s = {law.ks_ratio * wall_kn!r}, mu = {wall_mu!r}. In the input script:",
-            "#   dimension 2",
-            "#   boundary f f p",
-            "#   atom_style sphere",
-            "#   read_data THIS_FILE",
-            f"#   region jamkit_wall cylinder z 0.0 0.0 {b.radius!r} INF INF side in",
-            f"#   fix wall all wall/gran/region {pair} {wall_kn!r} {law.ks_ratio * wall_kn!r} 0.0 0.0 "
-            f"{wall_mu!r} 0 region jamkit_wall",
-        ]
-    else:
-        lo, hi = 0.0, b.side
-        notes = [f"# A periodic square box of side {b.side!r}. In the input script:",
-                 "#   dimension 2", "#   boundary p p p", "#   atom_style sphere", "#   read_data THIS_FILE"]
+    lo, hi, _ = b.cell()
+    box = b.lammps(law, pair)
+    notes = [*(f"# {line}" for line in box.description), "#   dimension 2", f"#   boundary {box.flags}",
+             "#   atom_style sphere", "#   read_data THIS_FILE", *(f"#   {line}" for line in box.commands)]
     notes += ["#   comm_modify vel yes",
               f"#   pair_style gran/{pair} {law.kn!r} {law.ks!r} 0.0 0.0 {law.mu!r} 0",
               "#   pair_coeff * *",
@@ -750,7 +730,8 @@ def write_lammps_dump(packings, path: str | os.PathLike, timesteps: list[int] | 
     out = []
     for k, p in enumerate(packings):
         b = p.boundary
-        lo, hi, flag = (-b.radius, b.radius, "ff") if b.kind == "circle" else (0.0, b.side, "pp")
+        lo, hi, periodic = b.cell()
+        flag = "pp" if periodic else "ff"
         small = p.radii.min()
         out += ["ITEM: TIMESTEP", str(timesteps[k] if timesteps else k), "ITEM: NUMBER OF ATOMS", str(p.n),
                 f"ITEM: BOX BOUNDS {flag} {flag} ff", f"{lo!r} {hi!r}", f"{lo!r} {hi!r}", "-0.5 0.5",

@@ -11,7 +11,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .boundary import CircularWall, PeriodicBox
 from .constants import CONTACT_FORCE_FRACTION, CONTACT_OVERLAP, CONTACT_ROUNDOFF, ZERO_PRESSURE
 from .errors import InputError
 from .neighbors import carry_springs, contact_pairs
@@ -71,9 +70,7 @@ def contact_cut(p: Packing) -> float:
     if pairs.shape[0]:
         d = p.boundary.displacement(p.positions[pairs[:, 1]] - p.positions[pairs[:, 0]])
         u.append(p.radii[pairs[:, 0]] + p.radii[pairs[:, 1]] - np.hypot(d[:, 0], d[:, 1]))
-    if isinstance(p.boundary, CircularWall):
-        wu = np.hypot(p.positions[:, 0], p.positions[:, 1]) + p.radii - p.boundary.radius
-        u.append(wu[wu > floor])
+    u.append(p.boundary.wall_contacts(p.positions, p.radii, skin=-floor).overlap)
     u = np.concatenate(u) if u else np.zeros(0)
     u_mean = float(u.mean()) if u.size else 0.0
     if u_mean <= ZERO_PRESSURE:
@@ -104,19 +101,10 @@ def contacts(p: Packing) -> Contacts:
         ft = law.ks * carry_springs(p.spring_pairs, p.spring_vectors, pairs, p.n)
     else:
         ft = np.zeros((pairs.shape[0], 2))
-    if isinstance(p.boundary, CircularWall):
-        rr = np.hypot(p.positions[:, 0], p.positions[:, 1])
-        wu = rr + p.radii - p.boundary.radius
-        k = np.flatnonzero(wu > cut)
-        wn = p.positions[k] / rr[k, None]
-        knw = p.boundary.kn or law.kn
-        wfn = knw * wu[k]
-        wft = (law.ks_ratio * knw * p.wall_springs[k]) if law.frictional else np.zeros((k.shape[0], 2))
-        wu = wu[k]
-    else:
-        k = np.zeros(0, np.int64)
-        wu, wn, wfn, wft = np.zeros(0), np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2))
-    return Contacts(pairs, u, normal, branch, D, law.kn * u, ft, k, wu, wn, wfn, wft)
+    k, wu, wn, _, _ = p.boundary.wall_contacts(p.positions, p.radii, skin=-cut)
+    wall = p.boundary.wall_law(law)
+    wft = (wall.ks * p.wall_springs[k]) if law.frictional else np.zeros((k.shape[0], 2))
+    return Contacts(pairs, u, normal, branch, D, law.kn * u, ft, k, wu, wn, wall.kn * wu, wft)
 
 
 def rattlers(p: Packing, c: Contacts | None = None) -> np.ndarray:
@@ -243,7 +231,7 @@ def measure(p: Packing, phi: bool = False, c: Contacts | None = None) -> dict:
     keep = ~rat[c.pairs[:, 0]] & ~rat[c.pairs[:, 1]]
     p_stress = _pressure(stress_tensor(p, c, "exact"))
     p_branch = _pressure(stress_tensor(p, c, "branch"))
-    if isinstance(p.boundary, CircularWall):
+    if p.boundary.has_wall:
         p_wall = float(np.sum(c.wall_fn) / p.boundary.perimeter)
         p_star = p_wall / p.law.kn
     else:
@@ -409,9 +397,11 @@ def union_area(p: Packing) -> float:
     inside some disk. Periodic box: the sum of disk ∩ power-cell areas (:func:`_union_area_power`).
     Triple and higher overlaps are handled exactly (no pair-lens approximation).
     """
-    if isinstance(p.boundary, PeriodicBox):
+    if p.boundary.period is not None:
         return _union_area_power(p)
-    pos, rad, R = p.positions, p.radii, p.boundary.radius
+    # Green's theorem below clips to a circle of radius R = size centred at the origin, the one walled
+    # boundary there is; a flat-walled boundary would bring its own clipping.
+    pos, rad, R = p.positions, p.radii, p.boundary.size
     neigh = _overlapping_neighbours(p)
     total = 0.0
     wall_arcs = []
@@ -443,11 +433,11 @@ def union_area(p: Packing) -> float:
             beta = math.acos(min(1.0, cw))
             phi0 = math.atan2(cy, cx)
             covered.append((phi0 - beta, phi0 + beta))
-            # The container arc inside disk i.
+            # The container arc inside disk i. Here |R - d| < r (d + r > R, and cw > -1 means R > |d - r|),
+            # so cc = (R^2 + d^2 - r^2) / (2 R d) < 1: the arc is never empty.
             cc = (R * R + d * d - r * r) / (2 * R * d)
-            if cc < 1.0:
-                b2 = math.acos(max(-1.0, cc))
-                wall_arcs.append((phi0 - b2, phi0 + b2))
+            b2 = math.acos(max(-1.0, cc))
+            wall_arcs.append((phi0 - b2, phi0 + b2))
         for a, b in _complement(_merge(covered)):
             total += _arc_term(cx, cy, r, a, b)
     for a, b in _merge(wall_arcs):
@@ -474,9 +464,10 @@ def overlap_fraction_eq6(p: Packing) -> float:
 
     Differs from :func:`packing_fraction` by the disk area that lies beyond the container wall (over A*).
     """
-    if isinstance(p.boundary, PeriodicBox):
+    if not p.boundary.has_wall:
         return packing_fraction(p)
-    open_box = p.replace(boundary=CircularWall(radius=p.boundary.radius + 2.0 * float(p.radii.max())))
+    # Grown by 2 r_max, the container holds every disk whole (a centre lies within R + r_max).
+    open_box = p.replace(boundary=p.boundary.scaled(1.0 + 2.0 * float(p.radii.max()) / p.boundary.size))
     return union_area(open_box) / p.boundary.area
 
 

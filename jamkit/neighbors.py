@@ -13,15 +13,15 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .boundary import Boundary, PeriodicBox
+from .boundary import Boundary
 from .cells import cell_pairs
 
 __all__ = ["verlet_pairs", "carry_springs", "contact_pairs"]
 
 
 def _tree(pos: np.ndarray, boundary: Boundary) -> cKDTree:
-    if isinstance(boundary, PeriodicBox):
-        side = boundary.side
+    if boundary.period is not None:
+        side = boundary.period
         wrapped = np.mod(pos, side)
         wrapped[wrapped >= side] -= side  # np.mod can round up to exactly `side`
         return cKDTree(wrapped, boxsize=side)

@@ -25,7 +25,6 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import spsolve
 
 from . import constants as C
-from .boundary import PeriodicBox
 
 __all__ = ["newton_finish"]
 
@@ -38,12 +37,8 @@ def _contact_terms(s):
     u = s.radii[i] + s.radii[j] - d
     c = u > 0
     pair = (i[c], j[c], dvec[c] / d[c, None], u[c], d[c])
-    if isinstance(s.boundary, PeriodicBox):
-        return pair, (np.zeros(0, np.int64), np.zeros((0, 2)), np.zeros(0), np.zeros(0))
-    rho = np.hypot(s.pos[:, 0], s.pos[:, 1])
-    uw = rho + s.radii - s.boundary.radius
-    k = np.flatnonzero(uw > 0)
-    return pair, (k, s.pos[k] / rho[k, None], uw[k], rho[k])
+    w = s.boundary.wall_contacts(s.pos, s.radii)
+    return pair, (w.index, w.normal, w.overlap, w.centre_distance)
 
 
 def _rattlers(n: int, i: np.ndarray, j: np.ndarray, kw: np.ndarray) -> np.ndarray:
@@ -105,8 +100,7 @@ def newton_finish(s, criterion, max_iter: int = C.NEWTON_MAX_ITER):
     restored to where the attempt began, so that a failed attempt costs FIRE nothing.
     Returns (reason or None, iterations, force, stats)."""
     kn = s.packing.law.kn
-    bnd = s.boundary
-    knw = kn if isinstance(bnd, PeriodicBox) or bnd.kn is None else bnd.kn
+    knw = s.boundary.wall_law(s.packing.law).kn
     start = (s.pos.copy(), s.vel.copy(), s.disp.copy(), s.pairs, s.n_rebuilds)
     s.vel[:] = 0.0
     force, stats = s.forces()

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .boundary import Boundary, CircularWall, PeriodicBox
+from .boundary import Boundary
 from .errors import InputError
 from .law import LinearContact
 
@@ -93,28 +93,6 @@ _KIND_NAMES = {"c": "complex", "b": "boolean", "U": "text", "S": "bytes", "O": "
                "V": "structured", "M": "dates", "m": "time spans", "f": "floating point"}
 
 
-#: Disks may reach this far (relative to R) beyond a circular wall: a few units of round-off, so that a
-#: disk placed exactly against the limit is not refused for its last bit.
-WALL_ROUNDOFF = 8 * np.finfo(float).eps
-
-
-def _check_inside(pos: np.ndarray, radii: np.ndarray, boundary: CircularWall) -> None:
-    """Every disk overlaps the inside of the wall, |x_alpha| < R + r_alpha (to round-off).
-
-    A soft wall lets a centre pass the wall in dense static states: at rho_V ~ 1.5 a small disk pressed
-    against the wall by big ones carries a wall overlap u_w = |x| + r - R above r (its centre beyond R),
-    and the linear wall force K_n u_w still pushes it back along x/|x|. A disk wholly outside
-    (u_w >= 2 r, no part of it in the container) is no contact of the model; it would only be measured
-    as pressure. Such disks are refused."""
-    dist = np.hypot(pos[:, 0], pos[:, 1])
-    reach = dist - radii
-    out = np.flatnonzero(reach >= boundary.radius * (1 + WALL_ROUNDOFF))
-    if out.size:
-        k = int(out[np.argmax(reach[out])])
-        raise InputError(f"{out.size} disk(s) lie wholly outside the circular wall of radius "
-                         f"{boundary.radius:.6g} (disk {k}, radius {radii[k]:.3g}, centred at distance "
-                         f"{dist[k]:.6g} from the centre); enlarge the container or move the disks inside.")
-
 
 def _check_coincident(pos: np.ndarray, radii: np.ndarray, boundary: Boundary) -> None:
     """No two centres closer than COINCIDENT_FRACTION of the smallest diameter (see there)."""
@@ -123,10 +101,7 @@ def _check_coincident(pos: np.ndarray, radii: np.ndarray, boundary: Boundary) ->
     from scipy.spatial import cKDTree
 
     cut = COINCIDENT_FRACTION * 2.0 * float(radii.min())
-    if isinstance(boundary, PeriodicBox):
-        tree = cKDTree(pos, boxsize=boundary.side)
-    else:
-        tree = cKDTree(pos)
+    tree = cKDTree(pos) if boundary.period is None else cKDTree(pos, boxsize=boundary.period)
     pairs = tree.query_pairs(cut, output_type="ndarray")
     if pairs.shape[0]:
         i, j = (int(v) for v in pairs[0])
@@ -146,7 +121,7 @@ class Packing:
         Periodic: any values, stored wrapped into [0, L)^2. No two centres may coincide (closer than
         ``COINCIDENT_FRACTION`` of the smallest diameter); overlapping disks are fine.
     radii : (N,) positive radii, units of d_S.
-    boundary : :class:`CircularWall` or :class:`PeriodicBox`.
+    boundary : a :class:`~jamkit.boundary.Boundary` (:class:`CircularWall` or :class:`PeriodicBox`).
     law : :class:`LinearContact`.
     velocities : (N, 2) or None (at rest).
     spins : (N,) angular velocities or None (at rest); only for frictional laws.
@@ -174,8 +149,8 @@ class Packing:
     wall_springs: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        if not isinstance(self.boundary, (CircularWall, PeriodicBox)):
-            raise InputError("boundary must be a jamkit.CircularWall or a jamkit.PeriodicBox.")
+        if not isinstance(self.boundary, Boundary):
+            raise InputError("boundary must be a jamkit boundary: one of jamkit.CircularWall, jamkit.PeriodicBox.")
         if not isinstance(self.law, LinearContact):
             raise InputError("law must be a jamkit.LinearContact.")
         radii = _as_array("radii", self.radii, ())
@@ -187,17 +162,8 @@ class Packing:
         pos = _as_array("positions", self.positions, (2,))
         if pos.shape[0] != n:
             raise InputError(f"positions has {pos.shape[0]} rows but radii has {n} entries.")
-        if isinstance(self.boundary, PeriodicBox):
-            if np.any(radii >= self.boundary.side / 2):
-                raise InputError("a disk diameter must be smaller than the periodic box side.")
-            side = self.boundary.side
-            if np.any((pos < 0) | (pos >= side)):
-                wrapped = self.boundary.wrap(pos)
-                # mod(-tiny, L) rounds to L itself: fold that one value back to 0 so that [0, L) holds.
-                wrapped[wrapped >= side] = 0.0
-                pos = _as_array("positions", wrapped, (2,))
-        else:
-            _check_inside(pos, radii, self.boundary)
+        checked = self.boundary.check_disks(pos, radii)  # refused disks raise; periodic: wrapped
+        pos = checked if checked is pos else _as_array("positions", checked, (2,))
         _check_coincident(pos, radii, self.boundary)
         object.__setattr__(self, "radii", radii)
         object.__setattr__(self, "positions", pos)

@@ -19,10 +19,8 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import EllipseCollection, LineCollection, PolyCollection
 from matplotlib.figure import Figure
-from matplotlib.patches import Circle, Rectangle
 from matplotlib.ticker import MaxNLocator
 
-from .boundary import CircularWall
 from .errors import InputError, RunDirectoryError
 from .io import atomic_write_bytes
 from .measure import contacts as _contacts
@@ -254,23 +252,6 @@ def _ensemble_figure(d: Path) -> Figure:
     return fig
 
 
-def _periodic_images(pos: np.ndarray, r: np.ndarray, side: float) -> tuple[np.ndarray, np.ndarray]:
-    """Indices and shifted centres of the periodic images of disks that cross the box edges."""
-    idx, cen = [np.arange(pos.shape[0])], [pos]
-    need = {0: (np.ones(pos.shape[0], bool),) * 2,
-            1: (pos[:, 0] - r < 0, pos[:, 1] - r < 0),
-            -1: (pos[:, 0] + r > side, pos[:, 1] + r > side)}
-    for sx in (-1, 0, 1):
-        for sy in (-1, 0, 1):
-            if sx == 0 and sy == 0:
-                continue
-            k = np.flatnonzero(need[sx][0] & need[sy][1])
-            if k.size:
-                idx.append(k)
-                cen.append(pos[k] + side * np.array([sx, sy], float))
-    return np.concatenate(idx), np.vstack(cen)
-
-
 #: Width, in d_S, of a force line carrying the reference force (see :func:`force_widths`).
 FORCE_REF_WIDTH = 0.1
 #: Widest force line, in d_S. Why this cap: a contact line is at most 1.4 d_S long (two big radii) and
@@ -389,7 +370,6 @@ def draw_on_axes(ax, packing: Packing, *, forces: bool = True, rattlers: bool = 
         raise InputError(f"force_scale is a reference force in K_n d_S and must be positive, got {force_scale!r}.")
     p = packing
     b = p.boundary
-    circle = isinstance(b, CircularWall)
     pos, r = p.positions, p.radii
     c = _contacts(p)
     small = r <= r.min() * (1 + 1e-9)
@@ -408,12 +388,8 @@ def draw_on_axes(ax, packing: Packing, *, forces: bool = True, rattlers: bool = 
         face = mappable.to_rgba(pd)
     rat = _rattlers(p, c) if rattlers else np.zeros(p.n, bool)
     face[rat] = _rgba(_RATTLER_COLOUR)
-    if circle:
-        lo, hi = -b.radius, b.radius
-        idx, centres = np.arange(p.n), pos
-    else:
-        lo, hi = 0.0, b.side
-        idx, centres = _periodic_images(pos, r, b.side)
+    lo, hi, _ = b.cell()
+    idx, centres, clip_images = b.images(pos, r)
     view_lo, view_hi = (lo, hi) if limits is None else limits
     margin = 0.03 * (view_hi - view_lo)
     bar_room = 0.07 * (view_hi - view_lo) if scale_bar else 0.0
@@ -423,13 +399,12 @@ def draw_on_axes(ax, packing: Packing, *, forces: bool = True, rattlers: bool = 
     ax.grid(False)  # grid lines would read as force lines
     ax.set_xlabel(r"$x$ / $d_S$")
     ax.set_ylabel(r"$y$ / $d_S$")
-    clip = (Circle((0.0, 0.0), b.radius, transform=ax.transData) if circle else
-            Rectangle((0.0, 0.0), b.side, b.side, transform=ax.transData))
+    clip = b.clip_path(ax.transData)
     disks = EllipseCollection(2 * r[idx], 2 * r[idx], np.zeros(idx.size), units="xy", offsets=centres,
                               offset_transform=ax.transData, facecolors=face[idx], edgecolors="#404040",
                               linewidths=0.3, zorder=1)
     ax.add_collection(disks)
-    if not circle:
+    if clip_images:
         disks.set_clip_path(clip)  # after add_collection, which would reset it to the axes box
     fmax = max_force(p, c)
     ref = force_scale if force_scale is not None else (fmax if fmax > 0 else float("nan"))
@@ -445,13 +420,14 @@ def draw_on_axes(ax, packing: Packing, *, forces: bool = True, rattlers: bool = 
     if forces and fmax > 0:
         i, j = c.pairs[:, 0], c.pairs[:, 1]
         a_pts, b_pts, fs = [pos[i]], [pos[i] + c.branch], [c.fn]
-        if not circle:
-            # Across an edge the segment from i leaves the box; draw the one from j as well.
-            cross = np.any(np.abs(pos[i] + c.branch - pos[j]) > 1e-9 * b.side, axis=1)
+        # Across a periodic edge the segment from i leaves the box; draw the one from j as well (no pair
+        # crosses without periodic images: the branch is then x_j - x_i itself).
+        cross = np.any(np.abs(pos[i] + c.branch - pos[j]) > 1e-9 * b.size, axis=1)
+        if cross.any():
             a_pts.append(pos[j[cross]])
             b_pts.append(pos[j[cross]] - c.branch[cross])
             fs.append(c.fn[cross])
-        if circle and c.wall_index.size:
+        if c.wall_index.size:
             k = c.wall_index
             a_pts.append(pos[k])
             b_pts.append(pos[k] + (r[k] - 0.5 * c.wall_u)[:, None] * c.wall_normal)
@@ -468,9 +444,7 @@ def draw_on_axes(ax, packing: Packing, *, forces: bool = True, rattlers: bool = 
         tips = pos + 0.9 * r[:, None] * np.column_stack((np.cos(ang), np.sin(ang)))
         marks = LineCollection(np.stack((pos, tips), axis=1), colors="#404040", linewidths=0.6, zorder=3)
         ax.add_collection(marks)
-    outline = (Circle((0.0, 0.0), b.radius, fill=False, lw=1.2, ec="k", zorder=3) if circle else
-               Rectangle((0.0, 0.0), b.side, b.side, fill=False, lw=1.2, ec="k", ls="--", zorder=3))
-    ax.add_patch(outline)
+    outline = b.draw(ax)
     bar = None
     if scale_bar and np.isfinite(ref):
         length = 0.15 * (view_hi - view_lo)

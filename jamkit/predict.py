@@ -36,7 +36,6 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import spsolve
 
-from .boundary import PeriodicBox
 from .errors import InputError
 from .neighbors import contact_pairs
 from .packing import Packing
@@ -82,18 +81,12 @@ def _geometry(p: Packing):
     keep = u > 0.0
     pairs, d, dist, u = pairs[keep], d[keep], dist[keep], u[keep]
     normal = d / dist[:, None]
-    if isinstance(p.boundary, PeriodicBox):
-        return pairs, normal, u, np.zeros(0, np.int64), np.zeros((0, 2)), np.zeros(0)
-    rr = np.hypot(pos[:, 0], pos[:, 1])
-    uw = rr + r - p.boundary.radius
-    k = np.flatnonzero(uw > 0.0)
-    wn = pos[k] / np.maximum(rr[k], 1e-300)[:, None]
-    return pairs, normal, u, k, wn, uw[k]
+    w = p.boundary.wall_contacts(pos, r)
+    return pairs, normal, u, w.index, w.normal, w.overlap
 
 
 def _wall_kn(p: Packing) -> float:
-    bnd = p.boundary
-    return p.law.kn if isinstance(bnd, PeriodicBox) or bnd.kn is None else bnd.kn
+    return p.boundary.wall_law(p.law).kn
 
 
 def elastic_forces(p: Packing) -> tuple[np.ndarray, float]:

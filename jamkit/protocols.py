@@ -44,7 +44,6 @@ from typing import Iterator
 import numpy as np
 
 from . import formulas
-from .boundary import PeriodicBox
 from .constants import DEFAULT_TOL, ZERO_PRESSURE
 from .errors import ConvergenceError, InputError
 from .measure import Contacts, contact_statistics, contacts, is_jammed, measure
@@ -107,7 +106,7 @@ class CompressionState:
 def shrink(p: Packing, factor: float, rescale_positions: bool = False) -> Packing:
     """Shrink the boundary by ``factor`` (< 1); positions are kept, or rescaled with it (always in a
     periodic box, whose positions live in the box)."""
-    if rescale_positions or isinstance(p.boundary, PeriodicBox):
+    if rescale_positions or p.boundary.scales_positions:
         return p.replace(positions=p.positions * factor, boundary=p.boundary.scaled(factor))
     try:
         return p.replace(boundary=p.boundary.scaled(factor))

@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from .boundary import Boundary, CircularWall, PeriodicBox
+from .boundary import Boundary, boundary_class
 from .errors import InputError
 from .law import LinearContact
 from .packing import Packing
@@ -64,11 +64,7 @@ def _check_n(n) -> int:
 def _container(radii: np.ndarray, rho_v: float, boundary: str) -> Boundary:
     """The container of area A* = pi sum r^2 / rho_V (Eq. 5)."""
     area = math.pi * float(np.sum(radii**2)) / rho_v
-    if boundary == "circle":
-        return CircularWall(radius=math.sqrt(area / math.pi))
-    if boundary == "periodic":
-        return PeriodicBox(side=math.sqrt(area))
-    raise InputError(f"boundary must be 'circle' or 'periodic', got {boundary!r}.")
+    return boundary_class(boundary).from_area(area)
 
 
 def random_overlapping_packing(
@@ -99,16 +95,10 @@ def random_overlapping_packing(
     radii = bidisperse_radii(n, size_ratio, big_fraction, seed)
     bnd = _container(radii, rho_v, boundary)
     rng = np.random.default_rng(np.random.SeedSequence([seed, 104729]))
-    if isinstance(bnd, PeriodicBox):
-        positions = rng.random((n, 2)) * bnd.side
-    else:
-        room = bnd.radius - radii
-        if np.any(room <= 0):
-            raise InputError(f"the container (R = {bnd.radius:.3g} d_S) is smaller than a disk at rho_V = "
-                             f"{rho_v!r}; use more disks or a lower density.")
-        rad = room * np.sqrt(rng.random(n))  # area-uniform in the disk of radius R - r_i
-        ang = 2.0 * np.pi * rng.random(n)
-        positions = np.column_stack((rad * np.cos(ang), rad * np.sin(ang)))
+    try:
+        positions = bnd.random_centres(rng, radii)
+    except InputError as exc:
+        raise InputError(f"at rho_V = {rho_v!r}, {exc}") from None
     return Packing(positions, radii, boundary=bnd, law=law or LinearContact())
 
 
@@ -151,8 +141,9 @@ def _place(radii: np.ndarray, bnd: Boundary, rng: np.random.Generator) -> np.nda
     n = radii.shape[0]
     order = np.argsort(-radii, kind="stable")
     cell = 2.0 * radii.max()
-    periodic = isinstance(bnd, PeriodicBox)
-    extent = bnd.side if periodic else 2.0 * bnd.radius
+    periodic = bnd.period is not None  # grid cells wrap around like the positions
+    lo, hi, _ = bnd.cell()
+    extent = hi - lo
     ncell = max(1, int(extent // cell))
     cell = extent / ncell
     grid: dict[tuple[int, int], list[int]] = {}
@@ -163,15 +154,9 @@ def _place(radii: np.ndarray, bnd: Boundary, rng: np.random.Generator) -> np.nda
         r = radii[k]
         done = False
         for _ in range(_ATTEMPTS_PER_DISK // batch):
-            if periodic:
-                cand = rng.random((batch, 2)) * bnd.side
-            else:
-                # Uniform in the disk of radius R - r (area-uniform radius).
-                rad = (bnd.radius - r) * np.sqrt(rng.random(batch))
-                ang = 2 * np.pi * rng.random(batch)
-                cand = np.column_stack((rad * np.cos(ang), rad * np.sin(ang)))
+            cand = bnd.random_centres(rng, np.full(batch, r))
             for c in cand:
-                shifted = c if periodic else c + bnd.radius
+                shifted = c - lo
                 ci, cj = int(shifted[0] // cell), int(shifted[1] // cell)
                 neigh = []
                 for di in (-1, 0, 1):

@@ -30,7 +30,7 @@ from typing import Callable
 import numpy as np
 
 from .bodies import Arbiter, Body, Circle, ContactPoint, Vec2, Wall
-from .boundary import Boundary, CircularWall, PeriodicBox
+from .boundary import Boundary
 from .constants import DEFAULT_TOL
 from .dynamics import verlet_step
 from .errors import InputError, InstabilityError
@@ -90,8 +90,8 @@ class Space:
                 raise InputError("give either a packing or a boundary (and law), not both: the packing "
                                  "already carries its boundary and law.")
             boundary, law = packing.boundary, packing.law
-        if boundary is not None and not isinstance(boundary, (CircularWall, PeriodicBox)):
-            raise InputError("boundary must be a jamkit.CircularWall or a jamkit.PeriodicBox.")
+        if boundary is not None and not isinstance(boundary, Boundary):
+            raise InputError("boundary must be a jamkit boundary: one of jamkit.CircularWall, jamkit.PeriodicBox.")
         if law is not None and not isinstance(law, LinearContact):
             raise InputError("law must be a jamkit.LinearContact.")
         if kernel not in (None, "numba", "numpy"):
@@ -476,11 +476,12 @@ class Space:
         i = self._index.get(bi)
         xi, ri = p.positions[i], p.radii[i]
         if other is self.wall:
-            dist = float(np.hypot(*xi))
-            n = xi / dist if dist > 0 else np.array([1.0, 0.0])
-            u = dist + ri - p.boundary.radius
-            pa, pb = xi + ri * n, p.boundary.radius * n
-            kn = p.boundary.kn or p.law.kn
+            # The boundary's wall rule for this one disk, touching or not (a separate event's arbiter).
+            w = p.boundary.wall_contacts(xi[None, :], np.array([ri]), skin=math.inf)
+            n = w.normal[0] if np.any(w.normal[0]) else np.array([1.0, 0.0])
+            u = float(w.overlap[0])
+            pa, pb = xi + ri * n, xi + (ri - u) * n
+            kn = p.boundary.wall_law(p.law).kn
             shapes = (bi._shape, self.wall)
         else:
             j = self._index.get(other)

@@ -16,7 +16,6 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import eigsh
 
-from .boundary import PeriodicBox
 from .constants import SKIN
 from .errors import InstabilityError
 from .neighbors import verlet_pairs
@@ -55,13 +54,13 @@ def _stiffness_of(p: Packing, positions: np.ndarray, pairs: np.ndarray, skin: fl
     add(bi, [-nx, -ny, nx, ny], kn)
     if dof == 3:
         tx, ty = -ny, nx
-        ai, aj = p.radii[i], p.radii[j]
-        add(bi + [idx(i, 2), idx(j, 2)], [-tx, -ty, tx, ty, -ai / p.radii[i], -aj / p.radii[j]], ks)
-    if not isinstance(p.boundary, PeriodicBox):
-        knw = p.boundary.kn or kn
-        rr = np.hypot(positions[:, 0], positions[:, 1])
-        k = np.flatnonzero(rr + p.radii > p.boundary.radius - skin)
-        wx, wy = positions[k, 0] / np.maximum(rr[k], 1e-300), positions[k, 1] / np.maximum(rr[k], 1e-300)
+        # Rotational column r dtheta with lever arm r (the potential contact's u -> 0): entry -1 per disk.
+        minus_one = -np.ones_like(tx)
+        add(bi + [idx(i, 2), idx(j, 2)], [-tx, -ty, tx, ty, minus_one, minus_one], ks)
+    wall = p.boundary.wall_contacts(positions, p.radii, skin)
+    if wall.index.size:
+        knw = p.boundary.wall_law(p.law).kn
+        k, (wx, wy) = wall.index, wall.normal.T
         add([idx(k, 0), idx(k, 1)], [wx, wy], knw)
         if dof == 3:
             add([idx(k, 0), idx(k, 1), idx(k, 2)], [-wy, wx, np.ones_like(wx)], p.law.ks_ratio * knw)
@@ -89,11 +88,10 @@ def block_gershgorin_omega(p: Packing, positions: np.ndarray, pairs: np.ndarray,
     i, j = pairs[:, 0], pairs[:, 1]
     cross = 1.0 / np.sqrt(m[i] * m[j])
     row = (law.kn + kt) * (np.bincount(i, 1.0 / m[i] + cross, n) + np.bincount(j, 1.0 / m[j] + cross, n))
-    if not isinstance(p.boundary, PeriodicBox):
-        knw = p.boundary.kn or law.kn
-        rr = np.hypot(positions[:, 0], positions[:, 1])
-        near = rr + p.radii > p.boundary.radius - skin
-        row = row + near * (knw * (1.0 + (3.0 * law.ks_ratio if law.frictional else 0.0)) / m)
+    near = p.boundary.wall_contacts(positions, p.radii, skin).index
+    if near.size:
+        knw = p.boundary.wall_law(law).kn
+        row[near] += knw * (1.0 + (3.0 * law.ks_ratio if law.frictional else 0.0)) / m[near]
     return math.sqrt(float(row.max(initial=0.0)))
 
 

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from .boundary import PeriodicBox
 from .constants import SKIN
 from .errors import InputError, InstabilityError
 from .kernels import get_kernel, kernel_params
@@ -51,8 +50,7 @@ class System:
 
     # --- pair list ----------------------------------------------------------------------------
     def rebuild(self) -> None:
-        if isinstance(self.boundary, PeriodicBox):
-            self.pos[:] = self.boundary.wrap(self.pos)
+        self.pos[:] = self.boundary.wrap(self.pos)  # into the periodic cell (a no-op for walls)
         new = verlet_pairs(self.pos, self.radii, self.boundary, self.skin)
         if self.frictional:
             self.springs = carry_springs(self.pairs, self.springs, new, self.pos.shape[0])
@@ -86,8 +84,7 @@ class System:
         mask = np.zeros(self.pos.shape[0], bool)
         mask[i[touch]] = True
         mask[j[touch]] = True
-        if not isinstance(self.boundary, PeriodicBox):
-            mask |= np.hypot(self.pos[:, 0], self.pos[:, 1]) + self.radii > self.boundary.radius
+        mask[self.boundary.wall_contacts(self.pos, self.radii).index] = True
         return mask
 
     def kinetic_energy(self) -> float:

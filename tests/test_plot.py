@@ -10,7 +10,7 @@ import pytest
 
 import jamkit
 from jamkit.errors import InputError, RunDirectoryError
-from jamkit.plot import _periodic_images, draw_packing, plot_run, read_states
+from jamkit.plot import draw_packing, plot_run, read_states
 from jamkit.scenarios import dense, loose
 
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -57,7 +57,7 @@ def test_draw_does_not_touch_pyplot(tmp_path):
 
 def test_periodic_images_of_a_corner_disk():
     pos = np.array([[0.2, 0.3], [2.0, 2.0], [3.9, 2.0]])
-    idx, centres = _periodic_images(pos, np.array([0.5, 0.5, 0.5]), 4.0)
+    idx, centres, _ = jamkit.PeriodicBox(side=4.0).images(pos, np.array([0.5, 0.5, 0.5]))
     assert sorted(idx.tolist()) == [0, 0, 0, 0, 1, 2, 2]
     corner = centres[idx == 0]
     assert {tuple(np.round(c, 6)) for c in corner} == {(0.2, 0.3), (4.2, 0.3), (0.2, 4.3), (4.2, 4.3)}

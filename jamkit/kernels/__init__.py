@@ -19,12 +19,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..boundary import PeriodicBox
+from ..boundary import KERNEL_CIRCLE, KERNEL_PERIODIC
 from ..errors import InputError
 
 # Indices into the params vector.
 P_KN, P_KS, P_MU, P_XIN, P_XIT, P_KNW, P_KSW, P_MUW, P_KIND, P_SIZE = range(10)
-KIND_CIRCLE, KIND_PERIODIC = 0.0, 1.0
+KIND_CIRCLE, KIND_PERIODIC = KERNEL_CIRCLE, KERNEL_PERIODIC  # the boundary's code, Boundary.kernel_args
 
 KERNELS = ("numba", "numpy")
 
@@ -32,13 +32,10 @@ KERNELS = ("numba", "numpy")
 def kernel_params(packing) -> np.ndarray:
     """Pack the law and boundary of ``packing`` into the float vector the kernels read."""
     law, bnd = packing.law, packing.boundary
-    periodic = isinstance(bnd, PeriodicBox)
-    kn_w = law.kn if periodic or bnd.kn is None else bnd.kn
-    mu_w = law.mu if periodic or bnd.mu is None else bnd.mu
+    wall = bnd.wall_law(law)
     return np.array([
         law.kn, law.ks, law.mu, law.normal_damping, law.tangential_damping,
-        kn_w, law.ks_ratio * kn_w, mu_w,
-        KIND_PERIODIC if periodic else KIND_CIRCLE, bnd.size,
+        wall.kn, wall.ks, wall.mu, *bnd.kernel_args,
     ])
 
 

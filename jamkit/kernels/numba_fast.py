@@ -96,6 +96,8 @@ def _frictionless(pos, vel, has_vel, radii, masses, pairs, params):
     energy = 0.5 * kn * usq
     fsum = kn * usum
     if not periodic:
+        # The circular wall's contact rule (jamkit.boundary.circle_wall_contacts), inlined because numba
+        # cannot call the Python rule; tests/test_boundary_interface.py holds the two equal.
         knw = params[P_KNW]
         usq = 0.0
         usum = 0.0
@@ -282,6 +284,7 @@ def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, param
     energy = 0.5 * kn * usq + 0.5 * ks * zsq
     fsum = kn * usum
     if not periodic:
+        # The wall rule of jamkit.boundary.circle_wall_contacts again, inlined (see _frictionless).
         knw = params[P_KNW]
         ksw = params[P_KSW]
         muw = params[P_MUW]

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..boundary import circle_wall_contacts
 from . import KIND_PERIODIC, P_KIND, P_KN, P_KNW, P_KS, P_KSW, P_MU, P_MUW, P_SIZE, P_XIN, P_XIT
 
 NAME = "numpy"
@@ -26,11 +27,8 @@ def _pair_geometry(pos, radii, pairs, params):
 
 
 def _wall_geometry(pos, radii, params):
-    rr = np.sqrt(pos[:, 0] ** 2 + pos[:, 1] ** 2)
-    u = rr + radii - params[P_SIZE]
-    k = np.flatnonzero(u > 0)
-    safe = np.where(rr[k] > 0, rr[k], 1.0)
-    return k, u[k], pos[k, 0] / safe, pos[k, 1] / safe
+    w = circle_wall_contacts(pos, radii, params[P_SIZE])  # the one Python disk-wall rule
+    return w.index, w.overlap, w.normal[:, 0], w.normal[:, 1]
 
 
 def frictionless_forces(pos, vel, radii, masses, pairs, params):
