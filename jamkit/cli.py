@@ -417,11 +417,11 @@ def _run_default(name: str):
 
 def _add_run_options(s: argparse.ArgumentParser) -> None:
     """The options of a compression run shared by ``compress`` and ``ensemble`` (None = RunParams default)."""
+    from .boundary import BOUNDARIES
     from .constants import LOOSE_RHO
     from .kernels import KERNELS
     from .protocols import LOG_STEP_START, P_TARGET, PROTOCOLS
     from .relax import METHODS
-    from .scenarios import boundary_names
 
     d = _run_default
     s.add_argument("--n", type=_disk_count, metavar="N",
@@ -432,7 +432,7 @@ def _add_run_options(s: argparse.ArgumentParser) -> None:
     s.add_argument("--kn", type=_number, metavar="KN",
                    help=f"normal stiffness K_n, force per length; reduced results do not depend on it "
                         f"(default {d('kn')})")
-    s.add_argument("--boundary", choices=boundary_names(),
+    s.add_argument("--boundary", choices=tuple(BOUNDARIES),
                    help=f"circular wall (the paper's container) or periodic square box (default {d('boundary')})")
     s.add_argument("--protocol", choices=PROTOCOLS,
                    help=f"nonaffine: shrink the container and relax (the paper's); affine: rescale positions "
@@ -469,12 +469,13 @@ def _add_run_options(s: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from .boundary import BOUNDARIES
     from .constants import DEFAULT_BOUNDARY, DEFAULT_METHOD, DEFAULT_TOL, LOOSE_RHO
     from .ensemble import run_ensemble
     from .kernels import KERNELS
     from .law import LinearContact
     from .relax import METHODS, relax
-    from .scenarios import OVERLAP_START_LIMIT, RSA_LIMIT, boundary_names, random_loose_packing
+    from .scenarios import OVERLAP_START_LIMIT, RSA_LIMIT, random_loose_packing
 
     law = LinearContact()  # the law's defaults are init's
 
@@ -500,7 +501,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--kn", type=_number, default=law.kn, metavar="KN", help="normal stiffness K_n, force per length")
     s.add_argument("--seed", type=_seed, default=_default(random_loose_packing, "seed"),
                    help="random seed, a non-negative integer")
-    s.add_argument("--boundary", choices=boundary_names(), default=DEFAULT_BOUNDARY,
+    s.add_argument("--boundary", choices=tuple(BOUNDARIES), default=DEFAULT_BOUNDARY,
                    help="circular wall or periodic square box")
     s.add_argument("--out", required=True, type=_output_file, metavar="PACKING.npz", help="packing file to write")
     s.set_defaults(func=cmd_init)

@@ -15,7 +15,7 @@ DEFAULT_TOL = 1e-6
 #: slows sharply near it), and far below jamming (rho_VC ~ 0.84), so the start is unjammed.
 LOOSE_RHO = 0.4
 #: Default relaxation method (a name of jamkit.relax.METHODS), compression protocol (of
-#: jamkit.protocols.PROTOCOLS) and boundary (of jamkit.scenarios.boundary_names()): FIRE relaxes
+#: jamkit.protocols.PROTOCOLS) and boundary (of jamkit.boundary.BOUNDARIES): FIRE relaxes
 #: frictionless and frictional packings alike (L-BFGS needs mu = 0; damped dynamics is the paper's DEM process);
 #: nonaffine compression in a circular wall is the paper's set-up.
 DEFAULT_METHOD = "fire"

@@ -44,7 +44,6 @@ from typing import Iterator
 import numpy as np
 
 from . import formulas
-from .boundary import PeriodicBox
 from .constants import DEFAULT_TOL, ZERO_PRESSURE
 from .errors import ConvergenceError, InputError
 from .measure import Contacts, contact_statistics, contacts, is_jammed, measure
@@ -116,7 +115,7 @@ def scale_container(p: Packing, factor: float, *, rescale_positions: bool = Fals
     >>> bool((q.positions == p.positions).all()), round(q.rho_v * 0.99**2 / p.rho_v, 12)
     (True, 1.0)
     """
-    if rescale_positions or isinstance(p.boundary, PeriodicBox):
+    if rescale_positions or p.boundary.scales_positions:
         return p.replace(positions=p.positions * factor, boundary=p.boundary.scaled(factor))
     try:
         return p.replace(boundary=p.boundary.scaled(factor))

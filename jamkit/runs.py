@@ -45,6 +45,7 @@ from pathlib import Path
 import numpy as np
 
 from ._version import __version__
+from .boundary import BOUNDARIES
 from .constants import (
     BIG_FRACTION,
     D_RHO,
@@ -62,7 +63,7 @@ from .measure import bulk_modulus, is_jammed
 from .packing import Packing, require_memory
 from .protocols import PROTOCOLS, compress, compress_to, find_jamming_point, jam_at_pressure, refine_jamming, squeeze_to
 from .relax import METHODS, relax
-from .scenarios import boundary_names, loose
+from .scenarios import loose
 
 __all__ = ["RunParams", "RunDirectory", "RunResult", "run_compression", "params_from_packing", "read_states",
            "STATE_COLUMNS", "TIMING_COLUMNS"]
@@ -141,7 +142,7 @@ class RunParams:
         if not 0.0 <= real("big_fraction") <= 1.0:
             raise InputError(f"big_fraction must be in [0, 1], got {self.big_fraction!r}.")
         integer("seed", 0)
-        choice("boundary", boundary_names())
+        choice("boundary", tuple(BOUNDARIES))
         choice("protocol", PROTOCOLS)
         choice("method", METHODS)
         choice("kernel", (None, *KERNELS))

@@ -19,6 +19,7 @@ import pytest
 
 import jamkit
 from jamkit import constants as C
+from jamkit.boundary import BOUNDARIES
 from jamkit.cli import build_parser, main
 from jamkit.errors import InputError, RunDirectoryError
 from jamkit.io import READ_FORMATS
@@ -28,7 +29,7 @@ from jamkit.protocols import PROTOCOLS
 from jamkit.relax import METHODS, relax
 from jamkit.report import format_number, format_table
 from jamkit.runs import RunDirectory, RunParams
-from jamkit.scenarios import boundary_names, random_loose_packing, random_overlapping_packing
+from jamkit.scenarios import random_loose_packing, random_overlapping_packing
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -42,7 +43,7 @@ def _commands() -> dict[str, argparse.ArgumentParser]:
 COMMANDS = _commands()
 
 #: Option dest -> the registry its choices must be (the same object the validators read).
-REGISTRIES = {"boundary": boundary_names(), "method": METHODS, "kernel": KERNELS, "protocol": PROTOCOLS,
+REGISTRIES = {"boundary": tuple(BOUNDARIES), "method": METHODS, "kernel": KERNELS, "protocol": PROTOCOLS,
               "format": READ_FORMATS, "input_format": READ_FORMATS}
 #: Choice lists with no library registry yet, each with its reason.
 UNREGISTERED = {
@@ -77,7 +78,7 @@ def test_every_choices_list_is_a_registry():
 @pytest.mark.parametrize("module,name,dest", [
     ("jamkit.relax", "METHODS", "method"), ("jamkit.kernels", "KERNELS", "kernel"),
     ("jamkit.protocols", "PROTOCOLS", "protocol"), ("jamkit.io", "READ_FORMATS", "format"),
-    ("jamkit.scenarios", "boundary_names", "boundary"),
+    ("jamkit.boundary", "BOUNDARIES", "boundary"),
 ])
 def test_choices_follow_the_registry(monkeypatch, module, name, dest):
     """A name added to a registry appears in every matching option of a freshly built parser. Defect
@@ -101,9 +102,9 @@ def test_registries_are_what_the_validators_accept():
         assert get_kernel(name).NAME == name
     for name in METHODS:
         relax(p, method=name, kernel="numpy", max_steps=50, on_limit="flag")
-    for name in boundary_names():
+    for name in tuple(BOUNDARIES):
         assert random_loose_packing(6, 0.3, boundary=name, seed=1).boundary.kind == name
-    for field, names in (("boundary", boundary_names()), ("method", METHODS), ("protocol", PROTOCOLS),
+    for field, names in (("boundary", tuple(BOUNDARIES)), ("method", METHODS), ("protocol", PROTOCOLS),
                          ("kernel", KERNELS)):
         for value in names:
             RunParams(**{field: value})
@@ -177,7 +178,7 @@ def test_run_params_read_the_constants():
         C.DEFAULT_TOL, C.DEFAULT_METHOD, C.DEFAULT_PROTOCOL, C.DEFAULT_BOUNDARY, C.D_RHO)
     assert (par.size_ratio, par.big_fraction) == (C.SIZE_RATIO, C.BIG_FRACTION)
     assert C.DEFAULT_METHOD in METHODS and C.DEFAULT_PROTOCOL in PROTOCOLS
-    assert C.DEFAULT_BOUNDARY in boundary_names()
+    assert C.DEFAULT_BOUNDARY in tuple(BOUNDARIES)
 
 
 #: Parameters that share a conventional name but mean something else, with the reason.
