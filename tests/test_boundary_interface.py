@@ -29,10 +29,8 @@ TYPE_BRANCH = re.compile(
     r"|boundary\.(radius|side)\b"
 )
 
-#: Modules another engineer is splitting in this wave (issue 10 item 5); the lead converts their
-#: boundary branches after the merge. Listed here so that the test says so, and checked below to still
-#: need the exemption: once converted, remove them from this set.
-PENDING = {"crosscheck.py", "backends/pymunk.py"}
+#: Modules exempt from the rule, each checked below to still need it (empty: every module asks).
+PENDING: set[str] = set()
 
 
 def _outside_boundary_code():

@@ -175,11 +175,11 @@ def compare_contact_geometry(packing: Packing, *, n_segments: int | None = None)
     """
     from .. import constants
     from ..backends.pymunk import GEOMETRY_RING_TOLERANCE, contact_geometry, ring_error, segments_for
+    from ..backends.pymunk.ring import ring_radius
     from ..measure import contacts
     from ..neighbors import contact_pairs
 
-    if not isinstance(packing, Packing) or not isinstance(packing.boundary, CircularWall):
-        raise InputError("compare_contact_geometry needs a jamkit.Packing in a CircularWall.")
+    R = ring_radius(packing, "compare_contact_geometry")
     cut = constants.CONTACT_OVERLAP
     jk = contacts(packing)
     raw = contact_pairs(packing.positions, packing.radii, packing.boundary)
@@ -204,7 +204,6 @@ def compare_contact_geometry(packing: Packing, *, n_segments: int | None = None)
     out["wall_normal"] = diff(jk.wall_normal, pm.wall_normal[wkeep])
     out["wall_point"] = diff(xw, pm.wall_point[wkeep])
     # The ring: depths against chords sit below the circle's by 0 .. R (1 - cos(pi/n)).
-    R = packing.boundary.radius
     n = segments_for(R, GEOMETRY_RING_TOLERANCE) if n_segments is None else int(n_segments)
     ring = contact_geometry(packing, wall="ring", n_segments=n)
     bound = ring_error(R, n)
@@ -242,7 +241,7 @@ def touching_numbers(p: Packing, gap_tol: float) -> tuple[float, float, float]:
     d = p.boundary.displacement(pos[pairs[:, 1]] - pos[pairs[:, 0]])
     gap = np.hypot(d[:, 0], d[:, 1]) - r[pairs[:, 0]] - r[pairs[:, 1]]
     pairs = pairs[gap < gap_tol]
-    wall = np.flatnonzero(p.boundary.radius - np.hypot(pos[:, 0], pos[:, 1]) - r < gap_tol)
+    wall = p.boundary.wall_contacts(pos, r, skin=gap_tol).index  # gap to the wall below gap_tol
     m, k = pairs.shape[0], wall.shape[0]
     zm, zk = np.zeros(m), np.zeros(k)
     c = Contacts(pairs=pairs, u=zm, normal=np.zeros((m, 2)), branch=np.zeros((m, 2)), D=zm, fn=zm,

@@ -18,7 +18,7 @@ from ...boundary import CircularWall
 from ...errors import InputError
 from ...packing import Packing
 from ._chipmunk import collide
-from .ring import segments_for
+from .ring import ring_radius, segments_for
 from .scene import PymunkContacts, PymunkScene
 
 __all__ = ["GEOMETRY_RING_TOLERANCE", "contact_geometry", "touching", "Touching", "two_disk_collision",
@@ -51,19 +51,14 @@ def contact_geometry(packing: Packing, *, wall: str = "tangent", n_segments: int
     >>> c.wall_index.tolist(), round(float(c.wall_u[0]), 12), c.wall_normal[0].round(12).tolist()
     ([1], 0.1, [1.0, 0.0])
     """
-    if not isinstance(packing, Packing):
-        raise InputError("contact_geometry needs a jamkit.Packing.")
-    if not isinstance(packing.boundary, CircularWall):
-        raise InputError("contact_geometry compares against pymunk, which has no periodic boundaries; "
-                         "use a CircularWall packing.")
+    R = ring_radius(packing, "contact_geometry")
     if wall == "ring":
-        n = segments_for(packing.boundary.radius, GEOMETRY_RING_TOLERANCE) if n_segments is None else n_segments
+        n = segments_for(R, GEOMETRY_RING_TOLERANCE) if n_segments is None else n_segments
         return PymunkScene(packing, n_segments=n).contacts()
     if wall != "tangent":
         raise InputError(f"wall must be 'tangent' or 'ring', got {wall!r}.")
     scene = PymunkScene(packing, open_space=True)
     c = scene.contacts()
-    R = packing.boundary.radius
     pos = packing.positions
     rr = np.hypot(pos[:, 0], pos[:, 1])
     holder = pymunk.Body(body_type=pymunk.Body.STATIC)

@@ -16,7 +16,7 @@ from ...boundary import CircularWall
 from ...errors import InputError
 from ...packing import Packing
 from .analytics import touching
-from .ring import segments_for
+from .ring import ring_radius, segments_for
 from .scene import PymunkContacts, PymunkScene
 
 __all__ = ["HardJamming", "compress_to_jamming"]
@@ -131,8 +131,7 @@ def compress_to_jamming(
     """
     import time as _time
 
-    if not isinstance(packing, Packing) or not isinstance(packing.boundary, CircularWall):
-        raise InputError("compress_to_jamming needs a jamkit.Packing in a CircularWall.")
+    R0 = ring_radius(packing, "compress_to_jamming")
     for name, v in (("wall_speed", wall_speed), ("fast_speed", fast_speed), ("dt", dt),
                     ("bias_time", bias_time), ("overlap_threshold", overlap_threshold), ("gap_tol", gap_tol)):
         if not (math.isfinite(v) and v > 0):
@@ -140,7 +139,7 @@ def compress_to_jamming(
     t_start = _time.perf_counter()
     mu = packing.law.mu if mu is None else float(mu)
     frictional = mu > 0
-    n_seg = segments_for(packing.boundary.radius) if n_segments is None else int(n_segments)
+    n_seg = segments_for(R0) if n_segments is None else int(n_segments)
     settings = dict(mu=mu, restitution=0.0, iterations=iterations, damping=damping, n_segments=n_seg)
     weak = math.exp(-1.0 / bias_time)
     counters = {"steps": 0, "time": 0.0}

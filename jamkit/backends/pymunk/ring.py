@@ -68,3 +68,20 @@ def ring_area(apothem: float, n_segments: int) -> float:
     """Area of the regular n-gon of apothem h: :math:`n h^2 \\tan(\\pi/n)` (the pymunk container)."""
     return n_segments * apothem**2 * math.tan(math.pi / n_segments)
 
+
+#: The boundaries this backend can rebuild in pymunk: a circular wall becomes the segment ring. pymunk
+#: has no periodic space, and another wall would need its own polygon (asked by name, not by type: see
+#: jamkit.boundary.BOUNDARIES).
+RING_BOUNDARIES = ("circle",)
+
+
+def ring_radius(packing, what: str) -> float:
+    """The wall radius R (d_S) of ``packing``'s container, which the ring is built on; InputError naming
+    ``what`` when the container is not one pymunk can model."""
+    from ...packing import Packing
+
+    if not isinstance(packing, Packing) or packing.boundary.kind not in RING_BOUNDARIES:
+        kind = getattr(getattr(packing, "boundary", None), "kind", type(packing).__name__)
+        raise InputError(f"{what} needs a jamkit.Packing in a CircularWall, got a {kind!r} container: pymunk "
+                         "models a circular wall as a ring of segments and has no periodic boundaries.")
+    return float(packing.boundary.size)

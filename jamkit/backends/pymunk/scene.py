@@ -34,10 +34,10 @@ import numpy as np
 import pymunk
 import pymunk.batch as _batch
 
-from ...boundary import CircularWall, PeriodicBox
+from ...boundary import CircularWall
 from ...errors import InputError
 from ...packing import Packing
-from .ring import WALL_THICKNESS, ring_area, segments_for
+from .ring import WALL_THICKNESS, ring_area, ring_radius, segments_for
 
 __all__ = ["WALL", "PymunkContacts", "PymunkEvents", "PymunkScene"]
 
@@ -176,9 +176,7 @@ class PymunkScene:
             raise InputError(f"collision_bias must be in [0, 1], got {collision_bias!r}.")
         if not 0.0 < damping <= 1.0:
             raise InputError(f"damping (velocity fraction kept per time unit) must be in (0, 1], got {damping!r}.")
-        if isinstance(packing.boundary, PeriodicBox) and not open_space:
-            raise InputError("pymunk has no periodic boundaries; use a CircularWall packing "
-                             "(or open_space=True for isolated disks).")
+        R = None if open_space else ring_radius(packing, "a PymunkScene (or open_space=True for isolated disks)")
         self.packing = packing
         self.restitution, self.mu = e, mu
         self.n = packing.n
@@ -214,8 +212,7 @@ class PymunkScene:
         self.wall_bodies, self.wall_shapes = [], []
         self.n_segments = 0
         self.wall_thickness = float(wall_thickness)
-        if isinstance(packing.boundary, CircularWall) and not open_space:
-            R = packing.boundary.radius
+        if R is not None:
             mu_w = packing.boundary.mu if packing.boundary.mu is not None else mu
             if mu_w > 0 and mu == 0:
                 raise InputError("a frictional wall with frictionless disks cannot be built in pymunk "
