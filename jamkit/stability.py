@@ -4,8 +4,9 @@ omega_max^2 is the largest eigenvalue of M^{-1/2} K M^{-1/2}, with K the stiffne
 springs (normal K_n, tangential K_s acting on the relative contact-point displacement including
 rotation) over every *potential* contact of the Verlet list, since contacts form during a run. The
 geometric term -f/|x| (I - n n) of the true Hessian only lowers eigenvalues, so this K bounds it from
-above. A cheap Gershgorin bound is tried first; only when it does not clear the time step is the largest
-eigenvalue computed (scipy eigsh).
+above. Cheap bounds are tried first (block Gershgorin for any normals, at every rebuild; the per-disk block
+bound for the current normals); only when neither clears the time step is the largest eigenvalue
+computed (scipy eigsh).
 """
 
 from __future__ import annotations
@@ -95,6 +96,72 @@ def block_gershgorin_omega(p: Packing, positions: np.ndarray, pairs: np.ndarray,
     return math.sqrt(float(row.max(initial=0.0)))
 
 
+def diagonal_block_omega(p: Packing, positions: np.ndarray, pairs: np.ndarray, skin: float = SKIN) -> float:
+    """An upper bound of omega_max of the network listed in ``pairs`` at ``positions`` (1/time), in O(M).
+
+    W = sum over springs of k b b^T; a pair spring's row b has a part b_i on disk i and b_j on disk j, a
+    wall spring's only one. From (b_i x_i + b_j x_j)^2 <= 2 (b_i x_i)^2 + 2 (b_j x_j)^2,
+    x^T W x <= sum_i x_i^T D_i x_i with the per-disk (dof x dof) block D_i = 2 W_ii^pairs + W_ii^wall,
+    so lambda_max(W) <= max_i lambda_max(D_i). Unlike :func:`block_gershgorin_omega` it uses the normals:
+    a disk's contacts spread over directions share its block, so on static packings it is 1.1-1.2 x the
+    exact omega_max (1.4-1.7 x for the Gershgorin bounds) and clears the default step caps without the
+    eigenvalue solve (benchmarks/scale.py). Like the solve it holds for the normals at ``positions``.
+
+    Rows (mass-weighted as in :func:`_stiffness_of`): normal (n) on each disk; tangential (t, sqrt 2) on
+    disk i and (t, -sqrt 2) on disk j, t = (-n_y, n_x), the rotational column weighing sqrt(2 / m)."""
+    n, m, law = p.n, p.masses, p.law
+    i, j = pairs[:, 0], pairs[:, 1]
+    d = p.boundary.displacement(positions[j] - positions[i])
+    dist = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-300)
+    nx, ny = d[:, 0] / dist, d[:, 1] / dist
+    both = np.concatenate([i, j])
+
+    def doubled(values, k, sign=1.0):  # 2 k sum over the disk's pair rows, / m (sign: on disk j)
+        return 2.0 * k * np.bincount(both, np.concatenate([values, sign * values]), n) / m
+
+    wall = p.boundary.wall_contacts(positions, p.radii, skin)
+    wk, (wx, wy) = wall.index, wall.normal.T
+    knw = p.boundary.wall_law(law).kn
+
+    def walled(block, values, k):  # + k * values / m on the disks within the skin of the wall
+        block[wk] += k * values / m[wk]
+        return block
+
+    axx = walled(doubled(nx * nx, law.kn), wx * wx, knw)
+    axy = walled(doubled(nx * ny, law.kn), wx * wy, knw)
+    ayy = walled(doubled(ny * ny, law.kn), wy * wy, knw)
+    if not law.frictional:
+        half_trace, det = 0.5 * (axx + ayy), axx * ayy - axy * axy
+        lam = half_trace + np.sqrt(np.maximum(half_trace * half_trace - det, 0.0))
+        return math.sqrt(float(lam.max(initial=0.0)))
+    tx, ty, s2, ksw = -ny, nx, math.sqrt(2.0), law.ks_ratio * knw
+    D = np.empty((n, 3, 3))
+    D[:, 0, 0] = walled(axx + doubled(tx * tx, law.ks), wy * wy, ksw)
+    D[:, 0, 1] = walled(axy + doubled(tx * ty, law.ks), -wx * wy, ksw)
+    D[:, 1, 1] = walled(ayy + doubled(ty * ty, law.ks), wx * wx, ksw)
+    D[:, 0, 2] = walled(doubled(s2 * tx, law.ks, -1.0), -s2 * wy, ksw)
+    D[:, 1, 2] = walled(doubled(s2 * ty, law.ks, -1.0), s2 * wx, ksw)
+    D[:, 2, 2] = walled(doubled(np.full_like(tx, 2.0), law.ks), np.full_like(wx, 2.0), ksw)
+    D[:, 1, 0], D[:, 2, 0], D[:, 2, 1] = D[:, 0, 1], D[:, 0, 2], D[:, 1, 2]
+    return math.sqrt(max(float(_largest_eigenvalue_3x3(D).max(initial=0.0)), 0.0))
+
+
+def _largest_eigenvalue_3x3(a: np.ndarray) -> np.ndarray:
+    """Largest eigenvalue of each symmetric 3 x 3 matrix of the stack ``a`` (n, 3, 3), in closed form.
+
+    The trigonometric solution of the characteristic cubic (Smith 1961): with q = tr(A) / 3,
+    p = sqrt(tr((A - qI)^2) / 6) and r = det((A - qI) / p) / 2, lambda_max = q + 2 p cos(acos(r) / 3).
+    Array arithmetic instead of a batched LAPACK call (3x faster at n = 2000); exact to round-off, which
+    the time step's safety factor covers many times over."""
+    q = (a[:, 0, 0] + a[:, 1, 1] + a[:, 2, 2]) / 3.0
+    b00, b11, b22 = a[:, 0, 0] - q, a[:, 1, 1] - q, a[:, 2, 2] - q
+    b01, b02, b12 = a[:, 0, 1], a[:, 0, 2], a[:, 1, 2]
+    p = np.sqrt((b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * (b01 * b01 + b02 * b02 + b12 * b12)) / 6.0)
+    det = b00 * (b11 * b22 - b12 * b12) - b01 * (b01 * b22 - b12 * b02) + b02 * (b01 * b12 - b11 * b02)
+    r = np.clip(det / (2.0 * np.where(p > 0.0, p, 1.0) ** 3), -1.0, 1.0)
+    return q + 2.0 * p * np.cos(np.arccos(r) / 3.0)
+
+
 def _omega(W: sp.csr_matrix, exact: bool) -> float:
     if W.nnz == 0:
         return 0.0
@@ -103,7 +170,10 @@ def _omega(W: sp.csr_matrix, exact: bool) -> float:
     if W.shape[0] <= 64:
         lam = float(np.linalg.eigvalsh(W.toarray()).max())
     else:
-        lam = float(eigsh(W, k=1, which="LA", return_eigenvectors=False, tol=1e-6)[0])
+        # A fixed start vector: ARPACK's default is random from a generator whose state lives in the
+        # process, so the same network could give a bound differing in the last digits by call history.
+        v0 = np.random.default_rng(0).standard_normal(W.shape[0])
+        lam = float(eigsh(W, k=1, which="LA", return_eigenvectors=False, tol=1e-6, v0=v0)[0])
     return math.sqrt(max(lam, 0.0))
 
 
@@ -115,22 +185,23 @@ def omega_max(p: Packing, skin: float = SKIN, exact: bool = True) -> float:
 def stable_bound(p: Packing, positions: np.ndarray, pairs: np.ndarray, clear: float, skin: float = SKIN) -> float:
     """The bound 2 / omega_max (absolute time) of the network listed in ``pairs`` at ``positions``.
 
-    Gershgorin first: its omega is an upper bound of omega_max, so 2 / omega_Gershgorin is a certified
-    lower bound of the true one; when that already reaches ``clear`` (the step the caller wants to take)
-    it is returned without an eigenvalue solve. Otherwise the largest eigenvalue is computed."""
-    W = _stiffness_of(p, positions, pairs, skin)
-    gersh = _omega(W, exact=False)
-    if gersh == 0.0:
+    The per-disk block bound first (:func:`diagonal_block_omega`, O(M)): its omega is an upper bound of
+    omega_max, so 2 / omega_block is a certified lower bound of the true one; when that already reaches
+    ``clear`` (the step the caller wants to take) it is returned without building W or solving.
+    Otherwise the largest eigenvalue is computed. A caller taking min(its step, a fraction of the result)
+    takes the same step either way whenever the result clears it, so the short cut changes no trajectory."""
+    block = diagonal_block_omega(p, positions, pairs, skin)
+    if block == 0.0:
         return math.inf
-    if 2.0 / gersh >= clear:
-        return 2.0 / gersh
-    om = _omega(W, exact=True)
+    if 2.0 / block >= clear:
+        return 2.0 / block
+    om = _omega(_stiffness_of(p, positions, pairs, skin), exact=True)
     return 2.0 / om if om > 0 else math.inf
 
 
 def check_time_step(p: Packing, dt: float, skin: float = SKIN) -> float:
     """Raise :class:`InstabilityError` if ``dt`` >= 2 / omega_max; return the bound 2 / omega_max
-    (the Gershgorin lower bound of it when that already clears ``dt``)."""
+    (the per-disk block lower bound of it when that already clears ``dt``)."""
     bound = stable_bound(p, p.positions, verlet_pairs(p.positions, p.radii, p.boundary, skin),
                          math.nextafter(dt, math.inf), skin)
     if dt >= bound:

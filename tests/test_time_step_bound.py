@@ -1,0 +1,85 @@
+"""The per-disk block bound of omega_max (stability.diagonal_block_omega, issue 13): an upper bound of
+the exact omega_max of the listed network, sharp where its inequality is an equality, and a pure saving:
+the relaxation it short-cuts takes the very same path as with the eigenvalue solve."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import jamkit
+from jamkit import constants as C
+from jamkit import scenarios, stability
+from jamkit.neighbors import verlet_pairs
+
+
+def _bound_and_exact(p):
+    pairs = verlet_pairs(p.positions, p.radii, p.boundary, C.SKIN)
+    exact = math.sqrt(np.linalg.eigvalsh(stability._stiffness_of(p, p.positions, pairs, C.SKIN).toarray()).max())
+    return stability.diagonal_block_omega(p, p.positions, pairs, C.SKIN), exact
+
+
+@pytest.mark.parametrize("boundary", ["circle", "periodic"])
+@pytest.mark.parametrize("mu", [0.0, 0.5, 10.0])
+@pytest.mark.parametrize("rho_v", [0.5, 0.9, 1.5])
+def test_the_block_bound_is_never_below_omega_max(boundary, mu, rho_v):
+    """lambda_max(W) <= max_i lambda_max(2 W_ii^pairs + W_ii^wall) for every listed network: a dense
+    eigenvalue solve of the same matrix on random overlapping starts (wall contacts, frictional rows)."""
+    for seed in range(3):
+        p = scenarios.overlapping(40, seed, rho_v=rho_v, mu=mu, boundary=boundary)
+        bound, exact = _bound_and_exact(p)
+        assert exact <= bound * (1 + 1e-12)
+
+
+def test_the_block_bound_is_sharp_where_its_inequality_is_an_equality():
+    """Each factor and sign is needed. A ring of equal disks: the alternating mode has omega^2 = 4 K_n / m and the
+    bound's doubled pair block gives exactly 2 * 2 K_n / m. One disk pressed on the wall: omega^2 = K_n / m,
+    the wall block enters once. One frictional pair with K_s = 2 K_n: the exact tangential-rotational
+    mode omega^2 = K_s (1 + 2)(2 / m) = 12 K_n / m, which the bound's (t, sqrt 2) row must reach."""
+    m = math.pi * 0.25
+    ring = jamkit.Packing([[0.95 * k, 0.0] for k in range(10)], [0.5] * 10, boundary=jamkit.PeriodicBox(side=9.5))
+    b, e = _bound_and_exact(ring)
+    assert e == pytest.approx(math.sqrt(4.0 / m), rel=1e-9) and b == pytest.approx(e, rel=1e-9)
+    wall = jamkit.Packing([[4.52, 0.0]], [0.5], boundary=jamkit.CircularWall(radius=5.0))
+    b, e = _bound_and_exact(wall)
+    assert e == pytest.approx(math.sqrt(1.0 / m), rel=1e-9) and b == pytest.approx(e, rel=1e-9)
+    pair = jamkit.Packing([[0.0, 0.0], [0.95, 0.0]], [0.5, 0.5], boundary=jamkit.PeriodicBox(side=9.0),
+                          law=jamkit.LinearContact(mu=0.5, ks_ratio=2.0))
+    b, e = _bound_and_exact(pair)
+    assert e == pytest.approx(math.sqrt(12.0 / m), rel=1e-9) and b >= e * (1 - 1e-12)
+    # A frictional ring, where each disk is the first disk of one pair and the second of the next: all
+    # disks turning the same way move neighbouring contact points apart, omega^2 = 8 K_s / m (= 16 K_n / m
+    # with K_s = 2 K_n), and the two rows meeting on a disk, (t, sqrt 2) and (t, -sqrt 2), add to a block
+    # without translation-rotation coupling whose largest eigenvalue is 2 * 4 K_s / m: sharp again.
+    chain = jamkit.Packing([[0.95 * k, 0.0] for k in range(10)], [0.5] * 10, boundary=jamkit.PeriodicBox(side=9.5),
+                           law=jamkit.LinearContact(mu=0.5, ks_ratio=2.0))
+    b, e = _bound_and_exact(chain)
+    assert e == pytest.approx(math.sqrt(16.0 / m), rel=1e-9) and b == pytest.approx(e, rel=1e-9)
+
+
+def test_closed_form_largest_eigenvalue_of_3x3_blocks():
+    """The trigonometric solution against LAPACK, degenerate spectra included (a triple and a double
+    eigenvalue, the zero matrix), to a few ulps of the spectral radius."""
+    rng = np.random.default_rng(1)
+    a = rng.normal(size=(500, 3, 3))
+    a = a + a.transpose(0, 2, 1)
+    a[0], a[1], a[2] = np.eye(3), np.diag([2.0, 2.0, 1.0]), 0.0
+    expected = np.linalg.eigvalsh(a)[:, -1]
+    scale = np.abs(np.linalg.eigvalsh(a)).max(axis=1)
+    assert np.all(np.abs(stability._largest_eigenvalue_3x3(a) - expected) <= 64 * np.finfo(float).eps * (scale + 1))
+
+
+@pytest.mark.parametrize("mu", [0.0, 0.5])
+def test_the_block_bound_changes_no_trajectory(monkeypatch, mu):
+    """The block bound only decides whether the eigenvalue solve is needed: the step is min(cap, 0.9 x the
+    bound) and the block bound is below the exact one, so a run that skips the solve is the run that makes
+    it. The same shrink relaxed with the block bound disabled (it then never clears) is byte-identical."""
+    p = scenarios.dense(300, 0.86, 2, mu=mu)
+    start = jamkit.protocols.scale_container(p, 0.999)
+    q1, r1 = jamkit.relax(start)
+    monkeypatch.setattr(stability, "diagonal_block_omega", lambda *a, **k: math.inf)
+    q2, r2 = jamkit.relax(start)
+    assert r1.steps == r2.steps
+    assert q1.positions.tobytes() == q2.positions.tobytes()
