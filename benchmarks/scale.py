@@ -14,20 +14,26 @@ rebuild, an eigenvalue solve when it binds) and the Newton finish, summed over t
 (force kernel, integrator, stopping rule). The growth exponent is
 the least-squares slope of log(CPU median) against log N, and pairwise between consecutive sizes.
 
-LAMMPS (``/work/shared/peers/lammps``: ``in.relax``, ``pack_circle_N.data``), for the sizes in
-``--lammps-sizes`` whose data file exists: copied to a temporary directory and run serially as its README
-documents (``-var nshrink states+1 -var tol 1e-4``: mean |F| / mean |f_c| < 1e-4, looser than jamkit's
+LAMMPS (``/work/shared/peers/lammps``: ``in.relax``), for the sizes in ``--lammps-sizes``: its
+``pack_circle_N.data`` where ``--lammps-data peers`` and the file exists, otherwise jamkit's own start
+packing of that N and mu written by ``jamkit.io.write_lammps_data`` (``in.relax`` sets the wall radius to
+sqrt(0.37 N / 0.85) itself, so the script first checks that the start's wall has that radius); run
+serially in a temporary directory as its README documents (``-var nshrink states+1 -var tol 1e-4``: mean |F| / mean |f_c| < 1e-4, looser than jamkit's
 criterion). The first relaxation starts from a state relaxed in another model and is dropped; the others'
 ``Loop time`` (wall) and steps are the LAMMPS side. The ratio is LAMMPS wall median / jamkit wall median in
 the same run (LAMMPS reports wall time per run; its CPU time is only known for the whole process).
 
     python benchmarks/scale.py                          # N = 2000, 5000, 20000; LAMMPS at 2000 and 5000
-    python benchmarks/scale.py --big                    # also N = 100000 (minutes per state)
+    python benchmarks/scale.py --big                    # also N = 100000 (--big-states states, minutes each)
     python benchmarks/scale.py --sizes 2000 --states 2  # smoke run
     python benchmarks/scale.py --lammps-sizes 2000      # LAMMPS only at N = 2000 (--lammps-sizes none: off)
+    python benchmarks/scale.py --mu 0.5 --sizes 2000    # frictional, both sides
 
-Starts are cached in ``benchmarks/out/scale_start_n{N}_mu{mu}_seed{seed}.npz`` (building one at N = 20000
-relaxes a loose start to rho_V 0.85, which costs more than the states). Writes ``benchmarks/out/scale.json``
+Starts are cached in ``benchmarks/out/scale_start_n{N}_mu{mu}_seed{seed}.npz``. Building one relaxes a
+loose start squeezed to rho_V 0.85 (``scenarios.loose`` + ``squeeze``, then ``jamkit.relax``) with the
+time-step check off (``check_dt=False``: such a start rebuilds its pair list every few steps and the exact
+bound per rebuild would cost more than all the states; the blow-up guard still stops an unstable run),
+then once more with every default, so the start is a static state of the timed solver. Writes ``benchmarks/out/scale.json``
 and ``benchmarks/out/scale.png``.
 """
 
@@ -61,7 +67,7 @@ import numpy as np  # noqa: E402
 
 import jamkit  # noqa: E402
 from jamkit import scenarios  # noqa: E402
-from jamkit.io import load_packing, save_packing  # noqa: E402
+from jamkit.io import load_packing, save_packing, write_lammps_data  # noqa: E402
 from jamkit.protocols import shrink  # noqa: E402
 
 # importlib: the package re-exports the function jamkit.relax, which shadows the submodule attribute.
@@ -74,6 +80,8 @@ RHO_V = 0.85            # the density of the LAMMPS packings
 SHRINK = 0.999          # 0.1 % radius shrink per state, the paper's quasi-static step
 LAMMPS_TOL = 1.0e-4     # in.relax's documented criterion (mean ratio)
 MEM_STEPS = 200         # steps of the tracemalloc run: every work array exists after the first rebuild
+BIG = 100_000           # sizes from here on run --big-states states (a state takes minutes)
+LAMMPS_MAX_N = 20_000   # default LAMMPS sizes: serial LAMMPS needs minutes per state at 20000
 
 
 @dataclass
@@ -105,6 +113,7 @@ class LammpsRow:
     steps_all: list
     first_wall_s: float   # the dropped first relaxation
     process_cpu_s: float  # CPU seconds of the whole lmp process (all states, setup included)
+    data: str             # where the data file came from
 
 
 SPLIT = ("rebuild", "dt_check", "newton")
@@ -149,12 +158,13 @@ class SelfTimes:
 
 
 def start_packing(n: int, mu: float, seed: int):
-    """The cached static packing at RHO_V (built once with ``scenarios.dense``)."""
+    """The cached static packing at RHO_V (built once: loose start, squeezed, relaxed; see the docstring)."""
     f = OUT / f"scale_start_n{n}_mu{mu:g}_seed{seed}.npz"
     if f.exists():
         return load_packing(f)
     t = time.perf_counter()
-    p = scenarios.dense(n, RHO_V, seed=seed, mu=mu)
+    p, _ = jamkit.relax(scenarios.squeeze(scenarios.loose(n, seed, mu=mu), RHO_V), check_dt=False)
+    p, _ = jamkit.relax(p)
     save_packing(p, f)
     print(f"  built the start at N = {n} in {time.perf_counter() - t:.1f} s -> {f.name}", flush=True)
     return p
@@ -202,18 +212,26 @@ def jamkit_row(n: int, mu: float, seed: int, states: int) -> JamkitRow:
 _LOOP = re.compile(r"^Loop time of ([0-9.eE+-]+) on \d+ procs for (\d+) steps")
 
 
-def lammps_row(lmp: str, n: int, mu: float, states: int) -> LammpsRow | None:
-    """Run in.relax on pack_circle_{n}.data in a temporary directory; None if the data file is missing."""
-    data = LAMMPS_DIR / f"pack_circle_{n}.data"
-    if not data.exists():
-        print(f"  LAMMPS N={n}: no {data.name} in {LAMMPS_DIR}, skipped", flush=True)
-        return None
+def lammps_row(lmp: str, n: int, mu: float, seed: int, states: int, source: str) -> LammpsRow:
+    """Run in.relax in a temporary directory on pack_circle_{n}.data: the peers' file (source 'peers', when
+    it exists) or jamkit's start packing written by jamkit.io.write_lammps_data."""
+    peers = LAMMPS_DIR / f"pack_circle_{n}.data"
     with tempfile.TemporaryDirectory(prefix="jamkit-lmp-") as tmp:
         shutil.copy(LAMMPS_DIR / "in.relax", tmp)
-        shutil.copy(data, tmp)
+        if source == "peers" and peers.exists():
+            shutil.copy(peers, tmp)
+            origin = f"peers' {peers.name}"
+        else:
+            p = start_packing(n, mu, seed)
+            radius = math.sqrt(0.37 * n / RHO_V)  # what in.relax sets (variable R0), whatever the file says
+            if not math.isclose(p.boundary.radius, radius, rel_tol=1e-9):
+                raise RuntimeError(f"jamkit's start at N = {n} has wall radius {p.boundary.radius!r}, in.relax "
+                                   f"assumes {radius!r}: the two runs would not start from the same state.")
+            write_lammps_data(p, Path(tmp) / peers.name)
+            origin = "jamkit's start (write_lammps_data)"
         cmd = [lmp, "-in", "in.relax", "-var", "N", str(n), "-var", "mu", repr(mu), "-var", "nshrink",
                str(states + 1), "-var", "tol", repr(LAMMPS_TOL), "-log", "log", "-screen", "none"]
-        print(f"  LAMMPS N={n}: {' '.join(cmd)}", flush=True)
+        print(f"  LAMMPS N={n} on {origin}: {' '.join(cmd)}", flush=True)
         proc = subprocess.Popen(cmd, cwd=tmp)
         _, status, usage = os.wait4(proc.pid, 0)
         proc.returncode = os.waitstatus_to_exitcode(status)
@@ -230,7 +248,7 @@ def lammps_row(lmp: str, n: int, mu: float, states: int) -> LammpsRow | None:
     wall = [t for t, _ in steady]
     steps = [s for _, s in steady]
     return LammpsRow(n, mu, len(steady), statistics.median(wall), statistics.median(steps), wall, steps,
-                     loops[0][0], usage.ru_utime + usage.ru_stime)
+                     loops[0][0], usage.ru_utime + usage.ru_stime, origin)
 
 
 def growth_exponent(ns, costs) -> float:
@@ -265,40 +283,62 @@ def chart(rows: list[JamkitRow], lrows: list[LammpsRow], exponent: float, path: 
     plt.close(fig)
 
 
+def write_json(info: dict, rows: list, lrows: list, end_load=None) -> None:
+    ns = [r.n for r in rows]
+    (OUT / "scale.json").write_text(json.dumps({
+        "machine": info, "load_average_end": end_load, "rho_v": RHO_V, "shrink": SHRINK,
+        "lammps_tol": LAMMPS_TOL, "growth_exponent_cpu": growth_exponent(ns, [r.cpu_s for r in rows]),
+        "jamkit": [asdict(r) for r in rows], "lammps": [asdict(r) for r in lrows]}, indent=1))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[2000, 5000, 20000])
     ap.add_argument("--big", action="store_true", help="also N = 100000")
     ap.add_argument("--states", type=int, default=5, help="successive shrinks per N (median over them)")
+    ap.add_argument("--big-states", type=int, default=2, help="states at N >= BIG (minutes each)")
     ap.add_argument("--mu", type=float, default=0.0)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--lammps-sizes", nargs="+", default=None,
-                    help="N for the LAMMPS side (default: every size with a data file; 'none' to skip)")
+                    help=f"N for the LAMMPS side (default: every size <= {LAMMPS_MAX_N}; 'none' to skip)")
+    ap.add_argument("--lammps-data", choices=("peers", "jamkit"), default="peers",
+                    help="data files: the peers' pack_circle_N.data where it exists, or always jamkit's start")
     a = ap.parse_args()
-    if a.states < 1:
-        ap.error("--states must be at least 1.")
-    sizes = sorted(set(a.sizes + ([100_000] if a.big else [])))
+    if a.states < 1 or a.big_states < 1:
+        ap.error("--states and --big-states must be at least 1.")
+    sizes = sorted(set(a.sizes + ([BIG] if a.big else [])))
     OUT.mkdir(exist_ok=True)
     info = _machine.print_machine()
 
-    print(f"jamkit: 0.1 % shrinks at rho_V {RHO_V}, mu = {a.mu:g}, {a.states} states per N", flush=True)
-    warm = shrink(start_packing(sizes[0], a.mu, a.seed), SHRINK)
-    jamkit.relax(warm)  # a whole untimed relaxation: every numba path (rebuild, finish) compiled first
-    rows = [jamkit_row(n, a.mu, a.seed, a.states) for n in sizes]
-
     lmp = shutil.which("lmp")
     if a.lammps_sizes is None:
-        lsizes = [n for n in sizes if (LAMMPS_DIR / f"pack_circle_{n}.data").exists()]
+        lsizes = [n for n in sizes if n <= LAMMPS_MAX_N]
     elif a.lammps_sizes == ["none"]:
         lsizes = []
     else:
         lsizes = [int(x) for x in a.lammps_sizes]
-    lrows: list[LammpsRow] = []
     if lmp is None:
         print("LAMMPS: no lmp on the PATH, side by side skipped", flush=True)
+        lsizes = []
     elif lsizes:
-        print(f"LAMMPS ({lmp}): in.relax, mu = {a.mu:g}, {a.states} steady states per N", flush=True)
-        lrows = [r for r in (lammps_row(lmp, n, a.mu, a.states) for n in lsizes) if r is not None]
+        print(f"LAMMPS ({lmp}): in.relax, mu = {a.mu:g}, {a.states} steady states per N in {lsizes}", flush=True)
+
+    print(f"jamkit: 0.1 % shrinks at rho_V {RHO_V}, mu = {a.mu:g}, {a.states} states per N "
+          f"({a.big_states} from N = {BIG})", flush=True)
+    warm = shrink(start_packing(sizes[0], a.mu, a.seed), SHRINK)
+    jamkit.relax(warm)  # a whole untimed relaxation: every numba path (rebuild, finish) compiled first
+    rows: list[JamkitRow] = []
+    lrows: list[LammpsRow] = []
+    # Size by size, LAMMPS beside jamkit, the JSON rewritten after each: the largest sizes come last and
+    # take longest, and an interrupted run keeps what it measured.
+    for n in sizes:
+        rows.append(jamkit_row(n, a.mu, a.seed, a.big_states if n >= BIG else a.states))
+        if n in lsizes:
+            lrows.append(lammps_row(lmp, n, a.mu, a.seed, a.states, a.lammps_data))
+        write_json(info, rows, lrows)
+        chart(rows, lrows, growth_exponent([r.n for r in rows], [r.cpu_s for r in rows]), OUT / "scale.png")
+    for n in sorted(set(lsizes) - set(sizes)):  # LAMMPS-only sizes
+        lrows.append(lammps_row(lmp, n, a.mu, a.seed, a.states, a.lammps_data))
 
     exponent = growth_exponent([r.n for r in rows], [r.cpu_s for r in rows])
     by_n = {r.n: r for r in lrows}
@@ -323,10 +363,7 @@ def main() -> None:
     print(f"load at the end: {end_load}", flush=True)
 
     chart(rows, lrows, exponent, OUT / "scale.png")
-    (OUT / "scale.json").write_text(json.dumps({
-        "machine": info, "load_average_end": end_load, "rho_v": RHO_V, "shrink": SHRINK,
-        "lammps_tol": LAMMPS_TOL, "growth_exponent_cpu": exponent,
-        "jamkit": [asdict(r) for r in rows], "lammps": [asdict(r) for r in lrows]}, indent=1))
+    write_json(info, rows, lrows, end_load)
     print(f"wrote {OUT / 'scale.json'} and {OUT / 'scale.png'}")
 
 
