@@ -18,12 +18,15 @@ LAMMPS (``/work/shared/peers/lammps``: ``in.relax``), for the sizes in ``--lammp
 ``pack_circle_N.data`` where ``--lammps-data peers`` and the file exists, otherwise jamkit's own start
 packing of that N and mu written by ``jamkit.io.write_lammps_data`` (``in.relax`` sets the wall radius to
 sqrt(0.37 N / 0.85) itself, so the script first checks that the start's wall has that radius); run
-serially in a temporary directory as its README documents (``-var nshrink states+1 -var tol 1e-4``: mean |F| / mean |f_c| < 1e-4, looser than jamkit's
-criterion). The first relaxation starts from a state relaxed in another model and is dropped; the others'
+serially in a temporary directory as its README documents (``-var tol 1e-4``: mean |F| / mean |f_c| <
+1e-4, looser than jamkit's criterion). With jamkit's frictionless start the two codes relax the same
+start and the same shrinks, so all ``--states`` relaxations count; otherwise (the peers' packing, relaxed
+in another model, or a frictional start, whose tangential springs a data file does not carry) the first
+relaxation is not steady and one more is run and dropped. The counted relaxations'
 ``Loop time`` (wall) and steps are the LAMMPS side. The ratio is LAMMPS wall median / jamkit wall median in
 the same run (LAMMPS reports wall time per run; its CPU time is only known for the whole process).
 
-    python benchmarks/scale.py                          # N = 2000, 5000, 20000; LAMMPS at 2000 and 5000
+    python benchmarks/scale.py                          # N = 2000, 5000, 20000; LAMMPS at each
     python benchmarks/scale.py --big                    # also N = 100000 (--big-states states, minutes each)
     python benchmarks/scale.py --sizes 2000 --states 2  # smoke run
     python benchmarks/scale.py --lammps-sizes 2000      # LAMMPS only at N = 2000 (--lammps-sizes none: off)
@@ -111,7 +114,7 @@ class LammpsRow:
     steps: float          # median steps per steady state
     wall_all: list
     steps_all: list
-    first_wall_s: float   # the dropped first relaxation
+    first_wall_s: float   # the first relaxation (dropped unless it is paired with jamkit's state 1)
     process_cpu_s: float  # CPU seconds of the whole lmp process (all states, setup included)
     data: str             # where the data file came from
 
@@ -229,8 +232,13 @@ def lammps_row(lmp: str, n: int, mu: float, seed: int, states: int, source: str)
                                    f"assumes {radius!r}: the two runs would not start from the same state.")
             write_lammps_data(p, Path(tmp) / peers.name)
             origin = "jamkit's start (write_lammps_data)"
+        # The first relaxation is steady, and the same start and shrink as jamkit's state 1, only when the
+        # file holds jamkit's static state of the same potential: frictionless (the data file carries no
+        # tangential springs, so a frictional start loses its loaded springs) and not the peers' packing.
+        keep_first = origin.startswith("jamkit") and mu == 0.0
+        runs = states if keep_first else states + 1
         cmd = [lmp, "-in", "in.relax", "-var", "N", str(n), "-var", "mu", repr(mu), "-var", "nshrink",
-               str(states + 1), "-var", "tol", repr(LAMMPS_TOL), "-log", "log", "-screen", "none"]
+               str(runs), "-var", "tol", repr(LAMMPS_TOL), "-log", "log", "-screen", "none"]
         print(f"  LAMMPS N={n} on {origin}: {' '.join(cmd)}", flush=True)
         proc = subprocess.Popen(cmd, cwd=tmp)
         _, status, usage = os.wait4(proc.pid, 0)
@@ -239,12 +247,12 @@ def lammps_row(lmp: str, n: int, mu: float, seed: int, states: int, source: str)
     if proc.returncode != 0:
         raise RuntimeError(f"lmp exited with {proc.returncode} at N = {n}; the end of its log:\n{log[-2000:]}")
     loops = [(float(m.group(1)), int(m.group(2))) for m in map(_LOOP.match, log.splitlines()) if m]
-    if len(loops) != states + 1:
-        raise RuntimeError(f"expected {states + 1} 'Loop time' lines from lmp at N = {n}, found {len(loops)}.")
+    if len(loops) != runs:
+        raise RuntimeError(f"expected {runs} 'Loop time' lines from lmp at N = {n}, found {len(loops)}.")
     for line in log.splitlines():
         if line.startswith("RELAX_RESULT"):
             print(f"    {line}", flush=True)
-    steady = loops[1:]
+    steady = loops if keep_first else loops[1:]
     wall = [t for t, _ in steady]
     steps = [s for _, s in steady]
     return LammpsRow(n, mu, len(steady), statistics.median(wall), statistics.median(steps), wall, steps,

@@ -1,0 +1,97 @@
+"""Does reordering the disks along a space-filling curve pay for a whole FIRE relaxation? (issue 13, item 2)
+
+Decides whether ``System`` should sort its disks along a Morton (Z-order) curve at pair-list rebuilds. In
+a quasi-static state disks move a fraction of a diameter, so one sort before the relaxation gives the
+memory locality a sort at every rebuild would keep; the cost of the sort itself (an argsort of N keys,
+~10 ms at N = 10^5) is not counted, which favours the reorder. For each N: the cached static start of
+``scale.py`` (``benchmarks/out/scale_start_n{N}_mu0_seed0.npz``, rho_V 0.85, circle), shrunk by 0.1 %,
+relaxed by ``jamkit.relax`` for exactly ``--steps`` FIRE steps (``check_dt=False``, ``on_limit='flag'``:
+the time-step check and the Newton finish are the same work in either order and would only dilute the
+ratio) in the stored order and in Morton order (``pairlist.morton_order``, cells of side 2 r_max + skin),
+alternating, ``--repeats`` times; CPU-time medians, FIRE steps per second. mu = 0 (the start) and
+mu = 0.5 (the same start with a frictional law, springs starting at zero). The reordered run's final
+positions, permuted back, are compared with the stored-order run's: they agree to summation-order
+round-off (printed: the largest distance).
+
+    python benchmarks/scale.py --sizes 20000 --big --lammps-sizes none   # builds the starts (once)
+    python benchmarks/reorder.py                                         # N = 20000 and 100000
+"""
+
+from __future__ import annotations
+
+import os
+
+for _name in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS"):
+    os.environ[_name] = "1"  # before numpy is imported: threaded BLAS on 2 shared cores is much slower
+
+import argparse  # noqa: E402
+import dataclasses  # noqa: E402
+import json  # noqa: E402
+import statistics  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import _machine  # noqa: E402
+import numpy as np  # noqa: E402
+from pairlist import morton_order  # noqa: E402
+
+import jamkit  # noqa: E402
+from jamkit.constants import SKIN  # noqa: E402
+from jamkit.io import load_packing  # noqa: E402
+from jamkit.protocols import shrink  # noqa: E402
+
+OUT = Path(__file__).resolve().parent / "out"
+
+
+def timed_relax(p, steps):
+    c0 = time.process_time()
+    q, rep = jamkit.relax(p, max_steps=steps, check_dt=False, on_limit="flag")
+    return time.process_time() - c0, q, rep
+
+
+def measure(n: int, mu: float, steps: int, repeats: int) -> dict:
+    start = load_packing(OUT / f"scale_start_n{n}_mu0_seed0.npz")
+    if mu > 0:
+        start = start.replace(law=dataclasses.replace(start.law, mu=mu))
+    p = shrink(start, 0.999)
+    perm = morton_order(p.positions, 2.0 * float(p.radii.max()) + SKIN)
+    sorted_p = p.replace(positions=p.positions[perm], radii=p.radii[perm])
+    timed_relax(p, 20)
+    timed_relax(sorted_p, 20)  # compile and warm both
+    stored, morton = [], []
+    for _ in range(repeats):
+        t, q_stored, rep_s = timed_relax(p, steps)
+        stored.append(t)
+        t, q_morton, rep_m = timed_relax(sorted_p, steps)
+        morton.append(t)
+    back = np.empty_like(q_morton.positions)
+    back[perm] = q_morton.positions
+    dmax = float(np.max(np.hypot(*(back - q_stored.positions).T)))
+    row = dict(n=n, mu=mu, steps=rep_s.steps, rebuilds_stored=rep_s.n_rebuilds, rebuilds_morton=rep_m.n_rebuilds,
+               stored_s=statistics.median(stored), morton_s=statistics.median(morton), max_distance=dmax)
+    row["stored_steps_per_s"] = rep_s.steps / row["stored_s"]
+    row["morton_steps_per_s"] = rep_m.steps / row["morton_s"]
+    row["speedup"] = row["stored_s"] / row["morton_s"] * rep_m.steps / rep_s.steps
+    print(f"N={n} mu={mu:g}: {rep_s.steps} steps ({rep_s.n_rebuilds} / {rep_m.n_rebuilds} rebuilds), "
+          f"stored {row['stored_steps_per_s']:.0f} steps/s, Morton {row['morton_steps_per_s']:.0f} steps/s, "
+          f"x{row['speedup']:.2f}; final positions apart by at most {dmax:.2e}", flush=True)
+    return row
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[20000, 100000])
+    ap.add_argument("--steps", type=int, default=300, help="FIRE steps per timed relaxation")
+    ap.add_argument("--repeats", type=int, default=3)
+    a = ap.parse_args()
+    info = _machine.print_machine()
+    rows = [measure(n, mu, a.steps, a.repeats) for n in a.sizes for mu in (0.0, 0.5)]
+    OUT.mkdir(exist_ok=True)
+    (OUT / "reorder.json").write_text(json.dumps({"machine": info, "rows": rows}, indent=1))
+    print(f"wrote {OUT / 'reorder.json'}")
+
+
+if __name__ == "__main__":
+    main()
