@@ -23,8 +23,9 @@ serially in a temporary directory as its README documents (``-var tol 1e-4``: me
 start and the same shrinks, so all ``--states`` relaxations count; otherwise (the peers' packing, relaxed
 in another model, or a frictional start, whose tangential springs a data file does not carry) the first
 relaxation is not steady and one more is run and dropped. The counted relaxations'
-``Loop time`` (wall) and steps are the LAMMPS side. The ratio is LAMMPS wall median / jamkit wall median in
-the same run (LAMMPS reports wall time per run; its CPU time is only known for the whole process).
+``Loop time`` (wall) and steps are the LAMMPS side, and its CPU time per relaxation is the Loop time
+times the "% CPU use" LAMMPS prints after each run. Ratios LAMMPS / jamkit are given for the wall medians
+and the CPU medians of the same run (on a loaded machine the CPU ratio is the fairer one).
 
     python benchmarks/scale.py                          # N = 2000, 5000, 20000; LAMMPS at each
     python benchmarks/scale.py --big                    # also N = 100000 (--big-states states, minutes each)
@@ -117,6 +118,8 @@ class LammpsRow:
     first_wall_s: float   # the first relaxation (dropped unless it is paired with jamkit's state 1)
     process_cpu_s: float  # CPU seconds of the whole lmp process (all states, setup included)
     data: str             # where the data file came from
+    cpu_s: float          # median CPU seconds per counted state: Loop time x LAMMPS's "% CPU use"
+    cpu_all: list
 
 
 SPLIT = ("rebuild", "dt_check", "newton")
@@ -213,6 +216,7 @@ def jamkit_row(n: int, mu: float, seed: int, states: int) -> JamkitRow:
 
 
 _LOOP = re.compile(r"^Loop time of ([0-9.eE+-]+) on \d+ procs for (\d+) steps")
+_CPU_USE = re.compile(r"^([0-9.]+)% CPU use")  # printed after each run: CPU / wall of that run
 
 
 def lammps_row(lmp: str, n: int, mu: float, seed: int, states: int, source: str) -> LammpsRow:
@@ -247,16 +251,20 @@ def lammps_row(lmp: str, n: int, mu: float, seed: int, states: int, source: str)
     if proc.returncode != 0:
         raise RuntimeError(f"lmp exited with {proc.returncode} at N = {n}; the end of its log:\n{log[-2000:]}")
     loops = [(float(m.group(1)), int(m.group(2))) for m in map(_LOOP.match, log.splitlines()) if m]
+    use = [float(m.group(1)) / 100.0 for m in map(_CPU_USE.match, log.splitlines()) if m]
     if len(loops) != runs:
         raise RuntimeError(f"expected {runs} 'Loop time' lines from lmp at N = {n}, found {len(loops)}.")
     for line in log.splitlines():
         if line.startswith("RELAX_RESULT"):
             print(f"    {line}", flush=True)
-    steady = loops if keep_first else loops[1:]
+    counted = slice(0, None) if keep_first else slice(1, None)
+    steady = loops[counted]
+    cpu = [t * u for (t, _), u in zip(steady, use[counted])] if len(use) == len(loops) else []
     wall = [t for t, _ in steady]
     steps = [s for _, s in steady]
     return LammpsRow(n, mu, len(steady), statistics.median(wall), statistics.median(steps), wall, steps,
-                     loops[0][0], usage.ru_utime + usage.ru_stime, origin)
+                     loops[0][0], usage.ru_utime + usage.ru_stime, origin,
+                     statistics.median(cpu) if cpu else math.nan, cpu)
 
 
 def growth_exponent(ns, costs) -> float:
@@ -282,6 +290,9 @@ def chart(rows: list[JamkitRow], lrows: list[LammpsRow], exponent: float, path: 
     if lrows:
         ax.loglog([r.n for r in lrows], [r.wall_s for r in lrows], "s", color="C3",
                   label="LAMMPS wall s / state (tol mean 1e-4)")
+        cpu = [(r.n, r.cpu_s) for r in lrows if math.isfinite(r.cpu_s)]
+        if cpu:
+            ax.loglog(*zip(*cpu), "s", mfc="none", color="C3", label="LAMMPS CPU s / state")
     ax.set_xlabel("N (disks)")
     ax.set_ylabel("seconds per 0.1 % shrink state")
     ax.set_title("cost per quasi-static state, rho_V 0.85, circle")
@@ -352,12 +363,12 @@ def main() -> None:
     by_n = {r.n: r for r in lrows}
     print()
     print("| N | jamkit CPU s/state | wall s/state | FIRE steps | rebuilds | Newton its | bytes/disk | peak RSS MiB | "
-          "LAMMPS wall s/state (steps) | ratio LAMMPS/jamkit (wall) |")
-    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+          "LAMMPS wall s/state (steps) | CPU s/state | LAMMPS/jamkit wall | CPU |")
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for r in rows:
         lr = by_n.get(r.n)
-        lam = f"{lr.wall_s:.3g} ({lr.steps:.0f})" if lr else "-"
-        ratio = f"{lr.wall_s / r.wall_s:.1f}x" if lr else "-"
+        lam = f"{lr.wall_s:.3g} ({lr.steps:.0f}) | {lr.cpu_s:.3g}" if lr else "- | -"
+        ratio = f"{lr.wall_s / r.wall_s:.1f}x | {lr.cpu_s / r.cpu_s:.1f}x" if lr else "- | -"
         print(f"| {r.n} | {r.cpu_s:.3g} | {r.wall_s:.3g} | {r.steps:.0f} | {r.rebuilds:.0f} | {r.newton:.0f} | "
               f"{r.bytes_per_disk:.0f} | {r.peak_rss_mib:.0f} | {lam} | {ratio} |")
     print()
