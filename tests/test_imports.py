@@ -166,3 +166,35 @@ def test_every_module_imports_in_a_fresh_interpreter_in_either_order():
     for proc in procs:
         _, err = proc.communicate(timeout=120)
         assert proc.returncode == 0, err[-2000:]
+
+
+#: The README's layers (section "Layout"), in dependency order. A module may import from its own layer
+#: and the layers before it; ALLOWED_UPWARD lists the one deferred exception the README names.
+LAYERS = {
+    "engine": ["constants", "_version", "errors", "boundary", "law", "packing", "kernels", "kernels.numpy_ref",
+               "kernels.numba_fast", "neighbors", "cells", "system", "stability"],
+    "measures": ["measure", "formulas"],
+    "solvers": ["relax", "relax.criterion", "relax.steplimit", "relax.fire", "relax.damped", "relax.lbfgs",
+                "relax.outcome", "newton", "dynamics"],
+    "protocols and scenes": ["predict", "protocols", "scenarios"],
+    "teaching facade": ["space", "bodies", "events"],
+    "I/O and runs": ["io", "runs", "ensemble", "report"],
+    "analysis": ["plot", "live", "animate", "theory_check", "reproduce", "backends", "backends.pymunk",
+                 "backends.pymunk.ring", "backends.pymunk.scene", "backends.pymunk.analytics",
+                 "backends.pymunk.protocols", "backends.pymunk._chipmunk", "crosscheck", "crosscheck.reference",
+                 "crosscheck.tolerances"],
+    "command line": ["cli", "__main__"],
+}
+ALLOWED_UPWARD = {("jamkit.space", "jamkit.plot")}  # Space.debug_draw, imported when called
+
+
+def test_the_readme_layers_hold():
+    """Every module is in one README layer and imports only from its own layer or earlier ones. Defect
+    caught: a measurement importing a solver, an engine module importing the run machinery."""
+    rank = {f"jamkit.{m}": k for k, mods in enumerate(LAYERS.values()) for m in mods}
+    modules = module_files()
+    assert set(modules) - {"jamkit"} == set(rank), "a module the README's layout does not place (or a stale one)"
+    graph = import_edges(modules)
+    bad = [f"{a} -> {b}" for a, targets in graph.items() if a in rank for b in targets
+           if b in rank and rank[b] > rank[a] and (a, b) not in ALLOWED_UPWARD]
+    assert not bad, "imports against the layering: " + ", ".join(sorted(bad))
