@@ -37,6 +37,23 @@ def format_number(value, digits: int = 6, none: str = "-") -> str:
     return str(value)
 
 
+def format_compact(value, none: str = "-") -> str:
+    """A short table cell for values spanning many decades: 4 significant digits in [1e-3, 1e4), else
+    scientific with 3 (``0`` and ``nan`` as such); integers, booleans, ``None`` as :func:`format_number`.
+
+    >>> format_compact(0.0123456), format_compact(2.5e-7), format_compact(0.0), format_compact(7)
+    ('0.01235', '2.50e-07', '0', '7')
+    """
+    if isinstance(value, (float, np.floating)) and not isinstance(value, bool):
+        v = float(value)
+        if v == 0:
+            return "0"
+        if math.isnan(v):
+            return "nan"
+        return f"{v:.4g}" if 1e-3 <= abs(v) < 1e4 else f"{v:.2e}"
+    return format_number(value, none=none)
+
+
 def format_table(rows: Sequence[Mapping], columns: Sequence[str], *, align: str = "right",
                  digits: int = 6, none: str = "-") -> str:
     """A fixed-width text table of ``rows`` (dicts) restricted to ``columns``: a header line, a line of

@@ -300,18 +300,19 @@ def test_format_number_keeps_what_a_reader_needs():
     assert format_number(True) == "True"  # not 1
 
 
-def test_format_table_reproduces_the_crosscheck_layout():
-    """jamkit.crosscheck.format_table (left-aligned, its own cell format) is the generic table with
-    align='left': the lead can switch it over at merge without changing a byte of its output."""
+def test_crosscheck_table_keeps_its_layout_on_the_shared_formatter():
+    """jamkit.crosscheck.format_table is the generic table (align='left') over report.format_compact
+    cells; its text, written out here by hand from the layout it had before the switch, is unchanged:
+    left-aligned columns two blanks apart, trailing blanks stripped, '-' for a row reported but not
+    compared, the summary line counting compared rows only."""
     from jamkit import crosscheck
 
     rows = [dict(check="demo", jamkit=1.0, pymunk=1.0, tolerance=0.1, passed=True, note=""),
             dict(check="a longer check", jamkit=2.5e-7, pymunk=None, tolerance=None, passed=None, note="why")]
-    head = ["check", "jamkit", "pymunk", "tolerance", "passed", "note"]
-    verdict = {True: "yes", False: "NO"}
-    cells = [{"check": r["check"], "jamkit": crosscheck._fmt(r["jamkit"]), "pymunk": crosscheck._fmt(r["pymunk"]),
-              "tolerance": crosscheck._fmt(r["tolerance"]),
-              "passed": "-" if r["tolerance"] is None else verdict[bool(r["passed"])], "note": r["note"]}
-             for r in rows]
-    theirs = crosscheck.format_table(rows).split("\n\n")[0]
-    assert format_table(cells, head, align="left") == theirs
+    assert crosscheck.format_table(rows) == (
+        "check           jamkit    pymunk  tolerance  passed  note\n"
+        "--------------  --------  ------  ---------  ------  ----\n"
+        "demo            1         1       0.1        yes\n"
+        "a longer check  2.50e-07  -       -          -       why\n"
+        "\n"
+        "1 of 1 checks passed (1 rows reported, not compared)")

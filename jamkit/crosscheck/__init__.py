@@ -47,6 +47,8 @@ import numpy as np
 from ..boundary import CircularWall
 from ..errors import InputError
 from ..packing import Packing
+from ..report import format_compact
+from ..report import format_table as format_table_of
 from .reference import (
     CollisionOutcome,
     check_impact,
@@ -395,22 +397,6 @@ def run_crosscheck(n: int = 500, seeds: int = 5, mu: float = 0.0, progress: bool
     return rows
 
 
-def _fmt(v) -> str:
-    if v is None:
-        return "-"
-    if isinstance(v, bool):
-        return str(v)
-    if isinstance(v, (int, np.integer)):
-        return str(int(v))
-    if isinstance(v, float):
-        if v == 0:
-            return "0"
-        if math.isnan(v):
-            return "nan"
-        return f"{v:.4g}" if 1e-3 <= abs(v) < 1e4 else f"{v:.2e}"
-    return str(v)
-
-
 def format_table(rows: list[dict]) -> str:
     """A fixed-width text table of :func:`run_crosscheck` rows, with a PASS/FAIL summary line.
 
@@ -429,12 +415,10 @@ def format_table(rows: list[dict]) -> str:
             return "-"  # reported, not compared
         return "yes" if r.get("passed") else "NO"
 
-    body = [[str(r.get("check", "")), _fmt(r.get("jamkit")), _fmt(r.get("pymunk")), _fmt(r.get("tolerance")),
-             verdict(r), str(r.get("note", ""))] for r in rows]
-    widths = [max(len(h), *(len(b[i]) for b in body)) if body else len(h) for i, h in enumerate(head)]
-    lines = ["  ".join(h.ljust(w) for h, w in zip(head, widths)).rstrip(),
-             "  ".join("-" * w for w in widths).rstrip()]
-    lines += ["  ".join(c.ljust(w) for c, w in zip(b, widths)).rstrip() for b in body]
+    cells = [dict(check=str(r.get("check", "")), jamkit=format_compact(r.get("jamkit")),
+                  pymunk=format_compact(r.get("pymunk")), tolerance=format_compact(r.get("tolerance")),
+                  passed=verdict(r), note=str(r.get("note", ""))) for r in rows]
+    lines = [format_table_of(cells, head, align="left")]
     compared = [r for r in rows if r.get("tolerance") is not None]
     passed = sum(1 for r in compared if r.get("passed"))
     lines += ["", f"{passed} of {len(compared)} checks passed" + (
