@@ -20,13 +20,26 @@ minimum) keeps every accepted step downhill. Units: forces K_n d_S, lengths d_S.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import spsolve
 
 from . import constants as C
 
-__all__ = ["newton_finish"]
+__all__ = ["newton_finish", "NewtonOutcome"]
+
+
+class NewtonOutcome(NamedTuple):
+    """What a Newton finish ends with: ``reason`` (the criterion's stop reason, or None when the attempt
+    failed and the system was restored), ``iterations`` taken, and the ``force`` (N, 2) and ``stats``
+    (:class:`~jamkit.kernels.KernelStats`) of the state it leaves."""
+
+    reason: str | None
+    iterations: int
+    force: np.ndarray
+    stats: tuple
 
 
 def _contact_terms(s):
@@ -98,7 +111,7 @@ def newton_finish(s, criterion, max_iter: int = C.NEWTON_MAX_ITER):
     attempt fails when no backtracked step helps, a step is not downhill, or ``max_iter`` iterations pass
     (the contact set is still changing: Newton's model of the energy is not yet valid); ``s`` is then
     restored to where the attempt began, so that a failed attempt costs FIRE nothing.
-    Returns (reason or None, iterations, force, stats)."""
+    Returns a :class:`NewtonOutcome`."""
     kn = s.packing.law.kn
     knw = s.boundary.wall_law(s.packing.law).kn
     start = (s.pos.copy(), s.vel.copy(), s.disp.copy(), s.pairs, s.n_rebuilds)
@@ -126,9 +139,9 @@ def newton_finish(s, criterion, max_iter: int = C.NEWTON_MAX_ITER):
         force, stats = s.forces()
         why = criterion(float(np.max(np.sum(force**2, axis=1))), stats)
         if why:
-            return why, it, force, stats
+            return NewtonOutcome(why, it, force, stats)
     pos, vel, disp, pairs, n_rebuilds = start
     s.pos[:], s.vel[:], s.disp[:] = pos, vel, disp
     s.pairs, s.n_rebuilds = pairs, n_rebuilds
     force, stats = s.forces()
-    return None, it, force, stats
+    return NewtonOutcome(None, it, force, stats)

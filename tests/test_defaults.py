@@ -27,7 +27,7 @@ from jamkit.kernels import KERNELS, get_kernel
 from jamkit.law import LinearContact
 from jamkit.protocols import PROTOCOLS
 from jamkit.relax import METHODS, relax
-from jamkit.report import format_number, format_table
+from jamkit.report import format_number
 from jamkit.runs import RunDirectory, RunParams
 from jamkit.scenarios import random_loose_packing, random_overlapping_packing
 

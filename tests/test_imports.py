@@ -24,11 +24,9 @@ PACKAGE = ROOT / "jamkit"
 
 #: Known circles, each broken here by one named edge (importer, imported) that another slice of issue 10
 #: removes; the test also fails once an edge below no longer exists, so that the list only shrinks.
-KNOWN_EDGES = {
-    # The kernels read the params layout (P_KN, ...) from their package's face, which loads them lazily.
-    ("jamkit.kernels.numba_fast", "jamkit.kernels"): "params layout from the kernels' face",
-    ("jamkit.kernels.numpy_ref", "jamkit.kernels"): "params layout from the kernels' face",
-}
+#: Empty since issue 10: the last two (the kernels reading their params layout from their package face)
+#: went with jamkit/kernels/layout.py.
+KNOWN_EDGES: dict[tuple[str, str], str] = {}
 
 
 def module_files(package: Path = PACKAGE) -> dict[str, tuple[Path, bool]]:
@@ -171,8 +169,8 @@ def test_every_module_imports_in_a_fresh_interpreter_in_either_order():
 #: The README's layers (section "Layout"), in dependency order. A module may import from its own layer
 #: and the layers before it; ALLOWED_UPWARD lists the one deferred exception the README names.
 LAYERS = {
-    "engine": ["constants", "_version", "errors", "boundary", "law", "packing", "kernels", "kernels.numpy_ref",
-               "kernels.numba_fast", "neighbors", "cells", "system", "stability"],
+    "engine": ["constants", "_version", "errors", "boundary", "law", "packing", "kernels", "kernels.layout",
+               "kernels.numpy_ref", "kernels.numba_fast", "neighbors", "cells", "system", "stability"],
     "measures": ["measure", "formulas"],
     "solvers": ["relax", "relax.criterion", "relax.steplimit", "relax.fire", "relax.damped", "relax.lbfgs",
                 "relax.outcome", "newton", "dynamics"],

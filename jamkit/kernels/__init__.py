@@ -23,12 +23,21 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..boundary import KERNEL_CIRCLE, KERNEL_PERIODIC
 from ..errors import InputError
-
-# Indices into the params vector.
-P_KN, P_KS, P_MU, P_XIN, P_XIT, P_KNW, P_KSW, P_MUW, P_KIND, P_SIZE = range(10)
-KIND_CIRCLE, KIND_PERIODIC = KERNEL_CIRCLE, KERNEL_PERIODIC  # the boundary's code, Boundary.kernel_args
+from .layout import (  # noqa: F401  (re-exported: the params layout)
+    KIND_CIRCLE,
+    KIND_PERIODIC,
+    P_KIND,
+    P_KN,
+    P_KNW,
+    P_KS,
+    P_KSW,
+    P_MU,
+    P_MUW,
+    P_SIZE,
+    P_XIN,
+    P_XIT,
+)
 
 KERNELS = ("numba", "numpy")
 

@@ -11,7 +11,7 @@ import math
 import numpy as np
 from numba import njit
 
-from . import KIND_PERIODIC, P_KIND, P_KN, P_KNW, P_KS, P_KSW, P_MU, P_MUW, P_SIZE, P_XIN, P_XIT
+from .layout import KIND_PERIODIC, P_KIND, P_KN, P_KNW, P_KS, P_KSW, P_MU, P_MUW, P_SIZE, P_XIN, P_XIT
 
 NAME = "numba"
 

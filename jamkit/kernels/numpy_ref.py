@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..boundary import circle_wall_contacts
-from . import KIND_PERIODIC, P_KIND, P_KN, P_KNW, P_KS, P_KSW, P_MU, P_MUW, P_SIZE, P_XIN, P_XIT
+from .layout import KIND_PERIODIC, P_KIND, P_KN, P_KNW, P_KS, P_KSW, P_MU, P_MUW, P_SIZE, P_XIN, P_XIT
 
 NAME = "numpy"
 

@@ -58,12 +58,13 @@ def fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool,
             break
         if step >= next_newton and res.ratio <= C.NEWTON_SWITCH:
             # FIRE has been slow and is close: finish with Newton on the energy (jamkit.newton).
-            why, its, force, stats = newton_finish(s, criterion)
-            n_newton += its
+            finish = newton_finish(s, criterion)
+            force, stats = finish.force, finish.stats
+            n_newton += finish.iterations
             next_newton = step + C.NEWTON_AFTER_STEPS
-            if why:
+            if finish.reason:
                 res = residual(float(np.max(np.sum(force**2, axis=1))), stats)
-                reason = why
+                reason = finish.reason
                 break
             # A failed attempt restored the state (velocities too): FIRE carries on as if never asked.
         if power > 0.0:
