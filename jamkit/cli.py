@@ -603,7 +603,9 @@ def build_parser() -> argparse.ArgumentParser:
                           "or a whole run directory as a trajectory")
     s.add_argument("packing", metavar="PACKING", help="a packing file, or a run directory (all its "
                    "packings/state_*.npz)")
-    s.add_argument("--format", choices=["xyz", "lammps"], default="xyz",
+    from .io import EXPORT_FORMATS
+
+    s.add_argument("--format", choices=EXPORT_FORMATS, default=EXPORT_FORMATS[0],
                    help="output: xyz = extended XYZ (multi-frame for a run directory); lammps = LAMMPS data "
                         "file, atom_style sphere (a LAMMPS text dump for a run directory)")
     s.add_argument("--out", required=True, type=_output_file, metavar="FILE", help="file to write")

@@ -28,7 +28,8 @@ from .packing import Packing
 
 __all__ = ["save_packing", "load_packing", "check_writable", "atomic_write_bytes", "atomic_write_text",
            "write_xyz", "write_lammps_data", "read_xyz", "read_xyz_frames", "read_lammps_data",
-           "write_xyz_trajectory", "write_lammps_dump", "export_run", "packing_format", "READ_FORMATS"]
+           "write_xyz_trajectory", "write_lammps_dump", "export_run", "packing_format", "READ_FORMATS",
+           "EXPORT_FORMATS"]
 
 FORMAT = "jamkit-packing"
 FORMAT_VERSION = 1
@@ -301,7 +302,9 @@ def load_packing(path: str | os.PathLike, format: str | None = None,
 
 #: Formats that :func:`load_packing` reads, for ``format=`` and the CLI's ``--format``. ``X:circle`` and
 #: ``X:periodic`` say which container a file without jamkit's record holds (see :func:`read_xyz`).
-READ_FORMATS = ("npz", "xyz", "lammps", "xyz:circle", "xyz:periodic", "lammps:circle", "lammps:periodic")
+#: Text formats jamkit writes (a packing, or a run directory as a trajectory): ``jamkit export --format``.
+EXPORT_FORMATS = ("xyz", "lammps")
+READ_FORMATS = ("npz", *EXPORT_FORMATS, *(f"{fmt}:{kind}" for fmt in EXPORT_FORMATS for kind in BOUNDARIES))
 _EXTENSIONS = {".npz": "npz", ".xyz": "xyz", ".extxyz": "xyz", ".data": "lammps", ".lmp": "lammps",
                ".lammps": "lammps"}
 _RECORD_FLOATS = ("boundary_size", "wall_kn", "wall_mu", "kn", "mu", "ks_ratio", "normal_damping",
@@ -528,7 +531,7 @@ def export_run(rundir: str | os.PathLike, path: str | os.PathLike, format: str =
         return write_xyz_trajectory(packings, path, forces=forces, infos=infos)
     if format == "lammps":
         return write_lammps_dump(packings, path, timesteps=index)
-    raise InputError(f"unknown trajectory format {format!r}; expected 'xyz' or 'lammps'.")
+    raise InputError(f"unknown trajectory format {format!r}; expected one of {', '.join(EXPORT_FORMATS)}.")
 
 
 def _xyz_frames(path: Path, container) -> list[Packing]:

@@ -22,7 +22,7 @@ from jamkit import constants as C
 from jamkit.boundary import BOUNDARIES
 from jamkit.cli import build_parser, main
 from jamkit.errors import InputError, RunDirectoryError
-from jamkit.io import READ_FORMATS
+from jamkit.io import EXPORT_FORMATS, READ_FORMATS
 from jamkit.kernels import KERNELS, get_kernel
 from jamkit.law import LinearContact
 from jamkit.protocols import PROTOCOLS
@@ -46,8 +46,9 @@ COMMANDS = _commands()
 REGISTRIES = {"boundary": tuple(BOUNDARIES), "method": METHODS, "kernel": KERNELS, "protocol": PROTOCOLS,
               "format": READ_FORMATS, "input_format": READ_FORMATS}
 #: Choice lists with no library registry yet, each with its reason.
+#: Options whose choices come from a registry other than the one their dest names.
 UNREGISTERED = {
-    ("export", "format"): ("xyz", "lammps"),  # the two writers of jamkit.io, chosen in cmd_export
+    ("export", "format"): EXPORT_FORMATS,  # jamkit.io's writers, not its readers (READ_FORMATS)
 }
 
 
