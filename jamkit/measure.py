@@ -397,10 +397,16 @@ def union_area(p: Packing) -> float:
     inside some disk. Periodic box: the sum of disk ∩ power-cell areas (:func:`_union_area_power`).
     Triple and higher overlaps are handled exactly (no pair-lens approximation).
     """
-    if p.boundary.period is not None:
-        return _union_area_power(p)
-    # Green's theorem below clips to a circle of radius R = size centred at the origin, the one walled
-    # boundary there is; a flat-walled boundary would bring its own clipping.
+    try:
+        clipped = _UNION_AREA[p.boundary.kind]
+    except KeyError:
+        raise InputError(f"the exact union area is not implemented for a {p.boundary.kind!r} boundary; "
+                         f"it is for {', '.join(_UNION_AREA)}.") from None
+    return clipped(p)
+
+
+def _union_area_circle(p: Packing) -> float:
+    """Green's theorem on (union of disks) ∩ (circle of radius R = size centred at the origin)."""
     pos, rad, R = p.positions, p.radii, p.boundary.size
     neigh = _overlapping_neighbours(p)
     total = 0.0
@@ -444,6 +450,11 @@ def union_area(p: Packing) -> float:
         total += 0.5 * R * R * (b - a)
     return total
 
+
+
+#: The clipping of the exact union area, one per boundary (by its registry name, jamkit.boundary.BOUNDARIES):
+#: each boundary shape needs its own geometry, and a boundary without an entry is refused by name.
+_UNION_AREA = {"circle": _union_area_circle, "periodic": _union_area_power}
 
 def packing_fraction(p: Packing) -> float:
     """Volume fraction :math:`\\varphi` = (area of the union of the disks, clipped to the container) / A*.

@@ -126,3 +126,12 @@ def test_wall_contacts_skin_lists_potential_contacts():
     assert b.wall_contacts(pos, r, skin=0.1).index.tolist() == [0, 1, 2]
     assert b.wall_contacts(pos, r, skin=-0.07).index.tolist() == [2]
     assert jamkit.PeriodicBox(side=10.0).wall_contacts(pos + 5.0, r, skin=math.inf).index.size == 0
+
+
+def test_every_registered_boundary_has_its_union_area_clipping():
+    """The exact union area clips by boundary shape (jamkit.measure._UNION_AREA, by registry name): a
+    boundary added to BOUNDARIES without its clipping fails here, not in a user's packing_fraction."""
+    import importlib
+
+    measure = importlib.import_module("jamkit.measure")  # jamkit.measure is also the function
+    assert set(measure._UNION_AREA) == set(BOUNDARIES)
