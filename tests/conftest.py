@@ -157,3 +157,26 @@ def assert_same_static_state(qa, qb):
     # <U> = mean of u_c / D_c moves by at most 2 delta / D_min
     assert abs(ma["u_mean"] - mb["u_mean"]) <= 2 * delta / ca.D.min() + 1e-13 * ma["u_mean"]
     return delta
+
+
+def sharp_networks() -> dict:
+    """Small contact networks whose omega_max is known in closed form, as ``name: (packing, omega^2)``
+    (K_n = 1, small-disk mass m = pi/4): the stability bounds are tested for being above it and, where
+    their inequality is an equality, equal to it.
+
+    * ``ring``: ten equal disks in a periodic row; the alternating mode has omega^2 = 4 K_n / m.
+    * ``wall``: one disk pressed on the circular wall; omega^2 = K_n / m.
+    * ``pair``: one frictional pair with K_s = 2 K_n; the tangential-rotational mode
+      omega^2 = K_s (1 + 2)(2 / m) = 12 K_n / m.
+    * ``chain``: the ring with friction, K_s = 2 K_n; all disks turning the same way move neighbouring
+      contact points apart: omega^2 = 8 K_s / m = 16 K_n / m."""
+    m = np.pi * 0.25
+    row = [[0.95 * k, 0.0] for k in range(10)]
+    sticky = _jamkit.LinearContact(mu=0.5, ks_ratio=2.0)
+    return {
+        "ring": (_jamkit.Packing(row, [0.5] * 10, boundary=_jamkit.PeriodicBox(side=9.5)), 4.0 / m),
+        "wall": (_jamkit.Packing([[4.52, 0.0]], [0.5], boundary=_jamkit.CircularWall(radius=5.0)), 1.0 / m),
+        "pair": (_jamkit.Packing([[0.0, 0.0], [0.95, 0.0]], [0.5, 0.5], boundary=_jamkit.PeriodicBox(side=9.0),
+                                 law=sticky), 12.0 / m),
+        "chain": (_jamkit.Packing(row, [0.5] * 10, boundary=_jamkit.PeriodicBox(side=9.5), law=sticky), 16.0 / m),
+    }

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import net_force
+from conftest import net_force, sharp_networks
 
 import jamkit
 from jamkit import constants as C
@@ -99,29 +99,21 @@ def test_the_cheap_bound_holds_for_any_normals_of_the_list(boundary, mu, rho_v):
 
 
 def test_the_cheap_bound_is_sharp_where_gershgorin_is_exact():
-    """Each term of the bound is needed: it equals omega_max for a ring of equal disks (alternating mode,
-    omega^2 = 4 K_n / m: the pair and cross terms), for one disk pressed on the wall (omega^2 = K_n / m:
-    the wall term); and for one frictional pair with K_s = 2 K_n, where the tangential-rotational mode
-    omega^2 = K_s (1 + 2) (2 / m) = 12 K_n / m dominates, it stays above it (the factor 3 of the tangential
-    rows)."""
+    """Each term of the bound is needed: it equals omega_max for the ring of equal disks (the pair and
+    cross terms) and the disk pressed on the wall (the wall term); for the frictional pair and chain
+    (conftest.sharp_networks), where tangential-rotational modes dominate, it stays above it (the factor
+    3 of the tangential rows)."""
     from jamkit.neighbors import verlet_pairs
     from jamkit.stability import block_gershgorin_omega
 
-    def bound_and_exact(p):
+    for name, (p, omega2) in sharp_networks().items():
         pairs = verlet_pairs(p.positions, p.radii, p.boundary, C.SKIN)
-        return block_gershgorin_omega(p, p.positions, pairs), omega_max(p)
-
-    m = math.pi * 0.25
-    ring = jamkit.Packing([[0.95 * k, 0.0] for k in range(10)], [0.5] * 10, boundary=jamkit.PeriodicBox(side=9.5))
-    b, e = bound_and_exact(ring)
-    assert e == pytest.approx(math.sqrt(4.0 / m), rel=1e-9) and b == pytest.approx(e, rel=1e-9)
-    wall = jamkit.Packing([[4.52, 0.0]], [0.5], boundary=jamkit.CircularWall(radius=5.0))
-    b, e = bound_and_exact(wall)
-    assert e == pytest.approx(math.sqrt(1.0 / m), rel=1e-9) and b == pytest.approx(e, rel=1e-9)
-    pair = jamkit.Packing([[0.0, 0.0], [0.95, 0.0]], [0.5, 0.5], boundary=jamkit.PeriodicBox(side=9.0),
-                          law=jamkit.LinearContact(mu=0.5, ks_ratio=2.0))
-    b, e = bound_and_exact(pair)
-    assert e == pytest.approx(math.sqrt(12.0 / m), rel=1e-9) and b >= e
+        b, e = block_gershgorin_omega(p, p.positions, pairs), omega_max(p)
+        assert e == pytest.approx(math.sqrt(omega2), rel=1e-9), name
+        if name in ("ring", "wall"):
+            assert b == pytest.approx(e, rel=1e-9), name
+        else:
+            assert b >= e, name
 
 
 @pytest.mark.parametrize("dt_max", [float("nan"), float("inf"), 0.0, -0.5, "0.5", True])

@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import sharp_networks
 
 import jamkit
 from jamkit import constants as C
@@ -34,29 +35,19 @@ def test_the_block_bound_is_never_below_omega_max(boundary, mu, rho_v):
 
 
 def test_the_block_bound_is_sharp_where_its_inequality_is_an_equality():
-    """Each factor and sign is needed. A ring of equal disks: the alternating mode has omega^2 = 4 K_n / m and the
-    bound's doubled pair block gives exactly 2 * 2 K_n / m. One disk pressed on the wall: omega^2 = K_n / m,
-    the wall block enters once. One frictional pair with K_s = 2 K_n: the exact tangential-rotational
-    mode omega^2 = K_s (1 + 2)(2 / m) = 12 K_n / m, which the bound's (t, sqrt 2) row must reach."""
-    m = math.pi * 0.25
-    ring = jamkit.Packing([[0.95 * k, 0.0] for k in range(10)], [0.5] * 10, boundary=jamkit.PeriodicBox(side=9.5))
-    b, e = _bound_and_exact(ring)
-    assert e == pytest.approx(math.sqrt(4.0 / m), rel=1e-9) and b == pytest.approx(e, rel=1e-9)
-    wall = jamkit.Packing([[4.52, 0.0]], [0.5], boundary=jamkit.CircularWall(radius=5.0))
-    b, e = _bound_and_exact(wall)
-    assert e == pytest.approx(math.sqrt(1.0 / m), rel=1e-9) and b == pytest.approx(e, rel=1e-9)
-    pair = jamkit.Packing([[0.0, 0.0], [0.95, 0.0]], [0.5, 0.5], boundary=jamkit.PeriodicBox(side=9.0),
-                          law=jamkit.LinearContact(mu=0.5, ks_ratio=2.0))
-    b, e = _bound_and_exact(pair)
-    assert e == pytest.approx(math.sqrt(12.0 / m), rel=1e-9) and b >= e * (1 - 1e-12)
-    # A frictional ring, where each disk is the first disk of one pair and the second of the next: all
-    # disks turning the same way move neighbouring contact points apart, omega^2 = 8 K_s / m (= 16 K_n / m
-    # with K_s = 2 K_n), and the two rows meeting on a disk, (t, sqrt 2) and (t, -sqrt 2), add to a block
-    # without translation-rotation coupling whose largest eigenvalue is 2 * 4 K_s / m: sharp again.
-    chain = jamkit.Packing([[0.95 * k, 0.0] for k in range(10)], [0.5] * 10, boundary=jamkit.PeriodicBox(side=9.5),
-                           law=jamkit.LinearContact(mu=0.5, ks_ratio=2.0))
-    b, e = _bound_and_exact(chain)
-    assert e == pytest.approx(math.sqrt(16.0 / m), rel=1e-9) and b == pytest.approx(e, rel=1e-9)
+    """Each factor and sign is needed (conftest.sharp_networks). The ring's alternating mode: the doubled
+    pair block gives exactly 2 * 2 K_n / m. The disk on the wall: the wall block enters once. The
+    frictional chain, where each disk is the first disk of one pair and the second of the next: the two
+    rows meeting on a disk, (t, sqrt 2) and (t, -sqrt 2), add to a block without translation-rotation
+    coupling whose largest eigenvalue is 2 * 4 K_s / m, the exact value again. The frictional pair's
+    12 K_n / m the bound must reach (the rotational weight sqrt 2)."""
+    for name, (p, omega2) in sharp_networks().items():
+        b, e = _bound_and_exact(p)
+        assert e == pytest.approx(math.sqrt(omega2), rel=1e-9), name
+        if name == "pair":
+            assert b >= e * (1 - 1e-12), name
+        else:
+            assert b == pytest.approx(e, rel=1e-9), name
 
 
 def test_closed_form_largest_eigenvalue_of_3x3_blocks():
