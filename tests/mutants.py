@@ -48,6 +48,7 @@ PHYSICS_FIRST = (
     "tests/test_theory_check.py",
     "tests/test_theory_vs_run.py",
     "tests/test_kernels.py",
+    "tests/test_time_step_bound.py",
 )
 
 IGNORE = shutil.ignore_patterns(".git", "__pycache__", "*.pyc", ".ci-venv", ".venv", ".pytest_cache",
@@ -149,6 +150,12 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant("time_step_bound", "the stability check accepts dt up to 4 / omega_max instead of 2 / omega_max", (
         Edit("jamkit/stability.py", "return 2.0 / om if om > 0 else math.inf",
              "return 4.0 / om if om > 0 else math.inf"),
+    )),
+    Mutant("time_step_block_bound", "the per-disk block bound counts each pair row once, not twice (it can "
+           "then fall below omega_max and pass an unstable step)", (
+        Edit("jamkit/stability.py",
+             "        return 2.0 * k * np.bincount(both, np.concatenate([values, sign * values]), n) / m\n",
+             "        return 1.0 * k * np.bincount(both, np.concatenate([values, sign * values]), n) / m\n"),
     )),
     Mutant("cell_stencil", "the cell list scans 2 x 3 neighbour cells instead of 3 x 3 (pairs are missed)", (
         Edit("jamkit/cells.py", "        for a in range(-1, 2):\n", "        for a in range(0, 2):\n"),
