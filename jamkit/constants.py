@@ -128,6 +128,11 @@ NEWTON_BACKTRACKS = 20
 #: packing at P* = 1e-9 (~P* K_n) yet enough to make the exact zero modes (box translations, rotation
 #: in the wall) solvable; F has no component along them, so they stay unexcited.
 NEWTON_SHIFT = 1e-12
+#: Largest relative residual |H dx - F| / |F| accepted from the Newton step's fast symmetric-mode solve
+#: before the general solver is asked (jamkit.newton.newton_direction). Both solvers reach ~1e-15 on
+#: these Hessians; 1e-8 leaves seven orders for ill-conditioning and still catches a pivot breakdown, whose
+#: error is of order one.
+NEWTON_SOLVE_RESIDUAL = 1e-8
 FIRE_N_MIN = 5
 FIRE_F_INC = 1.1
 FIRE_F_DEC = 0.5

@@ -24,11 +24,11 @@ from typing import NamedTuple
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.linalg import spsolve
+from scipy.sparse.linalg import splu, spsolve
 
 from . import constants as C
 
-__all__ = ["newton_finish", "NewtonOutcome"]
+__all__ = ["newton_finish", "newton_direction", "NewtonOutcome"]
 
 
 class NewtonOutcome(NamedTuple):
@@ -102,6 +102,25 @@ def _hessian(s, kn: float, knw: float):
     return H
 
 
+def newton_direction(H, force: np.ndarray) -> np.ndarray:
+    """The Newton step dx (N, 2) solving H dx = F for the symmetric Hessian ``H`` (2N, 2N, CSC).
+
+    SuperLU in symmetric mode (minimum degree on H + H^T, pivots taken on the diagonal) factors the
+    Hessian 1.6-1.9x faster than its general COLAMD path at N = 2000-20000, to the same residual
+    (~1e-15). Diagonal pivots have no stability threshold: a tiny pivot of an indefinite H can grow the
+    error without bound, so the step is checked by its residual (one product with H) and where that
+    exceeds NEWTON_SOLVE_RESIDUAL |F|, or the factorisation fails, the general solver (partial
+    pivoting) gives the step instead."""
+    b = force.ravel()
+    try:
+        dx = splu(H, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True}).solve(b)
+    except RuntimeError:  # "Factor is exactly singular"
+        dx = None
+    if dx is None or not np.linalg.norm(H @ dx - b) <= C.NEWTON_SOLVE_RESIDUAL * np.linalg.norm(b):
+        dx = spsolve(H, b)  # (the comparison is False for a non-finite step too)
+    return dx.reshape(-1, 2)
+
+
 def newton_finish(s, criterion, max_iter: int = C.NEWTON_MAX_ITER):
     """Newton iterations on the frictionless system ``s`` (velocities zeroed) until
     ``criterion(max |F|^2, stats)`` returns a reason or the attempt fails.
@@ -119,7 +138,7 @@ def newton_finish(s, criterion, max_iter: int = C.NEWTON_MAX_ITER):
     force, stats = s.forces()
     it = 0
     for it in range(1, max_iter + 1):
-        dx = spsolve(_hessian(s, kn, knw), force.ravel()).reshape(-1, 2)
+        dx = newton_direction(_hessian(s, kn, knw), force)
         if not (np.all(np.isfinite(dx)) and float(np.vdot(force, dx)) > 0):
             break  # not a descent direction
         f0 = float(np.max(np.sum(force**2, axis=1)))
