@@ -29,13 +29,18 @@ def _stiffness(p: Packing, skin: float) -> sp.csr_matrix:
     return _stiffness_of(p, p.positions, pairs, skin)
 
 
+def _pair_normals(p: Packing, positions: np.ndarray, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit vectors (n_x, n_y) from disk i to disk j of each listed pair (minimum image)."""
+    d = p.boundary.displacement(positions[pairs[:, 1]] - positions[pairs[:, 0]])
+    dist = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-300)
+    return d[:, 0] / dist, d[:, 1] / dist
+
+
 def _stiffness_of(p: Packing, positions: np.ndarray, pairs: np.ndarray, skin: float) -> sp.csr_matrix:
     """W for the disks of ``p`` at ``positions`` over the listed ``pairs`` (and wall contacts within skin)."""
     n, dof = p.n, 3 if p.law.frictional else 2
     i, j = pairs[:, 0], pairs[:, 1]
-    d = p.boundary.displacement(positions[j] - positions[i])
-    dist = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-300)
-    nx, ny = d[:, 0] / dist, d[:, 1] / dist
+    nx, ny = _pair_normals(p, positions, pairs)
     rows, cols, vals = [], [], []
     # Each contact contributes k b b^T, with b the row of B mapping generalised coordinates to the
     # relative displacement along one direction.
@@ -111,9 +116,7 @@ def diagonal_block_omega(p: Packing, positions: np.ndarray, pairs: np.ndarray, s
     disk i and (t, -sqrt 2) on disk j, t = (-n_y, n_x), the rotational column weighing sqrt(2 / m)."""
     n, m, law = p.n, p.masses, p.law
     i, j = pairs[:, 0], pairs[:, 1]
-    d = p.boundary.displacement(positions[j] - positions[i])
-    dist = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-300)
-    nx, ny = d[:, 0] / dist, d[:, 1] / dist
+    nx, ny = _pair_normals(p, positions, pairs)
     both = np.concatenate([i, j])
 
     def doubled(values, k, sign=1.0):  # 2 k sum over the disk's pair rows, / m (sign: on disk j)

@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 
 from ...errors import InputError
+from ...packing import Packing
 
 __all__ = ["RING_TOLERANCE", "WALL_THICKNESS", "ring_error", "segments_for", "ring_area"]
 
@@ -78,10 +79,10 @@ RING_BOUNDARIES = ("circle",)
 def ring_radius(packing, what: str) -> float:
     """The wall radius R (d_S) of ``packing``'s container, which the ring is built on; InputError naming
     ``what`` when the container is not one pymunk can model."""
-    from ...packing import Packing
-
-    if not isinstance(packing, Packing) or packing.boundary.kind not in RING_BOUNDARIES:
-        kind = getattr(getattr(packing, "boundary", None), "kind", type(packing).__name__)
-        raise InputError(f"{what} needs a jamkit.Packing in a CircularWall, got a {kind!r} container: pymunk "
-                         "models a circular wall as a ring of segments and has no periodic boundaries.")
+    if not isinstance(packing, Packing):
+        raise InputError(f"{what} needs a jamkit.Packing, got a {type(packing).__name__}.")
+    if packing.boundary.kind not in RING_BOUNDARIES:
+        raise InputError(f"{what} needs a jamkit.Packing in a CircularWall, got a {packing.boundary.kind!r} "
+                         "container: pymunk models a circular wall as a ring of segments and has no periodic "
+                         "boundaries.")
     return float(packing.boundary.size)
