@@ -49,6 +49,7 @@ PHYSICS_FIRST = (
     "tests/test_theory_vs_run.py",
     "tests/test_kernels.py",
     "tests/test_time_step_bound.py",
+    "tests/test_fire_loop.py",
 )
 
 IGNORE = shutil.ignore_patterns(".git", "__pycache__", "*.pyc", ".ci-venv", ".venv", ".pytest_cache",
@@ -159,6 +160,10 @@ MUTANTS: tuple[Mutant, ...] = (
     )),
     Mutant("cell_stencil", "the cell list scans 2 x 3 neighbour cells instead of 3 x 3 (pairs are missed)", (
         Edit("jamkit/cells.py", "        for a in range(-1, 2):\n", "        for a in range(0, 2):\n"),
+    )),
+    Mutant("fire_loop_uphill", "the compiled FIRE loop keeps the velocities on an uphill step (the Python "
+           "loop zeroes them)", (
+        Edit("jamkit/kernels/fire_loop.py", "            vel[:] = 0.0\n", "            vel[:] = 1.0 * vel\n"),
     )),
     Mutant("predictor_guard", "a prediction is accepted even when it raises the elastic energy", (
         Edit("jamkit/predict.py", "        if energy < energy0:\n", "        if True:\n"),

@@ -418,3 +418,8 @@ def _mix_drift(pos, vel, force, c_v, c_f, dt, dq, disp):
 def mix_drift(pos, vel, force, c_v, c_f, dt, dq, disp):
     """FIRE mixing v = c_v v + c_f F, then x += dt v in place; return the largest |disp|^2."""
     return _mix_drift(pos, vel, force, c_v, c_f, dt, dq, disp)
+
+
+#: The compiled functions themselves, for compiled callers (jamkit.kernels.fire_loop) that call them
+#: from inside their own loop, without the Python wrappers above.
+compiled = {"frictionless": _frictionless, "frictional": _frictional, "kick": _kick, "mix_drift": _mix_drift}

@@ -15,6 +15,7 @@ import math
 import numpy as np
 
 from .. import constants as C
+from ..kernels import KernelStats
 from ..newton import newton_finish
 from ..packing import Packing
 from ..system import System
@@ -25,10 +26,17 @@ from .steplimit import StepLimit
 __all__ = ["fire"]
 
 
+#: Step with the compiled inner loop (:mod:`jamkit.kernels.fire_loop`) when the kernel is numba. False
+#: steps every kernel in the Python loop below, the reference the compiled loop is held to bit for bit.
+COMPILED_LOOP = True
+
+
 def fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool, newton: bool) -> MethodOutcome:
     """Relax ``p`` with FIRE until :func:`~.criterion.stop_reason` holds or ``max_steps`` pass (see
     :func:`jamkit.relax` for the parameters; ``dt_max`` in units of t0)."""
     s = System(p.at_rest(), kernel)
+    if COMPILED_LOOP and s.kernel.NAME == "numba":
+        return _fire_compiled(p, s, tol, max_steps, dt_max, check_dt, newton)
     n_newton = 0
 
     def criterion(max_f2: float, st) -> str | None:
@@ -92,4 +100,76 @@ def fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool,
             dt = min(dt, dt_max)
         force, stats = s.forces()
         guard.check(stats, dt, step)
+    return MethodOutcome(s, reason, step, res, stats, n_newton)
+
+
+def _fire_compiled(p: Packing, s: System, tol: float, max_steps: int, dt_max, check_dt: bool,
+                   newton: bool) -> MethodOutcome:
+    """:func:`fire` with its ordinary steps run by :func:`jamkit.kernels.fire_loop.fire_segment`; Python
+    handles what the loop hands back (its module docstring), exactly where the Python loop would."""
+    from ..kernels import fire_loop as L  # imported here: compiling it is needed only by numba runs
+
+    def criterion(max_f2: float, st) -> str | None:
+        return stop_reason(residual(max_f2, st), tol, floor)
+
+    t0 = p.time_unit
+    limit = StepLimit(p, s, dt_max, C.FIRE_DT_MAX_FRICTIONAL if p.law.frictional else C.FIRE_DT_MAX, check_dt)
+    if C.FIRE_DT0 * t0 > limit.value:
+        limit.resolve()
+    floor = force_floor(p)
+    force, stats = s.forces()
+    guard = Guard(stats, limit.bound, p)
+    next_newton = C.NEWTON_AFTER_STEPS if (newton and not p.law.frictional) else max_steps + 1
+    ctl = np.array([min(C.FIRE_DT0 * t0, limit.value), C.FIRE_ALPHA0, limit.value, tol, floor, C.NEWTON_SWITCH,
+                    guard.limit, guard.u_limit, (0.5 * s.skin) ** 2, C.FIRE_F_INC, C.FIRE_F_DEC, C.FIRE_ALPHA0,
+                    C.FIRE_F_ALPHA])
+    ictl = np.array([0, 0, max_steps, next_newton, int(limit.pending), L.ENTRY_TOP, C.FIRE_N_MIN], dtype=np.int64)
+    carry = np.zeros(4)
+    springs = np.ascontiguousarray(s.springs) if s.frictional else np.zeros((0, 2))
+    wall_springs = np.ascontiguousarray(s.wall_springs) if s.frictional else np.zeros((0, 2))
+    n_newton, reason = 0, "max_steps"
+    while True:
+        code, force, springs, wall_springs, st = L.fire_segment(
+            s.pos, s.vel, s.dq, s.disp, s.inv_mass, s.radii, s.masses, s.pairs, s.params, springs,
+            wall_springs, s.frictional, s.use_vel, force, tuple(stats), ctl, ictl, carry)
+        stats = KernelStats._make(st)
+        if s.frictional:
+            s.springs, s.wall_springs = springs, wall_springs
+        step = int(ictl[L.STEP])
+        if code == L.STOP or code == L.LIMIT:
+            res = residual(float(carry[3]), stats)
+            if code == L.STOP:
+                reason = stop_reason(res, tol, floor)
+            break
+        if code == L.NEWTON:
+            finish = newton_finish(s, criterion)
+            force, stats = finish.force, finish.stats
+            n_newton += finish.iterations
+            ictl[L.NEXT_NEWTON] = step + C.NEWTON_AFTER_STEPS
+            if finish.reason:
+                res = residual(float(np.max(np.sum(force**2, axis=1))), stats)
+                reason = finish.reason
+                break
+            ictl[L.ENTRY] = L.ENTRY_AFTER_KICK  # the attempt restored the state: carry on from the kick
+        elif code == L.PENDING:
+            ctl[L.DT_MAX], guard.bound = limit.resolve(), limit.bound
+            ictl[L.IS_PENDING] = int(limit.pending)
+            ictl[L.ENTRY] = L.ENTRY_AFTER_RESOLVE
+        elif code == L.REBUILD:
+            s.rebuild()
+            if limit.refresh():  # a new pair list: a new network, a new stable step
+                if ctl[L.DT] > limit.value:
+                    limit.resolve()
+                ctl[L.DT_MAX], guard.bound = limit.value, limit.bound
+                ctl[L.DT] = min(ctl[L.DT], limit.value)
+                ictl[L.IS_PENDING] = int(limit.pending)
+            force, stats = s.forces()
+            if s.frictional:
+                springs, wall_springs = s.springs, s.wall_springs
+            ictl[L.ENTRY] = L.ENTRY_AFTER_FORCES  # the loop judges these forces with the guard's test
+        else:  # GUARD: the cheap test failed; the full check raises, or finds it harmless
+            guard.check(stats, float(ctl[L.DT]), step)
+            ictl[L.STEP] = step + 1
+            ictl[L.ENTRY] = L.ENTRY_TOP
+    s.dq[:] = 0.0  # the springs have absorbed the last drift (System.forces' contract; the loop skips it)
     return MethodOutcome(s, reason, step, res, stats, n_newton)
