@@ -163,7 +163,7 @@ MUTANTS: tuple[Mutant, ...] = (
     )),
     Mutant("fire_loop_uphill", "the compiled FIRE loop keeps the velocities on an uphill step (the Python "
            "loop zeroes them)", (
-        Edit("jamkit/kernels/fire_loop.py", "            vel[:] = 0.0\n", "            vel[:] = 1.0 * vel\n"),
+        Edit(NB, "            vel[:] = 0.0\n", "            vel[:] = 1.0 * vel\n"),
     )),
     Mutant("predictor_guard", "a prediction is accepted even when it raises the elastic energy", (
         Edit("jamkit/predict.py", "        if energy < energy0:\n", "        if True:\n"),

@@ -1,4 +1,4 @@
-"""The compiled FIRE loop (jamkit.kernels.fire_loop) repeats the Python loop of jamkit.relax.fire bit for bit.
+"""The compiled FIRE loop (kernels.numba_fast.fire_segment) repeats the Python loop of relax.fire bit for bit.
 
 The compiled loop returns to Python for rebuilds, the Newton finish, a pending stability bound, the step
 limit and the blow-up guard, and resumes mid-step after the Newton finish and the bound. Each case below
@@ -146,7 +146,7 @@ def test_blow_up_is_named_at_the_same_step(monkeypatch, circle):
 
 def test_the_compiled_loop_is_the_default_for_numba(monkeypatch, circle):
     """Without the flag the numba path runs the compiled loop (a planted exception in it must surface)."""
-    loop = importlib.import_module("jamkit.kernels.fire_loop")
+    loop = importlib.import_module("jamkit.kernels.numba_fast")
 
     def broken(*args):
         raise RuntimeError("compiled loop called")
@@ -164,7 +164,7 @@ def test_forces_computed_after_a_rebuild_are_judged_by_the_guard(energy, expecte
     cheap test judges them before the step counts: an energy above the limit (0.8 here) returns GUARD at
     the same step; below it, the loop takes the next step (and stops there at once: max_steps = 1, tol
     and floor unreachable)."""
-    loop = importlib.import_module("jamkit.kernels.fire_loop")
+    loop = importlib.import_module("jamkit.kernels.numba_fast")
     p = scenarios.dense(50, 0.86, seed=1)
     from jamkit.system import System
     s = System(p, "numba")

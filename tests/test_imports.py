@@ -170,7 +170,7 @@ def test_every_module_imports_in_a_fresh_interpreter_in_either_order():
 #: and the layers before it; ALLOWED_UPWARD lists the one deferred exception the README names.
 LAYERS = {
     "engine": ["constants", "_version", "errors", "boundary", "law", "packing", "kernels", "kernels.layout",
-               "kernels.numpy_ref", "kernels.numba_fast", "kernels.fire_loop", "neighbors", "cells", "system",
+               "kernels.numpy_ref", "kernels.numba_fast", "neighbors", "cells", "system",
                "stability"],
     "measures": ["measure", "formulas"],
     "solvers": ["relax", "relax.criterion", "relax.steplimit", "relax.fire", "relax.damped", "relax.lbfgs",

@@ -26,7 +26,7 @@ from .steplimit import StepLimit
 __all__ = ["fire"]
 
 
-#: Step with the compiled inner loop (:mod:`jamkit.kernels.fire_loop`) when the kernel is numba. False
+#: Step with the compiled inner loop (:func:`jamkit.kernels.numba_fast.fire_segment`) when the kernel is numba. False
 #: steps every kernel in the Python loop below, the reference the compiled loop is held to bit for bit.
 COMPILED_LOOP = True
 
@@ -105,9 +105,9 @@ def fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool,
 
 def _fire_compiled(p: Packing, s: System, tol: float, max_steps: int, dt_max, check_dt: bool,
                    newton: bool) -> MethodOutcome:
-    """:func:`fire` with its ordinary steps run by :func:`jamkit.kernels.fire_loop.fire_segment`; Python
-    handles what the loop hands back (its module docstring), exactly where the Python loop would."""
-    from ..kernels import fire_loop as L  # imported here: compiling it is needed only by numba runs
+    """:func:`fire` with its ordinary steps run by :func:`jamkit.kernels.numba_fast.fire_segment`; Python
+    handles what the loop hands back (the notes above it), exactly where the Python loop would."""
+    from ..kernels import numba_fast as L  # the compiled loop and its event codes
 
     def criterion(max_f2: float, st) -> str | None:
         return stop_reason(residual(max_f2, st), tol, floor)
