@@ -127,7 +127,8 @@ def newton_finish(s, criterion, max_iter: int = C.NEWTON_MAX_ITER):
 
     ``criterion`` is the relaxation's own stopping rule, so the finish stops exactly where FIRE would. A
     step is accepted when it lowers the largest force (backtracking from the full Newton step). An
-    attempt fails when no backtracked step helps, a step is not downhill, or ``max_iter`` iterations pass
+    attempt fails when no backtracked step helps, a step is not downhill, NEWTON_STALL accepted steps in
+    a row fail to halve the largest force, or ``max_iter`` iterations pass
     (the contact set is still changing: Newton's model of the energy is not yet valid); ``s`` is then
     restored to where the attempt began, so that a failed attempt costs FIRE nothing.
     Returns a :class:`NewtonOutcome`."""
@@ -136,7 +137,7 @@ def newton_finish(s, criterion, max_iter: int = C.NEWTON_MAX_ITER):
     start = (s.pos.copy(), s.vel.copy(), s.disp.copy(), s.pairs, s.n_rebuilds)
     s.vel[:] = 0.0
     force, stats = s.forces()
-    it = 0
+    it, stalled = 0, 0
     for it in range(1, max_iter + 1):
         dx = newton_direction(_hessian(s, kn, knw), force)
         if not (np.all(np.isfinite(dx)) and float(np.vdot(force, dx)) > 0):
@@ -152,6 +153,11 @@ def newton_finish(s, criterion, max_iter: int = C.NEWTON_MAX_ITER):
                 break
             alpha *= 0.5
         if not accepted:
+            break
+        # Newton's model holds where the largest force falls fast; NEWTON_STALL iterations in a row that
+        # do not halve it mean the contact set is still changing under the steps: give the state back.
+        stalled = stalled + 1 if float(np.max(np.sum(new_force**2, axis=1))) > 0.25 * f0 else 0
+        if stalled >= C.NEWTON_STALL:
             break
         s.disp += alpha * dx
         s.maybe_rebuild(float(np.max(np.sum(s.disp**2, axis=1))))

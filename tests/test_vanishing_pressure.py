@@ -19,7 +19,7 @@ from conftest import net_force
 import jamkit
 from jamkit import constants as C
 from jamkit import scenarios
-from jamkit.protocols import squeeze_to
+from jamkit.protocols import scale_container, squeeze_to
 
 measure_module = importlib.import_module("jamkit.measure")
 
@@ -123,3 +123,26 @@ def test_contact_cut_follows_the_force_scale():
                               boundary=jamkit.PeriodicBox(side=10.0))
     assert measure_module.contact_cut(leftover) == C.CONTACT_OVERLAP
     assert jamkit.measure(leftover)["z"] == 0.0
+
+
+def test_a_stalled_newton_attempt_gives_up_early(monkeypatch):
+    """Newton asked early (every 100 steps, any residual) on a 0.5 % shrink of a packing near jamming: the
+    first attempt crawls (it took 11 iterations at a force ratio of ~0.9-1 each before the stall rule) and
+    must end after NEWTON_STALL of them, hand the state back to FIRE, and the relaxation still converge
+    (a later attempt finishing it). Defect caught: a stall count that never ends the attempt."""
+    fire_module = importlib.import_module("jamkit.relax.fire")
+    attempts = []
+    finish = fire_module.newton_finish
+
+    def recording(s, criterion, max_iter=C.NEWTON_MAX_ITER):
+        out = finish(s, criterion, max_iter)
+        attempts.append((out.reason, out.iterations))
+        return out
+
+    monkeypatch.setattr(fire_module, "newton_finish", recording)
+    monkeypatch.setattr(C, "NEWTON_AFTER_STEPS", 100)
+    monkeypatch.setattr(C, "NEWTON_SWITCH", 1.0)
+    _, rep = jamkit.relax(scale_container(scenarios.dense(200, 0.86, seed=3), 0.995), kernel="numba")
+    assert rep.converged
+    failed = [its for reason, its in attempts if reason is None]
+    assert failed and max(failed) <= C.NEWTON_STALL
