@@ -134,11 +134,24 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> None:
     atomic_write_bytes(path, text.encode("utf-8"))
 
 
+#: zlib level of compressed packing files. Level 1 writes an N = 2000 frictional packing in 3.0 ms
+#: against 4.7 ms for numpy's savez_compressed (level 6), for a file 2 % larger (108 against 106 KiB);
+#: a compression run writes one per state. Any .npz reader (np.load) reads either.
+NPZ_ZLIB_LEVEL = 1
+
+
 def save_packing(p: Packing, path: str | os.PathLike, *, compress: bool = True, **extra: np.ndarray) -> None:
     """Save ``p`` to a ``.npz`` packing file (atomically); ``extra`` arrays are stored alongside.
     ``compress=False`` skips zlib (15x faster for a file that is rewritten every state)."""
     buf = _io.BytesIO()
-    (np.savez_compressed if compress else np.savez)(buf, **packing_arrays(p), **extra)
+    arrays = {**packing_arrays(p), **extra}
+    if compress:
+        with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=NPZ_ZLIB_LEVEL) as z:
+            for name, value in arrays.items():  # the layout np.savez writes: one NAME.npy member per array
+                with z.open(f"{name}.npy", "w", force_zip64=True) as member:
+                    np.lib.format.write_array(member, np.asanyarray(value), allow_pickle=False)
+    else:
+        np.savez(buf, **arrays)
     atomic_write_bytes(path, buf.getvalue())
 
 

@@ -149,3 +149,23 @@ def test_lammps_data_export(tmp_path):
     assert np.allclose(lammps_mass, p.masses, rtol=4 * np.finfo(float).eps, atol=0)
     assert any("region" in ln and "cylinder" in ln for ln in text)
     assert any("wall/gran/region" in ln for ln in text)
+
+
+def test_compressed_packing_files_are_deflated_npz_that_numpy_reads(tmp_path):
+    """save_packing writes its own zip (zlib level NPZ_ZLIB_LEVEL): every member deflated, np.load reads
+    it, and it loads to the same packing (springs included) as the uncompressed file."""
+    import zipfile
+
+    from jamkit.io import load_packing, save_packing
+
+    p, _ = jamkit.relax(scenarios.loose(60, 1, mu=0.5, rho_v=0.9))
+    save_packing(p, tmp_path / "z.npz")
+    save_packing(p, tmp_path / "raw.npz", compress=False)
+    with zipfile.ZipFile(tmp_path / "z.npz") as z:
+        assert {i.compress_type for i in z.infolist()} == {zipfile.ZIP_DEFLATED}
+    with np.load(tmp_path / "z.npz") as z, np.load(tmp_path / "raw.npz") as r:
+        assert sorted(z.files) == sorted(r.files)
+        assert all(np.array_equal(z[k], r[k]) for k in r.files)
+    a, b = load_packing(tmp_path / "z.npz"), load_packing(tmp_path / "raw.npz")
+    assert np.array_equal(a.positions, b.positions) and np.array_equal(a.spring_vectors, b.spring_vectors)
+    assert len(a.spring_pairs) > 0
