@@ -158,7 +158,7 @@ def test_compressed_packing_files_are_deflated_npz_that_numpy_reads(tmp_path):
 
     from jamkit.io import load_packing, save_packing
 
-    p, _ = jamkit.relax(scenarios.loose(60, 1, mu=0.5, rho_v=0.9))
+    p = scenarios.dense(60, 0.9, seed=1, mu=0.5)
     save_packing(p, tmp_path / "z.npz")
     save_packing(p, tmp_path / "raw.npz", compress=False)
     with zipfile.ZipFile(tmp_path / "z.npz") as z:
