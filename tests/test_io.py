@@ -165,7 +165,8 @@ def test_compressed_packing_files_are_deflated_npz_that_numpy_reads(tmp_path):
         assert {i.compress_type for i in z.infolist()} == {zipfile.ZIP_DEFLATED}
     with np.load(tmp_path / "z.npz") as z, np.load(tmp_path / "raw.npz") as r:
         assert sorted(z.files) == sorted(r.files)
-        assert all(np.array_equal(z[k], r[k]) for k in r.files)
+        for k in r.files:  # byte for byte: NaN fields (a wall law taken from the disks') included
+            assert z[k].dtype == r[k].dtype and z[k].tobytes() == r[k].tobytes(), k
     a, b = load_packing(tmp_path / "z.npz"), load_packing(tmp_path / "raw.npz")
     assert np.array_equal(a.positions, b.positions) and np.array_equal(a.spring_vectors, b.spring_vectors)
     assert len(a.spring_pairs) > 0
