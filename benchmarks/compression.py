@@ -149,7 +149,7 @@ class _Instrumented:
         self._patch(_runs, "save_packing", s.wrap("io_packings", _runs.save_packing, inside="io_checkpoint"))
         # Inside every write: the fsync of the atomic write and the zlib compression of the .npz.
         self._patch(_jio.os, "fsync", s.wrap("io_fsync", _jio.os.fsync))
-        self._patch(_jio.np, "savez_compressed", s.wrap("io_npz_zlib", _jio.np.savez_compressed))
+        self._patch(_jio, "savez_deflated", s.wrap("io_npz_zlib", _jio.savez_deflated))
         self._patch(_runs, "compress", phase("compression", _runs.compress))
         self._patch(_runs, "refine_jamming", phase("jamming", _runs.refine_jamming))
         self._patch(_system.System, "rebuild", s.wrap("rebuild", _system.System.rebuild))

@@ -144,15 +144,16 @@ def save_packing(p: Packing, path: str | os.PathLike, *, compress: bool = True, 
     """Save ``p`` to a ``.npz`` packing file (atomically); ``extra`` arrays are stored alongside.
     ``compress=False`` skips zlib (15x faster for a file that is rewritten every state)."""
     buf = _io.BytesIO()
-    arrays = {**packing_arrays(p), **extra}
-    if compress:
-        with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=NPZ_ZLIB_LEVEL) as z:
-            for name, value in arrays.items():  # the layout np.savez writes: one NAME.npy member per array
-                with z.open(f"{name}.npy", "w", force_zip64=True) as member:
-                    np.lib.format.write_array(member, np.asanyarray(value), allow_pickle=False)
-    else:
-        np.savez(buf, **arrays)
+    (savez_deflated if compress else np.savez)(buf, **packing_arrays(p), **extra)
     atomic_write_bytes(path, buf.getvalue())
+
+
+def savez_deflated(file, **arrays: np.ndarray) -> None:
+    """np.savez's layout (one NAME.npy member per array) with every member deflated at NPZ_ZLIB_LEVEL."""
+    with zipfile.ZipFile(file, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=NPZ_ZLIB_LEVEL) as z:
+        for name, value in arrays.items():
+            with z.open(f"{name}.npy", "w", force_zip64=True) as member:
+                np.lib.format.write_array(member, np.asanyarray(value), allow_pickle=False)
 
 
 def packing_arrays(p: Packing) -> dict[str, np.ndarray]:
