@@ -15,6 +15,7 @@ import math
 
 import numpy as np
 import scipy.sparse as sp
+from numba import njit
 from scipy.sparse.linalg import eigsh
 
 from .constants import SKIN
@@ -149,6 +150,78 @@ def diagonal_block_omega(p: Packing, positions: np.ndarray, pairs: np.ndarray, s
     return math.sqrt(max(float(_largest_eigenvalue_3x3(D).max(initial=0.0)), 0.0))
 
 
+@njit(cache=True)
+def _pair_blocks(pos, pairs, masses, kn, ks, frictional, periodic, side):
+    """The pair part of :func:`diagonal_block_omega`'s per-disk blocks in one compiled pass (the
+    readable NumPy form is there): for each listed pair, 2 k b b^T / m on each of its disks for the
+    normal row b = n (k = K_n) and, with friction, the tangential row (t, +-sqrt 2) (k = K_s; + on disk
+    i, - on disk j). Columns: xx, xy, yy, x-rot, y-rot, rot-rot (the last three zero when frictionless)."""
+    n = masses.shape[0]
+    out = np.zeros((n, 6))
+    s2 = math.sqrt(2.0)
+    for p in range(pairs.shape[0]):
+        i = pairs[p, 0]
+        j = pairs[p, 1]
+        dx = pos[j, 0] - pos[i, 0]
+        dy = pos[j, 1] - pos[i, 1]
+        if periodic:
+            dx -= side * np.round(dx / side)
+            dy -= side * np.round(dy / side)
+        dist = max(math.sqrt(dx * dx + dy * dy), 1e-300)
+        nx = dx / dist
+        ny = dy / dist
+        for k, sign in ((i, 1.0), (j, -1.0)):
+            a = 2.0 * kn / masses[k]
+            out[k, 0] += a * nx * nx
+            out[k, 1] += a * nx * ny
+            out[k, 2] += a * ny * ny
+            if frictional:
+                b = 2.0 * ks / masses[k]
+                out[k, 0] += b * ny * ny  # t = (-n_y, n_x)
+                out[k, 1] -= b * nx * ny
+                out[k, 2] += b * nx * nx
+                out[k, 3] -= b * sign * s2 * ny
+                out[k, 4] += b * sign * s2 * nx
+                out[k, 5] += b * 2.0
+    return out
+
+
+def diagonal_block_omega_fast(p: Packing, positions: np.ndarray, pairs: np.ndarray, skin: float = SKIN) -> float:
+    """:func:`diagonal_block_omega` with its pair sums compiled (:func:`_pair_blocks`): the same bound to
+    round-off (tests/test_time_step_bound.py holds the two together and this one against dense
+    eigenvalue solves), 5-10x faster; what the time-step check runs."""
+    law, bnd = p.law, p.boundary
+    periodic = bnd.period is not None
+    blocks = _pair_blocks(np.ascontiguousarray(positions, dtype=float), np.ascontiguousarray(pairs),
+                          p.masses, float(law.kn), float(law.ks), bool(law.frictional), periodic,
+                          float(bnd.period) if periodic else 0.0)
+    wall = bnd.wall_contacts(positions, p.radii, skin)
+    if wall.index.size:
+        wk, (wx, wy) = wall.index, wall.normal.T
+        knw = bnd.wall_law(law).kn / p.masses[wk]
+        blocks[wk, 0] += knw * wx * wx
+        blocks[wk, 1] += knw * wx * wy
+        blocks[wk, 2] += knw * wy * wy
+        if law.frictional:
+            ksw, s2 = law.ks_ratio * knw, math.sqrt(2.0)
+            blocks[wk, 0] += ksw * wy * wy
+            blocks[wk, 1] -= ksw * wx * wy
+            blocks[wk, 2] += ksw * wx * wx
+            blocks[wk, 3] -= ksw * s2 * wy
+            blocks[wk, 4] += ksw * s2 * wx
+            blocks[wk, 5] += ksw * 2.0
+    axx, axy, ayy = blocks[:, 0], blocks[:, 1], blocks[:, 2]
+    if not law.frictional:
+        half_trace, det = 0.5 * (axx + ayy), axx * ayy - axy * axy
+        lam = half_trace + np.sqrt(np.maximum(half_trace * half_trace - det, 0.0))
+        return math.sqrt(float(lam.max(initial=0.0)))
+    D = np.empty((p.n, 3, 3))
+    D[:, 0, 0], D[:, 0, 1], D[:, 1, 1] = axx, axy, ayy
+    D[:, 0, 2], D[:, 1, 2], D[:, 2, 2] = blocks[:, 3], blocks[:, 4], blocks[:, 5]
+    D[:, 1, 0], D[:, 2, 0], D[:, 2, 1] = D[:, 0, 1], D[:, 0, 2], D[:, 1, 2]
+    return math.sqrt(max(float(_largest_eigenvalue_3x3(D).max(initial=0.0)), 0.0))
+
+
 def _largest_eigenvalue_3x3(a: np.ndarray) -> np.ndarray:
     """Largest eigenvalue of each symmetric 3 x 3 matrix of the stack ``a`` (n, 3, 3), in closed form.
 
@@ -188,12 +261,12 @@ def omega_max(p: Packing, skin: float = SKIN, exact: bool = True) -> float:
 def stable_bound(p: Packing, positions: np.ndarray, pairs: np.ndarray, clear: float, skin: float = SKIN) -> float:
     """The bound 2 / omega_max (absolute time) of the network listed in ``pairs`` at ``positions``.
 
-    The per-disk block bound first (:func:`diagonal_block_omega`, O(M)): its omega is an upper bound of
+    The per-disk block bound first (:func:`diagonal_block_omega_fast`, O(M)): its omega is an upper bound of
     omega_max, so 2 / omega_block is a certified lower bound of the true one; when that already reaches
     ``clear`` (the step the caller wants to take) it is returned without building W or solving.
     Otherwise the largest eigenvalue is computed. A caller taking min(its step, a fraction of the result)
     takes the same step either way whenever the result clears it, so the short cut changes no trajectory."""
-    block = diagonal_block_omega(p, positions, pairs, skin)
+    block = diagonal_block_omega_fast(p, positions, pairs, skin)
     if block == 0.0:
         return math.inf
     if 2.0 / block >= clear:

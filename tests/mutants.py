@@ -157,6 +157,9 @@ MUTANTS: tuple[Mutant, ...] = (
         Edit("jamkit/stability.py",
              "        return 2.0 * k * np.bincount(both, np.concatenate([values, sign * values]), n) / m\n",
              "        return 1.0 * k * np.bincount(both, np.concatenate([values, sign * values]), n) / m\n"),
+        Edit("jamkit/stability.py", "            a = 2.0 * kn / masses[k]\n", "            a = 1.0 * kn / masses[k]\n"),
+        Edit("jamkit/stability.py", "                b = 2.0 * ks / masses[k]\n",
+             "                b = 1.0 * ks / masses[k]\n"),
     )),
     Mutant("cell_stencil", "the cell list scans 2 x 3 neighbour cells instead of 3 x 3 (pairs are missed)", (
         Edit("jamkit/cells.py", "        for a in range(-1, 2):\n", "        for a in range(0, 2):\n"),
