@@ -6,6 +6,12 @@ drift x += dt v; uphill (P = F.v <= 0) the velocities are zeroed, dt halves and 
 grows by FIRE_F_INC after FIRE_N_MIN downhill steps, up to the :class:`~.steplimit.StepLimit`.
 Frictionless runs that have been slow (NEWTON_AFTER_STEPS) and are close (residual <= NEWTON_SWITCH)
 finish with Newton's method on the elastic energy (:mod:`jamkit.newton`), so tol is reached as P* -> 0.
+
+Two loops run this algorithm: :func:`fire` below in Python (every kernel; the reference), and with the
+numba kernels the compiled :func:`jamkit.kernels.numba_fast.fire_segment`, which returns to
+:func:`_fire_compiled` only for rebuilds, the Newton finish, the stability bound, the step limit and the
+guard (10 % cheaper per state at N = 2000, benchmarks/fire_loop.py). Both give the same trajectory bit
+for bit (tests/test_fire_loop.py).
 """
 
 from __future__ import annotations
