@@ -1,4 +1,5 @@
-"""The fast kernel: the same arithmetic as ``numpy_ref``, as compiled loops (``@njit(cache=True)``).
+"""The fast kernel: the same arithmetic as ``numpy_ref``, as compiled loops (``@njit(cache=True)``); and
+FIRE's inner loop compiled over them (:func:`fire_segment`, at the end of this module).
 
 Held equal to the reference by tests (forces and torques to 1e-12 relative). Loops accumulate in pair
 order, so results are deterministic; they differ from the reference's bincount sums only by round-off.
@@ -427,8 +428,9 @@ def mix_drift(pos, vel, force, c_v, c_f, dt, dq, disp):
 # FIRE's inner loop compiled: many steps per call to Python, the same arithmetic as the Python loop.
 # jamkit.relax.fire.fire steps a relaxation in Python, one kick, mix, drift and force call at a
 # time; with the numba kernels most steps need nothing else, and the Python between the compiled calls
-# (the loop, the stopping rule, the guard, three dispatches) is 15-25 % of a step at N = 2000. This module
-# runs those ordinary steps inside one compiled loop and returns to Python only for what needs it:
+# (the loop, the stopping rule, the guard, three dispatches) is ~10 % of a frictionless state at N = 2000
+# (benchmarks/fire_loop.py). fire_segment runs those ordinary steps inside one compiled loop and returns
+# to Python only for what needs it:
 #
 # ========  ==========================================================================================
 # code      the loop stopped because ...
