@@ -126,8 +126,9 @@ NEWTON_MAX_ITER = 40
 #: Newton's basin each iteration squares the residual (1e-2 -> 1e-4 -> 1e-8), so three iterations that do
 #: not even halve it mean that the contact set is still changing under the steps. Measured on 0.1 %
 #: shrinks at N = 2000-5000 and near-jamming searches (N = 256-1024): failed attempts crawled for 6-15
-#: iterations at a force ratio of 0.9-1.0 each before they ended; one success of 43 iterations was lost
-#: (FIRE finished that state itself, to residual 9.1e-7 <= tol). See benchmarks/README.md.
+#: iterations at a force ratio of 0.9-1.0 each before they ended; one success near jamming was lost
+#: (43 Newton iterations in all; FIRE finished that state itself, to residual 9.1e-7 <= tol). An
+#: iteration that meets the stopping rule ends the attempt as a success first. See benchmarks/README.md.
 NEWTON_STALL = 3
 #: Step halvings of one Newton iteration before the attempt is given up (2^-20 ~ 1e-6 of the step).
 NEWTON_BACKTRACKS = 20

@@ -154,17 +154,18 @@ def newton_finish(s, criterion, max_iter: int = C.NEWTON_MAX_ITER):
             alpha *= 0.5
         if not accepted:
             break
-        # Newton's model holds where the largest force falls fast; NEWTON_STALL iterations in a row that
-        # do not halve it mean the contact set is still changing under the steps: give the state back.
-        stalled = stalled + 1 if float(np.max(np.sum(new_force**2, axis=1))) > 0.25 * f0 else 0
-        if stalled >= C.NEWTON_STALL:
-            break
         s.disp += alpha * dx
         s.maybe_rebuild(float(np.max(np.sum(s.disp**2, axis=1))))
         force, stats = s.forces()
-        why = criterion(float(np.max(np.sum(force**2, axis=1))), stats)
+        max_f2 = float(np.max(np.sum(force**2, axis=1)))
+        why = criterion(max_f2, stats)
         if why:
             return NewtonOutcome(why, it, force, stats)
+        # Newton's model holds where the largest force falls fast; NEWTON_STALL iterations in a row that
+        # do not halve it mean the contact set is still changing under the steps: give the state back.
+        stalled = stalled + 1 if max_f2 > 0.25 * f0 else 0
+        if stalled >= C.NEWTON_STALL:
+            break
     pos, vel, disp, pairs, n_rebuilds = start
     s.pos[:], s.vel[:], s.disp[:] = pos, vel, disp
     s.pairs, s.n_rebuilds = pairs, n_rebuilds
