@@ -115,6 +115,13 @@ def diagonal_block_omega(p: Packing, positions: np.ndarray, pairs: np.ndarray, s
 
     Rows (mass-weighted as in :func:`_stiffness_of`): normal (n) on each disk; tangential (t, sqrt 2) on
     disk i and (t, -sqrt 2) on disk j, t = (-n_y, n_x), the rotational column weighing sqrt(2 / m)."""
+    return _block_omega(_add_wall_blocks(p, positions, skin, _pair_blocks_numpy(p, positions, pairs)),
+                        p.law.frictional)
+
+
+def _pair_blocks_numpy(p: Packing, positions: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+    """The pair part of the per-disk blocks, (N, 6): xx, xy, yy, x-rot, y-rot, rot-rot of 2 W_ii^pairs
+    (the last three zero when frictionless). The readable form of the compiled :func:`_pair_blocks`."""
     n, m, law = p.n, p.masses, p.law
     i, j = pairs[:, 0], pairs[:, 1]
     nx, ny = _pair_normals(p, positions, pairs)
@@ -123,29 +130,54 @@ def diagonal_block_omega(p: Packing, positions: np.ndarray, pairs: np.ndarray, s
     def doubled(values, k, sign=1.0):  # 2 k sum over the disk's pair rows, / m (sign: on disk j)
         return 2.0 * k * np.bincount(both, np.concatenate([values, sign * values]), n) / m
 
-    wall = p.boundary.wall_contacts(positions, p.radii, skin)
-    wk, (wx, wy) = wall.index, wall.normal.T
-    knw = p.boundary.wall_law(law).kn
+    blocks = np.zeros((n, 6))
+    blocks[:, 0] = doubled(nx * nx, law.kn)
+    blocks[:, 1] = doubled(nx * ny, law.kn)
+    blocks[:, 2] = doubled(ny * ny, law.kn)
+    if law.frictional:
+        tx, ty, s2 = -ny, nx, math.sqrt(2.0)
+        blocks[:, 0] += doubled(tx * tx, law.ks)
+        blocks[:, 1] += doubled(tx * ty, law.ks)
+        blocks[:, 2] += doubled(ty * ty, law.ks)
+        blocks[:, 3] = doubled(s2 * tx, law.ks, -1.0)
+        blocks[:, 4] = doubled(s2 * ty, law.ks, -1.0)
+        blocks[:, 5] = doubled(np.full_like(tx, 2.0), law.ks)
+    return blocks
 
-    def walled(block, values, k):  # + k * values / m on the disks within the skin of the wall
-        block[wk] += k * values / m[wk]
-        return block
 
-    axx = walled(doubled(nx * nx, law.kn), wx * wx, knw)
-    axy = walled(doubled(nx * ny, law.kn), wx * wy, knw)
-    ayy = walled(doubled(ny * ny, law.kn), wy * wy, knw)
-    if not law.frictional:
+def _add_wall_blocks(p: Packing, positions: np.ndarray, skin: float, blocks: np.ndarray) -> np.ndarray:
+    """``blocks`` (N, 6) plus W_ii^wall of the disks within ``skin`` of the wall: normal row w (k_nw),
+    with friction the tangential row (t_w, sqrt 2) (k_sw), t_w = (-w_y, w_x); in place, returned."""
+    law, bnd = p.law, p.boundary
+    wall = bnd.wall_contacts(positions, p.radii, skin)
+    if wall.index.size:
+        wk, (wx, wy) = wall.index, wall.normal.T
+        knw = bnd.wall_law(law).kn / p.masses[wk]
+        blocks[wk, 0] += knw * wx * wx
+        blocks[wk, 1] += knw * wx * wy
+        blocks[wk, 2] += knw * wy * wy
+        if law.frictional:
+            ksw, s2 = law.ks_ratio * knw, math.sqrt(2.0)
+            blocks[wk, 0] += ksw * wy * wy
+            blocks[wk, 1] -= ksw * wx * wy
+            blocks[wk, 2] += ksw * wx * wx
+            blocks[wk, 3] -= ksw * s2 * wy
+            blocks[wk, 4] += ksw * s2 * wx
+            blocks[wk, 5] += ksw * 2.0
+    return blocks
+
+
+def _block_omega(blocks: np.ndarray, frictional: bool) -> float:
+    """sqrt of the largest eigenvalue over the per-disk blocks (N, 6): each 2 x 2 in closed form when
+    frictionless, each 3 x 3 by :func:`_largest_eigenvalue_3x3` with friction."""
+    axx, axy, ayy = blocks[:, 0], blocks[:, 1], blocks[:, 2]
+    if not frictional:
         half_trace, det = 0.5 * (axx + ayy), axx * ayy - axy * axy
         lam = half_trace + np.sqrt(np.maximum(half_trace * half_trace - det, 0.0))
         return math.sqrt(float(lam.max(initial=0.0)))
-    tx, ty, s2, ksw = -ny, nx, math.sqrt(2.0), law.ks_ratio * knw
-    D = np.empty((n, 3, 3))
-    D[:, 0, 0] = walled(axx + doubled(tx * tx, law.ks), wy * wy, ksw)
-    D[:, 0, 1] = walled(axy + doubled(tx * ty, law.ks), -wx * wy, ksw)
-    D[:, 1, 1] = walled(ayy + doubled(ty * ty, law.ks), wx * wx, ksw)
-    D[:, 0, 2] = walled(doubled(s2 * tx, law.ks, -1.0), -s2 * wy, ksw)
-    D[:, 1, 2] = walled(doubled(s2 * ty, law.ks, -1.0), s2 * wx, ksw)
-    D[:, 2, 2] = walled(doubled(np.full_like(tx, 2.0), law.ks), np.full_like(wx, 2.0), ksw)
+    D = np.empty((blocks.shape[0], 3, 3))
+    D[:, 0, 0], D[:, 0, 1], D[:, 1, 1] = axx, axy, ayy
+    D[:, 0, 2], D[:, 1, 2], D[:, 2, 2] = blocks[:, 3], blocks[:, 4], blocks[:, 5]
     D[:, 1, 0], D[:, 2, 0], D[:, 2, 1] = D[:, 0, 1], D[:, 0, 2], D[:, 1, 2]
     return math.sqrt(max(float(_largest_eigenvalue_3x3(D).max(initial=0.0)), 0.0))
 
@@ -195,31 +227,7 @@ def diagonal_block_omega_fast(p: Packing, positions: np.ndarray, pairs: np.ndarr
     blocks = _pair_blocks(np.ascontiguousarray(positions, dtype=float), np.ascontiguousarray(pairs),
                           p.masses, float(law.kn), float(law.ks), bool(law.frictional), periodic,
                           float(bnd.period) if periodic else 0.0)
-    wall = bnd.wall_contacts(positions, p.radii, skin)
-    if wall.index.size:
-        wk, (wx, wy) = wall.index, wall.normal.T
-        knw = bnd.wall_law(law).kn / p.masses[wk]
-        blocks[wk, 0] += knw * wx * wx
-        blocks[wk, 1] += knw * wx * wy
-        blocks[wk, 2] += knw * wy * wy
-        if law.frictional:
-            ksw, s2 = law.ks_ratio * knw, math.sqrt(2.0)
-            blocks[wk, 0] += ksw * wy * wy
-            blocks[wk, 1] -= ksw * wx * wy
-            blocks[wk, 2] += ksw * wx * wx
-            blocks[wk, 3] -= ksw * s2 * wy
-            blocks[wk, 4] += ksw * s2 * wx
-            blocks[wk, 5] += ksw * 2.0
-    axx, axy, ayy = blocks[:, 0], blocks[:, 1], blocks[:, 2]
-    if not law.frictional:
-        half_trace, det = 0.5 * (axx + ayy), axx * ayy - axy * axy
-        lam = half_trace + np.sqrt(np.maximum(half_trace * half_trace - det, 0.0))
-        return math.sqrt(float(lam.max(initial=0.0)))
-    D = np.empty((p.n, 3, 3))
-    D[:, 0, 0], D[:, 0, 1], D[:, 1, 1] = axx, axy, ayy
-    D[:, 0, 2], D[:, 1, 2], D[:, 2, 2] = blocks[:, 3], blocks[:, 4], blocks[:, 5]
-    D[:, 1, 0], D[:, 2, 0], D[:, 2, 1] = D[:, 0, 1], D[:, 0, 2], D[:, 1, 2]
-    return math.sqrt(max(float(_largest_eigenvalue_3x3(D).max(initial=0.0)), 0.0))
+    return _block_omega(_add_wall_blocks(p, positions, skin, blocks), law.frictional)
 
 
 def _largest_eigenvalue_3x3(a: np.ndarray) -> np.ndarray:

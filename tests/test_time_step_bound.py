@@ -52,12 +52,15 @@ def test_the_compiled_block_bound_equals_the_numpy_one(boundary, mu):
 
 def test_the_compiled_block_bound_of_a_frictional_disk_on_the_wall():
     """A single frictional disk pressed on the wall: its block is the wall's alone (normal, tangential
-    and rotational rows), so each wall entry decides the bound; both forms must agree."""
+    and rotational rows), so each wall entry decides the bound; both forms must agree, and, W being that
+    one block (nothing is doubled), equal the dense eigenvalue solve of W (the two forms share the wall
+    rows, so only this comparison can catch a wrong wall entry)."""
     law = jamkit.LinearContact(mu=0.5)
     p = jamkit.Packing([[4.52, 0.0]], [0.5], boundary=jamkit.CircularWall(radius=5.0), law=law)
     pairs = verlet_pairs(p.positions, p.radii, p.boundary, C.SKIN)
     a = stability.diagonal_block_omega(p, p.positions, pairs, C.SKIN)
     assert a > 0 and stability.diagonal_block_omega_fast(p, p.positions, pairs, C.SKIN) == pytest.approx(a, rel=1e-12)
+    assert a == pytest.approx(_bound_and_exact(p)[1], rel=1e-9)
 
 
 @pytest.mark.parametrize("which", BOUNDS)

@@ -17,6 +17,8 @@ for bit (tests/test_fire_loop.py).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 
@@ -37,30 +39,47 @@ __all__ = ["fire"]
 COMPILED_LOOP = True
 
 
-def fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool, newton: bool) -> MethodOutcome:
-    """Relax ``p`` with FIRE until :func:`~.criterion.stop_reason` holds or ``max_steps`` pass (see
-    :func:`jamkit.relax` for the parameters; ``dt_max`` in units of t0)."""
-    s = System(p.at_rest(), kernel)
-    if COMPILED_LOOP and s.kernel.NAME == "numba":
-        return _fire_compiled(p, s, tol, max_steps, dt_max, check_dt, newton)
-    n_newton = 0
+class _Start(NamedTuple):
+    """What both loops start from: the step limit, the force floor, the first forces and their stats, the
+    guard, the step of the first Newton attempt, and the stopping rule as a function of (max |F|^2, stats)."""
+
+    limit: StepLimit
+    floor: float
+    force: np.ndarray
+    stats: KernelStats
+    guard: Guard
+    next_newton: int
+    criterion: Callable
+
+
+def _start(p: Packing, s: System, tol: float, max_steps: int, dt_max, check_dt: bool, newton: bool) -> _Start:
+    limit = StepLimit(p, s, dt_max, C.FIRE_DT_MAX_FRICTIONAL if p.law.frictional else C.FIRE_DT_MAX, check_dt)
+    if C.FIRE_DT0 * p.time_unit > limit.value:
+        limit.resolve()  # a network so stiff that even the first step needs the sharp bound
+    floor = force_floor(p)
+    force, stats = s.forces()
+    next_newton = C.NEWTON_AFTER_STEPS if (newton and not p.law.frictional) else max_steps + 1
 
     def criterion(max_f2: float, st) -> str | None:
         return stop_reason(residual(max_f2, st), tol, floor)
 
-    t0 = p.time_unit
-    limit = StepLimit(p, s, dt_max, C.FIRE_DT_MAX_FRICTIONAL if p.law.frictional else C.FIRE_DT_MAX, check_dt)
-    if C.FIRE_DT0 * t0 > limit.value:
-        limit.resolve()  # a network so stiff that even the first step needs the sharp bound
+    return _Start(limit, floor, force, stats, Guard(stats, limit.bound, p), next_newton, criterion)
+
+
+def fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool, newton: bool) -> MethodOutcome:
+    """Relax ``p`` with FIRE until :func:`~.criterion.stop_reason` holds or ``max_steps`` pass (see
+    :func:`jamkit.relax` for the parameters; ``dt_max`` in units of t0)."""
+    s = System(p.at_rest(), kernel)
+    start = _start(p, s, tol, max_steps, dt_max, check_dt, newton)
+    if COMPILED_LOOP and s.kernel.NAME == "numba":
+        return _fire_compiled(p, s, tol, max_steps, start)
+    limit, floor, force, stats, guard, next_newton, criterion = start
+    n_newton = 0
     dt_max = limit.value
-    floor = force_floor(p)
     k = s.kernel
-    dt, alpha, npos = min(C.FIRE_DT0 * t0, dt_max), C.FIRE_ALPHA0, 0
-    force, stats = s.forces()
-    guard = Guard(stats, limit.bound, p)
+    dt, alpha, npos = min(C.FIRE_DT0 * p.time_unit, dt_max), C.FIRE_ALPHA0, 0
     reason, step = "max_steps", 0
     res = None
-    next_newton = C.NEWTON_AFTER_STEPS if (newton and not p.law.frictional) else max_steps + 1
     for step in range(max_steps + 1):
         power, v2, f2, mt, mr = k.kick(s.vel, force, s.inv_mass, dt)
         res = residual(max(mt, mr), stats)
@@ -109,24 +128,13 @@ def fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool,
     return MethodOutcome(s, reason, step, res, stats, n_newton)
 
 
-def _fire_compiled(p: Packing, s: System, tol: float, max_steps: int, dt_max, check_dt: bool,
-                   newton: bool) -> MethodOutcome:
+def _fire_compiled(p: Packing, s: System, tol: float, max_steps: int, start: _Start) -> MethodOutcome:
     """:func:`fire` with its ordinary steps run by :func:`jamkit.kernels.numba_fast.fire_segment`; Python
     handles what the loop hands back (the notes above it), exactly where the Python loop would."""
     from ..kernels import numba_fast as L  # the compiled loop and its event codes
 
-    def criterion(max_f2: float, st) -> str | None:
-        return stop_reason(residual(max_f2, st), tol, floor)
-
-    t0 = p.time_unit
-    limit = StepLimit(p, s, dt_max, C.FIRE_DT_MAX_FRICTIONAL if p.law.frictional else C.FIRE_DT_MAX, check_dt)
-    if C.FIRE_DT0 * t0 > limit.value:
-        limit.resolve()
-    floor = force_floor(p)
-    force, stats = s.forces()
-    guard = Guard(stats, limit.bound, p)
-    next_newton = C.NEWTON_AFTER_STEPS if (newton and not p.law.frictional) else max_steps + 1
-    ctl = np.array([min(C.FIRE_DT0 * t0, limit.value), C.FIRE_ALPHA0, limit.value, tol, floor, C.NEWTON_SWITCH,
+    limit, floor, force, stats, guard, next_newton, criterion = start
+    ctl = np.array([min(C.FIRE_DT0 * p.time_unit, limit.value), C.FIRE_ALPHA0, limit.value, tol, floor, C.NEWTON_SWITCH,
                     guard.limit, guard.u_limit, (0.5 * s.skin) ** 2, C.FIRE_F_INC, C.FIRE_F_DEC, C.FIRE_ALPHA0,
                     C.FIRE_F_ALPHA])
     ictl = np.array([0, 0, max_steps, next_newton, int(limit.pending), L.ENTRY_TOP, C.FIRE_N_MIN], dtype=np.int64)
