@@ -41,7 +41,7 @@ import numpy as np  # noqa: E402
 
 import jamkit  # noqa: E402
 from jamkit import scenarios  # noqa: E402
-from jamkit.cells import cell_pairs  # noqa: E402
+from jamkit.cells import cell_pairs, morton_order  # noqa: E402
 from jamkit.constants import SKIN  # noqa: E402
 from jamkit.kernels import kernel_params, numba_fast  # noqa: E402
 from jamkit.neighbors import _kdtree_pairs  # noqa: E402
@@ -59,21 +59,6 @@ def _cpu(fn, batch, repeats):
         cpu.append((time.process_time() - c0) / batch)
         wall.append((time.perf_counter() - w0) / batch)
     return statistics.median(cpu), statistics.median(wall)
-
-
-def morton_order(pos: np.ndarray, cell: float) -> np.ndarray:
-    """Permutation sorting disks by the Z-order (Morton) key of their square cell of side ``cell``."""
-    ij = np.floor((pos - pos.min(axis=0)) / cell).astype(np.uint64)
-
-    def spread(v):
-        v = v & np.uint64(0xFFFFFFFF)
-        for shift, mask in ((16, 0x0000FFFF0000FFFF), (8, 0x00FF00FF00FF00FF), (4, 0x0F0F0F0F0F0F0F0F),
-                            (2, 0x3333333333333333), (1, 0x5555555555555555)):
-            v = (v | (v << np.uint64(shift))) & np.uint64(mask)
-        return v
-
-    key = spread(ij[:, 0]) | (spread(ij[:, 1]) << np.uint64(1))
-    return np.argsort(key, kind="stable")
 
 
 def _kernel_costs(p, pairs, repeats):

@@ -1,20 +1,21 @@
-"""Does reordering the disks along a space-filling curve pay for a whole FIRE relaxation? (issue 13, item 2)
+"""Does numbering the disks along a space-filling curve pay for a whole FIRE relaxation? (issue 13, item 2)
 
-Decides whether ``System`` should sort its disks along a Morton (Z-order) curve at pair-list rebuilds. In
-a quasi-static state disks move a fraction of a diameter, so one sort before the relaxation gives the
-memory locality a sort at every rebuild would keep; the cost of the sort itself (an argsort of N keys,
-~10 ms at N = 10^5) is not counted, which favours the reorder. For each N: the cached static start of
-``scale.py`` (``benchmarks/out/scale_start_n{N}_mu0_seed0.npz``, rho_V 0.85, circle), shrunk by 0.1 %,
-relaxed by ``jamkit.relax`` for exactly ``--steps`` FIRE steps (``check_dt=False``, ``on_limit='flag'``:
-the time-step check and the Newton finish are the same work in either order and would only dilute the
-ratio) in the stored order and in Morton order (``pairlist.morton_order``, cells of side 2 r_max + skin),
-alternating, ``--repeats`` times; CPU-time medians, FIRE steps per second. mu = 0 (the start) and
-mu = 0.5 (the same start with a frictional law, springs starting at zero). The reordered run's final
-positions, permuted back, are compared with the stored-order run's: they agree to summation-order
-round-off (printed: the largest distance).
+Measures ``jamkit.constants.REORDER_MIN_N``: from that many disks up, ``System.for_relaxation`` sorts
+the disks along a Morton (Z-order) curve (``jamkit.cells.morton_order``, cells of side 2 r_max + skin)
+before a relaxation and hands them back in the packing's order after it. In a quasi-static state disks
+move a fraction of a diameter, so one sort before the relaxation gives the locality a sort at every
+rebuild would keep. For each N: the cached static start of ``scale.py``
+(``benchmarks/out/scale_start_n{N}_mu0_seed0.npz``, rho_V 0.85, circle), shrunk by 0.1 %, relaxed by
+``jamkit.relax`` for exactly ``--steps`` FIRE steps (``check_dt=False``, ``on_limit='flag'``: the
+time-step check and the Newton finish are the same work in either order and would only dilute the
+ratio) with the reorder off and on (``jamkit.system.REORDER_MIN_N`` set above and below N in this
+process), alternating, ``--repeats`` times; CPU-time medians, FIRE steps per second. The sort, the
+permutation of the packing and its way back are inside the timed call. mu = 0 (the start) and mu = 0.5
+(the same start with a frictional law, springs starting at zero). The two runs' final positions are
+compared: they agree to summation-order round-off (printed: the largest distance).
 
     python benchmarks/scale.py --sizes 20000 --big --lammps-sizes none   # builds the starts (once)
-    python benchmarks/reorder.py                                         # N = 20000 and 100000
+    python benchmarks/reorder.py --sizes 2000 5000 20000 100000
 """
 
 from __future__ import annotations
@@ -35,17 +36,17 @@ from pathlib import Path  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _machine  # noqa: E402
 import numpy as np  # noqa: E402
-from pairlist import morton_order  # noqa: E402
 
 import jamkit  # noqa: E402
-from jamkit.constants import SKIN  # noqa: E402
+from jamkit import system  # noqa: E402
 from jamkit.io import load_packing  # noqa: E402
 from jamkit.protocols import scale_container  # noqa: E402
 
 OUT = Path(__file__).resolve().parent / "out"
 
 
-def timed_relax(p, steps):
+def timed_relax(p, steps, reorder: bool):
+    system.REORDER_MIN_N = 0 if reorder else p.n + 1
     c0 = time.process_time()
     q, rep = jamkit.relax(p, max_steps=steps, check_dt=False, on_limit="flag")
     return time.process_time() - c0, q, rep
@@ -56,19 +57,15 @@ def measure(n: int, mu: float, steps: int, repeats: int) -> dict:
     if mu > 0:
         start = start.replace(law=dataclasses.replace(start.law, mu=mu))
     p = scale_container(start, 0.999)
-    perm = morton_order(p.positions, 2.0 * float(p.radii.max()) + SKIN)
-    sorted_p = p.replace(positions=p.positions[perm], radii=p.radii[perm])
-    timed_relax(p, 20)
-    timed_relax(sorted_p, 20)  # compile and warm both
+    timed_relax(p, 20, False)
+    timed_relax(p, 20, True)  # compile and warm both
     stored, morton = [], []
     for _ in range(repeats):
-        t, q_stored, rep_s = timed_relax(p, steps)
+        t, q_stored, rep_s = timed_relax(p, steps, False)
         stored.append(t)
-        t, q_morton, rep_m = timed_relax(sorted_p, steps)
+        t, q_morton, rep_m = timed_relax(p, steps, True)
         morton.append(t)
-    back = np.empty_like(q_morton.positions)
-    back[perm] = q_morton.positions
-    dmax = float(np.max(np.hypot(*(back - q_stored.positions).T)))
+    dmax = float(np.max(np.hypot(*(q_morton.positions - q_stored.positions).T)))
     row = dict(n=n, mu=mu, steps=rep_s.steps, rebuilds_stored=rep_s.n_rebuilds, rebuilds_morton=rep_m.n_rebuilds,
                stored_s=statistics.median(stored), morton_s=statistics.median(morton), max_distance=dmax)
     row["stored_steps_per_s"] = rep_s.steps / row["stored_s"]
@@ -82,7 +79,7 @@ def measure(n: int, mu: float, steps: int, repeats: int) -> dict:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--sizes", type=int, nargs="+", default=[20000, 100000])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[2000, 5000, 20000])
     ap.add_argument("--steps", type=int, default=300, help="FIRE steps per timed relaxation")
     ap.add_argument("--repeats", type=int, default=3)
     a = ap.parse_args()

@@ -24,7 +24,7 @@ from numba import njit
 
 from .boundary import Boundary
 
-__all__ = ["cell_pairs"]
+__all__ = ["cell_pairs", "morton_order"]
 
 
 @njit(cache=True)
@@ -140,3 +140,24 @@ def cell_pairs(pos: np.ndarray, radii: np.ndarray, boundary: Boundary, skin: flo
         if m <= capacity:
             return out[:m].copy()
         capacity = m
+
+
+def _spread_bits(v: np.ndarray) -> np.ndarray:
+    """The low 32 bits of each uint64 moved to the even bit positions (bit b to bit 2b)."""
+    v = v & np.uint64(0xFFFFFFFF)
+    for shift, mask in ((16, 0x0000FFFF0000FFFF), (8, 0x00FF00FF00FF00FF), (4, 0x0F0F0F0F0F0F0F0F),
+                        (2, 0x3333333333333333), (1, 0x5555555555555555)):
+        v = (v | (v << np.uint64(shift))) & np.uint64(mask)
+    return v
+
+
+def morton_order(pos: np.ndarray, cell: float) -> np.ndarray:
+    """The permutation that sorts disks along a Morton (Z-order) curve through square cells of side
+    ``cell``: key = the bits of the cell column cx and row cy interleaved (cx on the even bits), ties in
+    index order. Disks close in space get close indices, so a kernel's reads of partner j hit cache
+    (benchmarks/pairlist.py: 1.4x frictionless, 1.7x frictional kernels at N = 10^5 in Morton order)."""
+    if pos.shape[0] == 0:
+        return np.zeros(0, np.int64)
+    ij = np.floor((pos - pos.min(axis=0)) / cell).astype(np.uint64)
+    key = _spread_bits(ij[:, 0]) | (_spread_bits(ij[:, 1]) << np.uint64(1))
+    return np.argsort(key, kind="stable")

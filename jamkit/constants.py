@@ -80,6 +80,11 @@ ZERO_PRESSURE = 1e-8
 #: rebuilt once some disk has moved more than SKIN / 2 since the last build.
 SKIN = 0.1
 
+#: Relaxations of packings with at least this many disks run with the disks numbered along a Morton
+#: curve (jamkit.system, System.for_relaxation), smaller ones in the packing's own order. Below it the
+#: arrays fit in cache and the sort gains nothing measurable (benchmarks/reorder.py).
+REORDER_MIN_N = 20_000
+
 #: FIRE parameters (Bitzek et al., PRL 97, 170201 (2006)); times in units of t0.
 FIRE_DT0 = 0.05
 #: Largest FIRE step, frictionless: 88 % of the tightest stable bound 2/omega_max we measured on N = 2000

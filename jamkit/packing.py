@@ -231,6 +231,32 @@ class Packing:
         """A copy with some fields changed (validated again)."""
         return replace(self, **changes)
 
+    def permuted(self, order) -> "Packing":
+        """The same packing with its disks renumbered: disk k of the result is disk ``order[k]`` of this
+        one. Springs follow their disks; a spring pair whose two indices swap order (i < j is kept) is
+        the same contact seen from the other disk, so its zeta, j's surface relative to i's, changes
+        sign. Springs come out sorted by (i, j). ``p.permuted(o).permuted(np.argsort(o))`` is ``p``
+        itself, bit for bit, when p's springs are sorted (as every relaxation leaves them)."""
+        order = np.asarray(order)
+        n = self.n
+        if order.shape != (n,) or order.dtype.kind not in "iu" or not np.array_equal(np.sort(order), np.arange(n)):
+            raise InputError(f"order must be a permutation of the {n} disk indices 0 .. {n - 1}.")
+        order = order.astype(np.int64)
+        changes = dict(positions=self.positions[order], radii=self.radii[order])
+        if self.velocities is not None:
+            changes["velocities"] = self.velocities[order]
+        if self.law.frictional:
+            rank = np.empty(n, np.int64)
+            rank[order] = np.arange(n)  # new index of each old disk
+            a, b = rank[self.spring_pairs[:, 0]], rank[self.spring_pairs[:, 1]]
+            swap = a > b
+            pairs = np.column_stack([np.where(swap, b, a), np.where(swap, a, b)])
+            vecs = np.where(swap[:, None], -self.spring_vectors, self.spring_vectors)
+            by = np.argsort(pairs[:, 0] * n + pairs[:, 1], kind="stable")
+            changes.update(spins=self.spins[order], wall_springs=self.wall_springs[order],
+                           spring_pairs=pairs[by], spring_vectors=vecs[by])
+        return replace(self, **changes)
+
     def at_rest(self) -> "Packing":
         """The same configuration with zero velocities and spins (springs kept)."""
         spins = None if self.spins is None else np.zeros(self.n)

@@ -4,13 +4,23 @@ Packings are immutable; stepping thousands of times needs arrays updated in plac
 from a :class:`~jamkit.packing.Packing`, stepped by the integrators in ``relax`` and ``dynamics``, and
 turned back into a Packing by :meth:`System.to_packing`. Generalised arrays have ``dof`` = 2 columns
 (frictionless: x, y) or 3 (frictional: x, y and the rotational column in translational units, r theta).
+
+**Disk order.** With ``reorder`` the System numbers its disks along a Morton curve
+(:func:`jamkit.cells.morton_order`) instead of the packing's order: partners in the pair list then sit
+close in memory, and the force kernels' reads of disk j hit cache. ``System.order[k]`` is the packing
+index of the System's disk k; ``System.packing`` is the packing in the System's order, the one every
+array of the System matches, and :meth:`System.to_packing` returns the packing's own order. The sort is
+done once, at construction: within one quasi-static relaxation disks move a fraction of a diameter, so
+the order stays local. :meth:`System.for_relaxation` reorders from REORDER_MIN_N disks up, where it
+pays (see :data:`jamkit.constants.REORDER_MIN_N`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .constants import SKIN
+from .cells import morton_order
+from .constants import REORDER_MIN_N, SKIN
 from .errors import InputError, InstabilityError
 from .kernels import KernelStats, get_kernel, kernel_params
 from .neighbors import carry_springs, verlet_pairs
@@ -18,7 +28,11 @@ from .packing import Packing
 
 
 class System:
-    def __init__(self, packing: Packing, kernel: str | None = None, skin: float = SKIN):
+    def __init__(self, packing: Packing, kernel: str | None = None, skin: float = SKIN, reorder: bool = False):
+        self.order = None
+        if reorder:
+            self.order = morton_order(packing.positions, 2.0 * float(packing.radii.max()) + skin)
+            packing = packing.permuted(self.order)
         self.packing = packing
         self.kernel = get_kernel(kernel)
         self.params = kernel_params(packing)
@@ -47,6 +61,11 @@ class System:
             self.springs = carry_springs(packing.spring_pairs, packing.spring_vectors, self.pairs, n)
             self.wall_springs = np.array(packing.wall_springs, dtype=float)
         self.use_vel = packing.law.damped
+
+    @classmethod
+    def for_relaxation(cls, packing: Packing, kernel: str | None = None) -> "System":
+        """The System a relaxation steps: ``packing`` at rest, in Morton order from REORDER_MIN_N disks."""
+        return cls(packing.at_rest(), kernel, reorder=packing.n >= REORDER_MIN_N)
 
     # --- pair list ----------------------------------------------------------------------------
     def rebuild(self) -> None:
@@ -110,9 +129,11 @@ class System:
         pos = self.boundary.wrap(self.pos)
         vel = None if at_rest else self.vel[:, :2].copy()
         if not self.frictional:
-            return p.replace(positions=pos, velocities=vel)
-        live = np.any(self.springs != 0.0, axis=1)
-        spins = np.zeros(p.n) if at_rest else self.vel[:, 2] / self.radii
-        return p.replace(positions=pos, velocities=vel, spins=spins,
-                         spring_pairs=self.pairs[live].copy(), spring_vectors=self.springs[live].copy(),
-                         wall_springs=self.wall_springs.copy())
+            q = p.replace(positions=pos, velocities=vel)
+        else:
+            live = np.any(self.springs != 0.0, axis=1)
+            spins = np.zeros(p.n) if at_rest else self.vel[:, 2] / self.radii
+            q = p.replace(positions=pos, velocities=vel, spins=spins,
+                          spring_pairs=self.pairs[live].copy(), spring_vectors=self.springs[live].copy(),
+                          wall_springs=self.wall_springs.copy())
+        return q if self.order is None else q.permuted(np.argsort(self.order))

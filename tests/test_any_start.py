@@ -54,7 +54,7 @@ def test_the_default_time_step_follows_the_network():
     p = scenarios.overlapping(200, 1, rho_v=0.92, mu=0.5, boundary="periodic")
     bound = 2.0 / omega_max(p)  # independent: the public function builds its own pair list
     assert C.STABILITY_SAFETY * bound < C.FIRE_DT_MAX_FRICTIONAL * p.time_unit
-    lim = StepLimit(p, System(p), None, C.FIRE_DT_MAX_FRICTIONAL, True)
+    lim = StepLimit(System(p), None, C.FIRE_DT_MAX_FRICTIONAL, True)
     assert lim.pending and lim.value < C.STABILITY_SAFETY * bound
     assert lim.resolve() == pytest.approx(C.STABILITY_SAFETY * bound, rel=1e-5)  # eigsh tol 1e-6
     assert not lim.pending and lim.value < bound

@@ -36,9 +36,9 @@ def damped(p: Packing, tol: float, kernel, max_steps: int, dt_max, damping: str,
     """Relax ``p`` by damped velocity-Verlet dynamics (see :func:`jamkit.relax` for the parameters)."""
     if damping not in DAMPINGS:
         raise InputError(f"damping must be 'local', 'viscous' or 'none', got {damping!r}.")
-    s = System(p.at_rest(), kernel)
+    s = System.for_relaxation(p, kernel)
     t0 = p.time_unit
-    limit = StepLimit(p, s, dt_max, C.DAMPED_DT, check_dt)
+    limit = StepLimit(s, dt_max, C.DAMPED_DT, check_dt)
     dt = limit.resolve()  # velocity Verlet runs at its largest step throughout
     if strength is None:
         strength = C.CUNDALL_DAMPING if damping == "local" else C.VISCOUS_DAMPING_RATE
@@ -57,7 +57,7 @@ def damped(p: Packing, tol: float, kernel, max_steps: int, dt_max, damping: str,
     force = damp(force, s.vel)
     # A stable damped run never gains energy beyond round-off; growth by half its start is a blow-up
     # (just below 2/omega_max velocity Verlet heats up without diverging fast).
-    guard = Guard(stats, limit.bound, p, factor=C.DAMPED_ENERGY_GROWTH)
+    guard = Guard(stats, limit.bound, s.packing, factor=C.DAMPED_ENERGY_GROWTH)
     reason, step = "max_steps", 0
     res = None
     for step in range(max_steps + 1):

@@ -53,7 +53,7 @@ class _Start(NamedTuple):
 
 
 def _start(p: Packing, s: System, tol: float, max_steps: int, dt_max, check_dt: bool, newton: bool) -> _Start:
-    limit = StepLimit(p, s, dt_max, C.FIRE_DT_MAX_FRICTIONAL if p.law.frictional else C.FIRE_DT_MAX, check_dt)
+    limit = StepLimit(s, dt_max, C.FIRE_DT_MAX_FRICTIONAL if p.law.frictional else C.FIRE_DT_MAX, check_dt)
     if C.FIRE_DT0 * p.time_unit > limit.value:
         limit.resolve()  # a network so stiff that even the first step needs the sharp bound
     floor = force_floor(p)
@@ -63,13 +63,13 @@ def _start(p: Packing, s: System, tol: float, max_steps: int, dt_max, check_dt: 
     def criterion(max_f2: float, st) -> str | None:
         return stop_reason(residual(max_f2, st), tol, floor)
 
-    return _Start(limit, floor, force, stats, Guard(stats, limit.bound, p), next_newton, criterion)
+    return _Start(limit, floor, force, stats, Guard(stats, limit.bound, s.packing), next_newton, criterion)
 
 
 def fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool, newton: bool) -> MethodOutcome:
     """Relax ``p`` with FIRE until :func:`~.criterion.stop_reason` holds or ``max_steps`` pass (see
     :func:`jamkit.relax` for the parameters; ``dt_max`` in units of t0)."""
-    s = System(p.at_rest(), kernel)
+    s = System.for_relaxation(p, kernel)
     start = _start(p, s, tol, max_steps, dt_max, check_dt, newton)
     if COMPILED_LOOP and s.kernel.NAME == "numba":
         return _fire_compiled(p, s, tol, max_steps, start)

@@ -31,7 +31,7 @@ def lbfgs_relax(p: Packing, tol: float, kernel, max_steps: int) -> MethodOutcome
     if p.law.frictional:
         raise InputError("lbfgs relaxes frictionless packings only (friction is path dependent, not an "
                          "energy minimum); use method='fire' or 'damped' for mu > 0.")
-    s = System(p.at_rest(), kernel)
+    s = System.for_relaxation(p, kernel)
     floor = force_floor(p)
     state = {"reason": "max_steps", "residual": Residual(math.inf, math.inf, 0.0), "stats": None, "it": 0}
     anchor = s.pos.copy()

@@ -13,7 +13,6 @@ import numpy as np
 
 from .. import constants as C
 from ..errors import InputError
-from ..packing import Packing
 from ..stability import block_gershgorin_omega, check_time_step, stable_bound
 from ..system import System
 
@@ -43,8 +42,9 @@ class StepLimit:
     rebuild would give, and the same as with the cap unchecked wherever the cap is stable. With
     ``check_dt=False`` the default is the cap, unchecked (callers that re-check at their own pace)."""
 
-    def __init__(self, p: Packing, s: System, dt_max, cap: float, check_dt: bool):
-        self.p, self.s, t0 = p, s, p.time_unit
+    def __init__(self, s: System, dt_max, cap: float, check_dt: bool):
+        p = s.packing
+        self.s, t0 = s, p.time_unit
         user = checked_dt(dt_max)
         self.adaptive = user is None and check_dt
         self.cap = (cap if user is None else user) * t0
@@ -57,7 +57,8 @@ class StepLimit:
 
     def _cheap(self) -> None:
         s = self.s
-        om = block_gershgorin_omega(self.p, s.pos, s.pairs, s.skin)
+        # s.packing, not the caller's: its radii and masses are in the order of s.pos and s.pairs.
+        om = block_gershgorin_omega(s.packing, s.pos, s.pairs, s.skin)
         cheap = 2.0 / om if om > 0 else math.inf
         self.value = min(self.cap, C.STABILITY_SAFETY * cheap)
         self.pending = self.value < self.cap  # the network's own bound may allow more
@@ -67,7 +68,7 @@ class StepLimit:
         """Sharpen the bound with the eigenvalue solve (once per pair list); return the current value."""
         if self.pending:
             s = self.s
-            self.bound = stable_bound(self.p, s.pos, s.pairs, self.cap / C.STABILITY_SAFETY, s.skin)
+            self.bound = stable_bound(s.packing, s.pos, s.pairs, self.cap / C.STABILITY_SAFETY, s.skin)
             self.value = min(self.cap, C.STABILITY_SAFETY * self.bound)
             self.pending = False
         return self.value
