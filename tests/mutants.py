@@ -50,6 +50,7 @@ PHYSICS_FIRST = (
     "tests/test_kernels.py",
     "tests/test_time_step_bound.py",
     "tests/test_fire_loop.py",
+    "tests/test_disk_order.py",
 )
 
 IGNORE = shutil.ignore_patterns(".git", "__pycache__", "*.pyc", ".ci-venv", ".venv", ".pytest_cache",
@@ -167,6 +168,11 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant("fire_loop_uphill", "the compiled FIRE loop keeps the velocities on an uphill step (the Python "
            "loop zeroes them)", (
         Edit(NB, "            vel[:] = 0.0\n", "            vel[:] = 1.0 * vel\n"),
+    )),
+    Mutant("reorder_spring_sign", "a spring whose pair swaps order under a renumbering keeps its zeta (it must "
+           "flip: zeta is j's surface relative to i's)", (
+        Edit("jamkit/packing.py", "vecs = np.where(swap[:, None], -self.spring_vectors, self.spring_vectors)",
+             "vecs = np.where(swap[:, None], self.spring_vectors, self.spring_vectors)"),
     )),
     Mutant("predictor_guard", "a prediction is accepted even when it raises the elastic energy", (
         Edit("jamkit/predict.py", "        if energy < energy0:\n", "        if True:\n"),
