@@ -14,6 +14,11 @@ permutation of the packing and its way back are inside the timed call. mu = 0 (t
 (the same start with a frictional law, springs starting at zero). The two runs' final positions are
 compared: they agree to summation-order round-off (printed: the largest distance).
 
+Then the Newton finish's linear solve on the same start's Hessian, disks in stored and in Morton order,
+with SuperLU's minimum-degree ordering given the matrix as is and with the disks relabelled by
+``jamkit.newton._scrambled_dofs`` (what ``newton_direction`` does since the Morton order went in: the
+ordering is far slower on spatially numbered disks, for the same fill).
+
     python benchmarks/scale.py --sizes 20000 --big --lammps-sizes none   # builds the starts (once)
     python benchmarks/reorder.py --sizes 2000 5000 20000 100000
 """
@@ -77,6 +82,35 @@ def measure(n: int, mu: float, steps: int, repeats: int) -> dict:
     return row
 
 
+def newton_solve(n: int, repeats: int) -> dict:
+    """CPU time of one Newton factorisation and solve (``jamkit.newton``) of the start's Hessian with
+    the disks in stored and in Morton order, SuperLU given the matrix as is and relabelled
+    (``newton._scrambled_dofs``, what ``newton_direction`` does)."""
+    from scipy.sparse.linalg import splu
+
+    from jamkit import newton
+    from jamkit.system import System
+
+    p = load_packing(OUT / f"scale_start_n{n}_mu0_seed0.npz")
+    row = dict(n=n)
+    for order, reorder in (("stored", False), ("morton", True)):
+        s = System(p, reorder=reorder)
+        H = newton._hessian(s, p.law.kn, s.boundary.wall_law(p.law).kn)
+        b = s.forces()[0].ravel()
+        d = newton._scrambled_dofs(b.size)
+        for label, A in (("as_is", H), ("relabelled", H[d][:, d].tocsc())):
+            times = []
+            for _ in range(repeats):
+                c0 = time.process_time()
+                splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True}).solve(b)
+                times.append(time.process_time() - c0)
+            row[f"{order}_{label}_s"] = statistics.median(times)
+    print(f"N={n} Newton factor+solve CPU s: stored order {row['stored_as_is_s']:.3f} (relabelled "
+          f"{row['stored_relabelled_s']:.3f}), Morton order {row['morton_as_is_s']:.3f} (relabelled "
+          f"{row['morton_relabelled_s']:.3f})", flush=True)
+    return row
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[2000, 5000, 20000])
@@ -85,8 +119,9 @@ def main() -> None:
     a = ap.parse_args()
     info = _machine.print_machine()
     rows = [measure(n, mu, a.steps, a.repeats) for n in a.sizes for mu in (0.0, 0.5)]
+    solves = [newton_solve(n, a.repeats) for n in a.sizes]
     OUT.mkdir(exist_ok=True)
-    (OUT / "reorder.json").write_text(json.dumps({"machine": info, "rows": rows}, indent=1))
+    (OUT / "reorder.json").write_text(json.dumps({"machine": info, "rows": rows, "newton": solves}, indent=1))
     print(f"wrote {OUT / 'reorder.json'}")
 
 

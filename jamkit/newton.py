@@ -102,18 +102,33 @@ def _hessian(s, kn: float, knw: float):
     return H
 
 
+def _scrambled_dofs(n_dof: int) -> np.ndarray:
+    """A fixed pseudo-random relabelling of the disks, as an index array over the dofs (each disk's x
+    and y stay adjacent): dofs[k] is the original dof at position k. Why: SuperLU's minimum-degree
+    ordering takes far longer on disks numbered in space order (a lattice, a Morton-ordered System) than
+    on randomly numbered ones, for the same fill: 25 s against 1.8 s to factor the Hessian of N = 10^5
+    disks (benchmarks/reorder.py). Relabelled, it takes 1.7-2.4 s whatever order the disks came in."""
+    perm = np.random.default_rng(0).permutation(n_dof // 2)
+    return np.column_stack([2 * perm, 2 * perm + 1]).ravel()
+
+
 def newton_direction(H, force: np.ndarray) -> np.ndarray:
     """The Newton step dx (N, 2) solving H dx = F for the symmetric Hessian ``H`` (2N, 2N, CSC).
 
     SuperLU in symmetric mode (minimum degree on H + H^T, pivots taken on the diagonal) factors the
     Hessian 1.6-1.9x faster than its general COLAMD path at N = 2000-20000, to the same residual
-    (~1e-15). Diagonal pivots have no stability threshold: a tiny pivot of an indefinite H can grow the
-    error without bound, so the step is checked by its residual (one product with H) and where that
-    exceeds NEWTON_SOLVE_RESIDUAL |F|, or the factorisation fails, the general solver (partial
-    pivoting) gives the step instead."""
+    (~1e-15); it factors P H P^T, the disks relabelled by :func:`_scrambled_dofs`, which the minimum
+    degree orders fast whatever the disks' order. Diagonal pivots have no stability threshold: a tiny
+    pivot of an indefinite H can grow the error without bound, so the step is checked by its residual
+    (one product with H) and where that exceeds NEWTON_SOLVE_RESIDUAL |F|, or the factorisation fails,
+    the general solver (partial pivoting) gives the step instead."""
     b = force.ravel()
+    d = _scrambled_dofs(b.size)
     try:
-        dx = splu(H, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True}).solve(b)
+        lu = splu(H[d][:, d].tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                  options={"SymmetricMode": True})
+        dx = np.empty_like(b)
+        dx[d] = lu.solve(b[d])
     except RuntimeError:  # "Factor is exactly singular"
         dx = None
     if dx is None or not np.linalg.norm(H @ dx - b) <= C.NEWTON_SOLVE_RESIDUAL * np.linalg.norm(b):

@@ -4,25 +4,33 @@ gives the step of a general solver, and falls back to it where diagonal pivoting
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import scipy.sparse as sp
 from scipy.sparse.linalg import spsolve
 
-from jamkit import scenarios
+from jamkit import newton, scenarios
 from jamkit.newton import _hessian, newton_direction
 from jamkit.protocols import scale_container
 from jamkit.system import System
 
 
-def test_the_step_on_a_packing_hessian_is_the_general_solvers():
-    """On the Hessian of a shrunk static packing (wall contacts, rattler rows) the step agrees with
-    SciPy's general solver to the round-off of the solve: relative 1e-10, many orders above the ~1e-15
-    residuals of both and far below any step that matters to the backtracking."""
+@pytest.mark.parametrize("reorder", [False, True])
+def test_the_step_on_a_packing_hessian_is_the_general_solvers(monkeypatch, reorder):
+    """On the Hessian of a shrunk static packing (wall contacts, rattler rows), its disks in stored or
+    in Morton order, the symmetric-mode path itself (the general solver is not called) gives the step
+    of SciPy's general solver to the round-off of the solve: relative 1e-10, many orders above the
+    ~1e-15 residuals of both and far below any step that matters to the backtracking."""
     p = scale_container(scenarios.dense(300, 0.86, 1), 0.999)
-    s = System(p.at_rest())
+    s = System(p.at_rest(), reorder=reorder)
     force, _ = s.forces()
     H = _hessian(s, p.law.kn, s.boundary.wall_law(p.law).kn)
-    ours = newton_direction(H, force)
     ref = spsolve(H.tocsc(), force.ravel()).reshape(-1, 2)
+
+    def no_fallback(*args):
+        raise AssertionError("the symmetric-mode step was refused; the general solver was asked")
+
+    monkeypatch.setattr(newton, "spsolve", no_fallback)
+    ours = newton_direction(H, force)
     assert np.max(np.abs(ours - ref)) <= 1e-10 * np.max(np.abs(ref))
 
 
