@@ -135,6 +135,16 @@ NEWTON_MAX_ITER = 40
 #: (43 Newton iterations in all; FIRE finished that state itself, to residual 9.1e-7 <= tol). An
 #: iteration that meets the stopping rule ends the attempt as a success first. See benchmarks/README.md.
 NEWTON_STALL = 3
+#: An attempt whose first step has to be backtracked below this fraction of the full Newton step ends at
+#: once (the state is handed back to FIRE unchanged, as after any failed attempt). Such a step means that
+#: the quadratic model overestimates the decrease of the largest force 32-fold or more: contacts open and
+#: close within the step, and the iterations that follow crawl. Measured on 125 attempts (the pressure
+#: searches of benchmarks/relax_steps.py, periodic N = 1024 near jamming, seeds 1-3; 0.1 % shrinks of
+#: scale.py's starts at N = 2000, 5000, 20000; benchmarks/README.md): the 2 that succeeded began with a
+#: step of 1 and of 1/16; 40 failed ones began below 1/32 and took 75 more iterations before they failed
+#: (at N = 20000 an iteration costs ~0.25 s, ~400 FIRE steps). A failed attempt restores the state, so
+#: the rule changes a trajectory only where it would end an attempt that was going to succeed.
+NEWTON_FIRST_STEP = 2.0**-5
 #: Step halvings of one Newton iteration before the attempt is given up (2^-20 ~ 1e-6 of the step).
 NEWTON_BACKTRACKS = 20
 #: Diagonal shift of the Newton system, units of K_n: far below the softest non-zero mode of a jammed

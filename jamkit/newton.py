@@ -142,8 +142,9 @@ def newton_finish(s, criterion, max_iter: int = C.NEWTON_MAX_ITER):
 
     ``criterion`` is the relaxation's own stopping rule, so the finish stops exactly where FIRE would. A
     step is accepted when it lowers the largest force (backtracking from the full Newton step). An
-    attempt fails when no backtracked step helps, a step is not downhill, NEWTON_STALL accepted steps in
-    a row fail to halve the largest force, or ``max_iter`` iterations pass
+    attempt fails when no backtracked step helps, a step is not downhill, the first step had to be
+    backtracked below NEWTON_FIRST_STEP, NEWTON_STALL accepted steps in a row fail to halve the largest
+    force, or ``max_iter`` iterations pass
     (the contact set is still changing: Newton's model of the energy is not yet valid); ``s`` is then
     restored to where the attempt began, so that a failed attempt costs FIRE nothing.
     Returns a :class:`NewtonOutcome`."""
@@ -167,8 +168,8 @@ def newton_finish(s, criterion, max_iter: int = C.NEWTON_MAX_ITER):
                 accepted = True
                 break
             alpha *= 0.5
-        if not accepted:
-            break
+        if not accepted or (it == 1 and alpha < C.NEWTON_FIRST_STEP):
+            break  # no step helps, or the first already lies far outside Newton's model
         s.disp += alpha * dx
         s.maybe_rebuild(float(np.max(np.sum(s.disp**2, axis=1))))
         force, stats = s.forces()

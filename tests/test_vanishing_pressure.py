@@ -11,6 +11,7 @@ from __future__ import annotations
 import functools
 import importlib
 import math
+import unittest.mock as mock
 
 import numpy as np
 import pytest
@@ -123,6 +124,36 @@ def test_contact_cut_follows_the_force_scale():
                               boundary=jamkit.PeriodicBox(side=10.0))
     assert measure_module.contact_cut(leftover) == C.CONTACT_OVERLAP
     assert jamkit.measure(leftover)["z"] == 0.0
+
+
+def test_a_newton_attempt_whose_first_step_is_cut_short_ends_at_once():
+    """Newton's direction made 1024x too long (what a step into soft modes far from Newton's basin looks
+    like): the line search must cut the first step below NEWTON_FIRST_STEP (the true step, accepted at
+    1/4 on this 0.5 % shrink, needs 1/4096 of it), and the attempt must end after that one iteration
+    with the state handed back untouched. Defect caught: an attempt that carries on (with the rule
+    removed this one carries on for 6 iterations before it fails)."""
+    from jamkit import newton
+    from jamkit.relax.criterion import force_floor, residual, stop_reason
+    from jamkit.system import System
+
+    p = scale_container(scenarios.dense(200, 0.86, seed=3), 0.995)
+    s = System(p.at_rest(), "numba")
+    pos0 = s.pos.copy()
+    floor = force_floor(p)
+    direction = newton.newton_direction
+    calls = []
+
+    def too_long(H, force):
+        calls.append(1)
+        return 1024.0 * direction(H, force)
+
+    def criterion(max_f2, stats):
+        return stop_reason(residual(max_f2, stats), C.DEFAULT_TOL, floor)
+
+    with mock.patch.object(newton, "newton_direction", too_long):
+        out = newton.newton_finish(s, criterion)
+    assert out.reason is None and out.iterations == 1 and len(calls) == 1
+    assert np.array_equal(s.pos, pos0)
 
 
 def test_a_stalled_newton_attempt_gives_up_early(monkeypatch):
