@@ -5,7 +5,9 @@ container, seed 0) whose wall radius is multiplied by 0.999 (``protocols.scale_c
 compression does), relaxed by ``jamkit.relax`` with every default (FIRE, tol = max |F| / mean |f_c| <= 1e-6,
 numba kernel, the time-step check). ``--states`` successive shrinks per N; every one starts from a packing
 relaxed by jamkit itself, so all are steady states. Per N the script prints the median CPU time
-(``time.process_time``) and wall time per state, the median FIRE steps per state, and bytes per disk: the
+(``time.process_time``) and wall time per state, the median FIRE steps per state, the CPU time per FIRE
+step over all the states (which, unlike the median state, does not depend on which states of the chain
+rearrange: two versions whose chains differ by round-off compare on it), and bytes per disk: the
 tracemalloc peak of the allocations made during one more relaxation of the same shrink, capped at
 ``MEM_STEPS`` steps (the arrays are all allocated in the first steps), divided by N (numba's own
 allocations are not traced, so the process's peak RSS after each N is printed as well). Where the time
@@ -363,15 +365,18 @@ def main() -> None:
     exponent = growth_exponent([r.n for r in rows], [r.cpu_s for r in rows])
     by_n = {r.n: r for r in lrows}
     print()
-    print("| N | jamkit CPU s/state | wall s/state | FIRE steps | rebuilds | Newton its | bytes/disk | peak RSS MiB | "
-          "LAMMPS wall s/state (steps) | CPU s/state | LAMMPS/jamkit wall | CPU |")
-    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    # Per step (all states' CPU over all their steps): unlike the median state, it does not depend on which
+    # states of the chain rearrange, so it compares two versions whose chains differ by round-off.
+    print("| N | jamkit CPU s/state | wall s/state | FIRE steps | CPU ms/step | rebuilds | Newton its | bytes/disk | "
+          "peak RSS MiB | LAMMPS wall s/state (steps) | CPU s/state | LAMMPS/jamkit wall | CPU |")
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for r in rows:
         lr = by_n.get(r.n)
         lam = f"{lr.wall_s:.3g} ({lr.steps:.0f}) | {lr.cpu_s:.3g}" if lr else "- | -"
         ratio = f"{lr.wall_s / r.wall_s:.1f}x | {lr.cpu_s / r.cpu_s:.1f}x" if lr else "- | -"
-        print(f"| {r.n} | {r.cpu_s:.3g} | {r.wall_s:.3g} | {r.steps:.0f} | {r.rebuilds:.0f} | {r.newton:.0f} | "
-              f"{r.bytes_per_disk:.0f} | {r.peak_rss_mib:.0f} | {lam} | {ratio} |")
+        per_step = 1e3 * sum(r.cpu_all) / max(sum(r.steps_all), 1)
+        print(f"| {r.n} | {r.cpu_s:.3g} | {r.wall_s:.3g} | {r.steps:.0f} | {per_step:.3g} | {r.rebuilds:.0f} | "
+              f"{r.newton:.0f} | {r.bytes_per_disk:.0f} | {r.peak_rss_mib:.0f} | {lam} | {ratio} |")
     print()
     pairs = [f"{p.n}->{q.n}: N^{growth_exponent([p.n, q.n], [p.cpu_s, q.cpu_s]):.2f}"
              for p, q in zip(rows, rows[1:])]
