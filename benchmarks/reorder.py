@@ -43,7 +43,7 @@ import _machine  # noqa: E402
 import numpy as np  # noqa: E402
 
 import jamkit  # noqa: E402
-from jamkit import system  # noqa: E402
+from jamkit import newton, system  # noqa: E402
 from jamkit.io import load_packing  # noqa: E402
 from jamkit.protocols import scale_container  # noqa: E402
 
@@ -86,23 +86,18 @@ def newton_solve(n: int, repeats: int) -> dict:
     """CPU time of one Newton factorisation and solve (``jamkit.newton``) of the start's Hessian with
     the disks in stored and in Morton order, SuperLU given the matrix as is and relabelled
     (``newton._scrambled_dofs``, what ``newton_direction`` does)."""
-    from scipy.sparse.linalg import splu
-
-    from jamkit import newton
-    from jamkit.system import System
-
     p = load_packing(OUT / f"scale_start_n{n}_mu0_seed0.npz")
     row = dict(n=n)
     for order, reorder in (("stored", False), ("morton", True)):
-        s = System(p, reorder=reorder)
+        s = system.System(p, reorder=reorder)
         H = newton._hessian(s, p.law.kn, s.boundary.wall_law(p.law).kn)
         b = s.forces()[0].ravel()
         d = newton._scrambled_dofs(b.size)
-        for label, A in (("as_is", H), ("relabelled", H[d][:, d].tocsc())):
+        for label, A, rhs in (("as_is", H, b), ("relabelled", H[d][:, d].tocsc(), b[d])):
             times = []
             for _ in range(repeats):
                 c0 = time.process_time()
-                splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True}).solve(b)
+                newton._symmetric_lu(A).solve(rhs)
                 times.append(time.process_time() - c0)
             row[f"{order}_{label}_s"] = statistics.median(times)
     print(f"N={n} Newton factor+solve CPU s: stored order {row['stored_as_is_s']:.3f} (relabelled "

@@ -112,6 +112,12 @@ def _scrambled_dofs(n_dof: int) -> np.ndarray:
     return np.column_stack([2 * perm, 2 * perm + 1]).ravel()
 
 
+def _symmetric_lu(H):
+    """SuperLU of the symmetric (2N, 2N) CSC matrix ``H`` in symmetric mode: minimum degree on H + H^T,
+    pivots on the diagonal (no stability threshold; :func:`newton_direction` checks the residual)."""
+    return splu(H, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+
+
 def newton_direction(H, force: np.ndarray) -> np.ndarray:
     """The Newton step dx (N, 2) solving H dx = F for the symmetric Hessian ``H`` (2N, 2N, CSC).
 
@@ -125,10 +131,8 @@ def newton_direction(H, force: np.ndarray) -> np.ndarray:
     b = force.ravel()
     d = _scrambled_dofs(b.size)
     try:
-        lu = splu(H[d][:, d].tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                  options={"SymmetricMode": True})
         dx = np.empty_like(b)
-        dx[d] = lu.solve(b[d])
+        dx[d] = _symmetric_lu(H[d][:, d].tocsc()).solve(b[d])
     except RuntimeError:  # "Factor is exactly singular"
         dx = None
     if dx is None or not np.linalg.norm(H @ dx - b) <= C.NEWTON_SOLVE_RESIDUAL * np.linalg.norm(b):

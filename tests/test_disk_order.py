@@ -49,7 +49,7 @@ def frictional():
         assert q.spring_pairs.shape[0] > 50
         if boundary == "circle":
             assert np.any(q.wall_springs != 0.0)
-        out[boundary] = scale_container(q, 0.999, rescale_positions=boundary == "periodic")
+        out[boundary] = scale_container(q, 0.999)  # a periodic box rescales the positions too
     return out
 
 
