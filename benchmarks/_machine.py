@@ -19,7 +19,12 @@ import subprocess
 import sys
 from pathlib import Path
 
-__all__ = ["THREAD_VARS", "describe", "machine_info", "print_machine", "single_thread_env"]
+__all__ = ["OUT", "THREAD_VARS", "describe", "machine_info", "print_machine", "single_thread_env"]
+
+#: Where benchmarks write their tables, charts and cached starts: benchmarks/out (gitignored), or the
+#: directory in JAMKIT_BENCH_OUT (the smoke test of tests/test_benchmarks_run.py points it at a temporary
+#: directory, so a test run never overwrites the results of a real one).
+OUT = Path(os.environ.get("JAMKIT_BENCH_OUT") or Path(__file__).resolve().parent / "out")
 
 #: Environment variables that must be "1" before numpy is imported: threaded OpenBLAS on 2 shared cores
 #: made NumPy/scipy up to 7x slower (PERFORMANCE-NOTES.md).

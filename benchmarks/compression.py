@@ -76,7 +76,7 @@ _system = importlib.import_module("jamkit.system")
 _jio = importlib.import_module("jamkit.io")
 from jamkit.runs import RunParams, run_compression  # noqa: E402
 
-OUT = Path(__file__).resolve().parent / "out"
+OUT = _machine.OUT
 TARGETS = {0.0: 30.0, 0.5: 60.0}  # seconds for the compression stretch, N = 2000, numba
 
 SPLIT_KEYS = ("relax", "rebuild", "dt_check", "measure", "io_checkpoint", "io_states_csv", "io_packings",

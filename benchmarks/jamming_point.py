@@ -53,7 +53,7 @@ from pathlib import Path  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import numpy as np  # noqa: E402
-from _machine import print_machine  # noqa: E402
+from _machine import OUT, print_machine  # noqa: E402
 
 from jamkit.constants import ZERO_PRESSURE  # noqa: E402
 from jamkit.runs import RunParams, read_states, run_compression  # noqa: E402
@@ -113,8 +113,8 @@ def main() -> None:
                   f"{ex if ex is not None else float('nan'):9.5f} {r['z_c']:6.3f} {r['z_c_no_rattlers']:6.3f} "
                   f"{r['n_relaxations']:6d} {comp_s:8.1f} {jam_s:7.1f} {jam_s / comp_s:9.2f} "
                   f"{str(inside):>14} {r['min_delta_jammed']:13.2e}", flush=True)
-    out = Path(__file__).resolve().parent / "out"
-    out.mkdir(exist_ok=True)
+    out = OUT
+    out.mkdir(parents=True, exist_ok=True)
     (out / "jamming_point.json").write_text(json.dumps(rows, indent=1))
     print(f"[json] {out / 'jamming_point.json'}")
 

@@ -11,6 +11,7 @@ force-bearing contact and the ratio new / old, and checks the two kernels agree 
 from __future__ import annotations
 
 import os
+import re
 
 for _name in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS"):
     os.environ[_name] = "1"  # before numpy is imported: threaded BLAS on 2 shared cores is much slower
@@ -38,7 +39,9 @@ ROOT = Path(__file__).resolve().parents[1]
 def _old_kernel(rev: str):
     src = subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:jamkit/kernels/numba_fast.py"],
                          check=True, capture_output=True, text=True).stdout
-    src = src.replace("from . import", "from jamkit.kernels import").replace("cache=True", "cache=False")
+    # relative imports (``from . import``, ``from .layout import``) resolve against jamkit.kernels
+    src = re.sub(r"^from \.(\w*) import", lambda m: f"from jamkit.kernels{'.' if m[1] else ''}{m[1]} import", src,
+                 flags=re.M).replace("cache=True", "cache=False")
     mod = types.ModuleType(f"numba_fast_{rev}")
     exec(compile(src, mod.__name__, "exec"), mod.__dict__)
     return mod

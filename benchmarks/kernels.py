@@ -56,7 +56,7 @@ from jamkit import scenarios  # noqa: E402
 from jamkit.kernels import KernelStats  # noqa: E402
 from jamkit.system import System  # noqa: E402
 
-OUT = Path(__file__).resolve().parent / "out"
+OUT = _machine.OUT
 RHO_V = 0.86
 MU = 0.5
 TOL = 1e-6

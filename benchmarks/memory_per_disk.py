@@ -6,13 +6,22 @@ Prints N, peak RSS before and after, and the growth per disk in bytes. (Peak RSS
 process, so sizes must be given in increasing order; a warm-up at N = 500 compiles the kernels first.)
 """
 
-import resource
-import sys
+import os
 
-from jamkit.measure import measure
-from jamkit.protocols import squeeze_to
-from jamkit.relax import relax
-from jamkit.scenarios import loose
+for _name in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS"):
+    os.environ[_name] = "1"  # before numpy is imported: threaded BLAS on 2 shared cores is much slower
+
+import resource  # noqa: E402
+import sys  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _machine import print_machine  # noqa: E402
+
+from jamkit.measure import measure  # noqa: E402
+from jamkit.protocols import squeeze_to  # noqa: E402
+from jamkit.relax import relax  # noqa: E402
+from jamkit.scenarios import loose  # noqa: E402
 
 
 def peak_rss_bytes() -> int:
@@ -25,6 +34,7 @@ def one_state(n: int) -> None:
 
 
 if __name__ == "__main__":
+    print_machine()
     one_state(500)
     for n in sorted(int(a) for a in sys.argv[1:] or ["20000", "80000"]):
         before = peak_rss_bytes()

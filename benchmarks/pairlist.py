@@ -47,7 +47,7 @@ from jamkit.kernels import kernel_params, numba_fast  # noqa: E402
 from jamkit.neighbors import _kdtree_pairs  # noqa: E402
 from jamkit.protocols import squeeze_to  # noqa: E402
 
-OUT = Path(__file__).resolve().parent / "out"
+OUT = _machine.OUT
 
 
 def _cpu(fn, batch, repeats):
@@ -153,7 +153,7 @@ def main(argv=None) -> int:
             relax_rows.append(r)
             print(f"{n:>6} {r['steps']:>6} {r['rebuilds']:>8} {r['cells_s']:>8.3f} {r['cKDTree_s']:>9.3f} "
                   f"{r['cKDTree_s'] / r['cells_s']:>6.2f}", flush=True)
-    OUT.mkdir(exist_ok=True)
+    OUT.mkdir(parents=True, exist_ok=True)
     (OUT / "pairlist.json").write_text(json.dumps(dict(machine=info, rows=rows, relax=relax_rows), indent=1,
                                                   default=str))
     return 0

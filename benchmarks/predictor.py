@@ -37,7 +37,7 @@ import numpy as np  # noqa: E402
 import jamkit  # noqa: E402
 from jamkit import predict, scenarios  # noqa: E402
 
-OUT = Path(__file__).resolve().parent / "out"
+OUT = _machine.OUT
 TOL = 1e-6
 SHRINK = 0.999
 REARRANGED = 0.03
@@ -160,7 +160,7 @@ def main(argv=None) -> int:
             print(f"{'':<21}{v['predictor']:<12} {v['kind']:<8} {v['links']:>5} {v['steps_none']:>10} "
                   f"{v['steps_with']:>6} {v['ratio']:>6.3f} {v['cpu_none']:>10.3f} {v['cpu_with']:>6.3f}")
         print(flush=True)
-    OUT.mkdir(exist_ok=True)
+    OUT.mkdir(parents=True, exist_ok=True)
     (OUT / "predictor.json").write_text(json.dumps(res, indent=1, default=str))
     return 0
 

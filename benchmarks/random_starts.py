@@ -21,19 +21,22 @@ for _name in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS"):
 
 import argparse  # noqa: E402
 import json  # noqa: E402
+import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _machine import OUT, print_machine  # noqa: E402
+
 import jamkit  # noqa: E402
 from jamkit import scenarios  # noqa: E402
-
-OUT = Path(__file__).resolve().parent / "out"
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=10)
     a = ap.parse_args()
+    print_machine()
     rows = []
     print(f"{'boundary':>8} {'mu':>4} {'seed':>4} {'N':>5} {'rho_V':>6} {'outcome':>10} {'steps':>6} "
           f"{'rebuilds':>8} {'residual':>9} {'P*':>9} {'s':>6}")
@@ -65,7 +68,7 @@ def main() -> None:
             sub = [r for r in rows if r["boundary"] == boundary and r["mu"] == mu]
             print(f"  {boundary:>8} mu={mu}: {sum(r['outcome'] == 'relaxed' for r in sub)} of {len(sub)}, "
                   f"median steps {sorted(r['steps'] for r in sub)[len(sub) // 2]}")
-    OUT.mkdir(exist_ok=True)
+    OUT.mkdir(parents=True, exist_ok=True)
     (OUT / "random_starts.json").write_text(json.dumps(rows, indent=1))
 
 

@@ -25,8 +25,12 @@ import argparse  # noqa: E402
 import inspect  # noqa: E402
 import math  # noqa: E402
 import statistics  # noqa: E402
+import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _machine import OUT, print_machine  # noqa: E402
 
 import jamkit  # noqa: E402
 from jamkit import constants as C  # noqa: E402
@@ -34,11 +38,10 @@ from jamkit import scenarios  # noqa: E402
 from jamkit.io import load_packing, save_packing  # noqa: E402
 from jamkit.protocols import squeeze_to  # noqa: E402
 
-OUT = Path(__file__).resolve().parent / "out"
-
 
 def shrink_case() -> None:
-    OUT.mkdir(exist_ok=True)
+    OUT.mkdir(parents=True, exist_ok=True)
+    print_machine()
     print(f"jamkit from {Path(jamkit.__file__).parent}")
     for mu in (0.0, 0.5):
         steps, times = [], []

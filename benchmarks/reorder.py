@@ -41,13 +41,13 @@ from pathlib import Path  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _machine  # noqa: E402
 import numpy as np  # noqa: E402
+from scale import start_packing  # noqa: E402
 
 import jamkit  # noqa: E402
 from jamkit import newton, system  # noqa: E402
-from jamkit.io import load_packing  # noqa: E402
 from jamkit.protocols import scale_container  # noqa: E402
 
-OUT = Path(__file__).resolve().parent / "out"
+OUT = _machine.OUT
 
 
 def timed_relax(p, steps, reorder: bool):
@@ -58,7 +58,7 @@ def timed_relax(p, steps, reorder: bool):
 
 
 def measure(n: int, mu: float, steps: int, repeats: int) -> dict:
-    start = load_packing(OUT / f"scale_start_n{n}_mu0_seed0.npz")
+    start = start_packing(n, 0.0, 0)  # scale.py's cached start (built once when missing)
     if mu > 0:
         start = start.replace(law=dataclasses.replace(start.law, mu=mu))
     p = scale_container(start, 0.999)
@@ -86,7 +86,7 @@ def newton_solve(n: int, repeats: int) -> dict:
     """CPU time of one Newton factorisation and solve (``jamkit.newton``) of the start's Hessian with
     the disks in stored and in Morton order, SuperLU given the matrix as is and relabelled
     (``newton._scrambled_dofs``, what ``newton_direction`` does)."""
-    p = load_packing(OUT / f"scale_start_n{n}_mu0_seed0.npz")
+    p = start_packing(n, 0.0, 0)
     row = dict(n=n)
     for order, reorder in (("stored", False), ("morton", True)):
         s = system.System(p, reorder=reorder)
@@ -115,7 +115,7 @@ def main() -> None:
     info = _machine.print_machine()
     rows = [measure(n, mu, a.steps, a.repeats) for n in a.sizes for mu in (0.0, 0.5)]
     solves = [newton_solve(n, a.repeats) for n in a.sizes]
-    OUT.mkdir(exist_ok=True)
+    OUT.mkdir(parents=True, exist_ok=True)
     (OUT / "reorder.json").write_text(json.dumps({"machine": info, "rows": rows, "newton": solves}, indent=1))
     print(f"wrote {OUT / 'reorder.json'}")
 

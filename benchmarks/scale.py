@@ -81,7 +81,7 @@ _steplimit = importlib.import_module("jamkit.relax.steplimit")
 _fire = importlib.import_module("jamkit.relax.fire")
 _system = importlib.import_module("jamkit.system")
 
-OUT = Path(__file__).resolve().parent / "out"
+OUT = _machine.OUT
 LAMMPS_DIR = Path("/work/shared/peers/lammps")
 RHO_V = 0.85            # the density of the LAMMPS packings
 SHRINK = 0.999          # 0.1 % radius shrink per state, the paper's quasi-static step
@@ -169,6 +169,7 @@ class SelfTimes:
 def start_packing(n: int, mu: float, seed: int):
     """The cached static packing at RHO_V (built once: loose start, squeezed, relaxed; see the docstring)."""
     f = OUT / f"scale_start_n{n}_mu{mu:g}_seed{seed}.npz"
+    OUT.mkdir(parents=True, exist_ok=True)
     if f.exists():
         return load_packing(f)
     t = time.perf_counter()
@@ -329,7 +330,7 @@ def main() -> None:
     if a.states < 1 or a.big_states < 1:
         ap.error("--states and --big-states must be at least 1.")
     sizes = sorted(set(a.sizes + ([BIG] if a.big else [])))
-    OUT.mkdir(exist_ok=True)
+    OUT.mkdir(parents=True, exist_ok=True)
     info = _machine.print_machine()
 
     lmp = shutil.which("lmp")

@@ -10,11 +10,21 @@ Medians of 5 repeats, wall clock and (in brackets) CPU time of this process.
 
 from __future__ import annotations
 
-import statistics
-import time
+import os
 
-import jamkit
-from jamkit.scenarios import dense
+for _name in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS"):
+    os.environ[_name] = "1"  # before numpy is imported: threaded BLAS on 2 shared cores is much slower
+
+import statistics  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _machine import print_machine  # noqa: E402
+
+import jamkit  # noqa: E402
+from jamkit.scenarios import dense  # noqa: E402
 
 
 def _time(fn, repeats: int = 5) -> tuple[float, float]:
@@ -28,6 +38,7 @@ def _time(fn, repeats: int = 5) -> tuple[float, float]:
 
 
 def main() -> None:
+    print_machine()
     print(f"{'N':>6} {'call pattern':>22} {'ms per step (wall [cpu])':>28}")
     for n in (150, 1000):
         space = jamkit.Space(dense(n, 0.85, seed=1))

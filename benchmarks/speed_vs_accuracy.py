@@ -102,7 +102,7 @@ from jamkit.relax import relax  # noqa: E402
 from jamkit.scenarios import dense, loose  # noqa: E402
 from jamkit.stability import omega_max  # noqa: E402
 
-OUT = Path(__file__).resolve().parent / "out"
+OUT = _machine.OUT
 KERNEL = "numba"
 REF_TOL = 1e-10
 

@@ -1,0 +1,61 @@
+"""Every benchmark script runs to its end at a small size and states the machine it ran on.
+
+A benchmark is how a speed claim of the README or of benchmarks/README.md is re-measured, so one that
+no longer runs (an import that moved, a cached file it assumes) takes its claim with it unnoticed: the
+fast suite does not import benchmarks/. Each script is run here as a user would run it, in a
+subprocess, at a size that takes seconds, with its output directory pointed at a temporary one
+(``JAMKIT_BENCH_OUT``) so that the test never overwrites the results of a real run. Passing means
+exit status 0 and the machine's description in the output (house rule: a benchmark states its
+machine); it says nothing about speed, which benchmarks measure and tests do not.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
+
+#: Arguments of each script for a run of seconds (None: the script has no smaller setting than its own).
+SMOKE = {
+    "compression.py": ["--quick", "--no-numpy"],
+    "fire_loop.py": ["--n", "300", "--states", "2", "--repeats", "1"],
+    "jamming_point.py": ["--quick"],
+    "kernel_ab.py": ["--against", "HEAD", "--n", "300", "--repeats", "2"],
+    "kernels.py": ["--quick", "--sizes", "300"],
+    "memory_per_disk.py": ["2000"],
+    "pairlist.py": ["--repeats", "1"],
+    "periodic_isostatic.py": ["--n", "64", "--seeds", "1"],
+    "predictor.py": ["--n", "300", "--seeds", "1", "--links", "2"],
+    "pymunk_io.py": [],
+    "random_starts.py": ["--seeds", "1"],
+    "relax_steps.py": ["--shrink"],
+    "reorder.py": ["--sizes", "500", "--steps", "20", "--repeats", "1"],
+    "scale.py": ["--sizes", "300", "--states", "2", "--lammps-sizes", "none"],
+    "space_step.py": [],
+    "speed_vs_accuracy.py": ["--quick"],
+}
+
+
+def test_every_benchmark_has_a_smoke_size():
+    """A new benchmark must be added to SMOKE (or this test names it)."""
+    scripts = {p.name for p in BENCH.glob("*.py") if not p.name.startswith("_")}
+    assert scripts == set(SMOKE), f"benchmarks without a smoke size: {sorted(scripts - set(SMOKE))}"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("script", sorted(SMOKE))
+def test_benchmark_runs_and_states_its_machine(script, tmp_path):
+    env = dict(os.environ, JAMKIT_BENCH_OUT=str(tmp_path / "out"), MPLBACKEND="Agg")
+    args = list(SMOKE[script])
+    if script in ("compression.py", "kernels.py", "speed_vs_accuracy.py"):
+        args += ["--out", str(tmp_path / "out")]
+    run = subprocess.run([sys.executable, str(BENCH / script), *args], cwd=BENCH.parent, env=env,
+                         capture_output=True, text=True, timeout=600)
+    tail = (run.stdout + run.stderr)[-3000:]
+    assert run.returncode == 0, f"{script} exited with {run.returncode}:\n{tail}"
+    assert "cpu     :" in run.stdout, f"{script} does not state the machine:\n{tail}"
