@@ -78,6 +78,24 @@ def _stiffness_of(p: Packing, positions: np.ndarray, pairs: np.ndarray, skin: fl
     return sp.csr_matrix((v, (r, c)), shape=(n * dof, n * dof))
 
 
+@njit(cache=True)
+def _gershgorin_rows(pairs, masses):
+    """Per disk i, sum over its listed pairs of 1/m_i + 1/sqrt(m_i m_j): :func:`block_gershgorin_omega`'s
+    row sums without the factor (k_n + 3 k_s), in one compiled pass over the list (the bound runs at
+    every rebuild: 4.8 ms as NumPy bincounts at N = 10^5, a sixth of a cell-list rebuild). The sums over
+    i-sides and j-sides are kept apart and added at the end, in pair order, as the bincounts did."""
+    n = masses.shape[0]
+    as_i = np.zeros(n)
+    as_j = np.zeros(n)
+    for p in range(pairs.shape[0]):
+        i = pairs[p, 0]
+        j = pairs[p, 1]
+        cross = 1.0 / math.sqrt(masses[i] * masses[j])
+        as_i[i] += 1.0 / masses[i] + cross
+        as_j[j] += 1.0 / masses[j] + cross
+    return as_i + as_j
+
+
 def block_gershgorin_omega(p: Packing, positions: np.ndarray, pairs: np.ndarray, skin: float = SKIN) -> float:
     """An upper bound of omega_max that holds for *any* normals of the listed pairs (1/time), in O(M).
 
@@ -88,13 +106,10 @@ def block_gershgorin_omega(p: Packing, positions: np.ndarray, pairs: np.ndarray,
     i's pairs of (k_n + 3 k_s)/m_i, plus (k_nw + 3 k_sw)/m_i for a disk within ``skin`` of the wall. No
     normal enters, so the bound stays valid while the pair list does: disks may move and turn their
     contacts until the next rebuild."""
-    n = p.n
     m = p.masses
     law = p.law
     kt = 3.0 * law.ks if law.frictional else 0.0
-    i, j = pairs[:, 0], pairs[:, 1]
-    cross = 1.0 / np.sqrt(m[i] * m[j])
-    row = (law.kn + kt) * (np.bincount(i, 1.0 / m[i] + cross, n) + np.bincount(j, 1.0 / m[j] + cross, n))
+    row = (law.kn + kt) * _gershgorin_rows(np.ascontiguousarray(pairs), m)
     near = p.boundary.wall_contacts(positions, p.radii, skin).index
     if near.size:
         knw = p.boundary.wall_law(law).kn

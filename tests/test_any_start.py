@@ -98,6 +98,24 @@ def test_the_cheap_bound_holds_for_any_normals_of_the_list(boundary, mu, rho_v):
         assert math.sqrt(lam) <= bound * (1 + 1e-12)
 
 
+@pytest.mark.parametrize("mu", [0.0, 0.5])
+def test_the_cheap_bound_does_not_depend_on_the_numbering(mu):
+    """The bound is a property of the network, not of how its disks are numbered: relabelled at
+    random (each pair's i and j sides trade places for about half the pairs), a bidisperse packing
+    gives the same bound to round-off. A row sum that treats the two sides of a pair differently (a
+    term dropped on one side) fails this where the sharpness test below cannot: there the largest
+    row belongs to a disk that is the i side of both its pairs."""
+    from jamkit.neighbors import verlet_pairs
+    from jamkit.stability import block_gershgorin_omega
+
+    p = scenarios.overlapping(200, 3, rho_v=0.9, mu=mu)
+    bound = block_gershgorin_omega(p, p.positions, verlet_pairs(p.positions, p.radii, p.boundary, C.SKIN))
+    for seed in range(3):
+        q = p.permuted(np.random.default_rng(seed).permutation(p.n))
+        again = block_gershgorin_omega(q, q.positions, verlet_pairs(q.positions, q.radii, q.boundary, C.SKIN))
+        assert again == pytest.approx(bound, rel=1e-12)
+
+
 def test_the_cheap_bound_is_sharp_where_gershgorin_is_exact():
     """Each term of the bound is needed: it equals omega_max for the ring of equal disks (the pair and
     cross terms) and the disk pressed on the wall (the wall term); for the frictional pair and chain
