@@ -117,13 +117,22 @@ VISCOUS_DAMPING_RATE = 0.5
 #: 1/0.81 - 1 = 23 %; the realistic change is far smaller, and FIRE's uphill reset (dt halves when
 #: F.v < 0) and the in-run guard back it up.
 STABILITY_SAFETY = 0.9
-#: Newton finish (jamkit.newton, frictionless FIRE only): tried once FIRE has taken NEWTON_AFTER_STEPS
-#: steps and its residual is below NEWTON_SWITCH, then again every NEWTON_AFTER_STEPS steps if it did
-#: not reach tol. An ordinary relaxation (a 0.1 % shrink: 400-1500 steps) never reaches it and keeps
-#: FIRE's speed; the near-jamming ones that take 10^4-10^5 steps get the finish. Below NEWTON_SWITCH the
-#: contact set of a relaxation has settled (FIRE's residual of 1e-2 f_bar moves disks by ~1e-2 u), so
-#: Newton's quadratic convergence sets in.
+#: The steps of an ordinary relaxation grow about as N^RELAX_STEPS_EXPONENT (PERFORMANCE-NOTES.md; a 0.1 %
+#: shrink of scale.py's starts: median 1431 steps at N = 2000, 7415 at 20000, 29 502 at 10^5). The limits
+#: that must stay clear of ordinary relaxations scale with it: the bisection trials' step limit
+#: (jamkit.protocols.trial_step_limit) and the spacing of Newton attempts (jamkit.relax.fire.newton_spacing).
+RELAX_STEPS_EXPONENT = 0.65
+#: Newton finish (jamkit.newton, frictionless FIRE only): tried once FIRE has taken newton_spacing(N)
+#: steps and its residual is below NEWTON_SWITCH, then again every newton_spacing(N) steps if it did not
+#: reach tol; newton_spacing(N) = NEWTON_AFTER_STEPS up to NEWTON_SPACING_N disks and grows as
+#: N^RELAX_STEPS_EXPONENT above. An ordinary relaxation (a 0.1 % shrink at N = 2000: 400-1500 steps)
+#: never reaches it and keeps FIRE's speed; the near-jamming ones that take 10^4-10^5 steps get the
+#: finish. Below NEWTON_SWITCH the contact set of a relaxation has settled (FIRE's residual of 1e-2 f_bar
+#: moves disks by ~1e-2 u), so Newton's quadratic convergence sets in. Why the growth: at N = 20000 an
+#: ordinary shrink takes 5000-17 000 steps, so a fixed 3000 made it try Newton 1-4 times per state, and
+#: all 11 logged attempts there failed (each factorisation ~0.2 s, ~300 FIRE steps; 2 s at 10^5).
 NEWTON_AFTER_STEPS = 3000
+NEWTON_SPACING_N = 2000
 NEWTON_SWITCH = 1e-2
 #: Newton iterations per attempt; quadratic convergence needs a handful, contact changes a few more.
 NEWTON_MAX_ITER = 40

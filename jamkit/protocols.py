@@ -44,7 +44,7 @@ from typing import Iterator
 import numpy as np
 
 from . import formulas
-from .constants import DEFAULT_TOL, ZERO_PRESSURE
+from .constants import DEFAULT_TOL, RELAX_STEPS_EXPONENT, ZERO_PRESSURE
 from .errors import ConvergenceError, InputError
 from .measure import Contacts, contact_statistics, contacts, is_jammed, measure
 from .packing import Packing
@@ -453,8 +453,8 @@ class _Trials:
 
 def trial_step_limit(n: int) -> int:
     """Step limit of one bisection trial: TRIAL_STEPS_N1000 * (N / 1000)^0.65 (never below it), the
-    N-dependence of the steps per relaxation measured in PERFORMANCE-NOTES.md."""
-    return int(round(TRIAL_STEPS_N1000 * max(1.0, n / 1000) ** 0.65))
+    N-dependence of the steps per relaxation measured in PERFORMANCE-NOTES.md (RELAX_STEPS_EXPONENT)."""
+    return int(round(TRIAL_STEPS_N1000 * max(1.0, n / 1000) ** RELAX_STEPS_EXPONENT))
 
 
 def _result(kind: str, rho_vc: float, bracket, q: Packing, jammed_points, trials: _Trials) -> JammingPoint:

@@ -100,6 +100,35 @@ def test_newton_attempts_resume_after_the_kick(monkeypatch, circle):
     assert a[0].newton_iterations > 0
 
 
+@pytest.mark.parametrize("compiled", [False, True])
+def test_newton_waits_longer_in_a_larger_packing(monkeypatch, circle, compiled):
+    """"FIRE has been slow" is judged for the packing's size: with NEWTON_AFTER_STEPS = 40 below
+    NEWTON_SPACING_N = 100 disks, the 300 disks here wait newton_spacing(300) = 40 x 3^0.65 = 82 steps
+    for their first attempt (any residual qualifies: NEWTON_SWITCH = inf) and as long again for the next,
+    in either loop. A loop that spaced attempts by NEWTON_AFTER_STEPS alone would try at step 40, or
+    again 40 steps after a failed attempt."""
+    monkeypatch.setattr(C, "NEWTON_AFTER_STEPS", 40)
+    monkeypatch.setattr(C, "NEWTON_SPACING_N", 100)
+    monkeypatch.setattr(C, "NEWTON_SWITCH", math.inf)
+    monkeypatch.setattr(fire_module, "COMPILED_LOOP", compiled)
+    spacing = fire_module.newton_spacing(circle.n)
+    assert spacing == round(40 * 3**0.65) == 82
+    attempts = []
+    real = fire_module.newton_finish
+
+    def counted(s, criterion, *args, **kwargs):
+        attempts.append(1)
+        return real(s, criterion, *args, **kwargs)
+
+    monkeypatch.setattr(fire_module, "newton_finish", counted)
+    p = scale_container(circle, 0.99)  # a relaxation of well over 200 steps
+    _, rep = jamkit.relax(p, kernel="numba", max_steps=spacing, on_limit="flag")
+    assert rep.steps == spacing and not attempts  # the attempt would come at step `spacing`, not before
+    _, rep = jamkit.relax(p, kernel="numba", max_steps=2 * spacing, on_limit="flag")
+    assert rep.steps == 2 * spacing and not rep.converged  # the attempt failed and FIRE carried on ...
+    assert len(attempts) == 1  # ... and the next one waits another `spacing` steps
+
+
 def test_pending_bound_resumes_after_the_resolve(monkeypatch):
     """A network stiff enough that the cheap bound binds below the cap: FIRE's growing step asks for the
     sharp bound mid-step (the PENDING event) at least once, counted on the StepLimit."""

@@ -80,7 +80,8 @@ def relax(
     check_dt : with ``dt_max`` given, check it against 2/omega_max before the run (refused above it);
         with the default ``dt_max``, take the step from the current network's bound, re-evaluated at
         every pair-list rebuild (see :class:`~jamkit.relax.steplimit.StepLimit`). ``False``: the default cap, unchecked.
-    newton : frictionless FIRE only: when FIRE has been slow (NEWTON_AFTER_STEPS steps) and is close
+    newton : frictionless FIRE only: when FIRE has been slow (:func:`~.fire.newton_spacing` steps: 3000 up to
+        2000 disks, growing as N^0.65 above) and is close
         (residual below NEWTON_SWITCH), finish with Newton's method on the elastic energy
         (:mod:`jamkit.newton`); needed near jamming, where FIRE needs ~10^5 steps.
 

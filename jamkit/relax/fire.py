@@ -4,8 +4,9 @@ frictionless.
 Semi-implicit Euler: the kick v += dt F/m, then the mixing v = (1 - alpha) v + alpha |v| F/|F| and the
 drift x += dt v; uphill (P = F.v <= 0) the velocities are zeroed, dt halves and alpha restarts. The step
 grows by FIRE_F_INC after FIRE_N_MIN downhill steps, up to the :class:`~.steplimit.StepLimit`.
-Frictionless runs that have been slow (NEWTON_AFTER_STEPS) and are close (residual <= NEWTON_SWITCH)
-finish with Newton's method on the elastic energy (:mod:`jamkit.newton`), so tol is reached as P* -> 0.
+Frictionless runs that have been slow (:func:`newton_spacing` steps) and are close (residual <=
+NEWTON_SWITCH) finish with Newton's method on the elastic energy (:mod:`jamkit.newton`), so tol is
+reached as P* -> 0.
 
 Two loops run this algorithm: :func:`fire` below in Python (every kernel; the reference), and with the
 numba kernels the compiled :func:`jamkit.kernels.numba_fast.fire_segment`, which returns to
@@ -31,12 +32,24 @@ from .criterion import Guard, force_floor, residual, stop_reason
 from .outcome import MethodOutcome
 from .steplimit import StepLimit
 
-__all__ = ["fire"]
+__all__ = ["fire", "newton_spacing"]
 
 
 #: Step with the compiled inner loop (:func:`jamkit.kernels.numba_fast.fire_segment`) when the kernel is numba. False
 #: steps every kernel in the Python loop below, the reference the compiled loop is held to bit for bit.
 COMPILED_LOOP = True
+
+
+def newton_spacing(n: int) -> int:
+    """FIRE steps before the first Newton attempt and between attempts, for ``n`` disks:
+    NEWTON_AFTER_STEPS up to NEWTON_SPACING_N disks, times (N / NEWTON_SPACING_N)^RELAX_STEPS_EXPONENT
+    above, the growth of an ordinary relaxation's steps with N (see jamkit.constants): "FIRE has been
+    slow" means slow for a packing of this size. N = 5000: 5442 steps; 20000: 13 401; 10^5: 38 146.
+
+    >>> newton_spacing(500), newton_spacing(2000), newton_spacing(20000)
+    (3000, 3000, 13401)
+    """
+    return int(round(C.NEWTON_AFTER_STEPS * max(1.0, n / C.NEWTON_SPACING_N) ** C.RELAX_STEPS_EXPONENT))
 
 
 class _Start(NamedTuple):
@@ -58,7 +71,7 @@ def _start(p: Packing, s: System, tol: float, max_steps: int, dt_max, check_dt: 
         limit.resolve()  # a network so stiff that even the first step needs the sharp bound
     floor = force_floor(p)
     force, stats = s.forces()
-    next_newton = C.NEWTON_AFTER_STEPS if (newton and not p.law.frictional) else max_steps + 1
+    next_newton = newton_spacing(p.n) if (newton and not p.law.frictional) else max_steps + 1
 
     def criterion(max_f2: float, st) -> str | None:
         return stop_reason(residual(max_f2, st), tol, floor)
@@ -94,7 +107,7 @@ def fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool,
             finish = newton_finish(s, criterion)
             force, stats = finish.force, finish.stats
             n_newton += finish.iterations
-            next_newton = step + C.NEWTON_AFTER_STEPS
+            next_newton = step + newton_spacing(p.n)
             if finish.reason:
                 res = residual(float(np.max(np.sum(force**2, axis=1))), stats)
                 reason = finish.reason
@@ -159,7 +172,7 @@ def _fire_compiled(p: Packing, s: System, tol: float, max_steps: int, start: _St
             finish = newton_finish(s, criterion)
             force, stats = finish.force, finish.stats
             n_newton += finish.iterations
-            ictl[L.NEXT_NEWTON] = step + C.NEWTON_AFTER_STEPS
+            ictl[L.NEXT_NEWTON] = step + newton_spacing(p.n)
             if finish.reason:
                 res = residual(float(np.max(np.sum(force**2, axis=1))), stats)
                 reason = finish.reason
