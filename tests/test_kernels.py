@@ -68,6 +68,12 @@ def test_fire_substeps_agree(seed, n, dof):
     assert out[0] == pytest.approx(out[1], rel=1e-14)
     for x, y in zip(arrays[0], arrays[1]):
         _close(x, y, np.abs(x).max(), "mix_drift arrays")
+    # the drift: x moved by dt v of the mixed velocities; dq holds dt v where springs read it (spins), and
+    # is left alone without them (frictionless scenes carry no increments)
+    for p, v, d, s in arrays:
+        assert np.allclose(p - pos, 0.1 * v[:, :2], rtol=1e-12, atol=1e-15)
+        assert np.allclose(s - disp, 0.1 * v[:, :2], rtol=1e-12, atol=1e-15)
+        assert np.array_equal(d, 0.1 * v) if dof == 3 else not d.any()
 
 
 @pytest.mark.parametrize("boundary", ["circle", "periodic"])

@@ -398,9 +398,9 @@ def _mix_drift(pos, vel, force, c_v, c_f, dt, dq, disp):
         vel[k, 1] = v1
         q0 = v0 * dt
         q1 = v1 * dt
-        dq[k, 0] = q0
-        dq[k, 1] = q1
-        if dof == 3:
+        if dof == 3:  # only the frictional kernel reads dq (its springs); frictionless scenes skip the store
+            dq[k, 0] = q0
+            dq[k, 1] = q1
             v3 = c_v * vel[k, 2] + c_f * force[k, 2]
             vel[k, 2] = v3
             dq[k, 2] = v3 * dt
@@ -417,7 +417,8 @@ def _mix_drift(pos, vel, force, c_v, c_f, dt, dq, disp):
 
 
 def mix_drift(pos, vel, force, c_v, c_f, dt, dq, disp):
-    """FIRE mixing v = c_v v + c_f F, then x += dt v in place; return the largest |disp|^2."""
+    """FIRE mixing v = c_v v + c_f F, then x += dt v in place (and dq = dt v with spins, the increment the
+    frictional kernel's springs read; frictionless dq is left as it is); return the largest |disp|^2."""
     return _mix_drift(pos, vel, force, c_v, c_f, dt, dq, disp)
 
 

@@ -178,10 +178,13 @@ def kick(vel, force, inv_mass, dt):
 
 
 def mix_drift(pos, vel, force, c_v, c_f, dt, dq, disp):
-    """FIRE mixing v = c_v v + c_f F, then x += dt v in place; return the largest |disp|^2."""
+    """FIRE mixing v = c_v v + c_f F, then x += dt v in place (and dq = dt v with spins, the increment the
+    frictional kernel's springs read; frictionless dq is left as it is); return the largest |disp|^2."""
     vel *= c_v
     vel += c_f * force
-    np.multiply(vel, dt, out=dq)
-    pos += dq[:, :2]
-    disp += dq[:, :2]
+    step = vel * dt
+    if vel.shape[1] == 3:
+        dq[:] = step
+    pos += step[:, :2]
+    disp += step[:, :2]
     return float(np.max(disp[:, 0] ** 2 + disp[:, 1] ** 2))
