@@ -82,8 +82,9 @@ def _stiffness_of(p: Packing, positions: np.ndarray, pairs: np.ndarray, skin: fl
 def _gershgorin_rows(pairs, masses):
     """Per disk i, sum over its listed pairs of 1/m_i + 1/sqrt(m_i m_j): :func:`block_gershgorin_omega`'s
     row sums without the factor (k_n + 3 k_s), in one compiled pass over the list (the bound runs at
-    every rebuild: 4.8 ms as NumPy bincounts at N = 10^5, a sixth of a cell-list rebuild). The sums over
-    i-sides and j-sides are kept apart and added at the end, in pair order, as the bincounts did."""
+    every rebuild; at N = 10^5 it took 3.9 ms with NumPy bincounts, 2.1 ms with this pass). The sums over
+    i-sides and j-sides are kept apart and added at the end, in pair order, as the bincounts did: the
+    same bound bit for bit."""
     n = masses.shape[0]
     as_i = np.zeros(n)
     as_j = np.zeros(n)
