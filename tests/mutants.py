@@ -164,7 +164,8 @@ MUTANTS: tuple[Mutant, ...] = (
     )),
     Mutant("gershgorin_one_side", "the block-Gershgorin row sums drop the off-diagonal term on the j side of "
            "each pair (the bound can then fall below omega_max on some numberings)", (
-        Edit("jamkit/stability.py", "        as_j[j] += 1.0 / masses[j] + cross\n", "        as_j[j] += 1.0 / masses[j]\n"),
+        Edit("jamkit/stability.py", "        as_j[j] += 1.0 / masses[j] + cross\n",
+             "        as_j[j] += 1.0 / masses[j]\n"),
     )),
     Mutant("cell_stencil", "the cell list scans 2 x 3 neighbour cells instead of 3 x 3 (pairs are missed)", (
         Edit("jamkit/cells.py", "        for a in range(-1, 2):\n", "        for a in range(0, 2):\n"),
