@@ -51,10 +51,7 @@ def test_every_benchmark_has_a_smoke_size():
 @pytest.mark.parametrize("script", sorted(SMOKE))
 def test_benchmark_runs_and_states_its_machine(script, tmp_path):
     env = dict(os.environ, JAMKIT_BENCH_OUT=str(tmp_path / "out"), MPLBACKEND="Agg")
-    args = list(SMOKE[script])
-    if script in ("compression.py", "kernels.py", "speed_vs_accuracy.py"):
-        args += ["--out", str(tmp_path / "out")]
-    run = subprocess.run([sys.executable, str(BENCH / script), *args], cwd=BENCH.parent, env=env,
+    run = subprocess.run([sys.executable, str(BENCH / script), *SMOKE[script]], cwd=BENCH.parent, env=env,
                          capture_output=True, text=True, timeout=600)
     tail = (run.stdout + run.stderr)[-3000:]
     assert run.returncode == 0, f"{script} exited with {run.returncode}:\n{tail}"

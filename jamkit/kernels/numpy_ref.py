@@ -182,9 +182,7 @@ def mix_drift(pos, vel, force, c_v, c_f, dt, dq, disp):
     frictional kernel's springs read; frictionless dq is left as it is); return the largest |disp|^2."""
     vel *= c_v
     vel += c_f * force
-    step = vel * dt
-    if vel.shape[1] == 3:
-        dq[:] = step
+    step = np.multiply(vel, dt, out=dq) if vel.shape[1] == 3 else vel * dt  # dq only where springs read it
     pos += step[:, :2]
     disp += step[:, :2]
     return float(np.max(disp[:, 0] ** 2 + disp[:, 1] ** 2))
