@@ -51,6 +51,7 @@ PHYSICS_FIRST = (
     "tests/test_time_step_bound.py",
     "tests/test_fire_loop.py",
     "tests/test_disk_order.py",
+    "tests/test_krylov_floor.py",
 )
 
 IGNORE = shutil.ignore_patterns(".git", "__pycache__", "*.pyc", ".ci-venv", ".venv", ".pytest_cache",
@@ -181,6 +182,16 @@ MUTANTS: tuple[Mutant, ...] = (
     )),
     Mutant("predictor_guard", "a prediction is accepted even when it raises the elastic energy", (
         Edit("jamkit/predict.py", "        if energy < energy0:\n", "        if True:\n"),
+    )),
+    Mutant("floor_metric", "the Krylov floor's mass metric scales the operator but not the start's force "
+           "(b = F_0 instead of M^-1/2 F_0: the floor of a space no method explores)", (
+        Edit("jamkit/relax/floor.py", "A, b = scale @ H @ scale, force / np.sqrt(m)",
+             "A, b = scale @ H @ scale, force"),
+    )),
+    Mutant("floor_rotation", "the Krylov floor's Givens rotation skips the previous rotation of its column "
+           "(the residuals no longer are the minimal ones)", (
+        Edit("jamkit/relax/floor.py", "        if k >= 1:\n            c, s = rotations[k - 1]\n",
+             "        if k >= 99999:\n            c, s = rotations[k - 1]\n"),
     )),
 )
 

@@ -38,6 +38,7 @@ SMOKE = {
     "scale.py": ["--sizes", "300", "--states", "2", "--lammps-sizes", "none"],
     "space_step.py": [],
     "speed_vs_accuracy.py": ["--quick"],
+    "step_floor.py": ["--sizes", "300", "--links", "1"],
 }
 
 

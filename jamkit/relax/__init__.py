@@ -3,6 +3,7 @@
 Modules: :mod:`.criterion` (stopping rule, force floor, blow-up guard), :mod:`.steplimit` (the time
 step), :mod:`.fire`, :mod:`.damped`, :mod:`.lbfgs` (each returns a :class:`MethodOutcome`) and
 :mod:`.outcome`; :func:`relax` dispatches on ``method`` (one of :data:`METHODS`) and reports.
+:mod:`.floor` says how few force evaluations any first-order relaxation could take (a Krylov floor).
 
 **Criterion.** With f̄ the mean elastic normal force over all contacts (disk-disk and disk-wall),
 

@@ -1,0 +1,186 @@
+"""FIRE's steps per 0.1 % shrink against the Krylov floor of any force-only method (issue 13, item 1).
+
+Issue 13 asks for <= 200 FIRE steps per 0.1 % shrink at N = 2000, mu = 0. This benchmark measures how
+far below FIRE any method can go that moves the disks only along the forces it has evaluated
+(:mod:`jamkit.relax.floor`): on the linear model of each shrink (the Hessian H at the static state
+reached, the start displaced from it as the shrink left it), the fewest force evaluations after which
+the stopping rule max |F| / fbar <= 1e-6 can hold, in the mass metric (methods scaled by M^-1) and in
+the identity metric (methods moving along F). It also prints the Chebyshev estimate of that floor from
+the spectrum, (sqrt(kappa) / 2) ln(2 r_0 / target), and the cost of one Newton factorisation (the
+step that leaves the Krylov space) in FIRE steps.
+
+The states: chains of successive 0.1 % wall-radius shrinks (positions kept) from ``scale.py``'s cached
+static start at rho_V = 0.86 for each N, each link relaxed by the default FIRE (the same links as
+``scale.py``'s jamkit rows).
+
+    python benchmarks/step_floor.py                          # N = 500, 2000, 5000; 4 links each (~2 min)
+    python benchmarks/step_floor.py --sizes 2000 --links 8
+
+Writes ``benchmarks/out/step_floor.json`` and ``benchmarks/out/step_floor.png``.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _name in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS"):
+    os.environ[_name] = "1"  # before numpy is imported: threaded BLAS on 2 shared cores is much slower
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import math  # noqa: E402
+import statistics  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import _machine  # noqa: E402
+import numpy as np  # noqa: E402
+import scale  # noqa: E402
+import scipy.sparse as sp  # noqa: E402
+from scipy.sparse.linalg import eigsh  # noqa: E402
+
+import jamkit  # noqa: E402
+from jamkit.newton import _contact_terms, _hessian, _rattlers, newton_direction  # noqa: E402
+from jamkit.protocols import scale_container  # noqa: E402
+from jamkit.relax.floor import krylov_floor  # noqa: E402
+from jamkit.system import System  # noqa: E402
+
+OUT = _machine.OUT
+GOAL = 200  # issue 13: median FIRE steps per 0.1 % shrink at N = 2000, mu = 0
+
+
+def spectrum(static) -> tuple[float, float]:
+    """lambda_min (the smallest eigenvalue above the zero modes) and lambda_max of M^-1/2 H M^-1/2 on the
+    rigid network (rattlers removed), units K_n / m_S."""
+    s = System(static, "numpy")
+    (i, j, _, _, _), (kw, _, _, _) = _contact_terms(s)
+    live = np.repeat(~_rattlers(static.n, i, j, kw), 2)
+    H = _hessian(s, static.law.kn, s.boundary.wall_law(static.law).kn).tocsr()[live][:, live]
+    d = sp.diags(1.0 / np.sqrt(np.repeat(static.masses, 2)[live]))
+    A = (d @ H @ d).tocsc()
+    v0 = np.random.default_rng(0).standard_normal(A.shape[0])
+    lmax = float(eigsh(A, k=1, which="LA", return_eigenvectors=False, tol=1e-8, v0=v0)[0])
+    # Shift-invert just below 0: the zero modes (rigid rotation in the wall, translations in a box) first.
+    low = np.sort(eigsh(A, k=6, sigma=-1e-9 * lmax, which="LM", return_eigenvectors=False, v0=v0))
+    return float(low[low > 1e-8 * lmax][0]), lmax
+
+
+def factor_seconds(static) -> float:
+    """CPU seconds of one Newton step at ``static`` (Hessian assembly, factorisation, solve)."""
+    s = System(static, "numpy")
+    force, _ = s.forces()
+    kn, knw = static.law.kn, s.boundary.wall_law(static.law).kn
+    t = time.process_time()
+    newton_direction(_hessian(s, kn, knw), force)
+    return time.process_time() - t
+
+
+def chain(n: int, links: int) -> list[dict]:
+    p = scale.start_packing(n, 0.0, 0)
+    rows = []
+    for k in range(links):
+        begin = scale_container(p, scale.SHRINK)
+        t = time.process_time()
+        q, rep = jamkit.relax(begin)
+        fire_cpu = time.process_time() - t
+        t = time.process_time()
+        mass = krylov_floor(begin, q)
+        ident = krylov_floor(begin, q, metric="identity")
+        floor_cpu = time.process_time() - t
+        lmin, lmax = spectrum(q)
+        sqrt_kappa = math.sqrt(lmax / lmin)
+        cheb = 0.5 * sqrt_kappa * math.log(2.0 * mass.residuals[0] / mass.target)
+        per_step = fire_cpu / max(rep.steps, 1)
+        newton = factor_seconds(q)
+        row = dict(n=n, link=k + 1, fire_steps=rep.steps, newton_iterations=rep.newton_iterations,
+                   fire_cpu_s=fire_cpu, floor_mass=mass.steps, floor_identity=ident.steps,
+                   n_live=mass.n_live, r0_over_target=float(mass.residuals[0] / mass.target),
+                   sqrt_kappa=sqrt_kappa, chebyshev=cheb, newton_step_s=newton,
+                   newton_in_fire_steps=newton / per_step, floor_cpu_s=floor_cpu)
+        rows.append(row)
+        print(f"  N={n} link {k + 1}: FIRE {rep.steps} steps ({rep.newton_iterations} Newton), floor "
+              f"{mass.steps} (mass) / {ident.steps} (identity), sqrt(kappa) {sqrt_kappa:.0f}, "
+              f"Chebyshev {cheb:.0f}; one Newton step {newton * 1e3:.1f} ms = "
+              f"{newton / per_step:.0f} FIRE steps  [floor {floor_cpu:.1f} s]", flush=True)
+        p = q
+    return rows
+
+
+def _median(rows, key):
+    vals = [r[key] for r in rows if r[key] is not None]
+    return statistics.median(vals) if vals else None
+
+
+def chart(rows: list[dict], path: Path) -> None:
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5.2, 4.2))
+    for n in sorted({r["n"] for r in rows}):
+        rs = [r for r in rows if r["n"] == n and r["floor_mass"]]
+        ax.loglog([r["floor_mass"] for r in rs], [r["fire_steps"] for r in rs], "o", label=f"N = {n}")
+    lo, hi = 50, 3 * max(r["fire_steps"] for r in rows)
+    ax.plot([lo, hi], [lo, hi], "k-", lw=0.8, label="FIRE = floor")
+    ax.axhline(GOAL, color="tab:red", ls="--", lw=0.8, label=f"issue 13 goal ({GOAL} steps)")
+    ax.axvline(GOAL, color="tab:red", ls="--", lw=0.8)
+    ax.set_xlabel("Krylov floor of the linear model (mass metric), steps")
+    ax.set_ylabel("FIRE steps per 0.1 % shrink")
+    ax.set_title("No force-only method can go left of its floor", fontsize=9)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[500, 2000, 5000])
+    ap.add_argument("--links", type=int, default=4, help="successive 0.1 % shrinks per N")
+    a = ap.parse_args()
+    info = _machine.print_machine()
+    print(f"0.1 % shrinks at rho_V {scale.RHO_V}, mu = 0, FIRE to tol 1e-6, {a.links} links per N", flush=True)
+    jamkit.relax(scale_container(scale.start_packing(a.sizes[0], 0.0, 0), scale.SHRINK), max_steps=20,
+                 on_limit="flag")  # load the compiled kernels before anything is timed
+    rows = []
+    for n in a.sizes:
+        rows += chain(n, a.links)
+    print()
+    head = (f"{'N':>6} {'links':>5} {'FIRE steps':>10} {'floor mass':>10} {'floor id':>8} {'FIRE/floor':>10} "
+            f"{'sqrt(kappa)':>11} {'Chebyshev':>9} {'Newton step = FIRE steps':>24}")
+    print("medians over the links:")
+    print(head)
+    print("-" * len(head))
+    summary = []
+    for n in a.sizes:
+        rs = [r for r in rows if r["n"] == n]
+        ratio = [r["fire_steps"] / r["floor_mass"] for r in rs if r["floor_mass"]]
+        srow = dict(n=n, links=len(rs), fire_steps=_median(rs, "fire_steps"), floor_mass=_median(rs, "floor_mass"),
+                    floor_identity=_median(rs, "floor_identity"),
+                    fire_over_floor=statistics.median(ratio) if ratio else None,
+                    sqrt_kappa=_median(rs, "sqrt_kappa"), chebyshev=_median(rs, "chebyshev"),
+                    newton_in_fire_steps=_median(rs, "newton_in_fire_steps"))
+        summary.append(srow)
+        fmt = lambda v, w, f="{:.0f}": (f.format(v) if v is not None else "-").rjust(w)  # noqa: E731
+        print(f"{n:>6} {len(rs):>5} {fmt(srow['fire_steps'], 10)} {fmt(srow['floor_mass'], 10)} "
+              f"{fmt(srow['floor_identity'], 8)} {fmt(srow['fire_over_floor'], 10, '{:.2f}')} "
+              f"{fmt(srow['sqrt_kappa'], 11)} {fmt(srow['chebyshev'], 9)} {fmt(srow['newton_in_fire_steps'], 24)}")
+    if len(summary) >= 2 and all(s["floor_mass"] for s in summary):
+        ns = np.log([s["n"] for s in summary])
+        for key in ("fire_steps", "floor_mass"):
+            slope = np.polyfit(ns, np.log([s[key] for s in summary]), 1)[0]
+            print(f"growth with N of the median {key}: N^{slope:.2f}")
+    at_goal = [s for s in summary if s["n"] == 2000 and s["floor_mass"]]
+    if at_goal:
+        verdict = "below" if at_goal[0]["floor_mass"] > GOAL else "not below"
+        print(f"N = 2000: the goal of {GOAL} steps is {verdict} the floor of the linearised problem "
+              f"({at_goal[0]['floor_mass']:.0f} steps, mass metric).")
+    OUT.mkdir(parents=True, exist_ok=True)
+    (OUT / "step_floor.json").write_text(json.dumps(dict(machine=info, rho_v=scale.RHO_V, shrink=scale.SHRINK,
+                                                         goal=GOAL, rows=rows, summary=summary), indent=1))
+    chart(rows, OUT / "step_floor.png")
+    print(f"wrote {OUT / 'step_floor.json'} and {OUT / 'step_floor.png'}")
+
+
+if __name__ == "__main__":
+    main()
