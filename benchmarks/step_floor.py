@@ -10,11 +10,12 @@ the spectrum, (sqrt(kappa) / 2) ln(2 r_0 / target), and the cost of one Newton f
 step that leaves the Krylov space) in FIRE steps.
 
 The states: chains of successive 0.1 % wall-radius shrinks (positions kept) from ``scale.py``'s cached
-static start at rho_V = 0.86 for each N, each link relaxed by the default FIRE (the same links as
+static start at rho_V = 0.85 for each N (or ``scenarios.dense`` at the densities ``--rho``), each link relaxed by the default FIRE (the same links as
 ``scale.py``'s jamkit rows).
 
     python benchmarks/step_floor.py                          # N = 500, 2000, 5000; 4 links each (~2 min)
     python benchmarks/step_floor.py --sizes 2000 --links 8
+    python benchmarks/step_floor.py --sizes 2000 --rho 0.85 1.0 1.2 1.6 --links 3   # floor vs density
 
 Writes ``benchmarks/out/step_floor.json`` and ``benchmarks/out/step_floor.png``.
 """
@@ -42,6 +43,8 @@ import scipy.sparse as sp  # noqa: E402
 from scipy.sparse.linalg import eigsh  # noqa: E402
 
 import jamkit  # noqa: E402
+from jamkit import scenarios  # noqa: E402
+from jamkit.io import load_packing, save_packing  # noqa: E402
 from jamkit.newton import _contact_terms, _hessian, _rattlers, newton_direction  # noqa: E402
 from jamkit.protocols import scale_container  # noqa: E402
 from jamkit.relax.floor import krylov_floor  # noqa: E402
@@ -77,8 +80,19 @@ def factor_seconds(static) -> float:
     return time.process_time() - t
 
 
-def chain(n: int, links: int) -> list[dict]:
-    p = scale.start_packing(n, 0.0, 0)
+def start(n: int, rho: float):
+    """The static start at ``rho``: scale.py's cached one at its RHO_V, else scenarios.dense (cached too)."""
+    if rho == scale.RHO_V:
+        return scale.start_packing(n, 0.0, 0)
+    f = OUT / f"step_floor_start_n{n}_rho{rho:g}.npz"
+    if not f.exists():
+        OUT.mkdir(parents=True, exist_ok=True)
+        save_packing(scenarios.dense(n, rho, seed=0), f)
+    return load_packing(f)
+
+
+def chain(n: int, rho: float, links: int) -> list[dict]:
+    p = start(n, rho)
     rows = []
     for k in range(links):
         begin = scale_container(p, scale.SHRINK)
@@ -94,13 +108,13 @@ def chain(n: int, links: int) -> list[dict]:
         cheb = 0.5 * sqrt_kappa * math.log(2.0 * mass.residuals[0] / mass.target)
         per_step = fire_cpu / max(rep.steps, 1)
         newton = factor_seconds(q)
-        row = dict(n=n, link=k + 1, fire_steps=rep.steps, newton_iterations=rep.newton_iterations,
+        row = dict(n=n, rho_v=rho, link=k + 1, fire_steps=rep.steps, newton_iterations=rep.newton_iterations,
                    fire_cpu_s=fire_cpu, floor_mass=mass.steps, floor_identity=ident.steps,
                    n_live=mass.n_live, r0_over_target=float(mass.residuals[0] / mass.target),
                    sqrt_kappa=sqrt_kappa, chebyshev=cheb, newton_step_s=newton,
                    newton_in_fire_steps=newton / per_step, floor_cpu_s=floor_cpu)
         rows.append(row)
-        print(f"  N={n} link {k + 1}: FIRE {rep.steps} steps ({rep.newton_iterations} Newton), floor "
+        print(f"  N={n} rho_V={rho:g} link {k + 1}: FIRE {rep.steps} steps ({rep.newton_iterations} Newton), floor "
               f"{mass.steps} (mass) / {ident.steps} (identity), sqrt(kappa) {sqrt_kappa:.0f}, "
               f"Chebyshev {cheb:.0f}; one Newton step {newton * 1e3:.1f} ms = "
               f"{newton / per_step:.0f} FIRE steps  [floor {floor_cpu:.1f} s]", flush=True)
@@ -117,16 +131,17 @@ def chart(rows: list[dict], path: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(5.2, 4.2))
-    for n in sorted({r["n"] for r in rows}):
-        rs = [r for r in rows if r["n"] == n and r["floor_mass"]]
-        ax.loglog([r["floor_mass"] for r in rs], [r["fire_steps"] for r in rs], "o", label=f"N = {n}")
+    for n, rho in sorted({(r["n"], r["rho_v"]) for r in rows}):
+        rs = [r for r in rows if r["n"] == n and r["rho_v"] == rho and r["floor_mass"]]
+        ax.loglog([r["floor_mass"] for r in rs], [r["fire_steps"] for r in rs], "o",
+                  label=f"N = {n}, rho_V = {rho:g}")
     lo, hi = 50, 3 * max(r["fire_steps"] for r in rows)
     ax.plot([lo, hi], [lo, hi], "k-", lw=0.8, label="FIRE = floor")
     ax.axhline(GOAL, color="tab:red", ls="--", lw=0.8, label=f"issue 13 goal ({GOAL} steps)")
     ax.axvline(GOAL, color="tab:red", ls="--", lw=0.8)
     ax.set_xlabel("Krylov floor of the linear model (mass metric), steps")
     ax.set_ylabel("FIRE steps per 0.1 % shrink")
-    ax.set_title("No force-only method can go left of its floor", fontsize=9)
+    ax.set_title("Below the diagonal: out of reach of force-only methods (linear model)", fontsize=9)
     ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
@@ -137,46 +152,51 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[500, 2000, 5000])
     ap.add_argument("--links", type=int, default=4, help="successive 0.1 % shrinks per N")
+    ap.add_argument("--rho", type=float, nargs="+", default=[scale.RHO_V],
+                    help=f"densities of the starts (default {scale.RHO_V}, scale.py's; others are built)")
     a = ap.parse_args()
     info = _machine.print_machine()
-    print(f"0.1 % shrinks at rho_V {scale.RHO_V}, mu = 0, FIRE to tol 1e-6, {a.links} links per N", flush=True)
+    print(f"0.1 % shrinks at rho_V {', '.join(f'{r:g}' for r in a.rho)}, mu = 0, FIRE to tol 1e-6, "
+          f"{a.links} links per N and rho_V", flush=True)
     jamkit.relax(scale_container(scale.start_packing(a.sizes[0], 0.0, 0), scale.SHRINK), max_steps=20,
                  on_limit="flag")  # load the compiled kernels before anything is timed
     rows = []
     for n in a.sizes:
-        rows += chain(n, a.links)
+        for rho in a.rho:
+            rows += chain(n, rho, a.links)
     print()
-    head = (f"{'N':>6} {'links':>5} {'FIRE steps':>10} {'floor mass':>10} {'floor id':>8} {'FIRE/floor':>10} "
+    head = (f"{'N':>6} {'rho_V':>5} {'links':>5} {'FIRE steps':>10} {'floor mass':>10} {'floor id':>8} {'FIRE/floor':>10} "
             f"{'sqrt(kappa)':>11} {'Chebyshev':>9} {'Newton step = FIRE steps':>24}")
     print("medians over the links:")
     print(head)
     print("-" * len(head))
     summary = []
-    for n in a.sizes:
-        rs = [r for r in rows if r["n"] == n]
+    for n, rho in [(n, rho) for n in a.sizes for rho in a.rho]:
+        rs = [r for r in rows if r["n"] == n and r["rho_v"] == rho]
         ratio = [r["fire_steps"] / r["floor_mass"] for r in rs if r["floor_mass"]]
-        srow = dict(n=n, links=len(rs), fire_steps=_median(rs, "fire_steps"), floor_mass=_median(rs, "floor_mass"),
+        srow = dict(n=n, rho_v=rho, links=len(rs), fire_steps=_median(rs, "fire_steps"), floor_mass=_median(rs, "floor_mass"),
                     floor_identity=_median(rs, "floor_identity"),
                     fire_over_floor=statistics.median(ratio) if ratio else None,
                     sqrt_kappa=_median(rs, "sqrt_kappa"), chebyshev=_median(rs, "chebyshev"),
                     newton_in_fire_steps=_median(rs, "newton_in_fire_steps"))
         summary.append(srow)
         fmt = lambda v, w, f="{:.0f}": (f.format(v) if v is not None else "-").rjust(w)  # noqa: E731
-        print(f"{n:>6} {len(rs):>5} {fmt(srow['fire_steps'], 10)} {fmt(srow['floor_mass'], 10)} "
+        print(f"{n:>6} {rho:>5g} {len(rs):>5} {fmt(srow['fire_steps'], 10)} {fmt(srow['floor_mass'], 10)} "
               f"{fmt(srow['floor_identity'], 8)} {fmt(srow['fire_over_floor'], 10, '{:.2f}')} "
               f"{fmt(srow['sqrt_kappa'], 11)} {fmt(srow['chebyshev'], 9)} {fmt(srow['newton_in_fire_steps'], 24)}")
-    if len(summary) >= 2 and all(s["floor_mass"] for s in summary):
-        ns = np.log([s["n"] for s in summary])
+    at_rho = [s for s in summary if s["rho_v"] == a.rho[0]]
+    if len(at_rho) >= 2 and all(s["floor_mass"] for s in at_rho):
+        ns = np.log([s["n"] for s in at_rho])
         for key in ("fire_steps", "floor_mass"):
-            slope = np.polyfit(ns, np.log([s[key] for s in summary]), 1)[0]
-            print(f"growth with N of the median {key}: N^{slope:.2f}")
-    at_goal = [s for s in summary if s["n"] == 2000 and s["floor_mass"]]
+            slope = np.polyfit(ns, np.log([s[key] for s in at_rho]), 1)[0]
+            print(f"growth with N of the median {key} at rho_V {a.rho[0]:g}: N^{slope:.2f}")
+    at_goal = [s for s in summary if s["n"] == 2000 and s["rho_v"] == scale.RHO_V and s["floor_mass"]]
     if at_goal:
         verdict = "below" if at_goal[0]["floor_mass"] > GOAL else "not below"
         print(f"N = 2000: the goal of {GOAL} steps is {verdict} the floor of the linearised problem "
               f"({at_goal[0]['floor_mass']:.0f} steps, mass metric).")
     OUT.mkdir(parents=True, exist_ok=True)
-    (OUT / "step_floor.json").write_text(json.dumps(dict(machine=info, rho_v=scale.RHO_V, shrink=scale.SHRINK,
+    (OUT / "step_floor.json").write_text(json.dumps(dict(machine=info, rho_v=a.rho, shrink=scale.SHRINK,
                                                          goal=GOAL, rows=rows, summary=summary), indent=1))
     chart(rows, OUT / "step_floor.png")
     print(f"wrote {OUT / 'step_floor.json'} and {OUT / 'step_floor.png'}")
