@@ -7,7 +7,9 @@ reached, the start displaced from it as the shrink left it), the fewest force ev
 the stopping rule max |F| / fbar <= 1e-6 can hold, in the mass metric (methods scaled by M^-1) and in
 the identity metric (methods moving along F). It also prints the Chebyshev estimate of that floor from
 the spectrum, (sqrt(kappa) / 2) ln(2 r_0 / target), and the cost of one Newton factorisation (the
-step that leaves the Krylov space) in FIRE steps.
+step that leaves the Krylov space) in FIRE steps, and FIRE's steps on the same problem made linear (the
+start moved towards the static state until no contact changes, LINEAR_EPS = 1e-3 of the way out, with
+the tolerance scaled alike): FIRE's own distance from the floor, apart from the contact changes.
 
 The states: chains of successive 0.1 % wall-radius shrinks (positions kept) from ``scale.py``'s cached
 static start at rho_V = 0.85 for each N (or ``scenarios.dense`` at the densities ``--rho``), each link relaxed by the default FIRE (the same links as
@@ -52,6 +54,8 @@ from jamkit.system import System  # noqa: E402
 
 OUT = _machine.OUT
 GOAL = 200  # issue 13: median FIRE steps per 0.1 % shrink at N = 2000, mu = 0
+TOL = 1e-6  # the default stopping rule, max |F| / fbar
+LINEAR_EPS = 1e-3  # the shrink's displacement scaled by this: the same problem, linear
 
 
 def spectrum(static) -> tuple[float, float]:
@@ -99,6 +103,11 @@ def chain(n: int, rho: float, links: int) -> list[dict]:
         t = time.process_time()
         q, rep = jamkit.relax(begin)
         fire_cpu = time.process_time() - t
+        # The same problem made linear: the shrink's displacement from the static state scaled by
+        # LINEAR_EPS (no contact opens or closes), the tolerance scaled with it (the same reduction),
+        # so the floor is the same and FIRE's steps show its own distance from it.
+        near = begin.replace(positions=q.positions + LINEAR_EPS * (begin.positions - q.positions))
+        _, lin = jamkit.relax(near, tol=TOL * LINEAR_EPS, on_limit="flag")
         t = time.process_time()
         mass = krylov_floor(begin, q)
         ident = krylov_floor(begin, q, metric="identity")
@@ -109,12 +118,14 @@ def chain(n: int, rho: float, links: int) -> list[dict]:
         per_step = fire_cpu / max(rep.steps, 1)
         newton = factor_seconds(q)
         row = dict(n=n, rho_v=rho, link=k + 1, fire_steps=rep.steps, newton_iterations=rep.newton_iterations,
+                   fire_linear_steps=lin.steps if lin.converged else None,
                    fire_cpu_s=fire_cpu, floor_mass=mass.steps, floor_identity=ident.steps,
                    n_live=mass.n_live, r0_over_target=float(mass.residuals[0] / mass.target),
                    sqrt_kappa=sqrt_kappa, chebyshev=cheb, newton_step_s=newton,
                    newton_in_fire_steps=newton / per_step, floor_cpu_s=floor_cpu)
         rows.append(row)
-        print(f"  N={n} rho_V={rho:g} link {k + 1}: FIRE {rep.steps} steps ({rep.newton_iterations} Newton), floor "
+        print(f"  N={n} rho_V={rho:g} link {k + 1}: FIRE {rep.steps} steps ({rep.newton_iterations} Newton), "
+              f"linear regime {lin.steps}{'' if lin.converged else ' (unconverged)'}, floor "
               f"{mass.steps} (mass) / {ident.steps} (identity), sqrt(kappa) {sqrt_kappa:.0f}, "
               f"Chebyshev {cheb:.0f}; one Newton step {newton * 1e3:.1f} ms = "
               f"{newton / per_step:.0f} FIRE steps  [floor {floor_cpu:.1f} s]", flush=True)
@@ -165,7 +176,7 @@ def main() -> None:
         for rho in a.rho:
             rows += chain(n, rho, a.links)
     print()
-    head = (f"{'N':>6} {'rho_V':>5} {'links':>5} {'FIRE steps':>10} {'floor mass':>10} {'floor id':>8} {'FIRE/floor':>10} "
+    head = (f"{'N':>6} {'rho_V':>5} {'links':>5} {'FIRE steps':>10} {'linear':>6} {'floor mass':>10} {'floor id':>8} {'FIRE/floor':>10} "
             f"{'sqrt(kappa)':>11} {'Chebyshev':>9} {'Newton step = FIRE steps':>24}")
     print("medians over the links:")
     print(head)
@@ -174,14 +185,16 @@ def main() -> None:
     for n, rho in [(n, rho) for n in a.sizes for rho in a.rho]:
         rs = [r for r in rows if r["n"] == n and r["rho_v"] == rho]
         ratio = [r["fire_steps"] / r["floor_mass"] for r in rs if r["floor_mass"]]
-        srow = dict(n=n, rho_v=rho, links=len(rs), fire_steps=_median(rs, "fire_steps"), floor_mass=_median(rs, "floor_mass"),
+        srow = dict(n=n, rho_v=rho, links=len(rs), fire_steps=_median(rs, "fire_steps"),
+                    fire_linear_steps=_median(rs, "fire_linear_steps"), floor_mass=_median(rs, "floor_mass"),
                     floor_identity=_median(rs, "floor_identity"),
                     fire_over_floor=statistics.median(ratio) if ratio else None,
                     sqrt_kappa=_median(rs, "sqrt_kappa"), chebyshev=_median(rs, "chebyshev"),
                     newton_in_fire_steps=_median(rs, "newton_in_fire_steps"))
         summary.append(srow)
         fmt = lambda v, w, f="{:.0f}": (f.format(v) if v is not None else "-").rjust(w)  # noqa: E731
-        print(f"{n:>6} {rho:>5g} {len(rs):>5} {fmt(srow['fire_steps'], 10)} {fmt(srow['floor_mass'], 10)} "
+        print(f"{n:>6} {rho:>5g} {len(rs):>5} {fmt(srow['fire_steps'], 10)} {fmt(srow['fire_linear_steps'], 6)} "
+              f"{fmt(srow['floor_mass'], 10)} "
               f"{fmt(srow['floor_identity'], 8)} {fmt(srow['fire_over_floor'], 10, '{:.2f}')} "
               f"{fmt(srow['sqrt_kappa'], 11)} {fmt(srow['chebyshev'], 9)} {fmt(srow['newton_in_fire_steps'], 24)}")
     at_rho = [s for s in summary if s["rho_v"] == a.rho[0]]
