@@ -47,7 +47,7 @@ from scipy.sparse.linalg import eigsh  # noqa: E402
 import jamkit  # noqa: E402
 from jamkit import scenarios  # noqa: E402
 from jamkit.io import load_packing, save_packing  # noqa: E402
-from jamkit.newton import _contact_terms, _hessian, _rattlers, newton_direction  # noqa: E402
+from jamkit.newton import elastic_hessian, newton_direction  # noqa: E402
 from jamkit.protocols import scale_container  # noqa: E402
 from jamkit.relax.floor import krylov_floor  # noqa: E402
 from jamkit.system import System  # noqa: E402
@@ -61,10 +61,9 @@ LINEAR_EPS = 1e-3  # the shrink's displacement scaled by this: the same problem,
 def spectrum(static) -> tuple[float, float]:
     """lambda_min (the smallest eigenvalue above the zero modes) and lambda_max of M^-1/2 H M^-1/2 on the
     rigid network (rattlers removed), units K_n / m_S."""
-    s = System(static, "numpy")
-    (i, j, _, _, _), (kw, _, _, _) = _contact_terms(s)
-    live = np.repeat(~_rattlers(static.n, i, j, kw), 2)
-    H = _hessian(s, static.law.kn, s.boundary.wall_law(static.law).kn).tocsr()[live][:, live]
+    H, ratt = elastic_hessian(System(static, "numpy"))
+    live = np.repeat(~ratt, 2)
+    H = H.tocsr()[live][:, live]
     d = sp.diags(1.0 / np.sqrt(np.repeat(static.masses, 2)[live]))
     A = (d @ H @ d).tocsc()
     v0 = np.random.default_rng(0).standard_normal(A.shape[0])
@@ -78,9 +77,8 @@ def factor_seconds(static) -> float:
     """CPU seconds of one Newton step at ``static`` (Hessian assembly, factorisation, solve)."""
     s = System(static, "numpy")
     force, _ = s.forces()
-    kn, knw = static.law.kn, s.boundary.wall_law(static.law).kn
     t = time.process_time()
-    newton_direction(_hessian(s, kn, knw), force)
+    newton_direction(elastic_hessian(s)[0], force)
     return time.process_time() - t
 
 

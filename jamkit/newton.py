@@ -28,7 +28,7 @@ from scipy.sparse.linalg import splu, spsolve
 
 from . import constants as C
 
-__all__ = ["newton_finish", "newton_direction", "NewtonOutcome"]
+__all__ = ["elastic_hessian", "newton_finish", "newton_direction", "NewtonOutcome"]
 
 
 class NewtonOutcome(NamedTuple):
@@ -100,6 +100,16 @@ def _hessian(s, kn: float, knw: float):
     vals.append(diag)
     H = sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(2 * n, 2 * n))
     return H
+
+
+def elastic_hessian(s) -> tuple[sp.csc_matrix, np.ndarray]:
+    """The Hessian of the elastic energy of the frictionless System ``s`` at its positions (sparse CSC
+    (2N, 2N), the blocks K_c of the module docstring; rattler rows and columns replaced by K_n I) and the
+    rattler mask (N,): disks with fewer than 3 contacts among non-rattlers, walls counted, removed
+    iteratively. Units K_n (force per length)."""
+    (i, j, _, _, _), (kw, _, _, _) = _contact_terms(s)
+    law = s.packing.law
+    return _hessian(s, law.kn, s.boundary.wall_law(law).kn), _rattlers(s.pos.shape[0], i, j, kw)
 
 
 def _scrambled_dofs(n_dof: int) -> np.ndarray:

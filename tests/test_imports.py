@@ -174,7 +174,7 @@ LAYERS = {
                "stability"],
     "measures": ["measure", "formulas"],
     "solvers": ["relax", "relax.criterion", "relax.steplimit", "relax.fire", "relax.damped", "relax.lbfgs",
-                "relax.outcome", "newton", "dynamics"],
+                "relax.outcome", "relax.floor", "newton", "dynamics"],
     "protocols and scenes": ["predict", "protocols", "scenarios"],
     "teaching facade": ["space", "bodies", "events"],
     "I/O and runs": ["io", "runs", "ensemble", "report"],

@@ -40,7 +40,7 @@ import scipy.sparse as sp
 
 from ..constants import DEFAULT_TOL
 from ..errors import InputError
-from ..newton import _contact_terms, _hessian, _rattlers
+from ..newton import elastic_hessian
 from ..packing import Packing
 from ..system import System
 
@@ -131,11 +131,9 @@ def krylov_floor(start: Packing, static: Packing, tol: float = DEFAULT_TOL, *, m
     if not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol > 0):
         raise InputError(f"tol must be a positive finite number, got {tol!r}.")
     s = System(static, "numpy")
-    kn = static.law.kn
-    (i, j, _, _, _), (kw, _, _, _) = _contact_terms(s)
-    ratt = _rattlers(static.n, i, j, kw)
+    H, ratt = elastic_hessian(s)
     live = np.repeat(~ratt, 2)
-    H = _hessian(s, kn, s.boundary.wall_law(static.law).kn).tocsr()[live][:, live]
+    H = H.tocsr()[live][:, live]
     dx = static.boundary.displacement(start.positions - static.positions).ravel()[live]
     force = -(H @ dx)  # the linear model's force at the start
     _, stats = s.forces()
