@@ -134,6 +134,7 @@ def test_the_floor_is_reached_and_counts_its_steps(static):
     f = krylov_floor(start, static)
     assert f.steps is not None and f.steps == len(f.residuals) - 1
     assert f.residuals[-1] <= f.target < f.residuals[-2]
+    assert f.ratio_bound[-1] <= f.tol < f.ratio_bound[-2]  # the same step, in the stopping rule's ratio
     assert f.n_live == static.n
     short = krylov_floor(start, static, max_steps=2)
     assert short.steps is None and len(short.residuals) == 3

@@ -53,13 +53,21 @@ METRICS = ("mass", "identity")
 class KrylovFloor:
     """``steps``: the floor (None when ``max_steps`` did not reach the target); ``residuals``: r_0, r_1,
     ... (the metric's units: force / sqrt(mass) for 'mass', force K_n d_S for 'identity'); ``target``:
-    the residual the stopping rule needs; ``n_live``: disks in the rigid network (rattlers excluded)."""
+    the residual the stopping rule needs; ``n_live``: disks in the rigid network (rattlers excluded);
+    ``tol``: the stopping rule's tolerance."""
 
     steps: int | None
     residuals: np.ndarray
     target: float
     n_live: int
     metric: str
+    tol: float
+
+    @property
+    def ratio_bound(self) -> np.ndarray:
+        """tol r_k / target: after k force evaluations no method of the floor's class has a smaller
+        max |F| / fbar on the linear model (the stopping rule's own ratio, dimensionless)."""
+        return self.tol * self.residuals / self.target if self.target > 0 else np.zeros_like(self.residuals)
 
 
 def minimal_residuals(A, b: np.ndarray, target: float = 0.0, max_steps: int | None = None) -> np.ndarray:
@@ -149,4 +157,4 @@ def krylov_floor(start: Packing, static: Packing, tol: float = DEFAULT_TOL, *, m
         target = tol * fbar * math.sqrt(n_live)
     res = minimal_residuals(A.tocsr(), b, target, max_steps)
     reached = res[-1] <= target
-    return KrylovFloor(len(res) - 1 if reached else None, res, target, n_live, metric)
+    return KrylovFloor(len(res) - 1 if reached else None, res, target, n_live, metric, float(tol))

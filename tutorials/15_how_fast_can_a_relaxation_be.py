@@ -1,0 +1,129 @@
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#       format_version: '1.3'
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # How fast can a relaxation be?
+#
+# Every state of the paper's compression is a static packing: the container shrinks by a little and
+# the disks are moved until every force balances, $\max_i |F_i| \le 10^{-6}\,\bar f$ ($\bar f$ the mean
+# contact force). jamkit does that with FIRE, which takes about a thousand steps per 0.1 % shrink of
+# 2000 disks near jamming. Would a cleverer method need only a couple of hundred?
+#
+# Close to the static state $x^*$ the force is linear, $F(x) \approx -H\,(x - x^*)$, with $H$ the
+# Hessian of the elastic energy. A method that only moves the disks along forces it has computed
+# (scaled by the masses: gradient descent, heavy ball, conjugate gradients, FIRE) has, after $k$ force
+# evaluations, its disks somewhere in
+#
+# $$x_0 + \mathrm{span}\{M^{-1}F_0,\ (M^{-1}H)\,M^{-1}F_0,\ \dots,\ (M^{-1}H)^{k-1}M^{-1}F_0\},$$
+#
+# a *Krylov space*. The smallest force anywhere in that space can be computed exactly (it is the
+# MINRES residual of the linear problem), so there is a **floor**: the fewest force evaluations after
+# which *any* such method could meet the stopping rule (`jamkit.relax.floor.krylov_floor`). How high is
+# it? For a spectrum spread from $\lambda_{\min}$ to $\lambda_{\max}$, roughly
+# $\tfrac12\sqrt{\lambda_{\max}/\lambda_{\min}}\,\ln(2 r_0/r_{\rm target})$: the soft modes of a packing
+# near jamming ($\lambda_{\min} \to 0$) make every force-only method slow, whatever its parameters.
+#
+# Below: one 0.1 % shrink at several densities. For each, FIRE's largest force after $k$ steps, the
+# floor's bound on it, and FIRE on the *same shrink made linear* (started a thousand times closer to
+# $x^*$, with a thousand times smaller tolerance: the same reduction of the force, but no contact opens
+# or closes on the way).
+
+# %%
+import matplotlib.pyplot as plt
+import numpy as np
+from _common import SIZE, save
+
+import jamkit
+from jamkit import scenarios
+from jamkit.constants import DEFAULT_TOL
+from jamkit.protocols import scale_container
+from jamkit.relax.floor import krylov_floor
+
+#: Per size: disks and the densities of the static starts (rho_VC ~ 0.83 for these packings).
+FLOOR = {
+    "smoke": dict(n=120, rhos=(0.85, 1.2)),
+    "small": dict(n=500, rhos=(0.85, 1.0, 1.2)),
+    "paper": dict(n=2000, rhos=(0.85, 1.0, 1.2, 1.6)),
+}[SIZE]
+SHRINK = 0.999  # the 0.1 % radius shrink of one quasi-static step
+LINEAR = 1e-3   # how much closer to x* the linear version starts (and how much smaller its tolerance)
+
+
+# %%
+def residual_history(start, steps, tol):
+    """FIRE's max |F| / fbar after k steps, for k on a grid up to ``steps`` (FIRE is deterministic, so
+    stopping it after k steps gives the state of the full relaxation at step k)."""
+    ks = np.unique(np.geomspace(1, steps, 40).astype(int))
+    return ks, np.array([jamkit.relax(start, tol=tol, max_steps=int(k), on_limit="flag")[1].residual for k in ks])
+
+
+shrinks = []
+for rho in FLOOR["rhos"]:
+    begin = scale_container(scenarios.dense(FLOOR["n"], rho, seed=0), SHRINK)
+    static, rep = jamkit.relax(begin)
+    floor = krylov_floor(begin, static)
+    near = begin.replace(positions=static.positions + LINEAR * (begin.positions - static.positions))
+    _, lin = jamkit.relax(near, tol=DEFAULT_TOL * LINEAR)
+    shrinks.append(dict(rho=rho, begin=begin, near=near, fire=rep.steps, linear=lin.steps, floor=floor))
+
+print(f"One 0.1 % shrink of N = {FLOOR['n']} frictionless disks, relaxed to max |F| <= 1e-6 fbar")
+print(f"  {'rho_V':>6} {'FIRE':>6} {'FIRE, linear':>13} {'floor':>6} {'FIRE / floor':>13}")
+for s in shrinks:
+    print(f"  {s['rho']:6.2f} {s['fire']:6d} {s['linear']:13d} {s['floor'].steps:6d} {s['fire'] / s['floor'].steps:13.2f}")
+
+# %% [markdown]
+# The left panel follows the loosest packing. No force-only method can end up below the black curve,
+# so none can stop before it crosses the tolerance. (The curve bounds the root-mean-square force per
+# disk, and the largest force is at least that: at the start, when the wall pushes only the outer ring
+# of disks, the largest force sits far above it.) FIRE on the linear problem (dashed) runs parallel to
+# it, about twice as slow: that is what a method pays for not knowing $H$. The real shrink (solid) starts
+# the same way and then falls behind: contacts open and close while the packing settles into its new
+# state, and every change alters $H$ under the method's feet. The right panel shows the three counts
+# against density: the floor is highest near jamming, where the soft modes are softest.
+
+# %%
+fig, (ax, bx) = plt.subplots(1, 2, figsize=(10, 4))
+s = shrinks[0]
+k, r = residual_history(s["begin"], s["fire"], DEFAULT_TOL)
+kl, rl = residual_history(s["near"], s["linear"], DEFAULT_TOL * LINEAR)
+bound = s["floor"].ratio_bound
+ax.semilogy(k, r, "C0-", label="FIRE, the real shrink")
+ax.semilogy(kl, rl / LINEAR, "C0--", label="FIRE, the same shrink made linear (x 1/1e-3)")
+ax.semilogy(np.arange(len(bound)), bound, "k-", lw=1.5, label="floor: no force-only method below")
+ax.axhline(DEFAULT_TOL, color="tab:red", ls=":", label="stopping rule, 1e-6")
+ax.set_xlabel("force evaluations (FIRE steps)")
+ax.set_ylabel(r"max $|F|$ / $\bar f$")
+ax.set_title(fr"$\rho_V$ = {s['rho']:g}, N = {FLOOR['n']}", fontsize=10)
+ax.legend(fontsize=8)
+rhos = [s["rho"] for s in shrinks]
+bx.plot(rhos, [s["fire"] for s in shrinks], "C0o-", label="FIRE")
+bx.plot(rhos, [s["linear"] for s in shrinks], "C0s--", label="FIRE, linear")
+bx.plot(rhos, [s["floor"].steps for s in shrinks], "ko-", label="floor")
+bx.set_yscale("log")
+bx.set_xlabel(r"$\rho_V$ of the static start")
+bx.set_ylabel("force evaluations per 0.1 % shrink")
+bx.legend(fontsize=8)
+save(fig, "15_how_fast_can_a_relaxation_be.png")
+
+# %% [markdown]
+# What to take away:
+#
+# * The number of steps a relaxation needs is set by the packing (its softest modes and how many
+#   contacts change), not only by the integrator. FIRE sits within a factor of about two of the best any
+#   force-only method could do, as long as the contacts do not change.
+# * Beating the floor needs $H$ itself: Newton's method solves with it in one step per iteration, at the
+#   price of a sparse factorisation (a few hundred FIRE steps' worth at N = 2000). jamkit uses it to
+#   finish relaxations close to jamming, where FIRE is slowest (`jamkit.newton`).
+# * `python benchmarks/step_floor.py` repeats this at N = 500 to 20000: the floor grows as
+#   $N^{1/2}$ (the slowest elastic mode of a disk of radius $R \propto N^{1/2}$), FIRE on the real shrinks
+#   faster, because larger packings rearrange more.
