@@ -41,7 +41,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _machine  # noqa: E402
 import numpy as np  # noqa: E402
 import scale  # noqa: E402
-import scipy.sparse as sp  # noqa: E402
 from scipy.sparse.linalg import eigsh  # noqa: E402
 
 import jamkit  # noqa: E402
@@ -49,7 +48,7 @@ from jamkit import scenarios  # noqa: E402
 from jamkit.io import load_packing, save_packing  # noqa: E402
 from jamkit.newton import elastic_hessian, newton_direction  # noqa: E402
 from jamkit.protocols import scale_container  # noqa: E402
-from jamkit.relax.floor import krylov_floor  # noqa: E402
+from jamkit.relax.floor import krylov_floor, linear_operator  # noqa: E402
 from jamkit.system import System  # noqa: E402
 
 OUT = _machine.OUT
@@ -61,11 +60,7 @@ LINEAR_EPS = 1e-3  # the shrink's displacement scaled by this: the same problem,
 def spectrum(static) -> tuple[float, float]:
     """lambda_min (the smallest eigenvalue above the zero modes) and lambda_max of M^-1/2 H M^-1/2 on the
     rigid network (rattlers removed), units K_n / m_S."""
-    H, ratt = elastic_hessian(System(static, "numpy"))
-    live = np.repeat(~ratt, 2)
-    H = H.tocsr()[live][:, live]
-    d = sp.diags(1.0 / np.sqrt(np.repeat(static.masses, 2)[live]))
-    A = (d @ H @ d).tocsc()
+    A = linear_operator(static)[0].tocsc()
     v0 = np.random.default_rng(0).standard_normal(A.shape[0])
     lmax = float(eigsh(A, k=1, which="LA", return_eigenvectors=False, tol=1e-8, v0=v0)[0])
     # Shift-invert just below 0: the zero modes (rigid rotation in the wall, translations in a box) first.

@@ -183,10 +183,9 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant("predictor_guard", "a prediction is accepted even when it raises the elastic energy", (
         Edit("jamkit/predict.py", "        if energy < energy0:\n", "        if True:\n"),
     )),
-    Mutant("floor_metric", "the Krylov floor's mass metric scales the operator but not the start's force "
-           "(b = F_0 instead of M^-1/2 F_0: the floor of a space no method explores)", (
-        Edit("jamkit/relax/floor.py", "A, b = scale @ H @ scale, force / np.sqrt(m)",
-             "A, b = scale @ H @ scale, force"),
+    Mutant("floor_metric", "the Krylov floor's mass metric scales the operator but not the start's "
+           "displacement (b = -A dx instead of -A M^1/2 dx: the floor of a space no method explores)", (
+        Edit("jamkit/relax/floor.py", "b = -(A @ (np.sqrt(m) * dx))", "b = -(A @ dx)"),
     )),
     Mutant("floor_rotation", "the Krylov floor's Givens rotation skips the previous rotation of its column "
            "(the residuals no longer are the minimal ones)", (

@@ -6,21 +6,22 @@ The minimal residuals are held to an independent computation: over the eigenbasi
 with p(0) = 1, written in a Chebyshev basis on the spectrum (well conditioned). Two theorems bound them:
 a Krylov space reaches the exact solution at the degree of b's minimal polynomial, and no further than
 the shifted Chebyshev polynomial, r_k <= 2 ((sqrt(kappa) - 1) / (sqrt(kappa) + 1))^k r_0. The packing's
-linear model is held to a Hessian built by central differences of the kernel's forces (independent of
-jamkit.newton): a start displaced along one mode of M^-1/2 H M^-1/2 is solved in one step in the mass
-metric, and not in the identity metric, whose modes differ because the two disk sizes differ in mass.
+linear model is held to a Hessian built by central differences of the kernel's forces (conftest.hessian,
+independent of jamkit.newton): a start displaced along one mode of M^-1/2 H M^-1/2 is solved in one step
+in the mass metric, and not in the identity metric, whose modes differ because the two disk sizes differ
+in mass.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import hessian
 
 from jamkit import scenarios
 from jamkit.errors import InputError
 from jamkit.measure import rattlers
 from jamkit.relax.floor import krylov_floor, minimal_residuals
-from jamkit.system import System
 
 
 def _spd(n: int, kappa: float, seed: int):
@@ -94,25 +95,12 @@ def static():
     return q
 
 
-def _fd_hessian(p, h=1e-7):
-    """-dF/dx by central differences of the numpy kernel (2N x 2N), symmetrised."""
-    n = p.n
-    H = np.zeros((2 * n, 2 * n))
-    for a in range(2 * n):
-        dx = np.zeros((n, 2))
-        dx.flat[a] = h
-        fp, _ = System(p.replace(positions=p.positions + dx), "numpy").forces()
-        fm, _ = System(p.replace(positions=p.positions - dx), "numpy").forces()
-        H[:, a] = -(fp - fm).ravel() / (2 * h)
-    return 0.5 * (H + H.T)
-
-
 def _displaced(p, dx):
     return p.replace(positions=p.positions + dx.reshape(-1, 2))
 
 
 def test_a_start_along_one_mode_is_one_step_from_the_floor_in_its_metric(static):
-    H = _fd_hessian(static)
+    H = hessian(static)
     m = np.repeat(static.masses, 2)
     assert m.max() > 1.5 * m.min()  # bidisperse: the two metrics have different modes
     lam, vec = np.linalg.eigh(H / np.sqrt(np.outer(m, m)))

@@ -44,9 +44,11 @@ from ..newton import elastic_hessian
 from ..packing import Packing
 from ..system import System
 
-__all__ = ["KrylovFloor", "krylov_floor", "minimal_residuals"]
+__all__ = ["KrylovFloor", "krylov_floor", "linear_operator", "minimal_residuals"]
 
 METRICS = ("mass", "identity")
+_FRICTIONAL = ("the Krylov floor is for frictionless packings (mu = 0): with friction the force is not the "
+               "gradient of an energy.")
 
 
 @dataclass(frozen=True)
@@ -123,38 +125,49 @@ def minimal_residuals(A, b: np.ndarray, target: float = 0.0, max_steps: int | No
     return np.array(res)
 
 
+def linear_operator(static: Packing, metric: str = "mass") -> tuple[sp.csr_matrix, np.ndarray]:
+    """The operator A of the floor's linear model at the frictionless ``static`` state and the mask of
+    its dofs (2N,): the Hessian on the rigid network (rattlers removed), mass-scaled M^-1/2 H M^-1/2
+    for ``metric='mass'`` (units K_n / m), H itself for 'identity' (units K_n)."""
+    if metric not in METRICS:
+        raise InputError(f"unknown metric {metric!r}; choose one of {', '.join(METRICS)}.")
+    if static.law.frictional:
+        raise InputError(_FRICTIONAL)
+    H, ratt = elastic_hessian(System(static, "numpy"))
+    live = np.repeat(~ratt, 2)
+    H = H.tocsr()[live][:, live]
+    if metric == "mass":
+        scale = sp.diags(1.0 / np.sqrt(np.repeat(static.masses, 2)[live]))
+        H = scale @ H @ scale
+    return H.tocsr(), live
+
+
 def krylov_floor(start: Packing, static: Packing, tol: float = DEFAULT_TOL, *, metric: str = "mass",
                  max_steps: int | None = None) -> KrylovFloor:
     """The floor of force evaluations from ``start`` to ``static`` (its relaxed, frictionless static
     state) on the linear model of the module docstring, for the stopping rule max |F| / fbar <= ``tol``
-    (fbar: ``static``'s mean contact force). ``metric``: 'mass' (methods scaled by M^-1) or 'identity'."""
-    if metric not in METRICS:
-        raise InputError(f"unknown metric {metric!r}; choose one of {', '.join(METRICS)}.")
-    if start.law.frictional or static.law.frictional:
-        raise InputError("the Krylov floor is for frictionless packings (mu = 0): with friction the force "
-                         "is not the gradient of an energy.")
+    (fbar: ``static``'s mean contact force). ``metric``: 'mass' (methods scaled by M^-1) or 'identity'
+    (checked by :func:`linear_operator`)."""
+    if start.law.frictional:  # static's law: linear_operator
+        raise InputError(_FRICTIONAL)
     if start.n != static.n or not np.array_equal(start.radii, static.radii):
         raise InputError("start and static must be the same disks (the same number and radii): pass a "
                          "packing and the static state it relaxed to.")
     if not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol > 0):
         raise InputError(f"tol must be a positive finite number, got {tol!r}.")
-    s = System(static, "numpy")
-    H, ratt = elastic_hessian(s)
-    live = np.repeat(~ratt, 2)
-    H = H.tocsr()[live][:, live]
+    A, live = linear_operator(static, metric)
     dx = static.boundary.displacement(start.positions - static.positions).ravel()[live]
-    force = -(H @ dx)  # the linear model's force at the start
-    _, stats = s.forces()
+    _, stats = System(static, "numpy").forces()
     fbar = stats.normal_force_sum / stats.n_contacts if stats.n_contacts else 0.0
-    n_live = int((~ratt).sum())
+    n_live = int(live.sum()) // 2
     if metric == "mass":
+        # b = M^-1/2 F_0 with F_0 = -H dx = -M^1/2 A M^1/2 dx: b = -A (M^1/2 dx).
         m = np.repeat(static.masses, 2)[live]
-        scale = sp.diags(1.0 / np.sqrt(m))
-        A, b = scale @ H @ scale, force / np.sqrt(m)
+        b = -(A @ (np.sqrt(m) * dx))
         target = tol * fbar * math.sqrt(n_live / float(m.min())) if n_live else 0.0
     else:
-        A, b = H, force
+        b = -(A @ dx)  # the linear model's force at the start
         target = tol * fbar * math.sqrt(n_live)
-    res = minimal_residuals(A.tocsr(), b, target, max_steps)
+    res = minimal_residuals(A, b, target, max_steps)
     reached = res[-1] <= target
     return KrylovFloor(len(res) - 1 if reached else None, res, target, n_live, metric, float(tol))
