@@ -13,6 +13,7 @@ import io as _io
 import json
 import os
 import re
+import stat
 import tempfile
 import zipfile
 import zlib
@@ -26,7 +27,8 @@ from .errors import InputError
 from .law import LinearContact
 from .packing import Packing
 
-__all__ = ["save_packing", "load_packing", "check_writable", "atomic_write_bytes", "atomic_write_text",
+__all__ = ["save_packing", "load_packing", "check_writable", "check_input_file", "atomic_write_bytes",
+           "atomic_write_text",
            "write_xyz", "write_lammps_data", "read_xyz", "read_xyz_frames", "read_lammps_data",
            "write_xyz_trajectory", "write_lammps_dump", "export_run", "packing_format", "READ_FORMATS",
            "EXPORT_FORMATS"]
@@ -58,6 +60,8 @@ def check_writable(path: str | os.PathLike, *, directory: bool = False) -> Path:
     process may write into. (A file system can still refuse later, e.g. when full; writers report that
     too.)
     """
+    if not directory:
+        _check_file_target(path)
     path = Path(path)
     name = repr(str(path))
     if str(path) in ("", "."):
@@ -86,6 +90,91 @@ def check_writable(path: str | os.PathLike, *, directory: bool = False) -> Path:
     return path
 
 
+#: What a file that is not a regular file is, by its stat type (for the sentence that refuses it).
+_SPECIAL_KINDS = {stat.S_IFDIR: "a directory", stat.S_IFCHR: "a character device", stat.S_IFBLK: "a block device",
+                  stat.S_IFIFO: "a FIFO (named pipe)", stat.S_IFSOCK: "a socket"}
+
+
+def _kind_of(mode: int) -> str:
+    return _SPECIAL_KINDS.get(stat.S_IFMT(mode), "not a regular file")
+
+
+def _ends_in_separator(text: str) -> bool:
+    return text.endswith("/") or (os.altsep is not None and text.endswith(os.altsep)) or text.endswith(os.sep)
+
+
+def _check_file_target(path: str | os.PathLike) -> None:
+    """Refuse an output file path that names a directory (a trailing slash, or an existing directory) or
+    an existing file that is not a regular file (a device, FIFO or socket): an atomic rename would
+    replace that node with a regular file, so it is left as it is."""
+    text = os.fspath(path)
+    if isinstance(text, bytes):
+        text = os.fsdecode(text)
+    if text and _ends_in_separator(text):
+        raise InputError(f"output {text!r} ends in {text[-1]!r}, which names a directory; give the name of a "
+                         "file (in it or elsewhere).")
+    try:
+        mode = os.stat(text).st_mode
+    except (OSError, ValueError):  # absent (the usual case), or unreachable: the writer says why
+        return
+    if stat.S_ISDIR(mode):
+        raise InputError(f"output {text!r} is a directory; give the name of a file (in it or elsewhere).")
+    if not stat.S_ISREG(mode):
+        raise InputError(f"output {text!r} exists and is {_kind_of(mode)}, not a regular file; jamkit writes "
+                         "only regular files and leaves it as it is: choose another path.")
+
+
+def check_input_file(path: str | os.PathLike, what: str = "packing file") -> Path:
+    """Check, before opening it, that ``path`` is an existing regular file (a symbolic link to one is
+    fine); raise :class:`InputError` saying what it is otherwise. A FIFO is refused at once instead of
+    blocking the reader until something writes into it, a device instead of being read for ever.
+
+    >>> check_input_file("/dev/null")
+    Traceback (most recent call last):
+    ...
+    jamkit.errors.InputError: packing file '/dev/null' is a character device, not a regular file; give a file.
+    """
+    p = Path(path)
+    name = repr(os.fspath(path) if not isinstance(path, bytes) else os.fsdecode(path))
+    try:
+        mode = os.stat(p).st_mode
+    except FileNotFoundError:
+        if p.is_symlink():
+            raise InputError(f"{what} {name} is a symbolic link to a file that does not exist.") from None
+        raise InputError(f"{what} {name} does not exist.") from None
+    except (OSError, ValueError) as exc:
+        reason = getattr(exc, "strerror", None) or exc
+        raise InputError(f"cannot read {what} {name} ({reason}).") from None
+    if not stat.S_ISREG(mode):
+        raise InputError(f"{what} {name} is {_kind_of(mode)}, not a regular file; give a file.")
+    return p
+
+
+def _umask() -> int:
+    """The process's umask, read without changing it where the system says it (Linux's
+    /proc/self/status), else by setting and restoring it."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    old = os.umask(0o022)
+    os.umask(old)
+    return old
+
+
+def new_file_mode() -> int:
+    """The permissions a newly created file gets, ``0o666 & ~umask`` (0o644 under umask 022), which
+    :func:`atomic_write_bytes` gives its output instead of ``mkstemp``'s private 0o600.
+
+    >>> old = os.umask(0o027); mode = new_file_mode(); _ = os.umask(old); oct(mode)
+    '0o640'
+    """
+    return 0o666 & ~_umask()
+
+
 def _make_parents(path: Path) -> list[Path]:
     """Create the missing parent directories of ``path``; return those created (outermost first)."""
     missing = []
@@ -98,13 +187,25 @@ def _make_parents(path: Path) -> list[Path]:
     return list(reversed(missing))
 
 
-def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically: a temporary file in the same directory, fsync, rename.
+def atomic_write_bytes(path: str | os.PathLike, data: bytes, *, fsync: bool = True) -> None:
+    """Write ``data`` to ``path`` atomically: a temporary file in the same directory, fsync (unless
+    ``fsync=False``), rename. The one file-writing layer of jamkit; its rules:
 
-    Missing parent directories are created. If the write fails, nothing is left behind (neither the
-    temporary file nor directories this call created) and :class:`InputError` names the path and the
-    system's reason.
+    * a path ending in a slash, an existing directory, device, FIFO or socket is refused
+      (:class:`InputError`) and left as it is; only a regular file is replaced;
+    * the file gets the umask's permissions (:func:`new_file_mode`, 0o644 under umask 022);
+    * missing parent directories are created; if the write fails, nothing is left behind (neither the
+      temporary file nor directories this call created) and :class:`InputError` names the path and
+      the system's reason.
+
+    >>> import tempfile
+    >>> d = tempfile.mkdtemp()
+    >>> atomic_write_bytes(os.path.join(d, "sub/"), b"x")
+    Traceback (most recent call last):
+    ...
+    jamkit.errors.InputError: output '.../sub/' ends in '/', which names a directory; give the name of ...
     """
+    _check_file_target(path)
     path = Path(path)
     created: list[Path] = []
     tmp = None
@@ -115,7 +216,9 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
             fh.flush()
-            os.fsync(fh.fileno())
+            if fsync:
+                os.fsync(fh.fileno())
+        os.chmod(tmp, new_file_mode())
         os.replace(tmp, path)
     except BaseException as exc:
         if tmp is not None and os.path.exists(tmp):
@@ -269,16 +372,13 @@ def load_packing(path: str | os.PathLike, format: str | None = None,
     shape or type, a packing that :class:`Packing` refuses) raises :class:`InputError` naming the file.
     Pickled arrays are never loaded.
     """
+    check_input_file(path)  # before anything opens it: a FIFO would block the first read
     fmt, given = packing_format(path, format)
     if fmt == "xyz":
         return read_xyz(path, container=container or given)
     if fmt == "lammps":
         return read_lammps_data(path, container=container or given)
     path = Path(path)
-    if not path.exists():
-        raise InputError(f"packing file {str(path)!r} does not exist.")
-    if not path.is_file():
-        raise InputError(f"packing file {str(path)!r} is not a regular file.")
     try:
         data = _read_npz(path)
     except OSError as exc:  # unreadable: permissions, I/O errors
@@ -347,6 +447,8 @@ def packing_format(path: str | os.PathLike, format: str | None = None) -> tuple[
 
 def _is_zip(path: str | os.PathLike) -> bool:
     try:
+        if not stat.S_ISREG(os.stat(path).st_mode):
+            return False  # never open a FIFO or device to sniff it: the reader refuses it by name
         with open(path, "rb") as fh:
             return fh.read(4) == b"PK\x03\x04"
     except OSError:
@@ -664,9 +766,7 @@ def read_xyz(path: str | os.PathLike, *, frame: int = -1, container: str | Bound
 
 def read_xyz_frames(path: str | os.PathLike, *, container: str | Boundary | None = None) -> list[Packing]:
     """Every frame of an extended XYZ file (a trajectory), as :func:`read_xyz` reads one."""
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(f"packing file {str(path)!r} does not exist.")
+    path = check_input_file(path)
     return _xyz_frames(path, container)
 
 
@@ -770,10 +870,8 @@ def read_lammps_data(path: str | os.PathLike, *, container: str | Boundary | Non
     frictionless with K_n = 1. The density column is not used: jamkit's masses are pi r^2. A triclinic
     box, other atom styles and malformed lines raise :class:`InputError` naming the line.
     """
-    path = Path(path)
+    path = check_input_file(path)
     where = str(path)
-    if not path.is_file():
-        raise InputError(f"packing file {where!r} does not exist.")
     lines = path.read_text(encoding="utf-8", errors="replace").splitlines()
     if not lines:
         raise InputError(f"{where} is empty.")

@@ -3,7 +3,7 @@
 Layout of a run directory (one :class:`RunDirectory` owns it)::
 
     run.json        parameters, start packing (N, boundary, law), jamkit version, status, jamming point
-    run.lock        advisory lock (fcntl.flock): one writer at a time
+    run.lock        advisory lock (flock on POSIX, msvcrt.locking on Windows): one writer at a time
     checkpoint.npz  the commit point: the last finished state's packing, every row so far, the timings,
                     and, once the run has jammed, the jamming bracket's two packings (springs included)
     states.csv      one row per static state (columns STATE_COLUMNS), rewritten from the checkpoint;
@@ -28,7 +28,6 @@ see :func:`jamkit.measure.bulk_modulus`).
 from __future__ import annotations
 
 import csv
-import fcntl
 import hashlib
 import io as _io
 import json
@@ -57,7 +56,15 @@ from .constants import (
     SIZE_RATIO,
 )
 from .errors import InputError, JamkitError, RunDirectoryError
-from .io import atomic_write_text, load_packing, packing_arrays, save_packing, write_json
+from .io import (
+    atomic_write_bytes,
+    atomic_write_text,
+    check_input_file,
+    load_packing,
+    packing_arrays,
+    save_packing,
+    write_json,
+)
 from .kernels import KERNELS
 from .measure import bulk_modulus, is_jammed
 from .packing import Packing, require_memory
@@ -280,6 +287,7 @@ def read_states(path: str | os.PathLike) -> dict[str, np.ndarray]:
     path = Path(path)
     if path.is_dir():
         path = path / "states.csv"
+    check_input_file(path, "states file")  # a FIFO named states.csv would block the read
     try:
         with open(path, newline="", encoding="utf-8") as fh:
             text = fh.read()
@@ -320,14 +328,7 @@ def _write_derived(path: Path, text: str) -> None:
     only the checkpoint needs to survive a crash of the machine; a killed process loses no page cache.
     A state then costs two fsyncs (checkpoint, packing file) instead of four: fsync was a third of the
     time of ``benchmarks/compression.py --quick`` on a busy disk."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    atomic_write_bytes(path, text.encode("utf-8"), fsync=False)
 
 
 def _packing_bytes(p: Packing) -> np.ndarray:
@@ -594,19 +595,51 @@ class RunDirectory:
 
 
 def acquire_lock(path: Path, busy: str) -> int:
-    """Take the advisory lock ``fcntl.flock(LOCK_EX | LOCK_NB)`` on the file ``path`` (created if need be)
-    and return its descriptor (closing it, or the process dying, releases the lock); raise
-    :class:`RunDirectoryError` with the sentence ``busy`` when another process holds it."""
+    """Take an exclusive, non-blocking advisory lock on the file ``path`` (created if need be) and return
+    its descriptor (closing it, or the process dying, releases the lock); raise
+    :class:`RunDirectoryError` with the sentence ``busy`` when another process holds it.
+
+    The lock is ``fcntl.flock(LOCK_EX | LOCK_NB)`` where fcntl exists (POSIX) and
+    ``msvcrt.locking(LK_NBLCK)`` on the file's first byte on Windows; both modules are imported here,
+    lazily, so that importing jamkit needs neither."""
     try:
         fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
     except OSError as exc:
         raise RunDirectoryError(f"cannot create the lock file {str(path)!r} ({exc.strerror}).") from None
     try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError:
+        locked = _try_lock(fd)
+    except BaseException:
         os.close(fd)
-        raise RunDirectoryError(busy) from None
+        raise
+    if not locked:
+        os.close(fd)
+        raise RunDirectoryError(busy)
     return fd
+
+
+def _try_lock(fd: int) -> bool:
+    """True when this call took the exclusive lock on ``fd``, False when another process holds it."""
+    try:
+        import fcntl
+    except ImportError:
+        fcntl = None
+    if fcntl is not None:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            return False
+        return True
+    try:
+        import msvcrt
+    except ImportError:
+        raise RunDirectoryError("this system offers neither fcntl nor msvcrt file locks, so jamkit cannot make "
+                                "sure one process at a time writes a run directory.") from None
+    try:
+        os.lseek(fd, 0, os.SEEK_SET)
+        msvcrt.locking(fd, msvcrt.LK_NBLCK, 1)
+    except OSError:
+        return False
+    return True
 
 
 def _check_empty(d: Path, allow: set[str] = frozenset()) -> None:
