@@ -25,6 +25,7 @@ from __future__ import annotations
 import csv
 import io as _io
 import os
+import re
 import sys
 import warnings
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -47,6 +48,8 @@ AVERAGED_COLUMNS = ("rho_v", "z", "z_no_rattlers", "p_star", "k_star", "u_mean",
 SCHEDULER_ENV = "JAMKIT_SCHEDULER"
 _SCHEDULER_KINDS = ("auto", "dask", "processes")
 #: What a run's entry says when its worker process died on both attempts.
+#: How long to try to reach a scheduler given by address before refusing it.
+_CONNECT_TIMEOUT = "10s"
 _DIED_TWICE = "its worker process died twice (killed or out of memory); rerun the command to resume it"
 
 
@@ -127,12 +130,17 @@ def _run_members(d: Path, jobs, params: dict, which: dict, workers: int, schedul
     scheduler = resolve_scheduler(scheduler)
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise InputError(f"workers must be a positive integer, got {workers!r}.")
+    _check_ensemble_dir(d)  # before anything is created or locked: a refusal leaves the directory as it was
+    created = _make_dirs(d)
+    lock = d / _LOCK
+    lock_existed = lock.exists()
     try:
-        d.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise RunDirectoryError(f"cannot create the ensemble directory {str(d)!r} ({exc.strerror}).") from None
-    fd = acquire_lock(d / "ensemble.lock", f"{str(d)!r} is in use by another jamkit ensemble; wait for it to "
-                      "finish or choose another --out.")
+        fd = acquire_lock(lock, f"{str(d)!r} is in use by another jamkit ensemble; wait for it to "
+                          "finish or choose another --out.")
+    except BaseException:
+        _remove_made(d, created, lock if not lock_existed else None)
+        raise
+    finished = False
     try:
         from tqdm import tqdm
 
@@ -147,9 +155,63 @@ def _run_members(d: Path, jobs, params: dict, which: dict, workers: int, schedul
         summary = {"params": params, **which, **_summarise(d, jobs, results, retried, grid_step), "scheduler": used,
                    "dashboard": dashboard}
         write_json(d / "ensemble.json", summary)
+        finished = True
     finally:
-        os.close(fd)
+        if not finished:  # a refusal (an unreachable scheduler) or an interruption: no debris of this call
+            _remove_made(d, created, lock if not lock_existed else None)
+        os.close(fd)  # after the unlink: the lock is held until the file is gone
     return summary
+
+
+_LOCK = "ensemble.lock"
+#: What an ensemble directory holds besides its member run directories (seed_XXXX, start_XXXX).
+_ENSEMBLE_FILES = frozenset({"ensemble.json", "ensemble.csv", "ensemble.png", _LOCK})
+_MEMBER = re.compile(r"(seed|start)_\d{4,}")
+
+
+def _check_ensemble_dir(d: Path) -> None:
+    """Refuse an ``out`` that exists and is not an ensemble directory: a file, or a directory holding
+    anything but ensemble.* files and seed_XXXX / start_XXXX run directories (the rule ``compress``
+    follows for a run directory: nothing is written into a directory jamkit did not make)."""
+    if not d.exists():
+        return
+    if not d.is_dir():
+        raise RunDirectoryError(f"output {str(d)!r} exists and is not a directory; choose another --out.")
+    foreign = sorted(name for name in os.listdir(d) if name not in _ENSEMBLE_FILES
+                     and not (_MEMBER.fullmatch(name) and (d / name).is_dir()))
+    if foreign:
+        shown = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
+        raise RunDirectoryError(f"output directory {str(d)!r} exists and holds files that are not a jamkit "
+                                f"ensemble's ({shown}); choose another --out (an empty or new directory, or an "
+                                "ensemble's own to resume it).")
+
+
+def _make_dirs(d: Path) -> list[Path]:
+    """Create ``d`` and its missing parents; return those created (outermost first)."""
+    missing = []
+    p = d
+    while not p.exists() and p != p.parent:
+        missing.append(p)
+        p = p.parent
+    try:
+        for m in reversed(missing):
+            m.mkdir()
+    except OSError as exc:
+        _remove_made(d, [m for m in reversed(missing) if m.exists()], None)
+        raise RunDirectoryError(f"cannot create the ensemble directory {str(d)!r} ({exc.strerror}).") from None
+    return list(reversed(missing))
+
+
+def _remove_made(d: Path, created: list[Path], lock: Path | None) -> None:
+    """Undo what one ensemble call made when it ends without a summary: its lock file, and the
+    directories it created as long as they are empty (member runs that started stay, to be resumed)."""
+    if lock is not None:
+        lock.unlink(missing_ok=True)
+    for m in reversed(created):
+        try:
+            m.rmdir()
+        except OSError:
+            break
 
 
 def _summarise(d: Path, jobs, results: dict, retried: list[str], grid_step: float) -> dict:
@@ -216,7 +278,7 @@ def _on_dask_scheduler(jobs, address: str, client, announce, tick) -> tuple[dict
     own = None
     if client is None:
         try:
-            client = own = Client(address, timeout="10s")
+            client = own = Client(address, timeout=_CONNECT_TIMEOUT)
         except (OSError, TimeoutError, ValueError) as exc:
             raise InputError(f"cannot reach the dask scheduler at {address} ({exc}); start it with "
                              "`dask scheduler` or check the address.") from None

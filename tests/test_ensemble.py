@@ -178,3 +178,64 @@ def test_progress_bar_counts_finished_runs(tmp_path, capsys):
                  "numpy", "--seeds", "2", "--workers", "1", "--scheduler", "processes", "--out",
                  str(tmp_path / "cli")]) == 0
     assert "2/2" not in capsys.readouterr().err
+
+
+# --- refusals leave nothing behind; nothing is written into a directory jamkit did not make (issue 25) ---
+
+def _tree(d):
+    return sorted(str(p.relative_to(d)) for p in d.rglob("*"))
+
+
+@pytest.mark.parametrize(("address", "via"), [
+    ("tcp://127.0.0.1:1", "option"), ("tcp://no-such-host.invalid:8786", "option"),
+    ("tcp://127.0.0.1:99999", "option"), ("tcp://:8786", "option"), ("tcp://127.0.0.1:1", "environment")])
+def test_an_unreachable_scheduler_leaves_no_lock(tmp_path, monkeypatch, capsys, address, via):
+    # Defect: the ensemble took OUT/ensemble.lock (and made OUT) before connecting, and left both behind.
+    import jamkit.ensemble
+
+    monkeypatch.setattr(jamkit.ensemble, "_CONNECT_TIMEOUT", "1s", raising=False)  # dask retries until then
+    new, empty = tmp_path / "new" / "e", tmp_path / "empty"
+    empty.mkdir()
+    for out in (new, empty):
+        argv = ["ensemble", "--n", "10", "--seeds", "1", "--out", str(out), "--quiet"]
+        if via == "option":
+            argv += ["--scheduler", address]
+        else:
+            monkeypatch.setenv("JAMKIT_SCHEDULER", address)
+        assert main(argv) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "cannot reach the dask scheduler" in err[0], err
+    assert _tree(tmp_path) == ["empty"]  # OUT/ensemble.lock gone, and OUT's new parents too
+
+
+def test_ensemble_refuses_an_unrelated_non_empty_directory(tmp_path, capsys):
+    # Defect: ensemble wrote ensemble.* and seed_* into a directory it did not make (compress refuses it).
+    d = tmp_path / "mine"
+    d.mkdir()
+    (d / "thesis.tex").write_text("keep")
+    (d / "seed_0000").write_text("a file, not a run directory")
+    before = _tree(d)
+    assert main(["ensemble", "--n", "10", "--seeds", "1", "--out", str(d), "--scheduler", "processes",
+                 "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "not a jamkit ensemble's (seed_0000, thesis.tex)" in err[0], err
+    assert _tree(d) == before
+    # A run directory of compress is not an ensemble either; the check runs before the lock is taken.
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "run.json").write_text("{}")
+    with pytest.raises(RunDirectoryError, match="not a jamkit ensemble's"):
+        run_ensemble(run, SPLIT, [1], workers=1, scheduler="processes")
+    assert _tree(run) == ["run.json"]
+
+
+def test_an_ensemble_directory_is_still_accepted(tmp_path):
+    # The rule must not refuse an ensemble's own directory: a killed one (lock and members, no summary)
+    # resumes, and so does a finished one (plus its plot).
+    d = tmp_path / "e"
+    (d / "seed_0002").mkdir(parents=True)
+    (d / "ensemble.lock").write_text("")
+    s = run_ensemble(d, SPLIT, [2], workers=1, scheduler="processes")
+    assert s["n_runs"] == 1 and not s["failed"]
+    (d / "ensemble.png").write_bytes(b"")
+    assert run_ensemble(d, SPLIT, [2], workers=1, scheduler="processes")["n_runs"] == 1
