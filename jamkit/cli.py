@@ -156,10 +156,14 @@ def cmd_relax(a) -> int:
 
 
 def cmd_measure(a) -> int:
-    from .io import load_packing
+    from .io import load_packing, run_states
     from .measure import measure
 
-    m = measure(load_packing(a.packing, format=a.format), phi=a.phi)
+    path = a.packing
+    if Path(path).is_dir():  # a run directory: its last saved state, its files checked against the run's record
+        path = run_states(path)[-1]
+        print(f"measuring {path}", file=sys.stderr)
+    m = measure(load_packing(path, format=a.format), phi=a.phi)
     if a.json:
         print(json_text(m))
     else:
@@ -269,6 +273,9 @@ def cmd_draw(a) -> int:
 
 def cmd_animate(a) -> int:
     from .animate import animate_run
+    from .io import verify_run_files
+
+    verify_run_files(a.rundir)  # before any frame is drawn: every state's file is the one the run wrote
 
     out = animate_run(a.rundir, a.out, fps=a.fps, every=a.every, color=a.color, force_scale=a.force_scale)
     print(f"wrote {out}")
@@ -526,7 +533,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_relax)
 
     s = command("measure", "measure a static packing")
-    s.add_argument("packing", metavar="PACKING.npz", help="packing file to measure")
+    s.add_argument("packing", metavar="PACKING.npz", help="packing file to measure, or a run directory (its last "
+                   "saved state, after checking its packing files against the run's record)")
     s.add_argument("--json", action="store_true", help="print the measures as JSON")
     s.add_argument("--phi", action="store_true", help="also compute phi (exact union area; slower)")
     _add_format_option(s)

@@ -10,7 +10,8 @@ Layout of a run directory (one :class:`RunDirectory` owns it)::
                     deterministic: same parameters -> same bytes, killed and resumed or not
     timings.csv     wall-clock seconds per state (TIMING_COLUMNS); the only file that measures time
     packings/       state_XXXXX.npz every ``save_every`` states and the last; bracket_lower/upper.npz;
-                    jamming.npz (the refined jamming packing)
+                    jamming.npz (the refined jamming packing); SHA256SUMS, the sha256 of each of these
+                    files as the run wrote it (kept in the checkpoint; names relative to packings/)
 
 The life of a run is a small state machine: *created* (run.json, status "running", written only after
 every option has been validated; a start that fails before its first state leaves nothing behind) ->
@@ -57,12 +58,17 @@ from .constants import (
 )
 from .errors import InputError, JamkitError, RunDirectoryError
 from .io import (
+    RUN_DIGESTS,
+    _save_packing_digest,
     atomic_write_bytes,
     atomic_write_text,
     check_input_file,
+    digests_text,
     load_packing,
     packing_arrays,
     save_packing,
+    sha256_file,
+    verify_run_files,
     write_json,
 )
 from .kernels import KERNELS
@@ -236,6 +242,7 @@ class Checkpoint:
     bracket: tuple[int, int] | None = None
     lower: Packing | None = None
     upper: Packing | None = None
+    digests: dict[str, str] = field(default_factory=dict)  # packings/ file name -> sha256 of what was written
 
 
 # --- file helpers -----------------------------------------------------------------------------------
@@ -288,6 +295,7 @@ def read_states(path: str | os.PathLike) -> dict[str, np.ndarray]:
     if path.is_dir():
         path = path / "states.csv"
     check_input_file(path, "states file")  # a FIFO named states.csv would block the read
+    verify_run_files(path.parent)  # the packings beside it are the ones the run wrote (no record: not checked)
     try:
         with open(path, newline="", encoding="utf-8") as fh:
             text = fh.read()
@@ -310,6 +318,11 @@ def read_states(path: str | os.PathLike) -> dict[str, np.ndarray]:
         raise RunDirectoryError(f"{str(path)!r} line {len(rows) + 1} does not end in a newline: the file was "
                                 "cut mid-row; rewrite it from the run (jamkit compress --resume).")
     return {name.strip(): np.array([_to_float(r[i]) for r in rows], dtype=float) for i, name in enumerate(names)}
+
+
+def _save_recorded(ck: Checkpoint, path: Path, p: Packing) -> None:
+    """Save a packing file of the run and record its sha256 in ``ck.digests`` (committed with ``ck``)."""
+    ck.digests[path.name] = _save_packing_digest(p, path)
 
 
 def _save_checkpoint(path: Path, p: Packing, arrays: dict) -> None:
@@ -462,6 +475,9 @@ class RunDirectory:
         rd = cls(d, meta)
         _ = rd.params  # validate the stored parameters and checkpoint before anything is touched
         rd.checkpoint()
+        # The committed states' files must be the run's own; a state file saved but not yet committed
+        # (a kill between the two) is not in the record and is written again.
+        verify_run_files(d, states_only=True, allow_unrecorded=True)
         rd._lock()
         try:
             ck = rd.checkpoint()  # again under the lock: another writer may have committed meanwhile
@@ -526,13 +542,16 @@ class RunDirectory:
                 lower = _packing_from_bytes(z["bracket_lower"]) if "bracket_lower" in z.files else None
                 upper = _packing_from_bytes(z["bracket_upper"]) if "bracket_upper" in z.files else None
             bracket = tuple(extra["bracket"]) if extra.get("bracket") else None
+            digests = extra.get("digests")
+            if digests is None:  # written by jamkit before the digests: take the files as they are now
+                digests = {f.name: sha256_file(f) for f in sorted((self.path / "packings").glob("*.npz"))}
             timings = extra.get("timings")
             if timings is None:  # written by jamkit before timings.csv: the timings were a column
                 timings = [{"index": r["index"], "wall_seconds": r.pop("wall_seconds", None), "session": 0}
                            for r in rows]
             if bracket is not None and lower is None:  # ... and kept the bracket in packings/ only
                 lower, upper = (load_packing(self.path / "packings" / f"state_{i:05d}.npz") for i in bracket)
-            return Checkpoint(p, rows, timings, extra["elapsed"], bracket, lower, upper)
+            return Checkpoint(p, rows, timings, extra["elapsed"], bracket, lower, upper, dict(digests))
         except (KeyError, ValueError, TypeError, InputError) as exc:
             raise RunDirectoryError(f"{str(path)!r} is damaged ({exc}); start the run afresh in a new --out.") from None
 
@@ -560,8 +579,9 @@ class RunDirectory:
         the commit; states.csv and timings.csv follow from it."""
         index = ck.rows[-1]["index"]
         if save_packing_file:
-            save_packing(ck.packing, self.path / "packings" / f"state_{index:05d}.npz")
-        extra = {"timings": ck.timings, "elapsed": ck.elapsed, "bracket": list(ck.bracket) if ck.bracket else None}
+            _save_recorded(ck, self.path / "packings" / f"state_{index:05d}.npz", ck.packing)
+        extra = {"timings": ck.timings, "elapsed": ck.elapsed, "bracket": list(ck.bracket) if ck.bracket else None,
+                 "digests": ck.digests}
         arrays = {"run_rows": np.array(json.dumps(ck.rows, allow_nan=True)), "run_extra": np.array(json.dumps(extra))}
         if ck.lower is not None:
             arrays.update(bracket_lower=_packing_bytes(ck.lower), bracket_upper=_packing_bytes(ck.upper))
@@ -572,9 +592,16 @@ class RunDirectory:
         self._write_tables(ck)
         _kill_point("commit")
 
-    def finish(self, jamming: dict | None, timings: dict, rows: list[dict], kernel_used: str) -> None:
+    def finish(self, jamming: dict | None, timings: dict, rows: list[dict], kernel_used: str,
+               digests: dict[str, str] | None = None) -> None:
         rho_vc = jamming.get("rho_vc") if jamming else None
         _derive(rows, rho_vc)
+        if digests is not None:  # the record of packings/, with the jamming packing just written
+            digests = dict(digests)
+            if (self.path / "packings" / "jamming.npz").is_file():
+                digests["jamming.npz"] = sha256_file(self.path / "packings" / "jamming.npz")
+            if digests:
+                atomic_write_text(self.path / "packings" / RUN_DIGESTS, digests_text(digests))
         # fsynced: once run.json says "complete", resume no longer rewrites states.csv from the checkpoint.
         atomic_write_text(self.path / "states.csv", _csv_text(STATE_COLUMNS, rows))
         self.meta.update(status="complete", timings=timings, jamming=jamming, kernel_used=kernel_used)
@@ -589,6 +616,8 @@ class RunDirectory:
     def _write_tables(self, ck: Checkpoint) -> None:
         _write_states(self.path / "states.csv", ck.rows)
         _write_derived(self.path / "timings.csv", _csv_text(TIMING_COLUMNS, ck.timings))
+        if ck.digests:
+            _write_derived(self.path / "packings" / RUN_DIGESTS, digests_text(ck.digests))
 
     def _write_meta(self) -> None:
         write_json(self.path / "run.json", self.meta)
@@ -770,13 +799,13 @@ def _run(rd: RunDirectory, par: RunParams, start: Packing | None, progress: bool
         # The compression carries state of its own that the checkpoint does not hold: recompute the
         # path from the start, checking it against the recorded states, and go on from there.
         replay = Checkpoint(ck.packing, ck.rows, ck.timings)
-        ck = Checkpoint(_start_packing(par, _load_start(par))[0], [], [], elapsed=ck.elapsed)
+        ck = Checkpoint(_start_packing(par, _load_start(par))[0], [], [], elapsed=ck.elapsed, digests=ck.digests)
         fresh = True
     if fresh or not _is_last(ck.rows[-1]["rho_v"], par):
         _compress_into(rd, par, ck, fresh, session, t_run, elapsed0, progress, replay)
     timings["compression_seconds"] = ck.elapsed  # summed over sessions
     jamming = _jamming(rd, par, ck, timings)
-    rd.finish(jamming, timings, ck.rows, _kernel_name(par.kernel))
+    rd.finish(jamming, timings, ck.rows, _kernel_name(par.kernel), ck.digests)
     return RunResult(ck.rows, jamming, timings, rd.path, ck.timings)
 
 
@@ -842,8 +871,8 @@ def _compress_into(rd, par, ck: Checkpoint, fresh: bool, session: int, t_run: fl
         if fj is not None and fj == len(ck.rows) - 1 and fj > 0:
             # The first jammed state: keep the bracket (last unjammed, first jammed) with the checkpoint.
             ck.bracket, ck.lower, ck.upper = (ck.rows[fj - 1]["index"], st.index), prev, st.packing
-            save_packing(prev, rd.path / "packings" / "bracket_lower.npz")
-            save_packing(st.packing, rd.path / "packings" / "bracket_upper.npz")
+            _save_recorded(ck, rd.path / "packings" / "bracket_lower.npz", prev)
+            _save_recorded(ck, rd.path / "packings" / "bracket_upper.npz", st.packing)
         ck.packing = st.packing
         _derive(ck.rows, None if fj is None else ck.rows[fj]["rho_v"])
         ck.elapsed = elapsed0 + time.perf_counter() - t_run

@@ -308,3 +308,79 @@ def test_no_top_level_unix_only_import():
             names = ({a.name.split(".")[0] for a in node.names} if isinstance(node, ast.Import)
                      else {node.module.split(".")[0]} if isinstance(node, ast.ImportFrom) and node.module else set())
             assert not names & unix_only, f"{f.relative_to(ROOT)} imports {names & unix_only} at the top"
+
+
+# --- run-directory integrity: every packing file's sha256 is recorded and checked by every reader ------
+
+def _copy_run(rundir: Path, dest: Path) -> Path:
+    import shutil
+
+    shutil.copytree(rundir, dest)
+    return dest
+
+
+READERS = {
+    "export": lambda d, o: ["export", str(d), "--out", str(o / "t.xyz")],
+    "animate": lambda d, o: ["animate", str(d), "--out", str(o / "m.gif")],
+    "plot": lambda d, o: ["plot", str(d), "--out", str(o / "p.png")],
+    "measure": lambda d, o: ["measure", str(d)],
+    "resume": lambda d, o: ["compress", "--resume", "--out", str(d), "--quiet"],
+}
+
+
+def test_the_record_is_what_sha256sum_reads(rundir, tmp_path):
+    # An independent reader of the record: coreutils' sha256sum checks every file the run lists.
+    import shutil
+
+    if shutil.which("sha256sum") is None:
+        pytest.skip("sha256sum is not installed")
+    d = _copy_run(rundir, tmp_path / "moved")  # a copy elsewhere verifies: the names are relative
+    listed = (d / "packings" / "SHA256SUMS").read_text().split()[1::2]
+    saved = sorted(f.name for f in (d / "packings").glob("*.npz"))
+    assert listed == saved and "state_00000.npz" in listed
+    r = subprocess.run(["sha256sum", "--check", "--strict", "SHA256SUMS"], cwd=d / "packings",
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
+    for reader, argv in READERS.items():
+        out = tmp_path / f"out_{reader}"
+        out.mkdir()
+        assert main(argv(d, out)) == 0, reader
+
+
+@pytest.mark.parametrize("reader", list(READERS))
+@pytest.mark.parametrize("damage", ["swapped", "missing", "foreign"])
+def test_a_swapped_packing_is_named_by_every_reader(rundir, tmp_path, capsys, reader, damage):
+    # Defect: a run directory whose state file was replaced by another valid packing (N = 60 instead of
+    # the run's N = 20) went into animate and export without a word.
+    d = _copy_run(rundir, tmp_path / "r")
+    state = d / "packings" / "state_00001.npz"
+    if damage == "swapped":
+        save_packing(jamkit.random_loose_packing(60, 0.4, seed=9), state)
+        named = "state 1 (packings/state_00001.npz) is not the file the run wrote"
+    elif damage == "missing":
+        state.unlink()
+        named = "state 1 (packings/state_00001.npz) is missing"
+    else:
+        if reader == "resume":
+            pytest.skip("a resume writes uncommitted state files again")
+        save_packing(jamkit.random_loose_packing(60, 0.4, seed=9), d / "packings" / "state_00007.npz")
+        named = "state 7 (packings/state_00007.npz) is not in the run's record"
+    out = tmp_path / "out"
+    out.mkdir()
+    capsys.readouterr()
+    assert main(READERS[reader](d, out)) == 2
+    assert named in _one_error_line(capsys)
+    assert list(out.iterdir()) == []
+
+
+def test_api_readers_verify_the_run(rundir, tmp_path):
+    from jamkit.errors import RunDirectoryError
+    from jamkit.io import export_run
+    from jamkit.runs import read_states
+
+    d = _copy_run(rundir, tmp_path / "r")
+    save_packing(jamkit.random_loose_packing(60, 0.4, seed=9), d / "packings" / "state_00002.npz")
+    for call in (lambda: read_states(d), lambda: export_run(d, tmp_path / "t.xyz"),
+                 lambda: run_compression(d, resume=True)):
+        with pytest.raises(RunDirectoryError, match=r"state 2 \(packings/state_00002.npz\)"):
+            call()
