@@ -75,8 +75,55 @@ def _count(text: str) -> int:
     return _integer(text, "a count", 1)
 
 
+#: Bounds of the count, rate and scale options that no library call checks before the work starts,
+#: each with its reason (the run options' bounds live in RunParams: MAX_RUN_STATES).
+MAX_STEPS = 2**62  # the compiled kernels count steps in 64-bit integers
+MAX_SEEDS = 10_000
+MAX_WORKERS = 61  # the largest process pool Windows allows (concurrent.futures)
+FPS_RANGE = (0.01, 100.0)  # GIF frame delays: whole hundredths of a second, at most 655.35 s
+FORCE_SCALE_RANGE = (1e-12, 1e3)  # K_n d_S
+
+
+def _bounded_count(text: str, what: str, maximum: int, reason: str) -> int:
+    value = _integer(text, what, 1)
+    if value > maximum:
+        raise argparse.ArgumentTypeError(f"{what} must be at most {maximum}, got {value}: {reason}.")
+    return value
+
+
 def _steps(text: str) -> int:
-    return _integer(text, "a step limit", 1)
+    return _bounded_count(text, "a step limit", MAX_STEPS, "the compiled kernels count steps in 64-bit integers")
+
+
+def _seed_count(text: str) -> int:
+    return _bounded_count(text, "the number of seeds", MAX_SEEDS, "each seed is a run directory of its own, "
+                          "and more runs than that in one ensemble directory is a mistyped option")
+
+
+def _workers(text: str) -> int:
+    return _bounded_count(text, "the number of workers", MAX_WORKERS, "a process pool holds at most 61 worker "
+                          "processes on Windows, and more single-threaded workers than cores only share them")
+
+
+def _in_range(text: str, what: str, bounds: tuple[float, float], reason: str) -> float:
+    value = _positive_number(text)
+    lo, hi = bounds
+    if not lo <= value <= hi:
+        raise argparse.ArgumentTypeError(f"{what} must lie in [{lo:g}, {hi:g}], got {text}: {reason}.")
+    return value
+
+
+def _fps(text: str) -> float:
+    return _in_range(text, "fps", FPS_RANGE, "a GIF stores each frame's delay in whole hundredths of a second "
+                     "(at most 655.35 s), so above 100 frames per second the delay rounds to 0, which viewers "
+                     "replace by their own")
+
+
+def _force_scale(text: str) -> float:
+    return _in_range(text, "the force scale", FORCE_SCALE_RANGE,
+                     "lines are drawn 0.1 d_S wide at this force, so below 1e-12 K_n d_S (the round-off of "
+                     "float64 positions) every contact is drawn at the widest and above 1e3 (700 times the "
+                     "largest normal force two disks can exert, 1.4 K_n d_S) every line is thinner than 1e-4 d_S")
 
 
 def _writable(text: str, directory: bool) -> str:
@@ -276,6 +323,10 @@ def cmd_animate(a) -> int:
     from .io import verify_run_files
 
     verify_run_files(a.rundir)  # before any frame is drawn: every state's file is the one the run wrote
+    saved = len(list((Path(a.rundir) / "packings").glob("state_*.npz")))
+    if saved > 1 and a.every >= saved:
+        raise InputError(f"--every {a.every} would keep only the first of the {saved} saved states of "
+                         f"{a.rundir}, a movie of one frame; use --every {saved - 1} or less.")
 
     out = animate_run(a.rundir, a.out, fps=a.fps, every=a.every, color=a.color, force_scale=a.force_scale)
     print(f"wrote {out}")
@@ -554,10 +605,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = command("ensemble", "the same compression for several seeds in parallel, and averages")
     _add_run_options(s)
-    s.add_argument("--seeds", type=_count, default=4, help="number of seeds (runs)")
+    s.add_argument("--seeds", type=_seed_count, default=4, help=f"number of seeds (runs), at most {MAX_SEEDS}")
     s.add_argument("--first-seed", type=_seed, default=0, metavar="SEED",
                    help="seeds are FIRST_SEED, FIRST_SEED + 1, ...")
-    s.add_argument("--workers", type=_count, default=_default(run_ensemble, "workers"),
+    s.add_argument("--workers", type=_workers, default=_default(run_ensemble, "workers"),
                    help="number of parallel worker processes")
     s.add_argument("--scheduler", default=None, metavar="auto|dask|processes|tcp://HOST:PORT",
                    help="where the runs execute: auto (dask when it is installed, else a process pool), a local "
@@ -585,9 +636,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("packing", metavar="PACKING", help="packing file to draw")
     s.add_argument("--out", default=None, type=_output_file, metavar="FIGURE",
                    help="figure file (default: the packing file's name with .png)")
-    s.add_argument("--force-scale", type=_positive_number, default=None, metavar="F", dest="force_scale",
-                   help="reference force for the line widths, units K_n d_S (default: this packing's largest "
-                        "force); give the same value to compare pictures")
+    s.add_argument("--force-scale", type=_force_scale, default=None, metavar="F", dest="force_scale",
+                   help="reference force for the line widths, units K_n d_S, in [1e-12, 1e3] (default: this "
+                        "packing's largest force); give the same value to compare pictures")
     s.add_argument("--color", default="species", metavar="MODE",
                    help="colour disks by 'species' or by their own 'pressure', or colour the force lines by "
                         "'force' (0 to --force-scale, with a colour bar)")
@@ -598,13 +649,13 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("rundir", metavar="RUNDIR", help="run directory (its packings/state_*.npz)")
     s.add_argument("--out", default=None, type=_output_file, metavar="MOVIE",
                    help="movie file, .gif, .mp4 (needs ffmpeg) or .html (default: RUNDIR/run.gif)")
-    s.add_argument("--fps", type=_positive_number, default=4.0, help="frames per second")
+    s.add_argument("--fps", type=_fps, default=4.0, help="frames per second, in [0.01, 100]")
     s.add_argument("--every", type=_count, default=1, help="use every k-th saved state")
     s.add_argument("--color", default="species", metavar="MODE",
                    help="colour disks by 'species' or by their own 'pressure', or force lines by 'force'")
-    s.add_argument("--force-scale", type=_positive_number, default=None, metavar="F", dest="force_scale",
-                   help="reference force for the line widths, units K_n d_S (default: the densest frame's "
-                        "largest force, one scale for the whole movie)")
+    s.add_argument("--force-scale", type=_force_scale, default=None, metavar="F", dest="force_scale",
+                   help="reference force for the line widths, units K_n d_S, in [1e-12, 1e3] (default: the "
+                        "densest frame's largest force, one scale for the whole movie)")
     s.set_defaults(func=cmd_animate)
 
     s = command("export", "export a packing to extended XYZ (OVITO, ASE) or a LAMMPS data file, "

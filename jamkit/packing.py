@@ -82,11 +82,28 @@ def _as_array(name: str, value, shape_tail: tuple[int, ...], dtype=float) -> np.
     if raw.ndim != 1 + len(shape_tail) or raw.shape[1:] != shape_tail:
         want = "(N" + "".join(f", {s}" for s in shape_tail) + ")"
         raise InputError(f"{name} must have shape {want}, got {raw.shape}.")
+    if dtype is float and raw.dtype.kind == "f" and raw.dtype.itemsize < 8:
+        _refuse_narrow_float(name, raw)
     arr = np.array(raw, dtype=dtype, order="C")  # a private copy: the caller's array stays theirs
     if dtype is float and not np.all(np.isfinite(arr)):
         raise InputError(f"{name} contains NaN or infinite values.")
     arr.setflags(write=False)
     return arr
+
+
+def _refuse_narrow_float(name: str, raw: np.ndarray) -> None:
+    """Refuse floats narrower than float64, stating what they already lost: half their spacing at the
+    largest magnitude present (units of the field, d_S for positions). jamkit computes in float64 and
+    does not widen them silently: the overlaps near jamming (1e-6 d_S and less) are below float16's
+    and float32's resolution at the coordinates of any container."""
+    finite = raw[np.isfinite(raw)]
+    top = np.abs(finite).max() if finite.size else raw.dtype.type(1)
+    loss = float(np.spacing(raw.dtype.type(top))) / 2
+    raise InputError(f"{name} are {raw.dtype} numbers, which carry only {np.finfo(raw.dtype).nmant + 1} significant "
+                     f"bits: at magnitudes up to {float(top):.3g} each is already rounded by up to {loss:.2g} (in its own "
+                     "units); jamkit computes in float64, where the overlaps near jamming are as small as 1e-6 d_S, "
+                     f"and does not widen them silently: pass np.asarray({name}, dtype=float) if that loss is "
+                     "acceptable.")
 
 
 _KIND_NAMES = {"c": "complex", "b": "boolean", "U": "text", "S": "bytes", "O": "Python objects",

@@ -74,7 +74,16 @@ from .io import (
 from .kernels import KERNELS
 from .measure import bulk_modulus, is_jammed
 from .packing import Packing, require_memory
-from .protocols import PROTOCOLS, compress, compress_to, find_jamming_point, jam_at_pressure, refine_jamming, squeeze_to
+from .protocols import (
+    LOG_STEP_START,
+    PROTOCOLS,
+    compress,
+    compress_to,
+    find_jamming_point,
+    jam_at_pressure,
+    refine_jamming,
+    squeeze_to,
+)
 from .relax import METHODS, relax
 from .scenarios import loose
 
@@ -89,6 +98,10 @@ STATE_COLUMNS = (
 )
 #: timings.csv: the state, its wall-clock seconds, and the session (0 = first, k = k-th resume) that made it.
 TIMING_COLUMNS = ("index", "wall_seconds", "session")
+#: The most states one run may make (checked from d_rho and log_steps before it starts): each state is a
+#: relaxation, a row and a packing file, so more (days of relaxations, a states.csv of megabytes) is a
+#: mistyped option (log_steps = 1e9 used to ask for a 33.9 GiB density grid before the first state).
+MAX_RUN_STATES = 100_000
 #: A state counts as the last one when its rho_V is within this relative distance of rho_end
 #: (compress lands on rho_end exactly up to round-off of the stretch ratios).
 _END_RTOL = 1e-12
@@ -170,11 +183,28 @@ class RunParams:
             raise InputError(f"log_steps (points per decade, 0 = off) must be an integer >= 0, got {self.log_steps!r}.")
         if self.log_steps and (self.adaptive or self.protocol != "nonaffine"):
             raise InputError("log_steps works with the nonaffine protocol and without adaptive steps.")
+        self._check_state_count()
         for name in ("adaptive", "rescale_positions", "refine_jamming", "stepwise_start"):
             if not isinstance(getattr(self, name), bool):
                 raise InputError(f"{name} must be true or false, got {getattr(self, name)!r}.")
         if self.from_packing is not None and not isinstance(self.from_packing, str):
             raise InputError(f"from_packing must be a file name, got {self.from_packing!r}.")
+
+    def _check_state_count(self) -> None:
+        """Refuse a d_rho or log_steps that would make more than MAX_RUN_STATES states (an upper estimate:
+        log-spaced states run from LOG_STEP_START above a jamming density that is > 0)."""
+        if self.log_steps:
+            decades = max(math.log10(self.rho_end / LOG_STEP_START), 0.0)
+            count, what = self.log_steps * decades, (f"log_steps = {self.log_steps} states per decade over up to "
+                                                     f"{decades:.1f} decades of Delta rho_V")
+            fix = f"use at most {int(MAX_RUN_STATES / max(decades, 1.0))} per decade"
+        else:
+            count = (self.rho_end - self.rho_start) / self.d_rho
+            what = f"d_rho = {self.d_rho!r} from rho_start = {self.rho_start!r} to rho_end = {self.rho_end!r}"
+            fix = f"use d_rho >= {(self.rho_end - self.rho_start) / MAX_RUN_STATES:.3g}"
+        if count > MAX_RUN_STATES:
+            raise InputError(f"{what} would make about {count:.3g} states, more than the {MAX_RUN_STATES} a run may "
+                             f"hold (each is a relaxation and a packing file); {fix}.")
 
 
 def params_from_packing(path: str | os.PathLike, **overrides) -> RunParams:

@@ -72,6 +72,8 @@ def _bad_files(d) -> None:
     variant("frictional_bad_springs", mu=np.array(0.5), spins=np.zeros(n), spring_pairs=np.array([[0, 10**6]]),
             spring_vectors=np.zeros((1, 2)), wall_springs=np.zeros((n, 2)))
     variant("velocities_wrong_rows", velocities=np.zeros((n + 1, 2)))
+    variant("float16_positions", positions=pos.astype(np.float16))
+    variant("float32_radii", radii=p.radii.astype(np.float32))
     np.savez(d / "pickled.npz", positions=np.array([{"a": 1}], dtype=object))
     np.save(d / "single.npy", pos)
     (d / "single.npy").rename(d / "npy_renamed.npz")
@@ -254,6 +256,20 @@ CASES = {
     "theory-check cut in last cell": ["theory-check", "{run:cut_in_last_cell}"],
     "theory-check short row": ["theory-check", "{run:short_row}"],
     "theory-check not a run": ["theory-check", "{out}"],
+    # --- bounds on counts, rates and scales (issue 25); BOUND_REASONS holds what each must say ---
+    "compress log-steps 1e9": ["compress", "--n", "10", "--log-steps", "1000000000", "--quiet", "--out", "{out}/r"],
+    "compress d-rho 1e-300": ["compress", "--n", "10", "--d-rho", "1e-300", "--quiet", "--out", "{out}/r"],
+    "ensemble log-steps 1e9": ["ensemble", "--n", "10", "--log-steps", "1000000000", "--out", "{out}/e"],
+    "ensemble seeds 1e9": ["ensemble", "--n", "10", "--seeds", "1000000000", "--out", "{out}/e"],
+    "ensemble workers 1e5": ["ensemble", "--n", "10", "--workers", "100000", "--out", "{out}/e"],
+    "relax max-steps 1e20": ["relax", "{good}", "--max-steps", "100000000000000000000", "--out", "{out}/o.npz"],
+    "draw force-scale 1e-300": ["draw", "{good}", "--force-scale", "1e-300", "--out", "{out}/d.png"],
+    "draw force-scale 1e300": ["draw", "{good}", "--force-scale", "1e300", "--out", "{out}/d.png"],
+    "animate fps 1e300": ["animate", "{out}", "--fps", "1e300", "--out", "{out}/m.gif"],
+    "animate fps 1e-300": ["animate", "{out}", "--fps", "1e-300", "--out", "{out}/m.gif"],
+    "animate force-scale 1e-300": ["animate", "{out}", "--force-scale", "1e-300", "--out", "{out}/m.gif"],
+    "measure float16 positions": ["measure", "{bad:float16_positions}"],
+    "measure float32 radii": ["measure", "{bad:float32_radii}"],
     # --- the top level ---
     "no command": [],
     "unknown command": ["squash", "--n", "10"],
@@ -381,6 +397,33 @@ def _check_refused(argv, inputs, tmp_path, capsys) -> None:
 @pytest.mark.parametrize("argv", CASES.values(), ids=CASES.keys())
 def test_bad_input_is_refused_in_one_line(argv, inputs, tmp_path, capsys):
     _check_refused(argv, inputs, tmp_path, capsys)
+
+
+#: The reason each bound states (issue 25: a bound without its reason is a riddle).
+BOUND_REASONS = {
+    "compress log-steps 1e9": "more than the 100000 a run may hold (each is a relaxation",
+    "compress d-rho 1e-300": "use d_rho >= 5e-06",
+    "ensemble log-steps 1e9": "use at most 16449 per decade",
+    "ensemble seeds 1e9": "each seed is a run directory of its own",
+    "ensemble workers 1e5": "at most 61 worker processes on Windows",
+    "relax max-steps 1e20": "count steps in 64-bit integers",
+    "draw force-scale 1e-300": "round-off of float64 positions",
+    "draw force-scale 1e300": "every line is thinner than 1e-4 d_S",
+    "animate fps 1e300": "whole hundredths of a second",
+    "animate fps 1e-300": "at most 655.35 s",
+    "animate force-scale 1e-300": "must lie in [1e-12, 1000]",
+    "measure float16 positions": "positions are float16 numbers, which carry only 11 significant bits",
+    "measure float32 radii": "radii are float32 numbers, which carry only 24 significant bits",
+}
+
+
+@pytest.mark.parametrize("case", BOUND_REASONS)
+def test_bounds_say_why(case, inputs, tmp_path, capsys):
+    # Defect: --log-steps 1e9 was a MemoryError traceback, --fps 1e300 a GIF with delays 0, float16 read silently.
+    out = tmp_path / "out"
+    out.mkdir()
+    assert _call(_expand(CASES[case], inputs, out)) == 2
+    assert BOUND_REASONS[case] in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("argv", RUNDIR_CASES.values(), ids=RUNDIR_CASES.keys())

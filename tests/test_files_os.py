@@ -384,3 +384,31 @@ def test_api_readers_verify_the_run(rundir, tmp_path):
                  lambda: run_compression(d, resume=True)):
         with pytest.raises(RunDirectoryError, match=r"state 2 \(packings/state_00002.npz\)"):
             call()
+
+
+# --- bounds that need a packing or a run ------------------------------------------------------------
+
+@pytest.mark.parametrize("dtype", ["float16", "float32"])
+def test_narrow_floats_are_refused_with_their_loss(dtype):
+    # Defect: float16 positions were widened silently, about 1e-3 d_S off. The stated loss must bound the
+    # rounding the caller's numbers already suffered (measured here against the float64 originals).
+    import re
+
+    import numpy as np
+
+    p = _packing()
+    narrow = p.positions.astype(dtype)
+    with pytest.raises(InputError, match=f"positions are {dtype} numbers") as info:
+        jamkit.Packing(narrow, p.radii, boundary=p.boundary)
+    stated = float(re.search(r"rounded by up to ([0-9.e+-]+)", str(info.value)).group(1))
+    actual = float(np.abs(narrow.astype(float) - p.positions).max())
+    assert actual <= stated * 1.05 and stated <= 4 * actual  # the stated bound holds and is not vacuous
+    jamkit.Packing(np.asarray(narrow, dtype=float), p.radii, boundary=p.boundary)  # the advice works
+
+
+def test_every_that_leaves_one_frame_is_refused(rundir, tmp_path, capsys):
+    saved = len(list((rundir / "packings").glob("state_*.npz")))
+    assert saved == 3
+    assert main(["animate", str(rundir), "--every", str(saved), "--out", str(tmp_path / "m.gif")]) == 2
+    assert "a movie of one frame; use --every 2 or less" in _one_error_line(capsys)
+    assert list(tmp_path.iterdir()) == []
