@@ -39,7 +39,7 @@ import signal
 import tempfile
 import time
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 
 import numpy as np
@@ -727,7 +727,8 @@ def _start_packing(par: RunParams, start: Packing | None) -> tuple[Packing, floa
     t = time.perf_counter()
     if start is not None:
         if start.law.mu != par.mu or start.law.kn != par.kn:
-            start = start.replace(law=type(start.law)(kn=par.kn, mu=par.mu, ks_ratio=start.law.ks_ratio))
+            # Only what the options change: ks_ratio and the damping coefficients stay the file's.
+            start = start.replace(law=replace(start.law, kn=par.kn, mu=par.mu))
         return start, time.perf_counter() - t
     base = loose(par.n, par.seed, rho_v=min(LOOSE_RHO, par.rho_start), mu=par.mu, kn=par.kn, boundary=par.boundary,
                  size_ratio=par.size_ratio, big_fraction=par.big_fraction)

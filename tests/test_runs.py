@@ -286,3 +286,25 @@ def test_from_a_jammed_start_says_so(tmp_path, capsys):
     assert s["p_star"][0] > 1e-8 and np.isnan(s["delta_rho_v"]).all()
     # K* = rho dP/drho on the jammed branch: a packing well above jamming stiffens as it is compressed.
     assert (s["k_star"] > 0).all()
+
+
+@pytest.mark.parametrize("change", [{"mu": 0.3}, {"kn": 2.0}, {"mu": 0.0}])
+def test_a_from_start_keeps_every_law_parameter_the_options_do_not_change(tmp_path, change):
+    # Defect (issue 25): the start's law was rebuilt from kn, mu and ks_ratio, so the file's damping
+    # coefficients were silently reset to 0.
+    from jamkit import LinearContact
+    from jamkit.io import load_packing, save_packing
+    from jamkit.runs import params_from_packing
+    from jamkit.scenarios import loose
+
+    law = LinearContact(kn=1.0, mu=0.1, ks_ratio=0.4, normal_damping=0.3, tangential_damping=0.2)
+    start = loose(30, 4, rho_v=0.5, mu=law.mu)
+    start = start.replace(law=law)
+    f = tmp_path / "start.npz"
+    save_packing(start, f)
+    par = params_from_packing(f, rho_end=0.54, d_rho=0.02, kernel="numpy", refine_jamming=False, **change)
+    run_compression(tmp_path / "r", par)
+    got = load_packing(tmp_path / "r" / "packings" / "state_00000.npz").law
+    want = {**{k: getattr(law, k) for k in ("kn", "mu", "ks_ratio", "normal_damping", "tangential_damping")},
+            **change}
+    assert {k: getattr(got, k) for k in want} == want
