@@ -424,7 +424,7 @@ def _ensemble_lines(s: dict, out) -> list[str]:
     if s["jammed_at_start"]:
         lines.append(f"left out (start already jammed, rho_VC unknown): {name(s['jammed_at_start'])}")
     if s["retried"]:
-        lines.append(f"retried once after their worker process died: {name(s['retried'])}")
+        lines.append(f"ran again after their worker process died: {name(s['retried'])}")
     return lines
 
 

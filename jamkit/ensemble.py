@@ -55,12 +55,43 @@ _DIED_TWICE = "its worker process died twice (killed or out of memory); rerun th
 
 def _one(out: str, params: dict) -> dict:
     """Run, resume or reuse one member (in a worker process); returns its jamming point and timings, or
-    the sentence of the error that stopped it (so that the error crosses the process boundary intact)."""
+    the sentence of the error that stopped it (so that the error crosses the process boundary intact).
+    Each call first notes its start in the ensemble's attempts log (:func:`_note_attempt`)."""
+    _note_attempt(Path(out))
     try:
         res = run_compression(Path(out), RunParams(**params), resume="auto")
     except JamkitError as exc:
         return {"dir": out, "error": str(exc)}
     return {"dir": out, "jamming": res.jamming, "timings": res.timings}
+
+
+def _note_attempt(member: Path) -> None:
+    """Append the member's name to ``OUT/ensemble.attempts``, one line per start of a run in any worker:
+    the record of which runs ran again after their worker died (``retried``), whatever rescheduled them
+    (a process pool or dask). One short O_APPEND write per start, so lines from workers do not interleave."""
+    fd = os.open(member.parent / _ATTEMPTS, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o666)
+    try:
+        os.write(fd, f"{member.name}\n".encode())
+    finally:
+        os.close(fd)
+
+
+def _ran_again(d: Path, offset: int, dirs: list[str]) -> list[str]:
+    """The members that started more than once since byte ``offset`` of the attempts log (this call)."""
+    try:
+        with open(d / _ATTEMPTS, "rb") as fh:
+            fh.seek(offset)
+            names = fh.read().decode("utf-8", errors="replace").split()
+    except FileNotFoundError:
+        names = []
+    return [out for out in dirs if names.count(Path(out).name) > 1]
+
+
+def _log_size(d: Path) -> int:
+    try:
+        return (d / _ATTEMPTS).stat().st_size
+    except FileNotFoundError:
+        return 0
 
 
 def resolve_scheduler(scheduler: str | None = None) -> str:
@@ -150,8 +181,10 @@ def _run_members(d: Path, jobs, params: dict, which: dict, workers: int, schedul
             with tqdm.external_write_mode(file=sys.stderr):
                 announce(line)
 
+        offset = _log_size(d)
         with tqdm(total=len(jobs), desc="ensemble", unit="run", disable=not progress, file=sys.stderr) as bar:
-            results, retried, used, dashboard = _map(jobs, workers, scheduler, client, say, lambda: bar.update(1))
+            results, used, dashboard = _map(jobs, workers, scheduler, client, say, lambda: bar.update(1))
+        retried = _ran_again(d, offset, [out for out, _ in jobs])
         summary = {"params": params, **which, **_summarise(d, jobs, results, retried, grid_step), "scheduler": used,
                    "dashboard": dashboard}
         write_json(d / "ensemble.json", summary)
@@ -164,8 +197,9 @@ def _run_members(d: Path, jobs, params: dict, which: dict, workers: int, schedul
 
 
 _LOCK = "ensemble.lock"
+_ATTEMPTS = "ensemble.attempts"
 #: What an ensemble directory holds besides its member run directories (seed_XXXX, start_XXXX).
-_ENSEMBLE_FILES = frozenset({"ensemble.json", "ensemble.csv", "ensemble.png", _LOCK})
+_ENSEMBLE_FILES = frozenset({"ensemble.json", "ensemble.csv", "ensemble.png", _LOCK, _ATTEMPTS})
 _MEMBER = re.compile(r"(seed|start)_\d{4,}")
 
 
@@ -239,9 +273,9 @@ def _summarise(d: Path, jobs, results: dict, retried: list[str], grid_step: floa
     }
 
 
-def _map(jobs, workers: int, scheduler: str, client, announce, tick) -> tuple[dict, list[str], str, str | None]:
-    """Run every job; return {dir: result}, the dirs whose worker died once, the scheduler used and its
-    dashboard link. ``tick()`` is called once per finished job (the progress bar)."""
+def _map(jobs, workers: int, scheduler: str, client, announce, tick) -> tuple[dict, str, str | None]:
+    """Run every job; return {dir: result}, the scheduler used and its dashboard link. ``tick()`` is
+    called once per finished job (the progress bar)."""
     if client is not None or "://" in scheduler:
         return _on_dask_scheduler(jobs, scheduler, client, announce, tick)
     if scheduler in ("auto", "dask"):
@@ -260,14 +294,13 @@ def _map(jobs, workers: int, scheduler: str, client, announce, tick) -> tuple[di
                                  dashboard_address=":0") as cluster, Client(cluster) as client:
                 used = f"dask LocalCluster ({cluster.scheduler_address})"
                 announce(f"{len(jobs)} runs on {used}, dashboard {client.dashboard_link}")
-                results, retried = _dask_gather(client, jobs, tick)
-                return results, retried, used, client.dashboard_link
+                return _dask_gather(client, jobs, tick), used, client.dashboard_link
     used = f"process pool ({workers} workers)"
     announce(f"{len(jobs)} runs on a {used}")
-    return (*_pool_map(jobs, workers, tick), used, None)
+    return _pool_map(jobs, workers, tick), used, None
 
 
-def _on_dask_scheduler(jobs, address: str, client, announce, tick) -> tuple[dict, list[str], str, str | None]:
+def _on_dask_scheduler(jobs, address: str, client, announce, tick) -> tuple[dict, str, str | None]:
     """A user's dask: their ``client`` (left open) or a new client of the scheduler at ``address``."""
     try:
         from dask.distributed import Client
@@ -285,14 +318,13 @@ def _on_dask_scheduler(jobs, address: str, client, announce, tick) -> tuple[dict
     try:
         used = f"dask scheduler ({client.scheduler.address})"
         announce(f"{len(jobs)} runs on {used}, dashboard {client.dashboard_link}")
-        results, retried = _dask_gather(client, jobs, tick)
-        return results, retried, used, client.dashboard_link
+        return _dask_gather(client, jobs, tick), used, client.dashboard_link
     finally:
         if own is not None:
             own.close()
 
 
-def _dask_gather(client, jobs, tick) -> tuple[dict, list[str]]:
+def _dask_gather(client, jobs, tick) -> dict:
     from distributed import KilledWorker
     from distributed import as_completed as dask_completed
 
@@ -307,12 +339,14 @@ def _dask_gather(client, jobs, tick) -> tuple[dict, list[str]]:
             results[out] = {"dir": out, "error": _DIED_TWICE}
         except Exception as exc:  # anything else a worker raised: reported by name, never a traceback
             results[out] = {"dir": out, "error": f"{type(exc).__name__}: {exc}"}
-    return results, []  # dask does not say which tasks it rescheduled
+    return results  # which tasks dask rescheduled: the attempts log says (_ran_again)
 
 
-def _pool_map(jobs, workers: int, tick) -> tuple[dict, list[str]]:
-    results, pending, retried = {}, list(jobs), []
-    for attempt in (0, 1):
+def _pool_map(jobs, workers: int, tick) -> dict:
+    """Run every job on a process pool; the jobs of a pool broken by a dead worker go to a fresh pool once
+    (those that had not started yet too: they have not run, so only the attempts log calls them retried)."""
+    results, pending = {}, list(jobs)
+    for _attempt in (0, 1):
         broken = []
         with ProcessPoolExecutor(max_workers=min(workers, len(pending))) as pool:
             futures = {pool.submit(_one, out, params): (out, params) for out, params in pending}
@@ -328,15 +362,13 @@ def _pool_map(jobs, workers: int, tick) -> tuple[dict, list[str]]:
                 except Exception as exc:
                     results[out] = {"dir": out, "error": f"{type(exc).__name__}: {exc}"}
                     tick()
-        if attempt == 0:
-            retried = [out for out, _ in broken]
         pending = broken
         if not pending:
             break
     for out, _ in pending:
         results[out] = {"dir": out, "error": _DIED_TWICE}
         tick()
-    return results, retried
+    return results
 
 
 def average_runs(dirs: list[str | Path], grid_step: float = 0.005) -> dict[str, np.ndarray]:

@@ -99,11 +99,11 @@ def _refuse_narrow_float(name: str, raw: np.ndarray) -> None:
     finite = raw[np.isfinite(raw)]
     top = np.abs(finite).max() if finite.size else raw.dtype.type(1)
     loss = float(np.spacing(raw.dtype.type(top))) / 2
-    raise InputError(f"{name} are {raw.dtype} numbers, which carry only {np.finfo(raw.dtype).nmant + 1} significant "
-                     f"bits: at magnitudes up to {float(top):.3g} each is already rounded by up to {loss:.2g} (in its own "
-                     "units); jamkit computes in float64, where the overlaps near jamming are as small as 1e-6 d_S, "
-                     f"and does not widen them silently: pass np.asarray({name}, dtype=float) if that loss is "
-                     "acceptable.")
+    bits = np.finfo(raw.dtype).nmant + 1
+    raise InputError(f"{name} are {raw.dtype} numbers, which carry only {bits} significant bits: at magnitudes "
+                     f"up to {float(top):.3g} each is already rounded by up to {loss:.2g} (in its own units); jamkit "
+                     "computes in float64, where the overlaps near jamming are as small as 1e-6 d_S, and does not "
+                     f"widen them silently: pass np.asarray({name}, dtype=float) if that loss is acceptable.")
 
 
 _KIND_NAMES = {"c": "complex", "b": "boolean", "U": "text", "S": "bytes", "O": "Python objects",

@@ -239,3 +239,29 @@ def test_an_ensemble_directory_is_still_accepted(tmp_path):
     assert s["n_runs"] == 1 and not s["failed"]
     (d / "ensemble.png").write_bytes(b"")
     assert run_ensemble(d, SPLIT, [2], workers=1, scheduler="processes")["n_runs"] == 1
+
+
+# --- retried lists exactly the runs that ran again (issue 25) ---------------------------------------
+
+def test_retried_names_only_runs_that_ran_again_on_a_process_pool(tmp_path, monkeypatch):
+    # Defect: when a worker died, every run still in the broken pool was reported "retried", also the
+    # ones that had not started. One worker: seed 2 runs and dies at its second commit, seed 3 waits.
+    monkeypatch.setenv("JAMKIT_TEST_KILL_AT", "commit:2")
+    monkeypatch.setenv("JAMKIT_TEST_KILL_TOKEN", str(tmp_path / "killed-once"))
+    s = run_ensemble(tmp_path / "e", SPLIT, [2, 3], workers=1, scheduler="processes")
+    assert (tmp_path / "killed-once").exists() and not s["failed"]
+    assert [os.path.basename(x) for x in s["retried"]] == ["seed_0002"]
+    # A second call resumes nothing and retries nothing: the log counts the starts of this call only.
+    monkeypatch.delenv("JAMKIT_TEST_KILL_AT")
+    assert run_ensemble(tmp_path / "e", SPLIT, [2, 3], workers=1, scheduler="processes")["retried"] == []
+
+
+@pytest.mark.slow  # a LocalCluster, a killed worker and its nanny's restart: about 15 s
+def test_retried_names_the_run_dask_rescheduled(tmp_path, monkeypatch):
+    # Defect: under dask, ensemble.json said "retried": [] after dask rescheduled a run whose worker died.
+    pytest.importorskip("distributed")
+    monkeypatch.setenv("JAMKIT_TEST_KILL_AT", "commit:2")
+    monkeypatch.setenv("JAMKIT_TEST_KILL_TOKEN", str(tmp_path / "killed-once"))
+    s = run_ensemble(tmp_path / "e", SPLIT, [2], workers=1, scheduler="dask")
+    assert (tmp_path / "killed-once").exists() and not s["failed"]
+    assert [os.path.basename(x) for x in s["retried"]] == ["seed_0002"]
