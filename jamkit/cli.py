@@ -329,8 +329,20 @@ def cmd_animate(a) -> int:
                          f"{a.rundir}, a movie of one frame; use --every {saved - 1} or less.")
 
     out = animate_run(a.rundir, a.out, fps=a.fps, every=a.every, color=a.color, force_scale=a.force_scale)
+    _give_umask_mode(out)
     print(f"wrote {out}")
     return 0
+
+
+def _give_umask_mode(path) -> None:
+    """The umask's permissions for a file a writer outside jamkit.io made (matplotlib's movie writers
+    write into a mkstemp file, private 0o600, that is renamed into place)."""
+    import os
+
+    from .io import new_file_mode
+
+    if Path(path).is_file():
+        os.chmod(path, new_file_mode())
 
 
 def cmd_export(a) -> int:

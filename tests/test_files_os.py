@@ -234,6 +234,12 @@ def test_run_directory_files_get_the_umask_permissions(tmp_path, umask):
     assert {f.name: _mode(f) for f in files} == {f.name: 0o644 for f in files}
 
 
+def test_cli_movie_gets_the_umask_mode(rundir, tmp_path, umask):
+    umask(0o022)
+    assert main(["animate", str(rundir), "--out", str(tmp_path / "m.gif")]) == 0
+    assert _mode(tmp_path / "m.gif") == 0o644
+
+
 def test_replacing_a_private_file_gives_the_umask_mode(tmp_path, umask):
     umask(0o022)
     f = tmp_path / "p.xyz"
@@ -347,8 +353,9 @@ def test_the_record_is_what_sha256sum_reads(rundir, tmp_path):
         assert main(argv(d, out)) == 0, reader
 
 
-@pytest.mark.parametrize("reader", list(READERS))
-@pytest.mark.parametrize("damage", ["swapped", "missing", "foreign"])
+# A resume writes uncommitted state files again, so it lets a foreign state_*.npz be (it overwrites it).
+@pytest.mark.parametrize(("reader", "damage"), [(r, d) for d in ("swapped", "missing", "foreign") for r in READERS
+                                                if (r, d) != ("resume", "foreign")])
 def test_a_swapped_packing_is_named_by_every_reader(rundir, tmp_path, capsys, reader, damage):
     # Defect: a run directory whose state file was replaced by another valid packing (N = 60 instead of
     # the run's N = 20) went into animate and export without a word.
@@ -361,8 +368,6 @@ def test_a_swapped_packing_is_named_by_every_reader(rundir, tmp_path, capsys, re
         state.unlink()
         named = "state 1 (packings/state_00001.npz) is missing"
     else:
-        if reader == "resume":
-            pytest.skip("a resume writes uncommitted state files again")
         save_packing(jamkit.random_loose_packing(60, 0.4, seed=9), d / "packings" / "state_00007.npz")
         named = "state 7 (packings/state_00007.npz) is not in the run's record"
     out = tmp_path / "out"
