@@ -247,10 +247,10 @@ NPZ_ZLIB_LEVEL = 1
 def save_packing(p: Packing, path: str | os.PathLike, *, compress: bool = True, **extra: np.ndarray) -> None:
     """Save ``p`` to a ``.npz`` packing file (atomically); ``extra`` arrays are stored alongside.
     ``compress=False`` skips zlib (15x faster for a file that is rewritten every state)."""
-    _save_packing_digest(p, path, compress=compress, **extra)
+    save_packing_digest(p, path, compress=compress, **extra)
 
 
-def _save_packing_digest(p: Packing, path: str | os.PathLike, *, compress: bool = True, **extra: np.ndarray) -> str:
+def save_packing_digest(p: Packing, path: str | os.PathLike, *, compress: bool = True, **extra: np.ndarray) -> str:
     """:func:`save_packing`, returning the sha256 (hex) of the bytes written (a run directory's record)."""
     buf = _io.BytesIO()
     (savez_deflated if compress else np.savez)(buf, **packing_arrays(p), **extra)

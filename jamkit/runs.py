@@ -59,7 +59,6 @@ from .constants import (
 from .errors import InputError, JamkitError, RunDirectoryError
 from .io import (
     RUN_DIGESTS,
-    _save_packing_digest,
     atomic_write_bytes,
     atomic_write_text,
     check_input_file,
@@ -67,6 +66,7 @@ from .io import (
     load_packing,
     packing_arrays,
     save_packing,
+    save_packing_digest,
     sha256_file,
     verify_run_files,
     write_json,
@@ -352,7 +352,7 @@ def read_states(path: str | os.PathLike) -> dict[str, np.ndarray]:
 
 def _save_recorded(ck: Checkpoint, path: Path, p: Packing) -> None:
     """Save a packing file of the run and record its sha256 in ``ck.digests`` (committed with ``ck``)."""
-    ck.digests[path.name] = _save_packing_digest(p, path)
+    ck.digests[path.name] = save_packing_digest(p, path)
 
 
 def _save_checkpoint(path: Path, p: Packing, arrays: dict) -> None:
