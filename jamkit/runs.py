@@ -38,6 +38,7 @@ import shutil
 import signal
 import tempfile
 import time
+import warnings
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
@@ -77,6 +78,7 @@ from .packing import Packing, require_memory
 from .protocols import (
     LOG_STEP_START,
     PROTOCOLS,
+    PressureDropWarning,
     compress,
     compress_to,
     find_jamming_point,
@@ -94,7 +96,7 @@ RUN_FORMAT = "jamkit-run"
 STATE_COLUMNS = (
     "index", "rho_v", "delta_rho_v", "d_rho", "z", "z_no_rattlers", "n_rattlers", "n_wall_contacts",
     "n_contacts", "p_wall", "p_stress", "p_stress_branch", "p_star", "k_star", "u_mean", "u2_mean",
-    "cor_du", "d2_over_r2", "d2u_over_r2", "relax_steps", "relax_residual", "relax_reason",
+    "cor_du", "d2_over_r2", "d2u_over_r2", "relax_steps", "relax_residual", "relax_reason", "unjammed",
 )
 #: timings.csv: the state, its wall-clock seconds, and the session (0 = first, k = k-th resume) that made it.
 TIMING_COLUMNS = ("index", "wall_seconds", "session")
@@ -424,13 +426,42 @@ def _row(st) -> tuple[dict, dict]:
 
 
 def _derive(rows: list[dict], rho_vc: float | None) -> None:
-    """Fill the derived columns delta_rho_v and k_star from the whole curve (in place)."""
+    """Fill the derived columns delta_rho_v, k_star and unjammed from the whole curve (in place)."""
     rho = np.array([r["rho_v"] for r in rows])
     ps = np.array([r["p_star"] for r in rows])
     k = bulk_modulus(rho, ps) if len(rows) else []
     for r, kk in zip(rows, k):
         r["k_star"] = float(kk)
         r["delta_rho_v"] = None if rho_vc is None else float(r["rho_v"] - rho_vc)
+    for r, why in zip(rows, _unjammed(rows)):
+        r["unjammed"] = why
+
+
+def _unjammed(rows: list[dict]) -> list[str | None]:
+    """Per row, why the state has left the jammed branch, or None: a state whose P* is zero (not
+    jammed, :func:`jamkit.measure.is_jammed`) after an earlier jammed state (the latest is named).
+    Such a state is recorded as it is and marked; its delta_rho_v is still measured from the run's
+    jamming point, which it has left (the mark says so; the jamming point is not re-found)."""
+    out, jammed_at = [], None
+    for r in rows:
+        if is_jammed(r["p_star"]):
+            jammed_at = r["index"]
+            out.append(None)
+        elif jammed_at is not None:
+            out.append(f"P* = {r['p_star']:.3g} (zero: not above ZERO_PRESSURE) after the jammed state {jammed_at}; "
+                       "the packing has left the jamming point that delta_rho_v is measured from")
+        else:
+            out.append(None)
+    return out
+
+
+def _warn_unjammed(rows: list[dict], before: int) -> None:
+    """Warn once per run, when the first unjammed state is among ``rows[before:]`` (just recorded)."""
+    marked = [k for k, r in enumerate(rows) if r.get("unjammed")]
+    if marked and marked[0] >= before:
+        r = rows[marked[0]]
+        warnings.warn(f"state {r['index']} (rho_V = {r['rho_v']:.6g}) unjammed: {r['unjammed']}; it is marked in "
+                      "the unjammed column of states.csv.", PressureDropWarning, stacklevel=3)
 
 
 def _first_jammed(rows: list[dict]) -> int | None:
@@ -906,6 +937,8 @@ def _compress_into(rd, par, ck: Checkpoint, fresh: bool, session: int, t_run: fl
             _save_recorded(ck, rd.path / "packings" / "bracket_upper.npz", st.packing)
         ck.packing = st.packing
         _derive(ck.rows, None if fj is None else ck.rows[fj]["rho_v"])
+        if not replaying:
+            _warn_unjammed(ck.rows, len(ck.rows) - 1)
         ck.elapsed = elapsed0 + time.perf_counter() - t_run
         if not replaying:
             rd.commit(ck, st.index % par.save_every == 0 or _is_last(st.rho_v, par))

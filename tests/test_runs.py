@@ -308,3 +308,38 @@ def test_a_from_start_keeps_every_law_parameter_the_options_do_not_change(tmp_pa
     want = {**{k: getattr(law, k) for k in ("kn", "mu", "ks_ratio", "normal_damping", "tangential_damping")},
             **change}
     assert {k: getattr(got, k) for k in want} == want
+
+
+def test_a_state_that_unjams_after_jamming_is_marked_and_warned_once(tmp_path, monkeypatch):
+    # Defect (issue 25): a run whose P* fell to 0 after jammed states said nothing in states.csv and gave
+    # no warning. The fall is planted: two jammed states' measured P* is set to 0 on their way to the run.
+    import warnings
+
+    import jamkit.runs
+    from jamkit.measure import is_jammed
+    from jamkit.protocols import PressureDropWarning
+
+    par = RunParams(n=48, seed=2, rho_start=0.72, rho_end=0.86, d_rho=0.02, kernel="numpy", refine_jamming=False)
+    ref = run_compression(tmp_path / "ref", par).rows
+    jammed = [r["index"] for r in ref if is_jammed(r["p_star"])]
+    assert len(jammed) >= 4 and not any(r["unjammed"] for r in ref)
+    victims = jammed[1:3]
+    real = jamkit.runs.compress
+
+    def unjamming(*args, **kwargs):
+        for st in real(*args, **kwargs):
+            if st.index in victims:
+                st.measures["p_star"] = 0.0
+            yield st
+
+    monkeypatch.setattr(jamkit.runs, "compress", unjamming)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        run_compression(tmp_path / "r", par)
+    told = [w for w in caught if issubclass(w.category, PressureDropWarning) and "unjammed" in str(w.message)]
+    assert len(told) == 1 and f"state {victims[0]} " in str(told[0].message)
+    with open(tmp_path / "r" / "states.csv", newline="") as fh:
+        rows = {int(r["index"]): r["unjammed"] for r in csv.DictReader(fh)}
+    assert [i for i, why in rows.items() if why] == victims
+    assert f"after the jammed state {jammed[0]};" in rows[victims[0]]
+    assert f"after the jammed state {jammed[0]};" in rows[victims[1]]  # the latest jammed state before it
