@@ -659,7 +659,7 @@ def _xyz_frame(p: Packing, forces: bool, info: dict[str, str] | None = None) -> 
         fi = -c.fn[:, None] * c.normal + c.ft
         np.add.at(f, c.pairs[:, 0], fi)
         np.add.at(f, c.pairs[:, 1], -fi)
-        cols.append("force:R:2")
+        cols.append("forces:R:3")  # ASE's name and shape for per-atom forces (get_forces), z = 0
     if p.velocities is not None:
         cols.append("velo:R:2")
     rec = _record(p)
@@ -680,7 +680,7 @@ def _xyz_frame(p: Packing, forces: bool, info: dict[str, str] | None = None) -> 
         row = [s, repr(float(pos[k, 0])), repr(float(pos[k, 1])), "0.0", repr(float(p.radii[k])),
                repr(float(masses[k]))]
         if forces:
-            row += [f"{f[k, 0]:.12g}", f"{f[k, 1]:.12g}"]
+            row += [f"{f[k, 0]:.12g}", f"{f[k, 1]:.12g}", "0.0"]
         if p.velocities is not None:
             row += [repr(float(p.velocities[k, 0])), repr(float(p.velocities[k, 1]))]
         lines.append(" ".join(row))
@@ -692,7 +692,8 @@ def write_xyz(p: Packing, path: str | os.PathLike, forces: bool = True) -> None:
 
     Columns: ``species`` S (small) / B (big) — labels, not sulphur and boron: the ``masses`` column
     (m = pi r^2, areal density 1) is what ASE's ``Atoms.get_masses()`` returns — ``pos`` (z = 0),
-    ``radius``, ``force`` (net disk-disk contact force, units K_n d_S; with ``forces=True``) and ``velo``
+    ``radius``, ``forces`` (net disk-disk contact force, units K_n d_S, three columns with z = 0: ASE's
+    ``Atoms.get_forces()``; with ``forces=True``) and ``velo``
     (d_S per time unit, when the packing has velocities). The comment line holds the cell
     (``Lattice``; a circle's cell is its bounding square, from 0), ``pbc`` and jamkit's record:
     ``boundary``, ``boundary_size`` (R or L), ``wall_center`` (circle: the wall's centre in the file's

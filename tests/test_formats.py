@@ -155,6 +155,29 @@ def test_xyz_follows_the_extended_xyz_specification(tmp_path):
     assert np.allclose(col("velo"), p.velocities, rtol=0, atol=0)
 
 
+def test_ase_reads_the_forces_masses_and_positions(tmp_path):
+    # Defect (issue 25): the 2-column 'force' was an array to ASE, not forces (get_forces() raised).
+    # ASE itself reads the file; its forces are held to the solver's own net force (System, no io code).
+    aseio = pytest.importorskip("ase.io")
+    p = scenarios.dense(50, rho_v=0.95, seed=1, boundary="periodic")
+    # off balance, so that net forces are O(K_n u) and not the relaxation's leftovers
+    p = p.replace(positions=p.positions + np.random.default_rng(0).uniform(-0.02, 0.02, size=p.positions.shape))
+    path = tmp_path / "p.xyz"
+    jamkit.io.write_xyz(p, path)
+    atoms = aseio.read(path)
+    f = atoms.get_forces()
+    assert f.shape == (p.n, 3) and np.all(f[:, 2] == 0)
+    want = net_force(p)
+    # 12 significant digits are written (relative rounding <= 5e-13 of each component); sums of <= 7
+    # terms K_n u of size <= max|f| add ~30 eps of it: 1e-11 of the largest force bounds both.
+    assert np.abs(f[:, :2] - want).max() <= 1e-11 * np.abs(want).max()
+    assert np.array_equal(atoms.get_masses(), p.masses)
+    L = p.boundary.side
+    shift = atoms.positions[:, :2] - p.positions  # one translation for every disk, into ASE's cell from 0
+    assert np.ptp(shift, axis=0).max() <= 4 * EPS * L and np.all(atoms.get_scaled_positions(wrap=False)[:, :2] < 1)
+    assert atoms.pbc.tolist() == [True, True, False]
+
+
 def test_foreign_files(tmp_path):
     """Files jamkit did not write: positions and radii only, the container from the periodic cell or
     given; the law is the default frictionless one."""
