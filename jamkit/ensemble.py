@@ -10,7 +10,10 @@ environment variable ``JAMKIT_SCHEDULER`` when no scheduler is given; the argume
 whose worker process dies (killed, out of memory) is retried, resuming from its last committed state:
 once on a local cluster or process pool, as often as a given scheduler's own
 ``distributed.scheduler.allowed-failures`` allows (dask's default 3); a further death, or an error
-inside the run, is reported by name.
+inside the run, is reported by name. Each start of a run appends its name to ``OUT/ensemble.attempts``,
+so that ``retried`` names exactly the runs that ran again. An ``OUT`` that holds anything else than an
+ensemble's own files is refused before the lock is taken, and a refusal (an unreachable scheduler)
+leaves neither the lock nor a directory it made.
 
 The average is taken at equal excess density over the runs that have a jamming point: each run's
 columns are interpolated linearly onto a common grid of Delta rho_V = rho_V - rho_VC (its own rho_VC),
@@ -47,9 +50,9 @@ AVERAGED_COLUMNS = ("rho_v", "z", "z_no_rattlers", "p_star", "k_star", "u_mean",
 #: 'auto' / 'dask' / 'processes'); an explicit ``scheduler`` argument or ``--scheduler`` option wins.
 SCHEDULER_ENV = "JAMKIT_SCHEDULER"
 _SCHEDULER_KINDS = ("auto", "dask", "processes")
-#: What a run's entry says when its worker process died on both attempts.
 #: How long to try to reach a scheduler given by address before refusing it.
 _CONNECT_TIMEOUT = "10s"
+#: What a run's entry says when its worker process died on both attempts.
 _DIED_TWICE = "its worker process died twice (killed or out of memory); rerun the command to resume it"
 
 
