@@ -292,6 +292,41 @@ def cmd_export(a) -> int:
     return 0
 
 
+def cmd_view(a) -> int:
+    from .view import write_view
+
+    out = write_view(a.rundir, a.out, fps=a.fps)
+    print(f"wrote {out}: open it in a browser (one self-contained file, no network needed)")
+    return 0
+
+
+def cmd_lab(a) -> int:
+    import time
+
+    from .lab import LabSchedule, start_lab
+
+    server = start_lab(a.host, a.port, schedule=LabSchedule(kernel=a.kernel))
+    if server.host not in ("127.0.0.1", "::1", "localhost"):
+        print(f"jamkit: warning: the lab listens on {server.host}: anyone who can reach this machine can start "
+              "compressions.", file=sys.stderr)
+    print(f"jamkit lab: open {server.url} in a browser (Ctrl-C stops the lab)", flush=True)
+    try:
+        while True:
+            time.sleep(3600)
+    except KeyboardInterrupt:
+        print("jamkit lab: stopped.")
+    finally:
+        server.close()
+    return 0
+
+
+def _port(text: str) -> int:
+    value = _integer(text, "a port", 0)
+    if value > 65535:
+        raise argparse.ArgumentTypeError(f"a port must be an integer from 0 to 65535, got {value}.")
+    return value
+
+
 def _add_format_option(s: argparse.ArgumentParser, flag: str = "--format") -> None:
     from .io import READ_FORMATS
 
@@ -476,6 +511,7 @@ def build_parser() -> argparse.ArgumentParser:
     from .law import LinearContact
     from .relax import METHODS, relax
     from .scenarios import OVERLAP_START_LIMIT, RSA_LIMIT, random_loose_packing
+    from .view import view_html
 
     law = LinearContact()  # the law's defaults are init's
 
@@ -598,6 +634,23 @@ def build_parser() -> argparse.ArgumentParser:
                    help="reference force for the line widths, units K_n d_S (default: the densest frame's "
                         "largest force, one scale for the whole movie)")
     s.set_defaults(func=cmd_animate)
+
+    s = command("view", "write a run's classroom page: one self-contained HTML file (no network) with the "
+                        "packing of each saved state, a range and play/pause, and the P* and Z curves")
+    s.add_argument("rundir", metavar="RUNDIR", help="run directory (its packings/state_*.npz and states.csv)")
+    s.add_argument("--out", default=None, type=_output_file, metavar="PAGE.html",
+                   help="HTML file to write (default: RUNDIR/view.html)")
+    s.add_argument("--fps", type=_positive_number, default=_default(view_html, "fps"),
+                   help="states per second while playing")
+    s.set_defaults(func=cmd_view)
+
+    s = command("lab", "serve the classroom lab on this machine: a page where a class sets N and mu, presses "
+                       "compress and watches the packing jam")
+    s.add_argument("--host", default="127.0.0.1", help="address to listen on (127.0.0.1: this machine only)")
+    s.add_argument("--port", type=_port, default=0, help="TCP port to listen on; 0 picks a free one (printed)")
+    s.add_argument("--kernel", choices=KERNELS, default=None,
+                   help="force kernel of the lab's compressions (default: numba when it is installed)")
+    s.set_defaults(func=cmd_lab)
 
     s = command("export", "export a packing to extended XYZ (OVITO, ASE) or a LAMMPS data file, "
                           "or a whole run directory as a trajectory")

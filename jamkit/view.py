@@ -11,8 +11,8 @@ it, the run's P*(Δρ_V) and Z(Δρ_V) curves with a cursor at the selected stat
 
 Units: lengths in small-disk diameters d_S, forces in K_n d_S (a force divided by the run's K_n), P*
 = P / K_n. Force lines are :func:`jamkit.plot.force_widths` wide (d_S) on ONE reference force for the
-whole run, :func:`jamkit.animate.movie_scales` (the largest force of the densest state, as in
-``jamkit animate``): a line twice as thick carries twice the force, in any two states.
+whole run, the largest contact force of all its saved states: a line twice as thick carries twice the
+force, in any two states, and the scale bar below the packing is that force.
 
 The numbers shown are measured on the packing drawn (:func:`jamkit.measure.measure`), and Δρ_V =
 ρ_V - ρ_VC with ρ_VC the run's own (``states.csv``: ρ_V - Δρ_V); a run whose states.csv has no Δρ_V yet
@@ -30,12 +30,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .animate import movie_scales
 from .errors import InputError, RunDirectoryError
 from .io import atomic_write_text, load_packing
 from .measure import contacts, measure, rattlers
 from .packing import Packing
-from .plot import FORCE_MAX_WIDTH, FORCE_REF_WIDTH, force_widths
 from .runs import read_states
 
 __all__ = ["COLOURS", "PACKING_SCRIPT", "PAGE_STYLE", "frame_data", "outline_path", "state_text",
@@ -109,6 +107,8 @@ def frame_data(packing: Packing, force_scale: float) -> dict:
     >>> f["kind"], [round(v, 4) for v in f["lines"][0]]  # one contact each: both disks are rattlers
     ([2, 3], [-0.45, 0.0, 0.45, 0.0, 0.1])
     """
+    from .plot import force_widths  # matplotlib: imported when a page is built, not with the command line
+
     if not isinstance(packing, Packing):
         raise InputError(f"frame_data needs a jamkit.Packing, got {type(packing).__name__}.")
     if not (isinstance(force_scale, (int, float)) and math.isfinite(force_scale) and force_scale > 0):
@@ -189,21 +189,25 @@ def view_data(rundir: str | os.PathLike) -> dict:
     """Everything the page shows, JSON-ready: ``states`` (one per saved state, in index order: its
     ``index``, :func:`frame_data` drawing, raw numbers ``rho_v``, ``delta_rho_v`` (None without a
     jamming point), ``z``, ``p_star`` and their :func:`state_text`), ``curves`` (x = Δρ_V or ρ_V,
-    P*, Z of states.csv), ``force_scale`` (K_n d_S, one for the run), ``limits`` (lo, hi in d_S: the
-    largest container), the drawing constants and a ``title``.
+    P*, Z of states.csv), ``force_scale`` (K_n d_S, one for the run: its largest contact force),
+    ``limits`` (lo, hi in d_S: the largest container), the drawing constants and a ``title``.
 
     Raises :class:`~jamkit.errors.RunDirectoryError` when ``rundir`` is no run directory or holds no
     saved state.
     """
+    from .plot import FORCE_MAX_WIDTH, FORCE_REF_WIDTH, max_force
+
     rundir = Path(rundir)
     files = _state_files(rundir)
     packings = [load_packing(f) for _, f in files]
     curves, rho_vc = _curves(rundir)
-    scales = movie_scales(packings)
     kns = {p.law.kn for p in packings}
     if len(kns) != 1:
         raise RunDirectoryError(f"the states of {str(rundir)!r} have different K_n ({sorted(kns)}); one run has one.")
-    force_scale = scales.force / packings[0].law.kn
+    # One reference force for every state: the largest of the run (K_n d_S), so no line is wider than
+    # the scale bar says unless it is the run's strongest; 1 when nothing carries force.
+    force_scale = max(max_force(p) for p in packings) / packings[0].law.kn or 1.0
+    limits = [float(min(p.boundary.cell().lo for p in packings)), float(max(p.boundary.cell().hi for p in packings))]
     states = []
     for (index, _), p in zip(files, packings):
         m = measure(p)
@@ -216,7 +220,7 @@ def view_data(rundir: str | os.PathLike) -> dict:
     title = (f"{rundir.resolve().name}: N = {p0.n}, μ = {p0.law.mu:g}, K_n = {p0.law.kn:g}, "
              f"{p0.boundary.kind} boundary" + ("" if rho_vc is None else f", ρ_VC = {rho_vc:.5f}"))
     return {"title": title, "states": states, "curves": curves, "force_scale": force_scale,
-            "limits": [float(v) for v in scales.limits], "ref_width": FORCE_REF_WIDTH,
+            "limits": limits, "ref_width": FORCE_REF_WIDTH,
             "max_width": FORCE_MAX_WIDTH, "colours": COLOURS,
             "radii": [float(radii.min()), float(radii.max())]}
 
@@ -495,9 +499,10 @@ def view_html(rundir: str | os.PathLike, *, fps: float = 2.0) -> str:
         raise InputError(f"fps must be a positive number of states per second, got {fps!r}.")
     data = view_data(rundir)
     data["fps"] = float(fps)
+    cap = data["max_width"] / data["ref_width"]
     return _VIEW_TEMPLATE.format(title=html.escape(data["title"]), style=PAGE_STYLE, last=len(data["states"]) - 1,
                                  c=COLOURS, r_small=data["radii"][0], r_big=data["radii"][1],
-                                 force_scale=data["force_scale"], cap=FORCE_MAX_WIDTH / FORCE_REF_WIDTH,
+                                 force_scale=data["force_scale"], cap=cap,
                                  data=_json_for_script(data), packing_script=PACKING_SCRIPT, view_script=_VIEW_SCRIPT)
 
 

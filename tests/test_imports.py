@@ -178,7 +178,7 @@ LAYERS = {
     "protocols and scenes": ["predict", "protocols", "scenarios"],
     "teaching facade": ["space", "bodies", "events"],
     "I/O and runs": ["io", "runs", "ensemble", "report"],
-    "analysis": ["plot", "live", "animate", "theory_check", "reproduce", "backends", "backends.pymunk",
+    "analysis": ["plot", "live", "animate", "view", "lab", "theory_check", "reproduce", "backends", "backends.pymunk",
                  "backends.pymunk.ring", "backends.pymunk.scene", "backends.pymunk.analytics",
                  "backends.pymunk.protocols", "backends.pymunk._chipmunk", "crosscheck", "crosscheck.reference",
                  "crosscheck.tolerances"],
