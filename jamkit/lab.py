@@ -215,6 +215,7 @@ _PAGE = """<!DOCTYPE html>
 <head>
 <meta charset="utf-8">
 <title>jamkit lab</title>
+<link rel="icon" href="data:,">
 <style>
 {style}
 </style>
