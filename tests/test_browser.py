@@ -28,6 +28,7 @@ if not CHROMIUM.is_file() or not CHROMEDRIVER.is_file():
                 allow_module_level=True)
 
 from selenium import webdriver  # noqa: E402 - in the test extra: missing, it fails rather than skips
+from selenium.common.exceptions import TimeoutException  # noqa: E402
 from selenium.webdriver.chrome.options import Options  # noqa: E402
 from selenium.webdriver.chrome.service import Service  # noqa: E402
 from selenium.webdriver.common.by import By  # noqa: E402
@@ -90,8 +91,12 @@ def states_csv(rundir: Path) -> dict[int, dict[str, float]]:
 
 
 def open_view(driver, page: Path) -> None:
+    """Load the page and wait until its player has shown a state (failing with the page's errors if not)."""
     driver.get(page.as_uri())
-    WebDriverWait(driver, 20).until(lambda d: d.find_element(By.TAG_NAME, "body").get_attribute("data-shown"))
+    try:
+        WebDriverWait(driver, 20).until(lambda d: d.find_element(By.TAG_NAME, "body").get_attribute("data-shown"))
+    except TimeoutException:
+        raise AssertionError(f"the page never showed a state; its errors: {page_errors(driver)}") from None
 
 
 def select(driver, k: int) -> None:
@@ -140,14 +145,20 @@ def screenshot(driver) -> np.ndarray:
     return np.round(img[..., :3] * 255).astype(int)
 
 
+#: Pixels a colour must cover on a screenshot to count as drawn: more than the legend's swatches can
+#: (a 0.9 em circle, ~15 px across, is ~180 px; two of a colour at most), far less than the disks of
+#: one species in a 480 x 520 canvas.
+DRAWN_PIXELS = 2000
+
+
 def assert_not_blank(img: np.ndarray, colours: list[str]) -> None:
-    """A real picture: many distinct colours, and each colour the page must draw covers some pixels."""
+    """A real picture: many distinct colours, and each colour the page must draw covers DRAWN_PIXELS."""
     flat = img.reshape(-1, 3)
     distinct = len(np.unique(flat[:: 7], axis=0))
     assert distinct > 50, f"only {distinct} colours on the screenshot"
     assert flat.std(axis=0).min() > 10, "the screenshot is nearly one flat colour"
     for c in colours:
-        assert colour_pixels(img, c).sum() > 100, f"no {c} on the screenshot"
+        assert colour_pixels(img, c).sum() > DRAWN_PIXELS, f"not enough {c} on the screenshot: nothing drawn"
 
 
 # --- the test of the tests: the error check can fail -----------------------------------------------
