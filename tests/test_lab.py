@@ -148,8 +148,9 @@ def test_a_second_compress_while_one_runs_is_409(tmp_path):
         assert status == 200
         status, second = _post(server.url, b'{"n": "20", "mu": "0"}')
         assert status == 409 and "wait" in second["error"]
-    # close() stopped the compression after its current state
-    assert not server.lab.poll(first["job"])["running"]
+    # close() stopped the compression after its current state, long before the schedule's 91 states
+    after = server.lab.poll(first["job"])
+    assert not after["running"] and 1 <= after["n_states"] < 91
 
 
 def test_unknown_paths_and_jobs_are_json_errors(lab):
