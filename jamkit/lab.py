@@ -239,7 +239,7 @@ _PAGE = """<!DOCTYPE html>
 </div>
 <div class="row">
   <div>
-    <canvas id="packing" width="480" height="520"></canvas>
+    <canvas id="packing" width="640" height="690"></canvas>
     <div class="legend">
       <span class="swatch" style="background:{c[small]}"></span>small
       <span class="swatch" style="background:{c[big]}"></span>big

@@ -267,33 +267,42 @@ function drawPacking(canvas, frame, limits, style) {
   // data (d_S, y up) -> pixels (y down)
   ctx.setTransform(s, 0, 0, -s, (margin - lo) * s, (hi + margin) * s);
   var outline = new Path2D(frame.outline);
-  var colours = style.colours, k;
+  var colours = style.colours, k, kind;
   ctx.save();
   if (frame.clip) { ctx.clip(outline); }
-  ctx.lineWidth = 0.8 / s;
+  // one path per kind of disk, filled and stroked once: a few draw calls whatever N
+  ctx.lineWidth = Math.min(0.8 / s, 0.03);  // at most 0.8 px, and at most 3 % of d_S when disks are small
   ctx.strokeStyle = "#404040";
-  for (k = 0; k < frame.x.length; k++) {
+  for (kind = 0; kind < 4; kind++) {
     ctx.beginPath();
-    ctx.arc(frame.x[k], frame.y[k], frame.r[k], 0, 2 * Math.PI);
-    ctx.fillStyle = colours[KIND_COLOUR[frame.kind[k]]];
+    for (k = 0; k < frame.x.length; k++) {
+      if (frame.kind[k] !== kind) { continue; }
+      ctx.moveTo(frame.x[k] + frame.r[k], frame.y[k]);
+      ctx.arc(frame.x[k], frame.y[k], frame.r[k], 0, 2 * Math.PI);
+    }
+    ctx.fillStyle = colours[KIND_COLOUR[kind]];
     ctx.fill();
-    ctx.setLineDash(frame.kind[k] >= 2 ? [3 / s, 2 / s] : []);
+    ctx.setLineDash(kind >= 2 ? [3 / s, 2 / s] : []);
     ctx.stroke();
   }
   ctx.restore();
+  // force lines as filled bars of their own width (d_S), all in one path
   ctx.save();
   ctx.clip(outline);
-  ctx.strokeStyle = colours.force;
-  ctx.lineCap = "butt";
   ctx.setLineDash([]);
+  ctx.beginPath();
   for (k = 0; k < frame.lines.length; k++) {
-    var l = frame.lines[k];
-    ctx.beginPath();
-    ctx.lineWidth = l[4];
-    ctx.moveTo(l[0], l[1]);
-    ctx.lineTo(l[2], l[3]);
-    ctx.stroke();
+    var l = frame.lines[k], dx = l[2] - l[0], dy = l[3] - l[1], len = Math.sqrt(dx * dx + dy * dy);
+    if (!(len > 0)) { continue; }
+    var tx = -dy / len * 0.5 * l[4], ty = dx / len * 0.5 * l[4];
+    ctx.moveTo(l[0] + tx, l[1] + ty);
+    ctx.lineTo(l[2] + tx, l[3] + ty);
+    ctx.lineTo(l[2] - tx, l[3] - ty);
+    ctx.lineTo(l[0] - tx, l[1] - ty);
+    ctx.closePath();
   }
+  ctx.fillStyle = colours.force;
+  ctx.fill();
   ctx.restore();
   ctx.lineWidth = 1.5 / s;
   ctx.strokeStyle = colours.outline;
@@ -453,7 +462,7 @@ _VIEW_TEMPLATE = """<!DOCTYPE html>
 </div>
 <div class="row">
   <div>
-    <canvas id="packing" width="480" height="520"></canvas>
+    <canvas id="packing" width="640" height="690"></canvas>
     <div class="legend">
       <span class="swatch" style="background:{c[small]}"></span>small, r = {r_small:g} d<sub>S</sub>
       <span class="swatch" style="background:{c[big]}"></span>big, r = {r_big:g} d<sub>S</sub>
@@ -465,8 +474,8 @@ _VIEW_TEMPLATE = """<!DOCTYPE html>
     </div>
   </div>
   <div>
-    <canvas id="curve-p" width="420" height="255"></canvas><br>
-    <canvas id="curve-z" width="420" height="255"></canvas>
+    <canvas id="curve-p" width="420" height="300"></canvas><br>
+    <canvas id="curve-z" width="420" height="300"></canvas>
   </div>
 </div>
 <p class="legend">Units: lengths in small-disk diameters d<sub>S</sub>, forces in K<sub>n</sub> d<sub>S</sub>,
