@@ -14,8 +14,9 @@ Units: lengths in small-disk diameters d_S, forces in K_n d_S (a force divided b
 whole run, the largest contact force of all its saved states: a line twice as thick carries twice the
 force, in any two states, and the scale bar below the packing is that force.
 
-The numbers shown are measured on the packing drawn (:func:`jamkit.measure.measure`), and Δρ_V =
-ρ_V - ρ_VC with ρ_VC the run's own (``states.csv``: ρ_V - Δρ_V); a run whose states.csv has no Δρ_V yet
+The numbers shown are the state's row of ``states.csv`` (the run's own record, on which its curves are
+drawn; a row whose ρ_V is not the packing's is refused), or, for a state without a row, measured on the
+packing drawn (:func:`jamkit.measure.measure`; Δρ_V then "–"). A run whose states.csv has no Δρ_V yet
 shows "–" and draws its curves against ρ_V.
 """
 
@@ -40,7 +41,7 @@ __all__ = ["COLOURS", "PACKING_SCRIPT", "PAGE_STYLE", "frame_data", "outline_pat
            "view_data", "view_html", "write_view"]
 
 #: Decimals kept for lengths in the page's data (d_S): 1e-4 d_S is far below a pixel at any size a
-#: screen shows, and keeps an N = 2000, 160-state page at a few MB.
+#: screen shows (an N = 2000 state then takes ~170 kB of the page: 21 states, 3.6 MB).
 LENGTH_DECIMALS = 4
 
 #: Fill colours of the disks, by kind: 0 small, 1 big, 2 small rattler, 3 big rattler (a pale tint of
@@ -166,23 +167,46 @@ def _state_files(rundir: Path) -> list[tuple[int, Path]]:
     return files
 
 
-def _curves(rundir: Path) -> tuple[dict, float | None]:
-    """The run's curves from states.csv (sorted by x) and its rho_VC (None without Δρ_V)."""
+def _read_csv(rundir: Path) -> dict[str, np.ndarray] | None:
+    """The run's states.csv columns (None without the file); refuses one without rho_v, p_star or z."""
     states = rundir / "states.csv"
-    empty = {"x": [], "p_star": [], "z": [], "xlabel": "ρ_V"}
     if not states.is_file():
-        return empty, None
+        return None
     cols = read_states(states)
-    if not all(k in cols for k in ("rho_v", "p_star", "z")):
-        raise RunDirectoryError(f"{str(states)!r} lacks rho_v, p_star or z; it was not written by jamkit.")
+    if not all(k in cols for k in ("index", "rho_v", "p_star", "z")):
+        raise RunDirectoryError(f"{str(states)!r} lacks index, rho_v, p_star or z; it was not written by jamkit.")
+    return cols
+
+
+def _curves(cols: dict[str, np.ndarray] | None) -> dict:
+    """The run's P* and Z against Δρ_V (ρ_V when the run has no Δρ_V yet), finite rows sorted by x."""
+    if cols is None:
+        return {"x": [], "p_star": [], "z": [], "xlabel": "ρ_V"}
     delta = cols.get("delta_rho_v")
     have = delta is not None and bool(np.any(np.isfinite(delta)))
-    rho_vc = float(np.median((cols["rho_v"] - delta)[np.isfinite(delta)])) if have else None
     x = delta if have else cols["rho_v"]
     ok = np.isfinite(x) & np.isfinite(cols["p_star"]) & np.isfinite(cols["z"])
     order = np.argsort(x[ok], kind="stable")
     return {"x": [float(v) for v in x[ok][order]], "p_star": [float(v) for v in cols["p_star"][ok][order]],
-            "z": [float(v) for v in cols["z"][ok][order]], "xlabel": "Δρ_V" if have else "ρ_V"}, rho_vc
+            "z": [float(v) for v in cols["z"][ok][order]], "xlabel": "Δρ_V" if have else "ρ_V"}
+
+
+def _numbers(index: int, p: Packing, cols: dict[str, np.ndarray] | None, where: Path) -> dict:
+    """ρ_V, Δρ_V, Z, P* of saved state ``index``: its states.csv row (the run's own record, which its
+    curves and protocol define: the affine protocols' P* is the stress pressure), else measured on the
+    packing (Δρ_V then unknown). A row whose ρ_V is not the packing's is refused: the files disagree."""
+    rows = [] if cols is None else np.flatnonzero(cols["index"] == index)
+    if len(rows) == 0:
+        m = measure(p)
+        return {"rho_v": float(m["rho_v"]), "delta_rho_v": None, "z": float(m["z"]), "p_star": float(m["p_star"])}
+    k = int(rows[-1])
+    if not math.isclose(cols["rho_v"][k], p.rho_v, rel_tol=1e-9):
+        raise RunDirectoryError(f"states.csv of {str(where)!r} gives rho_V = {cols['rho_v'][k]!r} for state {index}, "
+                                f"but packings/state_{index:05d}.npz has {p.rho_v!r}: the files are from different "
+                                "runs; rewrite them with jamkit compress --resume.")
+    delta = cols["delta_rho_v"][k] if "delta_rho_v" in cols else math.nan
+    return {"rho_v": float(cols["rho_v"][k]), "delta_rho_v": float(delta) if math.isfinite(delta) else None,
+            "z": float(cols["z"][k]), "p_star": float(cols["p_star"][k])}
 
 
 def view_data(rundir: str | os.PathLike) -> dict:
@@ -200,7 +224,7 @@ def view_data(rundir: str | os.PathLike) -> dict:
     rundir = Path(rundir)
     files = _state_files(rundir)
     packings = [load_packing(f) for _, f in files]
-    curves, rho_vc = _curves(rundir)
+    cols = _read_csv(rundir)
     kns = {p.law.kn for p in packings}
     if len(kns) != 1:
         raise RunDirectoryError(f"the states of {str(rundir)!r} have different K_n ({sorted(kns)}); one run has one.")
@@ -210,16 +234,16 @@ def view_data(rundir: str | os.PathLike) -> dict:
     limits = [float(min(p.boundary.cell().lo for p in packings)), float(max(p.boundary.cell().hi for p in packings))]
     states = []
     for (index, _), p in zip(files, packings):
-        m = measure(p)
-        delta = None if rho_vc is None else float(m["rho_v"] - rho_vc)
-        states.append({"index": index, "rho_v": float(m["rho_v"]), "delta_rho_v": delta, "z": float(m["z"]),
-                       "p_star": float(m["p_star"]), "text": state_text(m["rho_v"], delta, m["z"], m["p_star"]),
-                       "frame": frame_data(p, force_scale)})
+        num = _numbers(index, p, cols, rundir)
+        states.append({"index": index, **num, "text": state_text(**num), "frame": frame_data(p, force_scale)})
     p0 = packings[0]
+    delta = None if cols is None else cols.get("delta_rho_v")
+    known = delta is not None and bool(np.isfinite(delta).any())
+    rho_vc = float(np.median((cols["rho_v"] - delta)[np.isfinite(delta)])) if known else None  # for the title
     radii = np.concatenate([p.radii for p in packings])
     title = (f"{rundir.resolve().name}: N = {p0.n}, μ = {p0.law.mu:g}, K_n = {p0.law.kn:g}, "
              f"{p0.boundary.kind} boundary" + ("" if rho_vc is None else f", ρ_VC = {rho_vc:.5f}"))
-    return {"title": title, "states": states, "curves": curves, "force_scale": force_scale,
+    return {"title": title, "states": states, "curves": _curves(cols), "force_scale": force_scale,
             "limits": limits, "ref_width": FORCE_REF_WIDTH,
             "max_width": FORCE_MAX_WIDTH, "colours": COLOURS,
             "radii": [float(radii.min()), float(radii.max())]}

@@ -104,24 +104,40 @@ def test_rattlers_are_distinct_and_keep_their_species(tmp_path):
     assert frame_data(p, 1.0)["kind"] == (big + 2 * rat).tolist()
 
 
-def test_the_numbers_shown_are_the_states_own(tmp_path):
-    # Two wall-pressed pairs: rho_V = 2 pi 0.25 / (pi R^2), Z = 0 (no disk-disk contact),
-    # P* = 2 K_n u / (2 pi R K_n); Delta rho_V = rho_V - rho_VC with rho_VC = 0.1 from states.csv.
-    # Defects: numbers of another state, P* not reduced by K_n, Delta rho_V from the wrong reference.
-    rows = ["0,0.125,0.025,0.0,9.9", "1,0.125,0.025,0.0,9.9"]  # P* in the file is not what the page measures
-    d = _rundir(tmp_path, [_wall_pair(0.1, kn=50.0), _wall_pair(0.05, kn=50.0)], rows)
+def test_the_numbers_shown_are_the_runs_record_of_each_state(tmp_path):
+    # Defects: the numbers of another state's row (rows looked up by position, not by index), Delta
+    # rho_V dropped. The rows' P* and Z are the run's (an affine run's P* is its stress pressure), not
+    # re-measured, so that text, cursor and curve agree.
+    rows = ["3,0.125,0.025,4.5,0.0123", "0,0.125,-0.5,1.25,0.0"]
+    d = _rundir(tmp_path, [_wall_pair(0.1), _wall_pair(0.05)], rows, indices=[3, 0])
     states = view_data(d)["states"]
-    for s, u in zip(states, (0.1, 0.05)):
-        assert s["text"] == {"rho_v": "0.12500", "delta_rho_v": "0.025", "z": "0.000",
-                             "p_star": f"{2 * u / (2 * math.pi * R):.3e}"}
+    assert [s["text"] for s in states] == [
+        {"rho_v": "0.12500", "delta_rho_v": "-0.5", "z": "1.250", "p_star": "0.000e+00"},
+        {"rho_v": "0.12500", "delta_rho_v": "0.025", "z": "4.500", "p_star": "1.230e-02"}]
+
+
+def test_a_state_without_a_row_is_measured_on_its_packing(tmp_path):
+    # Two disks pressed into the wall by u: rho_V = 2 pi 0.25 / (pi R^2), Z = 0 (no disk-disk contact),
+    # P* = 2 K_n u / (2 pi R K_n). Defects: P* not reduced by K_n, the wall force left out.
+    d = _rundir(tmp_path, [_wall_pair(0.1, kn=50.0), _wall_pair(0.05, kn=50.0)], ["0,0.125,0.025,0.0,0.0159"])
+    late = view_data(d)["states"][1]
+    assert late["text"] == {"rho_v": "0.12500", "delta_rho_v": "–", "z": "0.000",
+                            "p_star": f"{2 * 0.05 / (2 * math.pi * R):.3e}"}
+
+
+def test_a_row_of_another_run_is_refused(tmp_path):
+    # Defect: a states.csv from another run silently shown beside these packings.
+    d = _rundir(tmp_path, [_wall_pair(0.1)], ["0,0.7,0.02,4.0,0.01"])
+    with pytest.raises(RunDirectoryError, match="different runs"):
+        view_data(d)
 
 
 def test_curves_come_from_states_csv_sorted_and_finite(tmp_path):
     # Defect: NaN rows (an unjammed start without Delta rho_V) passed to the page, or unsorted x.
     rows = ["0,0.80,,0,0", "1,0.86,0.02,4.1,0.002", "2,0.83,-0.01,0,0"]
-    data = view_data(_rundir(tmp_path, [_pair(0.1)], rows))
+    data = view_data(_rundir(tmp_path, [_pair(0.1)], rows, indices=[5]))
     assert data["curves"] == {"x": [-0.01, 0.02], "p_star": [0.0, 0.002], "z": [0.0, 4.1], "xlabel": "Δρ_V"}
-    no_delta = view_data(_rundir(tmp_path / "b", [_pair(0.1)], ["0,0.80,,0,0", "1,0.78,,0,0"]))
+    no_delta = view_data(_rundir(tmp_path / "b", [_pair(0.1)], ["0,0.80,,0,0", "1,0.78,,0,0"], indices=[5]))
     assert no_delta["curves"]["x"] == [0.78, 0.80] and no_delta["curves"]["xlabel"] == "ρ_V"
     assert no_delta["states"][0]["text"]["delta_rho_v"] == "–"
 
@@ -195,7 +211,7 @@ def _cli_case(tmp_path, capsys, argv):
 
 
 def _bad_runs(tmp_path) -> dict[str, Path]:
-    good = _rundir(tmp_path / "good", [_pair(0.1)], ["0,0.8,0.01,1.0,0.001"])
+    good = _rundir(tmp_path / "good", [_pair(0.1)], [f"0,{0.74 / 9!r},-0.7,1.0,0.001"])
     cut = _rundir(tmp_path / "cut", [_pair(0.1)])
     (cut / "states.csv").write_text("index,rho_v,delta_rho_v,z,p_star\n0,0.8,0.01,1.0,0.0")
     broken = _rundir(tmp_path / "broken", [_pair(0.1)])
@@ -234,5 +250,4 @@ def test_the_view_command_writes_the_page(tmp_path, capsys):
     runs = _bad_runs(tmp_path)
     code, _, left = _cli_case(tmp_path, capsys, ["view", str(runs["good"]), "--out", "{out}/p.html"])
     assert code == 0 and [x.name for x in left] == ["p.html"]
-    # rho_V of the pair is (0.5^2 + 0.7^2) / 3^2; rho_VC = 0.8 - 0.01 from states.csv
-    assert _page_data(left[0].read_text())["states"][0]["text"]["delta_rho_v"] == f"{0.74 / 9 - 0.79:.4g}"
+    assert _page_data(left[0].read_text())["states"][0]["text"]["delta_rho_v"] == "-0.7"
