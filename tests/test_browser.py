@@ -221,11 +221,12 @@ def test_play_advances_and_pause_stops(driver, run):
     select(driver, 0)
     driver.find_element(By.ID, "play").click()
     WebDriverWait(driver, 10).until(lambda d: int(d.find_element(By.ID, "state").get_attribute("value")) >= 2)
-    assert int(text(driver, "state-index")) == int(driver.find_element(By.ID, "state").get_attribute("value"))
     driver.find_element(By.ID, "pause").click()
-    stopped = driver.find_element(By.ID, "state").get_attribute("value")
+    shown = "return [document.getElementById('state').value, document.getElementById('state-index').textContent];"
+    stopped = driver.execute_script(shown)  # one read: the range and the state it shows, between two ticks
+    assert stopped[0] == stopped[1]  # every state of this run is saved: the k-th has index k
     time.sleep(1.2)  # more than two periods of the page's 2 states per second
-    assert driver.find_element(By.ID, "state").get_attribute("value") == stopped
+    assert driver.execute_script(shown) == stopped
     assert page_errors(driver) == []
 
 

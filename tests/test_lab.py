@@ -184,6 +184,17 @@ def test_the_lab_command_serves_until_ctrl_c(monkeypatch, capsys):
     assert b'id="compress"' in fetched[0] and "stopped" in capsys.readouterr().out
 
 
+def test_listening_beyond_this_machine_is_announced(monkeypatch, capsys):
+    # Defect: --host 0.0.0.0 opening the lab to the network without a word.
+    def interrupt(seconds):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(time, "sleep", interrupt)
+    assert main(["lab", "--host", "0.0.0.0", "--kernel", "numpy"]) == 0
+    err = capsys.readouterr().err
+    assert "warning" in err and "anyone who can reach this machine" in err
+
+
 @pytest.mark.slow  # a fresh interpreter importing jamkit: ~5 s on the shared machine
 def test_jamkit_lab_prints_its_url_serves_and_stops_on_ctrl_c():
     env = dict(os.environ, PYTHONPATH=str(ROOT), MPLBACKEND="Agg")
