@@ -6,8 +6,9 @@ thread, bound to 127.0.0.1 unless told otherwise). Pressing *compress* posts N a
 :data:`LAB_MU_RANGE`) and runs a small compression in a background thread (:class:`LabSchedule`: a
 random loose start squeezed to ρ_V = 0.72, then :func:`jamkit.protocols.compress` to 0.90 in steps of
 0.015, about a second at N = 50 and a few at N = 2000); the page polls ``api/states`` and draws each
-new state on a canvas with its ρ_V, Z and P*. Bad values come back as HTTP 400 with a JSON
-``{"error": sentence}`` that the page shows; nothing a class types reaches the page as a traceback.
+new state on a canvas with its ρ_V, Z and P*, and the P*(ρ_V) and Z(ρ_V) curves so far. Bad values
+come back as HTTP 400 with a JSON ``{"error": sentence}`` that the page shows; nothing a class types
+reaches the page as a traceback.
 
 Endpoints (all answers JSON except the page):
 
@@ -250,6 +251,8 @@ _PAGE = """<!DOCTYPE html>
     </div>
   </div>
   <div>
+    <canvas id="curve-p" width="420" height="250"></canvas><br>
+    <canvas id="curve-z" width="420" height="250"></canvas>
     <table id="states-table">
       <thead><tr><th>state</th><th>ρ<sub>V</sub></th><th>Z</th><th>P*</th></tr></thead>
       <tbody></tbody>
@@ -274,7 +277,8 @@ _LAB_SCRIPT = r"""
   var form = document.getElementById("lab-form"), button = document.getElementById("compress");
   var message = document.getElementById("message"), status = document.getElementById("status");
   var body = document.querySelector("#states-table tbody"), canvas = document.getElementById("packing");
-  var job = null, count = 0, limits = null;
+  var curveP = document.getElementById("curve-p"), curveZ = document.getElementById("curve-z");
+  var job = null, count = 0, limits = null, curve = {x: [], p: [], z: []};
   function say(text) { message.textContent = text; }
   function answer(r) {
     return r.json().then(function (b) { return {ok: r.ok, body: b}; },
@@ -285,6 +289,9 @@ _LAB_SCRIPT = r"""
     document.getElementById("state-index").textContent = String(st.index);
     if (limits === null) { limits = st.limits; }
     drawPacking(canvas, st.frame, limits, style);
+    curve.x.push(st.rho_v); curve.p.push(st.p_star); curve.z.push(st.z);
+    drawCurve(curveP, curve.x, curve.p, st.rho_v, st.p_star, "ρ_V", "P* = P / K_n", colours);
+    drawCurve(curveZ, curve.x, curve.z, st.rho_v, st.z, "ρ_V", "Z", colours);
     var row = document.createElement("tr");
     [String(st.index), st.text.rho_v, st.text.z, st.text.p_star].forEach(function (t) {
       var td = document.createElement("td"); td.textContent = t; row.appendChild(td);
@@ -316,7 +323,7 @@ _LAB_SCRIPT = r"""
     fetch("api/compress", {method: "POST", headers: {"Content-Type": "application/json"},
                            body: JSON.stringify(request)}).then(answer).then(function (res) {
       if (!res.ok) { say(res.body.error); button.disabled = false; return; }
-      job = res.body.job; count = 0; limits = null;
+      job = res.body.job; count = 0; limits = null; curve = {x: [], p: [], z: []};
       while (body.firstChild) { body.removeChild(body.firstChild); }
       status.textContent = "compressing";
       poll();

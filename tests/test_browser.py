@@ -265,6 +265,8 @@ def test_the_lab_compresses_and_shows_the_states(driver, lab):
     assert cells[0] == 6 and cells[1] == pytest.approx(0.90, abs=0.5e-5)
     assert float(text(driver, "rho_v")) == cells[1] and float(text(driver, "p_star")) > 0
     assert float(text(driver, "z")) > 0 and text(driver, "message") == ""
+    for curve in ("curve-p", "curve-z"):  # the curves so far, with the cursor at the last state
+        assert canvas_colour(driver, curve, COLOURS["cursor"])[0] > 20, f"no cursor on {curve}"
     assert page_errors(driver) == []
     assert_not_blank(screenshot(driver), [COLOURS["small"], COLOURS["big"], COLOURS["force"]])
 
