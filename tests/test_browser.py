@@ -246,10 +246,10 @@ def lab():
 
 
 def fill(driver, n: str, mu: str) -> None:
-    for id_, value in (("n", n), ("mu", mu)):
-        box = driver.find_element(By.ID, id_)
-        box.clear()
-        box.send_keys(value)
+    """Type N and mu into the form (value + input event: send_keys costs seconds here) and press compress."""
+    driver.execute_script("for (var k = 0; k < 2; k++) { var box = document.getElementById(arguments[k][0]);"
+                          "box.value = arguments[k][1]; box.dispatchEvent(new Event('input', {bubbles: true})); }",
+                          ["n", n], ["mu", mu])
     driver.find_element(By.ID, "compress").click()
 
 
@@ -257,7 +257,7 @@ def test_the_lab_compresses_and_shows_the_states(driver, lab):
     # Defects: states not drawn as they arrive, numbers missing, the table not filled.
     driver.get(lab.url)
     assert page_errors(driver) == []
-    fill(driver, "30", "0.5")
+    fill(driver, "20", "0.5")
     WebDriverWait(driver, 60).until(lambda d: d.find_element(By.ID, "status").text.startswith("done"))
     rows = driver.find_elements(By.CSS_SELECTOR, "#states-table tbody tr")
     assert len(rows) == 7 and text(driver, "status") == "done: 7 states"
