@@ -5,7 +5,7 @@ thread, bound to 127.0.0.1 unless told otherwise). Pressing *compress* posts N a
 ``api/compress``; the server checks them (:func:`lab_request`: N from :data:`LAB_N_RANGE`, μ from
 :data:`LAB_MU_RANGE`) and runs a small compression in a background thread (:class:`LabSchedule`: a
 random loose start squeezed to ρ_V = 0.72, then :func:`jamkit.protocols.compress` to 0.90 in steps of
-0.015, about a second at N = 50 and a few at N = 2000); the page polls ``api/states`` and draws each
+0.015: 0.5 s of CPU at N = 50, 2-4 s at N = 2000); the page polls ``api/states`` and draws each
 new state on a canvas with its ρ_V, Z and P*, and the P*(ρ_V) and Z(ρ_V) curves so far. Bad values
 come back as HTTP 400 with a JSON ``{"error": sentence}`` that the page shows; nothing a class types
 reaches the page as a traceback.
@@ -48,14 +48,16 @@ __all__ = ["LAB_FORCE_SCALE", "LAB_MU_RANGE", "LAB_N_RANGE", "Lab", "LabBusy", "
            "LabServer", "lab_html", "lab_request", "lab_state", "start_lab"]
 
 #: Disk counts a lab run accepts: at least a small cluster, at most what a classroom machine compresses
-#: in seconds (N = 2000, μ = 0.5: ~4 s for the whole schedule on one core, numba kernel).
+#: in seconds (measured, the whole default schedule, numba kernel: N = 2000 takes 2 s of CPU at
+#: μ = 0 or 0.5 and 4 s at μ = 10; N = 50 takes 0.5 s).
 LAB_N_RANGE = (10, 2000)
 #: Friction coefficients a lab run accepts: frictionless to far beyond any real grain (the paper's
 #: largest μ is 10).
 LAB_MU_RANGE = (0.0, 10.0)
 #: Reference force of every lab picture, K_n d_S (drawn FORCE_REF_WIDTH wide). Why this value: at the
-#: schedule's last density, ρ_V = 0.90, the largest contact forces are 0.1-0.15 K_n d_S (N = 40-2000,
-#: μ = 0-10), so the strongest lines of the densest state just reach the width cap.
+#: schedule's last density, ρ_V = 0.90, the largest contact force is about 0.1 K_n d_S at μ = 0 and
+#: above 0.14 (the width cap, 1.4x) with friction (measured at N = 50 and 2000, μ = 0, 0.5, 10): the
+#: strongest lines of the densest states reach the cap, the weak ones stay visible.
 LAB_FORCE_SCALE = 0.1
 #: Largest request body the server reads, bytes (a form of two numbers is a few dozen).
 MAX_BODY_BYTES = 4096
