@@ -295,7 +295,7 @@ def cmd_export(a) -> int:
 def cmd_view(a) -> int:
     from .view import write_view
 
-    out = write_view(a.rundir, a.out, fps=a.fps)
+    out = write_view(a.rundir, a.out, fps=a.fps, every=a.every)
     print(f"wrote {out}: open it in a browser (one self-contained file, no network needed)")
     return 0
 
@@ -642,6 +642,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="HTML file to write (default: RUNDIR/view.html)")
     s.add_argument("--fps", type=_positive_number, default=_default(view_html, "fps"),
                    help="states per second while playing")
+    s.add_argument("--every", type=_count, default=_default(view_html, "every"),
+                   help="keep every k-th saved state (an N = 2000 state adds ~170 kB to the page)")
     s.set_defaults(func=cmd_view)
 
     s = command("lab", "serve the classroom lab on this machine: a page where a class sets N and mu, presses "

@@ -209,20 +209,23 @@ def _numbers(index: int, p: Packing, cols: dict[str, np.ndarray] | None, where: 
             "z": float(cols["z"][k]), "p_star": float(cols["p_star"][k])}
 
 
-def view_data(rundir: str | os.PathLike) -> dict:
+def view_data(rundir: str | os.PathLike, *, every: int = 1) -> dict:
     """Everything the page shows, JSON-ready: ``states`` (one per saved state, in index order: its
     ``index``, :func:`frame_data` drawing, raw numbers ``rho_v``, ``delta_rho_v`` (None without a
     jamming point), ``z``, ``p_star`` and their :func:`state_text`), ``curves`` (x = Δρ_V or ρ_V,
     P*, Z of states.csv), ``force_scale`` (K_n d_S, one for the run: its largest contact force),
     ``limits`` (lo, hi in d_S: the largest container), the drawing constants and a ``title``.
 
-    Raises :class:`~jamkit.errors.RunDirectoryError` when ``rundir`` is no run directory or holds no
-    saved state.
+    ``every`` = K keeps every K-th saved state (the first, the K+1-th, ...; a page of an N = 2000 run
+    grows by ~170 kB per state). Raises :class:`~jamkit.errors.RunDirectoryError` when ``rundir`` is no
+    run directory or holds no saved state.
     """
     from .plot import FORCE_MAX_WIDTH, FORCE_REF_WIDTH, max_force
 
+    if isinstance(every, bool) or not isinstance(every, int) or every < 1:
+        raise InputError(f"every must be a positive integer (keep every K-th saved state), got {every!r}.")
     rundir = Path(rundir)
-    files = _state_files(rundir)
+    files = _state_files(rundir)[::every]
     packings = [load_packing(f) for _, f in files]
     cols = _read_csv(rundir)
     kns = {p.law.kn for p in packings}
@@ -514,9 +517,10 @@ P* = P / K<sub>n</sub>; Δρ<sub>V</sub> = ρ<sub>V</sub> − ρ<sub>VC</sub>. W
 """
 
 
-def view_html(rundir: str | os.PathLike, *, fps: float = 2.0) -> str:
+def view_html(rundir: str | os.PathLike, *, fps: float = 2.0, every: int = 1) -> str:
     """The classroom page of the run directory ``rundir`` as one self-contained HTML string (see the
-    module docstring); ``fps`` states per second while playing.
+    module docstring); ``fps`` states per second while playing, every ``every``-th saved state
+    (:func:`view_data`).
 
     >>> import tempfile, pathlib, jamkit
     >>> with tempfile.TemporaryDirectory() as tmp:
@@ -530,7 +534,7 @@ def view_html(rundir: str | os.PathLike, *, fps: float = 2.0) -> str:
     """
     if not (isinstance(fps, (int, float)) and math.isfinite(fps) and fps > 0):
         raise InputError(f"fps must be a positive number of states per second, got {fps!r}.")
-    data = view_data(rundir)
+    data = view_data(rundir, every=every)
     data["fps"] = float(fps)
     cap = data["max_width"] / data["ref_width"]
     return _VIEW_TEMPLATE.format(title=html.escape(data["title"]), style=PAGE_STYLE, last=len(data["states"]) - 1,
@@ -539,10 +543,11 @@ def view_html(rundir: str | os.PathLike, *, fps: float = 2.0) -> str:
                                  data=_json_for_script(data), packing_script=PACKING_SCRIPT, view_script=_VIEW_SCRIPT)
 
 
-def write_view(rundir: str | os.PathLike, out: str | os.PathLike | None = None, *, fps: float = 2.0) -> Path:
+def write_view(rundir: str | os.PathLike, out: str | os.PathLike | None = None, *, fps: float = 2.0,
+               every: int = 1) -> Path:
     """Write :func:`view_html` of ``rundir`` to ``out`` (default ``rundir/view.html``) atomically (a
     temporary file renamed when complete: a reader never sees half a page); return the file."""
-    page = view_html(rundir, fps=fps)
+    page = view_html(rundir, fps=fps, every=every)
     out = Path(rundir) / "view.html" if out is None else Path(out)
     atomic_write_text(out, page)
     return out

@@ -18,7 +18,7 @@ import pytest
 
 import jamkit
 from jamkit.cli import main
-from jamkit.errors import RunDirectoryError
+from jamkit.errors import InputError, RunDirectoryError
 from jamkit.plot import FORCE_REF_WIDTH
 from jamkit.scenarios import dense
 from jamkit.view import frame_data, outline_path, view_data, view_html, write_view
@@ -73,6 +73,15 @@ def test_states_are_the_saved_files_in_index_order(tmp_path):
     # state 3 is the second packing saved (u = 0.1): its one force line carries K_n u, checked by width
     assert [s["frame"]["lines"][0][4] for s in data["states"]] == pytest.approx(
         [FORCE_REF_WIDTH * u / 0.15 for u in (0.1, 0.15, 0.05)], abs=1e-5)
+
+
+def test_every_keeps_every_kth_saved_state(tmp_path):
+    # Defect: every ignored, or counting from the second state.
+    d = _rundir(tmp_path, [_pair(u) for u in (0.02, 0.04, 0.06, 0.08, 0.1)], indices=[0, 2, 4, 6, 8])
+    assert [s["index"] for s in view_data(d, every=2)["states"]] == [0, 4, 8]
+    assert 'max="1"' in view_html(d, every=3)  # states 0 and 6
+    with pytest.raises(InputError):
+        view_data(d, every=0)
 
 
 @pytest.mark.parametrize("kn", [1.0, 1e4])
@@ -229,6 +238,7 @@ CLI_CASES = {
     "out is a directory": ["view", "{run:good}", "--out", "{out}"],
     "fps zero": ["view", "{run:good}", "--out", "{out}/p.html", "--fps", "0"],
     "fps not a number": ["view", "{run:good}", "--out", "{out}/p.html", "--fps", "fast"],
+    "every zero": ["view", "{run:good}", "--out", "{out}/p.html", "--every", "0"],
     "lab port too large": ["lab", "--port", "70000"],
     "lab port negative": ["lab", "--port", "-1"],
     "lab unknown kernel": ["lab", "--kernel", "gpu"],
