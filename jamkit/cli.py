@@ -508,6 +508,7 @@ def build_parser() -> argparse.ArgumentParser:
     from .constants import DEFAULT_BOUNDARY, DEFAULT_METHOD, DEFAULT_TOL, LOOSE_RHO
     from .ensemble import run_ensemble
     from .kernels import KERNELS
+    from .lab import start_lab
     from .law import LinearContact
     from .relax import METHODS, relax
     from .scenarios import OVERLAP_START_LIMIT, RSA_LIMIT, random_loose_packing
@@ -648,8 +649,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = command("lab", "serve the classroom lab on this machine: a page where a class sets N and mu, presses "
                        "compress and watches the packing jam")
-    s.add_argument("--host", default="127.0.0.1", help="address to listen on (127.0.0.1: this machine only)")
-    s.add_argument("--port", type=_port, default=0, help="TCP port to listen on; 0 picks a free one (printed)")
+    s.add_argument("--host", default=_default(start_lab, "host"),
+                   help="address to listen on (127.0.0.1: this machine only)")
+    s.add_argument("--port", type=_port, default=_default(start_lab, "port"),
+                   help="TCP port to listen on; 0 picks a free one (printed)")
     s.add_argument("--kernel", choices=KERNELS, default=None,
                    help="force kernel of the lab's compressions (default: numba when it is installed)")
     s.set_defaults(func=cmd_lab)

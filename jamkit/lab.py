@@ -39,7 +39,6 @@ from typing import Mapping
 from urllib.parse import parse_qs, urlsplit
 
 from .errors import InputError, JamkitError
-from .plot import FORCE_REF_WIDTH
 from .protocols import compress, squeeze_to
 from .scenarios import loose
 from .view import COLOURS, PACKING_SCRIPT, PAGE_STYLE, frame_data, state_text
@@ -343,6 +342,8 @@ def lab_html(schedule: LabSchedule | None = None) -> str:
     >>> 'id="compress"' in page, "http://" in page
     (True, False)
     """
+    from .plot import FORCE_REF_WIDTH  # matplotlib: imported when the page is built, not with the command line
+
     s = LabSchedule() if schedule is None else schedule
     script = (_LAB_SCRIPT.replace("COLOURS_JSON", json.dumps(COLOURS)).replace("REF_WIDTH", repr(FORCE_REF_WIDTH))
               .replace("FORCE_SCALE", repr(LAB_FORCE_SCALE)))
