@@ -237,6 +237,19 @@ def test_the_view_screenshot_shows_the_packing(driver, run):
     assert_not_blank(screenshot(driver), [COLOURS["small"], COLOURS["big"], COLOURS["force"]])
 
 
+def test_a_periodic_run_draws_its_images_clipped_to_the_box(driver, tmp_path):
+    # Defect: the clip path or the dashed outline of a periodic box breaking the drawing (a script
+    # error, or nothing drawn). Disks that cross the box edge are drawn as clipped images.
+    d = tmp_path / "periodic"
+    run_compression(d, RunParams(n=40, seed=3, boundary="periodic", rho_start=0.80, rho_end=0.90, d_rho=0.05,
+                                 refine_jamming=False, kernel="numpy"), progress=False)
+    open_view(driver, write_view(d))
+    assert page_errors(driver) == []
+    select(driver, 2)
+    for colour in (COLOURS["small"], COLOURS["big"], COLOURS["force"]):
+        assert canvas_colour(driver, "packing", colour)[0] > DRAWN_PIXELS, f"no {colour} in the periodic box"
+
+
 # --- jamkit lab -------------------------------------------------------------------------------------
 
 @pytest.fixture(scope="module")
