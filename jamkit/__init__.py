@@ -22,8 +22,10 @@ level re-exports:
   find_jamming_point, JammingPoint];
 * **measures** -- ``measure``: pure functions of a static packing (Eqs. 5-11) [measure, MEASURE_KEYS,
   contacts, rattlers, stress_tensor, packing_fraction, bulk_modulus];
-* **teaching facade** -- ``space``, ``bodies``, ``events``: a pymunk-style Space with contact callbacks
-  [Space, Body, Circle, Arbiter, moment_for_circle];
+* **teaching facade** -- ``space``, ``bodies``, ``events``, ``soft`` (the scale-free soft contacts of
+  ``Space.step``): a pymunk-style Space with static and kinematic scenery and contact callbacks
+  [Space, Body, Circle, Segment, Poly (refuses), Arbiter, Vec2d, SpaceDebugColor, moment_for_circle,
+  moment_for_segment]; ``matplotlib_util`` and ``pygame_util`` draw it, as pymunk's modules do;
 * **I/O and runs** -- ``io`` (npz, extended XYZ, LAMMPS data), ``runs`` (run directories that resume
   after a kill), ``ensemble``, ``cli`` [load_packing, save_packing];
 * **analysis** -- ``plot``, ``live``, ``animate``, ``theory_check``, ``formulas`` (generated),
@@ -46,7 +48,7 @@ import importlib as _importlib
 import pkgutil as _pkgutil
 
 from ._version import __version__ as __version__
-from .bodies import Arbiter, Body, Circle, moment_for_circle
+from .bodies import Arbiter, Body, Circle, Poly, Segment, SpaceDebugColor, Vec2d, moment_for_circle, moment_for_segment
 from .boundary import CircularWall, PeriodicBox
 from .errors import ConvergenceError, InputError, InstabilityError, JamkitError, RunDirectoryError
 from .io import load_packing, save_packing
@@ -70,7 +72,8 @@ __all__ = [
     # measures
     "measure", "MEASURE_KEYS", "contacts", "rattlers", "stress_tensor", "packing_fraction", "bulk_modulus",
     # teaching facade
-    "Space", "Body", "Circle", "Arbiter", "moment_for_circle",
+    "Space", "Body", "Circle", "Segment", "Poly", "Arbiter", "Vec2d", "SpaceDebugColor", "moment_for_circle",
+    "moment_for_segment",
     # I/O
     "load_packing", "save_packing",
     # errors
@@ -82,11 +85,36 @@ def _submodule_names() -> set[str]:
     return {m.name for m in _pkgutil.iter_modules(__path__) if not m.name.startswith("_")}
 
 
+#: pymunk names jamkit does not have, and what to use instead (``import jamkit as pymunk`` users meet these).
+_PYMUNK_HINTS = {
+    "PinJoint": "jamkit has no joints or constraints: its scenes are disks and static or kinematic segments",
+    "SlideJoint": "jamkit has no joints or constraints", "PivotJoint": "jamkit has no joints or constraints",
+    "GrooveJoint": "jamkit has no joints or constraints", "DampedSpring": "jamkit has no joints or constraints",
+    "DampedRotarySpring": "jamkit has no joints or constraints", "GearJoint": "jamkit has no joints or constraints",
+    "SimpleMotor": "jamkit has no joints or constraints; drive a kinematic body by its velocity instead",
+    "RotaryLimitJoint": "jamkit has no joints or constraints", "RatchetJoint": "jamkit has no joints or constraints",
+    "Constraint": "jamkit has no joints or constraints",
+    "ShapeFilter": "jamkit has no collision filters; use shape.collision_type with space.on_collision, or "
+                   "shape.sensor = True",
+    "moment_for_poly": "jamkit has no polygons (jamkit.Poly explains); use moment_for_circle",
+    "moment_for_box": "jamkit has no polygons (jamkit.Poly explains); use moment_for_circle",
+    "area_for_poly": "jamkit has no polygons", "Transform": "jamkit has no transforms",
+    "BB": "jamkit has no bounding-box type",
+    "SpaceDebugDrawOptions": "draw with jamkit.matplotlib_util.DrawOptions(ax) or jamkit.pygame_util.DrawOptions("
+                             "surface); space.debug_draw also accepts pymunk's own DrawOptions",
+    "ContactPointSet": "read arbiter.contact_point_set (normal, points)",
+    "version": "jamkit's version is jamkit.__version__",
+}
+
+
 def __getattr__(name: str):
     """Import a submodule on first access (PEP 562), so that ``jamkit.runs`` works after ``import jamkit``.
-    ``relax`` and ``measure`` never get here: at the top level those names are the functions."""
+    ``relax`` and ``measure`` never get here: at the top level those names are the functions. A pymunk
+    name that jamkit lacks raises an AttributeError saying what to use instead."""
     if name in _submodule_names():
         return _importlib.import_module(f"{__name__}.{name}")
+    if name in _PYMUNK_HINTS:
+        raise AttributeError(f"module 'jamkit' has no attribute {name!r} (pymunk's): {_PYMUNK_HINTS[name]}.")
     raise AttributeError(f"module 'jamkit' has no attribute {name!r}")
 
 

@@ -28,8 +28,8 @@ from typing import Callable
 
 import numpy as np
 
-from .bodies import Arbiter, Body, Circle, ContactPoint, Vec2, Wall
-from .boundary import Boundary
+from .bodies import Arbiter, Body, Circle, ContactPoint, Shape, Vec2, Wall
+from .boundary import Boundary, CircularWall, PeriodicBox
 from .constants import D_RHO, DEFAULT_METHOD, DEFAULT_PROTOCOL, DEFAULT_TOL
 from .dynamics import verlet_step
 from .errors import InputError, InstabilityError
@@ -40,6 +40,9 @@ from .measure import Contacts, contacts, is_jammed, measure
 from .packing import Packing
 from .protocols import compress
 from .relax import RelaxReport, relax
+from .soft import engine as soft_engine
+from .soft.plane import Plane
+from .soft.rule import SoftContact, contact_frequency, scene_speed, substeps
 from .stability import check_time_step
 from .system import System
 
@@ -80,10 +83,11 @@ class Space:
 
     __slots__ = ("_packing", "_boundary", "_law", "kernel", "handlers", "_started", "_jammed", "time",
                  "_bodies", "_index", "_angles", "_pending", "_gravity", "_damping", "_collision",
-                 "_open_arbiters", "_seen", "wall", "static_body")
+                 "_open_arbiters", "_seen", "wall", "static_body", "_contact", "_omega", "_scenery",
+                 "_kinematic", "_spins", "_locked", "_deferred", "_post_step", "_ignored", "_last_step")
 
     def __init__(self, packing: Packing | None = None, *, boundary: Boundary | None = None,
-                 law: LinearContact | None = None, kernel: str | None = None) -> None:
+                 law: LinearContact | SoftContact | None = None, kernel: str | None = None) -> None:
         if packing is not None:
             if not isinstance(packing, Packing):
                 raise InputError(f"Space(packing) needs a jamkit.Packing, got {type(packing).__name__}.")
@@ -92,14 +96,19 @@ class Space:
                                  "already carries its boundary and law.")
             boundary, law = packing.boundary, packing.law
         if boundary is not None and not isinstance(boundary, Boundary):
-            raise InputError("boundary must be a jamkit boundary: one of jamkit.CircularWall, jamkit.PeriodicBox.")
-        if law is not None and not isinstance(law, LinearContact):
-            raise InputError("law must be a jamkit.LinearContact.")
+            raise InputError("boundary must be a jamkit boundary: one of jamkit.CircularWall, jamkit.PeriodicBox "
+                             "(or none: an unbounded plane, as pymunk's Space).")
+        if law is not None and not isinstance(law, (LinearContact, SoftContact)):
+            raise InputError("law must be a jamkit.LinearContact (the paper's law) or a jamkit.soft.SoftContact "
+                             "(the default scale-free contacts).")
         if kernel is not None and kernel not in KERNELS:
             raise InputError(f"unknown kernel {kernel!r}; choose one of {', '.join(map(repr, KERNELS))}.")
+        #: The contact strategy of ``step``: SoftContact (scale-free, the shapes' materials) unless the
+        #: Space was given the paper's LinearContact (or a packing, which carries one).
+        self._contact = law if isinstance(law, SoftContact) else SoftContact() if law is None else None
         self._packing = packing
-        self._boundary = boundary
-        self._law = law if law is not None else LinearContact()
+        self._boundary = boundary if boundary is not None else Plane()
+        self._law = law if isinstance(law, LinearContact) else LinearContact()
         self.kernel = kernel
         self.handlers = EventHandlers()
         self._started = False
@@ -108,18 +117,40 @@ class Space:
         self._bodies: list[Body] = []
         self._index: dict[Body, int] = {}
         self._angles = np.zeros(0)
+        self._spins = np.zeros(0)
         self._pending: list[Body] = []
         self._gravity = np.zeros(2)
         self._damping = 1.0
         self._collision: dict[tuple, dict] = {}
         self._open_arbiters: set = set()
         self._seen: Packing | None = None  # the last state whose contacts were dispatched
+        self._omega = 0.0  # the soft contacts' frequency, raised (never lowered) as the scene speeds up
+        self._scenery: list[Shape] = []  # static and kinematic shapes, in the order added
+        self._kinematic: list[Body] = []  # static and kinematic bodies added (their shapes' owners)
+        self._locked = False  # True while callbacks run: changes to the Space wait until they return
+        self._deferred: list = []
+        self._post_step: dict = {}
+        self._ignored: set = set()  # contacts a begin callback declined, until they separate
+        self._last_step: tuple | None = None
         #: The boundary as a shape: the partner of every disk-wall contact in an :class:`Arbiter`.
         self.wall = Wall()
-        #: pymunk's static body; here the boundary has no body, so it is None.
-        self.static_body = None
+        #: pymunk's static body: attach static scenery to it (``Segment(space.static_body, a, b, r)``).
+        self.static_body = Body(body_type=Body.STATIC)
+        self.static_body._space = self
         if packing is not None:
             self._adopt_disks(packing.n)
+
+    @property
+    def soft(self) -> bool:
+        """Whether ``step`` uses the scale-free soft contacts (True unless the Space was given the paper's
+        :class:`~jamkit.LinearContact`, directly or through a packing)."""
+        return self._contact is not None
+
+    @property
+    def contact_frequency(self) -> float:
+        """omega_c of the soft contacts (rad per time unit; :mod:`jamkit.soft.rule`), 0 before the first
+        step and for the paper's law."""
+        return self._omega
 
     # --- bodies and shapes ------------------------------------------------------------------------
     def _adopt_disks(self, k: int) -> None:
@@ -132,6 +163,7 @@ class Space:
             self._index[body] = len(self._bodies)
             self._bodies.append(body)
         self._angles = np.concatenate((self._angles, np.zeros(k)))
+        self._spins = np.concatenate((self._spins, np.zeros(k)))
 
     @property
     def bodies(self) -> list:
@@ -140,8 +172,9 @@ class Space:
 
     @property
     def shapes(self) -> list:
-        """The circles in the Space, in disk order."""
-        return [b._shape for b in self._bodies]
+        """The shapes in the Space: the disks' circles in disk order, then the static and kinematic
+        scenery in the order added."""
+        return [b._shape for b in self._bodies] + list(self._scenery)
 
     def _index_of(self, body: Body) -> int:
         return self._index[body]
@@ -152,10 +185,15 @@ class Space:
             return p.positions[k]
         if name == "velocities":
             return np.zeros(2) if p.velocities is None else p.velocities[k]
+        if self.soft:  # spins of the soft contacts live beside the packing (its law is frictionless)
+            return self._spins[k]
         return 0.0 if p.spins is None else p.spins[k]  # spins
 
     def _set_row(self, name: str, k: int, value) -> None:
         p = self.packing
+        if name == "spins" and self.soft:
+            self._spins[k] = value
+            return
         if name == "spins" and not p.law.frictional:
             if value != 0.0:
                 raise InputError("a frictionless Space carries no spins (no torque ever acts on a disk); "
@@ -167,12 +205,16 @@ class Space:
         self._packing = p.replace(**{name: arr})
 
     def add(self, *objects) -> None:
-        """Add bodies and circles (pymunk: ``space.add(body, circle)``); a disk appears when both are in.
+        """Add bodies and shapes (pymunk: ``space.add(body, circle)``, ``space.add(segment)``).
 
-        A circle's body must be added in the same call or before (as in pymunk). The new disks take the
-        bodies' positions, velocities, angles and angular velocities and are appended after the
-        existing disks (indices of the others do not change). Allowed at any time: open contacts stay
-        open, and the new disks' contacts begin at the next step.
+        A dynamic body's disk appears when both it and its circle are in; its circle's body must be
+        added in the same call or before (as in pymunk). The new disks take the bodies' positions,
+        velocities, angles and angular velocities and are appended after the existing disks (indices of
+        the others do not change). Static and kinematic bodies and their circles and segments are the
+        scenery (``space.static_body`` is always in). Allowed at any time; inside a collision or
+        post-step callback the change waits until the callbacks of the step have returned, as in
+        pymunk, so the Space is never half changed. Open contacts stay open, and the new disks'
+        contacts begin at the next step.
 
         >>> import jamkit
         >>> space = Space(boundary=jamkit.CircularWall(radius=4.0))
@@ -180,38 +222,109 @@ class Space:
         >>> space.add(body, jamkit.Circle(body, 0.5)); space.n, space.packing.positions.tolist()
         (1, [[1.0, 0.5]])
         """
-        if self._boundary is None:
-            raise InputError("this Space has no boundary; create it as Space(boundary=jamkit.CircularWall("
-                             "radius=...)) or Space(boundary=jamkit.PeriodicBox(side=...)).")
+        if self._locked:
+            self._deferred.append((self.add, objects))
+            return
         bodies = [o for o in objects if isinstance(o, Body)]
-        circles = [o for o in objects if isinstance(o, Circle)]
-        other = [o for o in objects if not isinstance(o, (Body, Circle))]
+        shapes = [o for o in objects if isinstance(o, Shape)]
+        other = [o for o in objects if not isinstance(o, (Body, Shape))]
         if other:
-            raise InputError(f"Space.add takes jamkit.Body and jamkit.Circle objects, got "
-                             f"{type(other[0]).__name__}.")
+            raise InputError(f"Space.add takes jamkit.Body, jamkit.Circle and jamkit.Segment objects, got "
+                             f"{type(other[0]).__name__}" + (" (jamkit has no joints or constraints)." if
+                                                            "Joint" in type(other[0]).__name__ or "Spring" in
+                                                            type(other[0]).__name__ else "."))
+        scenery = [o for o in shapes if o.body._body_type != Body.DYNAMIC]
+        circles = [o for o in shapes if o.body._body_type == Body.DYNAMIC]
+        if scenery and not self.soft:
+            raise InputError("static and kinematic shapes collide through the Space's default soft contacts; "
+                             "this Space follows the paper's law (law=jamkit.LinearContact(...)). Create it "
+                             "without law= to add scenery.")
+        if not self.soft and any(c.has_material for c in circles):
+            raise InputError("this Space follows the paper's law for every pair (law=jamkit.LinearContact(...), "
+                             "e.g. LinearContact.with_restitution(e, mu=...)); per-shape elasticity and friction "
+                             "need the default soft contacts: create the Space without law=.")
         for b in bodies:
+            if b._body_type != Body.DYNAMIC:
+                if b._space is not None and b._space is not self:
+                    raise InputError("this body is already in another Space; remove it first.")
+                if b is not self.static_body and b not in self._kinematic:
+                    b._space = self
+                    self._kinematic.append(b)
+                continue
             if b._space is not None or b in self._pending:
                 raise InputError("this body is already in a Space; remove it first.")
+        for c in scenery:
+            if c._space is not None:
+                raise InputError("this shape is already in a Space; remove it first.")
+            if c.body is not self.static_body and c.body not in self._kinematic:
+                raise InputError("add the shape's body too, in the same call or before: space.add(body, shape) "
+                                 "(or attach it to space.static_body).")
+        for c in scenery:
+            c._space = self
+            self._scenery.append(c)
         for c in circles:
             if c.body._space is not None:
                 raise InputError("this circle is already in a Space; remove it first.")
             if c.body not in bodies and c.body not in self._pending:
                 raise InputError("add the circle's body too, in the same call or before: "
                                  "space.add(body, circle).")
+        dynamic = [b for b in bodies if b._body_type == Body.DYNAMIC]
         ready = []
-        for b in bodies + list(self._pending):
+        for b in dynamic + list(self._pending):
             if b._shape is not None and b._shape in circles and b not in ready:
                 ready.append(b)
-        self._pending = [b for b in self._pending + bodies if b not in ready]
+        self._pending = [b for b in self._pending + dynamic if b not in ready]
         if ready:
             self._append(ready)
+
+    def add_post_step_callback(self, callback_function, key, *args, **kwargs) -> bool:
+        """Call ``callback_function(space, key, *args, **kwargs)`` once, after the current (or next)
+        step's collision callbacks have returned (pymunk's post-step callbacks; the place to remove a
+        body a collision callback found). One callback per ``key``: returns False (and adds nothing)
+        when ``key`` is already waiting, True otherwise.
+
+        >>> s = Space(); s.add_post_step_callback(print, "k"), s.add_post_step_callback(print, "k")
+        (True, False)
+        """
+        if not callable(callback_function):
+            raise InputError(f"callback_function must be callable, got {type(callback_function).__name__}.")
+        if key in self._post_step:
+            return False
+        self._post_step[key] = (callback_function, args, kwargs)
+        return True
+
+    def _run_deferred(self) -> None:
+        """Apply the changes made from callbacks, then the post-step callbacks (each once, in order)."""
+        while self._deferred or self._post_step:
+            todo, self._deferred = self._deferred, []
+            for fn, objects in todo:
+                fn(*objects)
+            if self._post_step:
+                key = next(iter(self._post_step))
+                fn, args, kwargs = self._post_step.pop(key)
+                fn(self, key, *args, **kwargs)
+
+    def _callbacks(self):
+        """A context in which collision callbacks run: changes to the Space wait until it ends."""
+        space = self
+
+        class _Lock:
+            def __enter__(self_):
+                self_.outer = space._locked
+                space._locked = True
+
+            def __exit__(self_, *exc):
+                space._locked = self_.outer
+                if not self_.outer and exc[0] is None:
+                    space._run_deferred()
+        return _Lock()
 
     def _append(self, bodies: list[Body]) -> None:
         pos = np.array([b._position for b in bodies])
         vel = np.array([b._velocity for b in bodies])
         rad = np.array([b._shape.radius for b in bodies])
         spin = np.array([b._angular_velocity for b in bodies])
-        if not self._law.frictional and np.any(spin != 0):
+        if not self.soft and not self._law.frictional and np.any(spin != 0):
             raise InputError("a frictionless Space carries no spins (no torque ever acts on a disk); "
                              "use a law with mu > 0 to spin disks.")
         old_n = self.n
@@ -221,6 +334,7 @@ class Space:
             self._index[b] = len(self._bodies)
             self._bodies.append(b)
         self._angles = np.concatenate((self._angles, [b._angle for b in bodies]))
+        self._spins = np.concatenate((self._spins, spin))
         self.handlers.renumber(np.arange(old_n), self.n)
 
     def _grow(self, pos, rad, vel, spins=None) -> None:
@@ -228,7 +342,7 @@ class Space:
         k = pos.shape[0]
         p = self._packing
         if p is None:
-            extra = dict(spins=spins) if self._law.frictional else {}
+            extra = dict(spins=spins) if self._law.frictional and not self.soft else {}
             self._packing = Packing(pos, rad, boundary=self._boundary, law=self._law, velocities=vel, **extra)
             return
         old_vel = p.velocities
@@ -236,7 +350,7 @@ class Space:
             old_vel = np.zeros((p.n, 2)) if old_vel is None else old_vel
             vel = np.vstack((old_vel, np.zeros((k, 2)) if vel is None else vel))
         extra = {}
-        if self._law.frictional:
+        if self._law.frictional and not self.soft:
             new_spins = np.zeros(k) if spins is None else spins
             extra = dict(spins=np.concatenate((p.spins, new_spins)), spring_pairs=p.spring_pairs,
                          spring_vectors=p.spring_vectors, wall_springs=np.vstack((p.wall_springs, np.zeros((k, 2)))))
@@ -248,25 +362,48 @@ class Space:
 
         Open contacts of the removed disks end first: ``separate`` callbacks get an arbiter with
         ``is_removal`` True and ``contact_ended`` handlers the state before the removal. The remaining
-        disks keep their order (indices above a removed one shift down).
+        disks keep their order (indices above a removed one shift down). Static and kinematic shapes
+        (and bodies, with their shapes) are removed the same way. Inside a callback the removal waits
+        until the step's callbacks have returned (pymunk: use ``add_post_step_callback``).
 
         >>> import jamkit
         >>> space = Space(jamkit.Packing([[0, 0], [2, 0]], [0.5, 0.5], boundary=jamkit.PeriodicBox(side=5.0)))
         >>> space.remove(space.bodies[0]); space.n, space.packing.positions.tolist()
         (1, [[2.0, 0.0]])
         """
+        if self._locked:
+            self._deferred.append((self.remove, objects))
+            return
         gone = set()
+        scenery = set()
         for o in objects:
-            body = o.body if isinstance(o, Circle) else o
+            if isinstance(o, Shape) and o.body._body_type != Body.DYNAMIC:
+                scenery.add(o)
+                continue
+            if isinstance(o, Body) and o._body_type != Body.DYNAMIC:
+                scenery.update(sh for sh in o._scenery if sh._space is self)
+                if o in self._kinematic:
+                    self._kinematic.remove(o)
+                    o._space = None
+                continue
+            body = o.body if isinstance(o, Shape) else o
             if not isinstance(body, Body):
-                raise InputError(f"Space.remove takes jamkit.Body and jamkit.Circle objects, got "
-                                 f"{type(o).__name__}.")
+                raise InputError(f"Space.remove takes jamkit.Body, jamkit.Circle and jamkit.Segment objects, "
+                                 f"got {type(o).__name__}.")
             if body in self._pending:
                 self._pending.remove(body)
                 continue
             if body._space is not self:
                 raise InputError("this body is not in this Space.")
             gone.add(self._index[body])
+        if scenery:
+            missing = [sh for sh in scenery if sh._space is not self]
+            if missing:
+                raise InputError("this shape is not in this Space.")
+            self._end_arbiters(scenery, self._packing)
+            self._scenery = [sh for sh in self._scenery if sh not in scenery]
+            for sh in scenery:
+                sh._space = None
         if not gone:
             return
         p = self.packing
@@ -278,10 +415,12 @@ class Space:
             b = self._bodies[k]
             b._position, b._velocity = np.array(p.positions[k]), np.array(self._row("velocities", k))
             b._angle, b._angular_velocity = float(self._angles[k]), float(self._row("spins", k))
+            b._shape._space = None
             b._space = None
         self._bodies = [b for k, b in enumerate(self._bodies) if keep[k]]
         self._index = {b: k for k, b in enumerate(self._bodies)}
         self._angles = self._angles[keep]
+        self._spins = self._spins[keep]
         if not keep.any():
             self._packing = None
             return
@@ -307,9 +446,6 @@ class Space:
         >>> s.add_disks([[0.0, 0.0]], [0.5]); s.add_disks([[1.5, 0.0]], [0.7]); s.n
         2
         """
-        if self._boundary is None:
-            raise InputError("this Space has no boundary; create it as Space(boundary=jamkit.CircularWall("
-                             "radius=...)) or Space(boundary=jamkit.PeriodicBox(side=...)).")
         pos = np.asarray(positions, dtype=float).reshape(-1, 2) if np.size(positions) else np.zeros((0, 2))
         rad = np.atleast_1d(np.asarray(radii, dtype=float))
         if pos.shape[0] != rad.shape[0]:
@@ -340,7 +476,7 @@ class Space:
             self._end_arbiters(set(self._bodies), self._packing)
         for b in self._bodies:
             b._space = None
-        self._bodies, self._index, self._angles = [], {}, np.zeros(0)
+        self._bodies, self._index, self._angles, self._spins = [], {}, np.zeros(0), np.zeros(0)
         self._packing, self._boundary, self._law = packing, packing.boundary, packing.law
         self._adopt_disks(packing.n)
         self._started = False
@@ -448,16 +584,32 @@ class Space:
         """
         if collision_type_a is None and collision_type_b is not None:
             raise InputError("collision_type_a can not be None if collision_type_b is not None; swap them.")
-        if pre_solve is not None:
-            raise InputError("pre_solve is not available: jamkit contacts are soft springs with no solve "
-                             "phase to override; use begin, post_solve or separate.")
-        for name, fn in (("begin", begin), ("post_solve", post_solve), ("separate", separate)):
+        if pre_solve is not None and not self.soft:
+            raise InputError("pre_solve is not available with the paper's law (law=jamkit.LinearContact): its "
+                             "contacts are springs with no solve phase to override; use begin, post_solve or "
+                             "separate, or create the Space without law= (its soft contacts call pre_solve).")
+        phases = (("begin", begin), ("pre_solve", pre_solve), ("post_solve", post_solve), ("separate", separate))
+        for name, fn in phases:
             if fn is not None and not callable(fn):
                 raise InputError(f"{name} must be a function f(arbiter, space, data), got {type(fn).__name__}.")
         h = self._collision.setdefault((collision_type_a, collision_type_b), {})
-        for name, fn in (("begin", begin), ("post_solve", post_solve), ("separate", separate)):
+        for name, fn in phases:
             if fn is not None:
                 h[name] = (fn, data)
+
+    def add_collision_handler(self, collision_type_a: int, collision_type_b: int) -> "CollisionHandler":
+        """pymunk 6's handler for contacts between two collision types: set its ``begin``,
+        ``pre_solve``, ``post_solve`` and ``separate`` (``f(arbiter, space, data)``; ``data`` is the
+        handler's dict). The same registry as :meth:`on_collision`."""
+        return CollisionHandler(self, (collision_type_a, collision_type_b))
+
+    def add_wildcard_collision_handler(self, collision_type_a: int) -> "CollisionHandler":
+        """pymunk 6's handler for every contact of a shape of ``collision_type_a``."""
+        return CollisionHandler(self, (collision_type_a, None))
+
+    def add_default_collision_handler(self) -> "CollisionHandler":
+        """pymunk 6's handler for every contact."""
+        return CollisionHandler(self, (None, None))
 
     def _matching(self, ta: int, tb: int):
         """Handlers for a contact of types (ta, tb), most specific first, each with the swap flag that
@@ -507,11 +659,20 @@ class Space:
         return keys
 
     def _types(self, key: tuple) -> tuple[int, int]:
-        return key[0]._shape.collision_type, (self.wall if key[1] is self.wall else key[1]._shape).collision_type
+        other = key[1]._shape if isinstance(key[1], Body) else key[1]  # a disk's body, a scenery shape, the wall
+        return key[0]._shape.collision_type, other.collision_type
 
     def _dispatch_collisions(self, p: Packing, post_solve: bool) -> None:
         """Diff the contacts of ``p`` against the open arbiters and call the on_collision handlers."""
+        with self._callbacks():
+            self._dispatch_locked(p, post_solve)
+
+    def _dispatch_locked(self, p: Packing, post_solve: bool) -> None:
         if not self._collision:
+            return
+        if self.soft:  # the contacts present now (a first call, new disks, moved bodies)
+            now = set(soft_engine.overlaps(self._soft_scene()))
+            self._dispatch_soft(soft_engine.StepContacts({k: (np.zeros(2), None, None) for k in now}, now))
             return
         phases = {name for h in self._collision.values() for name in h}
         c = contacts(p)
@@ -536,16 +697,227 @@ class Space:
         """``separate`` (is_removal) for the open arbiters of ``bodies``, in state ``p``."""
         gone = {k for k in self._open_arbiters if k[0] in bodies or k[1] in bodies}
         self._open_arbiters -= gone
-        order = self._index.get
-        for key in sorted(gone, key=lambda k: (order(k[0]), -1 if k[1] is self.wall else order(k[1]))):
-            self._call("separate", key, p, None, removal=True)
+        self._ignored -= gone
+        with self._callbacks():
+            for key in sorted(gone, key=self._order):
+                self._call("separate", key, p, None, removal=True)
+
+    def _order(self, key: tuple) -> tuple:
+        """Sort key of a contact: its first disk, then the wall, the other disk or the scenery shape."""
+        other = key[1]
+        if other is self.wall:
+            return (self._index.get(key[0], -1), -1)
+        if isinstance(other, Body):
+            return (self._index.get(key[0], -1), self._index.get(other, -1))
+        return (self._index.get(key[0], -1), self.n + self._scenery.index(other) if other in self._scenery else 10**9)
 
     def _call(self, phase: str, key: tuple, p: Packing, c: Contacts | None, first: bool = False,
-              removal: bool = False) -> None:
-        for h, swap in self._matching(*self._types(key)):
-            if phase in h:
-                fn, data = h[phase]
-                fn(self._arbiter(key, p, c, swap, first, removal), self, data)
+              removal: bool = False, impulse=None) -> bool:
+        """Run the ``phase`` callbacks of contact ``key``; False when one declined the contact (returned
+        False or set ``arbiter.process_collision = False``)."""
+        keep = True
+        with self._callbacks():
+            for h, swap in self._matching(*self._types(key)):
+                if phase in h:
+                    fn, data = h[phase]
+                    if self.soft:
+                        arb = self._soft_arbiter(key, swap, first, removal, impulse)
+                    else:
+                        arb = self._arbiter(key, p, c, swap, first, removal)
+                    if fn(arb, self, data) is False or not arb.process_collision:
+                        keep = False
+        return keep
+
+    # --- soft contacts (the default of step) ----------------------------------------------------
+    def _soft_scene(self) -> soft_engine.Scene:
+        """The Space as the arrays of :mod:`jamkit.soft.engine` (copies; the step writes them back)."""
+        n = self.n
+        if n:
+            p = self._packing
+            shapes = [b._shape for b in self._bodies]
+            mass = np.array([b.mass for b in self._bodies])
+            moment = np.array([b.moment for b in self._bodies])
+            disks = dict(x=np.array(p.positions, float), v=(np.zeros((n, 2)) if p.velocities is None
+                                                            else np.array(p.velocities, float)),
+                         w=np.array(self._spins, float), th=np.array(self._angles, float), r=np.array(p.radii),
+                         inv_m=1.0 / mass, inv_i=1.0 / moment, e=np.array([c.elasticity for c in shapes]),
+                         mu=np.array([c.friction for c in shapes]), sensor=np.array([bool(c.sensor) for c in shapes]))
+        else:
+            z2, z1 = np.zeros((0, 2)), np.zeros(0)
+            disks = dict(x=z2, v=z2.copy(), w=z1, th=z1.copy(), r=z1.copy(), inv_m=z1.copy(), inv_i=z1.copy(),
+                         e=z1.copy(), mu=z1.copy(), sensor=np.zeros(0, bool))
+        sc = self._scenery
+        ends = [(s._offset, s._offset) if isinstance(s, Circle) else (s._a, s._b) for s in sc]
+        moving = [s.body._body_type == Body.KINEMATIC for s in sc]
+        scenery = dict(
+            la=np.array([a for a, _ in ends], float).reshape(-1, 2),
+            lb=np.array([b for _, b in ends], float).reshape(-1, 2),
+            rad=np.array([s.radius for s in sc], float), se=np.array([s.elasticity for s in sc], float),
+            smu=np.array([s.friction for s in sc], float), ssensor=np.array([bool(s.sensor) for s in sc], bool),
+            sc=np.array([s.body._position for s in sc], float).reshape(-1, 2),
+            sphi=np.array([s.body._angle for s in sc], float),
+            sv=np.array([s.body._velocity if k else (0.0, 0.0) for s, k in zip(sc, moving)], float).reshape(-1, 2),
+            sw=np.array([s.body._angular_velocity if k else 0.0 for s, k in zip(sc, moving)], float))
+        b = self._boundary
+        wall = ((b.radius, self.wall.elasticity, self.wall.friction, self.wall.sensor) if isinstance(b, CircularWall)
+                else (np.inf, 0.0, 0.0))
+        return soft_engine.Scene(**disks, **scenery, wall=wall,
+                                 period=b.side if isinstance(b, PeriodicBox) else 0.0)
+
+    def _extent(self, sc: soft_engine.Scene) -> float:
+        """H: how far the scene reaches along gravity (disks, scenery, container), for the free-fall speed."""
+        g = self._gravity
+        norm = float(np.hypot(*g))
+        if norm == 0.0:
+            return 0.0
+        pts = [sc.x + sc.r[:, None] * g / norm, sc.x - sc.r[:, None] * g / norm]
+        if sc.rad.size:
+            a, b, _ = soft_engine.capsule_points(0.0, sc.la, sc.lb, sc.sc, sc.sphi, sc.sv, sc.sw)
+            pts += [a, b]
+        if np.isfinite(sc.wall[0]):
+            pts.append(np.array([g, -g]) * sc.wall[0] / norm)
+        h = np.concatenate(pts) @ (g / norm)
+        return float(h.max() - h.min()) if h.size else 0.0
+
+    def _step_soft(self, dt: float, n_steps: int) -> ContactEvents:
+        """``step`` with the soft contacts: substeps under the rule of :mod:`jamkit.soft.rule`."""
+        if self.n:
+            self._begin()
+        sc = self._soft_scene()
+        total = dt * n_steps
+        for k, b in enumerate(self._bodies):  # applied forces act as impulses F dt (pymunk's v += F/m dt)
+            if b._force.any() or b._torque:
+                sc.v[k] += b._force * total * sc.inv_m[k]
+                sc.w[k] += b._torque * total * sc.inv_i[k]
+            b._force, b._torque = np.zeros(2), 0.0
+        if self.n:
+            r_min = float(sc.r.min())
+            speed = scene_speed(np.hypot(sc.v[:, 0], sc.v[:, 1]), self._gravity, self._extent(sc),
+                                sc.kinematic_speed, dt, r_min)
+            self._omega = max(self._omega, contact_frequency(speed, r_min, self._contact))
+            n_sub, h = substeps(total, self._omega, self._contact)
+            disabled = self._pre_solve()
+            res = soft_engine.advance(sc, n_sub, h, self._omega, self._gravity, self._damping ** (0.5 * h),
+                                      kernel=self.kernel or "numba", disabled=disabled)
+            if not np.all(np.isfinite(sc.x)) or not np.all(np.isfinite(sc.v)):
+                raise InstabilityError(f"the soft contacts blew up (omega_c = {self._omega:.4g}, substep {h:.3g}); "
+                                       "this is a bug, please report the scene.")
+            try:
+                q = self._packing.replace(positions=sc.x, velocities=sc.v)
+            except InputError as exc:
+                raise InstabilityError(f"a disk left the container during the step ({exc})") from None
+            self._spins, self._angles = sc.w, sc.th
+        for b in self._kinematic:
+            if b._body_type == Body.KINEMATIC:
+                b._position = b._position + b._velocity * total
+                b._angle += b._angular_velocity * total
+        self.time += total
+        if not self.n:
+            self._run_deferred()
+            return ContactEvents.none()
+        self._packing = self._seen = q
+        events = self.handlers.update(q)
+        self._dispatch_soft(res, post_solve=True)
+        return events
+
+    def _space_key(self, key: tuple) -> tuple:
+        """An engine contact key as the Space's: (body, body), (body, scenery shape) or (body, wall)."""
+        b = self._bodies
+        if key[0] == "pair":
+            return (b[key[1]], b[key[2]])
+        if key[0] == "shape":
+            return (b[key[1]], self._scenery[key[2]])
+        return (b[key[1]], self.wall)
+
+    def _engine_key(self, key: tuple) -> tuple:
+        i = self._index[key[0]]
+        other = key[1]
+        if other is self.wall:
+            return ("wall", i)
+        if isinstance(other, Body):
+            j = self._index[other]
+            return ("pair", min(i, j), max(i, j))
+        return ("shape", i, self._scenery.index(other))
+
+    def _pre_solve(self) -> frozenset:
+        """Run pre_solve for the open contacts; the engine keys of the contacts switched off this step."""
+        off = set(self._ignored)
+        if any("pre_solve" in h for h in self._collision.values()):
+            with self._callbacks():
+                for key in sorted(self._open_arbiters, key=self._order):
+                    if key in self._open_arbiters and not self._call("pre_solve", key, self._packing, None):
+                        off.add(key)
+        return frozenset(self._engine_key(k) for k in off if k[0] in self._index and
+                         (k[1] is self.wall or k[1] in self._index or k[1] in self._scenery))
+
+    def _dispatch_soft(self, res: soft_engine.StepContacts, post_solve: bool = False) -> None:
+        """begin / post_solve / separate from what the contacts did during the step: a contact that
+        touched at some substep began (if it was not open), one that does not touch at the end separated;
+        so a bounce within one step gets both, in that order."""
+        touched = {self._space_key(k): v[0] for k, v in res.touched.items()}
+        now = {self._space_key(k) for k in res.touching}
+        began = (set(touched) | now) - self._open_arbiters
+        ended = (self._open_arbiters | set(touched)) - now
+        self._open_arbiters = now
+        self._ignored &= now
+        if not self._collision:
+            return
+        phases = {name for h in self._collision.values() for name in h}
+        with self._callbacks():
+            if "begin" in phases:
+                for key in sorted(began, key=self._order):
+                    if not self._call("begin", key, None, None, first=True, impulse=touched.get(key)):
+                        self._ignored.add(key)
+            if post_solve and "post_solve" in phases:
+                for key in sorted(set(touched) | now, key=self._order):
+                    self._call("post_solve", key, None, None, impulse=touched.get(key))
+            if "separate" in phases:
+                for key in sorted(ended, key=self._order):
+                    self._call("separate", key, None, None, impulse=touched.get(key))
+
+    def _soft_geometry(self, key: tuple):
+        """(x_a, r_a, normal from a to b, overlap u, effective mass) of a contact at the current state."""
+        bi, other = key
+        i = self._index[bi]
+        p = self._packing
+        xi, ri = np.array(p.positions[i], float), float(p.radii[i])
+        if other is self.wall:
+            rr = float(np.hypot(*xi))
+            n = xi / rr if rr > 0 else np.array([1.0, 0.0])
+            return xi, ri, n, rr + ri - self._boundary.radius, bi.mass
+        if isinstance(other, Body):
+            j = self._index[other]
+            d = self._boundary.displacement(np.array(p.positions[j], float) - xi)
+            dist = float(np.hypot(*d))
+            return xi, ri, d / dist, ri + float(p.radii[j]) - dist, 1.0 / (1.0 / bi.mass + 1.0 / other.mass)
+        body = other.body
+        rot = Vec2(1.0, 0.0).rotated(body._angle)
+        ends = (other._offset, other._offset) if isinstance(other, Circle) else (other._a, other._b)
+        a, b = (np.asarray(body._position) + np.array(Vec2(*e).rotated(rot.angle)) for e in ends)
+        e = b - a
+        l2 = float(e @ e)
+        t = 0.0 if l2 == 0 else min(1.0, max(0.0, float((xi - a) @ e) / l2))
+        d = a + t * e - xi
+        dist = float(np.hypot(*d))
+        n = d / dist if dist > 0 else np.array([0.0, -1.0])
+        return xi, ri, n, ri + other.radius - dist, bi.mass
+
+    def _soft_arbiter(self, key: tuple, swap: bool, first: bool, removal: bool, impulse) -> Arbiter:
+        xi, ri, n, u, meff = self._soft_geometry(key)
+        f = meff * self._omega ** 2 * max(u, 0.0) * n
+        pa, pb = xi + ri * n, xi + (ri - u) * n
+        shape_a = key[0]._shape
+        shape_b = key[1] if not isinstance(key[1], Body) else key[1]._shape
+        # the engine's impulse acts on disk j of a pair, on the disk of a shape or wall contact
+        imp = np.zeros(2) if impulse is None else np.asarray(impulse, float)
+        imp_b = imp if isinstance(key[1], Body) else -imp
+        shapes = (shape_a, shape_b)
+        if swap:
+            shapes, n, pa, pb, f, imp_b = shapes[::-1], -n, pb, pa, -f, -imp_b
+        return Arbiter(shapes, Vec2(*map(float, n)), (ContactPoint(Vec2(*map(float, pa)), Vec2(*map(float, pb)),
+                                                                  float(-u)),),
+                       float(u), Vec2(*map(float, f)), first, removal, Vec2(*map(float, imp_b)),
+                       shape_a.elasticity * shape_b.elasticity, shape_a.friction * shape_b.friction)
 
     # --- state ----------------------------------------------------------------------------------
     @property
@@ -636,9 +1008,17 @@ class Space:
         """
         if isinstance(n_steps, bool) or not isinstance(n_steps, (int, np.integer)) or n_steps < 1:
             raise InputError(f"n_steps must be a positive integer, got {n_steps!r}.")
-        dt = float(dt)
+        try:
+            dt = float(dt)
+        except (TypeError, ValueError):
+            raise InputError(f"the time step dt must be a positive number, got {dt!r}.") from None
         if not (np.isfinite(dt) and dt > 0):
             raise InputError(f"the time step dt must be a positive number, got {dt!r}.")
+        if self._locked:
+            raise InputError("step() was called from a collision callback; change the Space there and let the "
+                             "step return (or use space.add_post_step_callback).")
+        if self.soft:
+            return self._step_soft(dt, int(n_steps))
         p = self._begin()
         inertia = self._inertia(p)
         s = System(p, self.kernel)
@@ -740,13 +1120,19 @@ class Space:
         return states
 
     # --- seeing it ----------------------------------------------------------------------------------
-    def debug_draw(self, ax, *, forces: bool = True, force_scale: float | None = None, legend: bool = False):
-        """Draw the Space on a matplotlib Axes (pymunk: ``space.debug_draw(DrawOptions(ax))``).
+    def debug_draw(self, options, *, forces: bool = True, force_scale: float | None = None, legend: bool = False):
+        """Draw the Space (pymunk: ``space.debug_draw(options)``).
 
-        Disks coloured by species with a line from the centre showing each body's angle, the container,
-        and the force network (:func:`jamkit.plot.draw_on_axes`; ``force_scale`` is the reference force
-        in K_n d_S drawn at the reference width, None = the largest force of this state). Works on any
-        Axes, under any backend (Agg included). Returns the :class:`~jamkit.plot.Drawing` (its artists).
+        ``options`` is either pymunk-style drawing options (anything with ``draw_circle``: jamkit's
+        :class:`jamkit.matplotlib_util.DrawOptions` and :class:`jamkit.pygame_util.DrawOptions`, or
+        pymunk's own), which draw every shape, the container and the contact points
+        (:func:`jamkit.debug_draw.draw_space`; returns None), or a matplotlib Axes. On an Axes a packing
+        in a container is drawn as the paper's figures are: disks coloured by species with a line from
+        the centre showing each body's angle, the container, and the force network
+        (:func:`jamkit.plot.draw_on_axes`; ``force_scale`` is the reference force drawn at the reference
+        width, None = the largest force of this state); it returns the
+        :class:`~jamkit.plot.Drawing`. A scene with scenery or without a container goes through
+        ``matplotlib_util.DrawOptions(ax)`` (returned). Works under any backend (Agg included).
 
         >>> import jamkit
         >>> from matplotlib.figure import Figure
@@ -755,12 +1141,68 @@ class Space:
         >>> len(d.disks.get_offsets()), len(d.forces.get_paths())
         (2, 1)
         """
+        from .debug_draw import draw_space
+
+        if hasattr(options, "draw_circle"):
+            return draw_space(self, options)
+        if self._scenery or isinstance(self._boundary, Plane) or self._packing is None:
+            from .matplotlib_util import DrawOptions
+
+            drawing = DrawOptions(options)
+            draw_space(self, drawing)
+            options.set_aspect("equal")
+            options.autoscale_view()
+            return drawing
         from .plot import draw_on_axes
 
-        return draw_on_axes(ax, self.packing, forces=forces, force_scale=force_scale, legend=legend,
+        return draw_on_axes(options, self.packing, forces=forces, force_scale=force_scale, legend=legend,
                             angles=self._angles, rattlers=False)
+
+    def _contact_points(self) -> list:
+        """(point_a, point_b) of every open contact (the collision points the drawing options show)."""
+        out = []
+        if self.soft:
+            for key in soft_engine.overlaps(self._soft_scene()):
+                xi, ri, n, u, _ = self._soft_geometry(self._space_key(key))
+                out.append((xi + ri * n, xi + (ri - u) * n))
+            return out
+        c = contacts(self.packing)
+        p = self.packing
+        for i, j in c.pairs.tolist():
+            d = p.boundary.displacement(p.positions[j] - p.positions[i])
+            n = d / np.hypot(*d)
+            out.append((p.positions[i] + p.radii[i] * n, p.positions[j] - p.radii[j] * n))
+        return out
 
     def __repr__(self) -> str:
         if self._packing is None:
             return f"Space(n=0, boundary={self._boundary!r})"
         return f"Space(n={self.n}, rho_v={self.rho_v:.4f}, boundary={self._packing.boundary.kind})"
+
+
+class CollisionHandler:
+    """pymunk 6's collision handler (``space.add_collision_handler(a, b)``): set ``begin``,
+    ``pre_solve``, ``post_solve`` or ``separate`` to ``f(arbiter, space, data)``; ``data`` is a dict
+    passed to every callback. Writes into the same registry as :meth:`Space.on_collision`."""
+
+    __slots__ = ("_space", "_types", "data")
+
+    def __init__(self, space: Space, types: tuple) -> None:
+        self._space = space
+        self._types = types
+        self.data: dict = {}
+
+    def _set(self, phase: str, fn) -> None:
+        if fn is None:
+            self._space._collision.get(self._types, {}).pop(phase, None)
+            return
+        self._space.on_collision(*self._types, data=self.data, **{phase: fn})
+
+    def _get(self, phase: str):
+        h = self._space._collision.get(self._types, {})
+        return h[phase][0] if phase in h else None
+
+    begin = property(lambda self: self._get("begin"), lambda self, fn: self._set("begin", fn))
+    pre_solve = property(lambda self: self._get("pre_solve"), lambda self, fn: self._set("pre_solve", fn))
+    post_solve = property(lambda self: self._get("post_solve"), lambda self, fn: self._set("post_solve", fn))
+    separate = property(lambda self: self._get("separate"), lambda self, fn: self._set("separate", fn))

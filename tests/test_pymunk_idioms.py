@@ -57,12 +57,19 @@ def test_unknown_attributes_raise_attribute_error():
     for obj, name in ((space, "gravty"), (b, "positon"), (c, "radus"), (space.wall, "radius")):
         with pytest.raises(AttributeError):
             setattr(obj, name, 1.0)
-    with pytest.raises(AttributeError, match="with_restitution"):
-        c.elasticity = 0.5  # pymunk's per-shape material: here the Space's law
+    with pytest.raises(AttributeError, match="mass"):
+        c.density = 0.5  # pymunk's per-shape density: here the body's own mass
+    # Per-shape materials act with the soft contacts; a Space with the paper's law refuses them by name.
+    paper = jamkit.Space(boundary=jamkit.PeriodicBox(side=6.0), law=jamkit.LinearContact())
+    body = jamkit.Body()
+    shape = jamkit.Circle(body, 0.5)
+    shape.elasticity = 0.5
+    with pytest.raises(InputError, match="with_restitution"):
+        paper.add(body, shape)
 
 
 def test_bad_values_raise_input_errors():
-    space = jamkit.Space(boundary=jamkit.PeriodicBox(side=6.0))
+    space = jamkit.Space(boundary=jamkit.PeriodicBox(side=6.0), law=jamkit.LinearContact())
     b, _ = _disk(space, 1.0, 1.0)
     with pytest.raises(InputError, match="gravity"):
         space.gravity = (0, 0, -1)
@@ -105,7 +112,7 @@ def test_free_fall_is_exact(mass):
     coordinates (|x| <= 40), so n * 8 eps * 40 bounds the error. The weight is m g, so a heavier body
     (mass=5) falls the same way."""
     g, dt, n = np.array([0.02, -0.3]), 0.05, 200
-    space = jamkit.Space(boundary=jamkit.CircularWall(radius=50.0), kernel="numpy")
+    space = jamkit.Space(boundary=jamkit.CircularWall(radius=50.0), law=jamkit.LinearContact(), kernel="numpy")
     space.gravity = tuple(g)
     x0, v0 = np.array([1.0, 30.0]), np.array([0.1, 0.2])
     body, _ = _disk(space, *x0, r=0.7, vx=v0[0], vy=v0[1], mass=mass)
@@ -128,7 +135,7 @@ def test_gravity_matches_pymunk_velocities():
     pb = pymunk.Body(1.0, 1.0)
     pb.position = (0, 0)
     ps.add(pb, pymunk.Circle(pb, 0.5))
-    space = jamkit.Space(boundary=jamkit.CircularWall(radius=1000.0), kernel="numpy")
+    space = jamkit.Space(boundary=jamkit.CircularWall(radius=1000.0), law=jamkit.LinearContact(), kernel="numpy")
     space.gravity = g
     body, _ = _disk(space, 0.0, 0.0)
     for _ in range(n):
@@ -151,7 +158,7 @@ def test_damping_is_the_fraction_of_velocity_kept_per_time_unit():
     T dt^2 max|v''| / 24 = T dt^2 |v0| lambda^2 / 24 (v'' = lambda^2 v)."""
     d, dt, n = 0.5, 0.05, 200
     lam = -math.log(d)
-    space = jamkit.Space(boundary=jamkit.CircularWall(radius=50.0), kernel="numpy")
+    space = jamkit.Space(boundary=jamkit.CircularWall(radius=50.0), law=jamkit.LinearContact(), kernel="numpy")
     space.damping = d
     v0 = np.array([0.3, -0.1])
     body, _ = _disk(space, 0.0, 0.0, vx=v0[0], vy=v0[1])
@@ -209,7 +216,7 @@ def test_head_on_collision_begin_and_separate_like_pymunk():
     pymunk = pytest.importorskip("pymunk")
     dt, n = 0.1, 120
     pm = _pymunk_head_on(pymunk, dt, n)
-    space = jamkit.Space(boundary=jamkit.CircularWall(radius=4.0), kernel="numpy")
+    space = jamkit.Space(boundary=jamkit.CircularWall(radius=4.0), law=jamkit.LinearContact(), kernel="numpy")
     a, ca = _disk(space, -1.125, 0.0, vx=0.1)
     b, cb = _disk(space, 1.125, 0.0, vx=-0.1)
     log, step = [], [0]
@@ -271,7 +278,7 @@ def test_collision_types_select_and_order_shapes():
 
 
 def test_remove_separates_and_post_solve_runs_every_step():
-    space = jamkit.Space(boundary=jamkit.PeriodicBox(side=10.0), kernel="numpy")
+    space = jamkit.Space(boundary=jamkit.PeriodicBox(side=10.0), law=jamkit.LinearContact(), kernel="numpy")
     b0, c0 = _disk(space, 2.0, 2.0)
     b1, c1 = _disk(space, 2.9, 2.0)
     b2, c2 = _disk(space, 5.0, 5.0)
@@ -315,7 +322,7 @@ def test_light_bodies_tighten_the_stable_time_step():
     bound = jamkit.stability.check_time_step(p, 1e-3)
     space = jamkit.Space(p, kernel="numpy")
     space.step(0.5 * bound)  # fine with the default masses
-    light = jamkit.Space(boundary=p.boundary, kernel="numpy")
+    light = jamkit.Space(boundary=p.boundary, law=jamkit.LinearContact(), kernel="numpy")
     for x, r in zip(p.positions, p.radii):
         _disk(light, *x, r=r, mass=math.pi * r * r / 100)
     with pytest.raises(InstabilityError, match="masses"):

@@ -141,8 +141,9 @@ def test_add_disks_builds_and_validates():
     space.add_disks([[2.0, 0.0]], [0.5])
     assert space.n == 4 and _pairs(space.handlers.open_pairs) == open_before and not ended
     assert len(space.bodies) == 4 and space.bodies[3].position == (2.0, 0.0)
-    with pytest.raises(InputError, match="no boundary"):
-        Space().add_disks([[0.0, 0.0]], [0.5])
+    plane = Space()  # no container: an unbounded plane, as pymunk's Space
+    plane.add_disks([[0.0, 0.0]], [0.5])
+    assert plane.n == 1 and plane.rho_v == 0.0
     with pytest.raises(InputError, match="not both"):
         Space(p, boundary=jamkit.PeriodicBox(side=5.0))
     with pytest.raises(InputError, match="kernel"):
