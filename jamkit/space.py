@@ -1,24 +1,33 @@
 """The teaching facade: a pymunk-like :class:`Space` on top of jamkit's pure core.
 
-A Space owns one :class:`~jamkit.packing.Packing` and an :class:`~jamkit.events.EventHandlers`
-registry; every method calls the same core functions as the command line
-(:func:`jamkit.dynamics.verlet_step` on a :class:`~jamkit.system.System`, :func:`jamkit.relax`,
-:func:`jamkit.protocols.compress`, :func:`jamkit.measure`) and then reports what changed.
+A Space owns one :class:`~jamkit.packing.Packing` (its dynamic disks), its static and kinematic scenery
+and an :class:`~jamkit.events.EventHandlers` registry. ``step`` moves it by one of two contact
+strategies:
+
+* the default **scale-free soft contacts** (:mod:`jamkit.soft`, anchored on Box2D v3's soft step): the
+  contact frequency follows from the scene's speeds and radii, stiffness and damping from each pair's
+  mass and materials (pymunk's elasticity and friction product rule), with substeps inside every
+  ``step(dt)``, so a pymunk script runs at pymunk's scale with nothing to tune;
+* **the paper's law** (``law=jamkit.LinearContact(...)``, or a Space built from a packing):
+  :func:`jamkit.dynamics.verlet_step` on a :class:`~jamkit.system.System`, dt checked against 2/omega_max.
+
+Relaxation and compression (:func:`jamkit.relax`, :func:`jamkit.protocols.compress`) and
+:func:`jamkit.measure` always use the packing's LinearContact; every method then reports what changed.
 
 Two ways in, one state:
 
 * **pymunk idioms** for small scenes: :class:`~jamkit.bodies.Body`, :class:`~jamkit.bodies.Circle`,
-  :meth:`Space.add`, :meth:`Space.remove`, ``body.position`` etc., :meth:`Space.on_collision` with
-  ``f(arbiter, space, data)`` callbacks, :attr:`Space.gravity`, :attr:`Space.damping`,
+  :class:`~jamkit.bodies.Segment`, :meth:`Space.add`, :meth:`Space.remove`, ``body.position`` etc.,
+  :meth:`Space.on_collision` with ``f(arbiter, space, data)`` callbacks,
+  :meth:`Space.add_post_step_callback`, :attr:`Space.gravity`, :attr:`Space.damping`,
   :meth:`Space.step`, :meth:`Space.debug_draw`;
 * the **bulk array API** for large scenes: ``Space(packing)``, :meth:`Space.add_disks`,
   :meth:`Space.on` with Box2D-style event arrays, :meth:`Space.relax`, :meth:`Space.compress_to`.
 
 Every disk has a Body and a Circle (made for it when it came in through the array API), in disk order.
-Events are Box2D style: contacts are compared between the states before and after each call, so
-``step(dt, n_steps=k)`` reports the net change over its k steps. Units: lengths in small-disk diameters
-d_S, forces in K_n d_S, time in the unit of the packing's velocities (that of
-:func:`jamkit.dynamics.integrate`; t0 = sqrt(m_S / K_n) is ``space.packing.time_unit``).
+Units: the scene's own with the soft contacts; with the paper's law lengths in small-disk diameters d_S,
+forces in K_n d_S, time in the unit of the packing's velocities (t0 = sqrt(m_S / K_n) is
+``space.packing.time_unit``).
 """
 
 from __future__ import annotations
@@ -54,12 +63,15 @@ class Space:
 
     Parameters
     ----------
-    packing : a :class:`~jamkit.packing.Packing` to start from, or None to add disks later with
-        :meth:`add` or :meth:`add_disks` (then ``boundary`` is required).
-    boundary : :class:`~jamkit.CircularWall` or :class:`~jamkit.PeriodicBox` (only without ``packing``).
-        It is the container pymunk users would build from static segments.
-    law : :class:`~jamkit.LinearContact` (only without ``packing``; default ``LinearContact()``).
-    kernel : force kernel for every call, 'numba' (default when it imports) or 'numpy'.
+    packing : a :class:`~jamkit.packing.Packing` to start from (its law is the paper's, used by
+        ``step`` too), or None to add disks later with :meth:`add` or :meth:`add_disks`.
+    boundary : :class:`~jamkit.CircularWall` or :class:`~jamkit.PeriodicBox` (only without ``packing``);
+        None: the unbounded plane, as pymunk's Space (build walls from ``Segment`` scenery).
+    law : None (default): ``step`` uses the scale-free soft contacts, :class:`jamkit.soft.SoftContact`
+        (pass one to change its overlap or substeps) and the shapes' own materials; or
+        :class:`~jamkit.LinearContact`: ``step`` uses the paper's law for every pair.
+    kernel : force kernel for every call, 'numba' (default when it imports) or 'numpy' (the readable
+        reference; slow for the soft contacts' many substeps).
 
     Array-style callbacks: :meth:`on` for ``'contact_began'``, ``'contact_ended'``, ``'static'``
     (a relaxation reached equilibrium) and ``'jammed'`` (first jammed state of a compression); each

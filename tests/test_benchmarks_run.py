@@ -32,6 +32,7 @@ SMOKE = {
     "periodic_isostatic.py": ["--n", "64", "--seeds", "1"],
     "predictor.py": ["--n", "300", "--seeds", "1", "--links", "2"],
     "pymunk_io.py": [],
+    "pymunk_side_by_side.py": ["--quick"],
     "random_starts.py": ["--seeds", "1"],
     "relax_steps.py": ["--shrink"],
     "reorder.py": ["--sizes", "500", "--steps", "20", "--repeats", "1"],
