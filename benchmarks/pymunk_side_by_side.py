@@ -129,9 +129,9 @@ def pile(mod, seconds):
 
 def example_frame_ms(engine: str, frames: int) -> dict:
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-    from test_pymunk_examples import _load  # the loader the example test uses
-
     import random
+
+    from test_pymunk_examples import _load  # the loader the example test uses
     module = _load("bouncing_balls", engine)
     random.seed(1)
     game = module.BouncyBalls()

@@ -16,7 +16,6 @@ import types
 import numpy as np
 import pytest
 
-import jamkit
 from jamkit.soft.rule import SoftContact
 
 pytest.importorskip("pymunk")

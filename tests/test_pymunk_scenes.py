@@ -13,7 +13,6 @@ import math
 import numpy as np
 import pytest
 
-import jamkit
 import jamkit as jpm  # the scripts below read as pymunk scripts
 from jamkit.errors import InputError
 from jamkit.soft.rule import SoftContact
@@ -336,9 +335,9 @@ def test_pymunk_names_exist_or_say_what_to_use():
     with pytest.raises(InputError, match="polygons"):
         jpm.Poly.create_box(jpm.Body(), (10, 10))
     with pytest.raises(AttributeError, match="joints"):
-        jpm.PinJoint
+        _ = jpm.PinJoint
     with pytest.raises(AttributeError, match="collision_type"):
-        jpm.ShapeFilter
+        _ = jpm.ShapeFilter
     with pytest.raises(InputError, match="static or kinematic"):
         jpm.Segment(jpm.Body(1, 1), (0, 0), (1, 0), 1)
     with pytest.raises(InputError, match="number"):
