@@ -23,8 +23,9 @@ level re-exports:
 * **measures** -- ``measure``: pure functions of a static packing (Eqs. 5-11) [measure, MEASURE_KEYS,
   contacts, rattlers, stress_tensor, packing_fraction, bulk_modulus];
 * **teaching facade** -- ``space``, ``bodies``, ``events``, ``soft`` (the scale-free soft contacts of
-  ``Space.step``): a pymunk-style Space with static and kinematic scenery and contact callbacks
-  [Space, Body, Circle, Segment, Poly (refuses), Arbiter, Vec2d, SpaceDebugColor, moment_for_circle,
+  ``Space.step``): a pymunk-style Space with static and kinematic scenery and contact callbacks (``Poly``
+  only refuses, saying why)
+  [Space, Body, Circle, Segment, Poly, Arbiter, Vec2d, SpaceDebugColor, moment_for_circle,
   moment_for_segment]; ``matplotlib_util`` and ``pygame_util`` draw it, as pymunk's modules do;
 * **I/O and runs** -- ``io`` (npz, extended XYZ, LAMMPS data), ``runs`` (run directories that resume
   after a kill), ``ensemble``, ``cli`` [load_packing, save_packing];

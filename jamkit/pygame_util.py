@@ -8,6 +8,10 @@ install it with ``pip install pygame`` (headless: ``SDL_VIDEODRIVER=dummy``).
 
 from __future__ import annotations
 
+import os
+
+os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")  # pygame greets on stdout at import otherwise
+
 try:
     import pygame
 except ImportError as exc:  # pragma: no cover - depends on the environment

@@ -38,7 +38,7 @@ from typing import Callable
 import numpy as np
 
 from .bodies import Arbiter, Body, Circle, ContactPoint, Shape, Vec2, Wall
-from .boundary import Boundary, CircularWall, PeriodicBox
+from .boundary import KERNEL_CIRCLE, Boundary
 from .constants import D_RHO, DEFAULT_METHOD, DEFAULT_PROTOCOL, DEFAULT_TOL
 from .dynamics import verlet_step
 from .errors import InputError, InstabilityError
@@ -770,11 +770,20 @@ class Space:
             sphi=np.array([s.body._angle for s in sc], float),
             sv=np.array([s.body._velocity if k else (0.0, 0.0) for s, k in zip(sc, moving)], float).reshape(-1, 2),
             sw=np.array([s.body._angular_velocity if k else 0.0 for s, k in zip(sc, moving)], float))
-        b = self._boundary
-        wall = ((b.radius, self.wall.elasticity, self.wall.friction, self.wall.sensor) if isinstance(b, CircularWall)
-                else (np.inf, 0.0, 0.0))
-        return soft_engine.Scene(**disks, **scenery, wall=wall,
-                                 period=b.side if isinstance(b, PeriodicBox) else 0.0)
+        return soft_engine.Scene(**disks, **scenery, wall=self._soft_container(),
+                                 period=self._boundary.period or 0.0)
+
+    def _soft_container(self) -> tuple:
+        """The container as the soft contacts see it: (R, elasticity, friction, sensor) of a circular
+        wall, R = inf for none (the plane's is an infinite circle; a periodic box has no wall)."""
+        code, size = self._boundary.kernel_args
+        if not self._boundary.has_wall:
+            return (np.inf, 0.0, 0.0)
+        if code != KERNEL_CIRCLE:
+            raise InputError(f"the soft contacts know circular containers only, not a {self._boundary.kind!r} "
+                             "boundary; build its walls from Segment scenery on space.static_body, or step with "
+                             "the paper's law (law=jamkit.LinearContact(...)).")
+        return (size, self.wall.elasticity, self.wall.friction, self.wall.sensor)
 
     def _extent(self, sc: soft_engine.Scene) -> float:
         """H: how far the scene reaches along gravity (disks, scenery, container), for the free-fall speed."""
@@ -896,7 +905,7 @@ class Space:
         if other is self.wall:
             rr = float(np.hypot(*xi))
             n = xi / rr if rr > 0 else np.array([1.0, 0.0])
-            return xi, ri, n, rr + ri - self._boundary.radius, bi.mass
+            return xi, ri, n, rr + ri - self._soft_container()[0], bi.mass
         if isinstance(other, Body):
             j = self._index[other]
             d = self._boundary.displacement(np.array(p.positions[j], float) - xi)

@@ -30,7 +30,8 @@ CORE = {
     "relax", "RelaxReport",
     "compress", "CompressionState", "find_jamming_point", "JammingPoint",
     "measure", "MEASURE_KEYS", "contacts", "rattlers", "stress_tensor", "packing_fraction", "bulk_modulus",
-    "Space", "Body", "Circle", "Arbiter", "moment_for_circle",
+    "Space", "Body", "Circle", "Segment", "Poly", "Arbiter", "Vec2d", "SpaceDebugColor", "moment_for_circle",
+    "moment_for_segment",
     "load_packing", "save_packing",
     "JamkitError", "InputError", "InstabilityError", "ConvergenceError", "RunDirectoryError",
 }

@@ -348,7 +348,9 @@ def test_debug_draw_under_agg_draws_every_disk_contact_and_angle():
 
 
 def test_the_docs_example_runs_as_written():
-    """The pymunk-style script of docs/pymunk.md, executed as it stands: the disk falls onto the wall."""
+    """The pymunk-style script of docs/pymunk.md, executed as it stands: the ball bounces on the floor
+    segment, each bounce an upward impulse on the ball of about 2 m v = 2 * 10 * sqrt(2 g h) (the floor
+    feels it downwards), h = 200 - 25 px."""
     from pathlib import Path
 
     text = (Path(__file__).resolve().parent.parent / "docs" / "pymunk.md").read_text(encoding="utf-8")
@@ -356,4 +358,6 @@ def test_the_docs_example_runs_as_written():
     printed = []
     env = {"print": lambda *a: printed.append(a)}
     exec(compile(code, "docs/pymunk.md", "exec"), env)
-    assert printed and printed[0][0] == "touch" and printed[0][1][1] is env["space"].wall
+    assert len(printed) >= 2 and all(p[0] == "bounce" for p in printed)
+    impulse = 2 * 10 * math.sqrt(2 * 900 * 175)
+    assert printed[0][1].y == pytest.approx(-impulse, rel=0.01)  # gravity acts during the ~1 ms contact
