@@ -69,12 +69,13 @@ def _run_bouncing_balls(engine: str, frames: int = 300):
         game._clear_screen()
         game._draw_objects()
     pixels = pygame.surfarray.array3d(game._screen)
-    return np.array(first[:90]), closest, len(game._balls), pixels
+    return np.array(first[:200]), closest, len(game._balls), pixels
 
 
 def test_bouncing_balls_runs_unchanged_and_follows_pymunk():
-    """No ball ever sinks into the L by more than delta r; the first ball's path over its first 90
-    frames (the drop and its first bounces) stays within one radius of pymunk's (the two engines resolve
+    """No ball ever sinks into the L by more than delta r; the first ball's path over 200 frames (the
+    drop, its bounces, and the second ball spawned onto it at frame 110, overlapping it by 3 px: placed
+    bodies are pushed apart gently, as pymunk does) stays within one radius of pymunk's (the two engines resolve
     the same bounces with different contact laws: pymunk's impulses with a 0.1 px slop, jamkit's soft
     springs); the screen shows the scene (not one flat colour)."""
     ours, closest, n_ours, pixels = _run_bouncing_balls("jamkit")

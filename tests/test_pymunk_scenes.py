@@ -414,3 +414,27 @@ def test_debug_draw_with_jamkits_and_pymunks_draw_options():
 
     space.debug_draw(Spy())
     assert calls.count("circle") == 2 and calls.count("fat") == 1
+
+
+def test_bodies_placed_into_each_other_are_pushed_apart_gently():
+    """Two balls created overlapping by half a radius (no approach speed: they were placed, not thrown)
+    separate at no more than v_push = sqrt(g r) (a spring released from u would throw them apart at
+    omega_c u, 40x faster here), then collide normally: a later head-on bounce keeps its speed."""
+    from jamkit.soft.rule import push_speed
+    space = jpm.Space()
+    space.gravity = (0.0, -G)
+    _floor(space, jpm, e=1.0, half=5000.0)
+    a, _ = _ball(space, jpm, -0.75 * R, R)
+    b, _ = _ball(space, jpm, 0.75 * R, R)
+    v_push = push_speed(np.array([0.0, -G]), R, DT)
+    fastest = 0.0
+    for _ in range(60):
+        space.step(DT)
+        fastest = max(fastest, abs(a.velocity.x), abs(b.velocity.x))
+    assert b.position.x - a.position.x >= 2 * R * (1 - DELTA)  # apart
+    assert fastest <= 0.5 * v_push * (1 + 2 * OMEGA_H)  # each ball half the separation speed
+    assert fastest > 0.25 * v_push  # and they did get pushed
+    a.velocity, b.velocity = (300.0, 0.0), (-300.0, 0.0)  # now thrown at each other: a normal collision
+    for _ in range(30):
+        space.step(DT)
+    assert b.velocity.x == pytest.approx(300.0, rel=OMEGA_H**2)

@@ -69,7 +69,8 @@ def test_kernel_forces_equal_the_reference(period, wall):
             np.zeros(n), np.zeros((n, 2)), np.zeros((n, 2))]
     omega, t = 7.0, 0.3
     forces(t, sc.x, sc.v, sc.w, sc.r, sc.inv_m, pairs, pz, pmu, pon, sc.la, sc.lb, sc.rad, sc.sc, sc.sphi, sc.sv,
-           sc.sw, spairs, sz, smu, son, wall_args, won, period, omega, F, T, *bufs)
+           sc.sw, spairs, sz, smu, son, wall_args, won, period, omega, np.zeros(pairs.shape[0]),
+           np.zeros(spairs.shape[0]), np.zeros(n), np.array([2.0, 0.01]), F, T, *bufs)
     mats = engine._materials(sc, frozenset())
     Fr, Tr, pt, st, wt = reference_forces(t, sc.x, sc.v, sc.w, sc.r, sc.inv_m, *mats[:3], sc.la, sc.lb, sc.rad, sc.sc,
                                           sc.sphi, sc.sv, sc.sw, *mats[3:6], mats[6], period, omega)
@@ -87,6 +88,7 @@ def test_kernel_trajectory_equals_the_reference_through_rebuilds():
     a, b = _scene(2), _scene(2)
     a.v *= 6.0
     b.v *= 6.0
+    a.v_push = b.v_push = 3.0  # the random start's overlaps were placed: they separate at 3 at most
     ra = engine.advance(a, 300, 2e-3, 9.0, (0.0, -3.0), 0.999, kernel="numba", skin=0.05)
     rb = engine.advance(b, 300, 2e-3, 9.0, (0.0, -3.0), 0.999, kernel="numpy")
     for name in ("x", "v", "w", "th", "sc", "sphi"):

@@ -30,7 +30,8 @@ class Scene:
     ``mu`` (friction), ``sensor`` (bool). Shapes (S): body-frame endpoints ``la``, ``lb`` (S, 2), ``rad``,
     ``se``, ``smu``, ``ssensor``, their bodies' centre ``sc`` (S, 2), angle ``sphi``, velocity ``sv``
     (S, 2) and spin ``sw``. Container: ``wall`` = (R, elasticity, friction) with R = inf for none;
-    ``period`` the periodic side (0 for none); a fourth entry True in ``wall`` makes it a sensor."""
+    ``period`` the periodic side (0 for none); a fourth entry True in ``wall`` makes it a sensor;
+    ``v_push``: the speed at which placed contacts separate at most (jamkit.soft.kernel)."""
 
     x: np.ndarray
     v: np.ndarray
@@ -54,6 +55,7 @@ class Scene:
     sw: np.ndarray = field(default_factory=lambda: np.zeros(0))
     wall: tuple = (np.inf, 0.0, 0.0)
     period: float = 0.0
+    v_push: float = np.inf
 
     @property
     def kinematic_speed(self) -> float:
@@ -69,10 +71,12 @@ class StepContacts:
     """What the contacts did during one step. Keys: ``('pair', i, j)`` (i < j, disk indices),
     ``('shape', i, s)`` and ``('wall', i)``; ``touched`` maps each key that overlapped at some substep to
     (impulse on the second body (2,), last normal (2,) towards the second body... of the disk for
-    shapes and the wall, last overlap u); ``touching`` is the set of keys overlapping at the end."""
+    shapes and the wall, last overlap u); ``touching`` is the set of keys overlapping at the end;
+    ``placed`` the keys still flagged as placed (bodies put into each other, not yet apart)."""
 
     touched: dict
     touching: set
+    placed: set = field(default_factory=set)
 
 
 @lru_cache(maxsize=4096)
@@ -146,13 +150,17 @@ def _wall_args(sc: Scene, disabled: frozenset):
 
 
 def advance(sc: Scene, n_steps: int, h: float, omega: float, gravity, keep: float, *, kernel: str = "numba",
-            skin: float | None = None, disabled: frozenset = frozenset()) -> StepContacts:
+            skin: float | None = None, disabled: frozenset = frozenset(), open_keys=None,
+            placed: frozenset = frozenset()) -> StepContacts:
     """Run ``n_steps`` substeps of length ``h`` on ``sc`` in place (disks and the shapes' bodies move).
 
     ``omega`` is omega_c, ``gravity`` (gx, gy), ``keep`` the velocity factor applied before and after
     each substep (damping^(h/2)); ``disabled`` holds contact keys whose forces are switched off for this
     step (a pre_solve that declined). ``skin`` (default half the smallest radius, or four substeps' moves of
-    the fastest point if that is more) pads the candidate lists. Returns the :class:`StepContacts` of the step.
+    the fastest point if that is more) pads the candidate lists. A contact overlapping at the start that
+    is not in ``open_keys`` (the contacts touching at the end of the previous step; None: every one
+    present is new), or that is in ``placed``, was *placed*: it separates at ``sc.v_push`` at most.
+    Returns the :class:`StepContacts` of the step.
     """
     if skin is None:  # half the smallest radius, and at least four substeps' moves of the fastest point
         fastest = float(np.hypot(sc.v[:, 0], sc.v[:, 1]).max()) if sc.r.size else 0.0
@@ -162,26 +170,35 @@ def advance(sc: Scene, n_steps: int, h: float, omega: float, gravity, keep: floa
     if sc.x.shape[0] == 0:
         _move_shapes(sc, n_steps * h)
         return StepContacts(touched, touching)
+    open_keys = frozenset() if open_keys is None else frozenset(open_keys)
     if kernel == "numpy":
-        return _advance_reference(sc, n_steps, h, omega, gravity, keep, disabled)
+        return _advance_reference(sc, n_steps, h, omega, gravity, keep, disabled, open_keys, placed)
     from .kernel import run_segment
 
     wall, won = _wall_args(sc, disabled)
     done = 0
     F, T = np.zeros_like(sc.x), np.zeros(sc.x.shape[0])
+    flagged: set | None = None  # the placed contacts, carried from segment to segment
     while done < n_steps:
         pairs, pz, pmu, pon, spairs, sz, smu, son = _candidates(sc, skin, disabled)
         m, k, n = pairs.shape[0], spairs.shape[0], sc.x.shape[0]
+        keys = ([("pair", a, b) for a, b in pairs.tolist()], [("shape", a, b) for a, b in spairs.tolist()],
+                [("wall", i) for i in range(n)])
+        if flagged is None:  # the step's start: overlapping and new, or placed before
+            now = {key for key, (_, _, u) in _final_overlaps(sc, pairs, spairs).items() if u > 0}
+            flagged = {key for key in now if key not in open_keys or key in placed}
+        pdeep, sdeep, wdeep = (np.array([1.0 if key in flagged else 0.0 for key in ks]) for ks in keys)
         ptouch, stouch, wtouch = np.zeros(m, bool), np.zeros(k, bool), np.zeros(n, bool)
         pimp, simp, wimp = np.zeros((m, 2)), np.zeros((k, 2)), np.zeros((n, 2))
         plast, slast, wlast = np.zeros((m, 3)), np.zeros((k, 3)), np.zeros((n, 3))
-        ctl = np.array([omega, gravity[0], gravity[1], keep, h, (0.5 * skin) ** 2, sc.kinematic_speed])
+        ctl = np.array([omega, gravity[0], gravity[1], keep, h, (0.5 * skin) ** 2, sc.kinematic_speed, sc.v_push])
         got = run_segment(n_steps - done, sc.x, sc.v, sc.w, sc.th, sc.r, sc.inv_m, sc.inv_i, pairs, pz, pmu, pon,
                           sc.la, sc.lb, sc.rad, sc.sc, sc.sphi, sc.sv, sc.sw, spairs, sz, smu, son, wall, won,
-                          float(sc.period), ctl, F, T, done == 0, ptouch, pimp, plast, stouch, simp, slast, wtouch,
-                          wimp, wlast)
+                          float(sc.period), ctl, pdeep, sdeep, wdeep, F, T, done == 0,
+                          ptouch, pimp, plast, stouch, simp, slast, wtouch, wimp, wlast)
         done += got
         _move_shapes(sc, got * h)
+        flagged = {key for ks, fl in zip(keys, (pdeep, sdeep, wdeep)) for key, f in zip(ks, fl) if f > 0}
         for keys, hit, imp, last in ((map(tuple, pairs.tolist()), ptouch, pimp, plast),
                                      (map(tuple, spairs.tolist()), stouch, simp, slast),
                                      (((i,) for i in range(n)), wtouch, wimp, wlast)):
@@ -191,7 +208,7 @@ def advance(sc: Scene, n_steps: int, h: float, omega: float, gravity, keep: floa
                     _record(touched, (kind, *key), im, la_)
         if done >= n_steps:
             touching = {key for key, (_, _, u_end) in _final_overlaps(sc, pairs, spairs).items() if u_end > 0}
-    return StepContacts(touched, touching)
+    return StepContacts(touched, touching, flagged & touching)
 
 
 def _record(touched: dict, key: tuple, imp, last) -> None:
@@ -226,10 +243,10 @@ def _materials(sc: Scene, disabled: frozenset):
             (*wall, won))
 
 
-def _reference(sc: Scene, t: float, omega: float, mats):
+def _reference(sc: Scene, t: float, omega: float, mats, h: float = 1.0, placed=None):
     pz, pmu, pon, sz, smu, son, wall = mats
     return reference_forces(t, sc.x, sc.v, sc.w, sc.r, sc.inv_m, pz, pmu, pon, sc.la, sc.lb, sc.rad, sc.sc,
-                            sc.sphi, sc.sv, sc.sw, sz, smu, son, wall, sc.period, omega)
+                            sc.sphi, sc.sv, sc.sw, sz, smu, son, wall, sc.period, omega, placed, (sc.v_push, h))
 
 
 def _keys(pairs, shapes, walls):
@@ -274,12 +291,17 @@ def _final_overlaps(sc: Scene, pairs, spairs) -> dict:
 
 
 def _advance_reference(sc: Scene, n_steps: int, h: float, omega: float, gravity, keep: float,
-                       disabled: frozenset) -> StepContacts:
+                       disabled: frozenset, open_keys: frozenset, placed: frozenset) -> StepContacts:
     """The same substeps with :func:`reference_forces` over every pair (the NumPy kernel)."""
     mats = _materials(sc, disabled)
     g = np.asarray(gravity, float)
+    n = sc.x.shape[0]
+    flags = (np.zeros((n, n), bool), np.zeros((n, sc.rad.shape[0]), bool), np.zeros(n, bool))
+    for key in overlaps(sc):
+        if key not in open_keys or key in placed:
+            flags[_KIND[key[0]]][key[1:]] = True
     touched: dict = {}
-    F, T, *_ = _reference(sc, 0.0, omega, mats)
+    F, T, *_ = _reference(sc, 0.0, omega, mats, h, flags)
     t = 0.0
     for _ in range(int(n_steps)):
         sc.v[:] = keep * sc.v + 0.5 * h * (F * sc.inv_m[:, None] + g)
@@ -290,11 +312,25 @@ def _advance_reference(sc: Scene, n_steps: int, h: float, omega: float, gravity,
         half = (sc.v.copy(), sc.w.copy())
         sc.v[:] = sc.v + 0.5 * h * (F * sc.inv_m[:, None] + g)  # the dashpots' velocities (kernel notes)
         sc.w[:] = sc.w + 0.5 * h * T * sc.inv_i
-        F, T, *touching = _reference(sc, t, omega, mats)
+        F, T, *touching = _reference(sc, t, omega, mats, h, flags)
         sc.v[:], sc.w[:] = half
+        flags = _still_touching(flags, touching)
         sc.v[:] = keep * (sc.v + 0.5 * h * (F * sc.inv_m[:, None] + g))
         sc.w[:] = keep * (sc.w + 0.5 * h * T * sc.inv_i)
         for key, tch, m in _keys(*touching):
             _record(touched, key, h * tch.force[m], (*tch.normal[m], tch.u[m]))
     _move_shapes(sc, t)
-    return StepContacts(touched, set(overlaps(sc)))
+    touching = set(overlaps(sc))
+    return StepContacts(touched, touching, {key for key in touching if flags[_KIND[key[0]]][key[1:]]})
+
+
+_KIND = {"pair": 0, "shape": 1, "wall": 2}
+
+
+def _still_touching(flags, touching):
+    """The placed flags of the contacts that still touch (a flag clears when its contact opens)."""
+    out = tuple(np.zeros_like(f) for f in flags)
+    for kind, tch in enumerate(touching):
+        for row in (tch.index if kind < 2 else tch.index[:, :1]).tolist():
+            out[kind][tuple(row)] = flags[kind][tuple(row)]
+    return out

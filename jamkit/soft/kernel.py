@@ -20,7 +20,14 @@ declined); shapes ``la``, ``lb`` (S, 2) body-frame endpoints, ``rad`` (S,), body
 and angle ``sphi`` (S,) at the start of the segment, body velocity ``sv`` (S, 2) and spin ``sw`` (S,);
 candidate disk-shape pairs ``spairs`` (K, 2) (disk, shape) with ``sz``, ``smu``, ``son``; the container
 ``wall`` = (R, zeta, mu) (R = inf: none) with ``won`` (N,) its switch per disk and ``period``
-(0: none); ``ctl`` = (omega_c, gx, gy, keep, h, half_skin^2, kinematic speed).
+(0: none); ``ctl`` = (omega_c, gx, gy, keep, h, half_skin^2, kinematic speed, v_push).
+
+*Placed* contacts (``pdeep``, ``sdeep``, ``wdeep`` > 0: bodies put into each other between steps, not
+brought together by the motion) push their bodies apart at no more than ``v_push``
+(:func:`jamkit.soft.rule.push_speed`): the normal force is capped at m_eff (v_push - v_n) / h, the force
+that brings the separation speed to v_push in one substep, as Box2D caps its contacts' push-out speed;
+a spring released from the overlap u would fling them apart at omega_c u. The flag clears when the
+contact opens.
 """
 
 from __future__ import annotations
@@ -34,11 +41,13 @@ __all__ = ["forces", "run_segment"]
 
 
 @njit(cache=True, inline="always")
-def _law(u, vn, vtx, vty, meff, omega, zeta, mu):
-    """(f_n, f_tx, f_ty) of one contact (module notes)."""
+def _law(u, vn, vtx, vty, meff, omega, zeta, mu, placed, push):
+    """(f_n, f_tx, f_ty) of one contact (module notes); ``push`` = (v_push, h)."""
     fn = meff * omega * (omega * u - 2.0 * zeta * vn)
     if fn < 0.0:
         fn = 0.0  # a contact pushes, never pulls
+    if placed:  # bodies put into each other separate at v_push at most, reached within one substep
+        fn = min(fn, max(meff * (push[0] - vn) / push[1], 0.0))
     vt = math.sqrt(vtx * vtx + vty * vty)
     if vt == 0.0:
         return fn, 0.0, 0.0
@@ -48,7 +57,7 @@ def _law(u, vn, vtx, vty, meff, omega, zeta, mu):
 
 @njit(cache=True)
 def forces(t, x, v, w, r, inv_m, pairs, pz, pmu, pon, la, lb, rad, sc, sphi, sv, sw, spairs, sz, smu, son,
-           wall, won, period, omega, F, T, pu, pn, pf, su, sn, sf, wu, wn, wf):
+           wall, won, period, omega, pdeep, sdeep, wdeep, push, F, T, pu, pn, pf, su, sn, sf, wu, wn, wf):
     """Contact forces F (N, 2) and torques T (N,) at time t of the segment, written in place; each
     contact's overlap (``pu``/``su``/``wu``; <= 0 when apart), normal and force on its second body
     (the disk for shapes and the wall) recorded for the events."""
@@ -65,6 +74,7 @@ def forces(t, x, v, w, r, inv_m, pairs, pz, pmu, pon, la, lb, rad, sc, sphi, sv,
         pf[m, 0] = pf[m, 1] = 0.0
         if d2 >= reach * reach or d2 == 0.0:
             pu[m] = -1.0
+            pdeep[m] = 0.0  # apart: a placed contact is over
             continue
         d = math.sqrt(d2)
         nx, ny = dx / d, dy / d
@@ -77,7 +87,7 @@ def forces(t, x, v, w, r, inv_m, pairs, pz, pmu, pon, la, lb, rad, sc, sphi, sv,
         vy = v[j, 1] - v[i, 1] - (w[j] * r[j] + w[i] * r[i]) * nx
         vn = vx * nx + vy * ny
         fn, ftx, fty = _law(reach - d, vn, vx - vn * nx, vy - vn * ny, 1.0 / (inv_m[i] + inv_m[j]), omega,
-                            pz[m], pmu[m])
+                            pz[m], pmu[m], pdeep[m] > 0.0, push)
         fx, fy = fn * nx + ftx, fn * ny + fty
         pf[m, 0], pf[m, 1] = fx, fy
         F[j, 0] += fx
@@ -106,6 +116,7 @@ def forces(t, x, v, w, r, inv_m, pairs, pz, pmu, pon, la, lb, rad, sc, sphi, sv,
         sf[m, 0] = sf[m, 1] = 0.0
         if d2 >= reach * reach:
             su[m] = -1.0
+            sdeep[m] = 0.0
             continue
         if d2 > 0.0:
             d = math.sqrt(d2)
@@ -122,7 +133,8 @@ def forces(t, x, v, w, r, inv_m, pairs, pz, pmu, pon, la, lb, rad, sc, sphi, sv,
         vx = v[i, 0] + w[i] * r[i] * ny - (sv[s, 0] - sw[s] * (qy - cy))
         vy = v[i, 1] - w[i] * r[i] * nx - (sv[s, 1] + sw[s] * (qx - cx))
         vn = vx * nx + vy * ny
-        fn, ftx, fty = _law(reach - d, vn, vx - vn * nx, vy - vn * ny, 1.0 / inv_m[i], omega, sz[m], smu[m])
+        fn, ftx, fty = _law(reach - d, vn, vx - vn * nx, vy - vn * ny, 1.0 / inv_m[i], omega, sz[m], smu[m],
+                            sdeep[m] > 0.0, push)
         fx, fy = fn * nx + ftx, fn * ny + fty
         sf[m, 0], sf[m, 1] = fx, fy
         F[i, 0] += fx
@@ -136,6 +148,7 @@ def forces(t, x, v, w, r, inv_m, pairs, pz, pmu, pon, la, lb, rad, sc, sphi, sv,
             u = rr + r[i] - R
             wu[i] = u if rr > 0.0 else -1.0  # a centre on the wall's centre has no normal
             if wu[i] <= 0.0:
+                wdeep[i] = 0.0
                 continue
             nx, ny = -x[i, 0] / rr, -x[i, 1] / rr  # from the wall towards the disk
             wn[i, 0], wn[i, 1] = nx, ny
@@ -144,7 +157,8 @@ def forces(t, x, v, w, r, inv_m, pairs, pz, pmu, pon, la, lb, rad, sc, sphi, sv,
             vx = v[i, 0] + w[i] * r[i] * ny
             vy = v[i, 1] - w[i] * r[i] * nx
             vn = vx * nx + vy * ny
-            fn, ftx, fty = _law(u, vn, vx - vn * nx, vy - vn * ny, 1.0 / inv_m[i], omega, wall[1], wall[2])
+            fn, ftx, fty = _law(u, vn, vx - vn * nx, vy - vn * ny, 1.0 / inv_m[i], omega, wall[1], wall[2],
+                                wdeep[i] > 0.0, push)
             fx, fy = fn * nx + ftx, fn * ny + fty
             wf[i, 0], wf[i, 1] = fx, fy
             F[i, 0] += fx
@@ -154,8 +168,8 @@ def forces(t, x, v, w, r, inv_m, pairs, pz, pmu, pon, la, lb, rad, sc, sphi, sv,
 
 @njit(cache=True)
 def run_segment(n_steps, x, v, w, th, r, inv_m, inv_i, pairs, pz, pmu, pon, la, lb, rad, sc, sphi, sv, sw,
-                spairs, sz, smu, son, wall, won, period, ctl, F, T, fresh, ptouch, pimp, plast, stouch, simp, slast,
-                wtouch, wimp, wlast):
+                spairs, sz, smu, son, wall, won, period, ctl, pdeep, sdeep, wdeep, F, T, fresh, ptouch, pimp, plast,
+                stouch, simp, slast, wtouch, wimp, wlast):
     """Up to ``n_steps`` velocity-Verlet substeps (h = ctl[4]) with gravity and damping, in place.
 
     Each substep: v, w times ``keep``; half kick; drift (positions and angles); forces at the new
@@ -168,6 +182,7 @@ def run_segment(n_steps, x, v, w, th, r, inv_m, inv_i, pairs, pz, pmu, pon, la, 
     substep's move, see :func:`jamkit.soft.engine.advance`).
     """
     omega, gx, gy, keep, h, half_skin2, vkin = ctl[0], ctl[1], ctl[2], ctl[3], ctl[4], ctl[5], ctl[6]
+    push = np.array([ctl[7], h])
     n = x.shape[0]
     pu, pn, pf = np.zeros(pairs.shape[0]), np.zeros((pairs.shape[0], 2)), np.zeros((pairs.shape[0], 2))
     su, sn, sf = np.zeros(spairs.shape[0]), np.zeros((spairs.shape[0], 2)), np.zeros((spairs.shape[0], 2))
@@ -176,7 +191,8 @@ def run_segment(n_steps, x, v, w, th, r, inv_m, inv_i, pairs, pz, pmu, pon, la, 
     ve, we = v.copy(), w.copy()  # the velocities the dashpots see at the new positions
     if fresh:  # the step's first segment; later ones go on with the forces the last one ended with
         forces(0.0, x, v, w, r, inv_m, pairs, pz, pmu, pon, la, lb, rad, sc, sphi, sv, sw, spairs, sz, smu, son,
-               wall, won, period, omega, F, T, pu, pn, pf, su, sn, sf, wu, wn, wf)
+               wall, won, period, omega, pdeep, sdeep, wdeep, push, F, T, pu, pn, pf, su, sn, sf, wu, wn,
+               wf)
     t = 0.0
     done = 0
     while done < n_steps:
@@ -197,7 +213,8 @@ def run_segment(n_steps, x, v, w, th, r, inv_m, inv_i, pairs, pz, pmu, pon, la, 
             ve[i, 1] = v[i, 1] + 0.5 * h * (F[i, 1] * inv_m[i] + gy)
             we[i] = w[i] + 0.5 * h * T[i] * inv_i[i]
         forces(t, x, ve, we, r, inv_m, pairs, pz, pmu, pon, la, lb, rad, sc, sphi, sv, sw, spairs, sz, smu, son,
-               wall, won, period, omega, F, T, pu, pn, pf, su, sn, sf, wu, wn, wf)
+               wall, won, period, omega, pdeep, sdeep, wdeep, push, F, T, pu, pn, pf, su, sn, sf, wu, wn,
+               wf)
         moved = 0.0
         fastest = 0.0
         for i in range(n):

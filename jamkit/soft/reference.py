@@ -25,9 +25,11 @@ class Touching(NamedTuple):
     force: np.ndarray
 
 
-def _law(u, vn, vt, meff, omega, zeta, mu):
-    """f_n (K,) and f_t (K, 2) of contacts with overlap u > 0 (module notes of jamkit.soft.kernel)."""
+def _law(u, vn, vt, meff, omega, zeta, mu, placed, push):
+    """f_n (K,) and f_t (K, 2) of contacts with overlap u > 0 (module notes of jamkit.soft.kernel);
+    ``placed`` (K,) bool marks the contacts that separate at v_push at most, ``push`` = (v_push, h)."""
     fn = np.maximum(meff * omega**2 * u - 2.0 * zeta * meff * omega * vn, 0.0)
+    fn = np.where(placed, np.minimum(fn, np.maximum(meff * (push[0] - vn) / push[1], 0.0)), fn)
     speed = np.hypot(vt[:, 0], vt[:, 1])
     cap = np.minimum(mu * fn, 2.0 * meff * omega * speed)
     unit = np.divide(vt, speed[:, None], out=np.zeros_like(vt), where=speed[:, None] > 0)
@@ -59,15 +61,18 @@ def _apply(F, T, i, r, nrm, fn, ft, on):
 
 
 def reference_forces(t, x, v, w, r, inv_m, pair_zeta, pair_mu, pair_on, la, lb, rad, sc, sphi, sv, sw,
-                     shape_zeta, shape_mu, shape_on, wall, period, omega):
+                     shape_zeta, shape_mu, shape_on, wall, period, omega, placed=None, push=(np.inf, 1.0)):
     """Forces (N, 2), torques (N,) and the touching contacts of every kind at time t.
 
     ``pair_zeta``, ``pair_mu``, ``pair_on`` (N, N) are the disk pairs' damping ratios, frictions and
     switches (entries i < j read), ``shape_*`` (N, S) the disk-shape ones; ``wall`` = (R, zeta, mu, on)
-    with ``on`` (N,) the switch per disk.
+    with ``on`` (N,) the switch per disk; ``placed`` = (pairs (N, N), shapes (N, S), wall (N,)) bool
+    marks placed contacts, which separate at v_push at most, ``push`` = (v_push, h) (jamkit.soft.kernel).
     Returns (F, T, pairs, shapes, wall) with the last three :class:`Touching`.
     """
     n = x.shape[0]
+    if placed is None:
+        placed = (np.zeros((n, n), bool), np.zeros((n, la.shape[0]), bool), np.zeros(n, bool))
     F, T = np.zeros((n, 2)), np.zeros(n)
     i, j = np.triu_indices(n, 1)
     d = x[j] - x[i]
@@ -81,7 +86,7 @@ def reference_forces(t, x, v, w, r, inv_m, pair_zeta, pair_mu, pair_on, la, lb, 
     vrel = v[j] + _cross(w[j], -r[j, None] * nrm) - v[i] - _cross(w[i], r[i, None] * nrm)
     vn = np.einsum("kd,kd->k", vrel, nrm)
     fn, ft = _law(u, vn, vrel - vn[:, None] * nrm, 1.0 / (inv_m[i] + inv_m[j]), omega, pair_zeta[i, j],
-                  pair_mu[i, j])
+                  pair_mu[i, j], placed[0][i, j], push)
     on = pair_on[i, j].astype(float)
     f = (fn[:, None] * nrm + ft) * on[:, None]  # on j; -f on i
     np.add.at(F, j, f)
@@ -109,7 +114,8 @@ def reference_forces(t, x, v, w, r, inv_m, pair_zeta, pair_mu, pair_on, la, lb, 
         vs = sv[ss] + _cross(sw[ss], q - c[ss])
         vrel = v[ii] + _cross(w[ii], -r[ii, None] * nrm) - vs
         vn = np.einsum("kd,kd->k", vrel, nrm)
-        fn, ft = _law(u, vn, vrel - vn[:, None] * nrm, 1.0 / inv_m[ii], omega, shape_zeta[ii, ss], shape_mu[ii, ss])
+        fn, ft = _law(u, vn, vrel - vn[:, None] * nrm, 1.0 / inv_m[ii], omega, shape_zeta[ii, ss], shape_mu[ii, ss],
+                      placed[1][ii, ss], push)
         f = _apply(F, T, ii, r, nrm, fn, ft, shape_on[ii, ss].astype(float))
         shapes = Touching(np.column_stack((ii, ss)), u, nrm, f)
     walls = Touching(np.zeros((0, 2), int), np.zeros(0), np.zeros((0, 2)), np.zeros((0, 2)))
@@ -120,7 +126,8 @@ def reference_forces(t, x, v, w, r, inv_m, pair_zeta, pair_mu, pair_on, la, lb, 
         nrm = -x[k] / rr[k, None]
         vrel = v[k] + _cross(w[k], -r[k, None] * nrm)
         vn = np.einsum("kd,kd->k", vrel, nrm)
-        fn, ft = _law(u, vn, vrel - vn[:, None] * nrm, 1.0 / inv_m[k], omega, wall[1], wall[2])
+        fn, ft = _law(u, vn, vrel - vn[:, None] * nrm, 1.0 / inv_m[k], omega, wall[1], wall[2],
+                      placed[2][k], push)
         f = _apply(F, T, k, r, nrm, fn, ft, np.asarray(wall[3], float)[k])
         walls = Touching(np.column_stack((k, np.zeros_like(k))), u, nrm, f)
     return F, T, pairs, shapes, walls

@@ -36,6 +36,12 @@ stiffness follows from them. jamkit's Space does the same with an explicit sprin
   0.1`, far inside the explicit bound :math:`\\omega h < 2 / \\sqrt{z}` for z <= 400 neighbours, and
   the restitution and the largest overlap are resolved to about (omega h)^2 ~ 1 %.
 
+* **deep overlaps.** Bodies placed into each other (a ball spawned on another, a teleport) overlap far
+  deeper than any collision: released, a spring of frequency omega_c would fling them apart at
+  omega_c u. Contacts deeper than twice the design overlap (2 delta r_min) push apart at no more than
+  :func:`push_speed` v_push = sqrt(|g| r_min) (the speed of a fall through half a radius; 0.1 r_min /
+  dt without gravity), as Box2D caps its contacts' push-out speed.
+
 Units are the scene's own: whatever length, mass and time the user's numbers are in.
 """
 
@@ -49,7 +55,7 @@ import numpy as np
 from ..errors import InputError
 
 __all__ = ["SoftContact", "elasticity_of_damping_ratio", "damping_ratio_for_elasticity", "scene_speed",
-           "contact_frequency", "substeps", "ZETA_MAX"]
+           "contact_frequency", "substeps", "push_speed", "ZETA_MAX"]
 
 #: The largest normal damping ratio used; its collision restitutes
 #: ``elasticity_of_damping_ratio(ZETA_MAX)`` (~0.02), the least bounce the soft contact can give. pymunk's
@@ -177,3 +183,14 @@ def substeps(dt: float, omega: float, contact: SoftContact) -> tuple[int, float]
     """
     n = max(1, math.ceil(dt * omega * contact.steps_per_contact / math.pi))
     return n, dt / n
+
+
+def push_speed(gravity: np.ndarray, r_min: float, dt: float) -> float:
+    """v_push, the largest speed at which deeply overlapping bodies are pushed apart (module notes):
+    :math:`\\sqrt{|g| r_{min}}`, or :math:`0.1\\, r_{min} / dt` without gravity.
+
+    >>> push_speed(np.array([0.0, -900.0]), 25.0, 1 / 60)
+    150.0
+    """
+    g = float(np.hypot(*gravity))
+    return math.sqrt(g * r_min) if g > 0 else 0.1 * r_min / dt

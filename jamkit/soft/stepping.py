@@ -15,7 +15,7 @@ from ..boundary import KERNEL_CIRCLE
 from ..errors import InputError, InstabilityError
 from ..events import ContactEvents
 from . import engine as soft_engine
-from .rule import contact_frequency, scene_speed, substeps
+from .rule import contact_frequency, push_speed, scene_speed, substeps
 
 __all__ = ["SoftStepping"]
 
@@ -86,6 +86,12 @@ class SoftStepping:
 
     def _step_soft(self, dt: float, n_steps: int) -> ContactEvents:
         """``step`` with the soft contacts: substeps under the rule of :mod:`jamkit.soft.rule`."""
+        # the contacts open before this call (touching at the end of the last step), and those placed
+        # (bodies put into each other) that have not come apart: engine keys, read before _begin
+        # reports what is there now
+        live = [k for k in self._open_arbiters | self._placed if self._valid_key(k)]
+        open_keys = frozenset(self._engine_key(k) for k in live if k in self._open_arbiters)
+        placed = frozenset(self._engine_key(k) for k in live if k in self._placed)
         if self.n:
             self._begin()
         sc = self._soft_scene()
@@ -101,9 +107,13 @@ class SoftStepping:
                                 sc.kinematic_speed, dt, r_min)
             self._omega = max(self._omega, contact_frequency(speed, r_min, self._contact))
             n_sub, h = substeps(total, self._omega, self._contact)
+            sc.v_push = push_speed(self._gravity, r_min, dt)
             disabled = self._pre_solve()
             res = soft_engine.advance(sc, n_sub, h, self._omega, self._gravity, self._damping ** (0.5 * h),
-                                      kernel=self.kernel or "numba", disabled=disabled)
+                                      kernel=self.kernel or "numba", disabled=disabled,
+                                      open_keys=open_keys if self._stepped else None, placed=placed)
+            self._placed = {self._space_key(k) for k in res.placed}
+            self._stepped = True
             if not np.all(np.isfinite(sc.x)) or not np.all(np.isfinite(sc.v)):
                 raise InstabilityError(f"the soft contacts blew up (omega_c = {self._omega:.4g}, substep {h:.3g}); "
                                        "this is a bug, please report the scene.")
@@ -133,6 +143,11 @@ class SoftStepping:
         if key[0] == "shape":
             return (b[key[1]], self._scenery[key[2]])
         return (b[key[1]], self.wall)
+
+    def _valid_key(self, key: tuple) -> bool:
+        """Whether both partners of a Space contact key are still in the Space."""
+        other = key[1]
+        return key[0] in self._index and (other is self.wall or other in self._index or other in self._scenery)
 
     def _engine_key(self, key: tuple) -> tuple:
         i = self._index[key[0]]
