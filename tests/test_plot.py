@@ -347,3 +347,137 @@ def test_cli_plot_of_an_ensemble_directory(tmp_path, capsys):
     (tmp_path / "ensemble.csv").unlink()
     assert main(["plot", str(tmp_path)]) == 2
     assert "no ensemble.csv" in capsys.readouterr().err
+
+
+# --- honest colours (issue 24): the legend names only colours the picture has ----------------------
+
+def _legend_entries(drawing) -> list[tuple[str, np.ndarray]]:
+    """(label, RGBA face) of each legend entry drawn with a visible patch."""
+    leg = drawing.legend
+    out = []
+    for text, patch in zip(leg.get_texts(), leg.get_patches()):
+        face = np.asarray(patch.get_facecolor())
+        if face[3] > 0:
+            out.append((text.get_text(), face))
+    return out
+
+
+def _has_colour(faces: np.ndarray, rgba: np.ndarray) -> bool:
+    return bool(np.any(np.all(np.isclose(faces, rgba, atol=1e-9), axis=1)))
+
+
+@pytest.mark.parametrize("state", ["below jamming", "jammed"])
+@pytest.mark.parametrize("color", ["species", "force"])
+def test_every_legend_colour_is_on_some_disk_or_line(state, color):
+    """A class reads the legend against the picture: each colour it shows must be a colour some disk
+    (or force line) has. Below jamming every disk is a rattler by the rule; painting them all grey
+    while the legend shows the species colours broke this."""
+    from jamkit.plot import draw_on_axes
+
+    p = loose(30, seed=2) if state == "below jamming" else dense(60, 0.84, seed=3, kernel="numpy")
+    d = draw_on_axes(_axes(), p, color=color)
+    faces = d.disks.get_facecolors()
+    lines = d.forces.get_facecolors() if d.forces is not None else np.zeros((0, 4))
+    entries = _legend_entries(d)
+    assert entries
+    for label, rgba in entries:
+        assert _has_colour(faces, rgba) or _has_colour(lines, rgba), f"legend colour of {label!r} is on nothing"
+
+
+def test_below_jamming_disks_show_their_species():
+    """No force-bearing network: the rattler rule marks every disk, which says nothing; the disks keep the
+    species colours of the legend, and the legend says why none is grey."""
+    from jamkit.plot import draw_on_axes
+
+    p = loose(30, seed=2)
+    assert jamkit.rattlers(p).all()  # the case of frame 0 of a compression movie
+    d = draw_on_axes(_axes(), p)
+    faces = d.disks.get_facecolors()
+    colour = dict(_legend_entries(d))
+    small = p.radii == p.radii.min()
+    np.testing.assert_allclose(faces[small], np.tile(colour["small, r = 0.5"], (small.sum(), 1)))
+    np.testing.assert_allclose(faces[~small], np.tile(colour["big, r = 0.7"], ((~small).sum(), 1)))
+    from jamkit.plot import NO_NETWORK_NOTE
+
+    assert NO_NETWORK_NOTE in [t.get_text() for t in d.legend.get_texts()]
+
+
+def test_jammed_rattlers_are_grey_and_the_legend_says_so():
+    from jamkit.plot import draw_on_axes
+
+    p = dense(60, 0.84, seed=3, kernel="numpy")  # jammed, with 3 rattlers
+    rat = jamkit.rattlers(p)
+    assert 0 < rat.sum() < p.n
+    d = draw_on_axes(_axes(), p)
+    faces = d.disks.get_facecolors()
+    (grey,) = [rgba for label, rgba in _legend_entries(d) if label.startswith("rattler")]
+    assert all(_has_colour(faces[k:k + 1], grey) == bool(rat[k]) for k in range(p.n))
+
+
+# --- labels in the scene's own units (issue 24) ------------------------------------------------------
+
+def _two_disks(kn=1.0, scale=1.0, wall=False):
+    """Two small disks overlapping by 0.1 d_S (d_S = scale), in a periodic box (or a wall that touches
+    neither): the largest force is K_n u = 0.1 K_n d_S."""
+    boundary = jamkit.CircularWall(radius=3.0 * scale) if wall else jamkit.PeriodicBox(side=10.0 * scale)
+    c = 0.0 if wall else 5.0 * scale
+    return jamkit.Packing([[c - 0.45 * scale, c], [c + 0.45 * scale, c]], [0.5 * scale, 0.5 * scale],
+                          boundary=boundary, law=jamkit.LinearContact(kn=kn))
+
+
+def _scale_label(ax) -> str:
+    (text,) = [t.get_text() for t in ax.texts if t.get_text().startswith("|f|")]
+    return text
+
+
+def test_force_label_is_reduced_and_states_k_n():
+    """The same geometry with K_n = 1 and K_n = 1e4: the scale bar reads 0.1 K_n d_S in both (not
+    1e+03 K_n d_S), and says which K_n; widths and force colours are the same picture."""
+    import re
+
+    from jamkit.plot import draw_on_axes
+
+    labels, bars, colours = [], [], []
+    for kn in (1.0, 1e4):
+        ax = _axes()
+        d = draw_on_axes(ax, _two_disks(kn), color="force")
+        labels.append(_scale_label(ax))
+        bars.append(np.array([path.vertices for path in d.forces.get_paths()]))
+        colours.append(d.forces.get_facecolors())
+        assert d.force_scale == pytest.approx(0.1, rel=1e-9)
+    values = [float(re.match(r"\|f\| = ([0-9.e+-]+) \$K_n d_S\$", s).group(1)) for s in labels]
+    assert values == [pytest.approx(0.1, rel=1e-9)] * 2
+    assert "$K_n$ = 1 (" in labels[0]
+    assert "$K_n$ = 1e+04" in labels[1]
+    np.testing.assert_allclose(bars[0], bars[1], rtol=1e-12)
+    np.testing.assert_allclose(colours[0], colours[1], rtol=1e-12)
+
+
+@pytest.mark.parametrize("color", ["species", "pressure"])
+def test_pictures_do_not_depend_on_k_n(color):
+    """Pressure colours too: disk pressure over K_n is the same for any K_n (wall contacts included), on
+    a movie's fixed colour range (pressure_scale, a pressure over K_n) as on a picture's own."""
+    from jamkit.plot import disk_pressure, draw_on_axes
+
+    p1 = dense(30, 0.95, seed=1, kernel="numpy")
+    p2 = p1.replace(law=jamkit.LinearContact(kn=1e4))
+    kw = dict(color=color, pressure_scale=float(disk_pressure(p1).max()) if color == "pressure" else None)
+    d1, d2 = draw_on_axes(_axes(), p1, **kw), draw_on_axes(_axes(), p2, **kw)
+    np.testing.assert_allclose(d1.disks.get_facecolors(), d2.disks.get_facecolors(), atol=1e-12)
+    np.testing.assert_allclose([q.vertices for q in d1.forces.get_paths()],
+                               [q.vertices for q in d2.forces.get_paths()], rtol=1e-10, atol=1e-12)
+    assert d1.force_scale == pytest.approx(d2.force_scale, rel=1e-10)
+
+
+def test_lengths_in_the_scene_unit_of_d_s():
+    """A scene twice as large (d_S = 2): the same reduced force label, line widths twice as wide (in
+    d_S), and axis labels that say what d_S is instead of claiming the unit is d_S."""
+    from jamkit.plot import draw_on_axes
+
+    ax1, ax2 = _axes(), _axes()
+    d1 = draw_on_axes(ax1, _two_disks(wall=True))
+    d2 = draw_on_axes(ax2, _two_disks(scale=2.0, wall=True))
+    assert _scale_label(ax1).split(",")[0] == _scale_label(ax2).split(",")[0] == "|f| = 0.1 $K_n d_S$"
+    np.testing.assert_allclose(_bar_widths(d2), 2 * _bar_widths(d1), rtol=1e-12)
+    assert ax1.get_xlabel() == "$x$ / $d_S$"
+    assert "d_S$ = 2" in ax2.get_xlabel() and "d_S$ = 2" in _scale_label(ax2)
