@@ -31,7 +31,7 @@ from .packing import Packing
 from .runs import read_states
 
 __all__ = ["plot_run", "plot_ensemble", "draw_packing", "draw_on_axes", "update_drawing", "picture", "Picture",
-           "Drawing", "SceneUnits", "contact_summary", "force_widths", "max_force", "NO_NETWORK_NOTE",
+           "Drawing", "SceneUnits", "contact_summary", "draw_legend", "force_widths", "max_force", "NO_NETWORK_NOTE",
            "disk_pressure", "REQUIRED_COLUMNS", "FORCE_REF_WIDTH", "FORCE_MAX_WIDTH", "COLOR_MODES",
            "FORCE_COLORMAP"]
 
@@ -535,7 +535,14 @@ def picture(packing: Packing, *, forces: bool = True, rattlers: bool = True, for
                    bar_face, tuple(entries), scale_text, units, mappable)
 
 
-def _legend(ax, entries):
+def draw_legend(ax, entries):
+    """The legend of :func:`draw_on_axes` beside ``ax`` for ``entries`` ((label, RGBA or None), ...,
+    :attr:`Picture.legend`); returns it.
+
+    >>> from matplotlib.figure import Figure
+    >>> [t.get_text() for t in draw_legend(Figure().add_subplot(), [("small", (0, 0, 1, 1))]).get_texts()]
+    ['small']
+    """
     from matplotlib.patches import Patch
 
     handles = [Patch(fc=fc, ec="#404040", label=label) if fc is not None else Patch(fc="none", ec="none", label=label)
@@ -614,7 +621,7 @@ def draw_on_axes(ax, packing: Packing, *, forces: bool = True, rattlers: bool = 
                              facecolors=[pic.bar_face], edgecolors="none", zorder=4)
         ax.add_collection(bar)
         label = ax.text(x0 + 1.05 * length, y, pic.scale_text, va="center", fontsize="small")
-    leg = _legend(ax, pic.legend) if pic.legend else None
+    leg = draw_legend(ax, pic.legend) if pic.legend else None
     if pic.colors is not None and colorbar:
         if color == "pressure":
             ax.figure.colorbar(pic.colors, ax=ax, shrink=0.7, label=r"disk pressure / $K_n$")
@@ -670,7 +677,7 @@ def update_drawing(ax, drawing: Drawing, packing: Packing, pic: Picture) -> Draw
     if d.picture is None or pic.legend != d.picture.legend:
         if leg is not None:
             leg.remove()
-        leg = _legend(ax, pic.legend) if pic.legend else None
+        leg = draw_legend(ax, pic.legend) if pic.legend else None
     return d._replace(forces=bars, outline=outline, legend=leg, force_scale=pic.force_scale, colors=pic.colors,
                       picture=pic)
 

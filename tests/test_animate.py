@@ -3,6 +3,7 @@ errors for missing writers; the live view runs headless and updates a notebook d
 
 from __future__ import annotations
 
+import functools
 import sys
 import types
 
@@ -18,10 +19,15 @@ from jamkit.protocols import squeeze_to
 from jamkit.scenarios import dense
 
 
+@functools.lru_cache(maxsize=1)
+def _squeezed() -> tuple:
+    p = dense(20, 0.86, seed=1, kernel="numpy")
+    return tuple(squeeze_to(p, rho) for rho in (0.86, 0.88, 0.90))
+
+
 def _frames():
     # One packing squeezed in three steps (no relaxation needed for a picture): forces grow with rho_V.
-    p = dense(20, 0.86, seed=1, kernel="numpy")
-    return [squeeze_to(p, rho) for rho in (0.86, 0.88, 0.90)]
+    return list(_squeezed())
 
 
 def _gif_frames(path) -> int:
@@ -52,12 +58,117 @@ def test_movie_uses_the_densest_frame_force_for_every_frame(tmp_path, monkeypatc
 
     frames = _frames()
     seen = []
-    real = anim.draw_on_axes
-    monkeypatch.setattr(anim, "draw_on_axes", lambda ax, p, **kw: seen.append(kw["force_scale"]) or real(ax, p, **kw))
+    for name in ("draw_on_axes", "picture"):
+        real = getattr(anim, name)
+        monkeypatch.setattr(anim, name, lambda *a, _real=real, **kw: seen.append(kw["force_scale"]) or _real(*a, **kw))
     animate_packings(frames, tmp_path / "m.html", progress=False)
     densest = jamkit.contacts(frames[-1])
-    assert seen == [pytest.approx(max(densest.fn.max(), densest.wall_fn.max(initial=0)))] * 3
+    assert len(seen) >= 3 and seen == [pytest.approx(max(densest.fn.max(), densest.wall_fn.max(initial=0)))] * len(seen)
     assert movie_scales(frames[::-1]).force == seen[0]  # the densest, not the last
+
+
+# --- a movie's frames (issue 24): honest colours, the same pictures as from scratch, one figure ------
+
+def _unjammed(p):
+    """``p`` spread out affinely by 10 % in length: no contacts, every disk a rattler by the rule."""
+    from jamkit.protocols import scale_container
+
+    q = scale_container(p, 1.1, rescale_positions=True)
+    assert jamkit.contacts(q).n_contacts == 0 and jamkit.rattlers(q).all()
+    return q
+
+
+def _movie(frames):
+    """A movie's frames with the P*, Z curves (x: rho_V)."""
+    from jamkit.animate import Curves
+
+    rho = np.array([p.rho_v for p in frames])
+    m = [jamkit.measure(p) for p in frames]
+    return Curves(rho, np.array([v["p_star"] for v in m]), np.array([v["z"] for v in m]), rho, r"$\rho_V$")
+
+
+def _html_frames(path) -> list[np.ndarray]:
+    """The RGBA pixels of every frame embedded in an HTML movie."""
+    import base64
+    import io
+    import re
+
+    from matplotlib.image import imread
+
+    text = path.read_text()
+    data = re.findall(r'"data:image/png;base64,(.*?)"', text, flags=re.S)
+    return [imread(io.BytesIO(base64.b64decode(d.replace("\\\n", "")))) for d in data]
+
+
+def test_frame_0_below_jamming_shows_the_species_of_its_legend(tmp_path, monkeypatch):
+    """Frame 0 of a compression movie is unjammed: the disks carry the species colours the legend shows
+    (they were all rattler grey), read from the face colours of the drawn disks."""
+    from matplotlib import animation
+
+    frames = [_unjammed(_frames()[0])] + _frames()
+    seen = []
+    real = animation.HTMLWriter.grab_frame
+
+    def grab(self, **kw):
+        ax = self.fig.axes[0]
+        leg = ax.get_legend()
+        seen.append((ax.collections[0].get_facecolors().copy(),
+                     {t.get_text(): np.asarray(h.get_facecolor()) for t, h in zip(leg.get_texts(), leg.get_patches())}))
+        return real(self, **kw)
+
+    monkeypatch.setattr(animation.HTMLWriter, "grab_frame", grab)
+    animate_packings(frames, tmp_path / "m.html", progress=False, curves=_movie(frames))
+    faces, legend = seen[0]
+    small = frames[0].radii == frames[0].radii.min()
+    np.testing.assert_allclose(faces[small], np.tile(legend["small, r = 0.5"], (small.sum(), 1)))
+    np.testing.assert_allclose(faces[~small], np.tile(legend["big, r = 0.7"], ((~small).sum(), 1)))
+
+
+@pytest.mark.parametrize("color", ["species", "pressure"])
+def test_movie_frames_are_the_pictures_drawn_from_scratch(tmp_path, color):
+    """Each frame of a movie (one figure, artists updated, the unchanging part kept as an image) has the
+    pixels of a figure on which that frame's packing is drawn from scratch by draw_on_axes and rendered
+    in full. The frames include an unjammed one and a change of legend, and with 'pressure' a colour bar."""
+    from jamkit.animate import MovieFigure
+
+    frames = [_unjammed(_frames()[0])] + _frames()
+    curves = _movie(frames)
+    out = animate_packings(frames, tmp_path / "m.html", progress=False, curves=curves, color=color, dpi=40)
+    movie = _html_frames(out)
+    assert len(movie) == len(frames)
+    for k in (1, 3):  # the first jammed frame (its legend changes) and the last, both drawn by updates
+        ref = MovieFigure(frames, curves=curves, color=color, dpi=40, start=k)
+        ref.lay_out()
+        ref.fig.canvas.draw()
+        pixels = np.asarray(ref.fig.canvas.buffer_rgba(), dtype=float) / 255
+        assert movie[k].shape == pixels.shape
+        assert np.abs(movie[k] - pixels).max() < 1e-6, f"frame {k} differs from its picture drawn from scratch"
+    assert np.abs(movie[1] - movie[2]).max() > 0.1  # the frames are not all one picture
+
+
+def test_movie_figure_is_built_once(tmp_path, monkeypatch):
+    """One Figure and one draw_on_axes for the whole movie; each frame updates the artists."""
+    import jamkit.animate as anim
+
+    counts = {"figures": 0, "drawings": 0}
+
+    class CountedFigure(anim.Figure):
+        def __init__(self, *a, **kw):
+            counts["figures"] += 1
+            super().__init__(*a, **kw)
+
+    real = anim.draw_on_axes
+
+    def counted(*a, **kw):
+        counts["drawings"] += 1
+        return real(*a, **kw)
+
+    monkeypatch.setattr(anim, "Figure", CountedFigure)
+    monkeypatch.setattr(anim, "draw_on_axes", counted)
+    frames = _frames() + _frames()[::-1]
+    out = animate_packings(frames, tmp_path / "m.html", progress=False, curves=_movie(frames), dpi=40)
+    assert counts == {"figures": 1, "drawings": 1}
+    assert len(_html_frames(out)) == len(frames)
 
 
 def test_movie_errors(tmp_path, monkeypatch):

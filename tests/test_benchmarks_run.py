@@ -22,6 +22,7 @@ BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
 
 #: Arguments of each script for a run of seconds (None: the script has no smaller setting than its own).
 SMOKE = {
+    "animate_frame.py": ["--sizes", "60", "--frames", "2", "--repeats", "1", "--formats", "html"],
     "compression.py": ["--quick", "--no-numpy"],
     "fire_loop.py": ["--n", "300", "--states", "2", "--repeats", "1"],
     "jamming_point.py": ["--quick"],
