@@ -21,6 +21,7 @@ from matplotlib.figure import Figure
 
 from .errors import InputError
 from .io import atomic_write_bytes
+from .plot import contact_summary
 
 __all__ = ["LiveView", "in_notebook"]
 
@@ -40,7 +41,8 @@ def in_notebook() -> bool:
 class LiveView:
     """Watch ``space`` move: call :meth:`update` after stepping, or :meth:`run` to step and draw.
 
-    ``force_scale`` (K_n d_S) is the reference force drawn FORCE_REF_WIDTH wide in every frame; by
+    ``force_scale`` (K_n d_S, a reduced force: :class:`jamkit.plot.SceneUnits`) is the reference force
+    drawn FORCE_REF_WIDTH wide in every frame; by
     default the largest force of the first frame that has contacts, then kept, so that lines of later
     frames compare with earlier ones. ``out_dir`` writes every frame as a PNG (in a script; in a
     notebook too, when given). Attributes: ``fig``, ``ax``, ``frames`` (number drawn),
@@ -78,16 +80,18 @@ class LiveView:
         self._dpi = dpi
 
     def update(self, title: str | None = None):
-        """Draw the Space's current state (and show it in place in a notebook); return the Drawing."""
+        """Draw the Space's current state (and show it in place in a notebook); return the Drawing.
+
+        The default title gives the time, ρ_V and the contacts as :func:`jamkit.plot.contact_summary`
+        counts them everywhere: disk-disk (``space.contacts.n_contacts``, measure's ``n_contacts``) and
+        wall contacts apart."""
         s = self.space
         self.ax.clear()
         d = s.debug_draw(self.ax, force_scale=self._force_scale, legend=True)
         if self._force_scale is None and d.forces is not None:
             self._force_scale = d.force_scale  # fixed from now on: frames compare
-        c = s.contacts
         self.ax.set_title(title if title is not None else
-                          f"t = {s.time:.2f}, ρ_V = {s.rho_v:.4f}, contacts = {c.n_contacts + c.wall_index.size}",
-                          fontsize="medium")
+                          f"t = {s.time:.2f}, ρ_V = {s.rho_v:.4f}, {contact_summary(s.contacts)}", fontsize="medium")
         self.fig.canvas.draw()
         if self._notebook or self._out_dir is not None:
             buf = _io.BytesIO()
