@@ -102,6 +102,10 @@ def _writer(out: Path, fps: float):
     raise InputError(f"cannot write a movie to {str(out)!r}: use one of {', '.join(MOVIE_SUFFIXES)}.")
 
 
+#: rcParams under which ``Figure.set_layout_engine(None)`` means no layout engine.
+_NO_LAYOUT = {"figure.autolayout": False, "figure.constrained_layout.use": False}
+
+
 class MovieFigure:
     """The figure of a movie, built once: packing ``start`` drawn by :func:`jamkit.plot.draw_on_axes`
     (with the run's P* and Z curves beside it when ``curves`` is given), then each frame shown by
@@ -185,7 +189,10 @@ class MovieFigure:
             self._regions[key] = self._render_background()
         self._background.region = self._regions[key]
         self._hold()
-        grab()
+        # savefig sets the layout engine back with set_layout_engine(None), which these rcParams would
+        # turn into a new layout of the figure with its artists hidden.
+        with mpl.rc_context(_NO_LAYOUT):
+            grab()
 
     def _key(self) -> tuple:
         """What the background of a frame shows besides the unchanging artists: its legend and scale label."""
@@ -208,7 +215,7 @@ class MovieFigure:
             self.drawing = self.drawing._replace(legend=draw_legend(self.ax, own) if own else None)
         else:
             self.fig.draw_without_rendering()
-        with mpl.rc_context({"figure.autolayout": False, "figure.constrained_layout.use": False}):
+        with mpl.rc_context(_NO_LAYOUT):
             self.fig.set_layout_engine(None)
         # Where the layout put the title, kept: matplotlib places it from the tick labels, which the
         # background hides.

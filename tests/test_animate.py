@@ -124,16 +124,21 @@ def test_frame_0_below_jamming_shows_the_species_of_its_legend(tmp_path, monkeyp
     np.testing.assert_allclose(faces[~small], np.tile(legend["big, r = 0.7"], ((~small).sum(), 1)))
 
 
-@pytest.mark.parametrize("color", ["species", "pressure"])
-def test_movie_frames_are_the_pictures_drawn_from_scratch(tmp_path, color):
+@pytest.mark.parametrize("color, rc_layout", [("species", False), ("pressure", True)])
+def test_movie_frames_are_the_pictures_drawn_from_scratch(tmp_path, color, rc_layout):
     """Each frame of a movie (one figure, artists updated, the unchanging part kept as an image) has the
     pixels of a figure on which that frame's packing is drawn from scratch by draw_on_axes and rendered
-    in full. The frames include an unjammed one and a change of legend, and with 'pressure' a colour bar."""
+    in full. The frames include an unjammed one and a change of legend, and with 'pressure' a colour bar;
+    that movie is made under rcParams that ask every figure for constrained layout (as the tutorials set
+    them), which savefig would reapply to the figure whose unchanging artists are hidden."""
+    import matplotlib as mpl
+
     from jamkit.animate import MovieFigure
 
     frames = [_unjammed(_frames()[0])] + _frames()
     curves = _movie(frames)
-    out = animate_packings(frames, tmp_path / "m.html", progress=False, curves=curves, color=color, dpi=40)
+    with mpl.rc_context({"figure.constrained_layout.use": rc_layout}):
+        out = animate_packings(frames, tmp_path / "m.html", progress=False, curves=curves, color=color, dpi=40)
     movie = _html_frames(out)
     assert len(movie) == len(frames)
     for k in (1, 3):  # the first jammed frame (its legend changes) and the last, both drawn by updates
