@@ -1,4 +1,5 @@
-"""Run every tutorial script (tutorials/*.py) as a subprocess and check the figures it writes.
+"""Run every tutorial script (tutorials/*.py) as a subprocess: it exits cleanly, writes its figures and prints
+no warning.
 
 Skipped unless JAMKIT_TUTORIAL_SIZE is set; CI runs them in their smallest size:
 
@@ -12,6 +13,7 @@ as they are when a student runs the scripts one after the other.
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 import time
@@ -55,6 +57,24 @@ MAGIC = {".png": b"\x89PNG\r\n\x1a\n", ".gif": b"GIF89a"}
 SMOKE_TIMEOUT = 300
 
 
+#: A printed warning, as Python's warnings module writes one ("file:line: SomeWarning: text").
+WARNING_LINE = re.compile(r"^.*:\d+: \w*Warning: .*$", re.M)
+
+
+def warnings_printed(output: str) -> list[str]:
+    """The warning lines in a tutorial's output. A tutorial prints none (issue 24): a warning the class
+    sees either has its cause fixed or is explained in the tutorial's text, and then caught there."""
+    return WARNING_LINE.findall(output)
+
+
+def test_warnings_printed_finds_a_python_warning():
+    out = ("frames: 100%|##########| 7/7\n/x/jamkit/space.py:730: PressureDropWarning: state 40: relaxation did "
+           "not converge\n  for state in compress(p, rho_v):\n")
+    assert warnings_printed(out) == ["/x/jamkit/space.py:730: PressureDropWarning: state 40: relaxation did not "
+                                     "converge"]
+    assert warnings_printed("a Warning: in prose, without a file and line\n") == []
+
+
 @pytest.fixture(scope="module")
 def out_dir(tmp_path_factory) -> Path:
     return tmp_path_factory.mktemp("tutorial_out")
@@ -93,6 +113,8 @@ def test_tutorial_runs(script, out_dir):
                           timeout=SMOKE_TIMEOUT if SIZE == "smoke" else None)
     seconds = time.perf_counter() - t
     assert proc.returncode == 0, f"{script} failed after {seconds:.1f} s:\n{proc.stdout}\n{proc.stderr}"
+    printed = warnings_printed(proc.stdout + proc.stderr)
+    assert not printed, f"{script} prints warnings to the class:\n" + "\n".join(printed)
     missing = [name for name in EXPECTED[script] if not (out_dir / name).is_file()]
     assert not missing, f"{script} did not write {missing}"
     for name in EXPECTED[script]:

@@ -133,17 +133,28 @@ save(fig, "14_pouring.png")
 # Gravity off; now the container shrinks in steps of $d\rho_V$ and the disks are relaxed to static
 # equilibrium after each step (`space.compress_to`, the paper's protocol). The relaxation removes the
 # weight's overlaps first, so the loose pile carries no force until it jams.
+#
+# The squeeze uses the paper's contact law: the same springs, without the dashpots that made the pour
+# lose energy at each bounce. A static packing is at rest, where a dashpot exerts no force, so they
+# change no state; but on the way FIRE (the relaxation, which speeds disks up while the forces point
+# their way) fights them. Far from jamming that costs little, but just below jamming, where the last
+# overlaps must leave through a nearly rigid pile, a relaxation with the dashpots did not reach
+# equilibrium in 400 000 steps; without them every step takes about a thousand or fewer. So the
+# poured pile goes into a new `Space` with `jamkit.LinearContact()` (no gravity there), and our
+# `on_collision` callbacks with it.
 
 # %%
-space.gravity = (0.0, 0.0)
+space = jamkit.Space(poured.replace(law=jamkit.LinearContact()))
+touching.clear()
+space.on_collision(begin=begin, separate=separate)
 states = space.compress_to(0.9, d_rho=CFG["d_rho_watch"])
 rho = np.array([s.rho_v for s in states])
 p_star = np.array([s.measures["p_star"] for s in states])
 z = np.array([s.measures["z"] for s in states])
 jam = int(np.argmax(p_star > jamkit.constants.ZERO_PRESSURE))
 print(f"jammed at rho_V = {rho[jam]:.4f} (Z = {z[jam]:.2f}); at rho_V = {rho[-1]:.2f}: Z = {z[-1]:.2f}, "
-      f"P* = {p_star[-1]:.3g}; contacts counted by on_collision: {len(touching)}, by jamkit.measure: "
-      f"{states[-1].measures['n_contacts'] + states[-1].measures['n_wall_contacts']}")
+      f"P* = {p_star[-1]:.3g}; on_collision counts {len(touching)} touching pairs (wall included), jamkit.measure "
+      f"{states[-1].measures['n_contacts']} disk-disk + {states[-1].measures['n_wall_contacts']} wall contacts")
 
 # %% [markdown]
 # ## The movie
