@@ -116,8 +116,9 @@ class MovieFigure:
     :meth:`render` passes the frame to a writer's ``grab_frame``. The first render computes the
     layout (matplotlib's constrained layout, with room for a legend holding the entries of every
     frame), which is then kept, and stores the picture of every artist that does not change (axes,
-    ticks, labels, curves, colour bar) as one background image; the next renders draw that image and
-    the changing artists only. The pictures are those of a figure drawn from scratch
+    ticks, labels, curves, colour bar, with the legend and the scale label: one image for each distinct
+    legend) as a background; each render restores it and draws the changing artists only (Agg, the
+    renderer of every writer here). The pictures are those of a figure drawn from scratch
     (tests/test_animate.py compares the pixels); a frame costs a fraction of one
     (``benchmarks/animate_frame.py``). Keywords and scales as :func:`animate_packings`; ``dpi`` is the
     figure's and must be the writer's.
