@@ -246,7 +246,7 @@ class Collisions:
         return (self._index.get(key[0], -1), self.n + self._scenery.index(other) if other in self._scenery else 10**9)
 
     def _call(self, phase: str, key: tuple, p: Packing, c: Contacts | None, first: bool = False,
-              removal: bool = False, impulse=None) -> bool:
+              removal: bool = False, record=None, ended: bool = False) -> bool:
         """Run the ``phase`` callbacks of contact ``key``; False when one declined the contact (returned
         False or set ``arbiter.process_collision = False``)."""
         keep = True
@@ -255,7 +255,7 @@ class Collisions:
                 if phase in h:
                     fn, data = h[phase]
                     if self.soft:
-                        arb = self._soft_arbiter(key, swap, first, removal, impulse)
+                        arb = self._soft_arbiter(key, swap, first, removal, record, ended)
                     else:
                         arb = self._arbiter(key, p, c, swap, first, removal)
                     if fn(arb, self, data) is False or not arb.process_collision:
@@ -278,7 +278,7 @@ class Collisions:
         """begin / post_solve / separate from what the contacts did during the step: a contact that
         touched at some substep began (if it was not open), one that does not touch at the end separated;
         so a bounce within one step gets both, in that order."""
-        touched = {self._space_key(k): v[0] for k, v in res.touched.items()}
+        touched = {self._space_key(k): v for k, v in res.touched.items()}
         now = {self._space_key(k) for k in res.touching}
         began = (set(touched) | now) - self._open_arbiters
         ended = (self._open_arbiters | set(touched)) - now
@@ -290,14 +290,15 @@ class Collisions:
         with self._callbacks():
             if "begin" in phases:
                 for key in sorted(began, key=self._order):
-                    if not self._call("begin", key, None, None, first=True, impulse=touched.get(key)):
+                    if not self._call("begin", key, None, None, first=True, record=touched.get(key),
+                                      ended=key not in now):
                         self._ignored.add(key)
             if post_solve and "post_solve" in phases:
                 for key in sorted(set(touched) | now, key=self._order):
-                    self._call("post_solve", key, None, None, impulse=touched.get(key))
+                    self._call("post_solve", key, None, None, record=touched.get(key), ended=key not in now)
             if "separate" in phases:
                 for key in sorted(ended, key=self._order):
-                    self._call("separate", key, None, None, impulse=touched.get(key))
+                    self._call("separate", key, None, None, record=touched.get(key))
 
     def _soft_geometry(self, key: tuple):
         """(x_a, r_a, normal from a to b, overlap u, effective mass) of a contact at the current state."""
@@ -326,8 +327,18 @@ class Collisions:
         n = d / dist if dist > 0 else np.array([0.0, -1.0])
         return xi, ri, n, ri + other.radius - dist, bi.mass
 
-    def _soft_arbiter(self, key: tuple, swap: bool, first: bool, removal: bool, impulse) -> Arbiter:
+    def _soft_arbiter(self, key: tuple, swap: bool, first: bool, removal: bool, record=None,
+                      ended: bool = False) -> Arbiter:
+        """The arbiter of a soft contact: its current geometry, or, for a contact that touched during the
+        step but no longer does (``ended``; begin and post_solve of a bounce within one step), the normal
+        and overlap of its last touching substep; ``record`` = (impulse, last normal, last overlap) of
+        :class:`~jamkit.soft.engine.StepContacts`."""
         xi, ri, n, u, meff = self._soft_geometry(key)
+        if ended and record is not None and record[1] is not None:
+            # the engine's normal points from disk i to j of a pair, from the shape (or wall) to the disk
+            n = np.asarray(record[1], float) * (1.0 if isinstance(key[1], Body) else -1.0)
+            u = float(record[2])
+        impulse = None if record is None else record[0]
         f = meff * self._omega ** 2 * max(u, 0.0) * n
         pa, pb = xi + ri * n, xi + (ri - u) * n
         shape_a = key[0]._shape

@@ -109,3 +109,59 @@ def test_jamkit_pygame_util_draws_like_pymunks():
     assert painted[0].sum() > 1000  # the ball (~2000 px) and the floor
     overlap = (painted[0] & painted[1]).sum() / max(painted[0].sum(), painted[1].sum())
     assert overlap > 0.9
+
+
+def test_contact_with_friction_runs_its_own_main_loop(monkeypatch):
+    """pymunk's ``contact_with_friction``, its own ``main()`` as it stands (y up, light balls of 0.1 on a
+    rough L, its post_solve callback drawing every contact point): run for 240 frames (the event queue
+    then says QUIT; the frame clock does not wait). Every ball stays out of the L's segments (to delta r)
+    and the callback saw contacts."""
+    import jamkit.pygame_util
+    from jamkit.space import Space
+
+    frames, spaces, closest = [0], [], [np.inf]
+
+    class Watched(Space):
+        __slots__ = ()
+
+        def step(self, dt, n_steps=1):
+            events = super().step(dt, n_steps)
+            lines = [(s.a, s.b) for s in self.shapes if hasattr(s, "a")]
+            for x in (self.packing.positions if self.n else []):
+                for a, b in lines:
+                    closest[0] = min(closest[0], _distance_to_segment(x, a, b))
+            return events
+
+    def Space_(*args, **kwargs):
+        space = Watched(*args, **kwargs)
+        spaces.append(space)
+        return space
+
+    def events():
+        frames[0] += 1
+        return [pygame.event.Event(pygame.QUIT)] if frames[0] > 240 else []
+
+    module = _load("contact_with_friction", "jamkit")
+    monkeypatch.setattr(jamkit.pygame_util, "positive_y_is_up", True)
+    monkeypatch.setattr(module.pymunk if hasattr(module, "pymunk") else jamkit, "Space", Space_)
+    monkeypatch.setattr(pygame.event, "get", events)
+
+    class Clock:  # the example's frame clock, without the wait
+        def tick(self, *args):
+            return 0
+
+        def get_fps(self):
+            return 0.0
+
+    monkeypatch.setattr(pygame.time, "Clock", Clock)
+    drawn, draw = [], module.draw_collision
+
+    def draw_and_count(arbiter, space, surface):
+        drawn.append(arbiter.contact_point_set.points[0].distance)
+        return draw(arbiter, space, surface)  # the example's own: contact points through to_pygame
+
+    monkeypatch.setattr(module, "draw_collision", draw_and_count)
+    module.main()
+    assert spaces and frames[0] > 240
+    assert closest[0] >= 25.0 * (1 - SoftContact().max_overlap)
+    assert len(drawn) > 100 and max(drawn) <= 0  # contact points of touching pairs: distance -u
