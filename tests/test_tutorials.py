@@ -48,6 +48,7 @@ EXPECTED = {
     "fig12_bulk_modulus_friction.py": ["fig12_bulk_modulus_friction.png"],
     "13_scaling_near_jamming.py": ["13_scaling_near_jamming.png"],
     "15_how_fast_can_a_relaxation_be.py": ["15_how_fast_can_a_relaxation_be.png"],
+    "16_pymunk_scenes.py": ["16_pymunk_scene.png"],
 }
 
 #: File signatures of the outputs.
