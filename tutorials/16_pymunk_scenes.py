@@ -83,7 +83,7 @@ def begin(arbiter, space, data):
 
 space.on_collision(begin=begin)
 heights, times = [], []
-for frame in range(int(SECONDS / DT)):
+for _ in range(int(SECONDS / DT)):
     space.step(DT)
     heights.append(float(np.mean(space.packing.positions[:, 1])))
     times.append(space.time)
