@@ -17,9 +17,11 @@ The tutorials are the one place that computes the numbers: each tutorial's table
 from __future__ import annotations
 
 import ast
+import datetime
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 import time
@@ -31,7 +33,8 @@ from .errors import InputError, JamkitError
 from .io import atomic_write_text, check_writable
 
 __all__ = ["TUTORIALS", "Reproduction", "TableRow", "reproduce", "tutorial_sizes", "figure_scripts",
-           "paper_rows", "format_report"]
+           "paper_rows", "format_report", "ReportColumn", "read_report", "results_table", "replace_block",
+           "RESULTS_ROWS", "RESULTS_BLOCK"]
 
 #: The tutorials of a source checkout (jamkit/ and tutorials/ side by side).
 TUTORIALS = Path(__file__).resolve().parent.parent / "tutorials"
@@ -201,9 +204,10 @@ def _figure_key(title: str) -> tuple:
 
 
 def format_report(results: list[dict], *, size: str, command: str, commit: str, version: str,
-                  seconds: dict[str, float], figures: dict[str, list[str]]) -> str:
+                  seconds: dict[str, float], figures: dict[str, list[str]], date: str | None = None) -> str:
     """The markdown of ``report.md``: provenance (``commit``: the commits the tutorials ran at; '+dirty'
-    marks uncommitted changes), the one table, then every figure with its printout."""
+    marks uncommitted changes; ``date``: the day the report was written, ISO), the one table, then every
+    figure with its printout."""
     results = sorted(results, key=lambda t: _figure_key(t["title"]))
     cfg = results[0] if results else {"n": "?", "d_rho": "?", "seeds": []}
     n_seeds = len(cfg["seeds"])
@@ -214,7 +218,8 @@ def format_report(results: list[dict], *, size: str, command: str, commit: str, 
         f"Size `{size}`: N = {cfg['n']} disks, dρ_V = {cfg['d_rho']}, {n_seeds} seed{'s' * (n_seeds != 1)} "
         f"(seeds {', '.join(map(str, cfg['seeds']))}).",
         "",
-        f"Made by `{command}` with jamkit {version}; the tutorials ran at commit `{commit}` and took "
+        f"Made by `{command}` with jamkit {version}{f' on {date}' if date else ''}; the tutorials ran at "
+        f"commit `{commit}` and took "
         f"{total / 60:.1f} min of wall time in the sessions that ran them (per tutorial at the end).",
         "",
         "## Against the paper",
@@ -299,8 +304,135 @@ def reproduce(out: str | os.PathLike, size: str, *, command: str | None = None, 
         key = f"fig{_figure_key(t['title'])[1]:02d}"
         figures[t["title"]] = [f for stem, fs in figures_by_script.items() if stem.startswith(key) for f in fs]
     text = format_report(results, size=size, command=command or f"jamkit reproduce --size {size} --out {out}",
-                         commit=", ".join(sorted(commits)), version=__version__, seconds=seconds, figures=figures)
+                         commit=", ".join(sorted(commits)), version=__version__, seconds=seconds, figures=figures,
+                         date=datetime.datetime.now(datetime.timezone.utc).date().isoformat())
     report = out / "report.md"
     atomic_write_text(report, text)
     progress(f"report: {report}")
     return Reproduction(out, size, report, seconds, ran)
+
+
+# --- the results table of tutorials/README.md, written from the stored reports -------------------------
+
+#: The rows of the results table in tutorials/README.md: a label and the report quantities it shows
+#: (several quantities: their values joined by " / ").
+RESULTS_ROWS: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("ρ_VC(μ = 0)", ("rho_VC(mu=0)",)),
+    ("ρ_VC(μ = 10)", ("rho_VC(mu=10)",)),
+    ("Z at the first jammed state", ("Z at the first jammed state",)),
+    ("Z_C at the jamming packing / square-root fit",
+     ("Z_C at the jamming packing (with rattlers)", "Z_C fitted, Delta rho_V < 0.26")),
+    ("K_U (μ = 0)", ("K_U (mu=0)",)),
+    ("K*_C (first jammed state)", ("K*_C: K* at the first jammed state",)),
+    ("⟨D²⟩/⟨r²⟩ measured / Eq. 20", ("<D^2>/<r^2> measured (mean)", "<D^2>/<r^2> Eq. 20")),
+    ("Cor(D, U), mean over jammed states", ("mean Cor(D,U) over jammed states",)),
+    ("Eq. 29 / DEM P* at Δρ_V = 0.1 / 0.3",
+     ("P* DEM at Delta rho_V = 0.1: Eq. 29 / DEM", "P* DEM at Delta rho_V = 0.3: Eq. 29 / DEM")),
+)
+
+#: The marker block in tutorials/README.md that :func:`results_table` fills.
+RESULTS_BLOCK = "reproduce-results"
+
+_REPORT_ROW = re.compile(r"^\| (?P<figure>Fig\.[^|]*) \| (?P<quantity>[^|]+) \| (?P<paper>[^|]+) \| (?P<ours>[^|]+) \|",
+                         re.M)
+_REPORT_SIZE = re.compile(r"^Size `(?P<size>\w+)`: N = (?P<n>\d+) disks, dρ_V = (?P<d_rho>[\d.]+), "
+                          r"(?P<seeds>\d+) seeds?", re.M)
+_REPORT_MADE = re.compile(r"^Made by `(?P<command>[^`]+)` with jamkit \S+?(?: on (?P<date>[\d-]+))?; the tutorials "
+                          r"ran at\s+commit `(?P<commit>[^`]+)`", re.M)
+
+
+class ReportColumn(NamedTuple):
+    """What :func:`read_report` takes from a ``report.md``: its size, N, seeds, the command and commit
+    (and date, when the report states one) it came from, and per quantity the printed paper value and
+    jamkit's printed mean (± seed spread), as text: the table copies them, it never rounds again.
+
+    >>> text = ("Size `smoke`: N = 120 disks, dρ_V = 0.02, 1 seed (seeds 0).\\n\\n"
+    ...         "Made by `jamkit reproduce --size smoke --out r` with jamkit 0.1.0 on 2026-12-23; the tutorials "
+    ...         "ran at commit `abc` and took 0.5 min\\n\\n"
+    ...         "| Fig. 2, 9 | rho_VC(mu=0) | 0.831 | 0.8069 | -2.9 % | x |\\n")
+    >>> col = read_report(text)
+    >>> col.size, col.n, col.values["rho_VC(mu=0)"], col.paper["rho_VC(mu=0)"], col.date
+    ('smoke', 120, '0.8069', '0.831', '2026-12-23')
+    """
+
+    size: str
+    n: int
+    seeds: int
+    command: str
+    commit: str
+    date: str | None
+    values: dict[str, str]
+    paper: dict[str, str]
+
+
+def read_report(text: str) -> ReportColumn:
+    """Parse the table "Against the paper" of a ``report.md`` written by :func:`format_report`; raises
+    InputError when ``text`` is not such a report."""
+    size, made = _REPORT_SIZE.search(text), _REPORT_MADE.search(text)
+    rows = list(_REPORT_ROW.finditer(text))
+    if size is None or made is None or not rows:
+        raise InputError("this is not a report.md written by jamkit reproduce (no size line, provenance line or "
+                         "table): give the report.md of a `jamkit reproduce` output directory.")
+    values = {m["quantity"].strip(): m["ours"].strip() for m in rows}
+    paper = {m["quantity"].strip(): m["paper"].strip() for m in rows}
+    return ReportColumn(size["size"], int(size["n"]), int(size["seeds"]), made["command"], made["commit"],
+                        made["date"], values, paper)
+
+
+def results_table(columns: list[ReportColumn], rows=RESULTS_ROWS) -> str:
+    """The markdown results table: one column per report (its size, N and seeds), the paper's values, and
+    below it where each column came from (command, commit, date). A quantity a report does not have is
+    refused (InputError), never left blank.
+
+    >>> col = ReportColumn("smoke", 120, 1, "jamkit reproduce --size smoke", "abc", None, {"x": "0.5"}, {"x": "1"})
+    >>> print(results_table([col], rows=(("the x", ("x",)),)))
+    | quantity | smoke (N = 120, 1 seed) | paper |
+    |---|---|---|
+    | the x | 0.5 | 1 |
+    <BLANKLINE>
+    smoke: `jamkit reproduce --size smoke` at commit `abc`.
+    """
+    head = ["quantity"] + [f"{c.size} (N = {c.n}, {c.seeds} seed{'s' * (c.seeds != 1)})" for c in columns] + ["paper"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for label, quantities in rows:
+        cells = []
+        for c in columns:
+            missing = [q for q in quantities if q not in c.values]
+            if missing:
+                raise InputError(f"the {c.size} report has no row {missing[0]!r}: rerun `jamkit reproduce --size "
+                                 f"{c.size}` with this jamkit, or change RESULTS_ROWS.")
+            cells.append(" / ".join(c.values[q] for q in quantities))
+        papers = list(dict.fromkeys(columns[0].paper[q] for q in quantities)) if columns else []
+        lines.append("| " + " | ".join([label, *cells, " / ".join(papers)]) + " |")
+    lines.append("")
+    for c in columns:
+        when = f" on {c.date}" if c.date else ""
+        lines.append(f"{c.size}: `{c.command}` at commit `{c.commit}`{when}.")
+    return "\n".join(lines)
+
+
+def replace_block(text: str, name: str, body: str) -> str:
+    """``text`` with the lines between ``<!-- BEGIN name ... -->`` and ``<!-- END name -->`` replaced by
+    ``body``; InputError when the markers are missing or repeated.
+
+    >>> print(replace_block("a\\n<!-- BEGIN t: made by x -->\\nold\\n<!-- END t -->\\nb", "t", "new"))
+    a
+    <!-- BEGIN t: made by x -->
+    new
+    <!-- END t -->
+    b
+    """
+    pattern = re.compile(rf"(^<!-- BEGIN {re.escape(name)}\b[^\n]*-->\n)(.*?)(^<!-- END {re.escape(name)} -->)",
+                         re.M | re.S)
+    found = pattern.findall(text)
+    if len(found) != 1:
+        raise InputError(f"expected one block <!-- BEGIN {name} ... --> ... <!-- END {name} -->, found {len(found)}.")
+    return pattern.sub(lambda m: m.group(1) + body.rstrip("\n") + "\n" + m.group(3), text)
+
+
+def block_body(text: str, name: str) -> str:
+    """The lines inside the marker block ``name`` (see :func:`replace_block`)."""
+    m = re.search(rf"^<!-- BEGIN {re.escape(name)}\b[^\n]*-->\n(.*?)^<!-- END {re.escape(name)} -->", text, re.M | re.S)
+    if m is None:
+        raise InputError(f"no block <!-- BEGIN {name} ... --> ... <!-- END {name} --> in the text.")
+    return m.group(1).rstrip("\n")

@@ -17,7 +17,8 @@
 # Every state of the paper's compression is a static packing: the container shrinks by a little and
 # the disks are moved until every force balances, $\max_i |F_i| \le 10^{-6}\,\bar f$ ($\bar f$ the mean
 # contact force). jamkit does that with FIRE, which takes about a thousand steps per 0.1 % shrink of
-# 2000 disks near jamming. Would a cleverer method need only a couple of hundred?
+# 2000 disks near jamming (measured by `python benchmarks/step_floor.py`, see benchmarks/README.md).
+# Would a cleverer method need only a couple of hundred?
 #
 # Close to the static state $x^*$ the force is linear, $F(x) \approx -H\,(x - x^*)$, with $H$ the
 # Hessian of the elastic energy. A method that only moves the disks along forces it has computed
@@ -77,16 +78,23 @@ for rho in FLOOR["rhos"]:
     shrinks.append(dict(rho=rho, begin=begin, near=near, fire=rep.steps, linear=lin.steps, floor=floor))
 
 print(f"One 0.1 % shrink of N = {FLOOR['n']} frictionless disks, relaxed to max |F| <= 1e-6 fbar")
-print(f"  {'rho_V':>6} {'FIRE':>6} {'FIRE, linear':>13} {'floor':>6} {'FIRE / floor':>13}")
+print(f"  {'rho_V':>6} {'FIRE':>6} {'FIRE, linear':>13} {'floor':>6} {'FIRE / floor':>13} {'linear / floor':>15}")
 for s in shrinks:
-    print(f"  {s['rho']:6.2f} {s['fire']:6d} {s['linear']:13d} {s['floor'].steps:6d} {s['fire'] / s['floor'].steps:13.2f}")
+    s["ratio"], s["linear_ratio"] = s["fire"] / s["floor"].steps, s["linear"] / s["floor"].steps
+    print(f"  {s['rho']:6.2f} {s['fire']:6d} {s['linear']:13d} {s['floor'].steps:6d} {s['ratio']:13.2f} "
+          f"{s['linear_ratio']:15.2f}")
+linear_ratios = [s["linear_ratio"] for s in shrinks]
+real_ratios = [s["ratio"] for s in shrinks]
+print(f"FIRE / floor on the linear problem: {min(linear_ratios):.2f} to {max(linear_ratios):.2f}; "
+      f"on the real shrink: {min(real_ratios):.2f} to {max(real_ratios):.2f}")
 
 # %% [markdown]
 # The left panel follows the loosest packing. No force-only method can end up below the black curve,
 # so none can stop before it crosses the tolerance. (The curve bounds the root-mean-square force per
 # disk, and the largest force is at least that: at the start, when the wall pushes only the outer ring
 # of disks, the largest force sits far above it.) FIRE on the linear problem (dashed) runs parallel to
-# it, about twice as slow: that is what a method pays for not knowing $H$. The real shrink (solid) starts
+# it, slower by the factor printed above ("FIRE / floor on the linear problem"): that is what a method
+# pays for not knowing $H$. The real shrink (solid) starts
 # the same way and then falls behind: contacts open and close while the packing settles into its new
 # state, and every change alters $H$ under the method's feet. The right panel shows the three counts
 # against density: the floor is highest near jamming, where the soft modes are softest.
@@ -119,11 +127,12 @@ save(fig, "15_how_fast_can_a_relaxation_be.png")
 # What to take away:
 #
 # * The number of steps a relaxation needs is set by the packing (its softest modes and how many
-#   contacts change), not only by the integrator. FIRE sits within a factor of about two of the best any
-#   force-only method could do, as long as the contacts do not change.
+#   contacts change), not only by the integrator. As long as the contacts do not change, FIRE needs
+#   the printed "FIRE / floor on the linear problem" times the steps of the best any force-only method
+#   could do.
 # * Beating the floor needs $H$ itself: Newton's method solves with it in one step per iteration, at the
-#   price of a sparse factorisation (a few hundred FIRE steps' worth at N = 2000). jamkit uses it to
-#   finish relaxations close to jamming, where FIRE is slowest (`jamkit.newton`).
+#   price of a sparse factorisation (a few hundred FIRE steps' worth at N = 2000, benchmarks/README.md).
+#   jamkit uses it to finish relaxations close to jamming, where FIRE is slowest (`jamkit.newton`).
 # * `python benchmarks/step_floor.py` repeats this at N = 500 to 20000: the floor grows as
 #   $N^{1/2}$ (the slowest elastic mode of a disk of radius $R \propto N^{1/2}$), FIRE on the real shrinks
 #   faster, because larger packings rearrange more.
