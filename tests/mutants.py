@@ -192,6 +192,10 @@ MUTANTS: tuple[Mutant, ...] = (
         Edit("jamkit/relax/floor.py", "        if k >= 1:\n            c, s = rotations[k - 1]\n",
              "        if k >= 99999:\n            c, s = rotations[k - 1]\n"),
     )),
+    Mutant("floor_target", "the Krylov floor's stopping target divides by the heaviest disk's mass instead of the "
+           "lightest (a smaller target, a larger floor: it flatters the claim)", (
+        Edit("jamkit/relax/floor.py", "math.sqrt(n_live / float(m.min()))", "math.sqrt(n_live / float(m.max()))"),
+    )),
 )
 
 

@@ -10,6 +10,10 @@ linear model is held to a Hessian built by central differences of the kernel's f
 independent of jamkit.newton): a start displaced along one mode of M^-1/2 H M^-1/2 is solved in one step
 in the mass metric, and not in the identity metric, whose modes differ because the two disk sizes differ
 in mass.
+
+The stopping target is held from outside the floor's code: a start that already meets the stopping rule
+has a floor of zero steps (known by hand), and scipy's MINRES and CG, run on the same linear model, meet
+the stopping rule no earlier than the floor and never fall below its ratio bound.
 """
 
 from __future__ import annotations
@@ -116,16 +120,88 @@ def test_a_start_along_one_mode_is_one_step_from_the_floor_in_its_metric(static)
     assert ident.residuals[1] <= 1e-6 * ident.residuals[0]
 
 
-def test_the_floor_is_reached_and_counts_its_steps(static):
+def test_the_floor_is_reached_within_max_steps_or_says_it_was_not(static):
     start = static.replace(positions=static.positions
                            + 1e-3 * np.random.default_rng(8).standard_normal(static.positions.shape))
     f = krylov_floor(start, static)
-    assert f.steps is not None and f.steps == len(f.residuals) - 1
-    assert f.residuals[-1] <= f.target < f.residuals[-2]
-    assert f.ratio_bound[-1] <= f.tol < f.ratio_bound[-2]  # the same step, in the stopping rule's ratio
-    assert f.n_live == static.n
+    assert f.steps is not None and f.n_live == static.n  # rattler-free: every disk is live
     short = krylov_floor(start, static, max_steps=2)
     assert short.steps is None and len(short.residuals) == 3
+
+
+# --- the stopping target, held from outside the floor's code ------------------------------------------
+
+
+def _mean_contact_force(p) -> float:
+    """fbar = K_n <u> over touching pairs, by brute force over all pairs with the minimum image."""
+    x, r, side = p.positions, p.radii, p.boundary.size
+    i, j = np.triu_indices(p.n, 1)
+    d = x[j] - x[i]
+    d -= side * np.round(d / side)
+    u = r[i] + r[j] - np.hypot(d[:, 0], d[:, 1])
+    return float(p.law.kn * u[u > 0].mean())
+
+
+def _max_force_ratio(force: np.ndarray, fbar: float) -> float:
+    """The stopping rule's ratio max_i |F_i| / fbar of a force vector (2N,)."""
+    return float(np.hypot(*force.reshape(-1, 2).T).max() / fbar)
+
+
+def _start_with_force(static, H, force):
+    """The start whose linear-model force -H (x0 - x*) is ``force`` (orthogonal to the translations)."""
+    return _displaced(static, -np.linalg.pinv(H, rcond=1e-10) @ force)
+
+
+def test_a_start_that_meets_the_stopping_rule_has_a_floor_of_zero_steps(static):
+    """Known by hand: a start whose every disk already has max |F_i| <= tol fbar is relaxed after zero
+    force evaluations, so no lower bound may exceed 0. Every disk gets the same |F| (pairs of disks with
+    opposite forces: the total is zero, as a periodic packing's force must be), so the start sits on the
+    stopping rule in every disk at once: a target taken from the heavy disks' mass (m.max() for m.min())
+    asks r_0 = |F| sqrt(sum 1/m_i) to fall below |F| sqrt(N / m_max), which the small disks prevent."""
+    H = hessian(static)
+    fbar = _mean_contact_force(static)
+    theta = np.random.default_rng(11).uniform(0, 2 * np.pi, static.n // 2)
+    unit = np.column_stack([np.cos(theta), np.sin(theta)])
+    force = (1e-3 * fbar * np.column_stack([unit, -unit]).reshape(-1, 2)).ravel()  # disks 2k, 2k+1 opposite
+    start = _start_with_force(static, H, force)
+    tol = _max_force_ratio(force, fbar)
+    for metric in ("mass", "identity"):
+        meets = krylov_floor(start, static, tol * (1 + 1e-6), metric=metric, max_steps=5)
+        assert meets.steps == 0, (metric, meets.residuals[0], meets.target)
+
+
+def _iterates(A, b, solver, k_max):
+    """The iterates y_1, y_2, ... of scipy's ``solver`` on A y = b from y_0 = 0 (each y_k in K_k(A, b))."""
+    ys = [np.zeros_like(b)]
+    solver(A, b, rtol=1e-14, maxiter=k_max, callback=lambda y: ys.append(np.array(y, dtype=float)))
+    return ys
+
+
+@pytest.mark.parametrize("solver", ["minres", "cg"])
+def test_no_krylov_method_beats_the_floor_under_the_stopping_rule(static, solver):
+    """The floor's claim, checked on methods it covers but did not compute: scipy's MINRES and CG on the
+    linear model built from the finite-difference Hessian, in the mass metric (A = M^-1/2 H M^-1/2,
+    b = M^-1/2 F_0: their disks move along M^-1 times the forces) and the identity metric (A = H,
+    b = F_0). After k force evaluations each has real forces F_k (M^1/2 (b - A y_k), or b - A y_k)
+    whose stopping-rule ratio max_i |F_k,i| / fbar may not lie below ``ratio_bound[k]``, and none meets
+    the rule before ``steps``."""
+    import scipy.sparse.linalg as sla
+
+    H = hessian(static)
+    fbar = _mean_contact_force(static)
+    force = -H @ (1e-3 * np.random.default_rng(12).standard_normal(2 * static.n))
+    start = _start_with_force(static, H, force)
+    tol = 1e-4
+    sqrt_m = np.sqrt(np.repeat(static.masses, 2))
+    for metric, A, b, back in (("mass", H / np.outer(sqrt_m, sqrt_m), force / sqrt_m, sqrt_m),
+                               ("identity", H, force, np.ones_like(sqrt_m))):
+        floor = krylov_floor(start, static, tol, metric=metric)
+        ys = _iterates(A, b, getattr(sla, solver), len(floor.residuals) + 20)
+        ratios = np.array([_max_force_ratio(back * (b - A @ y), fbar) for y in ys])
+        k = min(len(ratios), len(floor.ratio_bound))
+        assert np.all(floor.ratio_bound[:k] <= ratios[:k] * (1 + 1e-6)), metric
+        met = np.flatnonzero(ratios <= tol)
+        assert floor.steps is not None and met.size and met[0] >= floor.steps, (metric, met[:1], floor.steps)
 
 
 def test_the_floor_refuses_what_it_cannot_model(static):
