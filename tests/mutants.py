@@ -5,25 +5,43 @@ Run from the repository root::
     python -m tests.mutants            # every mutant
     python -m tests.mutants lever_arm  # only the named ones
     python -m tests.mutants --list     # the table of mutants and their anchors
+    python -m tests.mutants --timeout 600   # seconds per mutant (default: from the baseline run)
 
 Each mutant is a list of exact text replacements (an *anchor* snippet and its defective version) in
 jamkit's sources, applied to every kernel where the defect applies. For each mutant the repository is
 copied to a temporary directory (the real files are never edited), the replacements are applied there
-and ``pytest -x`` runs in the copy, physics tests first, so that it stops at the first failure. numba
-recompiles because the copy has its own sources and ``__pycache__``, and a mutant of a kernel its own
-``NUMBA_CACHE_DIR`` (see :func:`run_mutant`).
+and pytest runs in the copy, physics tests first. numba recompiles because the copy has its own sources
+and ``__pycache__``, and a mutant of a kernel its own ``NUMBA_CACHE_DIR`` (see :func:`run_mutant`).
 
-The runner fails (exit status 1) when
-- an anchor does not occur in the source exactly as often as expected: "mutant X did not apply" (the
-  code it guards was edited; update the anchor, do not drop the mutant);
-- a mutant survives (the suite passed with the defect planted);
-- a mutant is "killed" only by a collection or import error (the mutant is broken, not caught).
-It prints, for each mutant, the test that killed it and the time taken.
+First a **baseline**: the unmutated copy must pass the whole fast suite (a failing or flaky test would
+otherwise "kill" mutants); its time sets the per-mutant timeout (``2 x baseline + 120 s`` unless
+``--timeout`` is given). Then per mutant, one status:
+
+- ``killed``: a test failed on an *assertion* (``assert``, ``pytest.approx``, numpy's ``assert_*``, a
+  doctest's expected output, or an expected-error check: ``pytest.raises``/``pytest.warns`` that did not
+  see its error, ``pytest.fail``). The run stops at the first such failure; that test is printed.
+- ``crashed``: tests failed only by raising some other exception (a TypeError, a numba typing error, an
+  unexpected JamkitError, ...): the suite noticed the defect but no check caught it. The run goes on past
+  crashes (up to ``MAX_CRASHES``) looking for an assertion; the first crashing test is printed.
+- ``timed out``: the suite did not finish within the timeout (a hang is caught: the suite never passes);
+  reported apart from the kills.
+- ``SURVIVED``: the suite passed with the defect planted.
+
+The runner fails (exit status 1) when the baseline fails, when an anchor does not occur in the source
+exactly as often as expected ("mutant X did not apply": the code it guards was edited; update the
+anchor, do not drop the mutant), when a mutant survives, or when it is "killed" only by a collection or
+import error (BROKEN: the mutant is broken, not caught). Crashed and timed-out mutants are counted and
+printed separately; they do not fail the run.
+
+This module is also the pytest plugin (``-p tests.mutants``) that classifies each failure: with
+``JAMKIT_MUTANT_RECORD`` set, it writes one JSON line per failed test to that file and stops the session
+at the first assertion failure.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import re
 import shutil
@@ -34,6 +52,7 @@ import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -226,63 +245,180 @@ def _test_order(root: Path) -> list[str]:
 
 _FAILED = re.compile(r"^(FAILED|ERROR) (\S+)", re.M)
 
+#: The environment variable naming the plugin's record file (one JSON line per failed test).
+RECORD_ENV = "JAMKIT_MUTANT_RECORD"
+#: A mutant whose first MAX_CRASHES failures are all crashes is reported as crashed (the run stops there).
+MAX_CRASHES = 5
 
-def run_mutant(m: Mutant, base: Path, work: Path) -> tuple[str, str, float]:
-    """Run the suite on a copy of ``base`` with ``m`` planted: (status, killer, seconds).
+
+def _is_assertion(excinfo) -> bool:
+    """Did a check fail (an assertion, an expected error or warning not raised, a doctest's output)?"""
+    import doctest
+
+    import pytest
+
+    checks = (AssertionError, pytest.fail.Exception, doctest.DocTestFailure)
+    try:
+        from _pytest.doctest import MultipleDoctestFailures
+    except ImportError:  # pragma: no cover - other pytest versions
+        pass
+    else:
+        checks += (MultipleDoctestFailures,)
+    return bool(excinfo.errisinstance(checks))
+
+
+def pytest_exception_interact(node, call, report):
+    """pytest hook (plugin mode): record each failing test as an assertion or a crash; stop the session at
+    the first assertion, or after MAX_CRASHES crashes."""
+    record = os.environ.get(RECORD_ENV)
+    if not record or call.excinfo is None:
+        return
+    import pytest
+
+    if isinstance(report, pytest.CollectReport):
+        kind = "collection"  # an import or syntax error: the mutant is broken, not caught
+    else:
+        kind = "assertion" if _is_assertion(call.excinfo) else "crash"
+    with open(record, "a", encoding="utf-8") as fh:
+        fh.write(json.dumps({"test": report.nodeid, "kind": kind, "error": call.excinfo.typename}) + "\n")
+    session = node.session
+    crashes = getattr(session, "_jamkit_crashes", 0) + (kind == "crash")
+    session._jamkit_crashes = crashes
+    if kind == "assertion":
+        session.shouldfail = f"mutant killed by {report.nodeid}"
+    elif crashes >= MAX_CRASHES:
+        session.shouldfail = f"{crashes} crashes and no assertion failure"
+
+
+class Outcome(NamedTuple):
+    """One run of the suite: ``status`` (killed, crashed, timed out, SURVIVED, BROKEN, NOT APPLIED,
+    passed, failed), the test that decided it (or a reason), the crashes seen and the wall-clock seconds."""
+
+    status: str
+    killer: str
+    crashes: int
+    seconds: float
+
+
+def _prepare(base: Path, work: Path, cache_name: str) -> tuple[Path, Path]:
+    tree = work / "tree"
+    shutil.rmtree(tree, ignore_errors=True)
+    shutil.copytree(base, tree, ignore=IGNORE)
+    return tree, work / cache_name
+
+
+def _run_suite(tree: Path, cache: Path, timeout: float | None) -> tuple[int | None, str, list[dict], float]:
+    """pytest over the copy ``tree`` with the classifying plugin: (return code or None on timeout, output,
+    records, seconds)."""
+    record = tree.parent / "record.jsonl"
+    record.unlink(missing_ok=True)
+    env = dict(os.environ, PYTHONPATH=str(tree), NUMBA_CACHE_DIR=str(cache), PYTHONDONTWRITEBYTECODE="1",
+               OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1", OMP_NUM_THREADS="1", MPLBACKEND="Agg")
+    env[RECORD_ENV] = str(record)
+    cmd = [sys.executable, "-m", "pytest", "-q", "-rfE", "--no-header", "-p", "tests.mutants", *_test_order(tree)]
+    t = time.perf_counter()
+    # Own process group, so that a timeout or an interrupted runner does not leave a pytest behind.
+    proc = subprocess.Popen(cmd, cwd=tree, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True, start_new_session=True)
+    try:
+        out, _ = proc.communicate(timeout=timeout)
+        rc = proc.returncode
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        out, _ = proc.communicate()
+        rc = None
+    except BaseException:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+        raise
+    dt = time.perf_counter() - t
+    records = ([json.loads(line) for line in record.read_text(encoding="utf-8").splitlines() if line.strip()]
+               if record.is_file() else [])
+    return rc, out, records, dt
+
+
+def classify(rc: int | None, out: str, records: list[dict], seconds: float) -> Outcome:
+    """The status of a mutant from its suite run (see the module docstring).
+
+    >>> classify(1, "", [{"test": "t::a", "kind": "crash"}, {"test": "t::b", "kind": "assertion"}], 2.0)
+    Outcome(status='killed', killer='t::b', crashes=1, seconds=2.0)
+    >>> classify(1, "", [{"test": "t::a", "kind": "crash"}], 2.0).status
+    'crashed'
+    >>> classify(None, "", [], 9.0).status, classify(0, "", [], 9.0).status
+    ('timed out', 'SURVIVED')
+    """
+    crashes = [r["test"] for r in records if r["kind"] == "crash"]
+    kills = [r["test"] for r in records if r["kind"] == "assertion"]
+    broken = [r["test"] for r in records if r["kind"] == "collection"]
+    if broken:
+        return Outcome("BROKEN", f"collection error in {broken[0]}", len(crashes), seconds)
+    if rc is None:
+        return Outcome("timed out", kills[0] if kills else "-", len(crashes), seconds)
+    if kills:
+        return Outcome("killed", kills[0], len(crashes), seconds)
+    if crashes:
+        return Outcome("crashed", crashes[0], len(crashes), seconds)
+    if rc == 0:
+        return Outcome("SURVIVED", "-", 0, seconds)
+    hits = _FAILED.findall(out)
+    if hits and hits[0][0] == "ERROR" and "::" not in hits[0][1]:
+        return Outcome("BROKEN", f"collection error in {hits[0][1]}", 0, seconds)
+    last = out.strip().splitlines()[-1] if out.strip() else f"pytest exit {rc}"
+    return Outcome("BROKEN", last, 0, seconds)
+
+
+def run_baseline(base: Path, work: Path) -> Outcome:
+    """The unmutated suite on a copy of ``base``: 'passed' or 'failed' (with the first failing test).
+    It also warms the shared numba cache that the mutants which leave the kernels alone reuse."""
+    tree, cache = _prepare(base, work, "numba-shared")
+    rc, out, records, dt = _run_suite(tree, cache, None)
+    shutil.rmtree(tree, ignore_errors=True)
+    if rc == 0 and not records:
+        return Outcome("passed", "-", 0, dt)
+    first = records[0]["test"] if records else (out.strip().splitlines()[-1] if out.strip() else f"exit {rc}")
+    return Outcome("failed", first, 0, dt)
+
+
+def run_mutant(m: Mutant, base: Path, work: Path, timeout: float | None = None) -> Outcome:
+    """Run the suite on a copy of ``base`` with ``m`` planted, for at most ``timeout`` seconds.
 
     Every mutant runs in a fresh copy at the same path, ``work/tree``. numba's cache is keyed by that
     path and each source file's time stamp, which the copy keeps, so mutants that leave the kernels
     alone share one warm cache (``work/numba-shared``); a mutant that edits a kernel gets a cache of its
     own, so that it is compiled from its own source and cannot leave stale machine code behind.
     """
-    tree = work / "tree"
-    shutil.rmtree(tree, ignore_errors=True)
-    shutil.copytree(base, tree, ignore=IGNORE)
     touches_kernels = any(e.path.startswith("jamkit/kernels/") for e in m.edits)
-    cache = work / (f"numba-{m.name}" if touches_kernels else "numba-shared")
+    tree, cache = _prepare(base, work, f"numba-{m.name}" if touches_kernels else "numba-shared")
     problems = _check_applies(m, tree)
     if problems:
         shutil.rmtree(tree, ignore_errors=True)
-        return "NOT APPLIED", problems[0], 0.0
+        return Outcome("NOT APPLIED", problems[0], 0, 0.0)
     _apply(m, tree)
-    env = dict(os.environ, PYTHONPATH=str(tree), NUMBA_CACHE_DIR=str(cache),
-               PYTHONDONTWRITEBYTECODE="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1",
-               OMP_NUM_THREADS="1", MPLBACKEND="Agg")
-    cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-rfE", "--no-header", *_test_order(tree)]
-    t = time.perf_counter()
-    # Own process group, so that an interrupted runner does not leave a pytest behind.
-    proc = subprocess.Popen(cmd, cwd=tree, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                            text=True, start_new_session=True)
-    try:
-        out, _ = proc.communicate()
-    except BaseException:
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait()
-        raise
-    dt = time.perf_counter() - t
+    rc, out, records, dt = _run_suite(tree, cache, timeout)
     shutil.rmtree(tree, ignore_errors=True)
     if touches_kernels:
         shutil.rmtree(cache, ignore_errors=True)
-    if proc.returncode == 0:
-        return "SURVIVED", "-", dt
-    hits = _FAILED.findall(out)
-    if not hits:
-        return "BROKEN", out.strip().splitlines()[-1] if out.strip() else f"pytest exit {proc.returncode}", dt
-    kind, test = hits[0]
-    if kind == "ERROR" and "::" not in test:
-        return "BROKEN", f"collection error in {test}", dt
-    return "killed", test, dt
+    return classify(rc, out, records, dt)
+
+
+#: Statuses that fail the check (the others are kills, or reported apart: crashed, timed out).
+FAILING = ("SURVIVED", "BROKEN", "NOT APPLIED")
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m tests.mutants", description=__doc__.splitlines()[0])
     ap.add_argument("names", nargs="*", help="run only these mutants")
     ap.add_argument("--list", action="store_true", help="print the mutants and their anchors, run nothing")
+    ap.add_argument("--timeout", type=float, default=None,
+                    help="seconds per mutant before it counts as timed out (default: 2 x the baseline + 120 s)")
     args = ap.parse_args(argv)
     chosen = [m for m in MUTANTS if not args.names or m.name in args.names]
     unknown = set(args.names) - {m.name for m in MUTANTS}
     if unknown:
         print(f"unknown mutant(s): {', '.join(sorted(unknown))}", file=sys.stderr)
+        return 2
+    if args.timeout is not None and not args.timeout > 0:
+        print(f"--timeout must be a positive number of seconds, got {args.timeout}", file=sys.stderr)
         return 2
     if args.list:
         for m in chosen:
@@ -295,19 +431,33 @@ def main(argv: list[str] | None = None) -> int:
     if problems:
         print("\n".join(problems), file=sys.stderr)
         return 1
-    failed = 0
     start = time.perf_counter()
-    print(f"{'mutant':28s} {'status':9s} {'seconds':>7s}  killed by")
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(1))  # unwind: clean up the copies and the child
+    counts: dict[str, int] = {}
     with tempfile.TemporaryDirectory(prefix="jamkit-mutants-") as tmp:
         # A snapshot of the sources as they are now: edits made while the runner works do not leak in.
         base = Path(tmp) / "_base"
         shutil.copytree(ROOT, base, ignore=IGNORE)
+        print("baseline: the fast suite without a mutant ...", flush=True)
+        baseline = run_baseline(base, Path(tmp))
+        if baseline.status != "passed":
+            print(f"FAIL: the baseline does not pass ({baseline.killer}, {baseline.seconds:.0f} s); fix the suite "
+                  "first: a failing or flaky test would kill mutants.", file=sys.stderr)
+            return 1
+        timeout = args.timeout if args.timeout is not None else 2 * baseline.seconds + 120.0
+        print(f"baseline passed in {baseline.seconds:.0f} s; timeout per mutant {timeout:.0f} s")
+        print(f"{'mutant':28s} {'status':11s} {'seconds':>7s}  decided by")
         for m in chosen:
-            status, killer, dt = run_mutant(m, base, Path(tmp))
-            failed += status != "killed"
-            print(f"{m.name:28s} {status:9s} {dt:7.1f}  {killer}", flush=True)
-    print(f"{len(chosen) - failed} of {len(chosen)} mutants killed in {time.perf_counter() - start:.0f} s")
+            o = run_mutant(m, base, Path(tmp), timeout)
+            counts[o.status] = counts.get(o.status, 0) + 1
+            note = f"  (after {o.crashes} crash{'es' * (o.crashes != 1)})" if o.status == "killed" and o.crashes else ""
+            print(f"{m.name:28s} {o.status:11s} {o.seconds:7.1f}  {o.killer}{note}", flush=True)
+    summary = ", ".join(f"{counts.get(k, 0)} {k.lower()}" for k in ("killed", "crashed", "timed out", *FAILING))
+    print(f"{len(chosen)} mutants: {summary}; {time.perf_counter() - start:.0f} s with the baseline")
+    if counts.get("crashed") or counts.get("timed out"):
+        print("note: a crashed or timed-out mutant was noticed by the suite but caught by no check; add a test "
+              "that asserts what it breaks.", file=sys.stderr)
+    failed = sum(counts.get(k, 0) for k in FAILING)
     if failed:
         print("FAIL: every planted defect must make the fast suite fail.", file=sys.stderr)
     return 1 if failed else 0

@@ -1,0 +1,71 @@
+"""tests/mutants.py counts a kill only when a check fails: its pytest plugin, run on a few stand-in
+tests, records assertions, expected errors that did not come, doctest mismatches and crashes apart, and
+stops at the first assertion; and a suite that hangs past the timeout is 'timed out'."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+from tests.mutants import RECORD_ENV, _run_suite, classify
+
+ROOT = Path(__file__).resolve().parents[1]
+
+_TESTS = {
+    "test_a_crash.py": "def test_crash():\n    {}['missing']\n",
+    "test_b_raises.py": "import pytest\n\ndef test_expected_error_not_raised():\n"
+                        "    with pytest.raises(ValueError):\n        pass\n",
+    "test_c_assert.py": "def test_assertion():\n    assert 1 + 1 == 3\n\ndef test_after():\n    pass\n",
+    "test_d_never.py": "def test_never_reached():\n    assert False\n",
+}
+
+
+def _pytest(tmp_path: Path, files: dict[str, str], *args: str) -> tuple[int, list[dict]]:
+    tmp_path.mkdir(exist_ok=True)
+    for name, body in files.items():
+        (tmp_path / name).write_text(body)
+    record = tmp_path / "record.jsonl"
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
+    env[RECORD_ENV] = str(record)
+    proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "tests.mutants", "-p", "no:cacheprovider",
+                           "--rootdir", str(tmp_path), "-c", os.devnull, *args, *sorted(files)], cwd=tmp_path, env=env,
+                          capture_output=True, text=True, timeout=120)
+    records = [json.loads(line) for line in record.read_text().splitlines()] if record.is_file() else []
+    return proc.returncode, records
+
+
+def test_a_crash_is_not_a_kill_and_the_first_check_that_fails_is(tmp_path):
+    rc, records = _pytest(tmp_path, _TESTS)
+    assert rc == 1
+    assert [(r["test"].split("::")[1], r["kind"]) for r in records] == [
+        ("test_crash", "crash"), ("test_expected_error_not_raised", "assertion")]
+    status = classify(rc, "", records, 1.0)
+    assert (status.status, status.crashes) == ("killed", 1)
+    assert status.killer.endswith("::test_expected_error_not_raised")
+
+
+def test_only_crashes_is_crashed(tmp_path):
+    rc, records = _pytest(tmp_path, {"test_a_crash.py": _TESTS["test_a_crash.py"]})
+    assert classify(rc, "", records, 1.0).status == "crashed"
+
+
+def test_a_doctest_mismatch_is_a_kill_and_a_syntax_error_is_broken(tmp_path):
+    doc = {"mod_doc.py": 'def f():\n    """\n    >>> 1 + 1\n    3\n    """\n'}
+    rc, records = _pytest(tmp_path / "doc", doc, "--doctest-modules")
+    assert rc == 1 and [r["kind"] for r in records] == ["assertion"]
+    rc, records = _pytest(tmp_path / "broken", {"test_f_syntax.py": "def test(:\n"})
+    assert classify(rc, "", records, 1.0).status == "BROKEN"
+
+
+def test_a_hang_is_timed_out(tmp_path):
+    tree = tmp_path / "tree"
+    (tree / "tests").mkdir(parents=True)
+    (tree / "tests" / "test_hang.py").write_text("import time\n\ndef test_hang():\n    time.sleep(60)\n")
+    (tree / "jamkit").mkdir()
+    (tree / "tests" / "mutants.py").write_text((ROOT / "tests" / "mutants.py").read_text())  # the plugin
+    rc, out, records, seconds = _run_suite(tree, tmp_path / "cache", timeout=3.0)
+    assert rc is None and seconds < 30
+    assert classify(rc, out, records, seconds).status == "timed out"
