@@ -53,7 +53,8 @@ from .relax import RelaxReport, relax
 
 __all__ = [
     "compress", "CompressionState", "find_jamming_point", "refine_jamming", "jam_at_pressure",
-    "extrapolate_jamming", "JammingPoint", "PROTOCOLS", "scale_container", "squeeze_to", "P_TARGET", "LOG_STEP_START",
+    "extrapolate_jamming", "extrapolate_contact_number", "STOP_REASONS", "JammingPoint", "PROTOCOLS",
+    "scale_container", "squeeze_to", "P_TARGET", "LOG_STEP_START",
     "compress_to", "log_densities", "PressureDropWarning", "JAMMING_MAX_HALVINGS", "trial_step_limit",
 ]
 
@@ -385,7 +386,10 @@ class JammingPoint:
     ``rho_vc_extrapolated``: where the least-squares line P* = a (rho_V - rho_VC) through the jammed
     states found on the way reaches zero (None with fewer than two). Z_C with and without rattlers and
     P* are those of ``packing``; ``n_relaxations`` counts the trial relaxations (``n_unconverged`` those
-    that hit their step limit)."""
+    that hit their step limit). ``stopped``: why the bisection ended (one of :data:`STOP_REASONS`;
+    empty for other kinds); ``jammed_trials``: how many trials came out jammed (none: the upper end is
+    still the run's first jammed state); ``jammed_points``: (rho_V, P*) of every jammed state the
+    search saw, the upper end first."""
 
     rho_vc: float
     z_c: float
@@ -398,12 +402,44 @@ class JammingPoint:
     kind: str = "bracketed"
     rho_vc_extrapolated: float | None = None
     rho_packing: float = math.nan
+    stopped: str = ""
+    jammed_trials: int = 0
+    jammed_points: tuple[tuple[float, float], ...] = ()
 
     def as_dict(self) -> dict:
         return dict(rho_vc=self.rho_vc, z_c=self.z_c, z_c_no_rattlers=self.z_c_no_rattlers,
                     p_star=self.p_star, bracket=list(self.bracket), n_relaxations=self.n_relaxations,
                     n_unconverged=self.n_unconverged, kind=self.kind,
-                    rho_vc_extrapolated=self.rho_vc_extrapolated, rho_packing=self.rho_packing)
+                    rho_vc_extrapolated=self.rho_vc_extrapolated, rho_packing=self.rho_packing,
+                    bracket_width=float(self.bracket[1] - self.bracket[0]), stopped=self.stopped or None,
+                    jammed_trials=self.jammed_trials)
+
+
+#: Why a bisection of the jamming bracket stopped: its width reached the precision; a trial did not
+#: reach equilibrium within its step limit (neither end may move to it); the trial budget
+#: (``max_halvings``) was spent.
+STOP_REASONS = ("converged_width", "trial_not_converged", "step_budget")
+
+
+def extrapolate_contact_number(p_star, z, first: int = 3) -> float | None:
+    """Z_C read at P* -> 0: the intercept of the least-squares line Z = Z_C + b sqrt(P*) through the
+    ``first`` jammed states of lowest P* (dimensionless).
+
+    Near jamming Z - Z_C grows as sqrt(Delta rho_V) (the square-root law the paper fits in Fig. 5) and,
+    for linear springs, P* grows as Delta rho_V, so Z is linear in sqrt(P*) there. Only states with
+    P* > ZERO_PRESSURE enter; None with fewer than two distinct pressures.
+
+    >>> round(extrapolate_contact_number([1e-4, 4e-4, 9e-4], [3.81, 3.82, 3.83]), 6)
+    3.8
+    """
+    ps, zz = np.asarray(p_star, float), np.asarray(z, float)
+    keep = np.array([is_jammed(p) for p in ps], bool) if ps.size else np.zeros(0, bool)
+    order = np.argsort(ps[keep], kind="stable")[:first]
+    ps, zz = ps[keep][order], zz[keep][order]
+    if np.unique(ps).size < 2:
+        return None
+    _, intercept = np.polyfit(np.sqrt(ps), zz, 1)
+    return float(intercept)
 
 
 def extrapolate_jamming(rho_v, p_star, first: int = 3) -> float | None:
@@ -453,15 +489,18 @@ class _Trials:
 
 def trial_step_limit(n: int) -> int:
     """Step limit of one bisection trial: TRIAL_STEPS_N1000 * (N / 1000)^0.65 (never below it), the
-    N-dependence of the steps per relaxation measured in PERFORMANCE-NOTES.md (RELAX_STEPS_EXPONENT)."""
+    N-dependence of the steps per relaxation (RELAX_STEPS_EXPONENT, see jamkit/constants.py)."""
     return int(round(TRIAL_STEPS_N1000 * max(1.0, n / 1000) ** RELAX_STEPS_EXPONENT))
 
 
-def _result(kind: str, rho_vc: float, bracket, q: Packing, jammed_points, trials: _Trials) -> JammingPoint:
+def _result(kind: str, rho_vc: float, bracket, q: Packing, jammed_points, trials: _Trials,
+            stopped: str = "") -> JammingPoint:
     m = measure(q)
     rho_x = extrapolate_jamming(*zip(*jammed_points)) if jammed_points else None
+    points = tuple((float(r), float(ps)) for r, ps in jammed_points)
     return JammingPoint(float(rho_vc), m["z"], m["z_no_rattlers"], m["p_star"], (float(bracket[0]), float(bracket[1])),
-                        q, trials.count, trials.unconverged, kind, rho_x, q.rho_v)
+                        q, trials.count, trials.unconverged, kind, rho_x, q.rho_v, stopped,
+                        max(0, len(points) - 1), points)
 
 
 def refine_jamming(lower: Packing, upper_rho: float, upper: Packing, *, precision: float = 1e-4,
@@ -500,17 +539,22 @@ def refine_jamming(lower: Packing, upper_rho: float, upper: Packing, *, precisio
                     trial_step_limit(lower.n) if trial_steps is None else trial_steps)
     lo_p, lo, hi_p, hi = lower, lower.rho_v, upper, float(upper_rho)
     jammed_points = [(hi, p_hi)]
-    while hi - lo > precision and (max_halvings is None or trial.count < max_halvings):
+    stopped = "converged_width"
+    while hi - lo > precision:
+        if max_halvings is not None and trial.count >= max_halvings:
+            stopped = "step_budget"
+            break
         mid = 0.5 * (lo + hi)
         q, ps = trial(lo_p, mid)
         if not trial.converged:
+            stopped = "trial_not_converged"
             break  # not a static state: neither end may move to it
         if is_jammed(ps):
             hi, hi_p = mid, q
             jammed_points.append((mid, ps))
         else:
             lo, lo_p = mid, q
-    return _result("bracketed", 0.5 * (lo + hi), (lo, hi), hi_p, jammed_points, trial)
+    return _result("bracketed", 0.5 * (lo + hi), (lo, hi), hi_p, jammed_points, trial, stopped)
 
 
 def jam_at_pressure(packing: Packing, p_target: float = P_TARGET, *, within: float = P_TARGET_FACTOR,

@@ -872,7 +872,64 @@ def _jamming(rd: RunDirectory, par: RunParams, ck: Checkpoint, timings: dict) ->
     _kill_point("refined")
     save_packing(jp.packing, rd.path / "packings" / "jamming.npz")
     timings["jamming_seconds"] = time.perf_counter() - t
-    return {**jp.as_dict(), "kind": "refined", "bracket_states": [lo_i, hi_i]}
+    return {**jp.as_dict(), "kind": "refined", "bracket_states": [lo_i, hi_i],
+            **_jamming_record(jp, rows, fj, par)}
+
+
+#: What run.json says for each reason the bisection stopped (JammingPoint.stopped).
+_STOP_NOTES = {
+    "converged_width": "the bracket reached jamming_precision",
+    "trial_not_converged": "a trial did not reach equilibrium within its step limit, so neither end could move "
+                           "to it (n_unconverged); the bracket is wider than jamming_precision",
+    "step_budget": "the trial budget (JAMMING_MAX_HALVINGS halvings of the run's own bracket) was spent before "
+                   "the bracket reached jamming_precision",
+}
+
+
+def _jamming_record(jp, rows: list[dict], fj: int, par: RunParams) -> dict:
+    """What a refined jamming point adds to run.json: why the bisection stopped, whether the refinement
+    learnt anything below the first jammed state, Z_C read three ways, and rho_VC extrapolated from every
+    jammed state (the refinement's and the run's) with a check against the bracket."""
+    from .protocols import extrapolate_contact_number, extrapolate_jamming  # kept beside the one user
+
+    lo, hi = jp.bracket
+    jammed_rows = [(r["rho_v"], r["p_star"], r["z"]) for r in rows[fj:] if is_jammed(r["p_star"])]
+    points = dict((float(rho), float(ps)) for rho, ps in jp.jammed_points)
+    points.update((float(rho), float(ps)) for rho, ps, _ in jammed_rows)
+    rho_x = extrapolate_jamming(list(points), list(points.values())) if len(points) >= 2 else None
+    zs = [(jp.p_star, jp.z_c)] + [(ps, z) for rho, ps, z in jammed_rows if rho != jp.rho_packing]
+    record = {
+        "bracket_width": float(hi - lo),
+        "stopped": jp.stopped,
+        "stopped_because": _STOP_NOTES[jp.stopped],
+        "trial_below_first_jammed_jammed": jp.jammed_trials > 0,
+        "rho_vc_extrapolated": rho_x,
+        "rho_vc_extrapolated_in_bracket": None if rho_x is None else bool(lo <= rho_x <= hi),
+        "z_c_readings": {
+            "first_jammed_state": rows[fj]["z"],
+            "refined_packing": jp.z_c,
+            "extrapolated_p_star_to_0": extrapolate_contact_number(*zip(*zs)),
+        },
+        "z_c_note": ("z_c is refined_packing's (packings/jamming.npz, P* = p_star). The paper's Z_C ~ 3.79 (mu = 0) is "
+                     "the contact number at the jamming point itself (Fig. 5, the Z_C of its fit Z = Z_C + Z_C "
+                     "sqrt(Delta rho_V)); the paper does not say at which P* it read it. The reading that "
+                     "matches that definition is extrapolated_p_star_to_0 (the line Z = Z_C + b sqrt(P*) through "
+                     "the three jammed states of lowest P*); the other two are read at a finite P* above it."),
+    }
+    notes = []
+    if not record["trial_below_first_jammed_jammed"] and par.mu > 0:
+        notes.append("no trial below the run's first jammed state jammed: the refinement is uninformative here; "
+                     "the jamming point is the first jammed state's path-dependent onset (rho_VC only bounded "
+                     "by the bracket, whose upper end is that state)")
+    if rho_x is None:
+        notes.append("rho_vc_extrapolated is null: fewer than two jammed densities, or P* does not rise with rho_V")
+    elif not record["rho_vc_extrapolated_in_bracket"]:
+        notes.append(f"rho_vc_extrapolated = {rho_x:.8g} lies outside the bracket [{lo:.8g}, {hi:.8g}]: P* is not "
+                     "linear in rho_V through the first jammed states (contacts still form there), so the "
+                     "bracket's midpoint, not the line, is the jamming point")
+    if notes:
+        record["jamming_notes"] = notes
+    return record
 
 
 def _progress(par: RunParams, rho0: float, enabled: bool):
