@@ -14,6 +14,7 @@ import math
 import sys
 from pathlib import Path
 
+from . import constants as C
 from ._version import __version__
 from .errors import InputError, JamkitError
 from .report import format_mapping, format_table, json_text
@@ -377,7 +378,8 @@ def cmd_demo(a) -> int:
     from .runs import RunParams, run_compression
 
     out = Path(a.out)
-    par = RunParams(n=a.n, mu=a.mu, seed=a.seed, rho_start=0.70, rho_end=1.10, d_rho=0.01, kernel=a.kernel)
+    par = RunParams(n=a.n, mu=a.mu, seed=a.seed, rho_start=C.DEMO_RHO_START, rho_end=C.DEMO_RHO_END,
+                    d_rho=C.DEMO_D_RHO, kernel=a.kernel)
     res = run_compression(out, par, resume="auto", progress=True)
     _summary(res)
     fig = plot_run(out)
@@ -627,9 +629,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_crosscheck)
 
     s = command("demo", "the main job: a small compression through jamming, a table and a figure")
-    s.add_argument("--n", type=_disk_count, default=300, metavar="N", help="number of disks")
+    s.add_argument("--n", type=_disk_count, default=C.DEMO_N, metavar="N", help="number of disks")
     s.add_argument("--mu", type=_number, default=_run_default("mu"), metavar="MU", help="Coulomb friction coefficient")
-    s.add_argument("--seed", type=_seed, default=1, help="random seed, a non-negative integer")
+    s.add_argument("--seed", type=_seed, default=C.DEMO_SEED, help="random seed, a non-negative integer")
     s.add_argument("--kernel", choices=KERNELS, default=None,
                    help="force kernel (default: numba when it is installed)")
     s.add_argument("--out", default="runs/demo", type=_output_dir, metavar="RUNDIR",

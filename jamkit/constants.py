@@ -24,6 +24,22 @@ DEFAULT_BOUNDARY = "circle"
 #: Default compression step in rho_V (RunParams.d_rho, Space.compress_to): the paper's resolution of
 #: its curves away from jamming.
 D_RHO = 0.005
+#: A compression run's defaults (RunParams, hence `jamkit compress` and `jamkit ensemble`): N disks, and a
+#: range of rho_V from below jamming for every mu (frictional packings jam near 0.72-0.77, frictionless near
+#: 0.81-0.83 at these N) to Delta rho_V ~ 0.4 above it.
+RUN_N = 500
+RUN_RHO_START = 0.70
+RUN_RHO_END = 1.2
+#: Width in rho_V to which a run's jamming bracket is bisected (RunParams.jamming_precision,
+#: find_jamming_point's precision); JAMMING_MAX_HALVINGS (jamkit.protocols) may stop it earlier.
+JAMMING_PRECISION = 1e-4
+#: `jamkit demo`: a compression small enough for about a minute on a laptop (most of it numba's first
+#: compilation), through jamming to Delta rho_V ~ 0.3.
+DEMO_N = 300
+DEMO_SEED = 1
+DEMO_RHO_START = 0.70
+DEMO_RHO_END = 1.10
+DEMO_D_RHO = 0.01
 #: The paper's mixture: big-to-small radius ratio lambda = r_B / r_S and number fraction k_B of big disks.
 SIZE_RATIO = 1.4
 BIG_FRACTION = 0.5
@@ -117,8 +133,8 @@ VISCOUS_DAMPING_RATE = 0.5
 #: 1/0.81 - 1 = 23 %; the realistic change is far smaller, and FIRE's uphill reset (dt halves when
 #: F.v < 0) and the in-run guard back it up.
 STABILITY_SAFETY = 0.9
-#: The steps of an ordinary relaxation grow about as N^RELAX_STEPS_EXPONENT (PERFORMANCE-NOTES.md; a 0.1 %
-#: shrink of scale.py's starts: median 1431 steps at N = 2000, 7415 at 20000, 29 502 at 10^5). The limits
+#: The steps of an ordinary relaxation grow about as N^RELAX_STEPS_EXPONENT (benchmarks/scale.py, a 0.1 %
+#: shrink of its starts: median 1431 steps at N = 2000, 7415 at 20000, 29 502 at 10^5). The limits
 #: that must stay clear of ordinary relaxations scale with it: the bisection trials' step limit
 #: (jamkit.protocols.trial_step_limit) and the spacing of Newton attempts (jamkit.relax.fire.newton_spacing).
 RELAX_STEPS_EXPONENT = 0.65

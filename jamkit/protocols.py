@@ -44,7 +44,15 @@ from typing import Iterator
 import numpy as np
 
 from . import formulas
-from .constants import DEFAULT_TOL, RELAX_STEPS_EXPONENT, ZERO_PRESSURE
+from .constants import (
+    D_RHO,
+    DEFAULT_METHOD,
+    DEFAULT_PROTOCOL,
+    DEFAULT_TOL,
+    JAMMING_PRECISION,
+    RELAX_STEPS_EXPONENT,
+    ZERO_PRESSURE,
+)
 from .errors import ConvergenceError, InputError
 from .measure import Contacts, contact_statistics, contacts, is_jammed, measure
 from .packing import Packing
@@ -204,12 +212,12 @@ def log_densities(rho_from: float, rho_end: float, per_decade: int, rho_jamming:
 def compress(
     packing: Packing,
     rho_end: float,
-    d_rho: float = 0.005,
+    d_rho: float = D_RHO,
     *,
-    protocol: str = "nonaffine",
+    protocol: str = DEFAULT_PROTOCOL,
     adaptive: bool = False,
     rescale_positions: bool = False,
-    method: str = "fire",
+    method: str = DEFAULT_METHOD,
     tol: float = DEFAULT_TOL,
     kernel: str | None = None,
     start_index: int = 0,
@@ -503,7 +511,7 @@ def _result(kind: str, rho_vc: float, bracket, q: Packing, jammed_points, trials
                         max(0, len(points) - 1), points)
 
 
-def refine_jamming(lower: Packing, upper_rho: float, upper: Packing, *, precision: float = 1e-4,
+def refine_jamming(lower: Packing, upper_rho: float, upper: Packing, *, precision: float = JAMMING_PRECISION,
                    method: str = "fire", tol: float = DEFAULT_TOL, kernel: str | None = None,
                    rescale_positions: bool = False, max_halvings: int | None = JAMMING_MAX_HALVINGS,
                    trial_steps: int | None = None) -> JammingPoint:
@@ -652,7 +660,7 @@ def jam_at_pressure(packing: Packing, p_target: float = P_TARGET, *, within: flo
         "widen the window (within) or raise max_trials.")
 
 
-def find_jamming_point(packing: Packing, *, d_rho: float = 0.002, precision: float = 1e-4,
+def find_jamming_point(packing: Packing, *, d_rho: float = 0.002, precision: float = JAMMING_PRECISION,
                        rho_max: float = 1.2, method: str = "fire", tol: float = DEFAULT_TOL,
                        kernel: str | None = None, max_halvings: int | None = None) -> JammingPoint:
     """Compress ``packing`` non-affinely in steps of ``d_rho`` until it jams, then narrow the bracket

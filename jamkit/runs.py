@@ -53,7 +53,11 @@ from .constants import (
     DEFAULT_METHOD,
     DEFAULT_PROTOCOL,
     DEFAULT_TOL,
+    JAMMING_PRECISION,
     LOOSE_RHO,
+    RUN_N,
+    RUN_RHO_END,
+    RUN_RHO_START,
     SIZE_RATIO,
 )
 from .errors import InputError, JamkitError, RunDirectoryError
@@ -85,7 +89,7 @@ _END_RTOL = 1e-12
 class RunParams:
     """Everything that determines a compression run (units: lengths d_S, K_n force per length)."""
 
-    n: int = 500
+    n: int = RUN_N
     size_ratio: float = SIZE_RATIO
     big_fraction: float = BIG_FRACTION
     mu: float = 0.0
@@ -93,8 +97,8 @@ class RunParams:
     kn: float = 1.0
     boundary: str = DEFAULT_BOUNDARY
     protocol: str = DEFAULT_PROTOCOL
-    rho_start: float = 0.70
-    rho_end: float = 1.2
+    rho_start: float = RUN_RHO_START
+    rho_end: float = RUN_RHO_END
     d_rho: float = D_RHO
     adaptive: bool = False
     rescale_positions: bool = False
@@ -103,7 +107,7 @@ class RunParams:
     tol: float = DEFAULT_TOL
     save_every: int = 1
     refine_jamming: bool = True
-    jamming_precision: float = 1e-4
+    jamming_precision: float = JAMMING_PRECISION
     from_packing: str | None = None
     stepwise_start: bool = False
     log_steps: int = 0
