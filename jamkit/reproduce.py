@@ -390,7 +390,7 @@ def results_table(columns: list[ReportColumn], rows=RESULTS_ROWS) -> str:
     |---|---|---|
     | the x | 0.5 | 1 |
     <BLANKLINE>
-    smoke: `jamkit reproduce --size smoke` at commit `abc`.
+    smoke: `jamkit reproduce --size smoke` at commit `abc` (the report, older than its date line, records no date).
     """
     head = ["quantity"] + [f"{c.size} (N = {c.n}, {c.seeds} seed{'s' * (c.seeds != 1)})" for c in columns] + ["paper"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -406,7 +406,7 @@ def results_table(columns: list[ReportColumn], rows=RESULTS_ROWS) -> str:
         lines.append("| " + " | ".join([label, *cells, " / ".join(papers)]) + " |")
     lines.append("")
     for c in columns:
-        when = f" on {c.date}" if c.date else ""
+        when = f" on {c.date}" if c.date else " (the report, older than its date line, records no date)"
         lines.append(f"{c.size}: `{c.command}` at commit `{c.commit}`{when}.")
     return "\n".join(lines)
 
