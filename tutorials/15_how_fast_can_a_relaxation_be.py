@@ -32,7 +32,13 @@
 # which *any* such method could meet the stopping rule (`jamkit.relax.floor.krylov_floor`). How high is
 # it? For a spectrum spread from $\lambda_{\min}$ to $\lambda_{\max}$, roughly
 # $\tfrac12\sqrt{\lambda_{\max}/\lambda_{\min}}\,\ln(2 r_0/r_{\rm target})$: the soft modes of a packing
-# near jamming ($\lambda_{\min} \to 0$) make every force-only method slow, whatever its parameters.
+# near jamming ($\lambda_{\min} \to 0$) make every such method slow, whatever its parameters.
+#
+# The floor is proven for one fixed start, on the linearised problem, in the two metrics of
+# `krylov_floor` (forces scaled by $M^{-1}$, or not). It does not cover a method that remembers earlier
+# shrinks (a predictor, soft modes recycled), another scaling (a preconditioner; FIRE with two masses
+# mixes the two metrics), the real shrink whose contacts open and close, or a method that solves with
+# $H$.
 #
 # Below: one 0.1 % shrink at several densities. For each, FIRE's largest force after $k$ steps, the
 # floor's bound on it, and FIRE on the *same shrink made linear* (started a thousand times closer to
@@ -89,7 +95,8 @@ print(f"FIRE / floor on the linear problem: {min(linear_ratios):.2f} to {max(lin
       f"on the real shrink: {min(real_ratios):.2f} to {max(real_ratios):.2f}")
 
 # %% [markdown]
-# The left panel follows the loosest packing. No force-only method can end up below the black curve,
+# The left panel follows the loosest packing. No method of the floor's class (from this start, on the
+# linear problem) can end up below the black curve,
 # so none can stop before it crosses the tolerance. (The curve bounds the root-mean-square force per
 # disk, and the largest force is at least that: at the start, when the wall pushes only the outer ring
 # of disks, the largest force sits far above it.) FIRE on the linear problem (dashed) runs parallel to
@@ -107,7 +114,7 @@ kl, rl = residual_history(s["near"], s["linear"], DEFAULT_TOL * LINEAR)
 bound = s["floor"].ratio_bound
 ax.semilogy(k, r, "C0-", label="FIRE, the real shrink")
 ax.semilogy(kl, rl / LINEAR, "C0--", label="FIRE, the same shrink made linear (x 1/1e-3)")
-ax.semilogy(np.arange(len(bound)), bound, "k-", lw=1.5, label="floor: no force-only method below")
+ax.semilogy(np.arange(len(bound)), bound, "k-", lw=1.5, label="floor: no Krylov method below (linear problem)")
 ax.axhline(DEFAULT_TOL, color="tab:red", ls=":", label="stopping rule, 1e-6")
 ax.set_xlabel("force evaluations (FIRE steps)")
 ax.set_ylabel(r"max $|F|$ / $\bar f$")
@@ -128,8 +135,8 @@ save(fig, "15_how_fast_can_a_relaxation_be.png")
 #
 # * The number of steps a relaxation needs is set by the packing (its softest modes and how many
 #   contacts change), not only by the integrator. As long as the contacts do not change, FIRE needs
-#   the printed "FIRE / floor on the linear problem" times the steps of the best any force-only method
-#   could do.
+#   the printed "FIRE / floor on the linear problem" times the steps of the best any method of the floor's
+#   class could do on the linear problem from the same start.
 # * Beating the floor needs $H$ itself: Newton's method solves with it in one step per iteration, at the
 #   price of a sparse factorisation (a few hundred FIRE steps' worth at N = 2000, benchmarks/README.md).
 #   jamkit uses it to finish relaxations close to jamming, where FIRE is slowest (`jamkit.newton`).

@@ -1,4 +1,4 @@
-"""The fewest force evaluations a first-order relaxation can take: a Krylov floor on the linear model.
+"""The fewest force evaluations a Krylov-space relaxation can take: a floor on the linearised shrink.
 
 Near a static state x* the force is linear in the displacement, F(x) ~ -H (x - x*), H the Hessian of the
 elastic energy (:mod:`jamkit.newton`, rattlers removed). A method that moves the disks only along
@@ -19,7 +19,7 @@ model no such method stops before the first k with
 
 That k is the floor. A spectrum spread over [lambda_min, lambda_max] puts it near the Chebyshev estimate
 (sqrt(kappa) / 2) ln(2 r_0 / target), kappa = lambda_max / lambda_min: near jamming the soft modes
-(lambda_min ~ P*) set how many steps any force-only method needs, whatever its parameters. Only a
+(lambda_min ~ P*) set how many steps any method of this class needs, whatever its parameters. Only a
 method that solves with H (Newton, a preconditioner) leaves the Krylov space, at the price of a
 factorisation. ``metric='identity'`` gives the floor of methods that move along F itself (A = H,
 b = F_0, no masses). FIRE with two masses mixes both directions, so for a bidisperse packing its floor
@@ -28,6 +28,12 @@ lies between the two in spirit, not by theorem.
 F_0 is the linear model's own force at the start, -H (x_0 - x*): the floor of the linearised problem,
 whose contacts never open or close. It is frictionless only: with friction the force is not the
 gradient of an energy. benchmarks/step_floor.py sets it against FIRE's measured steps.
+
+What the bound covers, exactly: one fixed start x_0, the linearised problem, iterates in x_0 + K_k in
+one of the two metrics, and the stopping rule max |F_i| / fbar <= tol. It does not cover memory across
+shrinks (a predictor extrapolating earlier states, soft modes recycled from the previous shrink: a
+different start or a larger space), other scalings (a preconditioner; FIRE with two masses), the
+nonlinear shrink (contacts opening and closing), or methods that solve with H.
 """
 
 from __future__ import annotations
