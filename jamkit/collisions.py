@@ -39,6 +39,7 @@ class Collisions:
         body a collision callback found). One callback per ``key``: returns False (and adds nothing)
         when ``key`` is already waiting, True otherwise.
 
+        >>> from jamkit import Space
         >>> s = Space(); s.add_post_step_callback(print, "k"), s.add_post_step_callback(print, "k")
         (True, False)
         """
@@ -80,6 +81,7 @@ class Collisions:
     def on(self, name: str, fn: Callable[[Event], object] | None = None):
         """Register ``fn(event)`` for ``name`` (see :meth:`jamkit.events.EventHandlers.on`); returns fn.
 
+        >>> from jamkit import Space
         >>> Space().on("teleport", print)
         Traceback (most recent call last):
         ...
@@ -108,6 +110,7 @@ class Collisions:
         Events are read after each call (Box2D style): a contact that begins and ends within one
         ``step(dt, n_steps)`` call is not seen; use n_steps = 1 to follow every collision.
 
+        >>> from jamkit import Space
         >>> import jamkit
         >>> p = jamkit.Packing([[0, 0], [1.05, 0]], [0.5, 0.5], boundary=jamkit.PeriodicBox(side=6.0),
         ...                    velocities=[[0.1, 0], [-0.1, 0]])

@@ -88,6 +88,7 @@ class Membership:
         pymunk, so the Space is never half changed. Open contacts stay open, and the new disks'
         contacts begin at the next step.
 
+        >>> from jamkit import Space
         >>> import jamkit
         >>> space = Space(boundary=jamkit.CircularWall(radius=4.0))
         >>> body = jamkit.Body(); body.position = (1.0, 0.5)
@@ -196,6 +197,7 @@ class Membership:
         (and bodies, with their shapes) are removed the same way. Inside a callback the removal waits
         until the step's callbacks have returned (pymunk: use ``add_post_step_callback``).
 
+        >>> from jamkit import Space
         >>> import jamkit
         >>> space = Space(jamkit.Packing([[0, 0], [2, 0]], [0.5, 0.5], boundary=jamkit.PeriodicBox(side=5.0)))
         >>> space.remove(space.bodies[0]); space.n, space.packing.positions.tolist()
@@ -271,6 +273,7 @@ class Membership:
         The bulk form of :meth:`add`: new disks are appended after the existing ones (each gets a Body
         and a Circle), at any time; open contacts stay open.
 
+        >>> from jamkit import Space
         >>> import jamkit
         >>> s = Space(boundary=jamkit.CircularWall(radius=3.0))
         >>> s.add_disks([[0.0, 0.0]], [0.5]); s.add_disks([[1.5, 0.0]], [0.7]); s.n
@@ -293,6 +296,7 @@ class Membership:
 
         The bodies of the old disks leave the Space; the new disks get new ones.
 
+        >>> from jamkit import Space
         >>> import jamkit
         >>> s = Space(jamkit.Packing([[0, 0]], [0.5], boundary=jamkit.PeriodicBox(side=4.0)))
         >>> s.set_packing(jamkit.Packing([[0, 0], [2, 0]], [0.5, 0.5], boundary=jamkit.PeriodicBox(side=4.0)))
