@@ -101,9 +101,11 @@ def contacts(p: Packing) -> Contacts:
         ft = law.ks * carry_springs(p.spring_pairs, p.spring_vectors, pairs, p.n)
     else:
         ft = np.zeros((pairs.shape[0], 2))
-    k, wu, wn, _, _ = p.boundary.wall_contacts(p.positions, p.radii, skin=-cut)
+    w = p.boundary.wall_contacts(p.positions, p.radii, skin=-cut)  # a disk in a corner: once per wall
+    k, wu, wn = w.index, w.overlap, w.normal
     wall = p.boundary.wall_law(law)
-    wft = (wall.ks * p.wall_springs[k]) if law.frictional else np.zeros((k.shape[0], 2))
+    # wall_springs (N, 2 S): the spring of contact (k, s) in columns 2 s, 2 s + 1.
+    wft = (wall.ks * p.wall_springs.reshape(p.n, -1, 2)[k, w.wall]) if law.frictional else np.zeros((k.shape[0], 2))
     return Contacts(pairs, u, normal, branch, D, law.kn * u, ft, k, wu, wn, wall.kn * wu, wft)
 
 

@@ -128,7 +128,8 @@ class Packing:
     spring_pairs, spring_vectors : (M, 2) int and (M, 2) float, the tangential springs zeta of the
         disk-disk contacts that carry one (pair i < j; zeta is the displacement of j's surface relative to
         i's, the force on i is +K_s zeta).
-    wall_springs : (N, 2) tangential springs of the disk-wall contacts (zeros where none).
+    wall_springs : (N, 2 S) tangential springs of the disk-wall contacts (zeros where none), columns
+        2 s, 2 s + 1 for wall slot s (``boundary.wall_slots`` S: 1 for the circle, one per wall of a box).
 
     Every violation raises :class:`~jamkit.errors.InputError` (a ``ValueError``) saying what to change.
 
@@ -190,7 +191,9 @@ class Packing:
             raise InputError("spring_pairs and spring_vectors must have the same number of rows.")
         if pairs.size and (pairs.min() < 0 or pairs.max() >= n or np.any(pairs[:, 0] >= pairs[:, 1])):
             raise InputError("spring_pairs must hold index pairs i < j of existing disks.")
-        wall = np.zeros((n, 2)) if self.wall_springs is None else _as_array("wall_springs", self.wall_springs, (2,))
+        cols = 2 * self.boundary.wall_slots  # one (x, y) spring per wall a disk can touch at once
+        wall = np.zeros((n, cols)) if self.wall_springs is None else _as_array("wall_springs", self.wall_springs,
+                                                                               (cols,))
         if wall.shape[0] != n:
             raise InputError(f"wall_springs must have {n} rows.")
         for name, value in (("spins", spins), ("spring_pairs", pairs), ("spring_vectors", vecs),

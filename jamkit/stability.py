@@ -114,7 +114,8 @@ def block_gershgorin_omega(p: Packing, positions: np.ndarray, pairs: np.ndarray,
     near = p.boundary.wall_contacts(positions, p.radii, skin).index
     if near.size:
         knw = p.boundary.wall_law(law).kn
-        row[near] += knw * (1.0 + (3.0 * law.ks_ratio if law.frictional else 0.0)) / m[near]
+        # np.add.at: a disk in a box's corner is near two walls and gets both rows.
+        np.add.at(row, near, knw * (1.0 + (3.0 * law.ks_ratio if law.frictional else 0.0)) / m[near])
     return math.sqrt(float(row.max(initial=0.0)))
 
 
@@ -169,17 +170,18 @@ def _add_wall_blocks(p: Packing, positions: np.ndarray, skin: float, blocks: np.
     if wall.index.size:
         wk, (wx, wy) = wall.index, wall.normal.T
         knw = bnd.wall_law(law).kn / p.masses[wk]
-        blocks[wk, 0] += knw * wx * wx
-        blocks[wk, 1] += knw * wx * wy
-        blocks[wk, 2] += knw * wy * wy
+        add = np.add.at  # a disk in a box's corner is listed once per wall: its two blocks add up
+        add(blocks[:, 0], wk, knw * wx * wx)
+        add(blocks[:, 1], wk, knw * wx * wy)
+        add(blocks[:, 2], wk, knw * wy * wy)
         if law.frictional:
             ksw, s2 = law.ks_ratio * knw, math.sqrt(2.0)
-            blocks[wk, 0] += ksw * wy * wy
-            blocks[wk, 1] -= ksw * wx * wy
-            blocks[wk, 2] += ksw * wx * wx
-            blocks[wk, 3] -= ksw * s2 * wy
-            blocks[wk, 4] += ksw * s2 * wx
-            blocks[wk, 5] += ksw * 2.0
+            add(blocks[:, 0], wk, ksw * wy * wy)
+            add(blocks[:, 1], wk, -(ksw * wx * wy))
+            add(blocks[:, 2], wk, ksw * wx * wx)
+            add(blocks[:, 3], wk, -(ksw * s2 * wy))
+            add(blocks[:, 4], wk, ksw * s2 * wx)
+            add(blocks[:, 5], wk, ksw * 2.0)
     return blocks
 
 

@@ -4,13 +4,15 @@ Every kernel module provides
 
 ``frictionless_forces(pos, vel, radii, masses, pairs, params) -> (force (N, 2), stats (4,))``
 ``frictional_forces(pos, vel, dq, radii, masses, pairs, springs, wall_springs, params)
-    -> (force (N, 3), springs (M, 2), wall_springs (N, 2), stats (4,))``
+    -> (force (N, 3), springs (M, 2), wall_springs (N, 2 S), stats (4,))``
 ``kick(vel, force, inv_mass, dt) -> (power, v2, f2, max_f2_translation, max_f2_rotation)``
 ``mix_drift(pos, vel, force, c_v, c_f, dt, dq, disp) -> max |disp|^2``
 
 ``vel``, ``dq`` and the frictional ``force`` are generalised (N, 3) arrays whose third column is the
 rotational part in translational units: omega r, r dtheta, tau / r. ``pairs`` (M, 2) is a Verlet pair
-list (i < j); ``springs`` (M, 2) the tangential springs aligned with it. ``stats`` is the plain tuple of
+list (i < j); ``springs`` (M, 2) the tangential springs aligned with it; ``wall_springs`` (N, 2 S) the
+disk-wall springs, columns 2 s, 2 s + 1 for wall slot s (S = 1 for the circle, one slot per wall of a
+box: a disk in a corner carries two). ``stats`` is the plain tuple of
 floats ``(elastic energy, sum of contact normal forces, number of contacts, max reduced overlap u/D)``
 (a plain tuple because numba returns one cheaply); :meth:`jamkit.system.System.forces` hands it on as a
 :class:`KernelStats`. ``params`` is built by :func:`kernel_params`. Each kernel writes out the law of
@@ -27,6 +29,7 @@ from ..errors import InputError
 from .layout import (  # noqa: F401  (re-exported: the params layout)
     KIND_CIRCLE,
     KIND_PERIODIC,
+    KIND_SEGMENTS,
     P_KIND,
     P_KN,
     P_KNW,
@@ -35,6 +38,7 @@ from .layout import (  # noqa: F401  (re-exported: the params layout)
     P_MU,
     P_MUW,
     P_SIZE,
+    P_WALLS,
     P_XIN,
     P_XIT,
 )
@@ -62,12 +66,14 @@ class KernelStats(NamedTuple):
 
 
 def kernel_params(packing) -> np.ndarray:
-    """Pack the law and boundary of ``packing`` into the float vector the kernels read."""
+    """Pack the law and boundary of ``packing`` into the float vector the kernels read (layout in
+    :mod:`jamkit.kernels.layout`: 10 floats, then a box's walls)."""
     law, bnd = packing.law, packing.boundary
     wall = bnd.wall_law(law)
+    code, size, walls = bnd.kernel_args
     return np.array([
         law.kn, law.ks, law.mu, law.normal_damping, law.tangential_damping,
-        wall.kn, wall.ks, wall.mu, *bnd.kernel_args,
+        wall.kn, wall.ks, wall.mu, code, size, *walls,
     ])
 
 

@@ -12,7 +12,22 @@ import math
 import numpy as np
 from numba import njit
 
-from .layout import KIND_PERIODIC, P_KIND, P_KN, P_KNW, P_KS, P_KSW, P_MU, P_MUW, P_SIZE, P_XIN, P_XIT
+from .layout import (
+    KIND_CIRCLE,
+    KIND_PERIODIC,
+    KIND_SEGMENTS,
+    P_KIND,
+    P_KN,
+    P_KNW,
+    P_KS,
+    P_KSW,
+    P_MU,
+    P_MUW,
+    P_SIZE,
+    P_WALLS,
+    P_XIN,
+    P_XIT,
+)
 
 NAME = "numba"
 
@@ -23,6 +38,18 @@ NAME = "numba"
 #: measurable, so it is left without. No reassociation (sums keep pair order) and
 #: no finite-math assumption (the blow-up guard relies on NaN and inf propagating).
 _CONTRACT = {"contract"}
+
+
+@njit(cache=True, inline="always")
+def _wall_push(force, vel, k, u, wx, wy, knw, xin, mass):
+    # The disk-wall law (Eq. 1 with the wall as the second body) of one contact of disk k, overlap u > 0,
+    # outward normal (wx, wy): the elastic K_nw u and the normal dashpot, pushing the disk inwards. Both
+    # wall rules below (circle, flat walls) call it: the law is written once.
+    fw = knw * u
+    if xin > 0.0:
+        fw += 2.0 * xin * math.sqrt(mass * knw) * (vel[k, 0] * wx + vel[k, 1] * wy)
+    force[k, 0] -= fw * wx
+    force[k, 1] -= fw * wy
 
 
 @njit(cache=True)
@@ -36,7 +63,8 @@ def _frictionless(pos, vel, has_vel, radii, masses, pairs, params):
     force = np.zeros((n, 2))
     kn = params[P_KN]
     xin = params[P_XIN] if has_vel else 0.0
-    periodic = params[P_KIND] == KIND_PERIODIC
+    kind = params[P_KIND]
+    periodic = kind == KIND_PERIODIC
     side = params[P_SIZE]
     usq = 0.0
     usum = 0.0
@@ -96,9 +124,9 @@ def _frictionless(pos, vel, has_vel, radii, masses, pairs, params):
         force[cur, 1] += fiy
     energy = 0.5 * kn * usq
     fsum = kn * usum
-    if not periodic:
-        # The circular wall's contact rule (jamkit.boundary.circle_wall_contacts), inlined because numba
-        # cannot call the Python rule; tests/test_boundary_interface.py holds the two equal.
+    if kind == KIND_CIRCLE:
+        # The circular wall's contact rule (jamkit.boundaries.circle.circle_wall_contacts), inlined because
+        # numba cannot call the Python rule; tests/test_boundary_interface.py holds the two equal.
         knw = params[P_KNW]
         usq = 0.0
         usum = 0.0
@@ -116,16 +144,37 @@ def _frictionless(pos, vel, has_vel, radii, masses, pairs, params):
                 continue
             wx = x / rr if rr > 0 else 0.0
             wy = y / rr if rr > 0 else 0.0
-            fw = knw * u
-            if xin > 0.0:
-                fw += 2.0 * xin * math.sqrt(masses[k] * knw) * (vel[k, 0] * wx + vel[k, 1] * wy)
-            force[k, 0] -= fw * wx
-            force[k, 1] -= fw * wy
+            _wall_push(force, vel, k, u, wx, wy, knw, xin, masses[k])
             usq += u * u
             usum += u
             ncont += 1
             if u > umax * (2.0 * radii[k]):
                 umax = u / (2.0 * radii[k])
+        energy += 0.5 * knw * usq
+        fsum += knw * usum
+    elif kind == KIND_SEGMENTS:
+        # Flat walls (jamkit.boundaries.segments.segment_wall_contacts): u = n.x + r - c per disk and wall,
+        # a disk in a corner touching two; tests/test_segment_box.py holds the rule to the Python one.
+        knw = params[P_KNW]
+        nwall = (params.shape[0] - P_WALLS) // 3
+        usq = 0.0
+        usum = 0.0
+        for k in range(n):
+            x = pos[k, 0]
+            y = pos[k, 1]
+            rk = radii[k]
+            for s in range(nwall):
+                wx = params[P_WALLS + 3 * s]
+                wy = params[P_WALLS + 3 * s + 1]
+                u = x * wx + y * wy - params[P_WALLS + 3 * s + 2] + rk
+                if u <= 0.0:
+                    continue
+                _wall_push(force, vel, k, u, wx, wy, knw, xin, masses[k])
+                usq += u * u
+                usum += u
+                ncont += 1
+                if u > umax * (2.0 * rk):
+                    umax = u / (2.0 * rk)
         energy += 0.5 * knw * usq
         fsum += knw * usum
     # A tuple of floats: cheaper to unpack in the Python loop than a small array.
@@ -172,6 +221,38 @@ def _tangential(zx, zy, ddx, ddy, vtx, vty, nx, ny, fn_el, ks, mu, gamma_t):
     return ftx, fty, zx, zy
 
 
+@njit(cache=True, inline="always", fastmath=_CONTRACT)
+def _wall_contact(force, vel, dq, inv_r, radii, masses, k, u, wx, wy, zx, zy, knw, ksw, muw, xin, xit, damped):
+    # The frictional disk-wall law of one contact of disk k (overlap u > 0, outward normal (wx, wy),
+    # tangential spring (zx, zy)), the same for the circle and for flat walls: the wall is the second body
+    # at rest, lever a = r - u / 2 (Eq. 2). Adds force and torque / r to disk k; returns the new spring.
+    wtx = -wy
+    wty = wx
+    a = radii[k] - 0.5 * u
+    rot = dq[k, 2] * inv_r[k] * a
+    ddx = -(dq[k, 0] + rot * wtx)
+    ddy = -(dq[k, 1] + rot * wty)
+    fe = knw * u
+    fw = fe
+    vtx = 0.0
+    vty = 0.0
+    gamma_t = 0.0
+    if damped:
+        vrot = vel[k, 2] * inv_r[k] * a
+        vx = -(vel[k, 0] + vrot * wtx)
+        vy = -(vel[k, 1] + vrot * wty)
+        vn = vx * wx + vy * wy
+        vtx = vx - vn * wx
+        vty = vy - vn * wy
+        fw -= 2.0 * xin * math.sqrt(masses[k] * knw) * vn
+        gamma_t = 2.0 * xit * math.sqrt(masses[k] * ksw)
+    ftx, fty, zx, zy = _tangential(zx, zy, ddx, ddy, vtx, vty, wx, wy, fe, ksw, muw, gamma_t)
+    force[k, 0] += -fw * wx + ftx
+    force[k, 1] += -fw * wy + fty
+    force[k, 2] += a * (wx * fty - wy * ftx) * inv_r[k]
+    return zx, zy
+
+
 @njit(cache=True, fastmath=_CONTRACT)
 def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, params):
     n = pos.shape[0]
@@ -185,7 +266,8 @@ def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, param
     xin = params[P_XIN]
     xit = params[P_XIT]
     damped = xin > 0.0 or xit > 0.0
-    periodic = params[P_KIND] == KIND_PERIODIC
+    kind = params[P_KIND]
+    periodic = kind == KIND_PERIODIC
     side = params[P_SIZE]
     # Speed notes as in _frictionless: per-i partial sums in registers, one division for the normal;
     # the i side of a pair (its dq and spin increment) is loaded once per i; 1/r is computed once per
@@ -284,8 +366,8 @@ def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, param
         force[cur, 2] += ti_acc * inv_r[cur]
     energy = 0.5 * kn * usq + 0.5 * ks * zsq
     fsum = kn * usum
-    if not periodic:
-        # The wall rule of jamkit.boundary.circle_wall_contacts again, inlined (see _frictionless).
+    if kind == KIND_CIRCLE:
+        # The wall rule of jamkit.boundaries.circle.circle_wall_contacts again, inlined (see _frictionless).
         knw = params[P_KNW]
         ksw = params[P_KSW]
         muw = params[P_MUW]
@@ -300,38 +382,40 @@ def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, param
                 continue
             wx = pos[k, 0] / rr if rr > 0 else 0.0
             wy = pos[k, 1] / rr if rr > 0 else 0.0
-            wtx = -wy
-            wty = wx
-            a = radii[k] - 0.5 * u
-            rot = dq[k, 2] * inv_r[k] * a
-            ddx = -(dq[k, 0] + rot * wtx)
-            ddy = -(dq[k, 1] + rot * wty)
-            fe = knw * u
-            fw = fe
-            vtx = 0.0
-            vty = 0.0
-            gamma_t = 0.0
-            if damped:
-                vrot = vel[k, 2] * inv_r[k] * a
-                vx = -(vel[k, 0] + vrot * wtx)
-                vy = -(vel[k, 1] + vrot * wty)
-                vn = vx * wx + vy * wy
-                vtx = vx - vn * wx
-                vty = vy - vn * wy
-                fw -= 2.0 * xin * math.sqrt(masses[k] * knw) * vn
-                gamma_t = 2.0 * xit * math.sqrt(masses[k] * ksw)
-            ftx, fty, zx, zy = _tangential(wall_springs[k, 0], wall_springs[k, 1], ddx, ddy,
-                                           vtx, vty, wx, wy, fe, ksw, muw, gamma_t)
+            zx, zy = _wall_contact(force, vel, dq, inv_r, radii, masses, k, u, wx, wy, wall_springs[k, 0],
+                                   wall_springs[k, 1], knw, ksw, muw, xin, xit, damped)
             new_wall[k, 0] = zx
             new_wall[k, 1] = zy
-            force[k, 0] += -fw * wx + ftx
-            force[k, 1] += -fw * wy + fty
-            force[k, 2] += a * (wx * fty - wy * ftx) * inv_r[k]
             energy += 0.5 * knw * u * u + 0.5 * ksw * (zx * zx + zy * zy)
-            fsum += fe
+            fsum += knw * u
             ncont += 1
             if u > umax * (2.0 * radii[k]):
                 umax = u / (2.0 * radii[k])
+    elif kind == KIND_SEGMENTS:
+        # Flat walls again (see _frictionless); wall s's spring of disk k in columns 2 s, 2 s + 1.
+        knw = params[P_KNW]
+        ksw = params[P_KSW]
+        muw = params[P_MUW]
+        nwall = (params.shape[0] - P_WALLS) // 3
+        for k in range(n):
+            x = pos[k, 0]
+            y = pos[k, 1]
+            rk = radii[k]
+            for s in range(nwall):
+                wx = params[P_WALLS + 3 * s]
+                wy = params[P_WALLS + 3 * s + 1]
+                u = x * wx + y * wy - params[P_WALLS + 3 * s + 2] + rk
+                if u <= 0.0:
+                    continue
+                zx, zy = _wall_contact(force, vel, dq, inv_r, radii, masses, k, u, wx, wy, wall_springs[k, 2 * s],
+                                       wall_springs[k, 2 * s + 1], knw, ksw, muw, xin, xit, damped)
+                new_wall[k, 2 * s] = zx
+                new_wall[k, 2 * s + 1] = zy
+                energy += 0.5 * knw * u * u + 0.5 * ksw * (zx * zx + zy * zy)
+                fsum += knw * u
+                ncont += 1
+                if u > umax * (2.0 * rk):
+                    umax = u / (2.0 * rk)
     # A tuple of floats: cheaper to unpack in the Python loop than a small array.
     return force, new_springs, new_wall, (energy, fsum, float(ncont), umax)
 

@@ -9,8 +9,24 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..boundary import circle_wall_contacts
-from .layout import KIND_PERIODIC, P_KIND, P_KN, P_KNW, P_KS, P_KSW, P_MU, P_MUW, P_SIZE, P_XIN, P_XIT
+from ..boundaries.circle import circle_wall_contacts
+from ..boundaries.segments import segment_wall_contacts
+from .layout import (
+    KIND_CIRCLE,
+    KIND_PERIODIC,
+    KIND_SEGMENTS,
+    P_KIND,
+    P_KN,
+    P_KNW,
+    P_KS,
+    P_KSW,
+    P_MU,
+    P_MUW,
+    P_SIZE,
+    P_WALLS,
+    P_XIN,
+    P_XIT,
+)
 
 NAME = "numpy"
 
@@ -27,8 +43,16 @@ def _pair_geometry(pos, radii, pairs, params):
 
 
 def _wall_geometry(pos, radii, params):
-    w = circle_wall_contacts(pos, radii, params[P_SIZE])  # the one Python disk-wall rule
-    return w.index, w.overlap, w.normal[:, 0], w.normal[:, 1]
+    """The boundary's one Python wall rule: (disk k, wall slot s, overlap u, normal x, normal y) of its
+    contacts, a disk listed once per wall it touches; None without walls (the periodic box)."""
+    kind = params[P_KIND]
+    if kind == KIND_CIRCLE:
+        w = circle_wall_contacts(pos, radii, params[P_SIZE])
+    elif kind == KIND_SEGMENTS:
+        w = segment_wall_contacts(pos, radii, params[P_WALLS:].reshape(-1, 3))
+    else:
+        return None
+    return w.index, w.wall, w.overlap, w.normal[:, 0], w.normal[:, 1]
 
 
 def frictionless_forces(pos, vel, radii, masses, pairs, params):
@@ -51,16 +75,17 @@ def frictionless_forces(pos, vel, radii, masses, pairs, params):
     energy = 0.5 * kn * float(np.dot(u, u))
     ncont = u.shape[0]
     umax = float(np.max(u / (radii[i] + radii[j]))) if ncont else 0.0
-    if params[P_KIND] != KIND_PERIODIC:
-        k, uw, wx, wy = _wall_geometry(pos, radii, params)
+    wall = _wall_geometry(pos, radii, params)
+    if wall is not None:
+        k, _, uw, wx, wy = wall
         knw = params[P_KNW]
         fw = knw * uw
         elastic_sum += float(fw.sum())
         if params[P_XIN] > 0 and vel is not None:
             vn = vel[k, 0] * wx + vel[k, 1] * wy
             fw = fw + 2.0 * params[P_XIN] * np.sqrt(masses[k] * knw) * vn
-        force[k, 0] -= fw * wx
-        force[k, 1] -= fw * wy
+        np.subtract.at(force[:, 0], k, fw * wx)  # a disk in a corner is listed once per wall
+        np.subtract.at(force[:, 1], k, fw * wy)
         energy += 0.5 * knw * float(np.dot(uw, uw))
         ncont += k.shape[0]
         if k.shape[0]:
@@ -139,9 +164,10 @@ def frictional_forces(pos, vel, dq, radii, masses, pairs, springs, wall_springs,
     elastic_sum = float(fn_el.sum())
     ncont = u.shape[0]
     umax = float(np.max(u / (radii[i] + radii[j]))) if ncont else 0.0
-    new_wall = np.zeros_like(wall_springs)
-    if params[P_KIND] != KIND_PERIODIC:
-        k, uw, wx, wy = _wall_geometry(pos, radii, params)
+    new_wall = np.zeros(wall_springs.shape)  # C order, so that its (N, S, 2) reshape below is a view
+    wall = _wall_geometry(pos, radii, params)
+    if wall is not None:
+        k, slot, uw, wx, wy = wall
         knw, ksw, muw = params[P_KNW], params[P_KSW], params[P_MUW]
         wtx, wty = -wy, wx
         a = radii[k] - 0.5 * uw
@@ -153,12 +179,12 @@ def frictional_forces(pos, vel, dq, radii, masses, pairs, springs, wall_springs,
         fw_el = knw * uw
         fw = fw_el - 2.0 * params[P_XIN] * np.sqrt(masses[k] * knw) * vn if params[P_XIN] > 0 else fw_el
         gamma_w = 2.0 * params[P_XIT] * np.sqrt(masses[k] * ksw)
-        ftx, fty, zw = _tangential(wall_springs[k], ddx, ddy, vx - vn * wx, vy - vn * wy, wx, wy, fw_el, ksw, muw,
-                                   gamma_w)
-        new_wall[k] = zw
-        force[k, 0] += -fw * wx + ftx
-        force[k, 1] += -fw * wy + fty
-        torque[k] += a * (wx * fty - wy * ftx)
+        zeta = wall_springs.reshape(n, -1, 2)[k, slot]  # (N, 2 S) read as (N, S, 2): slot s of disk k
+        ftx, fty, zw = _tangential(zeta, ddx, ddy, vx - vn * wx, vy - vn * wy, wx, wy, fw_el, ksw, muw, gamma_w)
+        new_wall.reshape(n, -1, 2)[k, slot] = zw
+        np.add.at(force[:, 0], k, -fw * wx + ftx)
+        np.add.at(force[:, 1], k, -fw * wy + fty)
+        np.add.at(torque, k, a * (wx * fty - wy * ftx))
         energy += 0.5 * knw * float(np.dot(uw, uw)) + 0.5 * ksw * float(np.sum(zw**2))
         elastic_sum += float(fw_el.sum())
         ncont += k.shape[0]
