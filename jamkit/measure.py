@@ -349,12 +349,14 @@ def _triangle_in_circle(ax: float, ay: float, bx: float, by: float, r: float) ->
     return total
 
 
-def _union_area_power(p: Packing) -> float:
+def _union_area_power(p: Packing, walls: np.ndarray | None = None) -> float:
     """Union area as the sum over disks of |disk_i ∩ power cell_i| (exact; local, so periodic-safe).
 
     The power (Laguerre) cells partition the plane and a point of the union lies in the disk of its
     own cell, so the pieces are disjoint and cover the union. Only overlapping neighbours bound a disk's
     piece: the radical line with neighbour j sits at distance (d^2 + r_i^2 - r_j^2) / 2d from c_i.
+    ``walls`` (W, 3) rows (n_x, n_y, c): flat walls n.x <= c that clip every piece as well (a box's
+    walls, so that the union is clipped to the container; its pieces stay convex polygons).
     """
     pos, rad = p.positions, p.radii
     neigh = _overlapping_neighbours(p)
@@ -371,6 +373,10 @@ def _union_area_power(p: Packing) -> float:
             poly = _clip(poly, ex, ey, h)
             if not poly:
                 break
+        for nx, ny, c in (() if walls is None else walls):
+            if not poly:
+                break
+            poly = _clip(poly, nx, ny, c - nx * pos[i, 0] - ny * pos[i, 1])  # the wall seen from c_i
         for k in range(len(poly)):
             (ax, ay), (bx, by) = poly[k], poly[(k + 1) % len(poly)]
             total += _triangle_in_circle(ax, ay, bx, by, r)
@@ -396,7 +402,8 @@ def union_area(p: Packing) -> float:
 
     Circular container: Green's theorem on the boundary of (union of disks) ∩ container — arcs of each
     disk circle that lie inside the container and inside no other disk, plus the arcs of the container
-    inside some disk. Periodic box: the sum of disk ∩ power-cell areas (:func:`_union_area_power`).
+    inside some disk. Periodic box: the sum of disk ∩ power-cell areas (:func:`_union_area_power`); a box
+    of flat walls: the same pieces clipped by its walls.
     Triple and higher overlaps are handled exactly (no pair-lens approximation).
     """
     try:
@@ -405,6 +412,11 @@ def union_area(p: Packing) -> float:
         raise InputError(f"the exact union area is not implemented for a {p.boundary.kind!r} boundary; "
                          f"it is for {', '.join(_UNION_AREA)}.") from None
     return clipped(p)
+
+
+def _union_area_box(p: Packing) -> float:
+    """The power-cell pieces (:func:`_union_area_power`) clipped by the box's flat walls as well."""
+    return _union_area_power(p, p.boundary.walls)
 
 
 def _union_area_circle(p: Packing) -> float:
@@ -456,7 +468,7 @@ def _union_area_circle(p: Packing) -> float:
 
 #: The clipping of the exact union area, one per boundary (by its registry name, jamkit.boundary.BOUNDARIES):
 #: each boundary shape needs its own geometry, and a boundary without an entry is refused by name.
-_UNION_AREA = {"circle": _union_area_circle, "periodic": _union_area_power}
+_UNION_AREA = {"circle": _union_area_circle, "periodic": _union_area_power, "box": _union_area_box}
 
 def packing_fraction(p: Packing) -> float:
     """Volume fraction :math:`\\varphi` = (area of the union of the disks, clipped to the container) / A*.
