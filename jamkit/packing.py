@@ -151,7 +151,8 @@ class Packing:
 
     def __post_init__(self) -> None:
         if not isinstance(self.boundary, Boundary):
-            raise InputError("boundary must be a jamkit boundary: one of jamkit.CircularWall, jamkit.PeriodicBox.")
+            raise InputError("boundary must be a jamkit boundary: one of jamkit.CircularWall, jamkit.PeriodicBox, "
+                             "jamkit.boundaries.SegmentBox.")
         if not isinstance(self.law, LinearContact):
             raise InputError("law must be a jamkit.LinearContact.")
         radii = _as_array("radii", self.radii, ())
