@@ -48,6 +48,7 @@ PHYSICS_FIRST = (
     "tests/test_theory_check.py",
     "tests/test_theory_vs_run.py",
     "tests/test_kernels.py",
+    "tests/test_segment_box.py",
     "tests/test_time_step_bound.py",
     "tests/test_fire_loop.py",
     "tests/test_disk_order.py",
@@ -93,13 +94,20 @@ MUTANTS: tuple[Mutant, ...] = (
     )),
     Mutant("lever_arm_wall", "disk-wall lever arm r instead of r - u/2 (both kernels)", (
         Edit(NP, "        a = radii[k] - 0.5 * uw\n", "        a = radii[k] + 0.0 * uw\n"),
-        Edit(NB, "            a = radii[k] - 0.5 * u\n", "            a = radii[k] + 0.0 * u\n"),
+        Edit(NB, "    a = radii[k] - 0.5 * u\n", "    a = radii[k] + 0.0 * u\n"),  # _wall_contact: circle and box
     )),
     Mutant("wall_tangential_kinematics", "the disk's spin enters the wall slip with the wrong sign (both kernels)", (
         Edit(NP, "ddx, ddy = -(dq[k, 0] + rot * wtx), -(dq[k, 1] + rot * wty)",
              "ddx, ddy = -(dq[k, 0] - rot * wtx), -(dq[k, 1] - rot * wty)"),
-        Edit(NB, "            ddx = -(dq[k, 0] + rot * wtx)\n            ddy = -(dq[k, 1] + rot * wty)\n",
-             "            ddx = -(dq[k, 0] - rot * wtx)\n            ddy = -(dq[k, 1] - rot * wty)\n"),
+        Edit(NB, "    ddx = -(dq[k, 0] + rot * wtx)\n    ddy = -(dq[k, 1] + rot * wty)\n",
+             "    ddx = -(dq[k, 0] - rot * wtx)\n    ddy = -(dq[k, 1] - rot * wty)\n"),
+    )),
+    Mutant("segment_wall_corner", "a disk in a box's corner feels only its first wall (both kernels)", (
+        Edit(NP, "        np.subtract.at(force[:, 0], k, fw * wx)  # a disk in a corner is listed once per wall\n"
+                 "        np.subtract.at(force[:, 1], k, fw * wy)\n",
+             "        force[k, 0] -= fw * wx\n        force[k, 1] -= fw * wy\n"),
+        Edit(NB, "                    umax = u / (2.0 * rk)\n        energy += 0.5 * knw * usq\n",
+             "                    umax = u / (2.0 * rk)\n                break\n        energy += 0.5 * knw * usq\n"),
     )),
     Mutant("pair_rotation_sign", "the spins enter the disk-disk slip with the wrong sign (both kernels)", (
         Edit(NP, "    ddx = dq[j, 0] - dq[i, 0] - rot * tx\n", "    ddx = dq[j, 0] - dq[i, 0] + rot * tx\n"),
@@ -142,7 +150,7 @@ MUTANTS: tuple[Mutant, ...] = (
         Edit(NB, "dy -= side * np.round(dy / side)", "dy -= side * np.floor(dy / side)", count=2),
     )),
     Mutant("boundary_minimum_image", "PeriodicBox.displacement wraps with floor instead of the minimum image", (
-        Edit("jamkit/boundary.py", "return d - self.side * np.round(d / self.side)",
+        Edit("jamkit/boundaries/periodic.py", "return d - self.side * np.round(d / self.side)",
              "return d - self.side * np.floor(d / self.side)"),
     )),
     Mutant("eq21_inputs", "theory-check feeds <U>^2 where Eq. 21 needs <U^2>", (

@@ -293,3 +293,26 @@ def test_wall_pressure_equals_the_virial_pressure_in_a_box(jammed_in_a_box):
     roundoff = 64 * EPS * m["p_wall"]
     assert abs(m["p_stress"] - predicted) <= residual + roundoff, (m["p_stress"], predicted, residual)
     assert m["p_wall"] == pytest.approx(float(np.sum(c.wall_fn)) / (8 * p.boundary.size), rel=4 * EPS)
+
+
+def test_newton_hessian_in_a_box_is_the_kernels(jammed_in_a_box):
+    """Newton's analytic Hessian (flat walls: K_nw n n^T per wall contact, no geometric term, two blocks
+    for a corner disk) equals the central differences of the reference kernel's forces (conftest.hessian,
+    step h = 1e-7) on the non-rattlers; its rattler rows are K_n I and it carries the tiny shift
+    NEWTON_SHIFT K_n on the diagonal. The differences' error is round-off: each overlap is computed from
+    coordinates up to |x|_max ~ 6 d_S, so it carries ~ eps |x|_max, and a force difference over 2 h
+    errs by a few eps |x|_max K_n / h (~5e-8 K_n; truncation, h^2 K_n / u, is far smaller). A lost corner
+    block (K_n) or a spurious curvature term K_n u / R for a flat wall (~1e-6 K_n here) exceeds it."""
+    from conftest import hessian
+
+    from jamkit import constants
+    from jamkit.newton import elastic_hessian
+
+    p = jammed_in_a_box
+    s = System(p, "numpy")
+    H, ratt = elastic_hessian(s)
+    live = np.repeat(~ratt, 2)
+    assert np.bincount(p.boundary.wall_contacts(p.positions, p.radii).index).max() == 2  # a corner disk
+    expected = hessian(p)[np.ix_(live, live)] + constants.NEWTON_SHIFT * p.law.kn * np.eye(int(live.sum()))
+    tol = 4 * EPS * float(np.abs(p.positions).max()) * p.law.kn / 1e-7
+    assert np.abs(H.toarray()[np.ix_(live, live)] - expected).max() <= tol
