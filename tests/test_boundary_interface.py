@@ -1,4 +1,4 @@
-"""The boundary is an interface: nothing outside jamkit/boundary.py and the kernels asks a boundary's
+"""The boundary is an interface: nothing outside jamkit/boundaries/ and the kernels asks a boundary's
 type, and the one Python disk-wall rule (``Boundary.wall_contacts``) is the rule both kernels apply.
 
 Defects this module is for (each planted once and seen to fail, see the wave report): an
@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 import jamkit
-from jamkit.boundary import BOUNDARIES, Boundary, boundary_from_record
+from jamkit.boundaries import BOUNDARIES, Boundary, SegmentBox, boundary_from_record
 from jamkit.system import System
 
 PACKAGE = Path(jamkit.__file__).parent
@@ -24,7 +24,7 @@ PACKAGE = Path(jamkit.__file__).parent
 #: Branches on the boundary's type: isinstance with a boundary class, comparisons of its kind, and
 #: reading a particular boundary's own length (radius, side) instead of asking the interface.
 TYPE_BRANCH = re.compile(
-    r"isinstance\([^)]*\b(CircularWall|PeriodicBox)\b"
+    r"isinstance\([^)]*\b(CircularWall|PeriodicBox|SegmentBox)\b"
     r"|(?<!dtype)\.kind\s*[!=]="
     r"|boundary\.(radius|side)\b"
 )
@@ -36,7 +36,7 @@ PENDING: set[str] = set()
 def _outside_boundary_code():
     for path in sorted(PACKAGE.rglob("*.py")):
         rel = path.relative_to(PACKAGE).as_posix()
-        if rel == "boundary.py" or rel.startswith("kernels/"):
+        if rel == "boundary.py" or rel.startswith(("boundaries/", "kernels/")):
             continue
         yield rel, path.read_text()
 
@@ -59,7 +59,8 @@ def test_pending_exemptions_are_still_needed():
 
 
 @pytest.mark.parametrize("boundary", [jamkit.CircularWall(radius=4.0, kn=2.0, mu=0.3),
-                                      jamkit.CircularWall(radius=4.0), jamkit.PeriodicBox(side=5.0)])
+                                      jamkit.CircularWall(radius=4.0), jamkit.PeriodicBox(side=5.0),
+                                      SegmentBox.square(5.0, kn=2.0, mu=0.3)])
 def test_record_round_trip_through_the_registry(boundary):
     rec = boundary.record()
     assert BOUNDARIES[rec["kind"]] is type(boundary)

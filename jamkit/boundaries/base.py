@@ -130,8 +130,9 @@ def no_wall_contacts() -> WallContacts:
 class Boundary(ABC):
     """The interface every boundary implements (lengths in d_S, areas in d_S^2).
 
-    ``kind`` names it in files, in :data:`BOUNDARIES` and on the command line; ``size`` is its one length
-    (R, L); ``period`` the period of positions (None without periodic images)."""
+    ``kind`` names it in files, in :data:`~jamkit.boundaries.BOUNDARIES` and on the command line; ``size``
+    is its defining length (R, L, a box's inradius); ``period`` the period of positions (None without
+    periodic images)."""
 
     kind: ClassVar[str]
 
