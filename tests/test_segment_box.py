@@ -316,3 +316,25 @@ def test_newton_hessian_in_a_box_is_the_kernels(jammed_in_a_box):
     expected = hessian(p)[np.ix_(live, live)] + constants.NEWTON_SHIFT * p.law.kn * np.eye(int(live.sum()))
     tol = 4 * EPS * float(np.abs(p.positions).max()) * p.law.kn / 1e-7
     assert np.abs(H.toarray()[np.ix_(live, live)] - expected).max() <= tol
+
+
+@pytest.mark.parametrize("mu", [0.0, 0.5])
+def test_compiled_fire_loop_repeats_the_python_loop_in_a_box(monkeypatch, mu):
+    """numba_fast.fire_segment steps the box's walls through the same kernels as the Python FIRE loop:
+    the same steps and bit-identical positions and (N, 8) wall springs (tests/test_fire_loop.py's rule)."""
+    import importlib
+
+    from jamkit.protocols import scale_container, squeeze_to
+
+    fire_module = importlib.import_module("jamkit.relax.fire")
+    start = scale_container(jamkit.relax(squeeze_to(loose(120, 4, mu=mu, boundary="box"), 0.84))[0], 0.995)
+    out = []
+    for compiled in (False, True):
+        monkeypatch.setattr(fire_module, "COMPILED_LOOP", compiled)
+        out.append(jamkit.relax(start, kernel="numba"))
+    (qa, ra), (qb, rb) = out
+    assert ra.steps == rb.steps and ra.reason == rb.reason
+    assert np.array_equal(qa.positions, qb.positions)
+    if mu:
+        assert qa.wall_springs.shape == (120, 8) and np.any(qa.wall_springs != 0)
+        assert np.array_equal(qa.wall_springs, qb.wall_springs)
