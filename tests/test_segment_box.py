@@ -151,7 +151,10 @@ def test_disk_on_the_floor_by_hand(kernel, own):
 def test_a_disk_in_a_corner_touches_two_walls(kernel):
     """Bottom-left corner of a 10 x 10 box: u = 0.03 into the floor (wall 0), 0.01 into the left wall
     (wall 3). F = K_n (0.01, 0.03); two contacts; E = K_n (0.03^2 + 0.01^2) / 2. With friction and a move
-    dq = (0.002, -0.001): the floor's spring (-0.002, 0) in slot 0, the left wall's (0, 0.001) in slot 3."""
+    dq = (0.002, -0.001): the floor's spring (-0.002, 0) in slot 0, the left wall's (0, 0.001) in slot 3.
+    From springs (0.001, 0) and (0, 0.002) instead (K_s = 0.5, no sliding at mu = 10): springs (-0.001, 0)
+    and (0, 0.003); force (0.01 - 0.0005, 0.03 + 0.0015); torque a_0 (-0.0005) + a_3 (-0.0015) with
+    levers a_0 = 0.485, a_3 = 0.495 (both frictions turn the disk clockwise), stored as tau / r."""
     box = SegmentBox.square(10.0)
     x = [[-5.0 + 0.5 - 0.01, -5.0 + 0.5 - 0.03]]
     force, stats = _call(kernel, jamkit.Packing(x, [0.5], boundary=box))
@@ -163,6 +166,11 @@ def test_a_disk_in_a_corner_touches_two_walls(kernel):
     assert stats[2] == 2.0
     w = box.wall_contacts(p.positions, p.radii)
     assert w.index.tolist() == [0, 0] and w.wall.tolist() == [0, 3]
+    old = np.array([[0.001, 0, 0, 0, 0, 0, 0, 0.002]])
+    force, _, walls, _ = _call(kernel, p, dq=np.array([[0.002, -0.001, 0.0]]), springs=old)
+    assert walls[0] == pytest.approx([-0.001, 0, 0, 0, 0, 0, 0, 0.003], abs=1e-15)
+    torque = 0.485 * -0.0005 + 0.495 * -0.0015
+    assert force[0] == pytest.approx([0.0095, 0.0315, torque / 0.5], rel=1e-12)
 
 
 def _random_box_scene(seed: int, n: int, frictional: bool, damped: bool):
