@@ -53,6 +53,36 @@ def _wall_push(force, vel, k, u, wx, wy, knw, xin, mass):
 
 
 @njit(cache=True)
+def _segment_walls(force, pos, vel, radii, masses, params, xin, umax):
+    # Flat walls (jamkit.boundaries.segments.segment_wall_contacts): u = n.x + r - c per disk and wall, a
+    # disk in a corner touching two; tests/test_segment_box.py holds the rule to the Python one. A function
+    # of its own (not inlined): the circle's and the periodic box's kernels compile without this loop.
+    # Returns sum u^2, sum u, the number of contacts and the running max u / D.
+    knw = params[P_KNW]
+    nwall = (params.shape[0] - P_WALLS) // 3
+    usq = 0.0
+    usum = 0.0
+    ncont = 0
+    for k in range(pos.shape[0]):
+        x = pos[k, 0]
+        y = pos[k, 1]
+        rk = radii[k]
+        for s in range(nwall):
+            wx = params[P_WALLS + 3 * s]
+            wy = params[P_WALLS + 3 * s + 1]
+            u = x * wx + y * wy - params[P_WALLS + 3 * s + 2] + rk
+            if u <= 0.0:
+                continue
+            _wall_push(force, vel, k, u, wx, wy, knw, xin, masses[k])
+            usq += u * u
+            usum += u
+            ncont += 1
+            if u > umax * (2.0 * rk):
+                umax = u / (2.0 * rk)
+    return usq, usum, ncont, umax
+
+
+@njit(cache=True)
 def _frictionless(pos, vel, has_vel, radii, masses, pairs, params):
     # Speed notes (same physics and formulas as numpy_ref; results differ only by round-off):
     # the force on i is summed in registers while consecutive pairs share i (the Verlet list is sorted
@@ -153,30 +183,10 @@ def _frictionless(pos, vel, has_vel, radii, masses, pairs, params):
         energy += 0.5 * knw * usq
         fsum += knw * usum
     elif kind == KIND_SEGMENTS:
-        # Flat walls (jamkit.boundaries.segments.segment_wall_contacts): u = n.x + r - c per disk and wall,
-        # a disk in a corner touching two; tests/test_segment_box.py holds the rule to the Python one.
-        knw = params[P_KNW]
-        nwall = (params.shape[0] - P_WALLS) // 3
-        usq = 0.0
-        usum = 0.0
-        for k in range(n):
-            x = pos[k, 0]
-            y = pos[k, 1]
-            rk = radii[k]
-            for s in range(nwall):
-                wx = params[P_WALLS + 3 * s]
-                wy = params[P_WALLS + 3 * s + 1]
-                u = x * wx + y * wy - params[P_WALLS + 3 * s + 2] + rk
-                if u <= 0.0:
-                    continue
-                _wall_push(force, vel, k, u, wx, wy, knw, xin, masses[k])
-                usq += u * u
-                usum += u
-                ncont += 1
-                if u > umax * (2.0 * rk):
-                    umax = u / (2.0 * rk)
-        energy += 0.5 * knw * usq
-        fsum += knw * usum
+        usq, usum, nw, umax = _segment_walls(force, pos, vel, radii, masses, params, xin, umax)
+        energy += 0.5 * params[P_KNW] * usq
+        fsum += params[P_KNW] * usum
+        ncont += nw
     # A tuple of floats: cheaper to unpack in the Python loop than a small array.
     return force, (energy, fsum, float(ncont), umax)
 
@@ -251,6 +261,40 @@ def _wall_contact(force, vel, dq, inv_r, radii, masses, k, u, wx, wy, zx, zy, kn
     force[k, 1] += -fw * wy + fty
     force[k, 2] += a * (wx * fty - wy * ftx) * inv_r[k]
     return zx, zy
+
+
+@njit(cache=True, fastmath=_CONTRACT)
+def _segment_walls_frictional(force, new_wall, pos, vel, dq, inv_r, radii, masses, wall_springs, params, xin, xit,
+                              damped, umax):
+    # The flat walls of _segment_walls with friction; wall s's spring of disk k in columns 2 s, 2 s + 1.
+    # Returns the walls' elastic energy, sum of normal forces, number of contacts and the running max u / D.
+    knw = params[P_KNW]
+    ksw = params[P_KSW]
+    muw = params[P_MUW]
+    nwall = (params.shape[0] - P_WALLS) // 3
+    energy = 0.0
+    fsum = 0.0
+    ncont = 0
+    for k in range(pos.shape[0]):
+        x = pos[k, 0]
+        y = pos[k, 1]
+        rk = radii[k]
+        for s in range(nwall):
+            wx = params[P_WALLS + 3 * s]
+            wy = params[P_WALLS + 3 * s + 1]
+            u = x * wx + y * wy - params[P_WALLS + 3 * s + 2] + rk
+            if u <= 0.0:
+                continue
+            zx, zy = _wall_contact(force, vel, dq, inv_r, radii, masses, k, u, wx, wy, wall_springs[k, 2 * s],
+                                   wall_springs[k, 2 * s + 1], knw, ksw, muw, xin, xit, damped)
+            new_wall[k, 2 * s] = zx
+            new_wall[k, 2 * s + 1] = zy
+            energy += 0.5 * knw * u * u + 0.5 * ksw * (zx * zx + zy * zy)
+            fsum += knw * u
+            ncont += 1
+            if u > umax * (2.0 * rk):
+                umax = u / (2.0 * rk)
+    return energy, fsum, ncont, umax
 
 
 @njit(cache=True, fastmath=_CONTRACT)
@@ -392,30 +436,11 @@ def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, param
             if u > umax * (2.0 * radii[k]):
                 umax = u / (2.0 * radii[k])
     elif kind == KIND_SEGMENTS:
-        # Flat walls again (see _frictionless); wall s's spring of disk k in columns 2 s, 2 s + 1.
-        knw = params[P_KNW]
-        ksw = params[P_KSW]
-        muw = params[P_MUW]
-        nwall = (params.shape[0] - P_WALLS) // 3
-        for k in range(n):
-            x = pos[k, 0]
-            y = pos[k, 1]
-            rk = radii[k]
-            for s in range(nwall):
-                wx = params[P_WALLS + 3 * s]
-                wy = params[P_WALLS + 3 * s + 1]
-                u = x * wx + y * wy - params[P_WALLS + 3 * s + 2] + rk
-                if u <= 0.0:
-                    continue
-                zx, zy = _wall_contact(force, vel, dq, inv_r, radii, masses, k, u, wx, wy, wall_springs[k, 2 * s],
-                                       wall_springs[k, 2 * s + 1], knw, ksw, muw, xin, xit, damped)
-                new_wall[k, 2 * s] = zx
-                new_wall[k, 2 * s + 1] = zy
-                energy += 0.5 * knw * u * u + 0.5 * ksw * (zx * zx + zy * zy)
-                fsum += knw * u
-                ncont += 1
-                if u > umax * (2.0 * rk):
-                    umax = u / (2.0 * rk)
+        e, f, nw, umax = _segment_walls_frictional(force, new_wall, pos, vel, dq, inv_r, radii, masses, wall_springs,
+                                                   params, xin, xit, damped, umax)
+        energy += e
+        fsum += f
+        ncont += nw
     # A tuple of floats: cheaper to unpack in the Python loop than a small array.
     return force, new_springs, new_wall, (energy, fsum, float(ncont), umax)
 
