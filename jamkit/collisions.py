@@ -168,8 +168,9 @@ class Collisions:
         if other is self.wall:
             # The boundary's wall rule for this one disk, touching or not (a separate event's arbiter).
             w = p.boundary.wall_contacts(xi[None, :], np.array([ri]), skin=math.inf)
-            n = w.normal[0] if np.any(w.normal[0]) else np.array([1.0, 0.0])
-            u = float(w.overlap[0])
+            deepest = int(np.argmax(w.overlap))  # a disk in a box's corner touches two walls: the deeper one
+            n = w.normal[deepest] if np.any(w.normal[deepest]) else np.array([1.0, 0.0])
+            u = float(w.overlap[deepest])
             pa, pb = xi + ri * n, xi + (ri - u) * n
             kn = p.boundary.wall_law(p.law).kn
             shapes = (bi._shape, self.wall)

@@ -184,7 +184,8 @@ class Membership:
         if self._law.frictional and not self.soft:
             new_spins = np.zeros(k) if spins is None else spins
             extra = dict(spins=np.concatenate((p.spins, new_spins)), spring_pairs=p.spring_pairs,
-                         spring_vectors=p.spring_vectors, wall_springs=np.vstack((p.wall_springs, np.zeros((k, 2)))))
+                         spring_vectors=p.spring_vectors, wall_springs=np.vstack((p.wall_springs,
+                                                                       np.zeros((k, p.wall_springs.shape[1])))))
         self._packing = Packing(np.vstack((p.positions, pos)), np.concatenate((p.radii, rad)),
                                 boundary=p.boundary, law=p.law, velocities=vel, **extra)
 

@@ -72,6 +72,8 @@ PHYSICS_FIRST = (
     "tests/test_fire_loop.py",
     "tests/test_disk_order.py",
     "tests/test_krylov_floor.py",
+    "tests/test_soft_contacts.py",
+    "tests/test_pymunk_scenes.py",
 )
 
 IGNORE = shutil.ignore_patterns(".git", "__pycache__", "*.pyc", ".ci-venv", ".venv", ".pytest_cache",
@@ -209,6 +211,29 @@ MUTANTS: tuple[Mutant, ...] = (
     )),
     Mutant("predictor_guard", "a prediction is accepted even when it raises the elastic energy", (
         Edit("jamkit/predict.py", "        if energy < energy0:\n", "        if True:\n"),
+    )),
+    Mutant("soft_product_rule", "a disk-segment contact takes the smaller elasticity instead of pymunk's "
+           "product e_a e_b (the teaching Space's soft contacts, both kernels: the pair damping comes from here)", (
+        Edit("jamkit/soft/engine.py", "    sz = pair_damping(sc.e[di] * sc.se[ss])",
+             "    sz = pair_damping(np.minimum(sc.e[di], sc.se[ss]))"),
+        Edit("jamkit/soft/engine.py", "pair_damping(np.outer(sc.e, sc.se)) if s_count",
+             "pair_damping(np.minimum.outer(sc.e, sc.se)) if s_count"),
+    )),
+    Mutant("soft_placed_contacts", "bodies placed into each other are thrown apart by the full spring (no "
+           "push-out cap: the compiled path)", (
+        Edit("jamkit/soft/engine.py",
+             "            flagged = {key for key in now if key not in open_keys or key in placed}",
+             "            flagged = set()"),
+    )),
+    Mutant("soft_dashpot_velocity", "the compiled soft contacts' dashpots see the half-step velocity (the "
+           "reference's see it advanced by h/2)", (
+        Edit("jamkit/soft/kernel.py", "            ve[i, 0] = v[i, 0] + 0.5 * h * (F[i, 0] * inv_m[i] + gx)\n",
+             "            ve[i, 0] = v[i, 0]\n"),
+    )),
+    Mutant("soft_frequency_rule", "the contact frequency uses the largest overlap as a fraction of 0.1 instead of "
+           "the smallest radius (softer contacts than the rule says)", (
+        Edit("jamkit/soft/rule.py", "    return v_scene / (contact.max_overlap * r_min)",
+             "    return v_scene / (contact.max_overlap * max(r_min, 10 * r_min))"),
     )),
     Mutant("floor_metric", "the Krylov floor's mass metric scales the operator but not the start's "
            "displacement (b = -A dx instead of -A M^1/2 dx: the floor of a space no method explores)", (

@@ -60,7 +60,8 @@ class SoftStepping:
     def _soft_container(self) -> tuple:
         """The container as the soft contacts see it: (R, elasticity, friction, sensor) of a circular
         wall, R = inf for none (the plane's is an infinite circle; a periodic box has no wall)."""
-        code, size = self._boundary.kernel_args
+        kb = self._boundary.kernel_args
+        code, size = kb.code, kb.size
         if not self._boundary.has_wall:
             return (np.inf, 0.0, 0.0)
         if code != KERNEL_CIRCLE:
