@@ -9,10 +9,11 @@ The layers, bottom to top, as ``tests/test_imports.py`` holds them: a module imp
 layer and the layers listed before it (one exception: ``Space.debug_draw`` imports ``plot`` when it is
 called); in brackets what the top level re-exports:
 
-* **engine** -- ``constants``, ``errors``, ``packing`` (the immutable state), ``boundary`` (circular
-  wall, periodic box), ``law`` (the linear contact law, Eqs. 1-4), ``kernels`` (NumPy reference and
-  numba, one signature), ``neighbors`` and ``cells`` (pair lists), ``system`` (the mutable stepping
-  workspace), ``stability`` (dt < 2/omega_max) [Packing, CircularWall, PeriodicBox, LinearContact];
+* **engine** -- ``constants``, ``errors``, ``packing`` (the immutable state), ``boundary`` and
+  ``boundaries`` (one file per boundary: circular wall, periodic box, box of segments), ``law`` (the
+  linear contact law, Eqs. 1-4), ``kernels`` (NumPy reference and numba, one signature), ``neighbors``
+  and ``cells`` (pair lists), ``system`` (the mutable stepping workspace), ``stability``
+  (dt < 2/omega_max) [Packing, CircularWall, PeriodicBox, LinearContact];
 * **measures** -- ``measure``: pure functions of a static packing (Eqs. 5-11), ``formulas`` (generated)
   [measure, MEASURE_KEYS, contacts, rattlers, stress_tensor, packing_fraction, bulk_modulus];
 * **solvers** -- ``relax`` (FIRE, damped dynamics, L-BFGS and their stopping rule; the Krylov floor),
