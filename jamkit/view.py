@@ -233,7 +233,7 @@ def view_data(rundir: str | os.PathLike, *, every: int = 1) -> dict:
         raise RunDirectoryError(f"the states of {str(rundir)!r} have different K_n ({sorted(kns)}); one run has one.")
     # One reference force for every state: the largest of the run (K_n d_S), so no line is wider than
     # the scale bar says unless it is the run's strongest; 1 when nothing carries force.
-    force_scale = max(max_force(p) for p in packings) / packings[0].law.kn or 1.0
+    force_scale = max(max_force(p) for p in packings) or 1.0  # max_force is already in K_n d_S
     limits = [float(min(p.boundary.cell().lo for p in packings)), float(max(p.boundary.cell().hi for p in packings))]
     states = []
     for (index, _), p in zip(files, packings):
