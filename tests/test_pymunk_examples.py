@@ -18,6 +18,9 @@ import pytest
 
 from jamkit.soft.rule import SoftContact
 
+os.environ.setdefault("SDL_VIDEODRIVER", "dummy")  # headless: before pygame initialises its display
+os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 pytest.importorskip("pymunk")
 pygame = pytest.importorskip("pygame")
 
@@ -52,7 +55,6 @@ def _distance_to_segment(p, a, b):
 
 
 def _run_bouncing_balls(engine: str, frames: int = 300):
-    os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
     module = _load("bouncing_balls", engine)
     random.seed(1)
     game = module.BouncyBalls()
