@@ -14,6 +14,7 @@ import math
 import sys
 from pathlib import Path
 
+from . import constants as C
 from ._version import __version__
 from .errors import InputError, JamkitError
 from .report import format_mapping, format_table, json_text
@@ -362,6 +363,41 @@ def cmd_export(a) -> int:
     return 0
 
 
+def cmd_view(a) -> int:
+    from .view import write_view
+
+    out = write_view(a.rundir, a.out, fps=a.fps, every=a.every)
+    print(f"wrote {out}: open it in a browser (one self-contained file, no network needed)")
+    return 0
+
+
+def cmd_lab(a) -> int:
+    import time
+
+    from .lab import LabSchedule, start_lab
+
+    server = start_lab(a.host, a.port, schedule=LabSchedule(kernel=a.kernel))
+    if server.host not in ("127.0.0.1", "::1", "localhost"):
+        print(f"jamkit: warning: the lab listens on {server.host}: anyone who can reach this machine can start "
+              "compressions.", file=sys.stderr)
+    print(f"jamkit lab: open {server.url} in a browser (Ctrl-C stops the lab)", flush=True)
+    try:
+        while True:
+            time.sleep(3600)
+    except KeyboardInterrupt:
+        print("jamkit lab: stopped.")
+    finally:
+        server.close()
+    return 0
+
+
+def _port(text: str) -> int:
+    value = _integer(text, "a port", 0)
+    if value > 65535:
+        raise argparse.ArgumentTypeError(f"a port must be an integer from 0 to 65535, got {value}.")
+    return value
+
+
 def _add_format_option(s: argparse.ArgumentParser, flag: str = "--format") -> None:
     from .io import READ_FORMATS
 
@@ -447,7 +483,8 @@ def cmd_demo(a) -> int:
     from .runs import RunParams, run_compression
 
     out = Path(a.out)
-    par = RunParams(n=a.n, mu=a.mu, seed=a.seed, rho_start=0.70, rho_end=1.10, d_rho=0.01, kernel=a.kernel)
+    par = RunParams(n=a.n, mu=a.mu, seed=a.seed, rho_start=C.DEMO_RHO_START, rho_end=C.DEMO_RHO_END,
+                    d_rho=C.DEMO_D_RHO, kernel=a.kernel)
     res = run_compression(out, par, resume="auto", progress=True)
     _summary(res)
     fig = plot_run(out)
@@ -543,9 +580,11 @@ def build_parser() -> argparse.ArgumentParser:
     from .constants import DEFAULT_BOUNDARY, DEFAULT_METHOD, DEFAULT_TOL, LOOSE_RHO
     from .ensemble import run_ensemble
     from .kernels import KERNELS
+    from .lab import start_lab
     from .law import LinearContact
     from .relax import METHODS, relax
     from .scenarios import OVERLAP_START_LIMIT, RSA_LIMIT, random_loose_packing
+    from .view import view_html
 
     law = LinearContact()  # the law's defaults are init's
 
@@ -670,6 +709,27 @@ def build_parser() -> argparse.ArgumentParser:
                         "densest frame's largest force, one scale for the whole movie)")
     s.set_defaults(func=cmd_animate)
 
+    s = command("view", "write a run's classroom page: one self-contained HTML file (no network) with the "
+                        "packing of each saved state, a range and play/pause, and the P* and Z curves")
+    s.add_argument("rundir", metavar="RUNDIR", help="run directory (its packings/state_*.npz and states.csv)")
+    s.add_argument("--out", default=None, type=_output_file, metavar="PAGE.html",
+                   help="HTML file to write (default: RUNDIR/view.html)")
+    s.add_argument("--fps", type=_positive_number, default=_default(view_html, "fps"),
+                   help="states per second while playing")
+    s.add_argument("--every", type=_count, default=_default(view_html, "every"),
+                   help="keep every k-th saved state (an N = 2000 state adds ~170 kB to the page)")
+    s.set_defaults(func=cmd_view)
+
+    s = command("lab", "serve the classroom lab on this machine: a page where a class sets N and mu, presses "
+                       "compress and watches the packing jam")
+    s.add_argument("--host", default=_default(start_lab, "host"),
+                   help="address to listen on (127.0.0.1: this machine only)")
+    s.add_argument("--port", type=_port, default=_default(start_lab, "port"),
+                   help="TCP port to listen on; 0 picks a free one (printed)")
+    s.add_argument("--kernel", choices=KERNELS, default=None,
+                   help="force kernel of the lab's compressions (default: numba when it is installed)")
+    s.set_defaults(func=cmd_lab)
+
     s = command("export", "export a packing to extended XYZ (OVITO, ASE) or a LAMMPS data file, "
                           "or a whole run directory as a trajectory")
     s.add_argument("packing", metavar="PACKING", help="a packing file, or a run directory (all its "
@@ -698,9 +758,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_crosscheck)
 
     s = command("demo", "the main job: a small compression through jamming, a table and a figure")
-    s.add_argument("--n", type=_disk_count, default=300, metavar="N", help="number of disks")
+    s.add_argument("--n", type=_disk_count, default=C.DEMO_N, metavar="N", help="number of disks")
     s.add_argument("--mu", type=_number, default=_run_default("mu"), metavar="MU", help="Coulomb friction coefficient")
-    s.add_argument("--seed", type=_seed, default=1, help="random seed, a non-negative integer")
+    s.add_argument("--seed", type=_seed, default=C.DEMO_SEED, help="random seed, a non-negative integer")
     s.add_argument("--kernel", choices=KERNELS, default=None,
                    help="force kernel (default: numba when it is installed)")
     s.add_argument("--out", default="runs/demo", type=_output_dir, metavar="RUNDIR",

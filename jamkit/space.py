@@ -1,62 +1,78 @@
 """The teaching facade: a pymunk-like :class:`Space` on top of jamkit's pure core.
 
-A Space owns one :class:`~jamkit.packing.Packing` and an :class:`~jamkit.events.EventHandlers`
-registry; every method calls the same core functions as the command line
-(:func:`jamkit.dynamics.verlet_step` on a :class:`~jamkit.system.System`, :func:`jamkit.relax`,
-:func:`jamkit.protocols.compress`, :func:`jamkit.measure`) and then reports what changed.
+A Space owns one :class:`~jamkit.packing.Packing` (its dynamic disks), its static and kinematic scenery
+and an :class:`~jamkit.events.EventHandlers` registry. ``step`` moves it by one of two contact
+strategies:
+
+* the default **scale-free soft contacts** (:mod:`jamkit.soft`, anchored on Box2D v3's soft step): the
+  contact frequency follows from the scene's speeds and radii, stiffness and damping from each pair's
+  mass and materials (pymunk's elasticity and friction product rule), with substeps inside every
+  ``step(dt)``, so a pymunk script runs at pymunk's scale with nothing to tune;
+* **the paper's law** (``law=jamkit.LinearContact(...)``, or a Space built from a packing):
+  :func:`jamkit.dynamics.verlet_step` on a :class:`~jamkit.system.System`, dt checked against 2/omega_max.
+
+Relaxation and compression (:func:`jamkit.relax`, :func:`jamkit.protocols.compress`) and
+:func:`jamkit.measure` always use the packing's LinearContact; every method then reports what changed.
 
 Two ways in, one state:
 
 * **pymunk idioms** for small scenes: :class:`~jamkit.bodies.Body`, :class:`~jamkit.bodies.Circle`,
-  :meth:`Space.add`, :meth:`Space.remove`, ``body.position`` etc., :meth:`Space.on_collision` with
-  ``f(arbiter, space, data)`` callbacks, :attr:`Space.gravity`, :attr:`Space.damping`,
+  :class:`~jamkit.bodies.Segment`, :meth:`Space.add`, :meth:`Space.remove`, ``body.position`` etc.,
+  :meth:`Space.on_collision` with ``f(arbiter, space, data)`` callbacks,
+  :meth:`Space.add_post_step_callback`, :attr:`Space.gravity`, :attr:`Space.damping`,
   :meth:`Space.step`, :meth:`Space.debug_draw`;
 * the **bulk array API** for large scenes: ``Space(packing)``, :meth:`Space.add_disks`,
   :meth:`Space.on` with Box2D-style event arrays, :meth:`Space.relax`, :meth:`Space.compress_to`.
 
 Every disk has a Body and a Circle (made for it when it came in through the array API), in disk order.
-Events are Box2D style: contacts are compared between the states before and after each call, so
-``step(dt, n_steps=k)`` reports the net change over its k steps. Units: lengths in small-disk diameters
-d_S, forces in K_n d_S, time in the unit of the packing's velocities (that of
-:func:`jamkit.dynamics.integrate`; t0 = sqrt(m_S / K_n) is ``space.packing.time_unit``).
+Units: the scene's own with the soft contacts; with the paper's law lengths in small-disk diameters d_S,
+forces in K_n d_S, time in the unit of the packing's velocities (t0 = sqrt(m_S / K_n) is
+``space.packing.time_unit``).
 """
 
 from __future__ import annotations
 
 import math
-from typing import Callable
 
 import numpy as np
 
-from .bodies import Arbiter, Body, Circle, ContactPoint, Vec2, Wall
+from .bodies import Body, Shape, Vec2, Wall
 from .boundary import Boundary
+from .collisions import CollisionHandler, Collisions  # noqa: F401  (CollisionHandler: re-exported)
 from .constants import D_RHO, DEFAULT_METHOD, DEFAULT_PROTOCOL, DEFAULT_TOL
 from .dynamics import verlet_step
 from .errors import InputError, InstabilityError
-from .events import ContactEvents, Event, EventHandlers
+from .events import ContactEvents, EventHandlers
 from .kernels import KERNELS
 from .law import LinearContact
 from .measure import Contacts, contacts, is_jammed, measure
+from .membership import Membership
 from .packing import Packing
 from .protocols import compress
 from .relax import RelaxReport, relax
+from .soft.plane import Plane
+from .soft.rule import SoftContact
+from .soft.stepping import SoftStepping
 from .stability import check_time_step
 from .system import System
 
 __all__ = ["Space"]
 
 
-class Space:
+class Space(Membership, Collisions, SoftStepping):
     """A packing you can step, relax, compress and watch, with pymunk-style objects and callbacks.
 
     Parameters
     ----------
-    packing : a :class:`~jamkit.packing.Packing` to start from, or None to add disks later with
-        :meth:`add` or :meth:`add_disks` (then ``boundary`` is required).
-    boundary : :class:`~jamkit.CircularWall` or :class:`~jamkit.PeriodicBox` (only without ``packing``).
-        It is the container pymunk users would build from static segments.
-    law : :class:`~jamkit.LinearContact` (only without ``packing``; default ``LinearContact()``).
-    kernel : force kernel for every call, 'numba' (default when it imports) or 'numpy'.
+    packing : a :class:`~jamkit.packing.Packing` to start from (its law is the paper's, used by
+        ``step`` too), or None to add disks later with :meth:`add` or :meth:`add_disks`.
+    boundary : :class:`~jamkit.CircularWall` or :class:`~jamkit.PeriodicBox` (only without ``packing``);
+        None: the unbounded plane, as pymunk's Space (build walls from ``Segment`` scenery).
+    law : None (default): ``step`` uses the scale-free soft contacts, :class:`jamkit.soft.SoftContact`
+        (pass one to change its overlap or substeps) and the shapes' own materials; or
+        :class:`~jamkit.LinearContact`: ``step`` uses the paper's law for every pair.
+    kernel : force kernel for every call, 'numba' (default when it imports) or 'numpy' (the readable
+        reference; slow for the soft contacts' many substeps).
 
     Array-style callbacks: :meth:`on` for ``'contact_began'``, ``'contact_ended'``, ``'static'``
     (a relaxation reached equilibrium) and ``'jammed'`` (first jammed state of a compression); each
@@ -80,10 +96,12 @@ class Space:
 
     __slots__ = ("_packing", "_boundary", "_law", "kernel", "handlers", "_started", "_jammed", "time",
                  "_bodies", "_index", "_angles", "_pending", "_gravity", "_damping", "_collision",
-                 "_open_arbiters", "_seen", "wall", "static_body")
+                 "_open_arbiters", "_seen", "wall", "static_body", "_contact", "_omega", "_scenery",
+                 "_kinematic", "_spins", "_locked", "_deferred", "_post_step", "_ignored", "_last_step", "_placed",
+                 "_stepped")
 
     def __init__(self, packing: Packing | None = None, *, boundary: Boundary | None = None,
-                 law: LinearContact | None = None, kernel: str | None = None) -> None:
+                 law: LinearContact | SoftContact | None = None, kernel: str | None = None) -> None:
         if packing is not None:
             if not isinstance(packing, Packing):
                 raise InputError(f"Space(packing) needs a jamkit.Packing, got {type(packing).__name__}.")
@@ -92,14 +110,19 @@ class Space:
                                  "already carries its boundary and law.")
             boundary, law = packing.boundary, packing.law
         if boundary is not None and not isinstance(boundary, Boundary):
-            raise InputError("boundary must be a jamkit boundary: one of jamkit.CircularWall, jamkit.PeriodicBox.")
-        if law is not None and not isinstance(law, LinearContact):
-            raise InputError("law must be a jamkit.LinearContact.")
+            raise InputError("boundary must be a jamkit boundary: one of jamkit.CircularWall, jamkit.PeriodicBox "
+                             "(or none: an unbounded plane, as pymunk's Space).")
+        if law is not None and not isinstance(law, (LinearContact, SoftContact)):
+            raise InputError("law must be a jamkit.LinearContact (the paper's law) or a jamkit.soft.SoftContact "
+                             "(the default scale-free contacts).")
         if kernel is not None and kernel not in KERNELS:
             raise InputError(f"unknown kernel {kernel!r}; choose one of {', '.join(map(repr, KERNELS))}.")
+        #: The contact strategy of ``step``: SoftContact (scale-free, the shapes' materials) unless the
+        #: Space was given the paper's LinearContact (or a packing, which carries one).
+        self._contact = law if isinstance(law, SoftContact) else SoftContact() if law is None else None
         self._packing = packing
-        self._boundary = boundary
-        self._law = law if law is not None else LinearContact()
+        self._boundary = boundary if boundary is not None else Plane()
+        self._law = law if isinstance(law, LinearContact) else LinearContact()
         self.kernel = kernel
         self.handlers = EventHandlers()
         self._started = False
@@ -108,244 +131,42 @@ class Space:
         self._bodies: list[Body] = []
         self._index: dict[Body, int] = {}
         self._angles = np.zeros(0)
+        self._spins = np.zeros(0)
         self._pending: list[Body] = []
         self._gravity = np.zeros(2)
         self._damping = 1.0
         self._collision: dict[tuple, dict] = {}
         self._open_arbiters: set = set()
         self._seen: Packing | None = None  # the last state whose contacts were dispatched
+        self._omega = 0.0  # the soft contacts' frequency, raised (never lowered) as the scene speeds up
+        self._scenery: list[Shape] = []  # static and kinematic shapes, in the order added
+        self._kinematic: list[Body] = []  # static and kinematic bodies added (their shapes' owners)
+        self._locked = False  # True while callbacks run: changes to the Space wait until they return
+        self._deferred: list = []
+        self._post_step: dict = {}
+        self._ignored: set = set()  # contacts a begin callback declined, until they separate
+        self._last_step: tuple | None = None
+        self._placed: set = set()  # contacts of bodies put into each other, pushed apart gently
+        self._stepped = False  # no soft step yet: every overlap present at the first one was placed
         #: The boundary as a shape: the partner of every disk-wall contact in an :class:`Arbiter`.
         self.wall = Wall()
-        #: pymunk's static body; here the boundary has no body, so it is None.
-        self.static_body = None
+        #: pymunk's static body: attach static scenery to it (``Segment(space.static_body, a, b, r)``).
+        self.static_body = Body(body_type=Body.STATIC)
+        self.static_body._space = self
         if packing is not None:
             self._adopt_disks(packing.n)
 
-    # --- bodies and shapes ------------------------------------------------------------------------
-    def _adopt_disks(self, k: int) -> None:
-        """Make a Body and a Circle for the last k disks of the packing (they came in as arrays)."""
-        r = self._packing.radii
-        for idx in range(self._packing.n - k, self._packing.n):
-            body = Body()
-            Circle(body, float(r[idx]))
-            body._space = self
-            self._index[body] = len(self._bodies)
-            self._bodies.append(body)
-        self._angles = np.concatenate((self._angles, np.zeros(k)))
+    @property
+    def soft(self) -> bool:
+        """Whether ``step`` uses the scale-free soft contacts (True unless the Space was given the paper's
+        :class:`~jamkit.LinearContact`, directly or through a packing)."""
+        return self._contact is not None
 
     @property
-    def bodies(self) -> list:
-        """The bodies in the Space, in disk order (body k is disk k of :attr:`packing`)."""
-        return list(self._bodies)
-
-    @property
-    def shapes(self) -> list:
-        """The circles in the Space, in disk order."""
-        return [b._shape for b in self._bodies]
-
-    def _index_of(self, body: Body) -> int:
-        return self._index[body]
-
-    def _row(self, name: str, k: int):
-        p = self.packing
-        if name == "positions":
-            return p.positions[k]
-        if name == "velocities":
-            return np.zeros(2) if p.velocities is None else p.velocities[k]
-        return 0.0 if p.spins is None else p.spins[k]  # spins
-
-    def _set_row(self, name: str, k: int, value) -> None:
-        p = self.packing
-        if name == "spins" and not p.law.frictional:
-            if value != 0.0:
-                raise InputError("a frictionless Space carries no spins (no torque ever acts on a disk); "
-                                 "use a law with mu > 0 to spin disks.")
-            return
-        current = getattr(p, name)
-        arr = (np.zeros((p.n, 2)) if current is None else np.array(current, dtype=float))
-        arr[k] = value
-        self._packing = p.replace(**{name: arr})
-
-    def add(self, *objects) -> None:
-        """Add bodies and circles (pymunk: ``space.add(body, circle)``); a disk appears when both are in.
-
-        A circle's body must be added in the same call or before (as in pymunk). The new disks take the
-        bodies' positions, velocities, angles and angular velocities and are appended after the
-        existing disks (indices of the others do not change). Allowed at any time: open contacts stay
-        open, and the new disks' contacts begin at the next step.
-
-        >>> import jamkit
-        >>> space = Space(boundary=jamkit.CircularWall(radius=4.0))
-        >>> body = jamkit.Body(); body.position = (1.0, 0.5)
-        >>> space.add(body, jamkit.Circle(body, 0.5)); space.n, space.packing.positions.tolist()
-        (1, [[1.0, 0.5]])
-        """
-        if self._boundary is None:
-            raise InputError("this Space has no boundary; create it as Space(boundary=jamkit.CircularWall("
-                             "radius=...)) or Space(boundary=jamkit.PeriodicBox(side=...)).")
-        bodies = [o for o in objects if isinstance(o, Body)]
-        circles = [o for o in objects if isinstance(o, Circle)]
-        other = [o for o in objects if not isinstance(o, (Body, Circle))]
-        if other:
-            raise InputError(f"Space.add takes jamkit.Body and jamkit.Circle objects, got "
-                             f"{type(other[0]).__name__}.")
-        for b in bodies:
-            if b._space is not None or b in self._pending:
-                raise InputError("this body is already in a Space; remove it first.")
-        for c in circles:
-            if c.body._space is not None:
-                raise InputError("this circle is already in a Space; remove it first.")
-            if c.body not in bodies and c.body not in self._pending:
-                raise InputError("add the circle's body too, in the same call or before: "
-                                 "space.add(body, circle).")
-        ready = []
-        for b in bodies + list(self._pending):
-            if b._shape is not None and b._shape in circles and b not in ready:
-                ready.append(b)
-        self._pending = [b for b in self._pending + bodies if b not in ready]
-        if ready:
-            self._append(ready)
-
-    def _append(self, bodies: list[Body]) -> None:
-        pos = np.array([b._position for b in bodies])
-        vel = np.array([b._velocity for b in bodies])
-        rad = np.array([b._shape.radius for b in bodies])
-        spin = np.array([b._angular_velocity for b in bodies])
-        if not self._law.frictional and np.any(spin != 0):
-            raise InputError("a frictionless Space carries no spins (no torque ever acts on a disk); "
-                             "use a law with mu > 0 to spin disks.")
-        old_n = self.n
-        self._grow(pos, rad, vel if np.any(vel) else None, spin)
-        for b in bodies:
-            b._space = self
-            self._index[b] = len(self._bodies)
-            self._bodies.append(b)
-        self._angles = np.concatenate((self._angles, [b._angle for b in bodies]))
-        self.handlers.renumber(np.arange(old_n), self.n)
-
-    def _grow(self, pos, rad, vel, spins=None) -> None:
-        """Append disks to the packing (the array half of add / add_disks)."""
-        k = pos.shape[0]
-        p = self._packing
-        if p is None:
-            extra = dict(spins=spins) if self._law.frictional else {}
-            self._packing = Packing(pos, rad, boundary=self._boundary, law=self._law, velocities=vel, **extra)
-            return
-        old_vel = p.velocities
-        if vel is not None or old_vel is not None:
-            old_vel = np.zeros((p.n, 2)) if old_vel is None else old_vel
-            vel = np.vstack((old_vel, np.zeros((k, 2)) if vel is None else vel))
-        extra = {}
-        if self._law.frictional:
-            new_spins = np.zeros(k) if spins is None else spins
-            extra = dict(spins=np.concatenate((p.spins, new_spins)), spring_pairs=p.spring_pairs,
-                         spring_vectors=p.spring_vectors, wall_springs=np.vstack((p.wall_springs, np.zeros((k, 2)))))
-        self._packing = Packing(np.vstack((p.positions, pos)), np.concatenate((p.radii, rad)),
-                                boundary=p.boundary, law=p.law, velocities=vel, **extra)
-
-    def remove(self, *objects) -> None:
-        """Remove bodies or circles (either removes its disk); pymunk's ``space.remove``.
-
-        Open contacts of the removed disks end first: ``separate`` callbacks get an arbiter with
-        ``is_removal`` True and ``contact_ended`` handlers the state before the removal. The remaining
-        disks keep their order (indices above a removed one shift down).
-
-        >>> import jamkit
-        >>> space = Space(jamkit.Packing([[0, 0], [2, 0]], [0.5, 0.5], boundary=jamkit.PeriodicBox(side=5.0)))
-        >>> space.remove(space.bodies[0]); space.n, space.packing.positions.tolist()
-        (1, [[2.0, 0.0]])
-        """
-        gone = set()
-        for o in objects:
-            body = o.body if isinstance(o, Circle) else o
-            if not isinstance(body, Body):
-                raise InputError(f"Space.remove takes jamkit.Body and jamkit.Circle objects, got "
-                                 f"{type(o).__name__}.")
-            if body in self._pending:
-                self._pending.remove(body)
-                continue
-            if body._space is not self:
-                raise InputError("this body is not in this Space.")
-            gone.add(self._index[body])
-        if not gone:
-            return
-        p = self.packing
-        keep = np.array([k not in gone for k in range(p.n)])
-        new_index = np.where(keep, np.cumsum(keep) - 1, -1)
-        self._end_arbiters({b for k, b in enumerate(self._bodies) if k in gone}, p)
-        self.handlers.renumber(new_index, int(keep.sum()), p)
-        for k in sorted(gone):
-            b = self._bodies[k]
-            b._position, b._velocity = np.array(p.positions[k]), np.array(self._row("velocities", k))
-            b._angle, b._angular_velocity = float(self._angles[k]), float(self._row("spins", k))
-            b._space = None
-        self._bodies = [b for k, b in enumerate(self._bodies) if keep[k]]
-        self._index = {b: k for k, b in enumerate(self._bodies)}
-        self._angles = self._angles[keep]
-        if not keep.any():
-            self._packing = None
-            return
-        extra = {}
-        if p.law.frictional:
-            sp = p.spring_pairs
-            alive = keep[sp[:, 0]] & keep[sp[:, 1]] if sp.size else np.zeros(0, bool)
-            extra = dict(spins=p.spins[keep], spring_pairs=new_index[sp[alive]].reshape(-1, 2),
-                         spring_vectors=p.spring_vectors[alive], wall_springs=p.wall_springs[keep])
-        vel = None if p.velocities is None else p.velocities[keep]
-        self._packing = Packing(p.positions[keep], p.radii[keep], boundary=p.boundary, law=p.law,
-                                velocities=vel, **extra)
-
-    # --- building from arrays -----------------------------------------------------------------------
-    def add_disks(self, positions, radii, velocities=None) -> None:
-        """Add disks (positions (k, 2) and radii (k,) in d_S; velocities (k, 2) or None = at rest).
-
-        The bulk form of :meth:`add`: new disks are appended after the existing ones (each gets a Body
-        and a Circle), at any time; open contacts stay open.
-
-        >>> import jamkit
-        >>> s = Space(boundary=jamkit.CircularWall(radius=3.0))
-        >>> s.add_disks([[0.0, 0.0]], [0.5]); s.add_disks([[1.5, 0.0]], [0.7]); s.n
-        2
-        """
-        if self._boundary is None:
-            raise InputError("this Space has no boundary; create it as Space(boundary=jamkit.CircularWall("
-                             "radius=...)) or Space(boundary=jamkit.PeriodicBox(side=...)).")
-        pos = np.asarray(positions, dtype=float).reshape(-1, 2) if np.size(positions) else np.zeros((0, 2))
-        rad = np.atleast_1d(np.asarray(radii, dtype=float))
-        if pos.shape[0] != rad.shape[0]:
-            raise InputError(f"add_disks got {pos.shape[0]} positions but {rad.shape[0]} radii.")
-        if pos.shape[0] == 0:
-            return
-        vel = None if velocities is None else np.asarray(velocities, dtype=float).reshape(-1, 2)
-        old_n = self.n
-        self._grow(pos, rad, vel)
-        self._adopt_disks(pos.shape[0])
-        self.handlers.renumber(np.arange(old_n), self.n)
-
-    def set_packing(self, packing: Packing) -> None:
-        """Replace the packing: open contacts of the old one end (``contact_ended``) first.
-
-        The bodies of the old disks leave the Space; the new disks get new ones.
-
-        >>> import jamkit
-        >>> s = Space(jamkit.Packing([[0, 0]], [0.5], boundary=jamkit.PeriodicBox(side=4.0)))
-        >>> s.set_packing(jamkit.Packing([[0, 0], [2, 0]], [0.5, 0.5], boundary=jamkit.PeriodicBox(side=4.0)))
-        >>> s.n
-        2
-        """
-        if not isinstance(packing, Packing):
-            raise InputError(f"set_packing needs a jamkit.Packing, got {type(packing).__name__}.")
-        self.handlers.flush(self._packing)
-        if self._packing is not None:
-            self._end_arbiters(set(self._bodies), self._packing)
-        for b in self._bodies:
-            b._space = None
-        self._bodies, self._index, self._angles = [], {}, np.zeros(0)
-        self._packing, self._boundary, self._law = packing, packing.boundary, packing.law
-        self._adopt_disks(packing.n)
-        self._started = False
-        self._jammed = False
-        self.time = 0.0
+    def contact_frequency(self) -> float:
+        """omega_c of the soft contacts (rad per time unit; :mod:`jamkit.soft.rule`), 0 before the first
+        step and for the paper's law."""
+        return self._omega
 
     def close(self) -> ContactEvents:
         """End every open contact (dispatching ``contact_ended`` and ``separate``); the Space can be
@@ -405,147 +226,6 @@ class Space:
             raise InputError(f"damping is the fraction of velocity kept per time unit, between 0 and 1; "
                              f"got {value!r} (above 1 it would pump energy in).")
         self._damping = d
-
-    # --- callbacks ------------------------------------------------------------------------------
-    def on(self, name: str, fn: Callable[[Event], object] | None = None):
-        """Register ``fn(event)`` for ``name`` (see :meth:`jamkit.events.EventHandlers.on`); returns fn.
-
-        >>> Space().on("teleport", print)
-        Traceback (most recent call last):
-        ...
-        jamkit.errors.InputError: unknown event 'teleport'; valid events are 'contact_began', 'contact_ended', ...
-        """
-        if name in ("begin", "pre_solve", "post_solve", "separate"):
-            raise InputError(f"unknown event {name!r}: pymunk's collision callbacks are registered with "
-                             f"space.on_collision({name}=f), f(arbiter, space, data); space.on takes "
-                             f"'contact_began', 'contact_ended', 'static' or 'jammed'.")
-        return self.handlers.on(name, fn)
-
-    def on_collision(self, collision_type_a: int | None = None, collision_type_b: int | None = None,
-                     begin=None, pre_solve=None, post_solve=None, separate=None, data=None) -> None:
-        """pymunk 7's ``space.on_collision``: callbacks ``f(arbiter, space, data)`` per contact.
-
-        ``begin`` runs when two shapes start touching (overlap u > 0), ``separate`` when they stop (and
-        when a shape is removed or the Space closed, so the two always pair), ``post_solve`` after every
-        :meth:`step` for each touching pair. The arbiter (:class:`~jamkit.bodies.Arbiter`) carries
-        ``shapes``, ``normal``, contact ``points``, ``overlap`` and the elastic normal ``force``.
-        Collision types select the pairs as in pymunk: (None, None) matches every contact, (a, None)
-        those with a shape of type a, (a, b) those between types a and b, with ``arbiter.shapes[0]``
-        of type a; the most specific handler runs first, and a new call for the same types replaces
-        that handler's given phases. The wall is ``space.wall`` (its ``collision_type`` settable).
-
-        Contacts are soft: there is no solve phase to override, so ``pre_solve`` raises InputError.
-        Events are read after each call (Box2D style): a contact that begins and ends within one
-        ``step(dt, n_steps)`` call is not seen; use n_steps = 1 to follow every collision.
-
-        >>> import jamkit
-        >>> p = jamkit.Packing([[0, 0], [1.05, 0]], [0.5, 0.5], boundary=jamkit.PeriodicBox(side=6.0),
-        ...                    velocities=[[0.1, 0], [-0.1, 0]])
-        >>> space = Space(p, kernel="numpy"); seen = []
-        >>> space.on_collision(begin=lambda arb, sp, data: seen.append((data, round(arb.normal.x, 3))), data="hit")
-        >>> _ = space.step(0.1, n_steps=5); seen
-        [('hit', 1.0)]
-        """
-        if collision_type_a is None and collision_type_b is not None:
-            raise InputError("collision_type_a can not be None if collision_type_b is not None; swap them.")
-        if pre_solve is not None:
-            raise InputError("pre_solve is not available: jamkit contacts are soft springs with no solve "
-                             "phase to override; use begin, post_solve or separate.")
-        for name, fn in (("begin", begin), ("post_solve", post_solve), ("separate", separate)):
-            if fn is not None and not callable(fn):
-                raise InputError(f"{name} must be a function f(arbiter, space, data), got {type(fn).__name__}.")
-        h = self._collision.setdefault((collision_type_a, collision_type_b), {})
-        for name, fn in (("begin", begin), ("post_solve", post_solve), ("separate", separate)):
-            if fn is not None:
-                h[name] = (fn, data)
-
-    def _matching(self, ta: int, tb: int):
-        """Handlers for a contact of types (ta, tb), most specific first, each with the swap flag that
-        orders the arbiter's shapes as the handler's types."""
-        found = []
-        for key, swap in (((ta, tb), False), ((tb, ta), True), ((ta, None), False), ((tb, None), True),
-                          ((None, None), False)):
-            h = self._collision.get(key)
-            if h is not None and all(h is not g for g, _ in found):
-                found.append((h, swap))
-        return found
-
-    def _arbiter(self, key: tuple, p: Packing, c: Contacts | None, swap: bool, first: bool = False,
-                 removal: bool = False) -> Arbiter:
-        """The arbiter of contact ``key`` = (body_i, body_j or the wall) in state ``p``."""
-        bi, other = key
-        i = self._index.get(bi)
-        xi, ri = p.positions[i], p.radii[i]
-        if other is self.wall:
-            # The boundary's wall rule for this one disk, touching or not (a separate event's arbiter).
-            w = p.boundary.wall_contacts(xi[None, :], np.array([ri]), skin=math.inf)
-            n = w.normal[0] if np.any(w.normal[0]) else np.array([1.0, 0.0])
-            u = float(w.overlap[0])
-            pa, pb = xi + ri * n, xi + (ri - u) * n
-            kn = p.boundary.wall_law(p.law).kn
-            shapes = (bi._shape, self.wall)
-        else:
-            j = self._index.get(other)
-            d = p.boundary.displacement(p.positions[j] - xi)
-            dist = float(np.hypot(*d))
-            n = d / dist
-            u = ri + p.radii[j] - dist
-            pa, pb = xi + ri * n, xi + d - p.radii[j] * n
-            kn = p.law.kn
-            shapes = (bi._shape, other._shape)
-        f = kn * max(u, 0.0) * n if c is not None else np.zeros(2)
-        if swap:
-            shapes, n, pa, pb, f = shapes[::-1], -n, pb, pa, -f
-        return Arbiter(shapes, Vec2(*map(float, n)), (ContactPoint(Vec2(*map(float, pa)), Vec2(*map(float, pb)),
-                                                                  float(-u)),),
-                       float(u), Vec2(*map(float, f)), first, removal)
-
-    def _contact_keys(self, c: Contacts) -> set:
-        b = self._bodies
-        keys = {(b[i], b[j]) for i, j in c.pairs.tolist()}
-        keys.update((b[k], self.wall) for k in c.wall_index.tolist())
-        return keys
-
-    def _types(self, key: tuple) -> tuple[int, int]:
-        return key[0]._shape.collision_type, (self.wall if key[1] is self.wall else key[1]._shape).collision_type
-
-    def _dispatch_collisions(self, p: Packing, post_solve: bool) -> None:
-        """Diff the contacts of ``p`` against the open arbiters and call the on_collision handlers."""
-        if not self._collision:
-            return
-        phases = {name for h in self._collision.values() for name in h}
-        c = contacts(p)
-        now = self._contact_keys(c)
-        began, ended = now - self._open_arbiters, self._open_arbiters - now
-        self._open_arbiters = now
-        order = self._index.get
-        def by_index(keys):
-            return sorted(keys, key=lambda k: (order(k[0]), -1 if k[1] is self.wall else order(k[1])))
-
-        if "begin" in phases:
-            for key in by_index(began):
-                self._call("begin", key, p, c, first=True)
-        if post_solve and "post_solve" in phases:
-            for key in by_index(now):
-                self._call("post_solve", key, p, c)
-        if "separate" in phases:
-            for key in by_index(ended):
-                self._call("separate", key, p, None)
-
-    def _end_arbiters(self, bodies: set, p: Packing) -> None:
-        """``separate`` (is_removal) for the open arbiters of ``bodies``, in state ``p``."""
-        gone = {k for k in self._open_arbiters if k[0] in bodies or k[1] in bodies}
-        self._open_arbiters -= gone
-        order = self._index.get
-        for key in sorted(gone, key=lambda k: (order(k[0]), -1 if k[1] is self.wall else order(k[1]))):
-            self._call("separate", key, p, None, removal=True)
-
-    def _call(self, phase: str, key: tuple, p: Packing, c: Contacts | None, first: bool = False,
-              removal: bool = False) -> None:
-        for h, swap in self._matching(*self._types(key)):
-            if phase in h:
-                fn, data = h[phase]
-                fn(self._arbiter(key, p, c, swap, first, removal), self, data)
 
     # --- state ----------------------------------------------------------------------------------
     @property
@@ -636,9 +316,17 @@ class Space:
         """
         if isinstance(n_steps, bool) or not isinstance(n_steps, (int, np.integer)) or n_steps < 1:
             raise InputError(f"n_steps must be a positive integer, got {n_steps!r}.")
-        dt = float(dt)
+        try:
+            dt = float(dt)
+        except (TypeError, ValueError):
+            raise InputError(f"the time step dt must be a positive number, got {dt!r}.") from None
         if not (np.isfinite(dt) and dt > 0):
             raise InputError(f"the time step dt must be a positive number, got {dt!r}.")
+        if self._locked:
+            raise InputError("step() was called from a collision callback; change the Space there and let the "
+                             "step return (or use space.add_post_step_callback).")
+        if self.soft:
+            return self._step_soft(dt, int(n_steps))
         p = self._begin()
         inertia = self._inertia(p)
         s = System(p, self.kernel)
@@ -740,13 +428,19 @@ class Space:
         return states
 
     # --- seeing it ----------------------------------------------------------------------------------
-    def debug_draw(self, ax, *, forces: bool = True, force_scale: float | None = None, legend: bool = False):
-        """Draw the Space on a matplotlib Axes (pymunk: ``space.debug_draw(DrawOptions(ax))``).
+    def debug_draw(self, options, *, forces: bool = True, force_scale: float | None = None, legend: bool = False):
+        """Draw the Space (pymunk: ``space.debug_draw(options)``).
 
-        Disks coloured by species with a line from the centre showing each body's angle, the container,
-        and the force network (:func:`jamkit.plot.draw_on_axes`; ``force_scale`` is the reference force
-        in K_n d_S drawn at the reference width, None = the largest force of this state). Works on any
-        Axes, under any backend (Agg included). Returns the :class:`~jamkit.plot.Drawing` (its artists).
+        ``options`` is either pymunk-style drawing options (anything with ``draw_circle``: jamkit's
+        :class:`jamkit.matplotlib_util.DrawOptions` and :class:`jamkit.pygame_util.DrawOptions`, or
+        pymunk's own), which draw every shape, the container and the contact points
+        (:func:`jamkit.debug_draw.draw_space`; returns None), or a matplotlib Axes. On an Axes a packing
+        in a container is drawn as the paper's figures are: disks coloured by species with a line from
+        the centre showing each body's angle, the container, and the force network
+        (:func:`jamkit.plot.draw_on_axes`; ``force_scale`` is the reference force drawn at the reference
+        width, None = the largest force of this state); it returns the
+        :class:`~jamkit.plot.Drawing`. A scene with scenery or without a container goes through
+        ``matplotlib_util.DrawOptions(ax)`` (returned). Works under any backend (Agg included).
 
         >>> import jamkit
         >>> from matplotlib.figure import Figure
@@ -755,9 +449,21 @@ class Space:
         >>> len(d.disks.get_offsets()), len(d.forces.get_paths())
         (2, 1)
         """
+        from .debug_draw import draw_space
+
+        if hasattr(options, "draw_circle"):
+            return draw_space(self, options)
+        if self._scenery or isinstance(self._boundary, Plane) or self._packing is None:
+            from .matplotlib_util import DrawOptions
+
+            drawing = DrawOptions(options)
+            draw_space(self, drawing)
+            options.set_aspect("equal")
+            options.autoscale_view()
+            return drawing
         from .plot import draw_on_axes
 
-        return draw_on_axes(ax, self.packing, forces=forces, force_scale=force_scale, legend=legend,
+        return draw_on_axes(options, self.packing, forces=forces, force_scale=force_scale, legend=legend,
                             angles=self._angles, rattlers=False)
 
     def __repr__(self) -> str:

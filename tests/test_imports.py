@@ -169,16 +169,19 @@ def test_every_module_imports_in_a_fresh_interpreter_in_either_order():
 #: The README's layers (section "Layout"), in dependency order. A module may import from its own layer
 #: and the layers before it; ALLOWED_UPWARD lists the one deferred exception the README names.
 LAYERS = {
-    "engine": ["constants", "_version", "errors", "boundary", "law", "packing", "kernels", "kernels.layout",
+    "engine": ["constants", "_version", "errors", "boundaries", "boundaries.base", "boundaries.circle",
+               "boundaries.periodic", "boundaries.segments", "boundary", "law", "packing", "kernels", "kernels.layout",
                "kernels.numpy_ref", "kernels.numba_fast", "neighbors", "cells", "system",
                "stability"],
     "measures": ["measure", "formulas"],
     "solvers": ["relax", "relax.criterion", "relax.steplimit", "relax.fire", "relax.damped", "relax.lbfgs",
                 "relax.outcome", "relax.floor", "newton", "dynamics"],
     "protocols and scenes": ["predict", "protocols", "scenarios"],
-    "teaching facade": ["space", "bodies", "events"],
+    "teaching facade": ["space", "membership", "collisions", "bodies", "vec2d", "events", "soft", "soft.rule",
+                        "soft.kernel", "soft.reference", "soft.engine", "soft.plane", "soft.stepping", "debug_draw",
+                        "matplotlib_util", "pygame_util"],
     "I/O and runs": ["io", "runs", "ensemble", "report"],
-    "analysis": ["plot", "live", "animate", "theory_check", "reproduce", "backends", "backends.pymunk",
+    "analysis": ["plot", "live", "animate", "view", "lab", "theory_check", "reproduce", "backends", "backends.pymunk",
                  "backends.pymunk.ring", "backends.pymunk.scene", "backends.pymunk.analytics",
                  "backends.pymunk.protocols", "backends.pymunk._chipmunk", "crosscheck", "crosscheck.reference",
                  "crosscheck.tolerances"],
