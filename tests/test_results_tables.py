@@ -149,3 +149,15 @@ def test_the_stored_smoke_report_is_what_the_smoke_reproduction_prints(tmp_path)
     drift = {q: (stored[q], now[q]) for q in stored
              if abs(float(stored[q]) - float(now[q])) > _last_digit(stored[q]) * (1 + 1e-9)}
     assert not drift, f"the smoke report in docs/reproduce-smoke/ is stale: {drift}; copy the new one there"
+
+
+def test_every_benchmark_table_says_where_it_came_from():
+    """benchmarks/README.md is all measurements: each of its tables (but the index of scripts) sits right
+    below a line naming the command, commit and date it came from."""
+    text = (ROOT / "benchmarks" / "README.md").read_text(encoding="utf-8")
+    lines = text.splitlines()
+    tables = [(start, table) for start, table in _tables(text) if not table[0].startswith("| script")]
+    assert len(tables) >= 10  # the measured tables of the waves so far
+    for start, table in tables:
+        assert start > 0 and _MEASURED.match(lines[start - 1]), \
+            f"benchmarks/README.md: the table at line {start + 1} ({table[0][:60]}...) has no measured: line"
