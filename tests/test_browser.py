@@ -7,7 +7,8 @@ log entries. Numbers on the page are compared with the run's states.csv read her
 and screenshots are decoded and must show the colours the page draws (not one flat colour).
 
 Skipped, with the reason, only where /usr/bin/chromium or chromedriver is missing (``.ci/run`` installs
-both: ``apt-get install chromium chromium-driver``).
+both: ``apt-get install chromium chromium-driver``). Marked slow (a browser start and a dozen page loads,
+30-60 s on the shared machine): ``python -m pytest -m slow`` runs them, as ``.ci/run`` does.
 """
 
 from __future__ import annotations
@@ -37,6 +38,8 @@ from selenium.webdriver.support.ui import WebDriverWait  # noqa: E402
 from jamkit.lab import LabSchedule, start_lab  # noqa: E402
 from jamkit.runs import RunParams, run_compression  # noqa: E402
 from jamkit.view import COLOURS, write_view  # noqa: E402
+
+pytestmark = pytest.mark.slow
 
 FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
          "--disable-background-networking", "--disable-component-update", "--disable-sync")
