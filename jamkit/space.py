@@ -372,6 +372,13 @@ class Space(Membership, Collisions, SoftStepping):
         self.time += dt * int(n_steps)
         return self._after(s.to_packing(at_rest=False), post_solve=True)
 
+    def _no_scenery(self, what: str) -> None:
+        """Refuse a quasi-static protocol while scenery is present: it would act on the disks alone."""
+        if self._scenery:
+            raise InputError(f"{what} follows the paper's law on the disks and their container alone, and this "
+                             f"Space has {len(self._scenery)} static or kinematic shape(s) it would ignore; remove "
+                             "them (space.remove(shape)) or build the container as a boundary.")
+
     def relax(self, method: str = DEFAULT_METHOD, tol: float = DEFAULT_TOL, *, max_steps: int = 200_000,
               dt_max: float | None = None, on_limit: str = "raise", damping: str = "local",
               damping_strength: float | None = None) -> RelaxReport:
@@ -387,6 +394,7 @@ class Space(Membership, Collisions, SoftStepping):
         >>> s.relax().converged
         True
         """
+        self._no_scenery("relax")
         p = self._begin()
         q, report = relax(p, method=method, tol=tol, kernel=self.kernel, max_steps=max_steps, dt_max=dt_max,
                           on_limit=on_limit, damping=damping, damping_strength=damping_strength)
@@ -413,6 +421,7 @@ class Space(Membership, Collisions, SoftStepping):
         >>> [round(st.rho_v, 3) for st in states]
         [0.4, 0.425, 0.45]
         """
+        self._no_scenery("compress_to")
         p = self._begin()
         states = []
         for state in compress(p, rho_v, d_rho, protocol=protocol, adaptive=adaptive, method=method,

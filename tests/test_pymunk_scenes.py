@@ -13,6 +13,7 @@ import math
 import numpy as np
 import pytest
 
+import jamkit
 import jamkit as jpm  # the scripts below read as pymunk scripts
 from jamkit.errors import InputError
 from jamkit.soft.rule import SoftContact
@@ -438,3 +439,17 @@ def test_bodies_placed_into_each_other_are_pushed_apart_gently():
     for _ in range(30):
         space.step(DT)
     assert b.velocity.x == pytest.approx(300.0, rel=OMEGA_H**2)
+
+
+def test_quasi_static_protocols_refuse_a_space_with_scenery():
+    """relax and compress_to use the paper's law on the disks and their container: with scenery present
+    they would ignore it, so they refuse (and work again once it is removed)."""
+    space = jpm.Space(boundary=jamkit.CircularWall(radius=200.0))
+    floor = _floor(space, jpm, half=100.0)
+    _ball(space, jpm, 0.0, 60.0)
+    with pytest.raises(InputError, match="static or kinematic"):
+        space.relax()
+    with pytest.raises(InputError, match="static or kinematic"):
+        space.compress_to(0.1)
+    space.remove(floor)
+    assert space.relax().converged
