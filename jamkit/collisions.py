@@ -21,6 +21,7 @@ from .events import Event
 from .measure import Contacts, contacts
 from .packing import Packing
 from .soft import engine as soft_engine
+from .soft.reference import capsule_offsets
 
 if TYPE_CHECKING:  # pragma: no cover
     from .space import Space
@@ -320,13 +321,9 @@ class Collisions:
             dist = float(np.hypot(*d))
             return xi, ri, d / dist, ri + float(p.radii[j]) - dist, 1.0 / (1.0 / bi.mass + 1.0 / other.mass)
         body = other.body
-        rot = Vec2(1.0, 0.0).rotated(body._angle)
         ends = (other._offset, other._offset) if isinstance(other, Circle) else (other._a, other._b)
-        a, b = (np.asarray(body._position) + np.array(Vec2(*e).rotated(rot.angle)) for e in ends)
-        e = b - a
-        l2 = float(e @ e)
-        t = 0.0 if l2 == 0 else min(1.0, max(0.0, float((xi - a) @ e) / l2))
-        d = a + t * e - xi
+        a, b = (np.asarray(body._position) + np.array(Vec2(*e).rotated(body._angle)) for e in ends)
+        d = -capsule_offsets(xi[None, :], a[None, :], b[None, :])[0]  # from the disk to the shape
         dist = float(np.hypot(*d))
         n = d / dist if dist > 0 else np.array([0.0, -1.0])
         return xi, ri, n, ri + other.radius - dist, bi.mass

@@ -97,7 +97,7 @@ class Space(Membership, Collisions, SoftStepping):
     __slots__ = ("_packing", "_boundary", "_law", "kernel", "handlers", "_started", "_jammed", "time",
                  "_bodies", "_index", "_angles", "_pending", "_gravity", "_damping", "_collision",
                  "_open_arbiters", "_seen", "wall", "static_body", "_contact", "_omega", "_scenery",
-                 "_kinematic", "_spins", "_locked", "_deferred", "_post_step", "_ignored", "_last_step", "_placed",
+                 "_kinematic", "_spins", "_locked", "_deferred", "_post_step", "_ignored", "_placed",
                  "_stepped")
 
     def __init__(self, packing: Packing | None = None, *, boundary: Boundary | None = None,
@@ -145,7 +145,6 @@ class Space(Membership, Collisions, SoftStepping):
         self._deferred: list = []
         self._post_step: dict = {}
         self._ignored: set = set()  # contacts a begin callback declined, until they separate
-        self._last_step: tuple | None = None
         self._placed: set = set()  # contacts of bodies put into each other, pushed apart gently
         self._stepped = False  # no soft step yet: every overlap present at the first one was placed
         #: The boundary as a shape: the partner of every disk-wall contact in an :class:`Arbiter`.

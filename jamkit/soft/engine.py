@@ -16,7 +16,7 @@ from functools import lru_cache
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .reference import capsule_points, reference_forces
+from .reference import capsule_offsets, capsule_points, reference_forces
 from .rule import damping_ratio_for_elasticity
 
 __all__ = ["Scene", "StepContacts", "advance", "pair_damping"]
@@ -119,14 +119,10 @@ def _candidates(sc: Scene, skin: float, disabled: frozenset):
     s_count = sc.rad.shape[0]
     if s_count and n:
         a, b, _ = capsule_points(0.0, sc.la, sc.lb, sc.sc, sc.sphi, sc.sv, sc.sw)
-        e = b - a
-        l2 = np.einsum("sd,sd->s", e, e)
-        rel = sc.x[:, None, :] - a[None, :, :]
-        tt = np.clip(np.divide(np.einsum("nsd,sd->ns", rel, e), l2, out=np.zeros((n, s_count)), where=l2 > 0),
-                     0.0, 1.0)
-        d = rel - tt[:, :, None] * e[None, :, :]
-        near = np.hypot(d[..., 0], d[..., 1]) < sc.r[:, None] + sc.rad[None, :] + skin
-        spairs = np.argwhere(near).astype(np.int64)
+        ii, ss = (g.ravel() for g in np.meshgrid(np.arange(n), np.arange(s_count), indexing="ij"))
+        d = capsule_offsets(sc.x[ii], a[ss], b[ss])
+        near = np.hypot(d[:, 0], d[:, 1]) < sc.r[ii] + sc.rad[ss] + skin
+        spairs = np.column_stack((ii[near], ss[near])).astype(np.int64)
     else:
         spairs = np.zeros((0, 2), np.int64)
     di, ss = spairs[:, 0], spairs[:, 1]
@@ -185,7 +181,7 @@ def advance(sc: Scene, n_steps: int, h: float, omega: float, gravity, keep: floa
         keys = ([("pair", a, b) for a, b in pairs.tolist()], [("shape", a, b) for a, b in spairs.tolist()],
                 [("wall", i) for i in range(n)])
         if flagged is None:  # the step's start: overlapping and new, or placed before
-            now = {key for key, (_, _, u) in _final_overlaps(sc, pairs, spairs).items() if u > 0}
+            now = {key for key, u in _final_overlaps(sc, pairs, spairs).items() if u > 0}
             flagged = {key for key in now if key not in open_keys or key in placed}
         pdeep, sdeep, wdeep = (np.array([1.0 if key in flagged else 0.0 for key in ks]) for ks in keys)
         ptouch, stouch, wtouch = np.zeros(m, bool), np.zeros(k, bool), np.zeros(n, bool)
@@ -207,7 +203,7 @@ def advance(sc: Scene, n_steps: int, h: float, omega: float, gravity, keep: floa
                 if t_:
                     _record(touched, (kind, *key), im, la_)
         if done >= n_steps:
-            touching = {key for key, (_, _, u_end) in _final_overlaps(sc, pairs, spairs).items() if u_end > 0}
+            touching = {key for key, u in _final_overlaps(sc, pairs, spairs).items() if u > 0}
     return StepContacts(touched, touching, flagged & touching)
 
 
@@ -268,25 +264,24 @@ def overlaps(sc: Scene) -> dict:
 
 
 def _final_overlaps(sc: Scene, pairs, spairs) -> dict:
-    """Overlaps at the end of the step over the last candidate lists (they hold every touching pair)."""
+    """Overlap u of every candidate contact now (key -> u; <= 0 apart), over the candidate lists (they
+    hold every touching pair)."""
     out = {}
-    a, b, _ = capsule_points(0.0, sc.la, sc.lb, sc.sc, sc.sphi, sc.sv, sc.sw)
     if pairs.size:
         d = sc.x[pairs[:, 1]] - sc.x[pairs[:, 0]]
         if sc.period > 0:
             d -= sc.period * np.rint(d / sc.period)
         u = sc.r[pairs[:, 0]] + sc.r[pairs[:, 1]] - np.hypot(d[:, 0], d[:, 1])
-        for (i, j), uk in zip(pairs.tolist(), u):
-            out[("pair", i, j)] = (None, None, uk)
-    for i, s in spairs.tolist():
-        e = b[s] - a[s]
-        l2 = float(e @ e)
-        tt = 0.0 if l2 == 0 else min(1.0, max(0.0, float((sc.x[i] - a[s]) @ e) / l2))
-        out[("shape", i, s)] = (None, None, sc.r[i] + sc.rad[s] - float(np.hypot(*(sc.x[i] - a[s] - tt * e))))
+        out.update(((("pair", i, j), uk) for (i, j), uk in zip(pairs.tolist(), u.tolist())))
+    if spairs.size:
+        a, b, _ = capsule_points(0.0, sc.la, sc.lb, sc.sc, sc.sphi, sc.sv, sc.sw)
+        i, s = spairs[:, 0], spairs[:, 1]
+        d = capsule_offsets(sc.x[i], a[s], b[s])
+        u = sc.r[i] + sc.rad[s] - np.hypot(d[:, 0], d[:, 1])
+        out.update(((("shape", ik, sk), uk) for (ik, sk), uk in zip(spairs.tolist(), u.tolist())))
     if np.isfinite(sc.wall[0]):
         u = np.hypot(sc.x[:, 0], sc.x[:, 1]) + sc.r - sc.wall[0]
-        for i in np.flatnonzero(u > 0).tolist():
-            out[("wall", i)] = (None, None, u[i])
+        out.update(((("wall", i), u[i]) for i in np.flatnonzero(u > 0).tolist()))
     return out
 
 

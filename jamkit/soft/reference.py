@@ -11,7 +11,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["reference_forces", "capsule_points", "Touching"]
+__all__ = ["reference_forces", "capsule_points", "capsule_offsets", "Touching"]
 
 
 class Touching(NamedTuple):
@@ -50,6 +50,15 @@ def capsule_points(t, la, lb, sc, sphi, sv, sw):
     def rot(p):
         return np.column_stack((co * p[:, 0] - si * p[:, 1], si * p[:, 0] + co * p[:, 1]))
     return c + rot(la), c + rot(lb), c
+
+
+def capsule_offsets(x, a, b):
+    """x - q (K, 2): from the closest point q of each segment a-b (K, 2) to its point x (K, 2), the one
+    rule of where a disk meets a capsule (a segment of length 0 is a circle: q = a)."""
+    e = b - a
+    l2 = np.einsum("kd,kd->k", e, e)
+    t = np.clip(np.divide(np.einsum("kd,kd->k", x - a, e), l2, out=np.zeros_like(l2), where=l2 > 0), 0.0, 1.0)
+    return x - a - t[:, None] * e
 
 
 def _apply(F, T, i, r, nrm, fn, ft, on):
@@ -100,12 +109,8 @@ def reference_forces(t, x, v, w, r, inv_m, pair_zeta, pair_mu, pair_on, la, lb, 
     if s_count and n:
         a, b, c = capsule_points(t, la, lb, sc, sphi, sv, sw)
         ii, ss = (g.ravel() for g in np.meshgrid(np.arange(n), np.arange(s_count), indexing="ij"))
-        e = b[ss] - a[ss]
-        l2 = np.einsum("kd,kd->k", e, e)
-        tt = np.clip(np.divide(np.einsum("kd,kd->k", x[ii] - a[ss], e), l2, out=np.zeros_like(l2), where=l2 > 0),
-                     0.0, 1.0)
-        q = a[ss] + tt[:, None] * e
-        d = x[ii] - q
+        d = capsule_offsets(x[ii], a[ss], b[ss])
+        q = x[ii] - d
         dist = np.hypot(d[:, 0], d[:, 1])
         k = (r[ii] + rad[ss] - dist > 0) & (dist > 0)
         ii, ss, d, dist, q = ii[k], ss[k], d[k], dist[k], q[k]
