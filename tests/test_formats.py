@@ -16,6 +16,7 @@ import math
 import shlex
 import shutil
 import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -176,6 +177,60 @@ def test_ase_reads_the_forces_masses_and_positions(tmp_path):
     shift = atoms.positions[:, :2] - p.positions  # one translation for every disk, into ASE's cell from 0
     assert np.ptp(shift, axis=0).max() <= 4 * EPS * L and np.all(atoms.get_scaled_positions(wrap=False)[:, :2] < 1)
     assert atoms.pbc.tolist() == [True, True, False]
+
+
+_OVITO_READ = """
+import json, sys
+from ovito.io import import_file
+d = import_file(sys.argv[1]).compute()
+parts = d.particles
+print(json.dumps({"names": list(parts.keys()), "is2d": bool(d.cell.is2D), "pbc": list(d.cell.pbc),
+                  "radius": parts["Radius"][...].tolist(), "mass": parts["Mass"][...].tolist(),
+                  "pos": parts.positions[...].tolist(), "force": parts.forces[...].tolist()}))
+"""
+
+
+def _ovito_reads(path):
+    """What OVITO (its Python module, in a fresh interpreter: it brings Qt) reads from a file."""
+    pytest.importorskip("ovito")
+    out = subprocess.run([sys.executable, "-c", _OVITO_READ, str(path)], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-2000:]
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.parametrize("boundary", ["circle", "periodic"])
+def test_ovito_maps_radius_mass_and_forces_to_its_own_properties(tmp_path, boundary):
+    # Defect (issue 25): OVITO read 'masses' as a user property, and the species S and B got sulphur's and
+    # boron's masses. OVITO itself reads the file; its values are held to the packing's own radii and
+    # masses (pi r^2) and, with no wall, to the solver's net force (System, no io code).
+    p = scenarios.dense(30, rho_v=0.95, seed=5, boundary=boundary)
+    # off balance, so that net forces are O(K_n u) and not the relaxation's leftovers
+    p = p.replace(positions=p.positions + np.random.default_rng(0).uniform(-0.02, 0.02, size=p.positions.shape))
+    jamkit.io.write_xyz(p, tmp_path / "p.xyz")
+    got = _ovito_reads(tmp_path / "p.xyz")
+    assert {"Radius", "Mass", "Force", "Position"} <= set(got["names"])
+    # OVITO keeps radii and masses in float32: equal once rounded to float32 (the file's repr floats are exact)
+    assert np.array_equal(np.float32(got["radius"]), np.float32(p.radii))
+    assert np.array_equal(np.float32(got["mass"]), np.float32(p.masses))
+    assert got["pbc"] == [boundary == "periodic", boundary == "periodic", False]
+    if boundary == "periodic":  # the file's forces are disk-disk only; net_force adds the wall's
+        want = net_force(p)
+        # 12 significant digits are written; OVITO's Force is float64 (as in the ASE test above)
+        assert np.abs(np.array(got["force"])[:, :2] - want).max() <= 1e-11 * np.abs(want).max()
+
+
+def test_two_position_columns_make_ovito_read_a_2d_cell_and_jamkit_the_same_packing(tmp_path):
+    # Defect (issue 25): the cell was not flagged 2D. OVITO marks a cell 2D when pos has two columns
+    # (with three it keeps a 3D cell whatever the third vector); ASE needs three, so it is an option.
+    p = _frictionless("periodic")
+    jamkit.io.write_xyz(p, tmp_path / "ovito.xyz", pos_columns=2)
+    jamkit.io.write_xyz(p, tmp_path / "ase.xyz")
+    assert _ovito_reads(tmp_path / "ovito.xyz")["is2d"] and not _ovito_reads(tmp_path / "ase.xyz")["is2d"]
+    q = jamkit.load_packing(tmp_path / "ovito.xyz")
+    assert np.array_equal(q.positions, p.positions) and q.boundary == p.boundary and q.law == p.law
+    with pytest.raises(jamkit.InputError, match="pos_columns must be 3"):
+        jamkit.io.write_xyz(p, tmp_path / "bad.xyz", pos_columns=1)
+    assert not (tmp_path / "bad.xyz").exists()
 
 
 def test_foreign_files(tmp_path):

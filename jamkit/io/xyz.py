@@ -24,16 +24,29 @@ from .text import (
     text_record,
 )
 
-__all__ = ["write_xyz", "write_xyz_trajectory", "read_xyz", "read_xyz_frames"]
+__all__ = ["POS_COLUMNS", "write_xyz", "write_xyz_trajectory", "read_xyz", "read_xyz_frames"]
 
 
 # --- extended XYZ ----------------------------------------------------------------------------------
 
-def _xyz_frame(p: Packing, forces: bool, info: dict[str, str] | None = None) -> str:
+#: How many position columns :func:`write_xyz` may write: 3 (x, y, z = 0; what ASE reads) or 2 (x, y;
+#: what makes OVITO read the cell as 2D, ``SimulationCell.is2D``, and what ASE refuses).
+POS_COLUMNS = (3, 2)
+
+
+def _check_pos_columns(pos_columns) -> None:
+    if isinstance(pos_columns, bool) or pos_columns not in POS_COLUMNS:
+        raise InputError(f"pos_columns must be 3 (x, y, z = 0: ASE and OVITO read it; OVITO as a 3D cell) or 2 "
+                         f"(x, y: OVITO reads a 2D cell, ASE cannot read it), got {pos_columns!r}.")
+
+
+def _xyz_frame(p: Packing, forces: bool, info: dict[str, str] | None = None, pos_columns: int = 3) -> str:
     from ..measure import contacts
 
     n = p.n
-    cols = ["species:S:1", "pos:R:3", "radius:R:1", "masses:R:1"]
+    # radius and Mass are names OVITO maps to its standard Radius and Mass properties (so the labels S and
+    # B do not give sulphur's and boron's radii and masses); masses is the name ASE's get_masses() reads.
+    cols = ["species:S:1", f"pos:R:{pos_columns}", "radius:R:1", "masses:R:1", "Mass:R:1"]
     f = np.zeros((n, 2))
     if forces:
         c = contacts(p)
@@ -58,8 +71,9 @@ def _xyz_frame(p: Packing, forces: bool, info: dict[str, str] | None = None) -> 
     lines = [str(n), header]
     for k in range(n):
         s = "S" if p.radii[k] <= small * (1 + 1e-9) else "B"
-        row = [s, repr(float(pos[k, 0])), repr(float(pos[k, 1])), "0.0", repr(float(p.radii[k])),
-               repr(float(masses[k]))]
+        m = repr(float(masses[k]))
+        row = [s, repr(float(pos[k, 0])), repr(float(pos[k, 1])), *(["0.0"] if pos_columns == 3 else []),
+               repr(float(p.radii[k])), m, m]
         if forces:
             row += [f"{f[k, 0]:.12g}", f"{f[k, 1]:.12g}", "0.0"]
         if p.velocities is not None:
@@ -68,18 +82,24 @@ def _xyz_frame(p: Packing, forces: bool, info: dict[str, str] | None = None) -> 
     return "\n".join(lines) + "\n"
 
 
-def write_xyz(p: Packing, path: str | os.PathLike, forces: bool = True) -> None:
+def write_xyz(p: Packing, path: str | os.PathLike, forces: bool = True, *, pos_columns: int = 3) -> None:
     """Extended XYZ (OVITO, ASE), one frame; :func:`read_xyz` reads it back.
 
-    Columns: ``species`` S (small) / B (big) — labels, not sulphur and boron: the ``masses`` column
-    (m = pi r^2, areal density 1) is what ASE's ``Atoms.get_masses()`` returns — ``pos`` (z = 0),
-    ``radius``, ``forces`` (net disk-disk contact force, units K_n d_S, three columns with z = 0: ASE's
-    ``Atoms.get_forces()``; with ``forces=True``) and ``velo``
+    Columns: ``species`` S (small) / B (big) — labels, not sulphur and boron — ``pos`` (x, y and z = 0;
+    ``pos_columns=2``: x, y only, see below), ``radius`` (d_S; OVITO's Radius property), ``masses`` and
+    ``Mass`` (both m = pi r^2, areal density 1: ``masses`` is what ASE's ``Atoms.get_masses()`` returns,
+    ``Mass`` is OVITO's Mass property), ``forces`` (net disk-disk contact force, units K_n d_S, three
+    columns with z = 0: ASE's ``Atoms.get_forces()``, OVITO's Force; with ``forces=True``) and ``velo``
     (d_S per time unit, when the packing has velocities). The comment line holds the cell
     (``Lattice``; a circle's cell is its bounding square, from 0), ``pbc`` and jamkit's record:
     ``boundary``, ``boundary_size`` (R or L), ``wall_center`` (circle: the wall's centre in the file's
     frame, (R, R)), ``wall_kn``, ``wall_mu``, ``kn``, ``mu``, ``ks_ratio``, the damping coefficients
     and ``jamkit_version``. Tangential springs and spins are not written (see the module notes).
+
+    2D: the cell's third vector is (0, 0, 1) with ``pbc="T T F"`` (periodic box) or ``"F F F"``
+    (circle), z = 0 for every disk: ASE's flags for a slab periodic in x and y only (a zero third vector
+    would make OVITO's periodic analyses refuse the cell as degenerate). OVITO marks a cell 2D only when
+    ``pos`` has two columns, which ASE cannot read: ``pos_columns=2`` writes such a file for OVITO.
 
     >>> import os, tempfile, jamkit
     >>> p = jamkit.Packing([[0.0, 0.0], [0.9, 0.0]], [0.5, 0.7], boundary=jamkit.CircularWall(radius=3.0))
@@ -89,15 +109,17 @@ def write_xyz(p: Packing, path: str | os.PathLike, forces: bool = True) -> None:
     >>> q.boundary, bool(abs(q.positions - p.positions).max() <= 6 * 2.3e-16)
     (CircularWall(radius=3.0, kn=None, mu=None), True)
     """
-    atomic_write_text(path, _xyz_frame(p, forces))
+    _check_pos_columns(pos_columns)
+    atomic_write_text(path, _xyz_frame(p, forces, pos_columns=pos_columns))
 
 
 def write_xyz_trajectory(packings, path: str | os.PathLike, forces: bool = True,
-                         infos: list[dict[str, str]] | None = None) -> int:
+                         infos: list[dict[str, str]] | None = None, *, pos_columns: int = 3) -> int:
     """A multi-frame extended XYZ file (OVITO's trajectory, ASE ``read(path, index=":")``), one frame
-    per packing in order, each as :func:`write_xyz` writes it plus the ``infos`` key-values; returns the
-    number of frames."""
-    frames = [_xyz_frame(p, forces, infos[k] if infos else None) for k, p in enumerate(packings)]
+    per packing in order, each as :func:`write_xyz` writes it (``pos_columns`` as there) plus the
+    ``infos`` key-values; returns the number of frames."""
+    _check_pos_columns(pos_columns)
+    frames = [_xyz_frame(p, forces, infos[k] if infos else None, pos_columns) for k, p in enumerate(packings)]
     if not frames:
         raise InputError("a trajectory needs at least one packing.")
     atomic_write_text(path, "".join(frames))
