@@ -363,18 +363,9 @@ def test_multi_frame_writer_and_dump(tmp_path):
 LMP = shutil.which("lmp") or shutil.which("lmp_serial")
 
 
-@pytest.mark.skipif(LMP is None, reason="LAMMPS (lmp) is not installed")
-@pytest.mark.parametrize("boundary", ["circle", "periodic"])
-def test_lammps_reads_the_data_file_with_jamkit_masses_and_forces(tmp_path, boundary):
-    """LAMMPS itself reads the file with the header's own commands: every atom's mass is pi r^2 (not
-    (4/3) pi r^3), and the net force on every disk (disk-disk Hooke and, for the circle, the
-    wall/gran/region wall) equals jamkit's. Forces are sums of <= 7 terms K_n u, each overlap computed
-    from coordinates of size <= L with relative round-off ~ 4 eps, so they agree to ~ 30 eps K_n L;
-    1e3 eps K_n L leaves a 30x margin. LAMMPS prints %.17g, exact for doubles."""
-    p = scenarios.dense(60, rho_v=0.95, seed=4, boundary=boundary)
-    # off balance, so that net forces are O(K_n u) and not the relaxation's leftovers
-    shaken = p.positions + np.random.default_rng(0).uniform(-0.02, 0.02, size=p.positions.shape)
-    p = p.replace(positions=shaken, law=jamkit.LinearContact(kn=2.0))
+def _lammps_run_0(p, tmp_path) -> np.ndarray:
+    """LAMMPS reads ``p``'s data file with the header's own commands and computes its forces once (run
+    0); returns the dumped ``id mass radius fx fy`` rows (also writes tmp_path/back.data)."""
     data = tmp_path / "p.data"
     jamkit.io.write_lammps_data(p, data)
     text = data.read_text().splitlines()
@@ -392,6 +383,22 @@ def test_lammps_reads_the_data_file_with_jamkit_masses_and_forces(tmp_path, boun
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
     out = (tmp_path / "out.txt").read_text().splitlines()
     rows = np.array([[float(x) for x in ln.split()] for ln in out[out.index("ITEM: ATOMS id mass radius fx fy") + 1:]])
+    return rows
+
+
+@pytest.mark.skipif(LMP is None, reason="LAMMPS (lmp) is not installed")
+@pytest.mark.parametrize("boundary", ["circle", "periodic"])
+def test_lammps_reads_the_data_file_with_jamkit_masses_and_forces(tmp_path, boundary):
+    """LAMMPS itself reads the file with the header's own commands: every atom's mass is pi r^2 (not
+    (4/3) pi r^3), and the net force on every disk (disk-disk Hooke and, for the circle, the
+    wall/gran/region wall) equals jamkit's. Forces are sums of <= 7 terms K_n u, each overlap computed
+    from coordinates of size <= L with relative round-off ~ 4 eps, so they agree to ~ 30 eps K_n L;
+    1e3 eps K_n L leaves a 30x margin. LAMMPS prints %.17g, exact for doubles."""
+    p = scenarios.dense(60, rho_v=0.95, seed=4, boundary=boundary)
+    # off balance, so that net forces are O(K_n u) and not the relaxation's leftovers
+    shaken = p.positions + np.random.default_rng(0).uniform(-0.02, 0.02, size=p.positions.shape)
+    p = p.replace(positions=shaken, law=jamkit.LinearContact(kn=2.0))
+    rows = _lammps_run_0(p, tmp_path)
     assert np.array_equal(rows[:, 0], np.arange(1, p.n + 1))
     assert np.allclose(rows[:, 1], p.masses, rtol=4 * EPS, atol=0)
     assert np.array_equal(rows[:, 2], p.radii)
@@ -403,3 +410,24 @@ def test_lammps_reads_the_data_file_with_jamkit_masses_and_forces(tmp_path, boun
     back = read_lammps_data(tmp_path / "back.data", container=boundary)
     assert back.boundary == p.boundary  # the box, or the circle inscribed in LAMMPS's box
     assert np.array_equal(back.radii, p.radii) and np.array_equal(back.positions, p.positions)
+
+
+@pytest.mark.skipif(LMP is None, reason="LAMMPS (lmp) is not installed")
+@pytest.mark.parametrize("which", ["frictional_circle", "frictional_periodic"])
+def test_lammps_sees_a_frictional_packing_without_its_springs_as_the_header_says(tmp_path, request, which):
+    # Defect (issue 25): the header suggested the frictional pair style as if it reproduced the packing;
+    # LAMMPS then found forces up to 0.076 on a static packing. The header now says what LAMMPS does:
+    # its first forces are those of the packing without its springs. LAMMPS itself is held to that
+    # sentence, against the solver's forces (System) of the same packing with its springs removed.
+    p = request.getfixturevalue(which)
+    jamkit.io.write_lammps_data(p, tmp_path / "p.data")
+    header = [ln for ln in (tmp_path / "p.data").read_text().splitlines() if ln.startswith("#")]
+    assert any("springs" in ln and "NOT in this file" in ln for ln in header)
+    rows = _lammps_run_0(p, tmp_path)
+    bare = p.replace(spring_pairs=None, spring_vectors=None, wall_springs=None)
+    L = 2 * p.boundary.radius if which == "frictional_circle" else p.boundary.side
+    # the same bound as the frictionless comparison above (sums of <= 7 terms K_n u, round-off ~ 30 eps K_n L)
+    kn = max(p.law.kn, getattr(p.boundary, "kn", None) or 0.0)  # the stiffer of the disks and the wall
+    assert np.abs(rows[:, 3:5] - net_force(bare)[:, :2]).max() <= 1e3 * EPS * kn * L
+    if which == "frictional_circle":  # its wall has friction too: LAMMPS finds the static packing loaded
+        assert np.abs(net_force(p)[:, :2]).max() <= 1e-7 < 1e-4 <= np.abs(rows[:, 3:5]).max()

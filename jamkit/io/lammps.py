@@ -23,7 +23,7 @@ from .text import (
     text_record,
 )
 
-__all__ = ["write_lammps_data", "write_lammps_dump", "read_lammps_data"]
+__all__ = ["FRICTION_NOTE", "write_lammps_data", "write_lammps_dump", "read_lammps_data"]
 
 
 # --- LAMMPS ------------------------------------------------------------------------------------------
@@ -38,6 +38,16 @@ def _lammps_mass_density(radii: np.ndarray) -> np.ndarray:
     return 3.0 / (4.0 * radii)
 
 
+#: The header's warning for a frictional packing: what LAMMPS does without the tangential springs.
+FRICTION_NOTE = (
+    "# Friction: the tangential springs (each contact's history) are NOT in this file. LAMMPS starts",
+    "# every contact's spring at zero, so with the pair style above its first forces are those of this",
+    "# packing without its tangential forces, and a packing static in jamkit is in general not static",
+    "# in LAMMPS (each disk feels minus the net tangential force jamkit had on it). Relax it in LAMMPS",
+    "# before measuring there, or continue from jamkit's .npz file, which keeps the springs.",
+)
+
+
 def write_lammps_data(p: Packing, path: str | os.PathLike) -> None:
     """LAMMPS data file for ``atom_style sphere`` and ``dimension 2``: ``id type diameter density x y z``
     (type 1 small, 2 big; z = 0, box z in [-0.5, 0.5]), with a ``Velocities`` section when the packing
@@ -46,7 +56,8 @@ def write_lammps_data(p: Packing, path: str | os.PathLike) -> None:
     that :func:`read_lammps_data` restores the packing; a circular wall of radius R centred at the origin
     lives in the box [-R, R]^2 and the header comments give the LAMMPS commands for it
     (``region ... cylinder`` and ``fix wall/gran/region``). Spins go into the Velocities section (wz);
-    tangential springs are not written.
+    tangential springs are not written, and for a frictional packing the header says what that means
+    in LAMMPS (:data:`FRICTION_NOTE`: its first forces are the packing's without tangential forces).
 
     >>> import os, tempfile, jamkit
     >>> p = jamkit.Packing([[0.0, 0.0], [0.9, 0.0]], [0.5, 0.7], boundary=jamkit.PeriodicBox(side=4.0))
@@ -75,6 +86,8 @@ def write_lammps_data(p: Packing, path: str | os.PathLike) -> None:
               "#   fix move all nve/sphere disc    # disc: I = m r^2 / 2 as in jamkit",
               "# Units: d_S = 1 (small-disk diameter), masses pi r^2, K_n as above; the density column is",
               "# 3 / (4 r) because LAMMPS's mass is density * (4/3) pi r^3 even in 2D."]
+    if law.frictional:
+        notes += FRICTION_NOTE
     small = p.radii.min()
     dens = _lammps_mass_density(p.radii)
     lines = [title, *notes, "", f"{p.n} atoms", "2 atom types", "",
