@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import os
 import re
-import tempfile
 from pathlib import Path
 from typing import NamedTuple, Sequence
 
@@ -31,7 +30,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from .errors import InputError, RunDirectoryError
-from .io import load_packing
+from .io import atomic_output, load_packing
 from .packing import Packing
 from .plot import COLOR_MODES, SceneUnits, disk_pressure, draw_legend, draw_on_axes, max_force, picture, update_drawing
 from .runs import read_states
@@ -325,28 +324,25 @@ def animate_packings(packings: Sequence[Packing], out: str | os.PathLike, *, fps
         raise InputError(f"got {len(titles)} titles for {len(packings)} frames.")
     if curves is not None and len(curves.frame_x) != len(packings):
         raise InputError(f"curves.frame_x has {len(curves.frame_x)} entries for {len(packings)} frames.")
-    out = Path(out)
+    given, out = out, Path(out)  # Path() drops a trailing slash, which the io layer must see
     writer = _writer(out, fps)
     movie = MovieFigure(packings, color=color, force_scale=force_scale, curves=curves, titles=titles, dpi=dpi)
     from tqdm.auto import tqdm
 
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.stem}.", suffix=out.suffix, dir=out.parent)
-    os.close(fd)
-    try:
-        with writer.saving(movie.fig, tmp, dpi=dpi):
-            for k in tqdm(range(len(packings)), desc="frames", unit="frame", disable=not progress):
-                movie.show(k)
-                movie.render(writer.grab_frame)
-        os.replace(tmp, out)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        frames_dir = Path(tmp).with_suffix("").parent / (Path(tmp).stem + "_frames")
-        if frames_dir.is_dir():  # HTMLWriter's scratch directory (empty when frames are embedded)
-            for f in frames_dir.iterdir():
-                f.unlink()
-            frames_dir.rmdir()
+    # Through jamkit.io's layer: a special file or a trailing slash is refused before anything is made,
+    # the movie gets the umask's mode, and a failed movie leaves nothing behind.
+    with atomic_output(given, suffix=out.suffix) as tmp:
+        try:
+            with writer.saving(movie.fig, tmp, dpi=dpi):
+                for k in tqdm(range(len(packings)), desc="frames", unit="frame", disable=not progress):
+                    movie.show(k)
+                    movie.render(writer.grab_frame)
+        finally:
+            frames_dir = tmp.parent / (tmp.stem + "_frames")
+            if frames_dir.is_dir():  # HTMLWriter's scratch directory (empty when frames are embedded)
+                for f in frames_dir.iterdir():
+                    f.unlink()
+                frames_dir.rmdir()
     return out
 
 

@@ -4,6 +4,9 @@ errors for missing writers; the live view runs headless and updates a notebook d
 from __future__ import annotations
 
 import functools
+import os
+import socket
+import stat
 import sys
 import types
 
@@ -195,6 +198,63 @@ def test_movie_errors(tmp_path, monkeypatch):
     (tmp_path / "empty").mkdir()
     with pytest.raises(RunDirectoryError, match="no saved states"):
         animate_run(tmp_path / "empty")
+
+
+@pytest.fixture()
+def umask():
+    old = os.umask(0o022)
+    yield lambda m: os.umask(m)
+    os.umask(old)
+
+
+@pytest.mark.parametrize("name", ["m.gif", "m.html"])
+def test_a_movie_from_python_gets_the_umask_mode(tmp_path, umask, name):
+    # Defect (issue 25): animate_packings wrote into its own mkstemp file, so every movie was 0600.
+    if name.endswith(".gif"):
+        pytest.importorskip("PIL")
+    umask(0o027)
+    with open(tmp_path / "reference", "w"):  # what open() gives a new file under this umask
+        pass
+    out = animate_packings(_frames(), tmp_path / "sub" / name, progress=False, dpi=40)
+    assert stat.S_IMODE(os.stat(out).st_mode) == stat.S_IMODE(os.stat(tmp_path / "reference").st_mode) == 0o640
+
+
+def _special(tmp_path, kind):
+    f = tmp_path / f"target_{kind}.gif"
+    if kind == "fifo":
+        os.mkfifo(f)
+    elif kind == "socket":
+        s = socket.socket(socket.AF_UNIX)
+        s.bind(str(f))
+        s.close()
+    else:
+        f.mkdir()
+    return f
+
+
+@pytest.mark.parametrize("kind", ["fifo", "socket", "directory"])
+def test_a_movie_onto_a_special_file_is_refused_and_left_as_it_was(tmp_path, kind):
+    # Defect (issue 25): the movie's rename landed on whatever the path was (a FIFO became a GIF).
+    target = _special(tmp_path, kind)
+    before = stat.S_IFMT(os.lstat(target).st_mode)
+    with pytest.raises(InputError, match="not a regular file|is a directory"):
+        animate_packings(_frames(), target, progress=False, dpi=40)
+    assert stat.S_IFMT(os.lstat(target).st_mode) == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == [target.name]  # no temporary file left
+
+
+def test_a_movie_path_ending_in_a_slash_is_refused_and_a_failed_movie_leaves_nothing(tmp_path, monkeypatch):
+    with pytest.raises(InputError, match="names a directory"):
+        animate_packings(_frames(), str(tmp_path / "sub" / "m.gif") + "/", progress=False, dpi=40)
+    from matplotlib import animation
+
+    def fail(self, **kwargs):
+        raise RuntimeError("the writer broke")
+
+    monkeypatch.setattr(animation.HTMLWriter, "grab_frame", fail)
+    with pytest.raises(RuntimeError, match="the writer broke"):
+        animate_packings(_frames(), tmp_path / "new" / "m.html", progress=False, dpi=40)
+    assert not list(tmp_path.iterdir())  # neither the movie, nor its temporary file, nor the directory made
 
 
 def test_animate_run_with_curves(tmp_path):

@@ -117,14 +117,15 @@ def test_xyz_export(tmp_path):
     jamkit.io.write_xyz(p, path)
     lines = path.read_text().splitlines()
     assert int(lines[0]) == p.n and len(lines) == p.n + 2
-    assert 'Properties=species:S:1:pos:R:3:radius:R:1:masses:R:1:forces:R:3' in lines[1]
+    assert 'Properties=species:S:1:pos:R:3:radius:R:1:masses:R:1:Mass:R:1:forces:R:3' in lines[1]
     assert 'pbc="T T F"' in lines[1]
     rows = [ln.split() for ln in lines[2:]]
     assert {r[0] for r in rows} == {"S", "B"}
     data = np.array([[float(x) for x in r[1:]] for r in rows])
     assert np.array_equal(data[:, :2], p.positions)
     assert np.array_equal(data[:, 3], p.radii) and np.array_equal(data[:, 4], p.masses)
-    assert np.abs(data[:, 5:7].sum(axis=0)).max() < 1e-10 and np.all(data[:, 7] == 0)
+    assert np.array_equal(data[:, 5], p.masses)  # Mass (OVITO's name) beside masses (ASE's)
+    assert np.abs(data[:, 6:8].sum(axis=0)).max() < 1e-10 and np.all(data[:, 8] == 0)
     # species follow the radii
     assert all((r[0] == "B") == (rad > 0.5) for r, rad in zip(rows, p.radii))
 

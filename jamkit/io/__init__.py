@@ -22,7 +22,7 @@ from .digests import digests_text as digests_text
 from .digests import read_run_digests as read_run_digests
 from .digests import run_states as run_states
 from .digests import sha256_file as sha256_file
-from .files import atomic_write_bytes, atomic_write_text, check_input_file, check_writable
+from .files import atomic_output, atomic_write_bytes, atomic_write_text, check_input_file, check_writable
 from .files import new_file_mode as new_file_mode
 from .files import write_json as write_json
 from .formats import EXPORT_FORMATS, READ_FORMATS, export_run, load_packing, packing_format
@@ -36,7 +36,7 @@ from .npz import save_packing_digest as save_packing_digest
 from .npz import savez_deflated as savez_deflated
 from .xyz import read_xyz, read_xyz_frames, write_xyz, write_xyz_trajectory
 
-__all__ = ["save_packing", "load_packing", "check_writable", "check_input_file", "atomic_write_bytes",
+__all__ = ["save_packing", "load_packing", "check_writable", "check_input_file", "atomic_output", "atomic_write_bytes",
            "atomic_write_text",
            "write_xyz", "write_lammps_data", "read_xyz", "read_xyz_frames", "read_lammps_data",
            "write_xyz_trajectory", "write_lammps_dump", "export_run", "packing_format", "READ_FORMATS",

@@ -10,18 +10,20 @@ refused at once instead of blocking the reader.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import stat
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["check_writable", "check_input_file", "new_file_mode", "atomic_write_bytes", "atomic_write_text",
-           "write_json"]
+__all__ = ["check_writable", "check_input_file", "new_file_mode", "atomic_output", "atomic_write_bytes",
+           "atomic_write_text", "write_json"]
 
 
 def _exists(p: Path) -> bool:
@@ -174,9 +176,52 @@ def _make_parents(path: Path) -> list[Path]:
     return list(reversed(missing))
 
 
+@contextlib.contextmanager
+def atomic_output(path: str | os.PathLike, *, suffix: str = ".tmp") -> Iterator[Path]:
+    """A temporary file next to ``path`` for a writer that wants a file name (matplotlib's movie
+    writers): yielded as a Path, given the umask's permissions (:func:`new_file_mode`) and renamed onto
+    ``path`` when the block ends without an exception. The rules of :func:`atomic_write_bytes` hold: a
+    path ending in a separator or an existing directory, device, FIFO or socket is refused
+    (:class:`InputError`) before anything is made and left as it is; missing parents are created; if
+    the block fails, nothing is left behind (neither the temporary file nor the directories made) and an
+    operating-system error becomes :class:`InputError` naming ``path``. ``suffix`` ends the temporary
+    name (a writer may pick its format from it).
+
+    >>> import tempfile
+    >>> d = Path(tempfile.mkdtemp())
+    >>> with atomic_output(d / "sub" / "a.txt") as tmp:
+    ...     _ = tmp.write_text("x")
+    >>> sorted(p.name for p in d.rglob("*")), stat.S_IMODE(os.stat(d / "sub" / "a.txt").st_mode) == new_file_mode()
+    (['a.txt', 'sub'], True)
+    """
+    _check_file_target(path)
+    path = Path(path)
+    created: list[Path] = []
+    tmp = None
+    try:
+        created = _make_parents(path)
+        # The temporary name is bounded, so a final name near the file system's limit still works.
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name[:32]}.", suffix=suffix, dir=path.parent)
+        os.close(fd)
+        yield Path(tmp)
+        os.chmod(tmp, new_file_mode())
+        os.replace(tmp, path)
+    except BaseException as exc:
+        if tmp is not None and os.path.exists(tmp):
+            os.unlink(tmp)
+        for d in reversed(created):
+            try:
+                d.rmdir()
+            except OSError:
+                break
+        if isinstance(exc, OSError):
+            raise InputError(f"cannot write {str(path)!r} ({exc.strerror or exc}).") from None
+        raise
+
+
 def atomic_write_bytes(path: str | os.PathLike, data: bytes, *, fsync: bool = True) -> None:
     """Write ``data`` to ``path`` atomically: a temporary file in the same directory, fsync (unless
-    ``fsync=False``), rename. The one file-writing layer of jamkit; its rules:
+    ``fsync=False``), rename (:func:`atomic_output`). The one file-writing layer of jamkit; its rules:
 
     * a path ending in a slash, an existing directory, device, FIFO or socket is refused
       (:class:`InputError`) and left as it is; only a regular file is replaced;
@@ -192,32 +237,11 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes, *, fsync: bool = Tr
     ...
     jamkit.errors.InputError: output '.../sub/' ends in '/', which names a directory; give the name of ...
     """
-    _check_file_target(path)
-    path = Path(path)
-    created: list[Path] = []
-    tmp = None
-    try:
-        created = _make_parents(path)
-        # The temporary name is bounded, so a final name near the file system's limit still works.
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name[:32]}.", suffix=".tmp", dir=path.parent)
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            if fsync:
-                os.fsync(fh.fileno())
-        os.chmod(tmp, new_file_mode())
-        os.replace(tmp, path)
-    except BaseException as exc:
-        if tmp is not None and os.path.exists(tmp):
-            os.unlink(tmp)
-        for d in reversed(created):
-            try:
-                d.rmdir()
-            except OSError:
-                break
-        if isinstance(exc, OSError):
-            raise InputError(f"cannot write {str(path)!r} ({exc.strerror or exc}).") from None
-        raise
+    with atomic_output(path) as tmp, open(tmp, "wb") as fh:
+        fh.write(data)
+        fh.flush()
+        if fsync:
+            os.fsync(fh.fileno())
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:
