@@ -30,7 +30,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from .errors import InputError, RunDirectoryError
-from .io import atomic_output, load_packing
+from .io import atomic_output, load_packing, verify_run_files
 from .packing import Packing
 from .plot import COLOR_MODES, SceneUnits, disk_pressure, draw_legend, draw_on_axes, max_force, picture, update_drawing
 from .runs import read_states
@@ -356,13 +356,15 @@ def animate_run(rundir: str | os.PathLike, out: str | os.PathLike | None = None,
     beside the run's P*(Δρ_V) and Z(Δρ_V) curves from ``states.csv``; default ``out`` rundir/run.gif.
 
     The saved states are ``packings/state_XXXXX.npz`` (one every ``save_every`` states of the run).
-    Raises :class:`~jamkit.errors.RunDirectoryError` when the directory holds none.
+    Raises :class:`~jamkit.errors.RunDirectoryError` when the directory holds none, or when one is not
+    the file the run wrote (:func:`jamkit.io.verify_run_files`, checked before any frame is drawn).
     """
     rundir = Path(rundir)
     if isinstance(every, bool) or not isinstance(every, int) or every < 1:
         raise InputError(f"every must be a positive integer (use every K-th saved state), got {every!r}.")
     if not rundir.is_dir():
         raise RunDirectoryError(f"run directory {str(rundir)!r} does not exist; pass a directory 'jamkit run' wrote.")
+    verify_run_files(rundir)  # before any frame is loaded: every state's file is the one the run wrote
     files = sorted((int(m.group(1)), f) for f in (rundir / "packings").glob("state_*.npz")
                    if (m := _STATE_FILE.search(f.name)))
     if not files:

@@ -270,6 +270,22 @@ def test_animate_run_with_curves(tmp_path):
     assert out == d / "run.gif" and _gif_frames(out) == 2
 
 
+def test_animate_run_names_a_swapped_packing_before_drawing(tmp_path):
+    # Defect (issue 25): animate_run from Python checked the run's record only through states.csv, so a
+    # run directory without it went into the movie with a swapped packing.
+    d = tmp_path / "run"
+    frames = _frames()
+    for k, p in enumerate(frames):
+        save_packing(p, d / "packings" / f"state_{k:05d}.npz")
+    files = sorted((d / "packings").glob("state_*.npz"))
+    (d / "packings" / jamkit.io.RUN_DIGESTS).write_text(
+        jamkit.io.digests_text({f.name: jamkit.io.sha256_file(f) for f in files}))
+    save_packing(dense(12, 0.86, seed=3, kernel="numpy"), files[1])  # another valid packing in its place
+    with pytest.raises(RunDirectoryError, match=r"state 1 \(packings/state_00001.npz\)"):
+        animate_run(d, out=tmp_path / "m.html", progress=False)
+    assert not (tmp_path / "m.html").exists()
+
+
 def test_live_view_headless_writes_frames_and_keeps_its_force_scale(tmp_path):
     space = jamkit.Space(dense(20, 0.9, seed=2, kernel="numpy"), kernel="numpy")
     view = LiveView(space, out_dir=tmp_path, figsize=(5, 4), dpi=40)
