@@ -133,8 +133,10 @@ class Packing:
 
     Parameters
     ----------
-    positions : (N, 2) disk centres, real numbers in units of d_S (integers are converted; complex, text
-        or NaN are refused). Circular wall: every centre within the wall, |x| <= R (to round-off).
+    positions : (N, 2) disk centres, real numbers in units of d_S (integers are converted; complex,
+        boolean, text or NaN are refused; float16 and float32 are refused with the rounding they already
+        carry). Circular wall: every disk at least partly inside, |x| < R + r (to round-off; a soft wall
+        lets a pressed centre pass R).
         Periodic: any values, stored wrapped into [0, L)^2. No two centres may coincide (closer than
         ``COINCIDENT_FRACTION`` of the smallest diameter); overlapping disks are fine.
     radii : (N,) positive radii, units of d_S.
