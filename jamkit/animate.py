@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import os
 import re
-import tempfile
 from pathlib import Path
 from typing import NamedTuple, Sequence
 
@@ -31,7 +30,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from .errors import InputError, RunDirectoryError
-from .io import load_packing
+from .io import atomic_output, load_packing, verify_run_files
 from .packing import Packing
 from .plot import COLOR_MODES, SceneUnits, disk_pressure, draw_legend, draw_on_axes, max_force, picture, update_drawing
 from .runs import read_states
@@ -325,28 +324,25 @@ def animate_packings(packings: Sequence[Packing], out: str | os.PathLike, *, fps
         raise InputError(f"got {len(titles)} titles for {len(packings)} frames.")
     if curves is not None and len(curves.frame_x) != len(packings):
         raise InputError(f"curves.frame_x has {len(curves.frame_x)} entries for {len(packings)} frames.")
-    out = Path(out)
+    given, out = out, Path(out)  # Path() drops a trailing slash, which the io layer must see
     writer = _writer(out, fps)
     movie = MovieFigure(packings, color=color, force_scale=force_scale, curves=curves, titles=titles, dpi=dpi)
     from tqdm.auto import tqdm
 
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.stem}.", suffix=out.suffix, dir=out.parent)
-    os.close(fd)
-    try:
-        with writer.saving(movie.fig, tmp, dpi=dpi):
-            for k in tqdm(range(len(packings)), desc="frames", unit="frame", disable=not progress):
-                movie.show(k)
-                movie.render(writer.grab_frame)
-        os.replace(tmp, out)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        frames_dir = Path(tmp).with_suffix("").parent / (Path(tmp).stem + "_frames")
-        if frames_dir.is_dir():  # HTMLWriter's scratch directory (empty when frames are embedded)
-            for f in frames_dir.iterdir():
-                f.unlink()
-            frames_dir.rmdir()
+    # Through jamkit.io's layer: a special file or a trailing slash is refused before anything is made,
+    # the movie gets the umask's mode, and a failed movie leaves nothing behind.
+    with atomic_output(given, suffix=out.suffix) as tmp:
+        try:
+            with writer.saving(movie.fig, tmp, dpi=dpi):
+                for k in tqdm(range(len(packings)), desc="frames", unit="frame", disable=not progress):
+                    movie.show(k)
+                    movie.render(writer.grab_frame)
+        finally:
+            frames_dir = tmp.parent / (tmp.stem + "_frames")
+            if frames_dir.is_dir():  # HTMLWriter's scratch directory (empty when frames are embedded)
+                for f in frames_dir.iterdir():
+                    f.unlink()
+                frames_dir.rmdir()
     return out
 
 
@@ -360,13 +356,15 @@ def animate_run(rundir: str | os.PathLike, out: str | os.PathLike | None = None,
     beside the run's P*(Δρ_V) and Z(Δρ_V) curves from ``states.csv``; default ``out`` rundir/run.gif.
 
     The saved states are ``packings/state_XXXXX.npz`` (one every ``save_every`` states of the run).
-    Raises :class:`~jamkit.errors.RunDirectoryError` when the directory holds none.
+    Raises :class:`~jamkit.errors.RunDirectoryError` when the directory holds none, or when one is not
+    the file the run wrote (:func:`jamkit.io.verify_run_files`, checked before any frame is drawn).
     """
     rundir = Path(rundir)
     if isinstance(every, bool) or not isinstance(every, int) or every < 1:
         raise InputError(f"every must be a positive integer (use every K-th saved state), got {every!r}.")
     if not rundir.is_dir():
         raise RunDirectoryError(f"run directory {str(rundir)!r} does not exist; pass a directory 'jamkit run' wrote.")
+    verify_run_files(rundir)  # before any frame is loaded: every state's file is the one the run wrote
     files = sorted((int(m.group(1)), f) for f in (rundir / "packings").glob("state_*.npz")
                    if (m := _STATE_FILE.search(f.name)))
     if not files:
