@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .boundaries.union import neighbour_lists
 from .constants import CONTACT_FORCE_FRACTION, CONTACT_OVERLAP, CONTACT_ROUNDOFF, ZERO_PRESSURE
 from .errors import InputError
 from .neighbors import carry_springs, contact_pairs
@@ -268,207 +269,23 @@ def is_jammed(p_star: float) -> bool:
 
 # --- exact area of the union of disks, clipped to the container (Eq. 6) ---------------------------
 
-def _merge(intervals: list[tuple[float, float]]) -> list[tuple[float, float]]:
-    """Union of angular intervals, each given as (start, end) with end - start in (0, 2 pi]."""
-    pieces = []
-    for a, b in intervals:
-        if b - a >= 2 * math.pi:
-            return [(0.0, 2 * math.pi)]
-        width = b - a
-        a %= 2 * math.pi
-        b = a + width
-        if b > 2 * math.pi:
-            pieces += [(a, 2 * math.pi), (0.0, b - 2 * math.pi)]
-        else:
-            pieces.append((a, b))
-    pieces.sort()
-    out: list[list[float]] = []
-    for a, b in pieces:
-        if out and a <= out[-1][1]:
-            out[-1][1] = max(out[-1][1], b)
-        else:
-            out.append([a, b])
-    return [(a, b) for a, b in out]
-
-
-def _complement(merged: list[tuple[float, float]]) -> list[tuple[float, float]]:
-    if not merged:
-        return [(0.0, 2 * math.pi)]
-    gaps, start = [], 0.0
-    for a, b in merged:
-        if a > start:
-            gaps.append((start, a))
-        start = b
-    if start < 2 * math.pi:
-        gaps.append((start, 2 * math.pi))
-    return gaps
-
-
-def _arc_term(cx: float, cy: float, r: float, t1: float, t2: float) -> float:
-    """(1/2) integral of (x dy - y dx) along the ccw arc of circle (c, r) from t1 to t2 (Green)."""
-    return 0.5 * (r * r * (t2 - t1) + r * (cx * (math.sin(t2) - math.sin(t1)) - cy * (math.cos(t2) - math.cos(t1))))
-
-
-def _overlapping_neighbours(p: Packing) -> list[list[int]]:
-    """For each disk, the indices of the disks it overlaps (geometric overlap, u > 0)."""
-    neigh: list[list[int]] = [[] for _ in range(p.n)]
-    for i, j in contact_pairs(p.positions, p.radii, p.boundary):
-        neigh[i].append(j)
-        neigh[j].append(i)
-    return neigh
-
-
-def _triangle_in_circle(ax: float, ay: float, bx: float, by: float, r: float) -> float:
-    """Signed area of (disk of radius r at the origin) ∩ (triangle 0, a, b)."""
-    dx, dy = bx - ax, by - ay
-    qa = dx * dx + dy * dy
-    if qa == 0.0:
-        return 0.0
-    qb = 2.0 * (ax * dx + ay * dy)
-    qc = ax * ax + ay * ay - r * r
-    cuts = [0.0]
-    disc = qb * qb - 4.0 * qa * qc
-    if disc <= 0.0:
-        # The segment's line misses the open disk or is tangent to it (the bounding square's edges are):
-        # the whole piece is a sector. The midpoint test below would count a tangent edge as inside.
-        return 0.5 * r * r * math.atan2(ax * by - ay * bx, ax * bx + ay * by)
-    if disc > 0.0:
-        sq = math.sqrt(disc)
-        cuts += [t for t in ((-qb - sq) / (2 * qa), (-qb + sq) / (2 * qa)) if 0.0 < t < 1.0]
-    cuts.append(1.0)
-    total = 0.0
-    for t0, t1 in zip(cuts, cuts[1:]):
-        px, py, qx, qy = ax + t0 * dx, ay + t0 * dy, ax + t1 * dx, ay + t1 * dy
-        tm = 0.5 * (t0 + t1)
-        mx, my = ax + tm * dx, ay + tm * dy
-        cross, dot = px * qy - py * qx, px * qx + py * qy
-        if mx * mx + my * my <= r * r:
-            total += 0.5 * cross          # the chord piece lies inside the disk: a triangle
-        else:
-            total += 0.5 * r * r * math.atan2(cross, dot)  # outside: a circular sector
-    return total
-
-
-def _union_area_power(p: Packing, walls: np.ndarray | None = None) -> float:
-    """Union area as the sum over disks of |disk_i ∩ power cell_i| (exact; local, so periodic-safe).
-
-    The power (Laguerre) cells partition the plane and a point of the union lies in the disk of its
-    own cell, so the pieces are disjoint and cover the union. Only overlapping neighbours bound a disk's
-    piece: the radical line with neighbour j sits at distance (d^2 + r_i^2 - r_j^2) / 2d from c_i.
-    ``walls`` (W, 3) rows (n_x, n_y, c): flat walls n.x <= c that clip every piece as well (a box's
-    walls, so that the union is clipped to the container; its pieces stay convex polygons).
-    """
-    pos, rad = p.positions, p.radii
-    neigh = _overlapping_neighbours(p)
-    total = 0.0
-    for i in range(p.n):
-        r = rad[i]
-        b = 2.0 * r  # a square around the disk, not tangent to it (tangency would confuse the inside test)
-        poly = [(-b, -b), (b, -b), (b, b), (-b, b)]
-        for j in neigh[i]:
-            ex, ey = p.boundary.displacement(pos[j] - pos[i])
-            d = math.hypot(ex, ey)
-            h = (d * d + r * r - rad[j] ** 2) / (2 * d)
-            ex, ey = ex / d, ey / d
-            poly = _clip(poly, ex, ey, h)
-            if not poly:
-                break
-        for nx, ny, c in (() if walls is None else walls):
-            if not poly:
-                break
-            poly = _clip(poly, nx, ny, c - nx * pos[i, 0] - ny * pos[i, 1])  # the wall seen from c_i
-        for k in range(len(poly)):
-            (ax, ay), (bx, by) = poly[k], poly[(k + 1) % len(poly)]
-            total += _triangle_in_circle(ax, ay, bx, by, r)
-    return total
-
-
-def _clip(poly, ex: float, ey: float, h: float):
-    """Sutherland-Hodgman: the part of convex polygon ``poly`` with x.e <= h."""
-    out = []
-    for k in range(len(poly)):
-        (ax, ay), (bx, by) = poly[k], poly[(k + 1) % len(poly)]
-        sa, sb = ax * ex + ay * ey - h, bx * ex + by * ey - h
-        if sa <= 0:
-            out.append((ax, ay))
-        if (sa < 0 < sb) or (sb < 0 < sa):
-            t = sa / (sa - sb)
-            out.append((ax + t * (bx - ax), ay + t * (by - ay)))
-    return out
-
-
 def union_area(p: Packing) -> float:
-    """Exact area of the union of the disks, clipped to the container.
+    """Exact area of the union of the disks, clipped to the container (units d_S^2).
 
-    Circular container: Green's theorem on the boundary of (union of disks) ∩ container — arcs of each
-    disk circle that lie inside the container and inside no other disk, plus the arcs of the container
-    inside some disk. Periodic box: the sum of disk ∩ power-cell areas (:func:`_union_area_power`); a box
-    of flat walls: the same pieces clipped by its walls.
-    Triple and higher overlaps are handled exactly (no pair-lens approximation).
+    The boundary clips by its own shape (:meth:`~jamkit.boundaries.base.Boundary.union_area`): circular
+    container, Green's theorem on the boundary of (union of disks) ∩ container (arcs of each disk circle
+    inside the container and inside no other disk, plus the arcs of the container inside some disk);
+    periodic box, the sum of disk ∩ power-cell areas; a box of flat walls, the same pieces clipped by its
+    walls. Triple and higher overlaps are handled exactly (no pair-lens approximation).
+
+    >>> import jamkit
+    >>> p = jamkit.Packing([[0.0, 0.0]], [0.5], boundary=jamkit.CircularWall(radius=3.0))
+    >>> round(float(union_area(p)) / math.pi, 12)
+    0.25
     """
-    try:
-        clipped = _UNION_AREA[p.boundary.kind]
-    except KeyError:
-        raise InputError(f"the exact union area is not implemented for a {p.boundary.kind!r} boundary; "
-                         f"it is for {', '.join(_UNION_AREA)}.") from None
-    return clipped(p)
+    overlapping = contact_pairs(p.positions, p.radii, p.boundary)  # geometric overlap, u > 0
+    return p.boundary.union_area(p.positions, p.radii, neighbour_lists(overlapping, p.n))
 
-
-def _union_area_box(p: Packing) -> float:
-    """The power-cell pieces (:func:`_union_area_power`) clipped by the box's flat walls as well."""
-    return _union_area_power(p, p.boundary.walls)
-
-
-def _union_area_circle(p: Packing) -> float:
-    """Green's theorem on (union of disks) ∩ (circle of radius R = size centred at the origin)."""
-    pos, rad, R = p.positions, p.radii, p.boundary.size
-    neigh = _overlapping_neighbours(p)
-    total = 0.0
-    wall_arcs = []
-    for i in range(p.n):
-        cx, cy, r = pos[i, 0], pos[i, 1], rad[i]
-        covered = []
-        inside_other = False
-        for j in neigh[i]:
-            dx, dy = pos[j, 0] - cx, pos[j, 1] - cy
-            d = math.hypot(dx, dy)
-            if d + r <= rad[j]:
-                inside_other = True
-                break
-            if d + rad[j] <= r:
-                continue
-            beta = math.acos(max(-1.0, min(1.0, (r * r + d * d - rad[j] ** 2) / (2 * r * d))))
-            phi0 = math.atan2(dy, dx)
-            covered.append((phi0 - beta, phi0 + beta))
-        if inside_other:
-            continue
-        d = math.hypot(cx, cy)
-        if d + r > R:  # part of circle i lies outside: "covered" by the exterior of the container
-            if d == 0.0 or r - d >= R:
-                cw = -1.0
-            else:
-                cw = (R * R - d * d - r * r) / (2 * d * r)
-            if cw <= -1.0:
-                continue
-            beta = math.acos(min(1.0, cw))
-            phi0 = math.atan2(cy, cx)
-            covered.append((phi0 - beta, phi0 + beta))
-            # The container arc inside disk i. Here |R - d| < r (d + r > R, and cw > -1 means R > |d - r|),
-            # so cc = (R^2 + d^2 - r^2) / (2 R d) < 1: the arc is never empty.
-            cc = (R * R + d * d - r * r) / (2 * R * d)
-            b2 = math.acos(max(-1.0, cc))
-            wall_arcs.append((phi0 - b2, phi0 + b2))
-        for a, b in _complement(_merge(covered)):
-            total += _arc_term(cx, cy, r, a, b)
-    for a, b in _merge(wall_arcs):
-        total += 0.5 * R * R * (b - a)
-    return total
-
-
-
-#: The clipping of the exact union area, one per boundary (by its registry name, jamkit.boundary.BOUNDARIES):
-#: each boundary shape needs its own geometry, and a boundary without an entry is refused by name.
-_UNION_AREA = {"circle": _union_area_circle, "periodic": _union_area_power, "box": _union_area_box}
 
 def packing_fraction(p: Packing) -> float:
     """Volume fraction :math:`\\varphi` = (area of the union of the disks, clipped to the container) / A*.

@@ -151,7 +151,7 @@ MUTANTS: tuple[Mutant, ...] = (
         Edit("jamkit/measure.py", "need = 2 if p.law.frictional else 3", "need = 2 if p.law.frictional else 2"),
     )),
     Mutant("union_area_clipping", "the union area is not clipped to the container", (
-        Edit("jamkit/measure.py", "        if d + r > R:  # part of circle i lies outside",
+        Edit("jamkit/boundaries/circle.py", "        if d + r > R:  # part of circle i lies outside",
              "        if False:  # part of circle i lies outside"),
     )),
     Mutant("k_star_stencil", "K* (runs and theory-check) with second-order one-sided ends instead of first-order", (

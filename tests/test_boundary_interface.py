@@ -130,9 +130,18 @@ def test_wall_contacts_skin_lists_potential_contacts():
 
 
 def test_every_registered_boundary_has_its_union_area_clipping():
-    """The exact union area clips by boundary shape (jamkit.measure._UNION_AREA, by registry name): a
-    boundary added to BOUNDARIES without its clipping fails here, not in a user's packing_fraction."""
-    import importlib
+    """The exact union area clips by boundary shape (each boundary's own Boundary.union_area): a boundary
+    added to BOUNDARIES without its clipping fails here, not in a user's packing_fraction; and a boundary
+    without one is refused with a sentence, not measured with another shape's clipping."""
+    from jamkit.measure import union_area
 
-    measure = importlib.import_module("jamkit.measure")  # jamkit.measure is also the function
-    assert set(measure._UNION_AREA) == set(BOUNDARIES)
+    missing = [kind for kind, cls in BOUNDARIES.items() if cls.union_area is Boundary.union_area]
+    assert not missing, f"no union-area clipping for {missing}"
+
+    class Shapeless(jamkit.PeriodicBox):
+        kind = "shapeless"
+        union_area = Boundary.union_area
+
+    p = jamkit.Packing([[1.0, 1.0]], [0.5], boundary=Shapeless(side=4.0))
+    with pytest.raises(jamkit.errors.InputError, match="not implemented for a 'shapeless' boundary"):
+        union_area(p)

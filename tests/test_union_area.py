@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 import jamkit
-from jamkit.measure import _union_area_power, contact_number_density, force_distribution, union_area
+from jamkit.boundaries.union import neighbour_lists, power_cell_union_area
+from jamkit.measure import contact_number_density, force_distribution, union_area
+from jamkit.neighbors import contact_pairs
 from jamkit.scenarios import dense
 
 
@@ -37,7 +39,8 @@ def test_green_and_power_cell_methods_agree_on_a_dense_packing():
     triple overlaps, moved away from the wall so that both apply: round-off only (~N eps)."""
     p = dense(200, 1.1, seed=3)
     q = p.replace(boundary=jamkit.CircularWall(radius=p.boundary.radius + 2.0))
-    a, b = union_area(q), _union_area_power(q)
+    neighbours = neighbour_lists(contact_pairs(q.positions, q.radii, q.boundary), q.n)
+    a, b = union_area(q), power_cell_union_area(q.positions, q.radii, neighbours, q.boundary.displacement)
     assert a == pytest.approx(b, rel=1e-12)
     assert a < q.disk_area  # overlaps are removed once
 

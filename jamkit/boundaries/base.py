@@ -3,9 +3,10 @@
 Code outside the ``boundaries`` package (and the kernels, which take plain arrays) never asks which
 boundary it has; it asks the boundary (:class:`Boundary`): minimum image, wrapping, area and rescaling,
 the disk-wall contacts (:meth:`Boundary.wall_contacts`, the one Python copy of each wall rule), the wall's
-own contact law, the kernels' descriptor, validation and random placement of disks, drawing, and the
-file records. Each boundary is one file of this package (``circle``, ``periodic``, ``segments``) and one
-entry in :data:`jamkit.boundaries.BOUNDARIES`; the kernels carry one branch per kernel code.
+own contact law, the kernels' descriptor, the exact union area clipped to its shape
+(:meth:`Boundary.union_area`), validation and random placement of disks, drawing, and the file records.
+Each boundary is one file of this package (``circle``, ``periodic``, ``segments``) and one entry in
+:data:`jamkit.boundaries.BOUNDARIES`; the kernels carry one branch per kernel code.
 """
 
 from __future__ import annotations
@@ -207,6 +208,15 @@ class Boundary(ABC):
     @abstractmethod
     def kernel_args(self) -> KernelBoundary:
         """The (code, size) the force kernels read."""
+
+    # --- measures ---------------------------------------------------------------------------------
+    def union_area(self, positions: np.ndarray, radii: np.ndarray, neighbours: list[list[int]]) -> float:
+        """Exact area (units d_S^2) of the union of the disks clipped to the region the disks live in, the
+        numerator of phi (:func:`jamkit.measure.packing_fraction`); ``neighbours[i]`` lists the disks that
+        disk i overlaps (:func:`~jamkit.boundaries.union.neighbour_lists`). Each boundary clips by its own
+        shape; a boundary without the method is refused with InputError."""
+        raise InputError(f"the exact union area is not implemented for a {self.kind!r} boundary; it is for "
+                         f"the boundaries of jamkit.boundaries.BOUNDARIES.")
 
     # --- disks --------------------------------------------------------------------------------------
     @abstractmethod

@@ -26,7 +26,7 @@ from .base import (
     wall_mu,
 )
 
-__all__ = ["CircularWall", "circle_wall_contacts"]
+__all__ = ["CircularWall", "circle_wall_contacts", "circle_union_area"]
 
 
 def circle_wall_contacts(positions: np.ndarray, radii: np.ndarray, radius: float, skin: float = 0.0) -> WallContacts:
@@ -49,6 +49,102 @@ def circle_wall_contacts(positions: np.ndarray, radii: np.ndarray, radius: float
     normal = np.column_stack((positions[k, 0] / safe, positions[k, 1] / safe))
     return WallContacts(k, uk, normal, radii[k] - 0.5 * uk, rk, np.zeros(k.shape[0], np.int64))
 
+
+# --- exact area of the union of disks inside the circle (Green's theorem on boundary arcs) ---------
+
+def _merge(intervals: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """Union of angular intervals, each given as (start, end) with end - start in (0, 2 pi]."""
+    pieces = []
+    for a, b in intervals:
+        if b - a >= 2 * math.pi:
+            return [(0.0, 2 * math.pi)]
+        width = b - a
+        a %= 2 * math.pi
+        b = a + width
+        if b > 2 * math.pi:
+            pieces += [(a, 2 * math.pi), (0.0, b - 2 * math.pi)]
+        else:
+            pieces.append((a, b))
+    pieces.sort()
+    out: list[list[float]] = []
+    for a, b in pieces:
+        if out and a <= out[-1][1]:
+            out[-1][1] = max(out[-1][1], b)
+        else:
+            out.append([a, b])
+    return [(a, b) for a, b in out]
+
+
+def _complement(merged: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """The gaps in [0, 2 pi) between merged angular intervals (the uncovered arcs)."""
+    if not merged:
+        return [(0.0, 2 * math.pi)]
+    gaps, start = [], 0.0
+    for a, b in merged:
+        if a > start:
+            gaps.append((start, a))
+        start = b
+    if start < 2 * math.pi:
+        gaps.append((start, 2 * math.pi))
+    return gaps
+
+
+def _arc_term(cx: float, cy: float, r: float, t1: float, t2: float) -> float:
+    """(1/2) integral of (x dy - y dx) along the ccw arc of circle (c, r) from t1 to t2 (Green)."""
+    return 0.5 * (r * r * (t2 - t1) + r * (cx * (math.sin(t2) - math.sin(t1)) - cy * (math.cos(t2) - math.cos(t1))))
+
+
+def circle_union_area(positions: np.ndarray, radii: np.ndarray, neighbours: list[list[int]], radius: float) -> float:
+    """Exact area (d_S^2) of (union of disks) ∩ (circle of ``radius`` R centred at the origin), by Green's
+    theorem, :math:`A = \\frac12 \\oint (x\\,dy - y\\,dx)` over the boundary of the clipped union: the arcs
+    of each disk circle inside the container and inside no other disk (``neighbours[i]``: the disks that
+    disk i overlaps), plus the arcs of the container inside some disk. Triple overlaps are exact.
+
+    >>> round(float(circle_union_area(np.array([[0.0, 0.0]]), np.array([0.5]), [[]], 3.0)) / math.pi, 12)
+    0.25
+    """
+    pos, rad, R = positions, radii, radius
+    neigh = neighbours
+    total = 0.0
+    wall_arcs = []
+    for i in range(pos.shape[0]):
+        cx, cy, r = pos[i, 0], pos[i, 1], rad[i]
+        covered = []
+        inside_other = False
+        for j in neigh[i]:
+            dx, dy = pos[j, 0] - cx, pos[j, 1] - cy
+            d = math.hypot(dx, dy)
+            if d + r <= rad[j]:
+                inside_other = True
+                break
+            if d + rad[j] <= r:
+                continue
+            beta = math.acos(max(-1.0, min(1.0, (r * r + d * d - rad[j] ** 2) / (2 * r * d))))
+            phi0 = math.atan2(dy, dx)
+            covered.append((phi0 - beta, phi0 + beta))
+        if inside_other:
+            continue
+        d = math.hypot(cx, cy)
+        if d + r > R:  # part of circle i lies outside: "covered" by the exterior of the container
+            if d == 0.0 or r - d >= R:
+                cw = -1.0
+            else:
+                cw = (R * R - d * d - r * r) / (2 * d * r)
+            if cw <= -1.0:
+                continue
+            beta = math.acos(min(1.0, cw))
+            phi0 = math.atan2(cy, cx)
+            covered.append((phi0 - beta, phi0 + beta))
+            # The container arc inside disk i. Here |R - d| < r (d + r > R, and cw > -1 means R > |d - r|),
+            # so cc = (R^2 + d^2 - r^2) / (2 R d) < 1: the arc is never empty.
+            cc = (R * R + d * d - r * r) / (2 * R * d)
+            b2 = math.acos(max(-1.0, cc))
+            wall_arcs.append((phi0 - b2, phi0 + b2))
+        for a, b in _complement(_merge(covered)):
+            total += _arc_term(cx, cy, r, a, b)
+    for a, b in _merge(wall_arcs):
+        total += 0.5 * R * R * (b - a)
+    return total
 
 
 @dataclass(frozen=True)
@@ -99,6 +195,10 @@ class CircularWall(Boundary):
 
     def wall_contacts(self, positions: np.ndarray, radii: np.ndarray, skin: float = 0.0) -> WallContacts:
         return circle_wall_contacts(positions, radii, self.radius, skin)
+
+    def union_area(self, positions: np.ndarray, radii: np.ndarray, neighbours: list[list[int]]) -> float:
+        """The union of the disks clipped to the circle: :func:`circle_union_area` (arcs, Green's theorem)."""
+        return circle_union_area(positions, radii, neighbours, self.radius)
 
     def wall_law(self, law) -> WallLaw:
         kn = law.kn if self.kn is None else self.kn

@@ -9,6 +9,7 @@ import numpy as np
 
 from ..errors import InputError
 from .base import KERNEL_PERIODIC, Boundary, Cell, DiskImages, KernelBoundary, LammpsBox, positive
+from .union import power_cell_union_area
 
 __all__ = ["PeriodicBox"]
 
@@ -67,6 +68,11 @@ class PeriodicBox(Boundary):
     @property
     def kernel_args(self) -> KernelBoundary:
         return KernelBoundary(KERNEL_PERIODIC, self.side)
+
+    def union_area(self, positions: np.ndarray, radii: np.ndarray, neighbours: list[list[int]]) -> float:
+        """The union of the disks by power cells over minimum-image separations
+        (:func:`~jamkit.boundaries.union.power_cell_union_area`); nothing to clip."""
+        return power_cell_union_area(positions, radii, neighbours, self.displacement)
 
     def check_disks(self, positions: np.ndarray, radii: np.ndarray) -> np.ndarray:
         """Disk diameters below the side (a disk must not touch its own image); positions wrapped into

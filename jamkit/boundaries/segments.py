@@ -39,6 +39,7 @@ from .base import (
     positive,
     wall_mu,
 )
+from .union import power_cell_union_area
 
 __all__ = ["SegmentBox", "segment_wall_contacts"]
 
@@ -196,6 +197,11 @@ class SegmentBox(Boundary):
     @property
     def kernel_args(self) -> KernelBoundary:
         return KernelBoundary(KERNEL_SEGMENTS, self.size, tuple(float(x) for x in self.walls.ravel()))
+
+    def union_area(self, positions: np.ndarray, radii: np.ndarray, neighbours: list[list[int]]) -> float:
+        """The power-cell pieces of the disks (:func:`~jamkit.boundaries.union.power_cell_union_area`),
+        each clipped by the box's edges, the half-planes n_s.x <= c_s of :attr:`walls`."""
+        return power_cell_union_area(positions, radii, neighbours, self.displacement, self.walls)
 
     # --- disks --------------------------------------------------------------------------------------
     def check_disks(self, positions: np.ndarray, radii: np.ndarray) -> np.ndarray:
