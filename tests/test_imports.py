@@ -185,7 +185,8 @@ LAYERS = {
                  "backends.pymunk.ring", "backends.pymunk.scene", "backends.pymunk.analytics",
                  "backends.pymunk.protocols", "backends.pymunk._chipmunk", "crosscheck", "crosscheck.reference",
                  "crosscheck.tolerances"],
-    "command line": ["cli", "__main__"],
+    "command line": ["cli", "cli.options", "cli.parsers", "cli.commands", "cli.run_commands", "cli.__main__",
+                     "__main__"],
 }
 ALLOWED_UPWARD = {("jamkit.space", "jamkit.plot")}  # Space.debug_draw, imported when called
 
