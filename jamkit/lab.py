@@ -353,11 +353,14 @@ def lab_html(schedule: LabSchedule | None = None) -> str:
 
 
 def _handler(lab: Lab, page: bytes) -> type[BaseHTTPRequestHandler]:
+    """The request handler class of a lab: GET / (the page), GET api/states, POST api/compress."""
     class Handler(BaseHTTPRequestHandler):
+        """The lab's three routes; every error is JSON ``{"error": sentence}`` with its HTTP status."""
+
         server_version = "jamkit-lab"
 
         def log_message(self, format, *args):  # noqa: A002 - http.server's name; polling would flood the terminal
-            pass
+            """Silent: the page polls several times a second, which would flood the terminal."""
 
         def _send(self, status: int, body: bytes, kind: str) -> None:
             self.send_response(status)
@@ -371,6 +374,7 @@ def _handler(lab: Lab, page: bytes) -> type[BaseHTTPRequestHandler]:
             self._send(status, json.dumps(obj, allow_nan=False).encode("utf-8"), "application/json; charset=utf-8")
 
         def do_GET(self):  # noqa: N802 - http.server's name
+            """The page at /, and at api/states?job=ID&since=K the job's states from state K on."""
             url = urlsplit(self.path)
             if url.path in ("/", "/index.html"):
                 return self._send(HTTPStatus.OK, page, "text/html; charset=utf-8")
@@ -390,6 +394,7 @@ def _handler(lab: Lab, page: bytes) -> type[BaseHTTPRequestHandler]:
                 return self._json(HTTPStatus.NOT_FOUND, {"error": str(exc)})
 
         def do_POST(self):  # noqa: N802 - http.server's name
+            """api/compress: start a compression of the form's (or JSON's) n and mu; answers its job ID."""
             if urlsplit(self.path).path != "/api/compress":
                 return self._json(HTTPStatus.NOT_FOUND, {"error": "post to api/compress."})
             try:
@@ -432,6 +437,7 @@ class LabServer:
         self._thread.start()
 
     def close(self) -> None:
+        """Stop the running compression after its current state, then the server and its thread."""
         self.lab.close()
         self.httpd.shutdown()
         self.httpd.server_close()

@@ -52,6 +52,7 @@ class Contacts:
 
     @property
     def n_contacts(self) -> int:
+        """N_C, the number of disk-disk contacts (M)."""
         return int(self.pairs.shape[0])
 
 

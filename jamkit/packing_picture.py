@@ -69,6 +69,7 @@ class SceneUnits(NamedTuple):
 
     @classmethod
     def of(cls, packing: Packing) -> "SceneUnits":
+        """The units of ``packing``: d_S = 2 r_min and its law's K_n."""
         return cls(2.0 * float(packing.radii.min()), float(packing.law.kn))
 
     @property

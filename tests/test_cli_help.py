@@ -64,3 +64,54 @@ def test_python_dash_m_jamkit():
     r = subprocess.run([sys.executable, "-m", "jamkit", "compress", "--help"], capture_output=True, text=True,
                        timeout=120)
     assert r.returncode == 0 and "--rho-start" in r.stdout
+
+
+def _choices(parser: argparse.ArgumentParser, dest: str) -> tuple:
+    return tuple(next(a for a in parser._actions if a.dest == dest).choices)
+
+
+def test_the_choices_are_read_from_the_registries(monkeypatch):
+    """One source per choice list: a boundary, relaxation method, protocol or kernel added to its registry
+    is a choice of every command that takes it, with no edit to the command line. Defect caught: a choice
+    list copied into the parser (it would miss the new entry)."""
+    import importlib
+
+    from jamkit.boundaries import BOUNDARIES, SegmentBox
+
+    # The modules themselves (jamkit.relax is also the function, jamkit.measure too).
+    relax, protocols, kernels = (importlib.import_module(f"jamkit.{m}") for m in ("relax", "protocols", "kernels"))
+    monkeypatch.setitem(BOUNDARIES, "hopper", SegmentBox)
+    monkeypatch.setattr(relax, "METHODS", (*relax.METHODS, "newton-krylov"))
+    monkeypatch.setattr(protocols, "PROTOCOLS", (*protocols.PROTOCOLS, "log-steps"))
+    monkeypatch.setattr(kernels, "KERNELS", (*kernels.KERNELS, "cuda"))
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction)).choices
+    takes = {"boundary": ("init", "compress", "ensemble"), "method": ("relax", "compress", "ensemble"),
+             "protocol": ("compress", "ensemble"), "kernel": ("relax", "compress", "ensemble", "lab", "demo")}
+    registry = {"boundary": tuple(BOUNDARIES), "method": relax.METHODS, "protocol": protocols.PROTOCOLS,
+                "kernel": kernels.KERNELS}
+    for dest, commands in takes.items():
+        for name in commands:
+            assert _choices(sub[name], dest) == tuple(registry[dest]), (name, dest)
+
+
+def test_the_command_line_modules_read_in_an_hour():
+    """Issue 22's house rules for jamkit/cli/: no module over 600 lines, no function over 100 (the
+    handlers and builders well under: 60), and a docstring on every public function and class."""
+    import ast
+    from pathlib import Path
+
+    import jamkit.cli
+
+    bad = []
+    for path in sorted(Path(jamkit.cli.__file__).parent.glob("*.py")):
+        text = path.read_text(encoding="utf-8")
+        if len(text.splitlines()) > 600:
+            bad.append(f"{path.name}: {len(text.splitlines())} lines")
+        for node in ast.walk(ast.parse(text)):
+            if isinstance(node, (ast.FunctionDef, ast.ClassDef)):
+                length = node.end_lineno - node.lineno + 1
+                if isinstance(node, ast.FunctionDef) and length > 60:
+                    bad.append(f"{path.name}:{node.name} is {length} lines")
+                if not node.name.startswith("_") and not ast.get_docstring(node):
+                    bad.append(f"{path.name}:{node.name} has no docstring")
+    assert not bad, "; ".join(bad)
