@@ -80,7 +80,10 @@ def test_the_choices_are_read_from_the_registries(monkeypatch):
 
     # The modules themselves (jamkit.relax is also the function, jamkit.measure too).
     relax, protocols, kernels = (importlib.import_module(f"jamkit.{m}") for m in ("relax", "protocols", "kernels"))
-    monkeypatch.setitem(BOUNDARIES, "hopper", SegmentBox)
+    class Hopper(SegmentBox):
+        kind, description = "hopper", "hopper of flat walls"
+
+    monkeypatch.setitem(BOUNDARIES, "hopper", Hopper)
     monkeypatch.setattr(relax, "METHODS", (*relax.METHODS, "newton-krylov"))
     monkeypatch.setattr(protocols, "PROTOCOLS", (*protocols.PROTOCOLS, "log-steps"))
     monkeypatch.setattr(kernels, "KERNELS", (*kernels.KERNELS, "cuda"))
@@ -92,6 +95,8 @@ def test_the_choices_are_read_from_the_registries(monkeypatch):
     for dest, commands in takes.items():
         for name in commands:
             assert _choices(sub[name], dest) == tuple(registry[dest]), (name, dest)
+    for name in takes["boundary"]:  # and the help describes it, from its class
+        assert "or hopper of flat walls" in " ".join(sub[name].format_help().split()), name
 
 
 def test_the_command_line_modules_read_in_an_hour():

@@ -136,6 +136,8 @@ class Boundary(ABC):
     periodic images)."""
 
     kind: ClassVar[str]
+    #: A few words naming the boundary in the command line's help (``--boundary``); the kind when empty.
+    description: ClassVar[str] = ""
 
     # --- geometry ---------------------------------------------------------------------------------
     @property

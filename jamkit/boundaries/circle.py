@@ -163,6 +163,7 @@ class CircularWall(Boundary):
     mu: float | None = None
 
     kind = "circle"
+    description = "circular wall (the paper's container)"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "radius", positive("CircularWall radius", self.radius))

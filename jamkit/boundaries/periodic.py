@@ -28,6 +28,7 @@ class PeriodicBox(Boundary):
     side: float
 
     kind = "periodic"
+    description = "periodic square box"
     scales_positions = True
 
     def __post_init__(self) -> None:

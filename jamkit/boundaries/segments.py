@@ -105,6 +105,7 @@ class SegmentBox(Boundary):
     mu: float | None = None
 
     kind = "box"
+    description = "box of flat walls"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "vertices", _as_vertices(self.vertices))

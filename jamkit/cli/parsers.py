@@ -37,14 +37,34 @@ from .options import (
     workers,
 )
 
-__all__ = ["command", "add_run_options", "add_init", "add_relax", "add_measure", "add_compress", "add_ensemble",
-           "add_plot", "add_draw", "add_animate", "add_view", "add_lab", "add_export", "add_theory_check",
-           "add_crosscheck", "add_demo", "add_reproduce"]
+__all__ = ["command", "spoken_list", "add_run_options", "add_init", "add_relax", "add_measure", "add_compress",
+           "add_ensemble", "add_plot", "add_draw", "add_animate", "add_view", "add_lab", "add_export",
+           "add_theory_check", "add_crosscheck", "add_demo", "add_reproduce"]
 
 
 def command(sub, name: str, help: str) -> argparse.ArgumentParser:
     """The sub-parser of command ``name``, its ``help`` shown in ``jamkit --help`` and as its description."""
     return sub.add_parser(name, help=help, description=help, formatter_class=HelpFormatter)
+
+
+def _boundary_option(s: argparse.ArgumentParser, default, default_text: str) -> None:
+    """``--boundary``, one of :data:`jamkit.boundaries.BOUNDARIES`, its help naming each boundary by its
+    ``description`` (so that a boundary added to the registry is described without an edit here)."""
+    from ..boundary import BOUNDARIES
+
+    names = [cls.description or kind for kind, cls in BOUNDARIES.items()]
+    s.add_argument("--boundary", choices=tuple(BOUNDARIES), default=default, help=spoken_list(names) + default_text)
+
+
+def spoken_list(names: list[str]) -> str:
+    """``names`` as a sentence lists them: "a", "a or b", "a, b, or c".
+
+    >>> spoken_list(["circle", "periodic box", "box"])
+    'circle, periodic box, or box'
+    """
+    if len(names) < 3:
+        return " or ".join(names)
+    return ", ".join(names[:-1]) + ", or " + names[-1]
 
 
 def _kernel_option(s: argparse.ArgumentParser, help: str) -> None:
@@ -56,7 +76,6 @@ def _kernel_option(s: argparse.ArgumentParser, help: str) -> None:
 
 def add_run_options(s: argparse.ArgumentParser) -> None:
     """The options of a compression run shared by ``compress`` and ``ensemble`` (None = RunParams default)."""
-    from ..boundary import BOUNDARIES
     from ..protocols import LOG_STEP_START, P_TARGET, PROTOCOLS
     from ..relax import METHODS
 
@@ -69,9 +88,7 @@ def add_run_options(s: argparse.ArgumentParser) -> None:
     s.add_argument("--kn", type=number, metavar="KN",
                    help=f"normal stiffness K_n, force per length; reduced results do not depend on it "
                         f"(default {d('kn')})")
-    s.add_argument("--boundary", choices=tuple(BOUNDARIES),
-                   help=f"circular wall (the paper's container), periodic square box, or box of flat walls "
-                        f"(default {d('boundary')})")
+    _boundary_option(s, None, f" (default {d('boundary')})")
     s.add_argument("--protocol", choices=tuple(PROTOCOLS),
                    help=f"nonaffine: shrink the container and relax (the paper's); affine: rescale positions "
                         f"from the jamming point; affine-fixed: affine with the contact network kept "
@@ -107,7 +124,6 @@ def add_run_options(s: argparse.ArgumentParser) -> None:
 
 def add_init(sub) -> argparse.ArgumentParser:
     """``jamkit init``: a random start, loose or overlapping, written to a packing file."""
-    from ..boundary import BOUNDARIES
     from ..law import LinearContact
     from ..scenarios import OVERLAP_START_LIMIT, RSA_LIMIT, random_loose_packing
 
@@ -125,8 +141,7 @@ def add_init(sub) -> argparse.ArgumentParser:
     s.add_argument("--kn", type=number, default=law.kn, metavar="KN", help="normal stiffness K_n, force per length")
     s.add_argument("--seed", type=seed, default=library_default(random_loose_packing, "seed"),
                    help="random seed, a non-negative integer")
-    s.add_argument("--boundary", choices=tuple(BOUNDARIES), default=C.DEFAULT_BOUNDARY,
-                   help="circular wall, periodic square box, or box of flat walls")
+    _boundary_option(s, C.DEFAULT_BOUNDARY, "")
     s.add_argument("--out", required=True, type=output_file, metavar="PACKING.npz", help="packing file to write")
     return s
 
