@@ -70,32 +70,19 @@ def _choices(parser: argparse.ArgumentParser, dest: str) -> tuple:
     return tuple(next(a for a in parser._actions if a.dest == dest).choices)
 
 
-def test_the_choices_are_read_from_the_registries(monkeypatch):
-    """One source per choice list: a boundary, relaxation method, protocol or kernel added to its registry
-    is a choice of every command that takes it, with no edit to the command line. Defect caught: a choice
-    list copied into the parser (it would miss the new entry)."""
-    import importlib
-
+def test_the_boundary_help_describes_each_registered_boundary(monkeypatch):
+    """--boundary's help names every boundary of the registry by its class's description, so that a new
+    boundary needs no edit of the command line (its choices follow the registry: tests/test_defaults.py).
+    Defect caught: a help text written by hand (it would not name the new boundary)."""
     from jamkit.boundaries import BOUNDARIES, SegmentBox
 
-    # The modules themselves (jamkit.relax is also the function, jamkit.measure too).
-    relax, protocols, kernels = (importlib.import_module(f"jamkit.{m}") for m in ("relax", "protocols", "kernels"))
     class Hopper(SegmentBox):
         kind, description = "hopper", "hopper of flat walls"
 
     monkeypatch.setitem(BOUNDARIES, "hopper", Hopper)
-    monkeypatch.setattr(relax, "METHODS", (*relax.METHODS, "newton-krylov"))
-    monkeypatch.setattr(protocols, "PROTOCOLS", (*protocols.PROTOCOLS, "log-steps"))
-    monkeypatch.setattr(kernels, "KERNELS", (*kernels.KERNELS, "cuda"))
     sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction)).choices
-    takes = {"boundary": ("init", "compress", "ensemble"), "method": ("relax", "compress", "ensemble"),
-             "protocol": ("compress", "ensemble"), "kernel": ("relax", "compress", "ensemble", "lab", "demo")}
-    registry = {"boundary": tuple(BOUNDARIES), "method": relax.METHODS, "protocol": protocols.PROTOCOLS,
-                "kernel": kernels.KERNELS}
-    for dest, commands in takes.items():
-        for name in commands:
-            assert _choices(sub[name], dest) == tuple(registry[dest]), (name, dest)
-    for name in takes["boundary"]:  # and the help describes it, from its class
+    for name in ("init", "compress", "ensemble"):
+        assert _choices(sub[name], "boundary") == tuple(BOUNDARIES), name
         assert "or hopper of flat walls" in " ".join(sub[name].format_help().split()), name
 
 

@@ -36,7 +36,10 @@ from .commands import (
 from .options import EXIT_USER_ERROR, HelpFormatter, Parser
 from .run_commands import cmd_compress, cmd_demo, cmd_ensemble, cmd_reproduce, params_from_args
 
-__all__ = ["main", "build_parser", "COMMANDS", "EXIT_USER_ERROR"]
+# The handlers are this module's names too: build_parser looks them up here, so that a test can replace one.
+__all__ = ["main", "build_parser", "COMMANDS", "EXIT_USER_ERROR", "cmd_init", "cmd_relax", "cmd_measure",
+           "cmd_compress", "cmd_ensemble", "cmd_plot", "cmd_draw", "cmd_animate", "cmd_view", "cmd_lab", "cmd_export",
+           "cmd_theory_check", "cmd_crosscheck", "cmd_demo", "cmd_reproduce"]
 
 #: The commands in ``jamkit --help`` order: (builder of :mod:`jamkit.cli.parsers`, name of its handler here).
 #: The handler is looked up in this module when the parser is built, so that a test can replace one.
@@ -47,10 +50,6 @@ COMMANDS = ((P.add_init, "cmd_init"), (P.add_relax, "cmd_relax"), (P.add_measure
             (P.add_crosscheck, "cmd_crosscheck"), (P.add_demo, "cmd_demo"), (P.add_reproduce, "cmd_reproduce"))
 
 _params_from_args = params_from_args  # the tests' old name for the run options' RunParams keywords
-
-# The handlers are this module's names (tests replace them here): keep them imported.
-_HANDLERS = (cmd_animate, cmd_compress, cmd_crosscheck, cmd_demo, cmd_draw, cmd_ensemble, cmd_export, cmd_init,
-             cmd_lab, cmd_measure, cmd_plot, cmd_relax, cmd_reproduce, cmd_theory_check, cmd_view)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -52,7 +52,8 @@ def _boundary_option(s: argparse.ArgumentParser, default, default_text: str) -> 
     ``description`` (so that a boundary added to the registry is described without an edit here)."""
     from ..boundary import BOUNDARIES
 
-    names = [cls.description or kind for kind, cls in BOUNDARIES.items()]
+    classes = BOUNDARIES if isinstance(BOUNDARIES, dict) else {}  # a registry of bare names: described by them
+    names = [getattr(classes.get(kind), "description", "") or kind for kind in BOUNDARIES]
     s.add_argument("--boundary", choices=tuple(BOUNDARIES), default=default, help=spoken_list(names) + default_text)
 
 
