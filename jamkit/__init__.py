@@ -30,7 +30,8 @@ called); in brackets what the top level re-exports:
   moment_for_segment]; ``matplotlib_util`` and ``pygame_util`` draw it, as pymunk's modules do;
 * **I/O and runs** -- ``io`` (npz, extended XYZ, LAMMPS data), ``runs`` (run directories that resume
   after a kill), ``ensemble``, ``report`` [load_packing, save_packing];
-* **analysis** -- ``plot``, ``live``, ``animate``, ``view`` (a run as one classroom page), ``lab`` (the
+* **analysis** -- ``packing_picture`` and ``packing_drawing`` (a packing's picture as data, on axes),
+  ``plot``, ``live``, ``animate``, ``view`` (a run as one classroom page), ``lab`` (the
   local compress page), ``theory_check``, ``reproduce``, ``crosscheck`` and ``backends`` (the pymunk
   cross-check) [none];
 * **command line** -- ``cli``, ``__main__`` [none].
