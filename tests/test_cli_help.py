@@ -64,3 +64,46 @@ def test_python_dash_m_jamkit():
     r = subprocess.run([sys.executable, "-m", "jamkit", "compress", "--help"], capture_output=True, text=True,
                        timeout=120)
     assert r.returncode == 0 and "--rho-start" in r.stdout
+
+
+def _choices(parser: argparse.ArgumentParser, dest: str) -> tuple:
+    return tuple(next(a for a in parser._actions if a.dest == dest).choices)
+
+
+def test_the_boundary_help_describes_each_registered_boundary(monkeypatch):
+    """--boundary's help names every boundary of the registry by its class's description, so that a new
+    boundary needs no edit of the command line (its choices follow the registry: tests/test_defaults.py).
+    Defect caught: a help text written by hand (it would not name the new boundary)."""
+    from jamkit.boundaries import BOUNDARIES, SegmentBox
+
+    class Hopper(SegmentBox):
+        kind, description = "hopper", "hopper of flat walls"
+
+    monkeypatch.setitem(BOUNDARIES, "hopper", Hopper)
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction)).choices
+    for name in ("init", "compress", "ensemble"):
+        assert _choices(sub[name], "boundary") == tuple(BOUNDARIES), name
+        assert "or hopper of flat walls" in " ".join(sub[name].format_help().split()), name
+
+
+def test_the_command_line_modules_read_in_an_hour():
+    """Issue 22's house rules for jamkit/cli/: no module over 600 lines, no function over 100 (the
+    handlers and builders well under: 60), and a docstring on every public function and class."""
+    import ast
+    from pathlib import Path
+
+    import jamkit.cli
+
+    bad = []
+    for path in sorted(Path(jamkit.cli.__file__).parent.glob("*.py")):
+        text = path.read_text(encoding="utf-8")
+        if len(text.splitlines()) > 600:
+            bad.append(f"{path.name}: {len(text.splitlines())} lines")
+        for node in ast.walk(ast.parse(text)):
+            if isinstance(node, (ast.FunctionDef, ast.ClassDef)):
+                length = node.end_lineno - node.lineno + 1
+                if isinstance(node, ast.FunctionDef) and length > 60:
+                    bad.append(f"{path.name}:{node.name} is {length} lines")
+                if not node.name.startswith("_") and not ast.get_docstring(node):
+                    bad.append(f"{path.name}:{node.name} has no docstring")
+    assert not bad, "; ".join(bad)

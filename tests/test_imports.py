@@ -170,8 +170,8 @@ def test_every_module_imports_in_a_fresh_interpreter_in_either_order():
 #: and the layers before it; ALLOWED_UPWARD lists the one deferred exception the README names.
 LAYERS = {
     "engine": ["constants", "_version", "errors", "boundaries", "boundaries.base", "boundaries.circle",
-               "boundaries.periodic", "boundaries.segments", "boundary", "law", "packing", "kernels", "kernels.layout",
-               "kernels.numpy_ref", "kernels.numba_fast", "neighbors", "cells", "system",
+               "boundaries.periodic", "boundaries.segments", "boundaries.union", "boundary", "law", "packing",
+               "kernels", "kernels.layout", "kernels.numpy_ref", "kernels.numba_fast", "neighbors", "cells", "system",
                "stability"],
     "measures": ["measure", "formulas"],
     "solvers": ["relax", "relax.criterion", "relax.steplimit", "relax.fire", "relax.damped", "relax.lbfgs",
@@ -182,11 +182,13 @@ LAYERS = {
                         "matplotlib_util", "pygame_util"],
     "I/O and runs": ["io.files", "io.npz", "io.digests", "io.text", "io.xyz", "io.lammps", "io.formats", "io", "runs",
                      "ensemble", "report"],
-    "analysis": ["plot", "live", "animate", "view", "lab", "theory_check", "reproduce", "backends", "backends.pymunk",
+    "analysis": ["packing_picture", "packing_drawing", "plot", "live",
+                 "animate", "view", "lab", "theory_check", "reproduce", "backends", "backends.pymunk",
                  "backends.pymunk.ring", "backends.pymunk.scene", "backends.pymunk.analytics",
                  "backends.pymunk.protocols", "backends.pymunk._chipmunk", "crosscheck", "crosscheck.reference",
                  "crosscheck.tolerances"],
-    "command line": ["cli", "__main__"],
+    "command line": ["cli", "cli.options", "cli.parsers", "cli.commands", "cli.run_commands", "cli.__main__",
+                     "__main__"],
 }
 ALLOWED_UPWARD = {("jamkit.space", "jamkit.plot")}  # Space.debug_draw, imported when called
 
