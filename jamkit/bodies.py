@@ -23,6 +23,7 @@ from .errors import InputError
 from .vec2d import SpaceDebugColor, Vec2, Vec2d
 
 if TYPE_CHECKING:  # pragma: no cover
+    from .rows import DiskRows
     from .space import Space
 
 __all__ = ["Vec2", "Vec2d", "Body", "Shape", "Circle", "Segment", "Poly", "Wall", "Arbiter", "ContactPoint",
@@ -111,7 +112,7 @@ class Body:
     STATIC: ClassVar[int] = 2
 
     __slots__ = ("_mass", "_moment", "_body_type", "_position", "_velocity", "_angle", "_angular_velocity",
-                 "_space", "_shape", "_scenery", "_force", "_torque", "__weakref__")
+                 "_space", "_rows", "_shape", "_scenery", "_force", "_torque", "__weakref__")
 
     def __init__(self, mass: float = 0, moment: float = 0, body_type: int = 0) -> None:
         if body_type not in (Body.DYNAMIC, Body.KINEMATIC, Body.STATIC) or isinstance(body_type, bool):
@@ -125,6 +126,7 @@ class Body:
         self._angle = 0.0
         self._angular_velocity = 0.0
         self._space: Space | None = None
+        self._rows: DiskRows | None = None  # where a dynamic body's state lives while it is in a Space
         self._shape: Circle | None = None
         self._scenery: list = []
         self._force = np.zeros(2)
@@ -185,67 +187,60 @@ class Body:
         """The Space this body was added to, or None."""
         return self._space
 
-    def _index(self) -> int | None:
-        if self._space is None or self._body_type != Body.DYNAMIC:
-            return None
-        return self._space._index_of(self)
-
     # --- kinematics ----------------------------------------------------------------------------
+    # In a Space a dynamic body's state is its row there (jamkit.rows.DiskRows.read / write); before it
+    # is added, and for static and kinematic bodies, the body keeps its own.
     @property
     def position(self) -> Vec2:
-        k = self._index()
-        return Vec2(*map(float, self._position if k is None else self._space._row("positions", k)))
+        """Centre of the body (length unit of the scene; d_S with the paper's law)."""
+        return Vec2(*map(float, self._position if self._rows is None else self._rows.read(self, "position")))
 
     @position.setter
     def position(self, value) -> None:
         v = _vec("position", value)
-        k = self._index()
-        if k is None:
+        if self._rows is None:
             self._position = v
         else:
-            self._space._set_row("positions", k, v)
+            self._rows.write(self, "position", v)
 
     @property
     def velocity(self) -> Vec2:
-        k = self._index()
-        return Vec2(*map(float, self._velocity if k is None else self._space._row("velocities", k)))
+        """Velocity of the centre (length per time unit)."""
+        return Vec2(*map(float, self._velocity if self._rows is None else self._rows.read(self, "velocity")))
 
     @velocity.setter
     def velocity(self, value) -> None:
         v = _vec("velocity", value)
-        k = self._index()
-        if k is None:
+        if self._rows is None:
             self._velocity = v
         else:
-            self._space._set_row("velocities", k, v)
+            self._rows.write(self, "velocity", v)
 
     @property
     def angle(self) -> float:
-        k = self._index()
-        return self._angle if k is None else float(self._space._angles[k])
+        """Rotation of the body (rad, counter-clockwise)."""
+        return self._angle if self._rows is None else self._rows.read(self, "angle")
 
     @angle.setter
     def angle(self, value) -> None:
         a = _scalar("angle", value)
-        k = self._index()
-        if k is None:
+        if self._rows is None:
             self._angle = a
         else:
-            self._space._angles[k] = a
+            self._rows.write(self, "angle", a)
 
     @property
     def angular_velocity(self) -> float:
-        k = self._index()
-        return self._angular_velocity if k is None else float(self._space._row("spins", k))
+        """Spin w (rad per time unit, counter-clockwise)."""
+        return self._angular_velocity if self._rows is None else self._rows.read(self, "angular_velocity")
 
     @angular_velocity.setter
     def angular_velocity(self, value) -> None:
         w = _scalar("angular_velocity", value)
-        k = self._index()
-        if k is None:
+        if self._rows is None:
             self._angular_velocity = w
         else:
-            self._space._set_row("spins", k, w)
+            self._rows.write(self, "angular_velocity", w)
 
     @property
     def rotation_vector(self) -> Vec2:

@@ -15,6 +15,7 @@ from .bodies import Body, Circle, Shape
 from .errors import InputError
 from .events import ContactEvents  # noqa: F401  (annotations of the Space's methods)
 from .packing import Packing
+from .surgery import renumbering
 
 __all__ = ["Membership"]
 
@@ -24,18 +25,55 @@ class Membership:
 
     __slots__ = ()
 
+    # --- the disks' rows (jamkit.rows.DiskRows holds them; these read as the Space's own state) -------
+    @property
+    def _packing(self) -> Packing | None:
+        return self._rows.packing()
+
+    @_packing.setter
+    def _packing(self, packing: Packing | None) -> None:
+        self._rows.load(packing)
+
+    @property
+    def _bodies(self) -> list:
+        return self._rows.bodies
+
+    @property
+    def _index(self) -> dict:
+        return self._rows.index
+
+    @property
+    def _angles(self) -> np.ndarray:
+        return self._rows.angles
+
+    @_angles.setter
+    def _angles(self, value: np.ndarray) -> None:
+        self._rows.angles = value
+
+    @property
+    def _spins(self) -> np.ndarray:
+        return self._rows.spins
+
+    @_spins.setter
+    def _spins(self, value: np.ndarray) -> None:
+        self._rows.spins = value
+
     # --- bodies and shapes ------------------------------------------------------------------------
     def _adopt_disks(self, k: int) -> None:
         """Make a Body and a Circle for the last k disks of the packing (they came in as arrays)."""
-        r = self._packing.radii
-        for idx in range(self._packing.n - k, self._packing.n):
+        r = self._rows.packing().radii
+        bodies = []
+        for idx in range(r.shape[0] - k, r.shape[0]):
             body = Body()
             Circle(body, float(r[idx]))
-            body._space = self
-            self._index[body] = len(self._bodies)
-            self._bodies.append(body)
-        self._angles = np.concatenate((self._angles, np.zeros(k)))
-        self._spins = np.concatenate((self._spins, np.zeros(k)))
+            bodies.append(body)
+        self._enter(bodies)
+
+    def _enter(self, bodies: list, angles=None, spins=None) -> None:
+        """The bodies of the last disks appended: their rows are the Space's from now on."""
+        self._rows.adopt(bodies, angles, spins)
+        for body in bodies:
+            body._space, body._rows = self, self._rows
 
     @property
     def bodies(self) -> list:
@@ -47,34 +85,6 @@ class Membership:
         """The shapes in the Space: the disks' circles in disk order, then the static and kinematic
         scenery in the order added."""
         return [b._shape for b in self._bodies] + list(self._scenery)
-
-    def _index_of(self, body: Body) -> int:
-        return self._index[body]
-
-    def _row(self, name: str, k: int):
-        p = self.packing
-        if name == "positions":
-            return p.positions[k]
-        if name == "velocities":
-            return np.zeros(2) if p.velocities is None else p.velocities[k]
-        if self.soft:  # spins of the soft contacts live beside the packing (its law is frictionless)
-            return self._spins[k]
-        return 0.0 if p.spins is None else p.spins[k]  # spins
-
-    def _set_row(self, name: str, k: int, value) -> None:
-        p = self.packing
-        if name == "spins" and self.soft:
-            self._spins[k] = value
-            return
-        if name == "spins" and not p.law.frictional:
-            if value != 0.0:
-                raise InputError("a frictionless Space carries no spins (no torque ever acts on a disk); "
-                                 "use a law with mu > 0 to spin disks.")
-            return
-        current = getattr(p, name)
-        arr = (np.zeros((p.n, 2)) if current is None else np.array(current, dtype=float))
-        arr[k] = value
-        self._packing = p.replace(**{name: arr})
 
     def add(self, *objects) -> None:
         """Add bodies and shapes (pymunk: ``space.add(body, circle)``, ``space.add(segment)``).
@@ -160,34 +170,14 @@ class Membership:
                              "use a law with mu > 0 to spin disks.")
         old_n = self.n
         self._grow(pos, rad, vel if np.any(vel) else None, spin)
-        for b in bodies:
-            b._space = self
-            self._index[b] = len(self._bodies)
-            self._bodies.append(b)
-        self._angles = np.concatenate((self._angles, [b._angle for b in bodies]))
-        self._spins = np.concatenate((self._spins, spin))
+        self._enter(bodies, np.array([b._angle for b in bodies]), spin)
         self.handlers.renumber(np.arange(old_n), self.n)
 
     def _grow(self, pos, rad, vel, spins=None) -> None:
-        """Append disks to the packing (the array half of add / add_disks)."""
-        k = pos.shape[0]
-        p = self._packing
-        if p is None:
-            extra = dict(spins=spins) if self._law.frictional and not self.soft else {}
-            self._packing = Packing(pos, rad, boundary=self._boundary, law=self._law, velocities=vel, **extra)
-            return
-        old_vel = p.velocities
-        if vel is not None or old_vel is not None:
-            old_vel = np.zeros((p.n, 2)) if old_vel is None else old_vel
-            vel = np.vstack((old_vel, np.zeros((k, 2)) if vel is None else vel))
-        extra = {}
-        if self._law.frictional and not self.soft:
-            new_spins = np.zeros(k) if spins is None else spins
-            extra = dict(spins=np.concatenate((p.spins, new_spins)), spring_pairs=p.spring_pairs,
-                         spring_vectors=p.spring_vectors, wall_springs=np.vstack((p.wall_springs,
-                                                                       np.zeros((k, p.wall_springs.shape[1])))))
-        self._packing = Packing(np.vstack((p.positions, pos)), np.concatenate((p.radii, rad)),
-                                boundary=p.boundary, law=p.law, velocities=vel, **extra)
+        """Append disks to the packing (the array half of add / add_disks): :func:`jamkit.surgery.with_disks`,
+        the spins of a frictional paper's law carried in it."""
+        self._rows.append(pos, rad, vel, spins, boundary=self._boundary, law=self._law,
+                          friction=self._law.frictional and not self.soft)
 
     def remove(self, *objects) -> None:
         """Remove bodies or circles (either removes its disk); pymunk's ``space.remove``.
@@ -241,31 +231,12 @@ class Membership:
             return
         p = self.packing
         keep = np.array([k not in gone for k in range(p.n)])
-        new_index = np.where(keep, np.cumsum(keep) - 1, -1)
         self._end_arbiters({b for k, b in enumerate(self._bodies) if k in gone}, p)
-        self.handlers.renumber(new_index, int(keep.sum()), p)
-        for k in sorted(gone):
-            b = self._bodies[k]
-            b._position, b._velocity = np.array(p.positions[k]), np.array(self._row("velocities", k))
-            b._angle, b._angular_velocity = float(self._angles[k]), float(self._row("spins", k))
+        self.handlers.renumber(renumbering(keep), int(keep.sum()), p)
+        for b, position, velocity, angle, spin in self._rows.remove(keep):
+            b._position, b._velocity, b._angle, b._angular_velocity = position, velocity, angle, spin
             b._shape._space = None
-            b._space = None
-        self._bodies = [b for k, b in enumerate(self._bodies) if keep[k]]
-        self._index = {b: k for k, b in enumerate(self._bodies)}
-        self._angles = self._angles[keep]
-        self._spins = self._spins[keep]
-        if not keep.any():
-            self._packing = None
-            return
-        extra = {}
-        if p.law.frictional:
-            sp = p.spring_pairs
-            alive = keep[sp[:, 0]] & keep[sp[:, 1]] if sp.size else np.zeros(0, bool)
-            extra = dict(spins=p.spins[keep], spring_pairs=new_index[sp[alive]].reshape(-1, 2),
-                         spring_vectors=p.spring_vectors[alive], wall_springs=p.wall_springs[keep])
-        vel = None if p.velocities is None else p.velocities[keep]
-        self._packing = Packing(p.positions[keep], p.radii[keep], boundary=p.boundary, law=p.law,
-                                velocities=vel, **extra)
+            b._space = b._rows = None
 
     # --- building from arrays -----------------------------------------------------------------------
     def add_disks(self, positions, radii, velocities=None) -> None:
@@ -309,9 +280,8 @@ class Membership:
         self.handlers.flush(self._packing)
         if self._packing is not None:
             self._end_arbiters(set(self._bodies), self._packing)
-        for b in self._bodies:
-            b._space = None
-        self._bodies, self._index, self._angles, self._spins = [], {}, np.zeros(0), np.zeros(0)
+        for b in self._rows.clear():
+            b._space = b._rows = None
         self._packing, self._boundary, self._law = packing, packing.boundary, packing.law
         self._adopt_disks(packing.n)
         self._started = False

@@ -50,6 +50,7 @@ from .membership import Membership
 from .packing import Packing
 from .protocols import compress
 from .relax import RelaxReport, relax
+from .rows import DiskRows
 from .soft.plane import Plane
 from .soft.rule import SoftContact
 from .soft.stepping import SoftStepping
@@ -94,11 +95,10 @@ class Space(Membership, Collisions, SoftStepping):
     ([[[0, 1]]], 2, 0.0436)
     """
 
-    __slots__ = ("_packing", "_boundary", "_law", "kernel", "handlers", "_started", "_jammed", "time",
-                 "_bodies", "_index", "_angles", "_pending", "_gravity", "_damping", "_collision",
-                 "_open_arbiters", "_seen", "wall", "static_body", "_contact", "_omega", "_scenery",
-                 "_kinematic", "_spins", "_locked", "_deferred", "_post_step", "_ignored", "_placed",
-                 "_stepped")
+    __slots__ = ("_rows", "_boundary", "_law", "kernel", "handlers", "_started", "_jammed", "time",
+                 "_pending", "_gravity", "_damping", "_collision", "_open_arbiters", "_seen", "wall", "static_body",
+                 "_contact", "_omega", "_scenery", "_kinematic", "_locked", "_deferred", "_post_step", "_ignored",
+                 "_placed", "_stepped")
 
     def __init__(self, packing: Packing | None = None, *, boundary: Boundary | None = None,
                  law: LinearContact | SoftContact | None = None, kernel: str | None = None) -> None:
@@ -120,6 +120,8 @@ class Space(Membership, Collisions, SoftStepping):
         #: The contact strategy of ``step``: SoftContact (scale-free, the shapes' materials) unless the
         #: Space was given the paper's LinearContact (or a packing, which carries one).
         self._contact = law if isinstance(law, SoftContact) else SoftContact() if law is None else None
+        #: The disks: their bodies in disk order, their state arrays and the packing built from them.
+        self._rows = DiskRows(spins_beside=self._contact is not None)
         self._packing = packing
         self._boundary = boundary if boundary is not None else Plane()
         self._law = law if isinstance(law, LinearContact) else LinearContact()
@@ -128,10 +130,6 @@ class Space(Membership, Collisions, SoftStepping):
         self._started = False
         self._jammed = False
         self.time = 0.0
-        self._bodies: list[Body] = []
-        self._index: dict[Body, int] = {}
-        self._angles = np.zeros(0)
-        self._spins = np.zeros(0)
         self._pending: list[Body] = []
         self._gravity = np.zeros(2)
         self._damping = 1.0
@@ -238,7 +236,7 @@ class Space(Membership, Collisions, SoftStepping):
     @property
     def n(self) -> int:
         """Number of disks (0 before :meth:`add_disks`)."""
-        return 0 if self._packing is None else self._packing.n
+        return self._rows.n
 
     @property
     def rho_v(self) -> float:

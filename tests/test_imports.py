@@ -170,14 +170,15 @@ def test_every_module_imports_in_a_fresh_interpreter_in_either_order():
 #: and the layers before it; ALLOWED_UPWARD lists the one deferred exception the README names.
 LAYERS = {
     "engine": ["constants", "_version", "errors", "boundaries", "boundaries.base", "boundaries.circle",
-               "boundaries.periodic", "boundaries.segments", "boundary", "law", "packing", "kernels", "kernels.layout",
+               "boundaries.periodic", "boundaries.segments", "boundary", "law", "packing", "surgery", "kernels",
+               "kernels.layout",
                "kernels.numpy_ref", "kernels.numba_fast", "neighbors", "cells", "system",
                "stability"],
     "measures": ["measure", "formulas"],
     "solvers": ["relax", "relax.criterion", "relax.steplimit", "relax.fire", "relax.damped", "relax.lbfgs",
                 "relax.outcome", "relax.floor", "newton", "dynamics"],
     "protocols and scenes": ["predict", "protocols", "scenarios"],
-    "teaching facade": ["space", "membership", "collisions", "bodies", "vec2d", "events", "soft", "soft.rule",
+    "teaching facade": ["space", "membership", "rows", "collisions", "bodies", "vec2d", "events", "soft", "soft.rule",
                         "soft.kernel", "soft.reference", "soft.engine", "soft.plane", "soft.stepping", "debug_draw",
                         "matplotlib_util", "pygame_util"],
     "I/O and runs": ["io", "runs", "ensemble", "report"],
