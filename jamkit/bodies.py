@@ -1,9 +1,10 @@
 """pymunk-style objects for :class:`jamkit.Space`: :class:`Body`, :class:`Circle`, :class:`Segment`,
 :class:`Arbiter` and :class:`Vec2d`.
 
-They are handles, not state: once a dynamic body and its circle are added to a Space, the disk lives in
-the Space's :class:`~jamkit.packing.Packing` and ``body.position`` reads (and writes) that packing's row.
-Before they are added, a Body keeps its own values. A dynamic Body carries exactly one Circle, centred
+They are handles, not state: once a dynamic body and its circle are added to a Space, the disk is one
+row of the Space's arrays (:class:`jamkit.rows.DiskRows`, from which its
+:class:`~jamkit.packing.Packing` is built) and ``body.position`` reads and writes that row. Before they
+are added, a Body keeps its own values. A dynamic Body carries exactly one Circle, centred
 on it (a jamkit disk). Static and kinematic bodies (``Body(body_type=Body.STATIC)``,
 ``space.static_body``) carry any number of circles and segments: the scenery disks collide with.
 
@@ -24,7 +25,6 @@ from .vec2d import SpaceDebugColor, Vec2, Vec2d
 
 if TYPE_CHECKING:  # pragma: no cover
     from .rows import DiskRows
-    from .space import Space
 
 __all__ = ["Vec2", "Vec2d", "Body", "Shape", "Circle", "Segment", "Poly", "Wall", "Arbiter", "ContactPoint",
            "SpaceDebugColor", "moment_for_circle", "moment_for_segment"]
@@ -125,7 +125,8 @@ class Body:
         self._velocity = np.zeros(2)
         self._angle = 0.0
         self._angular_velocity = 0.0
-        self._space: Space | None = None
+        # The jamkit.Space holding this body (not imported: the Space sits above its bodies).
+        self._space = None
         self._rows: DiskRows | None = None  # where a dynamic body's state lives while it is in a Space
         self._shape: Circle | None = None
         self._scenery: list = []

@@ -11,7 +11,7 @@ step have returned. :class:`CollisionHandler` is pymunk 6's handler object over 
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Callable
+from typing import Callable
 
 import numpy as np
 
@@ -22,9 +22,6 @@ from .measure import Contacts, contacts
 from .packing import Packing
 from .soft import engine as soft_engine
 from .soft.reference import capsule_offsets
-
-if TYPE_CHECKING:  # pragma: no cover
-    from .space import Space
 
 __all__ = ["Collisions", "CollisionHandler"]
 
@@ -356,8 +353,16 @@ class Collisions:
                        shape_a.elasticity * shape_b.elasticity, shape_a.friction * shape_b.friction)
 
 
-    def _contact_points(self) -> list:
-        """(point_a, point_b) of every open contact (the collision points the drawing options show)."""
+    def contact_points(self) -> list:
+        """(point_a, point_b) of every touching contact, each a (2,) array in the scene's length unit: the
+        surface points of the two shapes (of the disk and the shape or wall), the collision points that
+        ``space.debug_draw(options)`` shows.
+
+        >>> import jamkit
+        >>> s = jamkit.Space(jamkit.Packing([[0, 0], [0.9, 0]], [0.5, 0.5], boundary=jamkit.PeriodicBox(side=5.0)))
+        >>> [(a.tolist(), b.tolist()) for a, b in s.contact_points()]
+        [([0.5, 0.0], [0.4, 0.0])]
+        """
         out = []
         if self.soft:
             for key in soft_engine.overlaps(self._soft_scene()):
@@ -381,7 +386,7 @@ class CollisionHandler:
 
     __slots__ = ("_space", "_types", "data")
 
-    def __init__(self, space: Space, types: tuple) -> None:
+    def __init__(self, space: Collisions, types: tuple) -> None:
         self._space = space
         self._types = types
         self.data: dict = {}

@@ -93,13 +93,13 @@ def draw_space(space, options) -> None:
         _draw_container(space, options, outline)
     if flags & DRAW_COLLISION_POINTS and space.n:
         color = _color(options, "collision_point_color", SpaceDebugColor(231, 76, 60, 255))
-        for a, b in space._contact_points():
+        for a, b in space.contact_points():
             options.draw_segment(Vec2(*map(float, a)), Vec2(*map(float, b)), color)
 
 
 def _draw_container(space, options, color) -> None:
     """The container's outline as segments (pymunk's scenes build theirs from segments too)."""
-    boundary = space._boundary
+    boundary = space.boundary
     radius = getattr(boundary, "radius", None)
     if radius is not None:
         t = np.linspace(0.0, 2.0 * math.pi, WALL_SEGMENTS + 1)

@@ -234,6 +234,12 @@ class Space(Membership, Collisions, SoftStepping):
         return self._packing
 
     @property
+    def boundary(self) -> Boundary:
+        """The container: the packing's boundary, or the Space's own (the unbounded
+        :class:`~jamkit.soft.plane.Plane` when it was built without one)."""
+        return self._boundary
+
+    @property
     def n(self) -> int:
         """Number of disks (0 before :meth:`add_disks`)."""
         return self._rows.n

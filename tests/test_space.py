@@ -248,3 +248,43 @@ def test_compress_to_with_the_real_protocol():
     assert space.packing is states[-1].packing
     assert [n for n, _ in log].count("static") == len(states)
     assert _pairs(space.handlers.open_pairs) == _pairs(contact_set(space.packing))
+
+
+def test_the_teaching_facade_imports_no_run_machinery_and_no_space_below_it():
+    """Issue 22: the Space sits below the run machinery. Its module-level imports, followed through every
+    module they reach, never load jamkit.runs, jamkit.io or jamkit.plot; and the modules the Space is
+    built from (bodies, rows, collisions, membership, the soft step, drawing) never import jamkit.space,
+    not even for annotations. Defect caught: ``from .plot import draw_on_axes`` at the top of space.py,
+    or ``if TYPE_CHECKING: from .space import Space`` in bodies.py."""
+    import ast
+    from pathlib import Path
+
+    root = Path(jamkit.__file__).parent
+
+    def module_level(name: str) -> set:
+        path = root.joinpath(*name.split(".")[1:])
+        path = path / "__init__.py" if path.is_dir() else path.with_suffix(".py")
+        package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+        found = set()
+        for node in ast.parse(path.read_text()).body:  # top-level statements only
+            if isinstance(node, ast.ImportFrom) and node.level:
+                base = package.split(".")[: len(package.split(".")) - node.level + 1]
+                mod = ".".join(base + ([node.module] if node.module else []))
+                for alias in node.names:
+                    sub = f"{mod}.{alias.name}"
+                    exists = root.joinpath(*sub.split(".")[1:]).with_suffix(".py").exists()
+                    found.add(sub if exists else mod)
+        return found
+
+    reached, todo = set(), ["jamkit.space"]
+    while todo:
+        name = todo.pop()
+        if name not in reached:
+            reached.add(name)
+            todo.extend(module_level(name) - {"jamkit"})
+    assert {"jamkit.relax", "jamkit.soft.engine", "jamkit.rows"} <= reached  # the walk follows imports
+    assert not reached & {"jamkit.runs", "jamkit.io", "jamkit.plot"}, sorted(reached)
+    parts = ["bodies", "rows", "collisions", "membership", "soft/stepping", "debug_draw", "events"]
+    for part in parts:
+        text = (root / f"{part}.py").read_text()
+        assert "from .space import" not in text and "from ..space import" not in text, part
