@@ -138,25 +138,66 @@ def compress_to_jamming(
             raise InputError(f"{name} must be > 0, got {v!r}.")
     t_start = _time.perf_counter()
     mu = packing.law.mu if mu is None else float(mu)
-    frictional = mu > 0
     n_seg = segments_for(R0) if n_segments is None else int(n_segments)
     settings = dict(mu=mu, restitution=0.0, iterations=iterations, damping=damping, n_segments=n_seg)
-    weak = math.exp(-1.0 / bias_time)
-    counters = {"steps": 0, "time": 0.0}
+    passes = _Passes(dt=dt, overlap_threshold=overlap_threshold, weak=math.exp(-1.0 / bias_time),
+                     space_options=space_options or {}, progress=progress)
 
-    def run(scene, speed, until_rho, chunk_len=0.0005, check=True):
-        """Move the wall at ``speed`` until blocked or rho_V >= until_rho; return (blocked, saves)."""
+    scene = PymunkScene(packing, **settings)
+    for key, value in passes.space_options.items():
+        if key != "collision_bias":
+            setattr(scene.space, key, value)
+    if scene.rho_v < rho_fast:
+        passes.run(scene, 0.05, rho_fast, chunk_len=0.005, check=False)
+        passes.settle(scene)
+    passes.configure(scene)
+    blocked, c, saves = passes.run(scene, fast_speed, max_rho)
+    if not blocked:
+        raise InputError(f"the packing did not jam below rho_V = {max_rho}.")
+    rho_block = scene.rho_v
+    if wall_speed < fast_speed:
+        start = [s for s in saves if s[0] <= rho_block - backtrack]
+        if start:
+            scene = passes.configure(PymunkScene(start[-1][1], **settings))
+            passes.settle(scene)
+            blocked, c, _ = passes.run(scene, wall_speed, max_rho)
+            if not blocked:
+                raise InputError(f"the slow pass did not jam below rho_V = {max_rho}.")
+    return _hard_jamming(scene, c, passes, mu > 0, gap_tol, _time.perf_counter() - t_start)
+
+
+@dataclass
+class _Passes:
+    """The moves of :func:`compress_to_jamming` on a scene, with the steps and time they took: ``dt`` the
+    pymunk step, ``overlap_threshold`` the blocking rule (d_S), ``weak`` the compression phase's
+    collision_bias, ``space_options`` further pymunk.Space settings, ``progress`` a callable of rho_V."""
+
+    dt: float
+    overlap_threshold: float
+    weak: float
+    space_options: dict
+    progress: object = None
+    steps: int = 0
+    time: float = 0.0
+
+    def _advance(self, scene: PymunkScene, n: int) -> None:
+        scene.step(self.dt, n)
+        self.steps += n
+        self.time += n * self.dt
+
+    def run(self, scene: PymunkScene, speed: float, until_rho: float, chunk_len: float = 0.0005,
+            check: bool = True):
+        """Move the wall at ``speed`` until blocked or rho_V >= until_rho; return (blocked, contacts,
+        saves), saves = [(rho_V, packing)] every 0.005 in rho_V."""
         scene.set_wall_speed(speed)
-        k = max(1, int(round(chunk_len / (speed * dt))))
+        k = max(1, int(round(chunk_len / (speed * self.dt))))
         saves = []
         next_save = scene.rho_v + 0.005
         while True:
-            scene.step(dt, k)
-            counters["steps"] += k
-            counters["time"] += k * dt
+            self._advance(scene, k)
             c = scene.contacts()
             rho = scene.rho_v
-            if check and _overlap_stats(c)[0] > overlap_threshold:
+            if check and _overlap_stats(c)[0] > self.overlap_threshold:
                 scene.set_wall_speed(0.0)
                 return True, c, saves
             if rho >= until_rho:
@@ -165,50 +206,32 @@ def compress_to_jamming(
             if rho >= next_save:
                 saves.append((rho, scene.to_packing()))
                 next_save = rho + 0.005
-            if progress is not None:
-                progress(rho)
+            if self.progress is not None:
+                self.progress(rho)
 
-    def settle(scene, t=10.0):
+    def settle(self, scene: PymunkScene, t: float = 10.0) -> None:
+        """Hold the wall still for ``t`` time units."""
         scene.set_wall_speed(0.0)
-        n = int(round(t / dt))
-        scene.step(dt, n)
-        counters["steps"] += n
-        counters["time"] += n * dt
+        self._advance(scene, int(round(t / self.dt)))
 
-    def configure(scene, bias):
-        scene.space.collision_bias = bias
-        for key, value in (space_options or {}).items():
-            if key == "collision_bias" and bias != weak:
-                continue
+    def configure(self, scene: PymunkScene) -> PymunkScene:
+        """The compression phase's settings: the weak overlap correction, then ``space_options`` (a
+        ``collision_bias`` given there replaces the weak one)."""
+        scene.space.collision_bias = self.weak
+        for key, value in self.space_options.items():
             if not hasattr(scene.space, key):
                 raise InputError(f"pymunk.Space has no setting {key!r}.")
             setattr(scene.space, key, value)
         return scene
 
-    scene = PymunkScene(packing, **settings)
-    for key, value in (space_options or {}).items():
-        if key != "collision_bias":
-            setattr(scene.space, key, value)
-    if scene.rho_v < rho_fast:
-        run(scene, 0.05, rho_fast, chunk_len=0.005, check=False)
-        settle(scene)
-    configure(scene, weak)
-    blocked, c, saves = run(scene, fast_speed, max_rho)
-    if not blocked:
-        raise InputError(f"the packing did not jam below rho_V = {max_rho}.")
-    rho_block = scene.rho_v
-    if wall_speed < fast_speed:
-        start = [s for s in saves if s[0] <= rho_block - backtrack]
-        if start:
-            scene = configure(PymunkScene(start[-1][1], **settings), weak)
-            settle(scene)
-            blocked, c, _ = run(scene, wall_speed, max_rho)
-            if not blocked:
-                raise InputError(f"the slow pass did not jam below rho_V = {max_rho}.")
+
+def _hard_jamming(scene: PymunkScene, c: PymunkContacts, passes: _Passes, frictional: bool, gap_tol: float,
+                  seconds: float) -> HardJamming:
+    """The :class:`HardJamming` record of the scene at blocking (contacts ``c`` of its last step)."""
     pos = scene.positions
     mean_u, max_u = _overlap_stats(c)
     perimeter = 2 * scene.n_segments * scene.apothem * math.tan(math.pi / scene.n_segments)
-    pressure = float(c.wall_impulse.sum() / dt / perimeter)
+    pressure = float(c.wall_impulse.sum() / passes.dt / perimeter)
     ladder = {}
     for tol in (1e-6, 1e-5, 1e-4, 1e-3, 1e-2):
         z, znr, fr, _ = _z_numbers(scene, frictional, tol, pos)
@@ -217,7 +240,6 @@ def compress_to_jamming(
     return HardJamming(
         rho_v=scene.rho_v, z=z, z_no_rattlers=znr, rattler_fraction=fr, n_wall_contacts=nw,
         mean_overlap=mean_u, max_overlap=max_u, pressure=pressure, gap_tol=gap_tol,
-        packing=scene.to_packing(at_rest=True), sim_time=counters["time"], steps=counters["steps"],
-        wall_seconds=_time.perf_counter() - t_start, z_by_tol=ladder,
+        packing=scene.to_packing(at_rest=True), sim_time=passes.time, steps=passes.steps,
+        wall_seconds=seconds, z_by_tol=ladder,
     )
-
