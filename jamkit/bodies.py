@@ -276,6 +276,7 @@ class Body:
 
     @property
     def torque(self) -> float:
+        """The torque applied for the next step (force times length; reset to zero after it)."""
         return self._torque
 
     @torque.setter
@@ -353,14 +354,17 @@ class Shape:
 
     @property
     def body(self) -> Body:
+        """The body this shape is attached to."""
         return self._body
 
     @property
     def space(self):
+        """The Space this shape is in (a disk's: its body's), or None."""
         return self._space if self._body._body_type != Body.DYNAMIC else self._body._space
 
     @property
     def elasticity(self) -> float:
+        """Elasticity e in [0, 1] (default 0); a contact's is the product e_a e_b."""
         return 0.0 if self._elasticity is None else self._elasticity
 
     @elasticity.setter
@@ -369,6 +373,7 @@ class Shape:
 
     @property
     def friction(self) -> float:
+        """Friction coefficient mu >= 0 (default 0); a contact's is the product mu_a mu_b."""
         return 0.0 if self._friction is None else self._friction
 
     @friction.setter
@@ -417,10 +422,12 @@ class Circle(Shape):
 
     @property
     def radius(self) -> float:
+        """Radius (the scene's length unit)."""
         return self._radius
 
     @property
     def offset(self) -> Vec2:
+        """Centre in the body's frame ((0, 0) on a dynamic body)."""
         return Vec2(*map(float, self._offset))
 
     def __repr__(self) -> str:
@@ -449,14 +456,17 @@ class Segment(Shape):
 
     @property
     def a(self) -> Vec2:
+        """First end of the segment's line, in the body's frame."""
         return Vec2(*map(float, self._a))
 
     @property
     def b(self) -> Vec2:
+        """Second end of the segment's line, in the body's frame."""
         return Vec2(*map(float, self._b))
 
     @property
     def radius(self) -> float:
+        """Half thickness: the segment is every point within this distance of a-b (length unit)."""
         return self._radius
 
     @property
@@ -477,6 +487,7 @@ class Poly:
 
     @classmethod
     def create_box(cls, *args, **kwargs):
+        """pymunk's box polygon: raises InputError (build a box from four Segments)."""
         raise InputError(_NO_POLY)
 
 
@@ -510,10 +521,12 @@ class Wall:
 
     @property
     def body(self) -> None:
+        """None: the container is not a body."""
         return None
 
     @property
     def elasticity(self) -> float:
+        """Elasticity of the container (default 1: a disk-wall contact takes the disk's own)."""
         return self._elasticity
 
     @elasticity.setter
@@ -522,6 +535,7 @@ class Wall:
 
     @property
     def friction(self) -> float:
+        """Friction of the container (default 1: a disk-wall contact takes the disk's own)."""
         return self._friction
 
     @friction.setter
@@ -574,6 +588,7 @@ class Arbiter:
 
     @property
     def bodies(self) -> tuple:
+        """The bodies of the two shapes (None for the wall), in the order of ``shapes``."""
         return tuple(s.body for s in self.shapes)
 
     @property

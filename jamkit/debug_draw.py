@@ -43,6 +43,7 @@ class DebugDrawOptions:
         self.collision_point_color = SpaceDebugColor(231, 76, 60, 255)
 
     def color_for_shape(self, shape) -> SpaceDebugColor:
+        """The fill colour of ``shape``: its own ``color``, else by its body's type."""
         color = getattr(shape, "color", None)
         if color is not None:
             return SpaceDebugColor(*color)
@@ -54,15 +55,19 @@ class DebugDrawOptions:
         return self.shape_dynamic_color
 
     def draw_circle(self, pos, angle, radius, outline_color, fill_color):  # pragma: no cover - abstract
+        """Draw a circle at ``pos`` (radius in scene units) with a line at ``angle`` (rad)."""
         raise NotImplementedError
 
     def draw_segment(self, a, b, color):  # pragma: no cover - abstract
+        """Draw a thin line from a to b."""
         raise NotImplementedError
 
     def draw_fat_segment(self, a, b, radius, outline_color, fill_color):  # pragma: no cover - abstract
+        """Draw a segment with rounded ends of ``radius`` from a to b."""
         raise NotImplementedError
 
     def draw_dot(self, size, pos, color):  # pragma: no cover - abstract
+        """Draw a dot of ``size`` (points) at ``pos``."""
         raise NotImplementedError
 
 

@@ -37,6 +37,7 @@ class DrawOptions(DebugDrawOptions):
         return artist
 
     def draw_circle(self, pos, angle, radius, outline_color, fill_color):
+        """A circle patch at ``pos`` (scene units) and a line from its centre at ``angle`` (rad)."""
         from matplotlib.lines import Line2D
         from matplotlib.patches import Circle
         self._keep(self.ax.add_patch(Circle(tuple(pos), radius, facecolor=fill_color.as_float(),
@@ -46,10 +47,12 @@ class DrawOptions(DebugDrawOptions):
                                            linewidth=0.8)))
 
     def draw_segment(self, a, b, color):
+        """A line from a to b."""
         from matplotlib.lines import Line2D
         self._keep(self.ax.add_line(Line2D([a[0], b[0]], [a[1], b[1]], color=color.as_float(), linewidth=1.0)))
 
     def draw_fat_segment(self, a, b, radius, outline_color, fill_color):
+        """The rounded outline of a segment of half thickness ``radius`` (a line when 0)."""
         from matplotlib.patches import Polygon
         a, b = np.asarray(a, float), np.asarray(b, float)
         if radius <= 0:
@@ -65,10 +68,12 @@ class DrawOptions(DebugDrawOptions):
                                              edgecolor=outline_color.as_float(), linewidth=0.8)))
 
     def draw_polygon(self, verts, radius, outline_color, fill_color):
+        """A filled polygon through ``verts`` (pymunk's drawing options have it; jamkit draws none)."""
         from matplotlib.patches import Polygon
         self._keep(self.ax.add_patch(Polygon([tuple(v) for v in verts], closed=True,
                                              facecolor=fill_color.as_float(), edgecolor=outline_color.as_float())))
 
     def draw_dot(self, size, pos, color):
+        """A dot of ``size`` (points) at ``pos``."""
         from matplotlib.lines import Line2D
         self._keep(self.ax.add_line(Line2D([pos[0]], [pos[1]], marker="o", markersize=size, color=color.as_float())))

@@ -53,15 +53,18 @@ class DrawOptions(DebugDrawOptions):
         self.surface = surface
 
     def draw_circle(self, pos, angle, radius, outline_color, fill_color):
+        """A circle at ``pos`` (pixels, y flipped when positive_y_is_up) and a line at ``angle``."""
         p = to_pygame(pos, self.surface)
         pygame.draw.circle(self.surface, fill_color.as_int(), p, round(radius), 0)
         edge = Vec2(*pos) + Vec2(radius, 0.0).rotated(angle)
         pygame.draw.line(self.surface, outline_color.as_int(), p, to_pygame(edge, self.surface), 1)
 
     def draw_segment(self, a, b, color):
+        """A line from a to b."""
         pygame.draw.aaline(self.surface, color.as_int(), to_pygame(a, self.surface), to_pygame(b, self.surface))
 
     def draw_fat_segment(self, a, b, radius, outline_color, fill_color):
+        """A segment of half thickness ``radius`` with rounded ends."""
         pa, pb = to_pygame(a, self.surface), to_pygame(b, self.surface)
         width = max(1, round(2 * radius))
         pygame.draw.line(self.surface, fill_color.as_int(), pa, pb, width)
@@ -70,7 +73,9 @@ class DrawOptions(DebugDrawOptions):
             pygame.draw.circle(self.surface, fill_color.as_int(), pb, round(radius))
 
     def draw_polygon(self, verts, radius, outline_color, fill_color):
+        """A filled polygon through ``verts``."""
         pygame.draw.polygon(self.surface, fill_color.as_int(), [to_pygame(v, self.surface) for v in verts])
 
     def draw_dot(self, size, pos, color):
+        """A dot of ``size`` (pixels) at ``pos``."""
         pygame.draw.circle(self.surface, color.as_int(), to_pygame(pos, self.surface), round(size), 0)

@@ -56,6 +56,7 @@ class Vec2(NamedTuple):
 
     @property
     def length(self) -> float:
+        """|v| = sqrt(x^2 + y^2)."""
         return math.hypot(self.x, self.y)
 
     @property
@@ -64,33 +65,41 @@ class Vec2(NamedTuple):
         return math.atan2(self.y, self.x)
 
     def dot(self, other) -> float:
+        """Scalar product v . w = v_x w_x + v_y w_y."""
         ox, oy = other
         return self.x * ox + self.y * oy
 
     def cross(self, other) -> float:
+        """z component of the cross product, v_x w_y - v_y w_x."""
         ox, oy = other
         return self.x * oy - self.y * ox
 
     def rotated(self, angle: float) -> "Vec2":
+        """The vector turned counter-clockwise by ``angle`` (rad)."""
         c, s_ = math.cos(angle), math.sin(angle)
         return Vec2(c * self.x - s_ * self.y, s_ * self.x + c * self.y)
 
     def normalized(self) -> "Vec2":
+        """v / |v| (the zero vector stays zero)."""
         n = self.length
         return Vec2(0.0, 0.0) if n == 0 else Vec2(self.x / n, self.y / n)
 
     def perpendicular(self) -> "Vec2":
+        """The vector turned by +90 degrees: (-y, x)."""
         return Vec2(-self.y, self.x)
 
     def get_distance(self, other) -> float:
+        """|v - w|, the distance between the two points."""
         ox, oy = other
         return math.hypot(self.x - ox, self.y - oy)
 
     def int_tuple(self) -> tuple:
+        """(x, y) rounded to integers (pixel coordinates)."""
         return int(round(self.x)), int(round(self.y))
 
     @staticmethod
     def zero() -> "Vec2":
+        """The zero vector (0, 0)."""
         return Vec2(0.0, 0.0)
 
 
@@ -107,7 +116,9 @@ class SpaceDebugColor(NamedTuple):
     a: float = 255.0
 
     def as_int(self) -> tuple:
+        """(r, g, b, a) as integers 0-255."""
         return int(self.r), int(self.g), int(self.b), int(self.a)
 
     def as_float(self) -> tuple:
+        """(r, g, b, a) scaled to 0-1 (matplotlib's colours)."""
         return self.r / 255.0, self.g / 255.0, self.b / 255.0, self.a / 255.0

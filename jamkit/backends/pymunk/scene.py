@@ -80,6 +80,7 @@ class PymunkContacts:
 
     @property
     def n_contacts(self) -> int:
+        """Number of disk-disk contacts."""
         return int(self.pairs.shape[0])
 
     def deepest_wall(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -110,6 +111,7 @@ class PymunkEvents:
     ended: list = field(default_factory=list)
 
     def clear(self) -> None:
+        """Forget the recorded begin and separate events."""
         self.began.clear()
         self.ended.clear()
 
