@@ -135,28 +135,3 @@ class SoftStepping:
         events = self.handlers.update(q)
         self._dispatch_soft(res, post_solve=True)
         return events
-
-    def _space_key(self, key: tuple) -> tuple:
-        """An engine contact key as the Space's: (body, body), (body, scenery shape) or (body, wall)."""
-        b = self._bodies
-        if key[0] == "pair":
-            return (b[key[1]], b[key[2]])
-        if key[0] == "shape":
-            return (b[key[1]], self._scenery[key[2]])
-        return (b[key[1]], self.wall)
-
-    def _valid_key(self, key: tuple) -> bool:
-        """Whether both partners of a Space contact key are still in the Space."""
-        other = key[1]
-        return key[0] in self._index and (other is self.wall or other in self._index or other in self._scenery)
-
-    def _engine_key(self, key: tuple) -> tuple:
-        i = self._index[key[0]]
-        other = key[1]
-        if other is self.wall:
-            return ("wall", i)
-        if isinstance(other, Body):
-            j = self._index[other]
-            return ("pair", min(i, j), max(i, j))
-        return ("shape", i, self._scenery.index(other))
-
