@@ -9,7 +9,8 @@ The layers, bottom to top, as ``tests/test_imports.py`` holds them: a module imp
 layer and the layers listed before it (one exception: ``Space.debug_draw`` imports ``plot`` when it is
 called); in brackets what the top level re-exports:
 
-* **engine** -- ``constants``, ``errors``, ``packing`` (the immutable state), ``boundary`` and
+* **engine** -- ``constants``, ``errors``, ``packing`` (the immutable state; ``surgery``: disks in and
+  out of one, springs renumbered), ``boundary`` and
   ``boundaries`` (one file per boundary: circular wall, periodic box, box of segments), ``law`` (the
   linear contact law, Eqs. 1-4), ``kernels`` (NumPy reference and numba, one signature), ``neighbors``
   and ``cells`` (pair lists), ``system`` (the mutable stepping workspace), ``stability``
@@ -23,7 +24,8 @@ called); in brackets what the top level re-exports:
   random loose and random overlapping, and the short builders that tests, benchmarks and tutorials
   share) [compress, CompressionState, find_jamming_point, JammingPoint, bidisperse_radii,
   random_loose_packing, random_overlapping_packing];
-* **teaching facade** -- ``space``, ``membership``, ``collisions``, ``bodies``, ``vec2d``, ``events``,
+* **teaching facade** -- ``space``, ``membership``, ``rows`` (the bodies' state arrays), ``collisions``,
+  ``bodies``, ``vec2d``, ``events``,
   ``soft`` (the scale-free soft contacts of ``Space.step``), ``debug_draw``: a pymunk-style Space with
   static and kinematic scenery and contact callbacks (``Poly`` only refuses, saying why)
   [Space, Body, Circle, Segment, Poly, Arbiter, Vec2d, SpaceDebugColor, moment_for_circle,
