@@ -25,7 +25,7 @@ called); in brackets what the top level re-exports:
   share) [compress, CompressionState, find_jamming_point, JammingPoint, bidisperse_radii,
   random_loose_packing, random_overlapping_packing];
 * **teaching facade** -- ``space``, ``membership``, ``rows`` (the bodies' state arrays), ``collisions``,
-  ``bodies``, ``vec2d``, ``events``,
+  ``bodies``, ``arbiter``, ``vec2d``, ``events``,
   ``soft`` (the scale-free soft contacts of ``Space.step``), ``debug_draw``: a pymunk-style Space with
   static and kinematic scenery and contact callbacks (``Poly`` only refuses, saying why)
   [Space, Body, Circle, Segment, Poly, Arbiter, Vec2d, SpaceDebugColor, moment_for_circle,

@@ -15,7 +15,8 @@ from typing import Callable
 
 import numpy as np
 
-from .bodies import Arbiter, Body, Circle, ContactPoint, Vec2
+from .arbiter import Arbiter, ContactPoint
+from .bodies import Body, Circle, Vec2
 from .errors import InputError
 from .events import Event
 from .measure import Contacts, contacts
