@@ -150,3 +150,14 @@ def test_the_body_reaches_no_private_of_the_space():
 
     text = (Path(jamkit.__file__).parent / "bodies.py").read_text()
     assert not re.findall(r"_space\._\w+", text)
+
+
+def test_space_remove_ends_the_springs_of_the_removed_disk_and_keeps_its_last_state():
+    p = _chain(4, [[0, 1], [1, 2], [2, 3]])
+    space = jamkit.Space(p)
+    gone = space.bodies[1]
+    space.remove(gone)
+    q = space.packing
+    assert q.spring_pairs.tolist() == [[1, 2]] and q.spring_vectors[:, 0].tolist() == [2.0]
+    assert gone.space is None and gone.position == (3.0, 1.0) and gone.angular_velocity == pytest.approx(0.1)
+    assert [b.position.x for b in space.bodies] == [1.0, 5.0, 7.0]
