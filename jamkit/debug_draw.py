@@ -82,14 +82,15 @@ def draw_space(space, options) -> None:
     outline = _color(options, "shape_outline_color", SpaceDebugColor(44, 62, 80, 255))
     fill_of = getattr(options, "color_for_shape", None) or DebugDrawOptions().color_for_shape
     if flags & DRAW_SHAPES:
+        shapes = space.shapes  # the disks' circles in disk order, then the scenery
         if space.n:
-            p = space.packing
-            for k, body in enumerate(space.bodies):
-                options.draw_circle(Vec2(*map(float, p.positions[k])), float(space.angles[k]), float(p.radii[k]),
-                                    outline, fill_of(body._shape))
-        for shape in space.shapes[space.n:]:
+            p, angles = space.packing, space.angles
+            for k in range(space.n):
+                options.draw_circle(Vec2(*map(float, p.positions[k])), float(angles[k]), float(p.radii[k]),
+                                    outline, fill_of(shapes[k]))
+        for shape in shapes[space.n:]:
             body = shape.body
-            pos, angle = Vec2(*map(float, body._position)), float(body._angle)
+            pos, angle = body.position, body.angle
             if isinstance(shape, Circle):
                 options.draw_circle(pos + shape.offset.rotated(angle), angle, shape.radius, outline, fill_of(shape))
             else:
