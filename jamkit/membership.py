@@ -1,10 +1,12 @@
 """Which bodies and shapes a :class:`jamkit.Space` holds: adding, removing, and the disks' rows.
 
 :class:`Membership` is the part of the Space that maps pymunk-style objects onto its state: a dynamic
-body and its circle are one row of the Space's :class:`~jamkit.packing.Packing` (appended in order;
-indices above a removed disk shift down), static and kinematic bodies and their shapes are its scenery,
-and ``body.position`` and friends read and write those rows. Changes made from a collision callback
-wait until the step's callbacks have returned (:mod:`jamkit.collisions`).
+body and its circle are one row of the Space's :class:`~jamkit.rows.DiskRows` (appended in order;
+indices above a removed disk shift down; the packing is built from the rows, and grown or cut by
+:mod:`jamkit.surgery`), static and kinematic bodies and their shapes are its scenery, and
+``body.position`` and friends read and write those rows (:meth:`DiskRows.read`, :meth:`DiskRows.write`).
+Changes made from a collision callback wait until the step's callbacks have returned
+(:mod:`jamkit.collisions`).
 """
 
 from __future__ import annotations

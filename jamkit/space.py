@@ -227,7 +227,8 @@ class Space(Membership, Collisions, SoftStepping):
     # --- state ----------------------------------------------------------------------------------
     @property
     def packing(self) -> Packing:
-        """The current packing (immutable; replaced by every step, relaxation and compression state)."""
+        """The current packing (immutable; replaced by every step, relaxation and compression state, and
+        built once from the bodies' rows when ``body.position`` and friends were written since)."""
         if self._packing is None:
             raise InputError("this Space has no disks yet; call add(body, circle) or add_disks(positions, "
                              "radii) first.")
