@@ -1,9 +1,10 @@
 """pymunk-style objects for :class:`jamkit.Space`: :class:`Body`, :class:`Circle`, :class:`Segment`,
-:class:`Arbiter` and :class:`Vec2d`.
+:class:`Arbiter` (from :mod:`jamkit.arbiter`) and :class:`Vec2d`.
 
-They are handles, not state: once a dynamic body and its circle are added to a Space, the disk lives in
-the Space's :class:`~jamkit.packing.Packing` and ``body.position`` reads (and writes) that packing's row.
-Before they are added, a Body keeps its own values. A dynamic Body carries exactly one Circle, centred
+They are handles, not state: once a dynamic body and its circle are added to a Space, the disk is one
+row of the Space's arrays (:class:`jamkit.rows.DiskRows`, from which its
+:class:`~jamkit.packing.Packing` is built) and ``body.position`` reads and writes that row. Before they
+are added, a Body keeps its own values. A dynamic Body carries exactly one Circle, centred
 on it (a jamkit disk). Static and kinematic bodies (``Body(body_type=Body.STATIC)``,
 ``space.static_body``) carry any number of circles and segments: the scenery disks collide with.
 
@@ -15,15 +16,16 @@ default) and forces in K_n d_S.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, ClassVar, NamedTuple
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
+from .arbiter import Arbiter, ContactPoint
 from .errors import InputError
 from .vec2d import SpaceDebugColor, Vec2, Vec2d
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .space import Space
+    from .rows import DiskRows
 
 __all__ = ["Vec2", "Vec2d", "Body", "Shape", "Circle", "Segment", "Poly", "Wall", "Arbiter", "ContactPoint",
            "SpaceDebugColor", "moment_for_circle", "moment_for_segment"]
@@ -111,7 +113,7 @@ class Body:
     STATIC: ClassVar[int] = 2
 
     __slots__ = ("_mass", "_moment", "_body_type", "_position", "_velocity", "_angle", "_angular_velocity",
-                 "_space", "_shape", "_scenery", "_force", "_torque", "__weakref__")
+                 "_space", "_rows", "_shape", "_scenery", "_force", "_torque", "__weakref__")
 
     def __init__(self, mass: float = 0, moment: float = 0, body_type: int = 0) -> None:
         if body_type not in (Body.DYNAMIC, Body.KINEMATIC, Body.STATIC) or isinstance(body_type, bool):
@@ -124,7 +126,9 @@ class Body:
         self._velocity = np.zeros(2)
         self._angle = 0.0
         self._angular_velocity = 0.0
-        self._space: Space | None = None
+        # The jamkit.Space holding this body (not imported: the Space sits above its bodies).
+        self._space = None
+        self._rows: DiskRows | None = None  # where a dynamic body's state lives while it is in a Space
         self._shape: Circle | None = None
         self._scenery: list = []
         self._force = np.zeros(2)
@@ -185,67 +189,60 @@ class Body:
         """The Space this body was added to, or None."""
         return self._space
 
-    def _index(self) -> int | None:
-        if self._space is None or self._body_type != Body.DYNAMIC:
-            return None
-        return self._space._index_of(self)
-
     # --- kinematics ----------------------------------------------------------------------------
+    # In a Space a dynamic body's state is its row there (jamkit.rows.DiskRows.read / write); before it
+    # is added, and for static and kinematic bodies, the body keeps its own.
     @property
     def position(self) -> Vec2:
-        k = self._index()
-        return Vec2(*map(float, self._position if k is None else self._space._row("positions", k)))
+        """Centre of the body (length unit of the scene; d_S with the paper's law)."""
+        return Vec2(*map(float, self._position if self._rows is None else self._rows.read(self, "position")))
 
     @position.setter
     def position(self, value) -> None:
         v = _vec("position", value)
-        k = self._index()
-        if k is None:
+        if self._rows is None:
             self._position = v
         else:
-            self._space._set_row("positions", k, v)
+            self._rows.write(self, "position", v)
 
     @property
     def velocity(self) -> Vec2:
-        k = self._index()
-        return Vec2(*map(float, self._velocity if k is None else self._space._row("velocities", k)))
+        """Velocity of the centre (length per time unit)."""
+        return Vec2(*map(float, self._velocity if self._rows is None else self._rows.read(self, "velocity")))
 
     @velocity.setter
     def velocity(self, value) -> None:
         v = _vec("velocity", value)
-        k = self._index()
-        if k is None:
+        if self._rows is None:
             self._velocity = v
         else:
-            self._space._set_row("velocities", k, v)
+            self._rows.write(self, "velocity", v)
 
     @property
     def angle(self) -> float:
-        k = self._index()
-        return self._angle if k is None else float(self._space._angles[k])
+        """Rotation of the body (rad, counter-clockwise)."""
+        return self._angle if self._rows is None else self._rows.read(self, "angle")
 
     @angle.setter
     def angle(self, value) -> None:
         a = _scalar("angle", value)
-        k = self._index()
-        if k is None:
+        if self._rows is None:
             self._angle = a
         else:
-            self._space._angles[k] = a
+            self._rows.write(self, "angle", a)
 
     @property
     def angular_velocity(self) -> float:
-        k = self._index()
-        return self._angular_velocity if k is None else float(self._space._row("spins", k))
+        """Spin w (rad per time unit, counter-clockwise)."""
+        return self._angular_velocity if self._rows is None else self._rows.read(self, "angular_velocity")
 
     @angular_velocity.setter
     def angular_velocity(self, value) -> None:
         w = _scalar("angular_velocity", value)
-        k = self._index()
-        if k is None:
+        if self._rows is None:
             self._angular_velocity = w
         else:
-            self._space._set_row("spins", k, w)
+            self._rows.write(self, "angular_velocity", w)
 
     @property
     def rotation_vector(self) -> Vec2:
@@ -280,6 +277,7 @@ class Body:
 
     @property
     def torque(self) -> float:
+        """The torque applied for the next step (force times length; reset to zero after it)."""
         return self._torque
 
     @torque.setter
@@ -357,14 +355,17 @@ class Shape:
 
     @property
     def body(self) -> Body:
+        """The body this shape is attached to."""
         return self._body
 
     @property
     def space(self):
+        """The Space this shape is in (a disk's: its body's), or None."""
         return self._space if self._body._body_type != Body.DYNAMIC else self._body._space
 
     @property
     def elasticity(self) -> float:
+        """Elasticity e in [0, 1] (default 0); a contact's is the product e_a e_b."""
         return 0.0 if self._elasticity is None else self._elasticity
 
     @elasticity.setter
@@ -373,6 +374,7 @@ class Shape:
 
     @property
     def friction(self) -> float:
+        """Friction coefficient mu >= 0 (default 0); a contact's is the product mu_a mu_b."""
         return 0.0 if self._friction is None else self._friction
 
     @friction.setter
@@ -421,10 +423,12 @@ class Circle(Shape):
 
     @property
     def radius(self) -> float:
+        """Radius (the scene's length unit)."""
         return self._radius
 
     @property
     def offset(self) -> Vec2:
+        """Centre in the body's frame ((0, 0) on a dynamic body)."""
         return Vec2(*map(float, self._offset))
 
     def __repr__(self) -> str:
@@ -453,14 +457,17 @@ class Segment(Shape):
 
     @property
     def a(self) -> Vec2:
+        """First end of the segment's line, in the body's frame."""
         return Vec2(*map(float, self._a))
 
     @property
     def b(self) -> Vec2:
+        """Second end of the segment's line, in the body's frame."""
         return Vec2(*map(float, self._b))
 
     @property
     def radius(self) -> float:
+        """Half thickness: the segment is every point within this distance of a-b (length unit)."""
         return self._radius
 
     @property
@@ -481,6 +488,7 @@ class Poly:
 
     @classmethod
     def create_box(cls, *args, **kwargs):
+        """pymunk's box polygon: raises InputError (build a box from four Segments)."""
         raise InputError(_NO_POLY)
 
 
@@ -514,10 +522,12 @@ class Wall:
 
     @property
     def body(self) -> None:
+        """None: the container is not a body."""
         return None
 
     @property
     def elasticity(self) -> float:
+        """Elasticity of the container (default 1: a disk-wall contact takes the disk's own)."""
         return self._elasticity
 
     @elasticity.setter
@@ -526,6 +536,7 @@ class Wall:
 
     @property
     def friction(self) -> float:
+        """Friction of the container (default 1: a disk-wall contact takes the disk's own)."""
         return self._friction
 
     @friction.setter
@@ -534,61 +545,3 @@ class Wall:
 
     def __repr__(self) -> str:
         return "Wall()"
-
-
-class ContactPoint(NamedTuple):
-    """One contact point (pymunk's ``ContactPoint``): the surface points of both shapes and
-    ``distance`` = -overlap (negative while they overlap)."""
-
-    point_a: Vec2
-    point_b: Vec2
-    distance: float
-
-
-class Arbiter:
-    """What an on_collision callback receives first (pymunk's ``Arbiter``).
-
-    ``shapes`` (a, b) ordered as the handler's collision types; ``normal`` the unit vector from a to b;
-    ``points`` (and ``contact_point_set``) the contact points; ``overlap`` u = r_a + r_b - |x_b - x_a| (for
-    the wall u = |x| + r - R; at ``separate`` u <= 0); ``force`` the elastic normal force that a exerts on
-    b, along ``normal`` (zero at ``separate``); ``total_impulse`` the impulse the contact gave b during
-    the last step (soft contacts: the time integral of the force over its substeps; zero where the
-    Space follows the paper's law); ``elasticity`` and ``friction`` the pair's (products of the shapes');
-    ``is_first_contact`` True in ``begin``; ``is_removal`` True when the contact ends because a shape was
-    removed. ``process_collision`` (pymunk 7) may be set False in ``begin`` or ``pre_solve`` to switch
-    the contact's forces off for that step.
-    """
-
-    __slots__ = ("shapes", "normal", "points", "overlap", "force", "is_first_contact", "is_removal",
-                 "total_impulse", "elasticity", "friction", "process_collision")
-
-    def __init__(self, shapes, normal, points, overlap, force, is_first_contact=False, is_removal=False,
-                 total_impulse=None, elasticity=0.0, friction=0.0) -> None:
-        self.shapes = tuple(shapes)
-        self.normal = normal
-        self.points = tuple(points)
-        self.overlap = overlap
-        self.force = force
-        self.is_first_contact = is_first_contact
-        self.is_removal = is_removal
-        self.total_impulse = Vec2(0.0, 0.0) if total_impulse is None else total_impulse
-        self.elasticity = elasticity
-        self.friction = friction
-        self.process_collision = True
-
-    @property
-    def bodies(self) -> tuple:
-        return tuple(s.body for s in self.shapes)
-
-    @property
-    def contact_point_set(self):
-        """``(normal, points)`` like pymunk's ContactPointSet."""
-        return _PointSet(self.normal, self.points)
-
-    def __repr__(self) -> str:
-        return f"Arbiter(shapes={self.shapes}, overlap={self.overlap:.4g})"
-
-
-class _PointSet(NamedTuple):
-    normal: Vec2
-    points: tuple

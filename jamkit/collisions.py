@@ -11,20 +11,18 @@ step have returned. :class:`CollisionHandler` is pymunk 6's handler object over 
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Callable
+from typing import Callable
 
 import numpy as np
 
-from .bodies import Arbiter, Body, Circle, ContactPoint, Vec2
+from .arbiter import Arbiter, ContactPoint
+from .bodies import Body, Circle, Vec2
 from .errors import InputError
 from .events import Event
 from .measure import Contacts, contacts
 from .packing import Packing
 from .soft import engine as soft_engine
 from .soft.reference import capsule_offsets
-
-if TYPE_CHECKING:  # pragma: no cover
-    from .space import Space
 
 __all__ = ["Collisions", "CollisionHandler"]
 
@@ -356,8 +354,42 @@ class Collisions:
                        shape_a.elasticity * shape_b.elasticity, shape_a.friction * shape_b.friction)
 
 
-    def _contact_points(self) -> list:
-        """(point_a, point_b) of every open contact (the collision points the drawing options show)."""
+    # --- contact keys: the engine's (indices) and the Space's (objects) ----------------------------
+    def _space_key(self, key: tuple) -> tuple:
+        """An engine contact key as the Space's: (body, body), (body, scenery shape) or (body, wall)."""
+        b = self._bodies
+        if key[0] == "pair":
+            return (b[key[1]], b[key[2]])
+        if key[0] == "shape":
+            return (b[key[1]], self._scenery[key[2]])
+        return (b[key[1]], self.wall)
+
+    def _valid_key(self, key: tuple) -> bool:
+        """Whether both partners of a Space contact key are still in the Space."""
+        other = key[1]
+        return key[0] in self._index and (other is self.wall or other in self._index or other in self._scenery)
+
+    def _engine_key(self, key: tuple) -> tuple:
+        """A Space contact key as the engine's: ('pair', i, j) with i < j, ('shape', i, s) or ('wall', i)."""
+        i = self._index[key[0]]
+        other = key[1]
+        if other is self.wall:
+            return ("wall", i)
+        if isinstance(other, Body):
+            j = self._index[other]
+            return ("pair", min(i, j), max(i, j))
+        return ("shape", i, self._scenery.index(other))
+
+    def contact_points(self) -> list:
+        """(point_a, point_b) of every touching contact, each a (2,) array in the scene's length unit: the
+        surface points of the two shapes (of the disk and the shape or wall), the collision points that
+        ``space.debug_draw(options)`` shows.
+
+        >>> import jamkit
+        >>> s = jamkit.Space(jamkit.Packing([[0, 0], [0.9, 0]], [0.5, 0.5], boundary=jamkit.PeriodicBox(side=5.0)))
+        >>> [(a.tolist(), b.tolist()) for a, b in s.contact_points()]
+        [([0.5, 0.0], [0.4, 0.0])]
+        """
         out = []
         if self.soft:
             for key in soft_engine.overlaps(self._soft_scene()):
@@ -381,7 +413,7 @@ class CollisionHandler:
 
     __slots__ = ("_space", "_types", "data")
 
-    def __init__(self, space: Space, types: tuple) -> None:
+    def __init__(self, space: Collisions, types: tuple) -> None:
         self._space = space
         self._types = types
         self.data: dict = {}

@@ -43,6 +43,7 @@ class DebugDrawOptions:
         self.collision_point_color = SpaceDebugColor(231, 76, 60, 255)
 
     def color_for_shape(self, shape) -> SpaceDebugColor:
+        """The fill colour of ``shape``: its own ``color``, else by its body's type."""
         color = getattr(shape, "color", None)
         if color is not None:
             return SpaceDebugColor(*color)
@@ -54,15 +55,19 @@ class DebugDrawOptions:
         return self.shape_dynamic_color
 
     def draw_circle(self, pos, angle, radius, outline_color, fill_color):  # pragma: no cover - abstract
+        """Draw a circle at ``pos`` (radius in scene units) with a line at ``angle`` (rad)."""
         raise NotImplementedError
 
     def draw_segment(self, a, b, color):  # pragma: no cover - abstract
+        """Draw a thin line from a to b."""
         raise NotImplementedError
 
     def draw_fat_segment(self, a, b, radius, outline_color, fill_color):  # pragma: no cover - abstract
+        """Draw a segment with rounded ends of ``radius`` from a to b."""
         raise NotImplementedError
 
     def draw_dot(self, size, pos, color):  # pragma: no cover - abstract
+        """Draw a dot of ``size`` (points) at ``pos``."""
         raise NotImplementedError
 
 
@@ -77,14 +82,15 @@ def draw_space(space, options) -> None:
     outline = _color(options, "shape_outline_color", SpaceDebugColor(44, 62, 80, 255))
     fill_of = getattr(options, "color_for_shape", None) or DebugDrawOptions().color_for_shape
     if flags & DRAW_SHAPES:
+        shapes = space.shapes  # the disks' circles in disk order, then the scenery
         if space.n:
-            p = space.packing
-            for k, body in enumerate(space.bodies):
-                options.draw_circle(Vec2(*map(float, p.positions[k])), float(space.angles[k]), float(p.radii[k]),
-                                    outline, fill_of(body._shape))
-        for shape in space.shapes[space.n:]:
+            p, angles = space.packing, space.angles
+            for k in range(space.n):
+                options.draw_circle(Vec2(*map(float, p.positions[k])), float(angles[k]), float(p.radii[k]),
+                                    outline, fill_of(shapes[k]))
+        for shape in shapes[space.n:]:
             body = shape.body
-            pos, angle = Vec2(*map(float, body._position)), float(body._angle)
+            pos, angle = body.position, body.angle
             if isinstance(shape, Circle):
                 options.draw_circle(pos + shape.offset.rotated(angle), angle, shape.radius, outline, fill_of(shape))
             else:
@@ -93,13 +99,13 @@ def draw_space(space, options) -> None:
         _draw_container(space, options, outline)
     if flags & DRAW_COLLISION_POINTS and space.n:
         color = _color(options, "collision_point_color", SpaceDebugColor(231, 76, 60, 255))
-        for a, b in space._contact_points():
+        for a, b in space.contact_points():
             options.draw_segment(Vec2(*map(float, a)), Vec2(*map(float, b)), color)
 
 
 def _draw_container(space, options, color) -> None:
     """The container's outline as segments (pymunk's scenes build theirs from segments too)."""
-    boundary = space._boundary
+    boundary = space.boundary
     radius = getattr(boundary, "radius", None)
     if radius is not None:
         t = np.linspace(0.0, 2.0 * math.pi, WALL_SEGMENTS + 1)
