@@ -450,9 +450,9 @@ class Space(Membership, Collisions, SoftStepping):
         (:func:`jamkit.debug_draw.draw_space`; returns None), or a matplotlib Axes. On an Axes a packing
         in a container is drawn as the paper's figures are: disks coloured by species with a line from
         the centre showing each body's angle, the container, and the force network
-        (:func:`jamkit.plot.draw_on_axes`; ``force_scale`` is the reference force drawn at the reference
+        (:func:`jamkit.packing_drawing.draw_on_axes`; ``force_scale`` is the reference force drawn at the reference
         width, None = the largest force of this state); it returns the
-        :class:`~jamkit.plot.Drawing`. A scene with scenery or without a container goes through
+        :class:`~jamkit.packing_drawing.Drawing`. A scene with scenery or without a container goes through
         ``matplotlib_util.DrawOptions(ax)`` (returned). Works under any backend (Agg included).
 
         >>> import jamkit
@@ -474,7 +474,7 @@ class Space(Membership, Collisions, SoftStepping):
             options.set_aspect("equal")
             options.autoscale_view()
             return drawing
-        from .plot import draw_on_axes
+        from .packing_drawing import draw_on_axes
 
         return draw_on_axes(options, self.packing, forces=forces, force_scale=force_scale, legend=legend,
                             angles=self._angles, rattlers=False)
