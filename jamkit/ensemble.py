@@ -41,6 +41,7 @@ import numpy as np
 from .errors import InputError, JamkitError, RunDirectoryError
 from .io import atomic_write_text, write_json
 from .runs import RunParams, acquire_lock, params_from_packing, read_states, run_compression
+from .runs.faults import Faults, installed
 
 __all__ = ["run_ensemble", "run_ensemble_from", "average_runs", "resolve_scheduler", "AVERAGED_COLUMNS",
            "SCHEDULER_ENV"]
@@ -56,13 +57,14 @@ _CONNECT_TIMEOUT = "10s"
 _DIED_TWICE = "its worker process died twice (killed or out of memory); rerun the command to resume it"
 
 
-def _one(out: str, params: dict) -> dict:
+def _one(out: str, params: dict, faults: Faults | None = None) -> dict:
     """Run, resume or reuse one member (in a worker process); returns its jamming point and timings, or
     the sentence of the error that stopped it (so that the error crosses the process boundary intact).
-    Each call first notes its start in the ensemble's attempts log (:func:`_note_attempt`)."""
+    Each call first notes its start in the ensemble's attempts log (:func:`_note_attempt`). ``faults``:
+    the run's test seam (:mod:`jamkit.runs.faults`), handed over from the process that submitted it."""
     _note_attempt(Path(out))
     try:
-        res = run_compression(Path(out), RunParams(**params), resume="auto")
+        res = run_compression(Path(out), RunParams(**params), resume="auto", faults=faults)
     except JamkitError as exc:
         return {"dir": out, "error": str(exc)}
     return {"dir": out, "jamming": res.jamming, "timings": res.timings}
@@ -116,7 +118,7 @@ def resolve_scheduler(scheduler: str | None = None) -> str:
 
 def run_ensemble(out: str | Path, par: RunParams, seeds: list[int], *, workers: int = 2,
                  scheduler: str | None = None, grid_step: float | None = None, client=None, announce=None,
-                 progress: bool = False) -> dict:
+                 progress: bool = False, faults: Faults | None = None) -> dict:
     """Run ``par`` for every seed into ``out/seed_XXXX`` in parallel, then average (see module doc).
 
     ``scheduler``: 'dask' (a dask.distributed LocalCluster with its dashboard on a free port),
@@ -127,7 +129,9 @@ def run_ensemble(out: str | Path, par: RunParams, seeds: list[int], *, workers: 
     use instead (left open).
     Workers of a remote scheduler must import the same jamkit and see ``out`` on a shared file system.
     ``announce``: called with one line naming the scheduler (and dashboard) once the runs are submitted;
-    ``progress``: a tqdm bar on stderr counting finished runs.
+    ``progress``: a tqdm bar on stderr counting finished runs. ``faults``: the test seam handed to every
+    run (:mod:`jamkit.runs.faults`; None: the hook installed in this process, which does nothing unless
+    a test installed one).
     Returns the summary written to ``out/ensemble.json``: ``n_runs``,
     ``failed`` {dir: reason}, ``retried`` [dir], ``no_jamming_point`` [dir], ``jammed_at_start`` [dir],
     ``rho_vc_mean`` / ``rho_vc_sem`` / ``rho_vc_n``, ``z_c_mean`` / ``z_c_n``, ``curves_n`` (the runs
@@ -139,15 +143,16 @@ def run_ensemble(out: str | Path, par: RunParams, seeds: list[int], *, workers: 
         raise InputError("ensemble seeds must be distinct.")
     jobs = [(str(Path(out) / f"seed_{s:04d}"), asdict(replace(par, seed=s))) for s in seeds]
     return _run_members(Path(out), jobs, asdict(par), {"seeds": list(seeds)}, workers, scheduler,
-                        grid_step or par.d_rho, client, announce, progress)
+                        grid_step or par.d_rho, client, announce, progress, faults)
 
 
 def run_ensemble_from(out: str | Path, starts: list[str], options: dict | None = None, *, workers: int = 2,
                       scheduler: str | None = None, grid_step: float | None = None, client=None,
-                      announce=None, progress: bool = False) -> dict:
+                      announce=None, progress: bool = False, faults: Faults | None = None) -> dict:
     """One run per start packing file into ``out/start_XXXX`` (``--from``), then average as
-    :func:`run_ensemble` does. N, boundary, rho_start and, unless ``options`` sets them, mu and K_n come
-    from each file (:func:`jamkit.runs.params_from_packing`); ``options`` sets everything else."""
+    :func:`run_ensemble` does (``faults`` as there). N, boundary, rho_start and, unless ``options`` sets
+    them, mu and K_n come from each file (:func:`jamkit.runs.params_from_packing`); ``options`` sets
+    everything else."""
     if not starts:
         raise InputError("an ensemble needs at least one start packing.")
     if len(set(starts)) != len(starts):
@@ -156,12 +161,13 @@ def run_ensemble_from(out: str | Path, starts: list[str], options: dict | None =
     members = [params_from_packing(f, **options) for f in starts]  # validates every file before any run
     jobs = [(str(Path(out) / f"start_{i:04d}"), asdict(p)) for i, p in enumerate(members)]
     return _run_members(Path(out), jobs, options, {"starts": [str(f) for f in starts]}, workers, scheduler,
-                        grid_step or members[0].d_rho, client, announce, progress)
+                        grid_step or members[0].d_rho, client, announce, progress, faults)
 
 
 def _run_members(d: Path, jobs, params: dict, which: dict, workers: int, scheduler: str | None, grid_step: float,
-                 client=None, announce=None, progress: bool = False) -> dict:
+                 client=None, announce=None, progress: bool = False, faults: Faults | None = None) -> dict:
     scheduler = resolve_scheduler(scheduler)
+    faults = installed() if faults is None else faults
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise InputError(f"workers must be a positive integer, got {workers!r}.")
     _check_ensemble_dir(d)  # before anything is created or locked: a refusal leaves the directory as it was
@@ -186,7 +192,7 @@ def _run_members(d: Path, jobs, params: dict, which: dict, workers: int, schedul
 
         offset = _log_size(d)
         with tqdm(total=len(jobs), desc="ensemble", unit="run", disable=not progress, file=sys.stderr) as bar:
-            results, used, dashboard = _map(jobs, workers, scheduler, client, say, lambda: bar.update(1))
+            results, used, dashboard = _map(jobs, workers, scheduler, client, say, lambda: bar.update(1), faults)
         retried = _ran_again(d, offset, [out for out, _ in jobs])
         summary = {"params": params, **which, **_summarise(d, jobs, results, retried, grid_step), "scheduler": used,
                    "dashboard": dashboard}
@@ -276,11 +282,11 @@ def _summarise(d: Path, jobs, results: dict, retried: list[str], grid_step: floa
     }
 
 
-def _map(jobs, workers: int, scheduler: str, client, announce, tick) -> tuple[dict, str, str | None]:
+def _map(jobs, workers: int, scheduler: str, client, announce, tick, faults: Faults) -> tuple[dict, str, str | None]:
     """Run every job; return {dir: result}, the scheduler used and its dashboard link. ``tick()`` is
-    called once per finished job (the progress bar)."""
+    called once per finished job (the progress bar); ``faults`` goes to every run."""
     if client is not None or "://" in scheduler:
-        return _on_dask_scheduler(jobs, scheduler, client, announce, tick)
+        return _on_dask_scheduler(jobs, scheduler, client, announce, tick, faults)
     if scheduler in ("auto", "dask"):
         try:
             import dask
@@ -297,13 +303,13 @@ def _map(jobs, workers: int, scheduler: str, client, announce, tick) -> tuple[di
                                  dashboard_address=":0") as cluster, Client(cluster) as client:
                 used = f"dask LocalCluster ({cluster.scheduler_address})"
                 announce(f"{len(jobs)} runs on {used}, dashboard {client.dashboard_link}")
-                return _dask_gather(client, jobs, tick), used, client.dashboard_link
+                return _dask_gather(client, jobs, tick, faults), used, client.dashboard_link
     used = f"process pool ({workers} workers)"
     announce(f"{len(jobs)} runs on a {used}")
-    return _pool_map(jobs, workers, tick), used, None
+    return _pool_map(jobs, workers, tick, faults), used, None
 
 
-def _on_dask_scheduler(jobs, address: str, client, announce, tick) -> tuple[dict, str, str | None]:
+def _on_dask_scheduler(jobs, address: str, client, announce, tick, faults: Faults) -> tuple[dict, str, str | None]:
     """A user's dask: their ``client`` (left open) or a new client of the scheduler at ``address``."""
     try:
         from dask.distributed import Client
@@ -321,17 +327,17 @@ def _on_dask_scheduler(jobs, address: str, client, announce, tick) -> tuple[dict
     try:
         used = f"dask scheduler ({client.scheduler.address})"
         announce(f"{len(jobs)} runs on {used}, dashboard {client.dashboard_link}")
-        return _dask_gather(client, jobs, tick), used, client.dashboard_link
+        return _dask_gather(client, jobs, tick, faults), used, client.dashboard_link
     finally:
         if own is not None:
             own.close()
 
 
-def _dask_gather(client, jobs, tick) -> dict:
+def _dask_gather(client, jobs, tick, faults: Faults) -> dict:
     from distributed import KilledWorker
     from distributed import as_completed as dask_completed
 
-    futures = {client.submit(_one, out, params, pure=False): out for out, params in jobs}
+    futures = {client.submit(_one, out, params, faults, pure=False): out for out, params in jobs}
     results = {}
     for fut in dask_completed(list(futures)):
         out = futures[fut]
@@ -345,14 +351,14 @@ def _dask_gather(client, jobs, tick) -> dict:
     return results  # which tasks dask rescheduled: the attempts log says (_ran_again)
 
 
-def _pool_map(jobs, workers: int, tick) -> dict:
+def _pool_map(jobs, workers: int, tick, faults: Faults) -> dict:
     """Run every job on a process pool; the jobs of a pool broken by a dead worker go to a fresh pool once
     (those that had not started yet too: they have not run, so only the attempts log calls them retried)."""
     results, pending = {}, list(jobs)
     for _attempt in (0, 1):
         broken = []
         with ProcessPoolExecutor(max_workers=min(workers, len(pending))) as pool:
-            futures = {pool.submit(_one, out, params): (out, params) for out, params in pending}
+            futures = {pool.submit(_one, out, params, faults): (out, params) for out, params in pending}
             for fut in as_completed(futures):
                 out = futures[fut][0]
                 try:

@@ -25,7 +25,7 @@ from .constants import BIG_FRACTION, DEFAULT_BOUNDARY, DEFAULT_TOL, LOOSE_RHO, O
 from .errors import InputError
 from .law import LinearContact
 from .packing import Packing
-from .protocols import squeeze_to
+from .protocols.steps import squeeze_to
 from .relax import relax
 
 __all__ = ["bidisperse_radii", "random_loose_packing", "random_overlapping_packing", "SMALL_RADIUS", "RSA_LIMIT",

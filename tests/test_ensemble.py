@@ -12,6 +12,14 @@ from jamkit.cli import main
 from jamkit.ensemble import average_runs, run_ensemble, run_ensemble_from
 from jamkit.errors import InputError, RunDirectoryError
 from jamkit.runs import RunParams, acquire_lock, read_states
+from jamkit.runs.faults import KillAt, install
+
+
+@pytest.fixture
+def kill_at():
+    """Install a KillAt hook for this process (the ensemble hands it to every worker); removed after."""
+    yield lambda spec, token=None: install(KillAt.parse(spec, None if token is None else str(token)))
+    install(None)
 
 PAR = RunParams(n=60, rho_start=0.75, rho_end=0.92, d_rho=0.01, kernel="numba")
 # N = 48 frictionless: seed 2 jams at rho_VC = 0.784, seed 1 at 0.790 (measured with rho_end = 0.86);
@@ -64,11 +72,10 @@ def test_a_run_without_jamming_point_is_named_and_not_averaged(tmp_path, capsys)
     assert "over 1 runs" in printed and "no jamming point in the range): seed_0001" in printed
 
 
-def test_a_killed_worker_is_retried_once_and_resumes(tmp_path, monkeypatch):
+def test_a_killed_worker_is_retried_once_and_resumes(tmp_path, kill_at):
     # Defect: a dead process-pool worker ends the ensemble in a BrokenProcessPool traceback.
     ref = run_ensemble(tmp_path / "ref", SPLIT, [2], workers=1, scheduler="processes")
-    monkeypatch.setenv("JAMKIT_TEST_KILL_AT", "commit:2")
-    monkeypatch.setenv("JAMKIT_TEST_KILL_TOKEN", str(tmp_path / "killed-once"))
+    kill_at("commit:2", tmp_path / "killed-once")
     s = run_ensemble(tmp_path / "e", SPLIT, [2], workers=1, scheduler="processes")
     assert (tmp_path / "killed-once").exists()  # the hook did kill a worker
     assert [os.path.basename(x) for x in s["retried"]] == ["seed_0002"] and not s["failed"]
@@ -77,8 +84,8 @@ def test_a_killed_worker_is_retried_once_and_resumes(tmp_path, monkeypatch):
         (tmp_path / "ref" / "seed_0002" / "states.csv").read_bytes()
 
 
-def test_a_worker_that_dies_twice_is_reported_in_one_line(tmp_path, monkeypatch, capsys):
-    monkeypatch.setenv("JAMKIT_TEST_KILL_AT", "commit:1")  # every worker process dies at its first commit
+def test_a_worker_that_dies_twice_is_reported_in_one_line(tmp_path, kill_at, capsys):
+    kill_at("commit:1")  # every worker process dies at its first commit
     out = tmp_path / "e"
     rc = main(["ensemble", "--n", "20", "--rho-start", "0.5", "--rho-end", "0.6", "--d-rho", "0.05",
                "--kernel", "numpy", "--seeds", "1", "--workers", "1", "--scheduler", "processes", "--out", str(out)])
@@ -243,25 +250,23 @@ def test_an_ensemble_directory_is_still_accepted(tmp_path):
 
 # --- retried lists exactly the runs that ran again (issue 25) ---------------------------------------
 
-def test_retried_names_only_runs_that_ran_again_on_a_process_pool(tmp_path, monkeypatch):
+def test_retried_names_only_runs_that_ran_again_on_a_process_pool(tmp_path, kill_at):
     # Defect: when a worker died, every run still in the broken pool was reported "retried", also the
     # ones that had not started. One worker: seed 2 runs and dies at its second commit, seed 3 waits.
-    monkeypatch.setenv("JAMKIT_TEST_KILL_AT", "commit:2")
-    monkeypatch.setenv("JAMKIT_TEST_KILL_TOKEN", str(tmp_path / "killed-once"))
+    kill_at("commit:2", tmp_path / "killed-once")
     s = run_ensemble(tmp_path / "e", SPLIT, [2, 3], workers=1, scheduler="processes")
     assert (tmp_path / "killed-once").exists() and not s["failed"]
     assert [os.path.basename(x) for x in s["retried"]] == ["seed_0002"]
     # A second call resumes nothing and retries nothing: the log counts the starts of this call only.
-    monkeypatch.delenv("JAMKIT_TEST_KILL_AT")
+    install(None)
     assert run_ensemble(tmp_path / "e", SPLIT, [2, 3], workers=1, scheduler="processes")["retried"] == []
 
 
 @pytest.mark.slow  # a LocalCluster, a killed worker and its nanny's restart: about 15 s
-def test_retried_names_the_run_dask_rescheduled(tmp_path, monkeypatch):
+def test_retried_names_the_run_dask_rescheduled(tmp_path, kill_at):
     # Defect: under dask, ensemble.json said "retried": [] after dask rescheduled a run whose worker died.
     pytest.importorskip("distributed")
-    monkeypatch.setenv("JAMKIT_TEST_KILL_AT", "commit:2")
-    monkeypatch.setenv("JAMKIT_TEST_KILL_TOKEN", str(tmp_path / "killed-once"))
+    kill_at("commit:2", tmp_path / "killed-once")
     s = run_ensemble(tmp_path / "e", SPLIT, [2], workers=1, scheduler="dask")
     assert (tmp_path / "killed-once").exists() and not s["failed"]
     assert [os.path.basename(x) for x in s["retried"]] == ["seed_0002"]

@@ -17,13 +17,13 @@ from jamkit.protocols import (
     JAMMING_MAX_HALVINGS,
     LOG_STEP_START,
     PressureDropWarning,
-    _flag,
-    _Trials,
     compress,
     extrapolate_jamming,
     jam_at_pressure,
     refine_jamming,
 )
+from jamkit.protocols.jamming import _Trials
+from jamkit.protocols.steps import step_flag as _flag
 from jamkit.relax import relax
 from jamkit.runs import RunParams, read_states, run_compression
 from jamkit.scenarios import loose
@@ -173,7 +173,7 @@ def test_a_log_steps_run_starts_at_the_target_pressure(tmp_path):
 
 def test_an_unconverged_step_is_flagged_loudly(monkeypatch):
     """A relaxation that hits its step limit (twice) may lower the pressure: it must not pass silently."""
-    import jamkit.protocols as protocols
+    import jamkit.protocols.kinds as protocols  # the non-affine step relaxes here
 
     real = protocols.relax
 

@@ -12,13 +12,13 @@ import math
 import numpy as np
 import pytest
 
-from jamkit import runs
 from jamkit.io import load_packing
 from jamkit.measure import is_jammed, measure
 from jamkit.protocols import (
     JAMMING_MAX_HALVINGS,
     STOP_REASONS,
     JammingPoint,
+    Refinement,
     compress,
     extrapolate_contact_number,
     refine_jamming,
@@ -115,13 +115,13 @@ def test_a_refinement_where_no_trial_jammed_says_it_is_uninformative(bracket):
                       (lower.rho_v, upper.rho_v), upper.packing, 4, 0, "bracketed", None, upper.rho_v,
                       "step_budget", 0, ((upper.rho_v, m["p_star"]),))
     rows = [dict(rho_v=lower.rho_v, p_star=0.0, z=0.0), dict(rho_v=upper.rho_v, p_star=m["p_star"], z=m["z"])]
-    rec = runs._jamming_record(jp, rows, 1, RunParams(n=60, mu=1.0))
+    rec = Refinement.of(jp, rows, 1, mu=1.0).as_record()
     assert rec["trial_below_first_jammed_jammed"] is False
     assert any("uninformative" in n and "path-dependent onset" in n for n in rec["jamming_notes"])
     assert rec["rho_vc_extrapolated"] is None and any("null" in n for n in rec["jamming_notes"])
-    frictionless = runs._jamming_record(jp, rows, 1, RunParams(n=60, mu=0.0))
+    frictionless = Refinement.of(jp, rows, 1, mu=0.0).as_record()
     assert not any("uninformative" in n for n in frictionless.get("jamming_notes", []))
     # Two jammed states (the run's next one added): the extrapolation is computed, whatever the trials did.
     rows.append(dict(rho_v=upper.rho_v + 0.02, p_star=3 * m["p_star"], z=m["z"] + 0.1))
-    two = runs._jamming_record(jp, rows, 1, RunParams(n=60, mu=1.0))
+    two = Refinement.of(jp, rows, 1, mu=1.0).as_record()
     assert two["rho_vc_extrapolated"] == pytest.approx(upper.rho_v - 0.01, rel=1e-9)  # P* linear: 1x, 3x

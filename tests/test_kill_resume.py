@@ -6,10 +6,11 @@ Trials (fast suite: 3, plus a checkpoint of the earlier format; ``-m slow``: 30 
 every state boundary, inside commits, after the refinement and at timer instants; mu = 0.5; adaptive
 steps (killed inside a fine walk); 'affine-fixed'.
 
-Kill points are made deterministic by the test hook in jamkit.runs (``JAMKIT_TEST_KILL_AT=point:k``):
-'start' (run.json written, no state yet), 'checkpoint' (k-th checkpoint renamed, states.csv not yet
-rewritten), 'commit' (k-th state fully written), 'refined' (jamming point computed, run.json not yet
-complete). Timer kills land wherever the run happens to be.
+Kill points are made deterministic by the run's fault seam (:class:`jamkit.runs.faults.KillAt`
+``point:k``, installed in the CLI process the test starts): 'start' (run.json written, no state yet),
+'checkpoint' (k-th checkpoint renamed, states.csv not yet rewritten), 'commit' (k-th state fully
+written), 'refined' (jamming point computed, run.json not yet complete). Timer kills land wherever the
+run happens to be.
 
 The defect each trial is for: a resume that loses the jamming bracket (run.json "jamming": null, Δρ_V
 from the wrong point), cannot finish a run killed after its last state, or recomputes a state
@@ -47,16 +48,26 @@ def _cli_args(par: RunParams) -> list[str]:
             "--protocol", par.protocol] + (["--adaptive"] if par.adaptive else [])
 
 
-def _env(**extra):
-    env = {k: v for k, v in os.environ.items() if not k.startswith("JAMKIT_TEST_")}
+def _env():
+    env = dict(os.environ)
     env["PYTHONPATH"] = str(Path(__file__).resolve().parents[1]) + os.pathsep + env.get("PYTHONPATH", "")
-    env.update(extra)
     return env
 
 
-def _start(par: RunParams, out: Path, **env) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "jamkit.cli", "compress", *_cli_args(par), "--out", str(out)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=_env(**env))
+#: `jamkit compress ...` with the fault seam armed first: argv[1] is the KillAt spec ('' = no kill).
+_CLI_WITH_HOOK = (
+    "import sys\n"
+    "from jamkit.runs.faults import KillAt, install\n"
+    "if sys.argv[1]:\n"
+    "    install(KillAt.parse(sys.argv[1]))\n"
+    "from jamkit.cli import main\n"
+    "sys.exit(main(sys.argv[2:]))\n"
+)
+
+
+def _start(par: RunParams, out: Path, kill: str = "") -> subprocess.Popen:
+    cmd = [sys.executable, "-c", _CLI_WITH_HOOK, kill, "compress", *_cli_args(par), "--out", str(out)]
+    return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=_env())
 
 
 def _outcome(d: Path):
@@ -94,7 +105,7 @@ def affine_fixed(tmp_path_factory):
 def _trial_killed(tmp_path: Path, par: RunParams, kill: str) -> Path:
     """Start the run and let the hook kill it at ``kill`` ('point:k'); return its directory."""
     d = tmp_path / f"killed_{kill}".replace(":", "_")
-    proc = _start(par, d, JAMKIT_TEST_KILL_AT=kill)
+    proc = _start(par, d, kill)
     rc = proc.wait(timeout=120)
     assert rc == -signal.SIGKILL, f"the hook {kill} did not fire (exit {rc}): {proc.stderr.read()}"
     return d
@@ -199,7 +210,7 @@ def test_kill_anywhere_affine_fixed(tmp_path, affine_fixed, kill):
 def test_a_replay_that_does_not_reproduce_the_record_is_refused(tmp_path, monkeypatch):
     # Defect: a replayed path that differs from the recorded states (another version, another machine)
     # is silently spliced onto them.
-    import jamkit.runs as runs
+    import jamkit.runs.driver as runs
     from jamkit.errors import RunDirectoryError
 
     par = RunParams(n=20, seed=1, rho_start=0.5, rho_end=0.6, d_rho=0.01, adaptive=True, kernel="numpy")
@@ -215,7 +226,7 @@ def test_a_replay_that_does_not_reproduce_the_record_is_refused(tmp_path, monkey
     with pytest.raises(KeyboardInterrupt):
         run_compression(d, par)
     monkeypatch.setattr(runs, "compress", real)
-    monkeypatch.setattr(runs, "_start_packing", lambda par, start: _start_elsewhere(par, start, rho=0.501))
+    monkeypatch.setattr(runs, "_start_packing", lambda proto, par, start: _start_elsewhere(par, start, rho=0.501))
     with pytest.raises(RunDirectoryError, match="did not reproduce its recorded state"):
         run_compression(d, None, resume=True)
 

@@ -138,12 +138,12 @@ def test_a_refused_start_leaves_nothing_behind(tmp_path, capsys, args):
 def test_a_start_that_fails_while_preparing_leaves_nothing_behind(tmp_path, monkeypatch):
     # Defect: a failure between creating the directory and the first committed state leaves a
     # half-made run directory ("running", no checkpoint) behind.
-    from jamkit import runs
     from jamkit.errors import ConvergenceError
+    from jamkit.runs import driver
 
     def fail(*_):
         raise ConvergenceError("the start did not relax.")
-    monkeypatch.setattr(runs, "_start_packing", fail)
+    monkeypatch.setattr(driver, "_start_packing", fail)
     with pytest.raises(ConvergenceError):
         run_compression(tmp_path / "run", SMALL)
     assert not (tmp_path / "run").exists()
@@ -155,8 +155,8 @@ def test_a_start_that_fails_while_preparing_leaves_nothing_behind(tmp_path, monk
 
 
 def test_a_failed_run_is_recorded_and_resumable(tmp_path, monkeypatch):
-    from jamkit import runs
     from jamkit.errors import InstabilityError
+    from jamkit.runs import driver as runs  # the driver runs the compression
 
     ref = tmp_path / "ref"
     run_compression(ref, SMALL)
@@ -315,7 +315,7 @@ def test_a_state_that_unjams_after_jamming_is_marked_and_warned_once(tmp_path, m
     # no warning. The fall is planted: two jammed states' measured P* is set to 0 on their way to the run.
     import warnings
 
-    import jamkit.runs
+    import jamkit.runs.driver
     from jamkit.measure import is_jammed
     from jamkit.protocols import PressureDropWarning
 
@@ -324,7 +324,7 @@ def test_a_state_that_unjams_after_jamming_is_marked_and_warned_once(tmp_path, m
     jammed = [r["index"] for r in ref if is_jammed(r["p_star"])]
     assert len(jammed) >= 4 and not any(r["unjammed"] for r in ref)
     victims = jammed[1:3]
-    real = jamkit.runs.compress
+    real = jamkit.runs.driver.compress
 
     def unjamming(*args, **kwargs):
         for st in real(*args, **kwargs):
@@ -332,7 +332,7 @@ def test_a_state_that_unjams_after_jamming_is_marked_and_warned_once(tmp_path, m
                 st.measures["p_star"] = 0.0
             yield st
 
-    monkeypatch.setattr(jamkit.runs, "compress", unjamming)
+    monkeypatch.setattr(jamkit.runs.driver, "compress", unjamming)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         run_compression(tmp_path / "r", par)
