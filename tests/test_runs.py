@@ -2,6 +2,7 @@
 
 import csv
 import json
+import math
 import os
 import signal
 import subprocess
@@ -343,3 +344,71 @@ def test_a_state_that_unjams_after_jamming_is_marked_and_warned_once(tmp_path, m
     assert [i for i, why in rows.items() if why] == victims
     assert f"after the jammed state {jammed[0]};" in rows[victims[0]]
     assert f"after the jammed state {jammed[0]};" in rows[victims[1]]  # the latest jammed state before it
+
+
+# --- RunParams' table, the fault seam, states.csv's reader (issue 22) ----------------------------------
+
+_WRONG_TYPE = {"n": 2.5, "size_ratio": "1.4", "big_fraction": 1.5, "mu": True, "seed": -1, "kn": math.inf,
+               "boundary": "square", "protocol": "shear", "rho_start": 0.0, "rho_end": math.nan, "d_rho": -0.01,
+               "adaptive": 1, "rescale_positions": "yes", "method": "sgd", "kernel": "cuda", "tol": 0.0,
+               "save_every": 0, "refine_jamming": None, "jamming_precision": -1e-4, "from_packing": 3,
+               "stepwise_start": 0, "log_steps": 1.5}
+
+
+def test_every_run_parameter_has_a_rule_that_refuses_a_wrong_value():
+    # Defect: a field left out of FIELD_RULES' checks (a hand-edited run.json's "adaptive": 1 taken as
+    # true, a string size ratio passed on to the packing builder).
+    from dataclasses import fields
+
+    from jamkit.runs.params import FIELD_RULES
+
+    assert set(_WRONG_TYPE) == {f.name for f in fields(RunParams)} == set(FIELD_RULES)
+    for name, value in _WRONG_TYPE.items():
+        with pytest.raises(InputError) as err:
+            RunParams(**{name: value})
+        said = str(err.value)
+        assert said.endswith(f"got {value!r}.") and {"n": "N", "kn": "K_n"}.get(name, name) in said, said
+
+
+class _Recorder:
+    """A fault hook that records the points a run passes, in order."""
+
+    def __init__(self):
+        self.points = []
+
+    def at(self, point):
+        self.points.append(point)
+
+
+def test_a_run_passes_its_fault_points_in_order(tmp_path):
+    # Defect: a point the kill tests rely on not passed where they assume (e.g. 'refined' dropped, or
+    # 'commit' before the checkpoint's rename), so a kill lands elsewhere than the test says.
+    hook = _Recorder()
+    res = run_compression(tmp_path / "r", SMALL, faults=hook)
+    n = len(res.rows)
+    assert hook.points == ["start", *["checkpoint", "commit"] * n, "refined"]
+
+
+def test_kill_at_refuses_a_point_no_run_passes():
+    from jamkit.runs import KillAt
+
+    with pytest.raises(InputError, match="unknown kill point 'comit'"):
+        KillAt.parse("comit:2")
+
+
+def test_states_are_read_below_the_run_machinery():
+    # Defect (issue 22): the reader of states.csv living in the run machinery, so that the plots and the
+    # teaching Space, which read it, sit above the runs and the protocols.
+    from tests.test_imports import import_edges, module_files
+
+    graph = import_edges(module_files())
+    seen, todo = set(), ["jamkit.records"]
+    while todo:
+        for b in graph[todo.pop()] - seen:
+            seen.add(b)
+            todo.append(b)
+    assert not {m for m in seen if m.split(".")[1] in ("runs", "protocols", "relax", "plot", "space")}, seen
+    import jamkit.records
+    import jamkit.runs
+
+    assert jamkit.runs.read_states is jamkit.records.read_states
