@@ -69,9 +69,10 @@ import numpy as np  # noqa: E402
 
 # importlib, not "import jamkit.relax as ...": jamkit re-exports functions named like their modules
 # (jamkit.relax is the function), which shadows the submodule attribute.
-_protocols = importlib.import_module("jamkit.protocols")
+_kinds, _base, _jamming, _steps = (importlib.import_module(f"jamkit.protocols.{m}")
+                                   for m in ("kinds", "base", "jamming", "steps"))
 _steplimit = importlib.import_module("jamkit.relax.steplimit")
-_runs = importlib.import_module("jamkit.runs")
+_driver, _store = (importlib.import_module(f"jamkit.runs.{m}") for m in ("driver", "store"))
 _system = importlib.import_module("jamkit.system")
 _jio = importlib.import_module("jamkit.io")
 from jamkit.runs import RunParams, run_compression  # noqa: E402
@@ -140,18 +141,21 @@ class _Instrumented:
                 return fn(*a, **k)
             return w
 
-        self._patch(_protocols, "relax", s.wrap("relax", _protocols.relax, keep_report=True))
-        self._patch(_runs, "relax", s.wrap("relax", _runs.relax, keep_report=True))
-        self._patch(_protocols, "_measures", s.wrap("measure", _protocols._measures))
-        self._patch(_protocols, "measure", s.wrap("measure", _protocols.measure))
-        self._patch(_runs, "_save_checkpoint", s.wrap("io_checkpoint", _runs._save_checkpoint))
-        self._patch(_runs, "_write_states", s.wrap("io_states_csv", _runs._write_states))
-        self._patch(_runs, "save_packing", s.wrap("io_packings", _runs.save_packing, inside="io_checkpoint"))
+        for mod in (_kinds, _base, _jamming):  # the steps, the start's relaxation, the jamming trials
+            self._patch(mod, "relax", s.wrap("relax", mod.relax, keep_report=True))
+        for mod in (_steps, _kinds):
+            self._patch(mod, "state_measures", s.wrap("measure", mod.state_measures))
+        for mod in (_steps, _jamming):
+            self._patch(mod, "measure", s.wrap("measure", mod.measure))
+        self._patch(_store, "_save_checkpoint", s.wrap("io_checkpoint", _store._save_checkpoint))
+        self._patch(_store, "_write_states", s.wrap("io_states_csv", _store._write_states))
+        for mod in (_store, _driver):
+            self._patch(mod, "save_packing", s.wrap("io_packings", mod.save_packing, inside="io_checkpoint"))
         # Inside every write: the fsync of the atomic write and the zlib compression of the .npz.
         self._patch(_jio.os, "fsync", s.wrap("io_fsync", _jio.os.fsync))
         self._patch(_jio, "savez_deflated", s.wrap("io_npz_zlib", _jio.savez_deflated))
-        self._patch(_runs, "compress", phase("compression", _runs.compress))
-        self._patch(_runs, "refine_jamming", phase("jamming", _runs.refine_jamming))
+        self._patch(_driver, "compress", phase("compression", _driver.compress))
+        self._patch(_driver, "refine_jamming", phase("jamming", _driver.refine_jamming))
         self._patch(_system.System, "rebuild", s.wrap("rebuild", _system.System.rebuild))
         self._patch(_steplimit, "stable_bound", s.wrap("dt_check", _steplimit.stable_bound))
         return s
