@@ -76,8 +76,17 @@ PHYSICS_FIRST = (
     "tests/test_pymunk_scenes.py",
 )
 
-IGNORE = shutil.ignore_patterns(".git", "__pycache__", "*.pyc", ".ci-venv", ".venv", ".pytest_cache",
-                                ".hypothesis", "runs", "out", "*.egg-info", "build", "dist")
+_IGNORE = shutil.ignore_patterns(".git", "__pycache__", "*.pyc", ".ci-venv", ".venv", ".pytest_cache",
+                                 ".hypothesis", "out", "*.egg-info", "build", "dist")
+
+
+def IGNORE(directory: str, names: list[str]) -> set[str]:
+    """What a copy of the tree leaves out: caches, builds and run directories (runs/), but not the
+    package jamkit/runs/."""
+    skip = set(_IGNORE(directory, names))
+    if "runs" in names and Path(directory).name != "jamkit":
+        skip.add("runs")
+    return skip
 
 
 @dataclass(frozen=True)
