@@ -116,6 +116,15 @@ class JammingPoint:
 STOP_REASONS = ("converged_width", "trial_not_converged", "step_budget")
 
 
+def _lowest_jammed(key, p_star, other, first: int) -> tuple[np.ndarray, np.ndarray]:
+    """``key`` and ``other`` at the ``first`` jammed points (P* > ZERO_PRESSURE) of lowest ``key``
+    (a stable sort), as float arrays."""
+    key, ps, other = (np.asarray(v, float) for v in (key, p_star, other))
+    keep = np.array([is_jammed(p) for p in ps], bool) if ps.size else np.zeros(0, bool)
+    order = np.argsort(key[keep], kind="stable")[:first]
+    return key[keep][order], other[keep][order]
+
+
 def extrapolate_contact_number(p_star, z, first: int = 3) -> float | None:
     """Z_C read at P* -> 0: the intercept of the least-squares line Z = Z_C + b sqrt(P*) through the
     ``first`` jammed states of lowest P* (dimensionless).
@@ -127,10 +136,7 @@ def extrapolate_contact_number(p_star, z, first: int = 3) -> float | None:
     >>> round(extrapolate_contact_number([1e-4, 4e-4, 9e-4], [3.81, 3.82, 3.83]), 6)
     3.8
     """
-    ps, zz = np.asarray(p_star, float), np.asarray(z, float)
-    keep = np.array([is_jammed(p) for p in ps], bool) if ps.size else np.zeros(0, bool)
-    order = np.argsort(ps[keep], kind="stable")[:first]
-    ps, zz = ps[keep][order], zz[keep][order]
+    ps, zz = _lowest_jammed(p_star, p_star, z, first)
     if np.unique(ps).size < 2:
         return None
     _, intercept = np.polyfit(np.sqrt(ps), zz, 1)
@@ -150,10 +156,7 @@ def extrapolate_jamming(rho_v, p_star, first: int = 3) -> float | None:
     >>> round(extrapolate_jamming([0.841, 0.842, 0.843], [0.0, 4e-4, 8e-4]), 6)
     0.841
     """
-    rho, ps = np.asarray(rho_v, float), np.asarray(p_star, float)
-    keep = np.array([is_jammed(p) for p in ps], bool) if ps.size else np.zeros(0, bool)
-    order = np.argsort(rho[keep], kind="stable")[:first]
-    rho, ps = rho[keep][order], ps[keep][order]
+    rho, ps = _lowest_jammed(rho_v, p_star, p_star, first)
     if np.unique(rho).size < 2:
         return None
     a, b = np.polyfit(rho, ps, 1)
