@@ -28,8 +28,8 @@ called); in brackets what the top level re-exports:
   static and kinematic scenery and contact callbacks (``Poly`` only refuses, saying why)
   [Space, Body, Circle, Segment, Poly, Arbiter, Vec2d, SpaceDebugColor, moment_for_circle,
   moment_for_segment]; ``matplotlib_util`` and ``pygame_util`` draw it, as pymunk's modules do;
-* **I/O and runs** -- ``io`` (npz, extended XYZ, LAMMPS data), ``runs`` (run directories that resume
-  after a kill), ``ensemble``, ``report`` [load_packing, save_packing];
+* **I/O and runs** -- ``io`` (npz, extended XYZ, LAMMPS data), ``records`` (reading states.csv),
+  ``runs`` (run directories that resume after a kill), ``ensemble``, ``report`` [load_packing, save_packing];
 * **analysis** -- ``plot``, ``live``, ``animate``, ``view`` (a run as one classroom page), ``lab`` (the
   local compress page), ``theory_check``, ``reproduce``, ``crosscheck`` and ``backends`` (the pymunk
   cross-check) [none];

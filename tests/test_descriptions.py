@@ -78,8 +78,8 @@ def _definition(module: str, name: str) -> ast.AST:
     return next(n for n in ast.walk(tree) if isinstance(n, (ast.ClassDef, ast.FunctionDef)) and n.name == name)
 
 
-@pytest.mark.parametrize("module, name", [("runs", "RunParams"), ("protocols", "compress"),
-                                          ("protocols", "refine_jamming")])
+@pytest.mark.parametrize("module, name", [("runs/params", "RunParams"), ("protocols/kinds", "compress"),
+                                          ("protocols/jamming", "refine_jamming")])
 def test_no_literal_default_outside_constants(module, name):
     bad = _literal_defaults(_definition(module, name))
     assert not bad, f"{module}.{name} has literal defaults {bad}: move them to jamkit/constants.py"

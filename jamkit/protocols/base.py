@@ -17,13 +17,15 @@ import math
 import time
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import ClassVar
 
+from ..constants import LOOSE_RHO
 from ..errors import InputError
 from ..measure import is_jammed
 from ..packing import Packing
 from ..relax import RelaxReport, relax
+from . import steps
 from .jamming import JammingPoint
 from .record import RunJamming
 from .steps import CompressionState, adaptive_increment, log_densities, step_flag
@@ -115,9 +117,8 @@ class Protocol(ABC):
         """The state one increment ``d_rho`` above ``p`` (at rho_V = ``rho``) and its relaxation report."""
 
     def measurer(self, start: Packing) -> Callable[[Packing], dict]:
-        """The measurement of this protocol's states (:func:`jamkit.protocols.steps.state_measures` keys)."""
-        from .steps import state_measures
-        return state_measures
+        """The measurement of this protocol's states (:func:`jamkit.protocols.steps.state_measures`)."""
+        return steps.state_measures
 
     def schedule(self, packing: Packing, rho_end: float, d_rho: float, *, adaptive: bool,
                  log_steps: int | None, rho_jamming: float | None) -> Schedule:
@@ -135,11 +136,9 @@ class Protocol(ABC):
         else :meth:`prepare` of the loose random start."""
         if given is not None:
             if given.law.mu != par.mu or given.law.kn != par.kn:
-                from dataclasses import replace
                 given = given.replace(law=replace(given.law, kn=par.kn, mu=par.mu))
             return given
-        from ..constants import LOOSE_RHO
-        from ..scenarios import loose
+        from ..scenarios import loose  # deferred: scenarios imports protocols.steps, whose package imports this
         base = loose(par.n, par.seed, rho_v=min(LOOSE_RHO, par.rho_start), mu=par.mu, kn=par.kn,
                      boundary=par.boundary, size_ratio=par.size_ratio, big_fraction=par.big_fraction)
         return self.prepare(par, base)

@@ -35,18 +35,11 @@ from ..errors import InputError
 from ..io import load_packing
 from ..kernels import KERNELS
 from ..packing import Packing, require_memory
-from ..protocols import LOG_STEP_START, PROTOCOLS
-from ..protocols import MAX_RUN_STATES as _MAX_STATES
+from ..protocols import LOG_STEP_START, MAX_RUN_STATES, PROTOCOLS
 from ..relax import METHODS
 
 __all__ = ["RunParams", "params_from_packing", "start_record", "load_start", "FIELD_RULES", "MAX_RUN_STATES",
            "FieldRule"]
-
-#: The most states one run may make (checked from d_rho and log_steps before it starts): each state is a
-#: relaxation, a row and a packing file, so more (days of relaxations, a states.csv of megabytes) is a
-#: mistyped option (log_steps = 1e9 used to ask for a 33.9 GiB density grid before the first state).
-#: The same bound as :func:`jamkit.protocols.log_densities`'s.
-MAX_RUN_STATES = _MAX_STATES
 
 
 @dataclass(frozen=True)
@@ -115,6 +108,7 @@ def _is_integer(v) -> bool:
 def real(low: float = -math.inf, *, strict: bool = False, high: float = math.inf) -> Callable:
     """A finite number >= ``low`` (> with ``strict``) and <= ``high``."""
     def check(name: str, v) -> str | None:
+        # The checks' order fixes which sentence a value gets: type first, then range.
         if not _is_number(v):
             return f"{name} must be a finite number, got {v!r}."
         if high < math.inf and not low <= v <= high:
