@@ -108,3 +108,12 @@ def test_log_densities_refuses_a_grid_larger_than_a_run_may_hold():
         log_densities(0.84, 0.9, 30_000, 0.84)
     grid = log_densities(0.84, 0.9, 20_000, 0.84)  # 95.6k points: within the bound
     assert MAX_RUN_STATES * 0.9 < grid.size <= MAX_RUN_STATES and math.isclose(grid[-1], 0.9)
+
+
+@pytest.mark.parametrize("options", [{"protocol": "affine"}, {"protocol": "affine-fixed"}, {"adaptive": True}])
+def test_log_steps_are_refused_where_the_protocol_does_not_take_them(options):
+    # Defect: an affine run with log_steps accepted, then run as the non-affine LogSteps protocol (the
+    # affine protocol silently replaced), or a grid mixed with the adaptive rule.
+    with pytest.raises(InputError, match="log_steps works with the nonaffine protocol and without adaptive"):
+        RunParams(log_steps=2, **options)
+    assert PROTOCOLS["nonaffine"].takes_log_steps and not Affine.takes_log_steps

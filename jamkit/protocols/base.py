@@ -105,10 +105,12 @@ class LogGrid(Schedule):
 class Protocol(ABC):
     """A compression protocol (see the module docstring for what it owns). ``name`` is its registry
     name (None for one reached through an option, as log steps are); ``relaxes``: whether each state is
-    relaxed to static equilibrium (then the start is relaxed too)."""
+    relaxed to static equilibrium (then the start is relaxed too); ``takes_log_steps``: whether a run of
+    it may ask for log-spaced steps (``log_steps``; it then runs as :class:`jamkit.protocols.LogSteps`)."""
 
     name: ClassVar[str | None] = None
     relaxes: ClassVar[bool] = True
+    takes_log_steps: ClassVar[bool] = False
 
     # -- the step -----------------------------------------------------------------------------------
     @abstractmethod

@@ -52,6 +52,7 @@ class NonAffine(Protocol):
 
     name = "nonaffine"
     relaxes = True
+    takes_log_steps = True
 
     def step(self, p: Packing, rho: float, d_rho: float, opts: StepOptions,
              walk: Walk) -> tuple[Packing, RelaxReport]:

@@ -205,7 +205,7 @@ def _range(par: RunParams) -> None:
 
 
 def _log_steps_alone(par: RunParams) -> None:
-    if par.log_steps and (par.adaptive or par.protocol != "nonaffine"):
+    if par.log_steps and (par.adaptive or not PROTOCOLS[par.protocol].takes_log_steps):
         raise InputError("log_steps works with the nonaffine protocol and without adaptive steps.")
 
 
