@@ -17,10 +17,23 @@ import subprocess
 import sys
 from pathlib import Path
 
+import importlib.util
+
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGE = ROOT / "jamkit"
+
+
+def _load_layout():
+    """docs/layout.py, the layer table (a script of the docs, loaded by path)."""
+    spec = importlib.util.spec_from_file_location("jamkit_docs_layout", ROOT / "docs" / "layout.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+_layout = _load_layout()
 
 #: Known circles, each broken here by one named edge (importer, imported) that another slice of issue 10
 #: removes; the test also fails once an edge below no longer exists, so that the list only shrinks.
@@ -166,31 +179,10 @@ def test_every_module_imports_in_a_fresh_interpreter_in_either_order():
         assert proc.returncode == 0, err[-2000:]
 
 
-#: The README's layers (section "Layout"), in dependency order. A module may import from its own layer
-#: and the layers before it; ALLOWED_UPWARD lists the one deferred exception the README names.
-LAYERS = {
-    "engine": ["constants", "_version", "errors", "boundaries", "boundaries.base", "boundaries.circle",
-               "boundaries.periodic", "boundaries.segments", "boundaries.union", "boundary", "law", "packing",
-               "surgery", "kernels", "kernels.layout", "kernels.numpy_ref", "kernels.numba_fast", "neighbors", "cells",
-               "system", "stability"],
-    "measures": ["measure", "formulas"],
-    "solvers": ["relax", "relax.criterion", "relax.steplimit", "relax.fire", "relax.damped", "relax.lbfgs",
-                "relax.outcome", "relax.floor", "newton", "dynamics"],
-    "protocols and scenes": ["predict", "protocols", "scenarios"],
-    "teaching facade": ["space", "membership", "rows", "collisions", "bodies", "arbiter", "vec2d", "events", "soft",
-                        "soft.rule", "soft.kernel", "soft.reference", "soft.engine", "soft.plane", "soft.stepping",
-                        "debug_draw", "matplotlib_util", "pygame_util"],
-    "I/O and runs": ["io.files", "io.npz", "io.digests", "io.text", "io.xyz", "io.lammps", "io.formats", "io", "runs",
-                     "ensemble", "report"],
-    "analysis": ["packing_picture", "packing_drawing", "plot", "live",
-                 "animate", "view", "lab", "theory_check", "reproduce", "backends", "backends.pymunk",
-                 "backends.pymunk.ring", "backends.pymunk.scene", "backends.pymunk.analytics",
-                 "backends.pymunk.protocols", "backends.pymunk._chipmunk", "crosscheck", "crosscheck.reference",
-                 "crosscheck.tolerances"],
-    "command line": ["cli", "cli.options", "cli.parsers", "cli.commands", "cli.run_commands", "cli.__main__",
-                     "__main__"],
-}
-ALLOWED_UPWARD = {("jamkit.space", "jamkit.plot")}  # Space.debug_draw, imported when called
+#: The layers (docs/layout.py's table, from which the README's layout block is generated), in dependency
+#: order. A module may import from its own layer and the layers before it, with no exception.
+LAYERS = _layout.layers()
+ALLOWED_UPWARD: set[tuple[str, str]] = set()
 
 
 def test_the_readme_layers_hold():
@@ -203,3 +195,11 @@ def test_the_readme_layers_hold():
     bad = [f"{a} -> {b}" for a, targets in graph.items() if a in rank for b in targets
            if b in rank and rank[b] > rank[a] and (a, b) not in ALLOWED_UPWARD]
     assert not bad, "imports against the layering: " + ", ".join(sorted(bad))
+
+
+def test_the_readme_layout_is_generated_from_the_layer_table(tmp_path):
+    """The README's layout block is docs/layout.py's rendering of the same table LAYERS reads. Defect
+    caught: a module added to the table (or the code) but not to the README's map."""
+    copy = tmp_path / "README.md"
+    copy.write_text((ROOT / "README.md").read_text())
+    assert not _layout.update(copy), "README.md's layout block is stale: run `python docs/layout.py`"
