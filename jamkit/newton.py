@@ -10,10 +10,13 @@ brought close. Per contact c between i and j (unit normal n from i to j, centre 
           H_{ii} \\mathrel{+}= K_c,\\; H_{jj} \\mathrel{+}= K_c,\\; H_{ij} = H_{ji} \\mathrel{-}= K_c,
 
 and per wall contact (outward normal w, centre radius rho): :math:`K_n w w^T + (K_n u / \\rho)(I - w w^T)`.
-The step solves (H + s I) dx = F by sparse LU, with a tiny shift s (NEWTON_SHIFT K_n) that leaves the
-exact zero modes (translations of the box, rotation in the wall) unexcited, since F has no component
-along them. Rattlers (fewer than 3 contacts, removed iteratively) are not part of the rigid network: they
-take the gradient step dx = F / K_n, which removes a single-contact rattler's overlap exactly. A
+The step solves (H + s I) dx = F, with a tiny shift s (NEWTON_SHIFT K_n) that leaves the exact zero
+modes (translations of the box, rotation in the wall) unexcited, since F has no component along them:
+by a sparse Cholesky factorisation (CHOLMOD, from the optional ``sksparse_minimal``:
+``pip install jamkit[cholmod]``) where it is installed and H + s I is positive definite, else by
+SuperLU (:func:`newton_direction`). Rattlers (fewer than 3 contacts, removed iteratively) are not part
+of the rigid network: their rows are K_n I, which keeps H + s I positive definite for a stable
+network, and they take the gradient step dx = F / K_n, which removes a single-contact rattler's overlap exactly. A
 backtracking line search on the energy (or on the largest force, whose round-off is smaller near the
 minimum) keeps every accepted step downhill. Units: forces K_n d_S, lengths d_S.
 """
@@ -27,6 +30,11 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import splu, spsolve
 
 from . import constants as C
+
+try:  # optional: jamkit[cholmod]; SuperLU (scipy) is the fallback
+    from sksparse_minimal import SparseCholesky as _Cholmod
+except ImportError:  # pragma: no cover - depends on the environment
+    _Cholmod = None
 
 __all__ = ["elastic_hessian", "newton_finish", "newton_direction", "NewtonOutcome"]
 
@@ -128,25 +136,65 @@ def _symmetric_lu(H):
     return splu(H, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
 
 
-def newton_direction(H, force: np.ndarray) -> np.ndarray:
-    """The Newton step dx (N, 2) solving H dx = F for the symmetric Hessian ``H`` (2N, 2N, CSC).
+def _solves(H, b: np.ndarray, dx: np.ndarray | None) -> bool:
+    """True when ``dx`` solves H dx = b to NEWTON_SOLVE_RESIDUAL |b| (False for None or a non-finite dx)."""
+    return dx is not None and bool(np.linalg.norm(H @ dx - b) <= C.NEWTON_SOLVE_RESIDUAL * np.linalg.norm(b))
 
-    SuperLU in symmetric mode (minimum degree on H + H^T, pivots taken on the diagonal) factors the
-    Hessian 1.6-1.9x faster than its general COLAMD path at N = 2000-20000, to the same residual
-    (~1e-15); it factors P H P^T, the disks relabelled by :func:`_scrambled_dofs`, which the minimum
-    degree orders fast whatever the disks' order. Diagonal pivots have no stability threshold: a tiny
-    pivot of an indefinite H can grow the error without bound, so the step is checked by its residual
-    (one product with H) and where that exceeds NEWTON_SOLVE_RESIDUAL |F|, or the factorisation fails,
-    the general solver (partial pivoting) gives the step instead."""
-    b = force.ravel()
+
+def _cholmod_step(H, b: np.ndarray) -> np.ndarray | None:
+    """dx with L L^T dx = b by CHOLMOD (its own fill-reducing ordering; it reads the lower triangle of the
+    symmetric CSC ``H``), or None where CHOLMOD is not installed or fails. CHOLMOD chooses a simplicial
+    L D L^T (small or very sparse factors: it solves an indefinite H too, without pivoting) or a
+    supernodal L L^T (large ones: on an H that is not positive definite it prints a warning to stderr,
+    stops at the first non-positive pivot and returns a wrong step); it raises on neither, so
+    :func:`newton_direction` checks the step's residual."""
+    if _Cholmod is None:
+        return None
+    a = sp.csc_matrix(H)
+    a.sort_indices()
+    a = sp.csc_matrix((a.data, a.indices.astype(np.int32), a.indptr.astype(np.int32)), shape=H.shape)
+    try:
+        return _Cholmod(a).solve_A(b)
+    except (RuntimeError, ValueError):  # pragma: no cover - CHOLMOD's own errors (out of memory)
+        return None
+
+
+def _superlu_step(H, b: np.ndarray) -> np.ndarray | None:
+    """dx by SuperLU in symmetric mode on the relabelled P H P^T (:func:`_scrambled_dofs`), or None
+    where the factorisation finds an exactly singular pivot."""
     d = _scrambled_dofs(b.size)
     try:
         dx = np.empty_like(b)
         dx[d] = _symmetric_lu(H[d][:, d].tocsc()).solve(b[d])
     except RuntimeError:  # "Factor is exactly singular"
-        dx = None
-    if dx is None or not np.linalg.norm(H @ dx - b) <= C.NEWTON_SOLVE_RESIDUAL * np.linalg.norm(b):
-        dx = spsolve(H, b)  # (the comparison is False for a non-finite step too)
+        return None
+    return dx
+
+
+def newton_direction(H, force: np.ndarray) -> np.ndarray:
+    """The Newton step dx (N, 2) solving H dx = F for the symmetric Hessian ``H`` (2N, 2N, CSC).
+
+    Three solvers in turn, each step checked by its residual (one product with H): a step is taken when
+    |H dx - F| <= NEWTON_SOLVE_RESIDUAL |F|.
+
+    1. CHOLMOD's sparse Cholesky H = L L^T (optional extra ``jamkit[cholmod]``), where installed: it
+       factors the packing Hessian 2-4x faster than SuperLU (benchmarks/newton_factor.py). It needs H
+       positive definite; H + s I is, for a stable contact network (rattler rows are K_n I, the zero
+       modes are lifted by the shift s). Where H is not (compressed contacts' negative tangential
+       stiffness -K_n u / d outweighing the rest, away from a minimum), CHOLMOD's supernodal step fails
+       the check (and CHOLMOD prints "matrix not positive definite" to stderr).
+    2. SuperLU in symmetric mode (minimum degree on H + H^T, pivots taken on the diagonal), 1.6-1.9x
+       faster than its general COLAMD path at N = 2000-20000, to the same residual (~1e-15); it factors
+       P H P^T, the disks relabelled by :func:`_scrambled_dofs`, which the minimum degree orders fast
+       whatever the disks' order. Diagonal pivots have no stability threshold: a tiny pivot of an
+       indefinite H can grow the error without bound, hence the check.
+    3. SciPy's general solver (partial pivoting), whose step is taken as it is."""
+    b = force.ravel()
+    dx = _cholmod_step(H, b)
+    if not _solves(H, b, dx):
+        dx = _superlu_step(H, b)
+        if not _solves(H, b, dx):
+            dx = spsolve(H, b)
     return dx.reshape(-1, 2)
 
 
