@@ -143,11 +143,11 @@ def _solves(H, b: np.ndarray, dx: np.ndarray | None) -> bool:
 
 def _cholmod_step(H, b: np.ndarray) -> np.ndarray | None:
     """dx with L L^T dx = b by CHOLMOD (its own fill-reducing ordering; it reads the lower triangle of the
-    symmetric CSC ``H``), or None where CHOLMOD is not installed or fails. CHOLMOD chooses a simplicial
-    L D L^T (small or very sparse factors: it solves an indefinite H too, without pivoting) or a
-    supernodal L L^T (large ones: on an H that is not positive definite it prints a warning to stderr,
-    stops at the first non-positive pivot and returns a wrong step); it raises on neither, so
-    :func:`newton_direction` checks the step's residual."""
+    symmetric CSC ``H``), or None where CHOLMOD is not installed or refuses H. CHOLMOD chooses a
+    supernodal L L^T for large factors, which refuses an H that is not positive definite (a ValueError,
+    after a "matrix not positive definite" warning that CHOLMOD prints to stderr), or a simplicial
+    L D L^T for small ones, which factors an indefinite H too, without pivoting: a tiny pivot there
+    gives a wrong step without an error, which :func:`newton_direction`'s residual check catches."""
     if _Cholmod is None:
         return None
     a = sp.csc_matrix(H)
@@ -155,7 +155,7 @@ def _cholmod_step(H, b: np.ndarray) -> np.ndarray | None:
     a = sp.csc_matrix((a.data, a.indices.astype(np.int32), a.indptr.astype(np.int32)), shape=H.shape)
     try:
         return _Cholmod(a).solve_A(b)
-    except (RuntimeError, ValueError):  # pragma: no cover - CHOLMOD's own errors (out of memory)
+    except ValueError:  # "Matrix is not positive definite!"
         return None
 
 
@@ -181,8 +181,9 @@ def newton_direction(H, force: np.ndarray) -> np.ndarray:
        factors the packing Hessian 2-4x faster than SuperLU (benchmarks/newton_factor.py). It needs H
        positive definite; H + s I is, for a stable contact network (rattler rows are K_n I, the zero
        modes are lifted by the shift s). Where H is not (compressed contacts' negative tangential
-       stiffness -K_n u / d outweighing the rest, away from a minimum), CHOLMOD's supernodal step fails
-       the check (and CHOLMOD prints "matrix not positive definite" to stderr).
+       stiffness -K_n u / d outweighing the rest, away from a minimum), CHOLMOD refuses it (printing
+       "matrix not positive definite" to stderr) or, in its L D L^T mode, may give a step that fails
+       the check.
     2. SuperLU in symmetric mode (minimum degree on H + H^T, pivots taken on the diagonal), 1.6-1.9x
        faster than its general COLAMD path at N = 2000-20000, to the same residual (~1e-15); it factors
        P H P^T, the disks relabelled by :func:`_scrambled_dofs`, which the minimum degree orders fast

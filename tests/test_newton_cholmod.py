@@ -4,6 +4,11 @@ or its factorisation is not a Cholesky one (a Hessian that is not positive defin
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 import scipy.sparse as sp
@@ -76,13 +81,12 @@ def test_without_cholmod_the_step_is_superlus(monkeypatch):
 def test_a_hessian_that_is_not_positive_definite_goes_to_superlu(monkeypatch):
     """An indefinite H large enough for CHOLMOD's supernodal L L^T (the 2D grid Laplacian of 80 x 80
     nodes, eigenvalues in (0, 8), minus 0.05 I: some eigenvalues negative, none near zero). CHOLMOD
-    does not raise on it (it warns and stops at the first non-positive pivot) and its step is wrong;
-    the residual check must hand the solve to SuperLU, whose step is the general solver's."""
+    refuses it; SuperLU must take the solve, and its step is the general solver's."""
     m = 80
     t = sp.diags([-np.ones(m - 1), 2 * np.ones(m), -np.ones(m - 1)], [-1, 0, 1])
     H = (sp.kron(t, sp.eye(m)) + sp.kron(sp.eye(m), t) - 0.05 * sp.eye(m * m)).tocsc()
     force = np.random.default_rng(0).standard_normal((m * m // 2, 2))
-    assert not newton._solves(H, force.ravel(), newton._cholmod_step(H, force.ravel()))  # CHOLMOD's is wrong
+    assert newton._cholmod_step(H, force.ravel()) is None
     calls = []
     real = newton._superlu_step
     monkeypatch.setattr(newton, "_superlu_step", lambda *a: calls.append(1) or real(*a))
@@ -91,6 +95,36 @@ def test_a_hessian_that_is_not_positive_definite_goes_to_superlu(monkeypatch):
     dx = newton_direction(H, force)
     assert calls == [1]
     assert np.max(np.abs(dx - ref)) <= 1e-10 * np.max(np.abs(ref))
+
+
+def test_cholmods_unpivoted_step_on_a_tiny_pivot_is_refused():
+    """H = [[e, 1], [1, e]] (e = 1e-20, indefinite), small enough for CHOLMOD's simplicial L D L^T:
+    it factors without pivoting and without an error, and its step loses the answer to cancellation;
+    the residual check refuses it and the exact step dx = (F_2, F_1) on the block comes back (here by
+    the general solver, as SuperLU's diagonal pivots fail alike: test_newton_direction.py)."""
+    e = 1e-20
+    H = sp.csc_matrix(np.array([[e, 1.0, 0.0, 0.0], [1.0, e, 0.0, 0.0], [0.0, 0.0, 2.0, 0.0],
+                                [0.0, 0.0, 0.0, 4.0]]))
+    force = np.array([[3.0, 5.0], [2.0, 8.0]])
+    chol = newton._cholmod_step(H, force.ravel())
+    assert chol is not None and not newton._solves(H, force.ravel(), chol)
+    assert np.allclose(newton_direction(H, force), [[5.0, 3.0], [1.0, 2.0]], rtol=0, atol=1e-12)
+
+
+def test_jamkit_imports_and_solves_without_sksparse_minimal():
+    """A fresh interpreter where ``import sksparse_minimal`` fails (as without the extra): jamkit.newton
+    imports, has no CHOLMOD, and its step solves H dx = F by SuperLU."""
+    code = (
+        "import sys; sys.modules['sksparse_minimal'] = None\n"
+        "import numpy as np, scipy.sparse as sp\n"
+        "from jamkit import newton\n"
+        "assert newton._Cholmod is None\n"
+        "H = sp.csc_matrix(np.diag([1.0, 2.0, 3.0, 4.0])); F = np.ones((2, 2))\n"
+        "assert np.allclose(newton.newton_direction(H, F).ravel(), [1, 1 / 2, 1 / 3, 1 / 4])\n"
+    )
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                         env=dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1])))
+    assert run.returncode == 0, run.stderr[-2000:]
 
 
 @pytest.mark.parametrize("solver", ["cholmod", "superlu"])
