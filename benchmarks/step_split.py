@@ -10,7 +10,8 @@ FIRE (Newton finish included, tol 1e-6), this splits FIRE's steps per state into
 
 and sets the Krylov floor of the state's linearised shrink (:func:`jamkit.relax.floor.krylov_floor`,
 mass metric) beside them: the fewest force evaluations a force-only method needs on the linear model,
-which bounds the tail from below if the tail were the whole linear problem.
+which bounds the tail from below if the tail were the whole linear problem; and the force ratio
+max |F| / fbar at k_c (where a Newton finish, whose model is the fixed contact set, could start).
 
 How k_c is found, from outside the relaxation (jamkit/relax is not touched): FIRE is deterministic, so
 ``relax(begin, max_steps=k, on_limit="flag")`` stops on the same trajectory after exactly k steps; the
@@ -108,15 +109,18 @@ def chain(n: int, states: int, grid: int) -> list[dict]:
         t = time.perf_counter()
         kc, probes = settle_step(begin, contact_set(q), rep.steps, grid)
         probe_s = time.perf_counter() - t
+        at_settle = jamkit.relax(begin, max_steps=max(kc, 1), on_limit="flag")[1].residual if kc < rep.steps else None
         t = time.perf_counter()
         floor = krylov_floor(begin, q)
         floor_s = time.perf_counter() - t
         row = dict(n=n, state=k + 1, steps=rep.steps, newton_iterations=rep.newton_iterations,
-                   settle=kc, tail=rep.steps - kc, floor=floor.steps, n_contacts=len(contact_set(q)),
+                   settle=kc, tail=rep.steps - kc, ratio_at_settle=at_settle, floor=floor.steps,
+                   n_contacts=len(contact_set(q)),
                    relax_s=relax_s, probes=probes, probe_s=probe_s, floor_s=floor_s)
         rows.append(row)
         print(f"  N={n} state {k + 1}: {rep.steps} FIRE steps ({rep.newton_iterations} Newton) = "
-              f"{kc} until the contacts settle + {rep.steps - kc} tail; floor {floor.steps}  "
+              f"{kc} until the contacts settle (max |F| / fbar there "
+              f"{'-' if at_settle is None else f'{at_settle:.1e}'}) + {rep.steps - kc} tail; floor {floor.steps}  "
               f"[relax {relax_s:.2f} s, {probes} probes {probe_s:.1f} s, floor {floor_s:.1f} s]", flush=True)
         p = q
     return rows
@@ -130,7 +134,7 @@ def _stats(vals: list[float]) -> str:
 def table(rows: list[dict], sizes: list[int]) -> list[dict]:
     head = (f"{'N':>6} {'states':>6} | {'steps: median':>13} {'mean':>7} {'range':>13} | "
             f"{'settle: median':>14} {'mean':>7} {'range':>13} | {'tail: median':>12} {'mean':>7} {'range':>13} | "
-            f"{'floor: median':>13} {'mean':>7} {'range':>13} | {'tail/steps':>10} {'tail/floor':>10}")
+            f"{'floor: median':>13} {'mean':>7} {'range':>13} | {'tail/steps':>10} {'tail/floor':>10} {'ratio at settle':>15}")
     print(head)
     print("-" * len(head))
     summary = []
@@ -138,13 +142,17 @@ def table(rows: list[dict], sizes: list[int]) -> list[dict]:
         rs = [r for r in rows if r["n"] == n]
         tail_frac = statistics.median(r["tail"] / r["steps"] for r in rs)
         tail_floor = statistics.median(r["tail"] / r["floor"] for r in rs if r["floor"])
+        ratios = [r["ratio_at_settle"] for r in rs if r["ratio_at_settle"] is not None]
+        ratio_settle = statistics.median(ratios) if ratios else float("nan")
         print(f"{n:>6} {len(rs):>6} | {_stats([r['steps'] for r in rs]):>35} | "
               f"{_stats([r['settle'] for r in rs]):>36} | {_stats([r['tail'] for r in rs]):>34} | "
-              f"{_stats([r['floor'] for r in rs if r['floor']]):>35} | {tail_frac:>10.2f} {tail_floor:>10.2f}")
+              f"{_stats([r['floor'] for r in rs if r['floor']]):>35} | {tail_frac:>10.2f} {tail_floor:>10.2f} "
+              f"{ratio_settle:>15.1e}")
         summary.append(dict(n=n, states=len(rs), **{
             f"{key}_{f.__name__}": f([r[key] for r in rs if r[key] is not None])
             for key in ("steps", "settle", "tail", "floor") for f in (statistics.median, statistics.fmean, min, max)},
-            tail_over_steps_median=tail_frac, tail_over_floor_median=tail_floor))
+            tail_over_steps_median=tail_frac, tail_over_floor_median=tail_floor,
+            ratio_at_settle_median=ratio_settle))
     return summary
 
 
