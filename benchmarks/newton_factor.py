@@ -1,0 +1,185 @@
+"""The Newton finish's factorisation: CHOLMOD against SuperLU, against N (issue 27, item 3, first bullet).
+
+For each N: ``scale.py``'s cached static start at rho_V = 0.85 (built once at a new N), shrunk by 0.1 %
+and relaxed by FIRE alone (no Newton) to max |F| / fbar <= 1e-4, where the issue measured Newton to
+finish in 1-2 iterations. At that state, for each solver of :func:`jamkit.newton.newton_direction`:
+
+- factorisation: CHOLMOD's analyse + factor (``sksparse_minimal``), SuperLU's symmetric-mode
+  factorisation of the relabelled Hessian (the relabelling included), medians of ``--repeats``;
+- one Newton step: Hessian assembly excluded, factor + solve + the residual check, as
+  ``newton_direction`` does it with only that solver available;
+- the whole finish: :func:`jamkit.newton.newton_finish` from that state to the stopping rule 1e-6
+  (Hessian assembly, factorisations, the line search's force evaluations), once per solver, with the
+  iterations it took and the ratio it reached.
+
+    python benchmarks/newton_factor.py                        # N = 2000, 18000 (and 98000 with --big)
+    python benchmarks/newton_factor.py --sizes 2000 --repeats 3
+
+Writes ``benchmarks/out/newton_factor.json`` and ``benchmarks/out/newton_factor.png``.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _name in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS"):
+    os.environ[_name] = "1"  # before numpy is imported: threaded BLAS on 2 shared cores is much slower
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import statistics  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import _machine  # noqa: E402
+import numpy as np  # noqa: E402
+import scale  # noqa: E402
+import scipy.sparse as sp  # noqa: E402
+
+import jamkit  # noqa: E402
+from jamkit import newton  # noqa: E402
+from jamkit.protocols import scale_container  # noqa: E402
+from jamkit.relax.criterion import force_floor, residual, stop_reason  # noqa: E402
+from jamkit.system import System  # noqa: E402
+
+OUT = _machine.OUT
+START_TOL = 1e-4  # FIRE alone to here, then Newton
+TOL = 1e-6  # the default stopping rule
+
+
+def _median_time(fn, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return statistics.median(times)
+
+
+def _cholmod_factor(H):
+    a = sp.csc_matrix(H)
+    a.sort_indices()
+    a = sp.csc_matrix((a.data, a.indices.astype(np.int32), a.indptr.astype(np.int32)), shape=H.shape)
+    return newton._Cholmod(a)
+
+
+def _superlu_factor(H):
+    d = newton._scrambled_dofs(H.shape[0])
+    return newton._symmetric_lu(H[d][:, d].tocsc())
+
+
+def _only(solver: str):
+    """A context in which newton_direction has only ``solver`` ('cholmod' or 'superlu') before the general one."""
+    class _Ctx:
+        def __enter__(self):
+            self.saved = newton._Cholmod, newton._superlu_step
+            if solver == "superlu":
+                newton._Cholmod = None
+            else:
+                newton._superlu_step = lambda H, b: None
+            return self
+
+        def __exit__(self, *exc):
+            newton._Cholmod, newton._superlu_step = self.saved
+
+    return _Ctx()
+
+
+def measure(n: int, repeats: int) -> dict:
+    t = time.perf_counter()
+    begin = scale_container(scale.start_packing(n, 0.0, 0), scale.SHRINK)
+    q, rep = jamkit.relax(begin, tol=START_TOL, newton=False)
+    fire_s = time.perf_counter() - t
+    s = System(q)
+    force, _ = s.forces()
+    H = newton._hessian(s, q.law.kn, s.boundary.wall_law(q.law).kn)
+    b = force.ravel()
+    row = dict(n=n, fire_steps_to_start=rep.steps, fire_s=fire_s, nnz=int(H.nnz))
+    row["factor_cholmod_s"] = _median_time(lambda: _cholmod_factor(H), repeats)
+    row["factor_superlu_s"] = _median_time(lambda: _superlu_factor(H), repeats)
+    row["cholmod_supernodal"] = bool(_cholmod_factor(H)._solver.is_super())
+    steps = {}
+    for solver in ("cholmod", "superlu"):
+        with _only(solver):
+            row[f"step_{solver}_s"] = _median_time(lambda: newton.newton_direction(H, force), repeats)
+            steps[solver] = newton.newton_direction(H, force)
+            s2 = System(q)
+            floor = force_floor(q)
+            t = time.perf_counter()
+            out = newton.newton_finish(s2, lambda m, st: stop_reason(residual(m, st), TOL, floor))
+            row[f"finish_{solver}_s"] = time.perf_counter() - t
+            row[f"finish_{solver}_iterations"] = out.iterations
+            row[f"finish_{solver}_reason"] = out.reason
+            row[f"finish_{solver}_ratio"] = residual(float(np.max(np.sum(out.force**2, axis=1))), out.stats).ratio
+    row["step_difference"] = float(np.max(np.abs(steps["cholmod"] - steps["superlu"])) /
+                                   np.max(np.abs(steps["superlu"])))
+    row["residual_cholmod"] = float(np.linalg.norm(H @ steps["cholmod"].ravel() - b) / np.linalg.norm(b))
+    print(f"  N={n}: FIRE to {START_TOL:g} in {rep.steps} steps ({fire_s:.1f} s); H nnz {H.nnz}; factor CHOLMOD "
+          f"{row['factor_cholmod_s'] * 1e3:.1f} ms ({'supernodal' if row['cholmod_supernodal'] else 'simplicial'}), "
+          f"SuperLU {row['factor_superlu_s'] * 1e3:.1f} ms; finish CHOLMOD {row['finish_cholmod_s']:.2f} s "
+          f"({row['finish_cholmod_iterations']} it, {row['finish_cholmod_reason']}), SuperLU "
+          f"{row['finish_superlu_s']:.2f} s ({row['finish_superlu_iterations']} it, {row['finish_superlu_reason']}); "
+          f"steps differ by {row['step_difference']:.1e}", flush=True)
+    return row
+
+
+def chart(rows: list[dict], path: Path) -> None:
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5.2, 4.0))
+    ns = [r["n"] for r in rows]
+    for key, label, style in (("factor_cholmod_s", "factorise, CHOLMOD", "o-"),
+                              ("factor_superlu_s", "factorise, SuperLU", "s-"),
+                              ("finish_cholmod_s", "whole finish, CHOLMOD", "o--"),
+                              ("finish_superlu_s", "whole finish, SuperLU", "s--")):
+        ax.loglog(ns, [r[key] for r in rows], style, label=label)
+    ax.set_xlabel("N (disks)")
+    ax.set_ylabel("seconds (medians; shared 2-core machine)")
+    ax.set_title("Newton finish from max |F| / fbar = 1e-4 to 1e-6", fontsize=9)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[2000, 18000])
+    ap.add_argument("--big", action="store_true", help="add N = 98000 (builds its start once: minutes)")
+    ap.add_argument("--repeats", type=int, default=5)
+    a = ap.parse_args()
+    if newton._Cholmod is None:
+        sys.exit("newton_factor.py compares CHOLMOD with SuperLU: pip install sksparse_minimal (jamkit[cholmod])")
+    sizes = a.sizes + ([98000] if a.big else [])
+    info = _machine.print_machine()
+    print(f"0.1 % shrink from rho_V {scale.RHO_V}, mu = 0, FIRE alone to {START_TOL:g}, then Newton to {TOL:g}; "
+          f"medians of {a.repeats}; the machine is shared with 5 other engineers this session: compare the "
+          f"ratios (one run), not the seconds", flush=True)
+    rows = [measure(n, a.repeats) for n in sizes]
+    print()
+    head = (f"{'N':>6} {'nnz(H)':>9} | {'factor CHOLMOD':>14} {'SuperLU':>9} {'ratio':>6} | {'step CHOLMOD':>12} "
+            f"{'SuperLU':>9} {'ratio':>6} | {'finish CHOLMOD':>14} {'SuperLU':>9} {'ratio':>6} | {'iterations':>10} "
+            f"{'step diff':>9}")
+    print(head)
+    print("-" * len(head))
+    for r in rows:
+        print(f"{r['n']:>6} {r['nnz']:>9} | {r['factor_cholmod_s'] * 1e3:>11.1f} ms {r['factor_superlu_s'] * 1e3:>6.1f} ms "
+              f"{r['factor_superlu_s'] / r['factor_cholmod_s']:>6.2f} | {r['step_cholmod_s'] * 1e3:>9.1f} ms "
+              f"{r['step_superlu_s'] * 1e3:>6.1f} ms {r['step_superlu_s'] / r['step_cholmod_s']:>6.2f} | "
+              f"{r['finish_cholmod_s']:>12.2f} s {r['finish_superlu_s']:>7.2f} s "
+              f"{r['finish_superlu_s'] / r['finish_cholmod_s']:>6.2f} | "
+              f"{r['finish_cholmod_iterations']:>4} / {r['finish_superlu_iterations']:<4} {r['step_difference']:>9.1e}")
+    if len(rows) >= 2:
+        ln = np.log([r["n"] for r in rows])
+        for key in ("factor_cholmod_s", "factor_superlu_s"):
+            print(f"growth of {key} with N: N^{np.polyfit(ln, np.log([r[key] for r in rows]), 1)[0]:.2f}")
+    OUT.mkdir(parents=True, exist_ok=True)
+    (OUT / "newton_factor.json").write_text(json.dumps(dict(machine=info, rows=rows), indent=1))
+    chart(rows, OUT / "newton_factor.png")
+    print(f"wrote {OUT / 'newton_factor.json'} and {OUT / 'newton_factor.png'}")
+
+
+if __name__ == "__main__":
+    main()
