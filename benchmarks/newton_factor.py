@@ -4,10 +4,12 @@ For each N: ``scale.py``'s cached static start at rho_V = 0.85 (built once at a 
 and relaxed by FIRE alone (no Newton) to max |F| / fbar <= 1e-4, where the issue measured Newton to
 finish in 1-2 iterations. At that state, for each solver of :func:`jamkit.newton.newton_direction`:
 
-- factorisation: CHOLMOD's analyse + factor (``sksparse_minimal``), SuperLU's symmetric-mode
-  factorisation of the relabelled Hessian (the relabelling included), medians of ``--repeats``;
-- one Newton step: Hessian assembly excluded, factor + solve + the residual check, as
-  ``newton_direction`` does it with only that solver available;
+- factorisation: CHOLMOD's analyse + factor of H + sigma I (``sksparse_minimal``; see
+  ``jamkit.newton._cholmod_step``), SuperLU's symmetric-mode factorisation of the relabelled Hessian
+  (the relabelling included), medians of ``--repeats``; and whether CHOLMOD's refined step passes
+  ``newton_direction``'s residual check (else the step is SuperLU's, after CHOLMOD's cost);
+- one Newton step: Hessian assembly excluded, factor + solve (+ refinement) + the residual check, as
+  ``newton_direction`` does it with only that solver available (the general solver if it fails);
 - the whole finish: :func:`jamkit.newton.newton_finish` from that state to the stopping rule 1e-6
   (Hessian assembly, factorisations, the line search's force evaluations), once per solver, with the
   iterations it took and the ratio it reached.
@@ -36,7 +38,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _machine  # noqa: E402
 import numpy as np  # noqa: E402
 import scale  # noqa: E402
-import scipy.sparse as sp  # noqa: E402
 
 import jamkit  # noqa: E402
 from jamkit import newton  # noqa: E402
@@ -56,13 +57,6 @@ def _median_time(fn, repeats: int) -> float:
         fn()
         times.append(time.perf_counter() - t)
     return statistics.median(times)
-
-
-def _cholmod_factor(H):
-    a = sp.csc_matrix(H)
-    a.sort_indices()
-    a = sp.csc_matrix((a.data, a.indices.astype(np.int32), a.indptr.astype(np.int32)), shape=H.shape)
-    return newton._Cholmod(a)
 
 
 def _superlu_factor(H):
@@ -97,9 +91,14 @@ def measure(n: int, repeats: int) -> dict:
     H = newton._hessian(s, q.law.kn, s.boundary.wall_law(q.law).kn)
     b = force.ravel()
     row = dict(n=n, fire_steps_to_start=rep.steps, fire_s=fire_s, nnz=int(H.nnz))
-    row["factor_cholmod_s"] = _median_time(lambda: _cholmod_factor(H), repeats)
+    try:
+        row["cholmod_supernodal"] = bool(newton._cholmod_factor(H)._solver.is_super())
+        row["factor_cholmod_s"] = _median_time(lambda: newton._cholmod_factor(H), repeats)
+    except ValueError:  # refused: not positive definite even with the shift
+        row["cholmod_supernodal"], row["factor_cholmod_s"] = None, float("nan")
     row["factor_superlu_s"] = _median_time(lambda: _superlu_factor(H), repeats)
-    row["cholmod_supernodal"] = bool(_cholmod_factor(H)._solver.is_super())
+    cholmod_ok = newton._solves(H, b, newton._cholmod_step(H, b))
+    row["cholmod_step_taken"] = cholmod_ok
     steps = {}
     for solver in ("cholmod", "superlu"):
         with _only(solver):
@@ -117,7 +116,8 @@ def measure(n: int, repeats: int) -> dict:
                                    np.max(np.abs(steps["superlu"])))
     row["residual_cholmod"] = float(np.linalg.norm(H @ steps["cholmod"].ravel() - b) / np.linalg.norm(b))
     print(f"  N={n}: FIRE to {START_TOL:g} in {rep.steps} steps ({fire_s:.1f} s); H nnz {H.nnz}; factor CHOLMOD "
-          f"{row['factor_cholmod_s'] * 1e3:.1f} ms ({'supernodal' if row['cholmod_supernodal'] else 'simplicial'}), "
+          f"{row['factor_cholmod_s'] * 1e3:.1f} ms ({'supernodal' if row['cholmod_supernodal'] else 'simplicial'}; "
+          f"its step {'taken' if cholmod_ok else 'refused by the residual check'}), "
           f"SuperLU {row['factor_superlu_s'] * 1e3:.1f} ms; finish CHOLMOD {row['finish_cholmod_s']:.2f} s "
           f"({row['finish_cholmod_iterations']} it, {row['finish_cholmod_reason']}), SuperLU "
           f"{row['finish_superlu_s']:.2f} s ({row['finish_superlu_iterations']} it, {row['finish_superlu_reason']}); "
@@ -161,7 +161,7 @@ def main() -> None:
     print()
     head = (f"{'N':>6} {'nnz(H)':>9} | {'factor CHOLMOD':>14} {'SuperLU':>9} {'ratio':>6} | {'step CHOLMOD':>12} "
             f"{'SuperLU':>9} {'ratio':>6} | {'finish CHOLMOD':>14} {'SuperLU':>9} {'ratio':>6} | {'iterations':>10} "
-            f"{'step diff':>9}")
+            f"{'step diff':>9} {'CHOLMOD step taken':>18}")
     print(head)
     print("-" * len(head))
     for r in rows:
@@ -170,7 +170,8 @@ def main() -> None:
               f"{r['step_superlu_s'] * 1e3:>6.1f} ms {r['step_superlu_s'] / r['step_cholmod_s']:>6.2f} | "
               f"{r['finish_cholmod_s']:>12.2f} s {r['finish_superlu_s']:>7.2f} s "
               f"{r['finish_superlu_s'] / r['finish_cholmod_s']:>6.2f} | "
-              f"{r['finish_cholmod_iterations']:>4} / {r['finish_superlu_iterations']:<4} {r['step_difference']:>9.1e}")
+              f"{r['finish_cholmod_iterations']:>4} / {r['finish_superlu_iterations']:<4} {r['step_difference']:>9.1e} "
+              f"{'yes' if r['cholmod_step_taken'] else 'no':>18}")
     if len(rows) >= 2:
         ln = np.log([r["n"] for r in rows])
         for key in ("factor_cholmod_s", "factor_superlu_s"):

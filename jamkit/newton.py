@@ -141,22 +141,50 @@ def _solves(H, b: np.ndarray, dx: np.ndarray | None) -> bool:
     return dx is not None and bool(np.linalg.norm(H @ dx - b) <= C.NEWTON_SOLVE_RESIDUAL * np.linalg.norm(b))
 
 
+def _cholmod_factor(H):
+    """CHOLMOD's factor of H + sigma I, sigma = NEWTON_CHOLMOD_SHIFT max(diag H) (see
+    :func:`_cholmod_step`); raises ValueError where CHOLMOD refuses the matrix."""
+    sigma = C.NEWTON_CHOLMOD_SHIFT * float(np.max(H.diagonal(), initial=0.0))
+    a = sp.csc_matrix(H + sigma * sp.eye(H.shape[0], format="csc"))
+    a.sort_indices()
+    return _Cholmod(sp.csc_matrix((a.data, a.indices.astype(np.int32), a.indptr.astype(np.int32)), shape=H.shape))
+
+
 def _cholmod_step(H, b: np.ndarray) -> np.ndarray | None:
-    """dx with L L^T dx = b by CHOLMOD (its own fill-reducing ordering; it reads the lower triangle of the
-    symmetric CSC ``H``), or None where CHOLMOD is not installed or refuses H. CHOLMOD chooses a
-    supernodal L L^T for large factors, which refuses an H that is not positive definite (a ValueError,
-    after a "matrix not positive definite" warning that CHOLMOD prints to stderr), or a simplicial
-    L D L^T for small ones, which factors an indefinite H too, without pivoting: a tiny pivot there
-    gives a wrong step without an error, which :func:`newton_direction`'s residual check catches."""
+    """dx with H dx = b by CHOLMOD's Cholesky factor L L^T = H + sigma I, sigma = NEWTON_CHOLMOD_SHIFT
+    max(diag H), and iterative refinement dx <- dx + (L L^T)^-1 (b - H dx), up to NEWTON_REFINE_STEPS
+    times, until |b - H dx| <= 1e-14 |b| or it stops falling; or None where CHOLMOD is not installed or
+    refuses the matrix.
+
+    Why the shift: near equilibrium the rigid rotation in the wall (an exact zero mode at equilibrium)
+    has a curvature of order -1e-12 K_n, below the NEWTON_SHIFT already in H, and a Cholesky needs a
+    positive definite matrix. Refinement removes the shift from every mode of curvature lambda >> sigma
+    (error factor sigma / (lambda + sigma) per step); along the rotation it leaves b's round-off
+    component divided by ~sigma instead of by lambda: a rotation of round-off size, which moves no
+    contact. CHOLMOD reads the lower triangle. It refuses most matrices that are not positive definite
+    (a ValueError after a "not positive definite" warning printed to stderr: a Hessian with a truly
+    unstable mode), but not all: in its L D L^T mode it factors some indefinite ones without pivoting,
+    where a tiny pivot gives a wrong step without an error; :func:`newton_direction` checks the step's
+    residual either way."""
     if _Cholmod is None:
         return None
-    a = sp.csc_matrix(H)
-    a.sort_indices()
-    a = sp.csc_matrix((a.data, a.indices.astype(np.int32), a.indptr.astype(np.int32)), shape=H.shape)
     try:
-        return _Cholmod(a).solve_A(b)
+        factor = _cholmod_factor(H)
     except ValueError:  # "Matrix is not positive definite!"
         return None
+    dx = factor.solve_A(b)
+    r = b - H @ dx
+    rnorm, bnorm = float(np.linalg.norm(r)), float(np.linalg.norm(b))
+    for _ in range(C.NEWTON_REFINE_STEPS):
+        if not rnorm > 1e-14 * bnorm:  # (also stops on a non-finite residual)
+            break
+        trial = dx + factor.solve_A(r)
+        r_trial = b - H @ trial
+        n_trial = float(np.linalg.norm(r_trial))
+        if not n_trial < rnorm:
+            break  # round-off reached: refinement no longer helps
+        dx, r, rnorm = trial, r_trial, n_trial
+    return dx
 
 
 def _superlu_step(H, b: np.ndarray) -> np.ndarray | None:
@@ -180,10 +208,13 @@ def newton_direction(H, force: np.ndarray) -> np.ndarray:
     1. CHOLMOD's sparse Cholesky H = L L^T (optional extra ``jamkit[cholmod]``), where installed: it
        factors the packing Hessian 2-4x faster than SuperLU (benchmarks/newton_factor.py). It needs H
        positive definite; H + s I is, for a stable contact network (rattler rows are K_n I, the zero
-       modes are lifted by the shift s). Where H is not (compressed contacts' negative tangential
-       stiffness -K_n u / d outweighing the rest, away from a minimum), CHOLMOD refuses it (printing
-       "matrix not positive definite" to stderr) or, in its L D L^T mode, may give a step that fails
-       the check.
+       modes are lifted by the shift s), up to the rotation in the wall, whose curvature near
+       equilibrium is slightly negative: CHOLMOD factors H + sigma I and refines (:func:`_cholmod_step`).
+       Where H has a truly unstable mode (compressed contacts' negative tangential stiffness -K_n u / d
+       outweighing the rest, away from a minimum), CHOLMOD refuses it (printing "not positive definite"
+       to stderr) or gives a step that fails the check. Near equilibrium the rotation's round-off
+       component, divided by a curvature of ~1e-12 K_n, can fail the check too (N = 2000 at
+       max |F| / fbar = 1e-4, measured): SuperLU then takes the step, at the cost of both.
     2. SuperLU in symmetric mode (minimum degree on H + H^T, pivots taken on the diagonal), 1.6-1.9x
        faster than its general COLAMD path at N = 2000-20000, to the same residual (~1e-15); it factors
        P H P^T, the disks relabelled by :func:`_scrambled_dofs`, which the minimum degree orders fast

@@ -97,18 +97,22 @@ def test_a_hessian_that_is_not_positive_definite_goes_to_superlu(monkeypatch):
     assert np.max(np.abs(dx - ref)) <= 1e-10 * np.max(np.abs(ref))
 
 
-def test_cholmods_unpivoted_step_on_a_tiny_pivot_is_refused():
-    """H = [[e, 1], [1, e]] (e = 1e-20, indefinite), small enough for CHOLMOD's simplicial L D L^T:
-    it factors without pivoting and without an error, and its step loses the answer to cancellation;
-    the residual check refuses it and the exact step dx = (F_2, F_1) on the block comes back (here by
-    the general solver, as SuperLU's diagonal pivots fail alike: test_newton_direction.py)."""
-    e = 1e-20
-    H = sp.csc_matrix(np.array([[e, 1.0, 0.0, 0.0], [1.0, e, 0.0, 0.0], [0.0, 0.0, 2.0, 0.0],
-                                [0.0, 0.0, 0.0, 4.0]]))
+def test_a_wrong_step_from_cholmod_without_an_error_is_refused(monkeypatch):
+    """CHOLMOD factors some indefinite matrices without an error and without pivoting (its L D L^T mode),
+    where a tiny pivot gives a wrong step. Simulated by a factor whose solve returns a wrong vector: the
+    residual check must refuse it, and the step that comes back is SuperLU's, H^-1 F exactly."""
+    class WrongFactor:
+        def __init__(self, a):
+            pass
+
+        def solve_A(self, b):
+            return np.ones_like(b)
+
+    H = sp.csc_matrix(np.diag([1.0, 2.0, 4.0, 8.0]))
     force = np.array([[3.0, 5.0], [2.0, 8.0]])
-    chol = newton._cholmod_step(H, force.ravel())
-    assert chol is not None and not newton._solves(H, force.ravel(), chol)
-    assert np.allclose(newton_direction(H, force), [[5.0, 3.0], [1.0, 2.0]], rtol=0, atol=1e-12)
+    monkeypatch.setattr(newton, "_Cholmod", WrongFactor)
+    monkeypatch.setattr(newton, "spsolve", _refuse("the general solver"))
+    assert np.allclose(newton_direction(H, force), [[3.0, 2.5], [0.5, 1.0]], rtol=0, atol=1e-12)
 
 
 def test_jamkit_imports_and_solves_without_sksparse_minimal():
