@@ -1,7 +1,8 @@
 """The Newton finish's factorisation: CHOLMOD against SuperLU, against N (issue 27, item 3, first bullet).
 
-For each N: ``scale.py``'s cached static start at rho_V = 0.85 (built once at a new N), shrunk by 0.1 %
-and relaxed by FIRE alone (no Newton) to max |F| / fbar <= 1e-4, where the issue measured Newton to
+For each N and state of a chain of 0.1 % shrinks from ``scale.py``'s cached static start at
+rho_V = 0.85 (built once at a new N; each link relaxed by the default FIRE), the shrunk state relaxed by
+FIRE alone (no Newton) to max |F| / fbar <= 1e-4, where the issue measured Newton to
 finish in 1-2 iterations. At that state, for each solver of :func:`jamkit.newton.newton_direction`:
 
 - factorisation: CHOLMOD's analyse + factor of H + sigma I (``sksparse_minimal``; see
@@ -14,8 +15,9 @@ finish in 1-2 iterations. At that state, for each solver of :func:`jamkit.newton
   (Hessian assembly, factorisations, the line search's force evaluations), once per solver, with the
   iterations it took and the ratio it reached.
 
-    python benchmarks/newton_factor.py                        # N = 2000, 18000 (and 98000 with --big)
-    python benchmarks/newton_factor.py --sizes 2000 --repeats 3
+    python benchmarks/newton_factor.py                        # N = 2000, 18000, 3 states each
+    python benchmarks/newton_factor.py --big                  # and one state at N = 98000 (minutes)
+    python benchmarks/newton_factor.py --sizes 300 --states 1 --repeats 1     # the smoke size
 
 Writes ``benchmarks/out/newton_factor.json`` and ``benchmarks/out/newton_factor.png``.
 """
@@ -81,16 +83,15 @@ def _only(solver: str):
     return _Ctx()
 
 
-def measure(n: int, repeats: int) -> dict:
+def measure(n: int, state: int, begin, repeats: int) -> dict:
     t = time.perf_counter()
-    begin = scale_container(scale.start_packing(n, 0.0, 0), scale.SHRINK)
     q, rep = jamkit.relax(begin, tol=START_TOL, newton=False)
     fire_s = time.perf_counter() - t
     s = System(q)
     force, _ = s.forces()
     H = newton._hessian(s, q.law.kn, s.boundary.wall_law(q.law).kn)
     b = force.ravel()
-    row = dict(n=n, fire_steps_to_start=rep.steps, fire_s=fire_s, nnz=int(H.nnz))
+    row = dict(n=n, state=state, fire_steps_to_start=rep.steps, fire_s=fire_s, nnz=int(H.nnz))
     try:
         row["cholmod_supernodal"] = bool(newton._cholmod_factor(H)._solver.is_super())
         row["factor_cholmod_s"] = _median_time(lambda: newton._cholmod_factor(H), repeats)
@@ -115,7 +116,7 @@ def measure(n: int, repeats: int) -> dict:
     row["step_difference"] = float(np.max(np.abs(steps["cholmod"] - steps["superlu"])) /
                                    np.max(np.abs(steps["superlu"])))
     row["residual_cholmod"] = float(np.linalg.norm(H @ steps["cholmod"].ravel() - b) / np.linalg.norm(b))
-    print(f"  N={n}: FIRE to {START_TOL:g} in {rep.steps} steps ({fire_s:.1f} s); H nnz {H.nnz}; factor CHOLMOD "
+    print(f"  N={n} state {state}: FIRE to {START_TOL:g} in {rep.steps} steps ({fire_s:.1f} s); H nnz {H.nnz}; factor CHOLMOD "
           f"{row['factor_cholmod_s'] * 1e3:.1f} ms ({'supernodal' if row['cholmod_supernodal'] else 'simplicial'}; "
           f"its step {'taken' if cholmod_ok else 'refused by the residual check'}), "
           f"SuperLU {row['factor_superlu_s'] * 1e3:.1f} ms; finish CHOLMOD {row['finish_cholmod_s']:.2f} s "
@@ -129,12 +130,12 @@ def chart(rows: list[dict], path: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(5.2, 4.0))
-    ns = [r["n"] for r in rows]
+    ns = sorted({r["n"] for r in rows})
     for key, label, style in (("factor_cholmod_s", "factorise, CHOLMOD", "o-"),
                               ("factor_superlu_s", "factorise, SuperLU", "s-"),
                               ("finish_cholmod_s", "whole finish, CHOLMOD", "o--"),
                               ("finish_superlu_s", "whole finish, SuperLU", "s--")):
-        ax.loglog(ns, [r[key] for r in rows], style, label=label)
+        ax.loglog(ns, [statistics.median(r[key] for r in rows if r["n"] == n) for n in ns], style, label=label)
     ax.set_xlabel("N (disks)")
     ax.set_ylabel("seconds (medians; shared 2-core machine)")
     ax.set_title("Newton finish from max |F| / fbar = 1e-4 to 1e-6", fontsize=9)
@@ -149,6 +150,7 @@ def main() -> None:
     ap.add_argument("--sizes", type=int, nargs="+", default=[2000, 18000])
     ap.add_argument("--big", action="store_true", help="add N = 98000 (builds its start once: minutes)")
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--states", type=int, default=3, help="successive 0.1 % shrinks per N (one at N = 98000)")
     a = ap.parse_args()
     if newton._Cholmod is None:
         sys.exit("newton_factor.py compares CHOLMOD with SuperLU: pip install sksparse_minimal (jamkit[cholmod])")
@@ -157,25 +159,41 @@ def main() -> None:
     print(f"0.1 % shrink from rho_V {scale.RHO_V}, mu = 0, FIRE alone to {START_TOL:g}, then Newton to {TOL:g}; "
           f"medians of {a.repeats}; the machine is shared with 5 other engineers this session: compare the "
           f"ratios (one run), not the seconds", flush=True)
-    rows = [measure(n, a.repeats) for n in sizes]
+    rows = []
+    for n in sizes:
+        p = scale.start_packing(n, 0.0, 0)
+        for k in range(a.states if n < 50000 else 1):
+            begin = scale_container(p, scale.SHRINK)
+            rows.append(measure(n, k + 1, begin, a.repeats))
+            p, _ = jamkit.relax(begin)  # the chain's next state, as scale.py and step_split.py walk it
     print()
-    head = (f"{'N':>6} {'nnz(H)':>9} | {'factor CHOLMOD':>14} {'SuperLU':>9} {'ratio':>6} | {'step CHOLMOD':>12} "
+    head = (f"{'N':>6} {'state':>5} {'nnz(H)':>9} | {'factor CHOLMOD':>14} {'SuperLU':>9} {'ratio':>6} | {'step CHOLMOD':>12} "
             f"{'SuperLU':>9} {'ratio':>6} | {'finish CHOLMOD':>14} {'SuperLU':>9} {'ratio':>6} | {'iterations':>10} "
             f"{'step diff':>9} {'CHOLMOD step taken':>18}")
     print(head)
     print("-" * len(head))
     for r in rows:
-        print(f"{r['n']:>6} {r['nnz']:>9} | {r['factor_cholmod_s'] * 1e3:>11.1f} ms {r['factor_superlu_s'] * 1e3:>6.1f} ms "
+        print(f"{r['n']:>6} {r['state']:>5} {r['nnz']:>9} | {r['factor_cholmod_s'] * 1e3:>11.1f} ms {r['factor_superlu_s'] * 1e3:>6.1f} ms "
               f"{r['factor_superlu_s'] / r['factor_cholmod_s']:>6.2f} | {r['step_cholmod_s'] * 1e3:>9.1f} ms "
               f"{r['step_superlu_s'] * 1e3:>6.1f} ms {r['step_superlu_s'] / r['step_cholmod_s']:>6.2f} | "
               f"{r['finish_cholmod_s']:>12.2f} s {r['finish_superlu_s']:>7.2f} s "
               f"{r['finish_superlu_s'] / r['finish_cholmod_s']:>6.2f} | "
               f"{r['finish_cholmod_iterations']:>4} / {r['finish_superlu_iterations']:<4} {r['step_difference']:>9.1e} "
               f"{'yes' if r['cholmod_step_taken'] else 'no':>18}")
-    if len(rows) >= 2:
-        ln = np.log([r["n"] for r in rows])
+    ns = sorted({r["n"] for r in rows})
+    for n in ns:
+        rs = [r for r in rows if r["n"] == n]
+        print(f"N = {n}: medians over {len(rs)} states: factorisation SuperLU / CHOLMOD "
+              f"{statistics.median(r['factor_superlu_s'] / r['factor_cholmod_s'] for r in rs):.2f}, whole finish "
+              f"SuperLU / CHOLMOD {statistics.median(r['finish_superlu_s'] / r['finish_cholmod_s'] for r in rs):.2f}; "
+              f"CHOLMOD's step taken in {sum(r['cholmod_step_taken'] for r in rs)} of {len(rs)}; finish converged "
+              f"in {sum(r['finish_cholmod_reason'] is not None for r in rs)} (CHOLMOD) / "
+              f"{sum(r['finish_superlu_reason'] is not None for r in rs)} (SuperLU) of {len(rs)}")
+    if len(ns) >= 2:
+        ln = np.log(ns)
         for key in ("factor_cholmod_s", "factor_superlu_s"):
-            print(f"growth of {key} with N: N^{np.polyfit(ln, np.log([r[key] for r in rows]), 1)[0]:.2f}")
+            med = [statistics.median(r[key] for r in rows if r["n"] == n) for n in ns]
+            print(f"growth of the median {key} with N: N^{np.polyfit(ln, np.log(med), 1)[0]:.2f}")
     OUT.mkdir(parents=True, exist_ok=True)
     (OUT / "newton_factor.json").write_text(json.dumps(dict(machine=info, rows=rows), indent=1))
     chart(rows, OUT / "newton_factor.png")

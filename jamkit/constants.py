@@ -187,8 +187,10 @@ NEWTON_SOLVE_RESIDUAL = 1e-8
 #: max |F| / fbar = 1e-4, N = 2000), below -NEWTON_SHIFT, so a Cholesky of H itself is refused; sigma lifts
 #: it and stays far below the soft modes (~P* K_n), each refinement step gaining a factor ~sigma / lambda_min.
 NEWTON_CHOLMOD_SHIFT = 1e-9
-#: Most refinement steps of the CHOLMOD solve (each one solve with the factor) before SuperLU is asked.
-NEWTON_REFINE_STEPS = 12
+#: Refinement steps of the CHOLMOD solve (each one solve with the factor, a few % of the factorisation):
+#: each gains a factor sigma / lambda_min ~ 1e-5 at N = 2000, rho_V = 0.85 (lambda_min ~ 4e-4 K_n), so
+#: four reach round-off for lambda_min down to ~1e-5 K_n; where they do not, the residual check decides.
+NEWTON_REFINE_STEPS = 4
 FIRE_N_MIN = 5
 FIRE_F_INC = 1.1
 FIRE_F_DEC = 0.5

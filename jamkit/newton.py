@@ -152,9 +152,8 @@ def _cholmod_factor(H):
 
 def _cholmod_step(H, b: np.ndarray) -> np.ndarray | None:
     """dx with H dx = b by CHOLMOD's Cholesky factor L L^T = H + sigma I, sigma = NEWTON_CHOLMOD_SHIFT
-    max(diag H), and iterative refinement dx <- dx + (L L^T)^-1 (b - H dx), up to NEWTON_REFINE_STEPS
-    times, until |b - H dx| <= 1e-14 |b| or it stops falling; or None where CHOLMOD is not installed or
-    refuses the matrix.
+    max(diag H), and iterative refinement dx <- dx + (L L^T)^-1 (b - H dx), NEWTON_REFINE_STEPS times
+    or until |b - H dx| <= 1e-14 |b|; or None where CHOLMOD is not installed or refuses the matrix.
 
     Why the shift: near equilibrium the rigid rotation in the wall (an exact zero mode at equilibrium)
     has a curvature of order -1e-12 K_n, below the NEWTON_SHIFT already in H, and a Cholesky needs a
@@ -173,17 +172,14 @@ def _cholmod_step(H, b: np.ndarray) -> np.ndarray | None:
     except ValueError:  # "Matrix is not positive definite!"
         return None
     dx = factor.solve_A(b)
-    r = b - H @ dx
-    rnorm, bnorm = float(np.linalg.norm(r)), float(np.linalg.norm(b))
+    bnorm = float(np.linalg.norm(b))
     for _ in range(C.NEWTON_REFINE_STEPS):
-        if not rnorm > 1e-14 * bnorm:  # (also stops on a non-finite residual)
+        r = b - H @ dx
+        if not np.linalg.norm(r) > 1e-14 * bnorm:  # (also stops on a non-finite residual)
             break
-        trial = dx + factor.solve_A(r)
-        r_trial = b - H @ trial
-        n_trial = float(np.linalg.norm(r_trial))
-        if not n_trial < rnorm:
-            break  # round-off reached: refinement no longer helps
-        dx, r, rnorm = trial, r_trial, n_trial
+        # A fixed count, not "while the residual falls": near equilibrium the rotation's component of the
+        # residual (round-off over ~sigma) dominates its norm and stays, while the other modes converge.
+        dx = dx + factor.solve_A(r)
     return dx
 
 
