@@ -83,9 +83,9 @@ def _only(solver: str):
     return _Ctx()
 
 
-def measure(n: int, state: int, begin, repeats: int) -> dict:
+def measure(n: int, state: int, begin, repeats: int, start_tol: float) -> dict:
     t = time.perf_counter()
-    q, rep = jamkit.relax(begin, tol=START_TOL, newton=False)
+    q, rep = jamkit.relax(begin, tol=start_tol, newton=False)
     fire_s = time.perf_counter() - t
     s = System(q)
     force, _ = s.forces()
@@ -116,7 +116,7 @@ def measure(n: int, state: int, begin, repeats: int) -> dict:
     row["step_difference"] = float(np.max(np.abs(steps["cholmod"] - steps["superlu"])) /
                                    np.max(np.abs(steps["superlu"])))
     row["residual_cholmod"] = float(np.linalg.norm(H @ steps["cholmod"].ravel() - b) / np.linalg.norm(b))
-    print(f"  N={n} state {state}: FIRE to {START_TOL:g} in {rep.steps} steps ({fire_s:.1f} s); H nnz {H.nnz}; factor CHOLMOD "
+    print(f"  N={n} state {state}: FIRE to {start_tol:g} in {rep.steps} steps ({fire_s:.1f} s); H nnz {H.nnz}; factor CHOLMOD "
           f"{row['factor_cholmod_s'] * 1e3:.1f} ms ({'supernodal' if row['cholmod_supernodal'] else 'simplicial'}; "
           f"its step {'taken' if cholmod_ok else 'refused by the residual check'}), "
           f"SuperLU {row['factor_superlu_s'] * 1e3:.1f} ms; finish CHOLMOD {row['finish_cholmod_s']:.2f} s "
@@ -126,7 +126,7 @@ def measure(n: int, state: int, begin, repeats: int) -> dict:
     return row
 
 
-def chart(rows: list[dict], path: Path) -> None:
+def chart(rows: list[dict], start_tol: float, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(5.2, 4.0))
@@ -138,7 +138,7 @@ def chart(rows: list[dict], path: Path) -> None:
         ax.loglog(ns, [statistics.median(r[key] for r in rows if r["n"] == n) for n in ns], style, label=label)
     ax.set_xlabel("N (disks)")
     ax.set_ylabel("seconds (medians; shared 2-core machine)")
-    ax.set_title("Newton finish from max |F| / fbar = 1e-4 to 1e-6", fontsize=9)
+    ax.set_title(f"Newton finish from max |F| / fbar = {start_tol:g} to {TOL:g}", fontsize=9)
     ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
@@ -150,13 +150,14 @@ def main() -> None:
     ap.add_argument("--sizes", type=int, nargs="+", default=[2000, 18000])
     ap.add_argument("--big", action="store_true", help="add N = 98000 (builds its start once: minutes)")
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--start-tol", type=float, default=START_TOL, help="FIRE alone to this max |F| / fbar first")
     ap.add_argument("--states", type=int, default=3, help="successive 0.1 % shrinks per N (one at N = 98000)")
     a = ap.parse_args()
     if newton._Cholmod is None:
         sys.exit("newton_factor.py compares CHOLMOD with SuperLU: pip install sksparse_minimal (jamkit[cholmod])")
     sizes = a.sizes + ([98000] if a.big else [])
     info = _machine.print_machine()
-    print(f"0.1 % shrink from rho_V {scale.RHO_V}, mu = 0, FIRE alone to {START_TOL:g}, then Newton to {TOL:g}; "
+    print(f"0.1 % shrink from rho_V {scale.RHO_V}, mu = 0, FIRE alone to {a.start_tol:g}, then Newton to {TOL:g}; "
           f"medians of {a.repeats}; the machine is shared with 5 other engineers this session: compare the "
           f"ratios (one run), not the seconds", flush=True)
     rows = []
@@ -164,7 +165,7 @@ def main() -> None:
         p = scale.start_packing(n, 0.0, 0)
         for k in range(a.states if n < 50000 else 1):
             begin = scale_container(p, scale.SHRINK)
-            rows.append(measure(n, k + 1, begin, a.repeats))
+            rows.append(measure(n, k + 1, begin, a.repeats, a.start_tol))
             p, _ = jamkit.relax(begin)  # the chain's next state, as scale.py and step_split.py walk it
     print()
     head = (f"{'N':>6} {'state':>5} {'nnz(H)':>9} | {'factor CHOLMOD':>14} {'SuperLU':>9} {'ratio':>6} | {'step CHOLMOD':>12} "
@@ -195,8 +196,8 @@ def main() -> None:
             med = [statistics.median(r[key] for r in rows if r["n"] == n) for n in ns]
             print(f"growth of the median {key} with N: N^{np.polyfit(ln, np.log(med), 1)[0]:.2f}")
     OUT.mkdir(parents=True, exist_ok=True)
-    (OUT / "newton_factor.json").write_text(json.dumps(dict(machine=info, rows=rows), indent=1))
-    chart(rows, OUT / "newton_factor.png")
+    (OUT / "newton_factor.json").write_text(json.dumps(dict(machine=info, start_tol=a.start_tol, rows=rows), indent=1))
+    chart(rows, a.start_tol, OUT / "newton_factor.png")
     print(f"wrote {OUT / 'newton_factor.json'} and {OUT / 'newton_factor.png'}")
 
 

@@ -191,6 +191,9 @@ NEWTON_CHOLMOD_SHIFT = 1e-9
 #: each gains a factor sigma / lambda_min ~ 1e-5 at N = 2000, rho_V = 0.85 (lambda_min ~ 4e-4 K_n), so
 #: four reach round-off for lambda_min down to ~1e-5 K_n; where they do not, the residual check decides.
 NEWTON_REFINE_STEPS = 4
+#: Soft modes (curvature below CHOLMOD's shift) looked for when CHOLMOD's step fails its residual check:
+#: at most three in 2D (a rotation and two translations; a circle has one, a periodic box two).
+NEWTON_SOFT_MODES = 3
 FIRE_N_MIN = 5
 FIRE_F_INC = 1.1
 FIRE_F_DEC = 0.5

@@ -22,6 +22,7 @@ BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
 
 #: Arguments of each script for a run of seconds (None: the script has no smaller setting than its own).
 SMOKE = {
+    "bandwidth.py": ["--sizes", "300", "--mb", "64", "--repeats", "3"],
     "animate_frame.py": ["--sizes", "60", "--frames", "2", "--repeats", "1", "--formats", "html"],
     "compression.py": ["--quick", "--no-numpy"],
     "fire_loop.py": ["--n", "300", "--states", "2", "--repeats", "1"],
@@ -29,6 +30,7 @@ SMOKE = {
     "kernel_ab.py": ["--against", "HEAD", "--n", "300", "--repeats", "2"],
     "kernels.py": ["--quick", "--sizes", "300"],
     "memory_per_disk.py": ["2000"],
+    "newton_factor.py": ["--sizes", "300", "--states", "1", "--repeats", "1"],
     "pairlist.py": ["--repeats", "1"],
     "periodic_isostatic.py": ["--n", "64", "--seeds", "1"],
     "predictor.py": ["--n", "300", "--seeds", "1", "--links", "2"],
@@ -41,6 +43,7 @@ SMOKE = {
     "space_step.py": [],
     "speed_vs_accuracy.py": ["--quick"],
     "step_floor.py": ["--sizes", "300", "--links", "1"],
+    "step_split.py": ["--smoke"],
 }
 
 

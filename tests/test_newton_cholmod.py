@@ -15,6 +15,7 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import spsolve
 
 import jamkit
+from jamkit import constants as C
 from jamkit import newton, scenarios
 from jamkit.newton import _hessian, newton_direction, newton_finish
 from jamkit.protocols import scale_container
@@ -64,6 +65,34 @@ def test_cholmod_gives_superlus_step_to_round_off(monkeypatch, case):
         m.setattr(newton, "spsolve", _refuse("the general solver"))
         lu = newton_direction(H, force)
     assert np.max(np.abs(chol - lu)) <= 1e-10 * np.max(np.abs(lu))
+
+
+@pytest.mark.parametrize("seed", [1, 3])
+def test_near_equilibrium_cholmods_step_is_taken_and_is_superlus_off_the_soft_modes(seed):
+    """A shrink relaxed by FIRE alone to max |F| / fbar <= 1e-5: the rotation in the wall is soft
+    (curvature below CHOLMOD's shift), and the force's round-off component along it makes CHOLMOD's
+    refined step fail the plain residual check (checked here, so that the case is the one meant). The
+    step must still be taken (checked off the soft modes), and off them it must be SuperLU's to
+    relative 1e-10 (the bound of the test above, fixed before looking); along them SuperLU's step
+    holds a rigid rotation of round-off over ~1e-12, which is not compared."""
+    p = _shrunk(300, seed, "circle")
+    q, _ = jamkit.relax(p, tol=1e-5, newton=False)
+    s = System(q)
+    force, _ = s.forces()
+    H, b = _hessian(s, q.law.kn, s.boundary.wall_law(q.law).kn), force.ravel()
+    factor = newton._cholmod_factor(H)
+    plain = factor.solve_A(b)
+    for _ in range(C.NEWTON_REFINE_STEPS):
+        plain = plain + factor.solve_A(b - H @ plain)
+    assert not newton._solves(H, b, plain)
+    chol = newton._cholmod_step(H, b)
+    assert chol is not None
+    sigma = C.NEWTON_CHOLMOD_SHIFT * H.diagonal().max()
+    v = newton._soft_modes(factor, H, b - H @ plain, sigma)
+    assert v.shape[1] >= 1
+    lu = newton._superlu_step(H, b)
+    off = lambda x: x - v @ (v.T @ x)  # noqa: E731
+    assert np.max(np.abs(off(chol - lu))) <= 1e-10 * np.max(np.abs(off(lu)))
 
 
 def test_without_cholmod_the_step_is_superlus(monkeypatch):
