@@ -98,7 +98,7 @@ def measure(n: int, state: int, begin, repeats: int, start_tol: float) -> dict:
     except ValueError:  # refused: not positive definite even with the shift
         row["cholmod_supernodal"], row["factor_cholmod_s"] = None, float("nan")
     row["factor_superlu_s"] = _median_time(lambda: _superlu_factor(H), repeats)
-    cholmod_ok = newton._solves(H, b, newton._cholmod_step(H, b))
+    cholmod_ok = newton._cholmod_step(H, b) is not None  # its own check, off the soft modes
     row["cholmod_step_taken"] = cholmod_ok
     steps = {}
     for solver in ("cholmod", "superlu"):
@@ -118,7 +118,7 @@ def measure(n: int, state: int, begin, repeats: int, start_tol: float) -> dict:
     row["residual_cholmod"] = float(np.linalg.norm(H @ steps["cholmod"].ravel() - b) / np.linalg.norm(b))
     print(f"  N={n} state {state}: FIRE to {start_tol:g} in {rep.steps} steps ({fire_s:.1f} s); H nnz {H.nnz}; factor CHOLMOD "
           f"{row['factor_cholmod_s'] * 1e3:.1f} ms ({'supernodal' if row['cholmod_supernodal'] else 'simplicial'}; "
-          f"its step {'taken' if cholmod_ok else 'refused by the residual check'}), "
+          f"its step {'taken' if cholmod_ok else 'refused'}), "
           f"SuperLU {row['factor_superlu_s'] * 1e3:.1f} ms; finish CHOLMOD {row['finish_cholmod_s']:.2f} s "
           f"({row['finish_cholmod_iterations']} it, {row['finish_cholmod_reason']}), SuperLU "
           f"{row['finish_superlu_s']:.2f} s ({row['finish_superlu_iterations']} it, {row['finish_superlu_reason']}); "
