@@ -9,7 +9,8 @@ FIRE (Newton finish included, tol 1e-6), this splits FIRE's steps per state into
 (b) the tail after k_c, in which FIRE solves a problem that is linear up to the overlaps' curvature,
 
 and sets the Krylov floor of the state's linearised shrink (:func:`jamkit.relax.floor.krylov_floor`,
-mass metric) beside them: the fewest force evaluations a force-only method needs on the linear model,
+mass metric; up to ``--floor-max-n``, 5000 by default: at N = 20000 it takes minutes per state, and
+``step_floor.py --sizes 20000 --links 2`` has it for the same two states) beside them: the fewest force evaluations a force-only method needs on the linear model,
 which bounds the tail from below if the tail were the whole linear problem; and the force ratio
 max |F| / fbar at k_c (where a Newton finish, whose model is the fixed contact set, could start).
 
@@ -19,7 +20,7 @@ contact set there is compared with the final one at ``--grid`` evenly spaced k, 
 the last interval where it differed down to 1 % of the steps (a change that reverts inside that interval
 and comes back is not seen). Cost ~ (grid / 2 + log2(100 / grid)) relaxations per state.
 
-    python benchmarks/step_split.py                         # N = 2000 (6 states), 5000 (4), 20000 (3)
+    python benchmarks/step_split.py                         # N = 2000 (6 states), 5000 (4), 20000 (2)
     python benchmarks/step_split.py --smoke                 # N = 200, 2 states (the test's size)
     python benchmarks/step_split.py --sizes 2000 --states 8
 
@@ -51,7 +52,8 @@ from jamkit.protocols import scale_container  # noqa: E402
 from jamkit.relax.floor import krylov_floor  # noqa: E402
 
 OUT = _machine.OUT
-STATES = {2000: 6, 5000: 4, 20000: 3}  # states per N by default: N = 20000 costs ~1-2 min per state here
+STATES = {2000: 6, 5000: 4, 20000: 2}  # states per N by default: N = 20000 costs minutes per state here
+GRID = {20000: 4}  # fewer probes where each costs seconds (default: --grid)
 RESOLUTION = 0.01  # k_c is bisected to this fraction of the state's steps
 
 
@@ -98,7 +100,7 @@ def settle_step(begin, final_contacts: frozenset, total: int, grid: int) -> tupl
     return hi, probes
 
 
-def chain(n: int, states: int, grid: int) -> list[dict]:
+def chain(n: int, states: int, grid: int, floor_max_n: int) -> list[dict]:
     p = scale.start_packing(n, 0.0, 0)
     rows = []
     for k in range(states):
@@ -111,16 +113,18 @@ def chain(n: int, states: int, grid: int) -> list[dict]:
         probe_s = time.perf_counter() - t
         at_settle = jamkit.relax(begin, max_steps=max(kc, 1), on_limit="flag")[1].residual if kc < rep.steps else None
         t = time.perf_counter()
-        floor = krylov_floor(begin, q)
+        floor = krylov_floor(begin, q) if n <= floor_max_n else None
         floor_s = time.perf_counter() - t
         row = dict(n=n, state=k + 1, steps=rep.steps, newton_iterations=rep.newton_iterations,
-                   settle=kc, tail=rep.steps - kc, ratio_at_settle=at_settle, floor=floor.steps,
+                   settle=kc, tail=rep.steps - kc, ratio_at_settle=at_settle,
+                   floor=floor.steps if floor else None,
                    n_contacts=len(contact_set(q)),
                    relax_s=relax_s, probes=probes, probe_s=probe_s, floor_s=floor_s)
         rows.append(row)
         print(f"  N={n} state {k + 1}: {rep.steps} FIRE steps ({rep.newton_iterations} Newton) = "
               f"{kc} until the contacts settle (max |F| / fbar there "
-              f"{'-' if at_settle is None else f'{at_settle:.1e}'}) + {rep.steps - kc} tail; floor {floor.steps}  "
+              f"{'-' if at_settle is None else f'{at_settle:.1e}'}) + {rep.steps - kc} tail; floor "
+              f"{floor.steps if floor else 'not computed'}  "
               f"[relax {relax_s:.2f} s, {probes} probes {probe_s:.1f} s, floor {floor_s:.1f} s]", flush=True)
         p = q
     return rows
@@ -141,16 +145,18 @@ def table(rows: list[dict], sizes: list[int]) -> list[dict]:
     for n in sizes:
         rs = [r for r in rows if r["n"] == n]
         tail_frac = statistics.median(r["tail"] / r["steps"] for r in rs)
-        tail_floor = statistics.median(r["tail"] / r["floor"] for r in rs if r["floor"])
+        with_floor = [r["tail"] / r["floor"] for r in rs if r["floor"]]
+        tail_floor = statistics.median(with_floor) if with_floor else float("nan")
         ratios = [r["ratio_at_settle"] for r in rs if r["ratio_at_settle"] is not None]
         ratio_settle = statistics.median(ratios) if ratios else float("nan")
         print(f"{n:>6} {len(rs):>6} | {_stats([r['steps'] for r in rs]):>35} | "
               f"{_stats([r['settle'] for r in rs]):>36} | {_stats([r['tail'] for r in rs]):>34} | "
-              f"{_stats([r['floor'] for r in rs if r['floor']]):>35} | {tail_frac:>10.2f} {tail_floor:>10.2f} "
+              f"{_stats([r['floor'] for r in rs if r['floor']]) if with_floor else '-':>35} | {tail_frac:>10.2f} {tail_floor:>10.2f} "
               f"{ratio_settle:>15.1e}")
         summary.append(dict(n=n, states=len(rs), **{
             f"{key}_{f.__name__}": f([r[key] for r in rs if r[key] is not None])
-            for key in ("steps", "settle", "tail", "floor") for f in (statistics.median, statistics.fmean, min, max)},
+            for key in ("steps", "settle", "tail", "floor") for f in (statistics.median, statistics.fmean, min, max)
+            if any(r[key] is not None for r in rs)},
             tail_over_steps_median=tail_frac, tail_over_floor_median=tail_floor,
             ratio_at_settle_median=ratio_settle))
     return summary
@@ -188,6 +194,8 @@ def main() -> None:
     ap.add_argument("--states", type=int, default=None, help="states per N (default: 6, 4, 3 at 2000, 5000, 20000)")
     ap.add_argument("--grid", type=int, default=8, help="evenly spaced probes per state before the bisection")
     ap.add_argument("--smoke", action="store_true", help="N = 200, 2 states, a grid of 4 (seconds)")
+    ap.add_argument("--floor-max-n", type=int, default=5000,
+                    help="compute the floor up to this N (at 20000 it takes minutes per state: step_floor.py has it)")
     a = ap.parse_args()
     if a.smoke:
         a.sizes, a.states, a.grid = [200], 2, 4
@@ -198,7 +206,7 @@ def main() -> None:
                  on_limit="flag")  # load the compiled kernels first
     rows = []
     for n in a.sizes:
-        rows += chain(n, a.states or STATES.get(n, 3), a.grid)
+        rows += chain(n, a.states or STATES.get(n, 3), GRID.get(n, a.grid), a.floor_max_n)
     print()
     summary = table(rows, a.sizes)
     OUT.mkdir(parents=True, exist_ok=True)
