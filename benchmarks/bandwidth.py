@@ -22,7 +22,7 @@
    close in memory); "touched" adds the gathers, as if none were.
 3. ns per contact of both kernels at N = 2000 and 20000 (``scale.py``'s cached static start at
    rho_V = 0.85, shrunk by 0.1 %; the frictional kernel on the same positions and pair list with
-   mu = 0.5, springs at zero), medians of ``--repeats`` batches, set against the time the compulsory
+   mu = 0.5, springs at zero), medians of ``--repeats`` batches (CPU time: the machine is shared), set against the time the compulsory
    and the touched bytes take at the measured main-memory and L3 copy bandwidths.
 
     python benchmarks/bandwidth.py
@@ -79,11 +79,13 @@ def _sum_loop(src):
 
 
 def _median_seconds(fn, repeats: int) -> float:
+    """Median CPU seconds (process time: on a shared machine, time spent waiting for a core is not
+    counted; time stalled on memory is) of ``repeats`` calls of ``fn``."""
     times = []
     for _ in range(repeats):
-        t = time.perf_counter()
+        t = time.process_time()
         fn()
-        times.append(time.perf_counter() - t)
+        times.append(time.process_time() - t)
     return statistics.median(times)
 
 
