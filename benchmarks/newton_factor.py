@@ -7,7 +7,7 @@ finish in 1-2 iterations. At that state, for each solver of :func:`jamkit.newton
 
 - factorisation: CHOLMOD's analyse + factor of H + sigma I (``sksparse_minimal``; see
   ``jamkit.newton._cholmod_step``), SuperLU's symmetric-mode factorisation of the relabelled Hessian
-  (the relabelling included), medians of ``--repeats``; and whether CHOLMOD's refined step passes
+  (the relabelling included), medians of ``--repeats`` (CPU seconds: the machine is shared); and whether CHOLMOD's refined step passes
   ``newton_direction``'s residual check (else the step is SuperLU's, after CHOLMOD's cost);
 - one Newton step: Hessian assembly excluded, factor + solve (+ refinement) + the residual check, as
   ``newton_direction`` does it with only that solver available (the general solver if it fails);
@@ -55,9 +55,9 @@ TOL = 1e-6  # the default stopping rule
 def _median_time(fn, repeats: int) -> float:
     times = []
     for _ in range(repeats):
-        t = time.perf_counter()
+        t = time.process_time()
         fn()
-        times.append(time.perf_counter() - t)
+        times.append(time.process_time() - t)
     return statistics.median(times)
 
 
@@ -84,9 +84,9 @@ def _only(solver: str):
 
 
 def measure(n: int, state: int, begin, repeats: int, start_tol: float) -> dict:
-    t = time.perf_counter()
+    t = time.process_time()
     q, rep = jamkit.relax(begin, tol=start_tol, newton=False)
-    fire_s = time.perf_counter() - t
+    fire_s = time.process_time() - t
     s = System(q)
     force, _ = s.forces()
     H = newton._hessian(s, q.law.kn, s.boundary.wall_law(q.law).kn)
@@ -107,9 +107,9 @@ def measure(n: int, state: int, begin, repeats: int, start_tol: float) -> dict:
             steps[solver] = newton.newton_direction(H, force)
             s2 = System(q)
             floor = force_floor(q)
-            t = time.perf_counter()
+            t = time.process_time()
             out = newton.newton_finish(s2, lambda m, st: stop_reason(residual(m, st), TOL, floor))
-            row[f"finish_{solver}_s"] = time.perf_counter() - t
+            row[f"finish_{solver}_s"] = time.process_time() - t
             row[f"finish_{solver}_iterations"] = out.iterations
             row[f"finish_{solver}_reason"] = out.reason
             row[f"finish_{solver}_ratio"] = residual(float(np.max(np.sum(out.force**2, axis=1))), out.stats).ratio
