@@ -3,18 +3,22 @@
 For each N and state of a chain of 0.1 % shrinks from ``scale.py``'s cached static start at
 rho_V = 0.85 (built once at a new N; each link relaxed by the default FIRE), the shrunk state relaxed by
 FIRE alone (no Newton) to max |F| / fbar <= 1e-4, where the issue measured Newton to
-finish in 1-2 iterations. At that state, for each solver of :func:`jamkit.newton.newton_direction`:
+finish in 1-2 iterations (``--start-tol`` sets it). At that state, for CHOLMOD's step
+(``benchmarks/_cholmod.py``: not part of jamkit, see benchmarks/README.md) and jamkit's own SuperLU step
+(:func:`jamkit.newton.newton_direction`):
 
 - factorisation: CHOLMOD's analyse + factor of H + sigma I (``sksparse_minimal``; see
-  ``jamkit.newton._cholmod_step``), SuperLU's symmetric-mode factorisation of the relabelled Hessian
-  (the relabelling included), medians of ``--repeats`` (CPU seconds: the machine is shared); and whether CHOLMOD's refined step passes
-  ``newton_direction``'s residual check (else the step is SuperLU's, after CHOLMOD's cost);
-- one Newton step: Hessian assembly excluded, factor + solve (+ refinement) + the residual check, as
-  ``newton_direction`` does it with only that solver available (the general solver if it fails);
+  ``benchmarks/_cholmod.py``), SuperLU's symmetric-mode factorisation of the relabelled Hessian
+  (the relabelling included), medians of ``--repeats`` (CPU seconds: the machine is shared); and
+  whether CHOLMOD's refined step passes its residual check (else the step is SuperLU's, after CHOLMOD's
+  cost);
+- one Newton step: Hessian assembly excluded, factor + solve (+ refinement) + the residual check (CHOLMOD
+  falling back to SuperLU, SuperLU to the general solver, where a check fails);
 - the whole finish: :func:`jamkit.newton.newton_finish` from that state to the stopping rule 1e-6
   (Hessian assembly, factorisations, the line search's force evaluations), once per solver, with the
   iterations it took and the ratio it reached.
 
+    pip install sksparse_minimal                              # CHOLMOD (the script says so without it)
     python benchmarks/newton_factor.py                        # N = 2000, 18000, 3 states each
     python benchmarks/newton_factor.py --big                  # and one state at N = 98000 (minutes)
     python benchmarks/newton_factor.py --sizes 300 --states 1 --repeats 1     # the smoke size
@@ -37,6 +41,7 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+import _cholmod  # noqa: E402
 import _machine  # noqa: E402
 import numpy as np  # noqa: E402
 import scale  # noqa: E402
@@ -66,21 +71,20 @@ def _superlu_factor(H):
     return newton._symmetric_lu(H[d][:, d].tocsc())
 
 
-def _only(solver: str):
-    """A context in which newton_direction has only ``solver`` ('cholmod' or 'superlu') before the general one."""
-    class _Ctx:
-        def __enter__(self):
-            self.saved = newton._Cholmod, newton._superlu_step
-            if solver == "superlu":
-                newton._Cholmod = None
-            else:
-                newton._superlu_step = lambda H, b: None
-            return self
+class _Only:
+    """A context in which jamkit's Newton finish takes its steps from ``solver``: 'cholmod'
+    (:func:`_cholmod.direction`, SuperLU where CHOLMOD's step is not taken) or 'superlu' (jamkit's own)."""
 
-        def __exit__(self, *exc):
-            newton._Cholmod, newton._superlu_step = self.saved
+    def __init__(self, solver: str):
+        self.solver = solver
 
-    return _Ctx()
+    def __enter__(self):
+        if self.solver == "cholmod":
+            newton.newton_direction = _cholmod.direction
+        return self
+
+    def __exit__(self, *exc):
+        newton.newton_direction = _cholmod.newton_direction_superlu
 
 
 def measure(n: int, state: int, begin, repeats: int, start_tol: float) -> dict:
@@ -93,16 +97,16 @@ def measure(n: int, state: int, begin, repeats: int, start_tol: float) -> dict:
     b = force.ravel()
     row = dict(n=n, state=state, fire_steps_to_start=rep.steps, fire_s=fire_s, nnz=int(H.nnz))
     try:
-        row["cholmod_supernodal"] = bool(newton._cholmod_factor(H)._solver.is_super())
-        row["factor_cholmod_s"] = _median_time(lambda: newton._cholmod_factor(H), repeats)
+        row["cholmod_supernodal"] = bool(_cholmod.factor(H)._solver.is_super())
+        row["factor_cholmod_s"] = _median_time(lambda: _cholmod.factor(H), repeats)
     except ValueError:  # refused: not positive definite even with the shift
         row["cholmod_supernodal"], row["factor_cholmod_s"] = None, float("nan")
     row["factor_superlu_s"] = _median_time(lambda: _superlu_factor(H), repeats)
-    cholmod_ok = newton._cholmod_step(H, b) is not None  # its own check, off the soft modes
+    cholmod_ok = _cholmod.step(H, b) is not None  # its own check, off the soft modes
     row["cholmod_step_taken"] = cholmod_ok
     steps = {}
     for solver in ("cholmod", "superlu"):
-        with _only(solver):
+        with _Only(solver):
             row[f"step_{solver}_s"] = _median_time(lambda: newton.newton_direction(H, force), repeats)
             steps[solver] = newton.newton_direction(H, force)
             s2 = System(q)
@@ -153,10 +157,11 @@ def main() -> None:
     ap.add_argument("--start-tol", type=float, default=START_TOL, help="FIRE alone to this max |F| / fbar first")
     ap.add_argument("--states", type=int, default=3, help="successive 0.1 % shrinks per N (one at N = 98000)")
     a = ap.parse_args()
-    if newton._Cholmod is None:
-        sys.exit("newton_factor.py compares CHOLMOD with SuperLU: pip install sksparse_minimal (jamkit[cholmod])")
     sizes = a.sizes + ([98000] if a.big else [])
     info = _machine.print_machine()
+    if _cholmod.SparseCholesky is None:
+        print("sksparse_minimal is not installed (pip install sksparse_minimal): no CHOLMOD to compare with SuperLU")
+        return
     print(f"0.1 % shrink from rho_V {scale.RHO_V}, mu = 0, FIRE alone to {a.start_tol:g}, then Newton to {TOL:g}; "
           f"medians of {a.repeats}; the machine is shared with 5 other engineers this session: compare the "
           f"ratios (one run), not the seconds", flush=True)

@@ -181,19 +181,6 @@ NEWTON_SHIFT = 1e-12
 #: these Hessians; 1e-8 leaves seven orders for ill-conditioning and still catches a pivot breakdown, whose
 #: error is of order one.
 NEWTON_SOLVE_RESIDUAL = 1e-8
-#: CHOLMOD's Newton solve (jamkit.newton, optional extra jamkit[cholmod]) factors H + sigma I with sigma
-#: this fraction of H's largest diagonal entry (~6e-9 K_n for a jammed packing), then refines to H's own
-#: step. Why: near equilibrium the rotation in the wall has curvature ~ -1e-12 K_n (measured at
-#: max |F| / fbar = 1e-4, N = 2000), below -NEWTON_SHIFT, so a Cholesky of H itself is refused; sigma lifts
-#: it and stays far below the soft modes (~P* K_n), each refinement step gaining a factor ~sigma / lambda_min.
-NEWTON_CHOLMOD_SHIFT = 1e-9
-#: Refinement steps of the CHOLMOD solve (each one solve with the factor, a few % of the factorisation):
-#: each gains a factor sigma / lambda_min ~ 1e-5 at N = 2000, rho_V = 0.85 (lambda_min ~ 4e-4 K_n), so
-#: four reach round-off for lambda_min down to ~1e-5 K_n; where they do not, the residual check decides.
-NEWTON_REFINE_STEPS = 4
-#: Soft modes (curvature below CHOLMOD's shift) looked for when CHOLMOD's step fails its residual check:
-#: at most three in 2D (a rotation and two translations; a circle has one, a periodic box two).
-NEWTON_SOFT_MODES = 3
 FIRE_N_MIN = 5
 FIRE_F_INC = 1.1
 FIRE_F_DEC = 0.5

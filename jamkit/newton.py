@@ -10,13 +10,10 @@ brought close. Per contact c between i and j (unit normal n from i to j, centre 
           H_{ii} \\mathrel{+}= K_c,\\; H_{jj} \\mathrel{+}= K_c,\\; H_{ij} = H_{ji} \\mathrel{-}= K_c,
 
 and per wall contact (outward normal w, centre radius rho): :math:`K_n w w^T + (K_n u / \\rho)(I - w w^T)`.
-The step solves (H + s I) dx = F, with a tiny shift s (NEWTON_SHIFT K_n) that leaves the exact zero
-modes (translations of the box, rotation in the wall) unexcited, since F has no component along them:
-by a sparse Cholesky factorisation (CHOLMOD, from the optional ``sksparse_minimal``:
-``pip install jamkit[cholmod]``) where it is installed and H + s I is positive definite, else by
-SuperLU (:func:`newton_direction`). Rattlers (fewer than 3 contacts, removed iteratively) are not part
-of the rigid network: their rows are K_n I, which keeps H + s I positive definite for a stable
-network, and they take the gradient step dx = F / K_n, which removes a single-contact rattler's overlap exactly. A
+The step solves (H + s I) dx = F by sparse LU, with a tiny shift s (NEWTON_SHIFT K_n) that leaves the
+exact zero modes (translations of the box, rotation in the wall) unexcited, since F has no component
+along them. Rattlers (fewer than 3 contacts, removed iteratively) are not part of the rigid network: they
+take the gradient step dx = F / K_n, which removes a single-contact rattler's overlap exactly. A
 backtracking line search on the energy (or on the largest force, whose round-off is smaller near the
 minimum) keeps every accepted step downhill. Units: forces K_n d_S, lengths d_S.
 """
@@ -30,11 +27,6 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import splu, spsolve
 
 from . import constants as C
-
-try:  # optional: jamkit[cholmod]; SuperLU (scipy) is the fallback
-    from sksparse_minimal import SparseCholesky as _Cholmod
-except ImportError:  # pragma: no cover - depends on the environment
-    _Cholmod = None
 
 __all__ = ["elastic_hessian", "newton_finish", "newton_direction", "NewtonOutcome"]
 
@@ -136,123 +128,25 @@ def _symmetric_lu(H):
     return splu(H, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
 
 
-def _solves(H, b: np.ndarray, dx: np.ndarray | None) -> bool:
-    """True when ``dx`` solves H dx = b to NEWTON_SOLVE_RESIDUAL |b| (False for None or a non-finite dx)."""
-    return dx is not None and bool(np.linalg.norm(H @ dx - b) <= C.NEWTON_SOLVE_RESIDUAL * np.linalg.norm(b))
+def newton_direction(H, force: np.ndarray) -> np.ndarray:
+    """The Newton step dx (N, 2) solving H dx = F for the symmetric Hessian ``H`` (2N, 2N, CSC).
 
-
-def _cholmod_factor(H):
-    """CHOLMOD's factor of H + sigma I, sigma = NEWTON_CHOLMOD_SHIFT max(diag H) (see
-    :func:`_cholmod_step`); raises ValueError where CHOLMOD refuses the matrix."""
-    sigma = C.NEWTON_CHOLMOD_SHIFT * float(np.max(H.diagonal(), initial=0.0))
-    a = sp.csc_matrix(H + sigma * sp.eye(H.shape[0], format="csc"))
-    a.sort_indices()
-    return _Cholmod(sp.csc_matrix((a.data, a.indices.astype(np.int32), a.indptr.astype(np.int32)), shape=H.shape))
-
-
-def _soft_modes(factor, H, r: np.ndarray, sigma: float) -> np.ndarray:
-    """Orthonormal columns (2N, k), k <= NEWTON_SOFT_MODES, spanning H's modes of curvature
-    |v^T H v| <= sigma: two steps of subspace (inverse) iteration with the factor of H + sigma I from the
-    residual ``r`` and fixed pseudo-random vectors, then Rayleigh-Ritz. Inverse iteration amplifies a mode
-    of curvature mu by 1 / (mu + sigma): the soft modes (rigid rotation in the wall, box translations;
-    |mu| << sigma) by ~1 / sigma, the rest (mu >= lambda_min) by at most 1 / lambda_min."""
-    rng = np.random.default_rng(0)
-    block = np.column_stack([r, rng.standard_normal((r.size, C.NEWTON_SOFT_MODES - 1))])
-    for _ in range(2):
-        block = np.column_stack([factor.solve_A(np.ascontiguousarray(col)) for col in block.T])
-        block, _ = np.linalg.qr(block)
-    theta, w = np.linalg.eigh(block.T @ (H @ block))
-    return block @ w[:, np.abs(theta) <= sigma]
-
-
-def _cholmod_step(H, b: np.ndarray) -> np.ndarray | None:
-    """dx with H dx = b by CHOLMOD's Cholesky factor L L^T = H + sigma I, sigma = NEWTON_CHOLMOD_SHIFT
-    max(diag H), and iterative refinement dx <- dx + (L L^T)^-1 (b - H dx), NEWTON_REFINE_STEPS times
-    or until |b - H dx| <= 1e-14 |b|; or None where CHOLMOD is not installed, refuses the matrix, or its
-    step does not solve H dx = b to NEWTON_SOLVE_RESIDUAL |b| off H's soft modes.
-
-    Why the shift: near equilibrium the rigid rotation in the wall (an exact zero mode at equilibrium)
-    has a curvature of order -1e-12 K_n, below the NEWTON_SHIFT already in H, and a Cholesky needs a
-    positive definite matrix. Refinement removes the shift from every mode of curvature lambda >> sigma
-    (error factor sigma / (lambda + sigma) per step). Along a soft mode v (curvature |mu| <= sigma:
-    the rotation in the wall, the box's translations) b's component is round-off, which the exact
-    solve divides by mu (SuperLU's step carries a rigid rotation of that size) and this one by ~sigma;
-    such a residual is not Newton's business, and as it grows relative to |b| while the forces fall, it
-    would fail the check of a converging state: so the check is taken off the soft modes
-    (:func:`_soft_modes`, computed only when the plain check fails) and the step's component along them
-    is removed (a rigid motion of round-off size moves no contact). CHOLMOD reads the lower triangle. It
-    refuses most matrices that are not positive definite (a ValueError after a "not positive definite"
-    warning printed to stderr: a Hessian with a truly unstable mode), but not all: in its L D L^T mode it
-    factors some indefinite ones without pivoting, where a tiny pivot gives a wrong step without an
-    error; the residual check refuses it."""
-    if _Cholmod is None:
-        return None
-    try:
-        factor = _cholmod_factor(H)
-    except ValueError:  # "Matrix is not positive definite!"
-        return None
-    dx = factor.solve_A(b)
-    bnorm = float(np.linalg.norm(b))
-    for _ in range(C.NEWTON_REFINE_STEPS):
-        r = b - H @ dx
-        if not np.linalg.norm(r) > 1e-14 * bnorm:  # (also stops on a non-finite residual)
-            break
-        # A fixed count, not "while the residual falls": near equilibrium the rotation's component of the
-        # residual (round-off over ~sigma) dominates its norm and stays, while the other modes converge.
-        dx = dx + factor.solve_A(r)
-    if _solves(H, b, dx):
-        return dx
-    r = b - H @ dx
-    if not np.all(np.isfinite(r)):
-        return None
-    v = _soft_modes(factor, H, r, C.NEWTON_CHOLMOD_SHIFT * float(np.max(H.diagonal(), initial=0.0)))
-    if not v.shape[1]:
-        return None
-    dx = dx - v @ (v.T @ dx)
-    r = b - H @ dx
-    r = r - v @ (v.T @ r)
-    return dx if np.linalg.norm(r) <= C.NEWTON_SOLVE_RESIDUAL * bnorm else None
-
-
-def _superlu_step(H, b: np.ndarray) -> np.ndarray | None:
-    """dx by SuperLU in symmetric mode on the relabelled P H P^T (:func:`_scrambled_dofs`), or None
-    where the factorisation finds an exactly singular pivot."""
+    SuperLU in symmetric mode (minimum degree on H + H^T, pivots taken on the diagonal) factors the
+    Hessian 1.6-1.9x faster than its general COLAMD path at N = 2000-20000, to the same residual
+    (~1e-15); it factors P H P^T, the disks relabelled by :func:`_scrambled_dofs`, which the minimum
+    degree orders fast whatever the disks' order. Diagonal pivots have no stability threshold: a tiny
+    pivot of an indefinite H can grow the error without bound, so the step is checked by its residual
+    (one product with H) and where that exceeds NEWTON_SOLVE_RESIDUAL |F|, or the factorisation fails,
+    the general solver (partial pivoting) gives the step instead."""
+    b = force.ravel()
     d = _scrambled_dofs(b.size)
     try:
         dx = np.empty_like(b)
         dx[d] = _symmetric_lu(H[d][:, d].tocsc()).solve(b[d])
     except RuntimeError:  # "Factor is exactly singular"
-        return None
-    return dx
-
-
-def newton_direction(H, force: np.ndarray) -> np.ndarray:
-    """The Newton step dx (N, 2) solving H dx = F for the symmetric Hessian ``H`` (2N, 2N, CSC).
-
-    Three solvers in turn, each step checked by its residual (one product with H): a step is taken when
-    |H dx - F| <= NEWTON_SOLVE_RESIDUAL |F| (for CHOLMOD's, off H's soft modes).
-
-    1. CHOLMOD's sparse Cholesky H = L L^T (optional extra ``jamkit[cholmod]``), where installed: it
-       factors the packing Hessian 2-4x faster than SuperLU (benchmarks/newton_factor.py). It needs H
-       positive definite; H + s I is, for a stable contact network (rattler rows are K_n I, the zero
-       modes are lifted by the shift s), up to the rotation in the wall, whose curvature near
-       equilibrium is slightly negative: CHOLMOD factors H + sigma I, refines, and is checked off the
-       soft modes, whose round-off force it leaves alone (:func:`_cholmod_step`). Where H has a truly
-       unstable mode (compressed contacts' negative tangential stiffness -K_n u / d outweighing the
-       rest, away from a minimum), CHOLMOD refuses it (printing "not positive definite" to stderr) or
-       gives a step that fails the check, and SuperLU takes the step, at the cost of both.
-    2. SuperLU in symmetric mode (minimum degree on H + H^T, pivots taken on the diagonal), 1.6-1.9x
-       faster than its general COLAMD path at N = 2000-20000, to the same residual (~1e-15); it factors
-       P H P^T, the disks relabelled by :func:`_scrambled_dofs`, which the minimum degree orders fast
-       whatever the disks' order. Diagonal pivots have no stability threshold: a tiny pivot of an
-       indefinite H can grow the error without bound, hence the check.
-    3. SciPy's general solver (partial pivoting), whose step is taken as it is."""
-    b = force.ravel()
-    dx = _cholmod_step(H, b)  # (checked inside, off the soft modes)
-    if dx is None:
-        dx = _superlu_step(H, b)
-        if not _solves(H, b, dx):
-            dx = spsolve(H, b)
+        dx = None
+    if dx is None or not np.linalg.norm(H @ dx - b) <= C.NEWTON_SOLVE_RESIDUAL * np.linalg.norm(b):
+        dx = spsolve(H, b)  # (the comparison is False for a non-finite step too)
     return dx.reshape(-1, 2)
 
 
