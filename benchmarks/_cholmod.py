@@ -3,8 +3,9 @@
 The optional ``sksparse_minimal`` wheel (CHOLMOD and METIS bundled) factors the packing Hessian about
 twice as fast as SuperLU here, but in a long pytest process that used it for jamkit's Newton finish the
 process aborted ("free(): invalid size", "Fatal Python error: Aborted") in 5 of 5 multi-file runs, and in
-none without it; so the step is measured here, in a benchmark's own short process, and jamkit's Newton
-finish keeps SuperLU. What the step does:
+none without it, and valgrind shows invalid writes inside the wheel's constructor on a plain SPD matrix;
+so the step is measured here, in a benchmark's own short process, and jamkit's Newton finish keeps
+SuperLU. What the step does:
 
 - near equilibrium the rigid rotation in the wall has a curvature of about -1e-12 K_n (below the
   NEWTON_SHIFT in H), which a Cholesky refuses: factor H + sigma I, sigma = SHIFT max(diag H), and refine
