@@ -1,8 +1,9 @@
-"""The compiled FIRE loop (kernels.numba_fast.fire_segment) repeats the Python loop of relax.fire bit for bit.
+"""The compiled FIRE segment (kernels.numba_fast.fire_segment) repeats the Python one (kernels.numpy_ref) bit for bit.
 
-The compiled loop returns to Python for rebuilds, the Newton finish, a pending stability bound, the step
-limit and the blow-up guard, and resumes mid-step after the Newton finish and the bound. Each case below
-drives the same start through both loops (``COMPILED_LOOP`` False and True, numba kernels in both) and
+Both segments hand the one driver (relax.fire.fire) their events: rebuilds, the Newton finish, a pending
+stability bound, the step limit and the blow-up guard, and resume mid-step after the Newton finish and the
+bound. Each case below drives the same start through both segments (``COMPILED_LOOP`` False and True, numba
+force kernels in both) and
 requires the same step count, report and final arrays exactly (``array_equal``, not a tolerance: the two
 loops perform the same floating-point operations in the same order). A resumption that skips or repeats
 one multiplication of alpha or dt, or one zeroing of the velocities, changes the trajectory and fails.
@@ -188,23 +189,51 @@ def test_the_compiled_loop_is_the_default_for_numba(monkeypatch, circle):
 
 
 @pytest.mark.parametrize("energy, expected", [(1.0, "GUARD"), (0.5, "next step")])
-def test_forces_computed_after_a_rebuild_are_judged_by_the_guard(energy, expected):
-    """The forces Python computes after a rebuild enter the loop at ENTRY_AFTER_FORCES, where the guard's
-    cheap test judges them before the step counts: an energy above the limit (0.8 here) returns GUARD at
-    the same step; below it, the loop takes the next step (and stops there at once: max_steps = 1, tol
-    and floor unreachable)."""
-    loop = importlib.import_module("jamkit.kernels.numba_fast")
-    p = scenarios.dense(50, 0.86, seed=1)
+@pytest.mark.parametrize("kernel", ["numba", "numpy"])
+def test_forces_computed_after_a_rebuild_are_judged_by_the_guard(energy, expected, kernel):
+    """The forces the driver computes after a rebuild enter a segment at ENTRY_AFTER_FORCES, where the
+    guard's cheap test judges them before the step counts: an energy above the limit (0.8 here) returns
+    GUARD at the same step; below it, the segment takes the next step (and stops there at once:
+    max_steps = 1, tol and floor unreachable). Both kernels' segments, through the named control."""
+    from jamkit.kernels import get_kernel
+    from jamkit.kernels import layout as L
     from jamkit.system import System
-    s = System(p, "numba")
+
+    seg = get_kernel(kernel)
+    p = scenarios.dense(50, 0.86, seed=1)
+    s = System(p, kernel)
     force, stats = s.forces()
-    ctl = np.array([0.05, 0.1, 0.7, 1e-300, 0.0, 1e-2, 0.8, 1.0, 1.0, 1.1, 0.5, 0.1, 0.99])
-    ictl = np.array([0, 0, 1, 10**9, 0, loop.ENTRY_AFTER_FORCES, 5], dtype=np.int64)
+    ctl = fire_module.FireControl(dt=0.05, dt_max=0.7, tol=1e-300, floor=0.0, energy_limit=0.8, overlap_limit=1.0,
+                                  rebuild_d2=1.0, max_steps=1, next_newton=10**9, pending=False)
+    ctl.entry = L.ENTRY_AFTER_FORCES
     empty = np.zeros((0, 2))
-    code, *_ = loop.fire_segment(s.pos, s.vel, s.dq, s.disp, s.inv_mass, s.radii, s.masses, s.pairs, s.params,
-                                 empty, empty, False, False, force, (energy, *tuple(stats)[1:]), ctl, ictl,
-                                 np.zeros(4))
+    code, *_ = seg.fire_segment(s.pos, s.vel, s.dq, s.disp, s.inv_mass, s.radii, s.masses, s.pairs, s.params,
+                                empty, empty, False, False, force, (energy, *tuple(stats)[1:]), ctl.ctl, ctl.ictl,
+                                ctl.carry)
     if expected == "GUARD":
-        assert code == loop.GUARD and ictl[loop.STEP] == 0
+        assert code == L.GUARD and ctl.step == 0
     else:
-        assert code == loop.LIMIT and ictl[loop.STEP] == 1
+        assert code == L.LIMIT and ctl.step == 1
+
+
+def _rule_cases():
+    """(max_f2, fsum, ncont, tol, floor) at the stopping rule's edges: ratio at tol exactly, no contacts,
+    zero mean force, the floor just met, neither, NaN."""
+    return [(4e-6, 2.0, 4.0, 4e-3, 0.0), (4e-6, 2.0, 4.0, 3.9e-3, 0.0), (1e-18, 0.0, 0.0, 1e-6, 1e-9),
+            (1e-18, 0.0, 3.0, 1e-6, 1e-10), (1e-18, 1.0, 0.0, 1e-6, 1e-9), (0.25, 1.0, 2.0, 1e-6, 0.5),
+            (0.25, 1.0, 2.0, 1e-6, 0.49), (math.nan, 1.0, 2.0, 1e-6, 0.0), (0.0, 0.0, 0.0, 1e-6, 0.0)]
+
+
+@pytest.mark.parametrize("case", _rule_cases())
+def test_the_compiled_stopping_rule_is_the_python_one(case):
+    """numba_fast.stop_test (the compiled segment's rule) against kernels.stopping (every method's rule):
+    the same ratio and the same verdict at each edge. Defect caught: ``ratio < tol`` in one of them, a
+    mean force over all disks instead of the contacts, or the floor test dropped on one side."""
+    from jamkit.kernels import numba_fast
+    from jamkit.kernels.stopping import residual, stop_reason
+
+    max_f2, fsum, ncont, tol, floor = case
+    ratio, stop = numba_fast.stop_test(max_f2, fsum, ncont, tol, floor)
+    r = residual(max_f2, (0.0, fsum, ncont, 0.0))
+    assert (ratio == r.ratio) or (math.isnan(ratio) and math.isnan(r.ratio))
+    assert bool(stop) == (stop_reason(r, tol, floor) is not None)

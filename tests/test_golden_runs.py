@@ -8,13 +8,11 @@ tests/test_determinism.py); a refactor that reorders a floating-point sum fails 
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
 
-pytestmark = pytest.mark.slow  # twelve runs, ~25 s: in .ci/run's slow phase
-
 from tests.golden.record import HERE, RUNS, jamming_record, run
+
+pytestmark = pytest.mark.slow  # twelve runs, ~25 s: in .ci/run's slow phase
 
 
 @pytest.mark.parametrize("name", sorted(RUNS))

@@ -171,7 +171,7 @@ def test_every_module_imports_in_a_fresh_interpreter_in_either_order():
 LAYERS = {
     "engine": ["constants", "_version", "errors", "boundaries", "boundaries.base", "boundaries.circle",
                "boundaries.periodic", "boundaries.segments", "boundary", "law", "packing", "kernels", "kernels.layout",
-               "kernels.numpy_ref", "kernels.numba_fast", "neighbors", "cells", "system",
+               "kernels.numpy_ref", "kernels.numba_fast", "kernels.stopping", "neighbors", "cells", "system",
                "stability"],
     "measures": ["measure", "formulas"],
     "solvers": ["relax", "relax.criterion", "relax.steplimit", "relax.fire", "relax.damped", "relax.lbfgs",

@@ -11,3 +11,27 @@ from ..boundaries.base import KERNEL_CIRCLE, KERNEL_PERIODIC, KERNEL_SEGMENTS
 #: box's flat walls as (n_x, n_y, c) triples (none for the circle and the periodic box).
 P_KN, P_KS, P_MU, P_XIN, P_XIT, P_KNW, P_KSW, P_MUW, P_KIND, P_SIZE, P_WALLS = range(11)
 KIND_CIRCLE, KIND_PERIODIC, KIND_SEGMENTS = KERNEL_CIRCLE, KERNEL_PERIODIC, KERNEL_SEGMENTS  # Boundary.kernel_args
+
+# --- FIRE's step segment (numpy_ref.fire_segment, numba_fast.fire_segment) --------------------------
+#: Event codes: why a segment handed the run back to the driver (jamkit.relax.fire). STOP: the stopping rule
+#: holds after a kick; LIMIT: the step limit; NEWTON: a Newton finish is due (step >= next_newton and
+#: residual <= NEWTON_SWITCH); PENDING: the step wants to grow past dt_max while the sharp stability bound
+#: is pending; REBUILD: the disks moved half a skin since the last pair list; GUARD: the blow-up guard's
+#: cheap test failed (energy or overlap above its limit, or NaN).
+STOP, LIMIT, NEWTON, PENDING, REBUILD, GUARD = range(6)
+#: Where a segment resumes: the top of a step, after a kick whose Newton attempt failed, after the pending
+#: bound was resolved, or after the driver rebuilt the pair list and computed the forces (judged then by
+#: the guard's cheap test before the step counts).
+ENTRY_TOP, ENTRY_AFTER_KICK, ENTRY_AFTER_RESOLVE, ENTRY_AFTER_FORCES = range(4)
+#: Slots of the float control vector ``ctl`` (read and written by a segment): the step dt, the mixing
+#: alpha, the largest step dt_max (absolute time), tol, the force floor (K_n d_S), NEWTON_SWITCH, the
+#: guard's energy and overlap limits, the rebuild threshold (skin / 2)^2 and FIRE's FIRE_F_INC, FIRE_F_DEC,
+#: FIRE_ALPHA0, FIRE_F_ALPHA (jamkit.constants).
+(C_DT, C_ALPHA, C_DT_MAX, C_TOL, C_FLOOR, C_SWITCH, C_E_LIMIT, C_U_LIMIT, C_REBUILD_D2, C_F_INC, C_F_DEC,
+ C_ALPHA0, C_F_ALPHA, C_SIZE) = range(14)
+#: Slots of the integer control vector ``ictl``: the step, FIRE's count of downhill steps npos, max_steps,
+#: the step of the next Newton attempt, the pending flag (0/1), the entry point, FIRE_N_MIN.
+I_STEP, I_NPOS, I_MAX_STEPS, I_NEXT_NEWTON, I_PENDING, I_ENTRY, I_N_MIN, I_SIZE = range(8)
+#: Slots of ``carry`` (written by a segment, read back at ENTRY_AFTER_KICK): the last kick's power F.v,
+#: |v|^2, |F|^2 and its largest squared residual force.
+K_POWER, K_V2, K_F2, K_MAX_F2, K_SIZE = range(5)

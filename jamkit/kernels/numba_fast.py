@@ -12,10 +12,41 @@ import math
 import numpy as np
 from numba import njit
 
-from .layout import (
+from .layout import (  # noqa: F401  (the event codes and entry points, re-exported for the driver)
+    C_ALPHA,
+    C_ALPHA0,
+    C_DT,
+    C_DT_MAX,
+    C_E_LIMIT,
+    C_F_ALPHA,
+    C_F_DEC,
+    C_F_INC,
+    C_FLOOR,
+    C_REBUILD_D2,
+    C_SWITCH,
+    C_TOL,
+    C_U_LIMIT,
+    ENTRY_AFTER_FORCES,
+    ENTRY_AFTER_KICK,
+    ENTRY_AFTER_RESOLVE,
+    ENTRY_TOP,
+    GUARD,
+    I_ENTRY,
+    I_MAX_STEPS,
+    I_N_MIN,
+    I_NEXT_NEWTON,
+    I_NPOS,
+    I_PENDING,
+    I_STEP,
+    K_F2,
+    K_MAX_F2,
+    K_POWER,
+    K_V2,
     KIND_CIRCLE,
     KIND_PERIODIC,
     KIND_SEGMENTS,
+    LIMIT,
+    NEWTON,
     P_KIND,
     P_KN,
     P_KNW,
@@ -27,6 +58,9 @@ from .layout import (
     P_WALLS,
     P_XIN,
     P_XIT,
+    PENDING,
+    REBUILD,
+    STOP,
 )
 
 NAME = "numba"
@@ -52,34 +86,69 @@ def _wall_push(force, vel, k, u, wx, wy, knw, xin, mass):
     force[k, 1] -= fw * wy
 
 
-@njit(cache=True)
-def _segment_walls(force, pos, vel, radii, masses, params, xin, umax):
-    # Flat walls (jamkit.boundaries.segments.segment_wall_contacts): u = n.x + r - c per disk and wall, a
-    # disk in a corner touching two; tests/test_segment_box.py holds the rule to the Python one. A function
-    # of its own (not inlined): the circle's and the periodic box's kernels compile without this loop.
-    # Returns sum u^2, sum u, the number of contacts and the running max u / D.
+@njit(cache=True, inline="always")
+def _wall_overlap(kind, x, y, r, side, params, s):
+    # The boundary's wall geometry for a disk at (x, y) of radius r: (u, w_x, w_y), the overlap u with
+    # wall slot s and the wall's outward normal w; u <= 0 means no contact. The circle of radius `side`
+    # (jamkit.boundaries.circle.circle_wall_contacts; one slot) or the box's flat wall s, u = w.x + r - c
+    # (jamkit.boundaries.segments.segment_wall_contacts); tests/test_boundary_interface.py and
+    # tests/test_segment_box.py hold it to the Python rules.
+    if kind == KIND_CIRCLE:
+        # Squares as powers: under the frictional kernel's FMA contraction x * x + y * y would fuse into one
+        # multiply-add and round differently from the frictionless kernel (and from this rule's first version).
+        rr2 = x**2 + y**2
+        # |x| < (R - r)(1 - 1e-12) means u < 0 with a margin far above round-off: no sqrt needed.
+        lim = (side - r) * (1.0 - 1e-12)
+        if lim > 0.0 and rr2 < lim * lim:
+            return -1.0, 0.0, 0.0
+        rr = math.sqrt(rr2)
+        wx = x / rr if rr > 0 else 0.0
+        wy = y / rr if rr > 0 else 0.0
+        return rr + r - side, wx, wy
+    wx = params[P_WALLS + 3 * s]
+    wy = params[P_WALLS + 3 * s + 1]
+    return x * wx + y * wy - params[P_WALLS + 3 * s + 2] + r, wx, wy
+
+
+@njit(cache=True, inline="always")
+def _walls(force, new_wall, pos, vel, dq, inv_r, radii, masses, wall_springs, params, xin, xit, damped, frictional,
+           a, b, ncont, umax):
+    # Every disk-wall contact of the boundary, the one compiled wall rule of both kernels: the geometry of
+    # _wall_overlap, then the frictionless law (_wall_push; sums a += u^2, b += u) or the frictional one
+    # (_wall_contact, springs into new_wall; sums a += K_nw u^2 / 2 + K_sw |z|^2 / 2, b += K_nw u).
+    # `frictional` is a constant at each call, so the dead branch compiles away; inlined, the body takes
+    # its caller's fast-math flags (the frictional kernel's FMA contraction, none in the frictionless one).
+    # Returns a, b, the number of contacts and the running max u / D. A disk in a box's corner touches two
+    # walls; wall s's spring of disk k sits in columns 2 s, 2 s + 1.
+    kind = params[P_KIND]
+    side = params[P_SIZE]
     knw = params[P_KNW]
-    nwall = (params.shape[0] - P_WALLS) // 3
-    usq = 0.0
-    usum = 0.0
-    ncont = 0
+    ksw = params[P_KSW]
+    muw = params[P_MUW]
+    nwall = 1 if kind == KIND_CIRCLE else (params.shape[0] - P_WALLS) // 3
     for k in range(pos.shape[0]):
         x = pos[k, 0]
         y = pos[k, 1]
         rk = radii[k]
         for s in range(nwall):
-            wx = params[P_WALLS + 3 * s]
-            wy = params[P_WALLS + 3 * s + 1]
-            u = x * wx + y * wy - params[P_WALLS + 3 * s + 2] + rk
+            u, wx, wy = _wall_overlap(kind, x, y, rk, side, params, s)
             if u <= 0.0:
                 continue
-            _wall_push(force, vel, k, u, wx, wy, knw, xin, masses[k])
-            usq += u * u
-            usum += u
+            if frictional:
+                zx, zy = _wall_contact(force, vel, dq, inv_r, radii, masses, k, u, wx, wy, wall_springs[k, 2 * s],
+                                       wall_springs[k, 2 * s + 1], knw, ksw, muw, xin, xit, damped)
+                new_wall[k, 2 * s] = zx
+                new_wall[k, 2 * s + 1] = zy
+                a += 0.5 * knw * u * u + 0.5 * ksw * (zx * zx + zy * zy)
+                b += knw * u
+            else:
+                _wall_push(force, vel, k, u, wx, wy, knw, xin, masses[k])
+                a += u * u
+                b += u
             ncont += 1
             if u > umax * (2.0 * rk):
                 umax = u / (2.0 * rk)
-    return usq, usum, ncont, umax
+    return a, b, ncont, umax
 
 
 @njit(cache=True)
@@ -154,39 +223,12 @@ def _frictionless(pos, vel, has_vel, radii, masses, pairs, params):
         force[cur, 1] += fiy
     energy = 0.5 * kn * usq
     fsum = kn * usum
-    if kind == KIND_CIRCLE:
-        # The circular wall's contact rule (jamkit.boundaries.circle.circle_wall_contacts), inlined because
-        # numba cannot call the Python rule; tests/test_boundary_interface.py holds the two equal.
-        knw = params[P_KNW]
-        usq = 0.0
-        usum = 0.0
-        for k in range(n):
-            x = pos[k, 0]
-            y = pos[k, 1]
-            rr2 = x * x + y * y
-            # |x| < (R - r)(1 - 1e-12) means u < 0 with a margin far above round-off: no sqrt needed.
-            lim = (side - radii[k]) * (1.0 - 1e-12)
-            if lim > 0.0 and rr2 < lim * lim:
-                continue
-            rr = math.sqrt(rr2)
-            u = rr + radii[k] - side
-            if u <= 0.0:
-                continue
-            wx = x / rr if rr > 0 else 0.0
-            wy = y / rr if rr > 0 else 0.0
-            _wall_push(force, vel, k, u, wx, wy, knw, xin, masses[k])
-            usq += u * u
-            usum += u
-            ncont += 1
-            if u > umax * (2.0 * radii[k]):
-                umax = u / (2.0 * radii[k])
-        energy += 0.5 * knw * usq
-        fsum += knw * usum
-    elif kind == KIND_SEGMENTS:
-        usq, usum, nw, umax = _segment_walls(force, pos, vel, radii, masses, params, xin, umax)
+    if kind != KIND_PERIODIC:
+        empty = np.zeros((0, 2))
+        usq, usum, ncont, umax = _walls(force, empty, pos, vel, pos, radii, radii, masses, empty, params, xin, 0.0,
+                                        False, False, 0.0, 0.0, ncont, umax)
         energy += 0.5 * params[P_KNW] * usq
         fsum += params[P_KNW] * usum
-        ncont += nw
     # A tuple of floats: cheaper to unpack in the Python loop than a small array.
     return force, (energy, fsum, float(ncont), umax)
 
@@ -261,40 +303,6 @@ def _wall_contact(force, vel, dq, inv_r, radii, masses, k, u, wx, wy, zx, zy, kn
     force[k, 1] += -fw * wy + fty
     force[k, 2] += a * (wx * fty - wy * ftx) * inv_r[k]
     return zx, zy
-
-
-@njit(cache=True, fastmath=_CONTRACT)
-def _segment_walls_frictional(force, new_wall, pos, vel, dq, inv_r, radii, masses, wall_springs, params, xin, xit,
-                              damped, umax):
-    # The flat walls of _segment_walls with friction; wall s's spring of disk k in columns 2 s, 2 s + 1.
-    # Returns the walls' elastic energy, sum of normal forces, number of contacts and the running max u / D.
-    knw = params[P_KNW]
-    ksw = params[P_KSW]
-    muw = params[P_MUW]
-    nwall = (params.shape[0] - P_WALLS) // 3
-    energy = 0.0
-    fsum = 0.0
-    ncont = 0
-    for k in range(pos.shape[0]):
-        x = pos[k, 0]
-        y = pos[k, 1]
-        rk = radii[k]
-        for s in range(nwall):
-            wx = params[P_WALLS + 3 * s]
-            wy = params[P_WALLS + 3 * s + 1]
-            u = x * wx + y * wy - params[P_WALLS + 3 * s + 2] + rk
-            if u <= 0.0:
-                continue
-            zx, zy = _wall_contact(force, vel, dq, inv_r, radii, masses, k, u, wx, wy, wall_springs[k, 2 * s],
-                                   wall_springs[k, 2 * s + 1], knw, ksw, muw, xin, xit, damped)
-            new_wall[k, 2 * s] = zx
-            new_wall[k, 2 * s + 1] = zy
-            energy += 0.5 * knw * u * u + 0.5 * ksw * (zx * zx + zy * zy)
-            fsum += knw * u
-            ncont += 1
-            if u > umax * (2.0 * rk):
-                umax = u / (2.0 * rk)
-    return energy, fsum, ncont, umax
 
 
 @njit(cache=True, fastmath=_CONTRACT)
@@ -410,37 +418,14 @@ def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, param
         force[cur, 2] += ti_acc * inv_r[cur]
     energy = 0.5 * kn * usq + 0.5 * ks * zsq
     fsum = kn * usum
-    if kind == KIND_CIRCLE:
-        # The wall rule of jamkit.boundaries.circle.circle_wall_contacts again, inlined (see _frictionless).
-        knw = params[P_KNW]
-        ksw = params[P_KSW]
-        muw = params[P_MUW]
-        for k in range(n):
-            rr2 = pos[k, 0] ** 2 + pos[k, 1] ** 2
-            lim = (side - radii[k]) * (1.0 - 1e-12)  # far from the wall: no sqrt (see _frictionless)
-            if lim > 0.0 and rr2 < lim * lim:
-                continue
-            rr = math.sqrt(rr2)
-            u = rr + radii[k] - side
-            if u <= 0.0:
-                continue
-            wx = pos[k, 0] / rr if rr > 0 else 0.0
-            wy = pos[k, 1] / rr if rr > 0 else 0.0
-            zx, zy = _wall_contact(force, vel, dq, inv_r, radii, masses, k, u, wx, wy, wall_springs[k, 0],
-                                   wall_springs[k, 1], knw, ksw, muw, xin, xit, damped)
-            new_wall[k, 0] = zx
-            new_wall[k, 1] = zy
-            energy += 0.5 * knw * u * u + 0.5 * ksw * (zx * zx + zy * zy)
-            fsum += knw * u
-            ncont += 1
-            if u > umax * (2.0 * radii[k]):
-                umax = u / (2.0 * radii[k])
-    elif kind == KIND_SEGMENTS:
-        e, f, nw, umax = _segment_walls_frictional(force, new_wall, pos, vel, dq, inv_r, radii, masses, wall_springs,
-                                                   params, xin, xit, damped, umax)
+    if kind == KIND_CIRCLE:  # the circle's sums continue the pairs' (the order of the kernel's first version)
+        energy, fsum, ncont, umax = _walls(force, new_wall, pos, vel, dq, inv_r, radii, masses, wall_springs, params,
+                                           xin, xit, damped, True, energy, fsum, ncont, umax)
+    elif kind == KIND_SEGMENTS:  # a box's start from zero and are added once
+        e, f, ncont, umax = _walls(force, new_wall, pos, vel, dq, inv_r, radii, masses, wall_springs, params,
+                                   xin, xit, damped, True, 0.0, 0.0, ncont, umax)
         energy += e
         fsum += f
-        ncont += nw
     # A tuple of floats: cheaper to unpack in the Python loop than a small array.
     return force, new_springs, new_wall, (energy, fsum, float(ncont), umax)
 
@@ -531,132 +516,117 @@ def mix_drift(pos, vel, force, c_v, c_f, dt, dq, disp):
     return _mix_drift(pos, vel, force, c_v, c_f, dt, dq, disp)
 
 
-# --- FIRE's inner loop ---------------------------------------------------------------------------
+# --- FIRE's step segment ----------------------------------------------------------------------------
 # In this module rather than its own: numba's on-disk cache is keyed by the source file alone, so a
 # compiled caller in another file would keep running the old kernels after an edit here.
 #
-# FIRE's inner loop compiled: many steps per call to Python, the same arithmetic as the Python loop.
-# jamkit.relax.fire.fire steps a relaxation in Python, one kick, mix, drift and force call at a
-# time; with the numba kernels most steps need nothing else, and the Python between the compiled calls
-# (the loop, the stopping rule, the guard, three dispatches) is ~10 % of a frictionless state at N = 2000
-# (benchmarks/fire_loop.py). fire_segment runs those ordinary steps inside one compiled loop and returns
-# to Python only for what needs it:
-#
-# ========  ==========================================================================================
-# code      the loop stopped because ...
-# ========  ==========================================================================================
-# STOP      the stopping rule holds after a kick (converged or force floor)
-# LIMIT     the step limit is reached
-# NEWTON    the Newton finish is due (step >= next_newton and residual <= NEWTON_SWITCH)
-# PENDING   the step wants to grow beyond dt_max while the sharp stability bound is pending
-# REBUILD   the disks moved half a skin since the last pair list (Python rebuilds it)
-# GUARD     the cheap blow-up test failed (energy above its limit, an overlap above its limit, or NaN)
-# ========  ==========================================================================================
-#
-# Python resumes at the point the loop left (``ENTRY_*``): the top of a step, after a kick whose Newton
-# attempt failed, after the pending bound was resolved, or after it rebuilt the pair list and computed the
-# forces (the loop then applies the guard's cheap test to them, as to its own). Every floating-point
-# operation is the one the Python loop performs, in the same order (no fast-math here), so the trajectory
-# is bit-identical to it: tests/test_fire_loop.py holds that (steps, positions, velocities, springs).
-#
-# ``ctl`` (float64, read and written): dt, alpha, dt_max, tol, floor, NEWTON_SWITCH, the guard's energy
-# limit and overlap limit, the rebuild threshold (skin / 2)^2, FIRE_F_INC, FIRE_F_DEC, FIRE_ALPHA0,
-# FIRE_F_ALPHA. ``ictl`` (int64, read and written): step, npos, max_steps, next_newton, pending (0/1),
-# entry, FIRE_N_MIN. ``carry`` (float64, written; read at ENTRY_AFTER_KICK): power, v2, f2 of the last
-# kick and its largest squared residual.
+# FIRE's ordinary steps compiled: many steps per call to Python, the arithmetic of the Python segment
+# (jamkit.kernels.numpy_ref.fire_segment) and its order. The one driver, jamkit.relax.fire.fire, calls a
+# kernel's segment and handles the events it returns (codes and entry points in jamkit.kernels.layout):
+# the Newton finish, the pending stability bound, rebuilds, the step limit, the guard and stopping. Every
+# floating-point operation is the Python segment's, in the same order (no fast-math here), so the
+# trajectory is bit-identical to it over the same force kernels: tests/test_fire_loop.py holds that (steps,
+# positions, velocities, springs).
 
-STOP, LIMIT, NEWTON, PENDING, REBUILD, GUARD = 0, 1, 2, 3, 4, 5
-ENTRY_TOP, ENTRY_AFTER_KICK, ENTRY_AFTER_RESOLVE, ENTRY_AFTER_FORCES = 0, 1, 2, 3
 
-# ctl slots
-DT, ALPHA, DT_MAX, TOL, FLOOR, SWITCH, E_LIMIT, U_LIMIT, REBUILD_D2, F_INC, F_DEC, ALPHA0, F_ALPHA = range(13)
-# ictl slots
-STEP, NPOS, MAX_STEPS, NEXT_NEWTON, IS_PENDING, ENTRY, N_MIN = range(7)
+@njit(cache=True, inline="always")
+def stop_test(max_f2, fsum, ncont, tol, floor):
+    """The stopping rule, compiled (the arithmetic of :func:`jamkit.kernels.stopping.residual` and
+    :func:`~jamkit.kernels.stopping.stop_reason`): from the largest squared residual force ``max_f2``,
+    the sum of elastic normal forces ``fsum`` and the contact count ``ncont``, return (ratio, stop) with
+    ratio = sqrt(max_f2) / f̄ (inf when f̄ = sum / ncont = 0) and stop = ratio <= tol or
+    sqrt(max_f2) <= floor. Forces in units of K_n d_S."""
+    fmax = math.sqrt(max_f2)
+    fbar = fsum / ncont if ncont > 0 else 0.0
+    ratio = fmax / fbar if fbar > 0 else math.inf
+    return ratio, (ratio <= tol or fmax <= floor)
 
 
 @njit(cache=True)
 def fire_segment(pos, vel, dq, disp, inv_mass, radii, masses, pairs, params, springs, wall_springs,
                  frictional, use_vel, force, stats, ctl, ictl, carry):
-    """Run FIRE steps until an event (the notes above); return (code, force, springs, wall_springs,
-    stats) of the state the loop leaves, ``ctl``/``ictl``/``carry`` updated in place."""
-    dt = ctl[DT]
-    alpha = ctl[ALPHA]
-    dt_max = ctl[DT_MAX]
-    step = ictl[STEP]
-    npos = ictl[NPOS]
-    entry = ictl[ENTRY]
+    """Run FIRE steps until an event; return (code, force, springs, wall_springs, stats) of the state the
+    loop leaves, with ``ctl``, ``ictl`` and ``carry`` updated in place.
+
+    The compiled twin of :func:`jamkit.kernels.numpy_ref.fire_segment` (the arguments, the events and the
+    control vectors are described there and in :mod:`jamkit.kernels.layout`), over this module's kick,
+    mix-drift and force kernels."""
+    dt = ctl[C_DT]
+    alpha = ctl[C_ALPHA]
+    dt_max = ctl[C_DT_MAX]
+    step = ictl[I_STEP]
+    npos = ictl[I_NPOS]
+    entry = ictl[I_ENTRY]
     energy, fsum, ncont, umax = stats
     code = STOP
     while True:
-        if entry == ENTRY_AFTER_FORCES:  # Python rebuilt the list and computed the forces: judge them
+        if entry == ENTRY_AFTER_FORCES:  # the driver rebuilt the list and computed the forces: judge them
             entry = ENTRY_TOP
-            if not (energy <= ctl[E_LIMIT] and umax <= ctl[U_LIMIT]):
+            if not (energy <= ctl[C_E_LIMIT] and umax <= ctl[C_U_LIMIT]):
                 code = GUARD
                 break
             step += 1
         if entry == ENTRY_TOP:
             power, v2, f2, mt, mr = _kick(vel, force, inv_mass, dt)
             max_f2 = mt if mt > mr else mr  # Python's max(mt, mr): the first on a tie, the same value
-            carry[0] = power
-            carry[1] = v2
-            carry[2] = f2
-            carry[3] = max_f2
-            fmax = math.sqrt(max_f2)
-            fbar = fsum / ncont if ncont > 0 else 0.0
-            ratio = fmax / fbar if fbar > 0 else math.inf
-            if ratio <= ctl[TOL] or fmax <= ctl[FLOOR]:
+            carry[K_POWER] = power
+            carry[K_V2] = v2
+            carry[K_F2] = f2
+            carry[K_MAX_F2] = max_f2
+            ratio, stop = stop_test(max_f2, fsum, ncont, ctl[C_TOL], ctl[C_FLOOR])
+            if stop:
                 code = STOP
                 break
-            if step == ictl[MAX_STEPS]:
+            if step == ictl[I_MAX_STEPS]:
                 code = LIMIT
                 break
-            if step >= ictl[NEXT_NEWTON] and ratio <= ctl[SWITCH]:
+            if step >= ictl[I_NEXT_NEWTON] and ratio <= ctl[C_SWITCH]:
                 code = NEWTON
                 break
         else:
-            power = carry[0]
-            v2 = carry[1]
-            f2 = carry[2]
+            power = carry[K_POWER]
+            v2 = carry[K_V2]
+            f2 = carry[K_F2]
         if entry == ENTRY_AFTER_RESOLVE:
             dt = min(dt, dt_max)
-            alpha *= ctl[F_ALPHA]
+            alpha *= ctl[C_F_ALPHA]
         elif power > 0.0:
             npos += 1
-            if npos > ictl[N_MIN]:
-                dt *= ctl[F_INC]
+            if npos > ictl[I_N_MIN]:
+                dt *= ctl[C_F_INC]
                 if dt > dt_max:
-                    if ictl[IS_PENDING] != 0:  # Python asks the network for its sharp bound
+                    if ictl[I_PENDING] != 0:  # the driver asks the network for its sharp bound
                         code = PENDING
                         break
                     dt = min(dt, dt_max)
-                alpha *= ctl[F_ALPHA]
+                alpha *= ctl[C_F_ALPHA]
         else:
             npos = 0
-            alpha = ctl[ALPHA0]
-            dt *= ctl[F_DEC]
+            alpha = ctl[C_ALPHA0]
+            dt *= ctl[C_F_DEC]
             vel[:] = 0.0
             _, v2, f2, _, _ = _kick(vel, force, inv_mass, dt)
         entry = ENTRY_TOP
         c_f = alpha * math.sqrt(v2 / f2) if f2 > 0 else 0.0
         dmax2 = _mix_drift(pos, vel, force, 1.0 - alpha, c_f, dt, dq, disp)
-        if dmax2 > ctl[REBUILD_D2]:
+        if dmax2 > ctl[C_REBUILD_D2]:
             code = REBUILD
             break
         if frictional:
             # dq is consumed here and rewritten by the next drift before it is read again, so it is not
-            # zeroed per step; the caller zeroes it once when the loop hands the system back.
+            # zeroed per step; the driver zeroes it once when the loop hands the system back.
             force, springs, wall_springs, st = _frictional(pos, vel, dq, radii, masses, pairs, springs,
                                                            wall_springs, params)
         else:
             force, st = _frictionless(pos, vel, use_vel, radii, masses, pairs, params)
         energy, fsum, ncont, umax = st
-        if not (energy <= ctl[E_LIMIT] and umax <= ctl[U_LIMIT]):
+        if not (energy <= ctl[C_E_LIMIT] and umax <= ctl[C_U_LIMIT]):
             code = GUARD
             break
         step += 1
-    ctl[DT] = dt
-    ctl[ALPHA] = alpha
-    ictl[STEP] = step
-    ictl[NPOS] = npos
-    ictl[ENTRY] = entry
+    ctl[C_DT] = dt
+    ctl[C_ALPHA] = alpha
+    ictl[I_STEP] = step
+    ictl[I_NPOS] = npos
+    ictl[I_ENTRY] = entry
     return code, force, springs, wall_springs, (energy, fsum, ncont, umax)

@@ -7,14 +7,47 @@ torques tau_i = a_i n x f_t,i and tau_j = a_j n x f_t,i with lever arms a = r - 
 
 from __future__ import annotations
 
+import math
+import sys
+
 import numpy as np
 
 from ..boundaries.circle import circle_wall_contacts
 from ..boundaries.segments import segment_wall_contacts
 from .layout import (
+    C_ALPHA,
+    C_ALPHA0,
+    C_DT,
+    C_DT_MAX,
+    C_E_LIMIT,
+    C_F_ALPHA,
+    C_F_DEC,
+    C_F_INC,
+    C_FLOOR,
+    C_REBUILD_D2,
+    C_SWITCH,
+    C_TOL,
+    C_U_LIMIT,
+    ENTRY_AFTER_FORCES,
+    ENTRY_AFTER_RESOLVE,
+    ENTRY_TOP,
+    GUARD,
+    I_ENTRY,
+    I_MAX_STEPS,
+    I_N_MIN,
+    I_NEXT_NEWTON,
+    I_NPOS,
+    I_PENDING,
+    I_STEP,
+    K_F2,
+    K_MAX_F2,
+    K_POWER,
+    K_V2,
     KIND_CIRCLE,
     KIND_PERIODIC,
     KIND_SEGMENTS,
+    LIMIT,
+    NEWTON,
     P_KIND,
     P_KN,
     P_KNW,
@@ -26,7 +59,11 @@ from .layout import (
     P_WALLS,
     P_XIN,
     P_XIT,
+    PENDING,
+    REBUILD,
+    STOP,
 )
+from .stopping import residual
 
 NAME = "numpy"
 
@@ -212,3 +249,98 @@ def mix_drift(pos, vel, force, c_v, c_f, dt, dq, disp):
     pos += step[:, :2]
     disp += step[:, :2]
     return float(np.max(disp[:, 0] ** 2 + disp[:, 1] ** 2))
+
+
+def fire_segment(pos, vel, dq, disp, inv_mass, radii, masses, pairs, params, springs, wall_springs,
+                 frictional, use_vel, force, stats, ctl, ictl, carry, ops=None):
+    """Run FIRE steps (Bitzek et al., PRL 97, 170201 (2006)) until an event; return (code, force,
+    springs, wall_springs, stats) of the state the loop leaves, with ``ctl``, ``ictl`` and ``carry``
+    updated in place. Every kernel module has this function (:func:`jamkit.kernels.numba_fast.fire_segment`
+    is its compiled twin, bit for bit); :func:`jamkit.relax.fire.fire` is the one driver over it.
+
+    One step, semi-implicit Euler: the kick v += dt F / m (its power P = F.v taken before it), the stopping
+    rule (:mod:`jamkit.kernels.stopping`), then downhill (P > 0) npos += 1 and, after FIRE_N_MIN such steps,
+    dt *= FIRE_F_INC (up to dt_max) and alpha *= FIRE_F_ALPHA; uphill npos = 0, alpha = FIRE_ALPHA0,
+    dt *= FIRE_F_DEC and the kick again from rest; then the mixing v = (1 - alpha) v + alpha |v| F / |F|,
+    the drift x += dt v and the forces at the new positions. The segment returns (code in
+    :mod:`jamkit.kernels.layout`) when the stopping rule holds (STOP), at ``max_steps`` (LIMIT), when a
+    Newton finish is due (NEWTON), when the step would grow past a pending dt_max (PENDING), when the
+    disks moved half a skin (REBUILD, before the forces) and when the guard's cheap test fails (GUARD);
+    the driver resumes it at ``ictl[I_ENTRY]``.
+
+    Arrays as in :mod:`jamkit.kernels` (``pos`` (N, 2), ``vel``, ``dq``, ``force``, ``inv_mass`` (N, dof),
+    ``disp`` (N, 2) since the last rebuild); ``stats`` the kernels' 4-tuple of the current forces;
+    ``ctl`` (float64, C_SIZE), ``ictl`` (int64, I_SIZE) and ``carry`` (float64, K_SIZE) laid out in
+    :mod:`jamkit.kernels.layout`. ``ops``: the kernel module whose kick, mix-drift and forces step the
+    segment (default: this one), so that the Python segment runs over the numba kernels as the reference
+    the compiled one is held to."""
+    k = _SELF if ops is None else ops
+    # Python floats from here on (the same doubles as the array's, cheaper to compute with).
+    dt, alpha, dt_max, tol, floor, switch, e_limit, u_limit, rebuild_d2, f_inc, f_dec, alpha0, f_alpha = (
+        float(ctl[c]) for c in (C_DT, C_ALPHA, C_DT_MAX, C_TOL, C_FLOOR, C_SWITCH, C_E_LIMIT, C_U_LIMIT,
+                                C_REBUILD_D2, C_F_INC, C_F_DEC, C_ALPHA0, C_F_ALPHA))
+    step, npos, entry = int(ictl[I_STEP]), int(ictl[I_NPOS]), int(ictl[I_ENTRY])
+    max_steps, next_newton, n_min = int(ictl[I_MAX_STEPS]), int(ictl[I_NEXT_NEWTON]), int(ictl[I_N_MIN])
+    damp_vel = vel if use_vel else None
+    while True:
+        if entry == ENTRY_AFTER_FORCES:  # the driver rebuilt the list and computed the forces: judge them
+            entry = ENTRY_TOP
+            if not (stats[0] <= e_limit and stats[3] <= u_limit):
+                code = GUARD
+                break
+            step += 1
+        if entry == ENTRY_TOP:
+            power, v2, f2, mt, mr = k.kick(vel, force, inv_mass, dt)
+            max_f2 = max(mt, mr)
+            carry[K_POWER], carry[K_V2], carry[K_F2], carry[K_MAX_F2] = power, v2, f2, max_f2
+            res = residual(max_f2, stats)
+            if res.ratio <= tol or res.max_force <= floor:
+                code = STOP
+                break
+            if step == max_steps:
+                code = LIMIT
+                break
+            if step >= next_newton and res.ratio <= switch:
+                code = NEWTON
+                break
+        else:
+            power, v2, f2 = carry[K_POWER], carry[K_V2], carry[K_F2]
+        if entry == ENTRY_AFTER_RESOLVE:
+            dt = min(dt, dt_max)
+            alpha *= f_alpha
+        elif power > 0.0:
+            npos += 1
+            if npos > n_min:
+                dt *= f_inc
+                if dt > dt_max:
+                    if ictl[I_PENDING] != 0:  # the driver asks the network for its sharp bound
+                        code = PENDING
+                        break
+                    dt = min(dt, dt_max)
+                alpha *= f_alpha
+        else:
+            # Uphill: stop, shrink the step, restart the mixing; then take the MD step from rest.
+            npos, alpha = 0, alpha0
+            dt *= f_dec
+            vel[:] = 0.0
+            _, v2, f2, _, _ = k.kick(vel, force, inv_mass, dt)
+        entry = ENTRY_TOP
+        c_f = alpha * math.sqrt(v2 / f2) if f2 > 0 else 0.0
+        if k.mix_drift(pos, vel, force, 1.0 - alpha, c_f, dt, dq, disp) > rebuild_d2:
+            code = REBUILD
+            break
+        if frictional:  # dq: written by every drift before the springs read it (zeroed once, by the driver)
+            force, springs, wall_springs, stats = k.frictional_forces(pos, vel, dq, radii, masses, pairs, springs,
+                                                                      wall_springs, params)
+        else:
+            force, stats = k.frictionless_forces(pos, damp_vel, radii, masses, pairs, params)
+        if not (stats[0] <= e_limit and stats[3] <= u_limit):
+            code = GUARD
+            break
+        step += 1
+    ctl[C_DT], ctl[C_ALPHA] = dt, alpha
+    ictl[I_STEP], ictl[I_NPOS], ictl[I_ENTRY] = step, npos, entry
+    return code, force, springs, wall_springs, stats
+
+
+_SELF = sys.modules[__name__]

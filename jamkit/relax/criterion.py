@@ -6,7 +6,8 @@
 
 (the torque term only when mu > 0), or the largest residual below the round-off floor
 :func:`force_floor` = 16 eps L K_n (unjammed packings, where f̄ -> 0 and the ratio is undefined; see
-jamkit.constants.FORCE_FLOOR_ROUNDOFF).
+jamkit.constants.FORCE_FLOOR_ROUNDOFF). :class:`Residual`, :func:`residual` and :func:`stop_reason` are
+written in :mod:`jamkit.kernels.stopping` (the Python FIRE segment reads them there) and re-exported here.
 
 **Guard.** Non-finite numbers, an energy growth of a dissipative relaxation beyond a factor, or disks
 passing through each other (the largest u/D closing MAX_REDUCED_OVERLAP of its start's gap to 1) raise
@@ -16,51 +17,25 @@ passing through each other (the largest u/D closing MAX_REDUCED_OVERLAP of its s
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 import numpy as np
 
 from .. import constants as C
 from ..errors import InstabilityError
 from ..kernels import KernelStats
+from ..kernels.stopping import Residual, residual, stop_reason
 from ..packing import Packing
 from ..stability import omega_max
 
 __all__ = ["Residual", "force_floor", "residual", "stop_reason", "Guard"]
 
 _EPS = float(np.finfo(float).eps)
-_tuple_new = tuple.__new__  # builds a NamedTuple without its generated __new__'s Python frame (per step)
-
-
-class Residual(NamedTuple):
-    """How far a state is from equilibrium (forces in units of K_n d_S)."""
-
-    ratio: float  #: max_alpha max(|F_alpha|, |tau_alpha|/r_alpha) / f̄ (dimensionless; inf when f̄ = 0)
-    max_force: float  #: max_alpha max(|F_alpha|, |tau_alpha|/r_alpha)
-    mean_contact_force: float  #: f̄ = sum_c K_n u_c / n_contacts (0 without contacts)
 
 
 def force_floor(p: Packing) -> float:
     """The force floor of ``p`` (units K_n d_S, times K_n): round-off of its positions,
     min(FORCE_FLOOR, FORCE_FLOOR_ROUNDOFF eps L) K_n, see :data:`jamkit.constants.FORCE_FLOOR_ROUNDOFF`."""
     return min(C.FORCE_FLOOR, C.FORCE_FLOOR_ROUNDOFF * _EPS * p.boundary.size) * p.law.kn
-
-
-def residual(max_f2: float, stats: KernelStats) -> Residual:
-    """The residual of a state from its largest squared residual force ``max_f2`` and its kernel stats."""
-    fmax = math.sqrt(max_f2)
-    ncont = stats.n_contacts
-    fbar = stats.normal_force_sum / ncont if ncont > 0 else 0.0
-    return _tuple_new(Residual, ((fmax / fbar if fbar > 0 else math.inf), fmax, fbar))
-
-
-def stop_reason(r: Residual, tol: float, floor: float) -> str | None:
-    """'converged' (ratio <= tol), 'force floor' (max force <= floor), or None: not in equilibrium yet."""
-    if r.ratio <= tol:
-        return "converged"
-    if r.max_force <= floor:
-        return "force floor"
-    return None
 
 
 class Guard:
@@ -80,6 +55,8 @@ class Guard:
         self.bound, self.packing, self.t0 = bound, packing, packing.time_unit
 
     def check(self, stats: KernelStats, dt: float, step: int, kinetic: float = 0.0) -> None:
+        """Raise :class:`~jamkit.errors.InstabilityError` when ``stats`` (plus the ``kinetic`` energy,
+        units K_n d_S^2) show a blow-up at ``step`` with time step ``dt`` (absolute time); else return."""
         energy = stats.energy + kinetic
         if energy <= self.limit and stats.max_overlap <= self.u_limit:
             return  # the common case, cheaply (NaN fails both comparisons and falls through)

@@ -1,5 +1,5 @@
 """FIRE (Bitzek et al., PRL 97, 170201 (2006)) with spins when mu > 0, and a Newton finish when
-frictionless.
+frictionless: one driver over a kernel's step segment.
 
 Semi-implicit Euler: the kick v += dt F/m, then the mixing v = (1 - alpha) v + alpha |v| F/|F| and the
 drift x += dt v; uphill (P = F.v <= 0) the velocities are zeroed, dt halves and alpha restarts. The step
@@ -8,23 +8,25 @@ Frictionless runs that have been slow (:func:`newton_spacing` steps) and are clo
 NEWTON_SWITCH) finish with Newton's method on the elastic energy (:mod:`jamkit.newton`), so tol is
 reached as P* -> 0.
 
-Two loops run this algorithm: :func:`fire` below in Python (every kernel; the reference), and with the
-numba kernels the compiled :func:`jamkit.kernels.numba_fast.fire_segment`, which returns to
-:func:`_fire_compiled` only for rebuilds, the Newton finish, the stability bound, the step limit and the
-guard (10 % cheaper per state at N = 2000, benchmarks/fire_loop.py). Both give the same trajectory bit
-for bit (tests/test_fire_loop.py).
+The ordinary steps are a kernel's ``fire_segment`` (:func:`jamkit.kernels.numpy_ref.fire_segment` in
+Python, :func:`jamkit.kernels.numba_fast.fire_segment` compiled, bit for bit the same over the same
+force kernels); :func:`fire` is the one driver that handles what a segment hands back (the events of
+:mod:`jamkit.kernels.layout`): the Newton attempts, the pending stability bound, rebuilds with their new
+stable step, the blow-up guard, the step limit and stopping. The segment and the driver share the
+control vectors through :class:`FireControl`, slot by name.
 """
 
 from __future__ import annotations
 
-import math
+import functools
 from collections.abc import Callable
-from typing import NamedTuple
+from dataclasses import dataclass
 
 import numpy as np
 
 from .. import constants as C
-from ..kernels import KernelStats
+from ..kernels import KernelStats, numpy_ref
+from ..kernels import layout as L
 from ..newton import newton_finish
 from ..packing import Packing
 from ..system import System
@@ -32,11 +34,12 @@ from .criterion import Guard, force_floor, residual, stop_reason
 from .outcome import MethodOutcome
 from .steplimit import StepLimit
 
-__all__ = ["fire", "newton_spacing"]
+__all__ = ["fire", "newton_spacing", "FireControl"]
 
 
-#: Step with the compiled inner loop (:func:`jamkit.kernels.numba_fast.fire_segment`) when the kernel is numba. False
-#: steps every kernel in the Python loop below, the reference the compiled loop is held to bit for bit.
+#: Step with the kernel's own segment (compiled with numba). False steps every kernel with the Python
+#: segment of numpy_ref over that kernel's force functions: the reference the compiled segment is held to
+#: bit for bit (tests/test_fire_loop.py).
 COMPILED_LOOP = True
 
 
@@ -52,151 +55,164 @@ def newton_spacing(n: int) -> int:
     return int(round(C.NEWTON_AFTER_STEPS * max(1.0, n / C.NEWTON_SPACING_N) ** C.RELAX_STEPS_EXPONENT))
 
 
-class _Start(NamedTuple):
-    """What both loops start from: the step limit, the force floor, the first forces and their stats, the
-    guard, the step of the first Newton attempt, and the stopping rule as a function of (max |F|^2, stats)."""
+class _Slot:
+    """One named slot of a :class:`FireControl` vector (``ctl``, ``ictl`` or ``carry``), read as ``kind``."""
+
+    def __init__(self, vector: str, index: int, kind: type):
+        self.vector, self.index, self.kind = vector, index, kind
+
+    def __get__(self, obj, owner=None):
+        return self if obj is None else self.kind(getattr(obj, self.vector)[self.index])
+
+    def __set__(self, obj, value) -> None:
+        getattr(obj, self.vector)[self.index] = value
+
+
+class FireControl:
+    """The control vectors a FIRE segment reads and writes (layout in :mod:`jamkit.kernels.layout`), by name.
+
+    ``ctl`` (float64): ``dt``, ``alpha`` and ``dt_max`` (absolute time), ``tol``, ``floor`` (K_n d_S),
+    ``switch`` (NEWTON_SWITCH), the guard's ``energy_limit`` (K_n d_S^2) and ``overlap_limit`` (u/D), the
+    rebuild threshold ``rebuild_d2`` = (skin / 2)^2 (d_S^2) and FIRE's ``f_inc``, ``f_dec``, ``alpha0``,
+    ``f_alpha``; ``ictl`` (int64): ``step``, ``npos``, ``max_steps``, ``next_newton``, ``pending`` (0/1),
+    ``entry``, ``n_min``; ``carry`` (float64): the last kick's ``power``, ``v2``, ``f2`` and ``max_f2``.
+    FIRE's constants and ``switch`` (unless given) are read from :mod:`jamkit.constants` when it is built.
+
+    >>> c = FireControl(dt=0.05, dt_max=0.7, tol=1e-6, floor=0.0, energy_limit=1.0, overlap_limit=0.5,
+    ...                 rebuild_d2=0.04, max_steps=10, next_newton=11, pending=False)
+    >>> c.dt, c.alpha, c.entry == L.ENTRY_TOP, float(c.ctl[L.C_F_INC])
+    (0.05, 0.1, True, 1.1)
+    """
+
+    dt = _Slot("ctl", L.C_DT, float)
+    alpha = _Slot("ctl", L.C_ALPHA, float)
+    dt_max = _Slot("ctl", L.C_DT_MAX, float)
+    tol = _Slot("ctl", L.C_TOL, float)
+    floor = _Slot("ctl", L.C_FLOOR, float)
+    switch = _Slot("ctl", L.C_SWITCH, float)
+    energy_limit = _Slot("ctl", L.C_E_LIMIT, float)
+    overlap_limit = _Slot("ctl", L.C_U_LIMIT, float)
+    rebuild_d2 = _Slot("ctl", L.C_REBUILD_D2, float)
+    f_inc = _Slot("ctl", L.C_F_INC, float)
+    f_dec = _Slot("ctl", L.C_F_DEC, float)
+    alpha0 = _Slot("ctl", L.C_ALPHA0, float)
+    f_alpha = _Slot("ctl", L.C_F_ALPHA, float)
+    step = _Slot("ictl", L.I_STEP, int)
+    npos = _Slot("ictl", L.I_NPOS, int)
+    max_steps = _Slot("ictl", L.I_MAX_STEPS, int)
+    next_newton = _Slot("ictl", L.I_NEXT_NEWTON, int)
+    pending = _Slot("ictl", L.I_PENDING, bool)
+    entry = _Slot("ictl", L.I_ENTRY, int)
+    n_min = _Slot("ictl", L.I_N_MIN, int)
+    max_f2 = _Slot("carry", L.K_MAX_F2, float)
+
+    def __init__(self, *, dt: float, dt_max: float, tol: float, floor: float, energy_limit: float,
+                 overlap_limit: float, rebuild_d2: float, max_steps: int, next_newton: int, pending: bool,
+                 switch: float | None = None):
+        self.ctl = np.zeros(L.C_SIZE)
+        self.ictl = np.zeros(L.I_SIZE, dtype=np.int64)
+        self.carry = np.zeros(L.K_SIZE)
+        self.dt, self.alpha, self.dt_max, self.tol, self.floor, self.switch = (
+            dt, C.FIRE_ALPHA0, dt_max, tol, floor, C.NEWTON_SWITCH if switch is None else switch)
+        self.energy_limit, self.overlap_limit, self.rebuild_d2 = energy_limit, overlap_limit, rebuild_d2
+        self.f_inc, self.f_dec, self.alpha0, self.f_alpha = C.FIRE_F_INC, C.FIRE_F_DEC, C.FIRE_ALPHA0, C.FIRE_F_ALPHA
+        self.max_steps, self.next_newton, self.pending = max_steps, next_newton, pending
+        self.entry, self.n_min = L.ENTRY_TOP, C.FIRE_N_MIN
+
+
+@dataclass
+class _FireRun:
+    """What the driver works with besides the control vectors: the step limit, the guard, the Newton
+    spacing (steps between attempts; None without Newton) and the stopping rule as a function of
+    (max |F|^2, stats), the one :func:`jamkit.newton.newton_finish` stops by."""
 
     limit: StepLimit
-    floor: float
-    force: np.ndarray
-    stats: KernelStats
     guard: Guard
-    next_newton: int
+    spacing: int | None
     criterion: Callable
 
 
-def _start(p: Packing, s: System, tol: float, max_steps: int, dt_max, check_dt: bool, newton: bool) -> _Start:
+def _start(p: Packing, s: System, tol: float, max_steps: int, dt_max, check_dt: bool, newton: bool):
+    """(run, control, force, stats) of a FIRE run of ``p`` on ``s`` at its first state."""
     limit = StepLimit(s, dt_max, C.FIRE_DT_MAX_FRICTIONAL if p.law.frictional else C.FIRE_DT_MAX, check_dt)
     if C.FIRE_DT0 * p.time_unit > limit.value:
         limit.resolve()  # a network so stiff that even the first step needs the sharp bound
     floor = force_floor(p)
     force, stats = s.forces()
-    next_newton = newton_spacing(p.n) if (newton and not p.law.frictional) else max_steps + 1
+    spacing = newton_spacing(p.n) if (newton and not p.law.frictional) else None
+    guard = Guard(stats, limit.bound, s.packing)
 
     def criterion(max_f2: float, st) -> str | None:
         return stop_reason(residual(max_f2, st), tol, floor)
 
-    return _Start(limit, floor, force, stats, Guard(stats, limit.bound, s.packing), next_newton, criterion)
+    ctl = FireControl(dt=min(C.FIRE_DT0 * p.time_unit, limit.value), dt_max=limit.value, tol=tol, floor=floor,
+                      energy_limit=guard.limit, overlap_limit=guard.u_limit, rebuild_d2=(0.5 * s.skin) ** 2,
+                      max_steps=max_steps, next_newton=max_steps + 1 if spacing is None else spacing,
+                      pending=limit.pending)
+    return _FireRun(limit, guard, spacing, criterion), ctl, force, stats
+
+
+def _segment(s: System):
+    """The step segment of ``s``'s kernel, or with COMPILED_LOOP off the Python one over its kernels."""
+    if COMPILED_LOOP:
+        return s.kernel.fire_segment
+    return functools.partial(numpy_ref.fire_segment, ops=s.kernel)
 
 
 def fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool, newton: bool) -> MethodOutcome:
-    """Relax ``p`` with FIRE until :func:`~.criterion.stop_reason` holds or ``max_steps`` pass (see
-    :func:`jamkit.relax` for the parameters; ``dt_max`` in units of t0)."""
+    """Relax ``p`` with FIRE until :func:`~.criterion.stop_reason` holds or ``max_steps`` pass: the one
+    driver over the kernel's step segment (the module docstring). ``tol`` (dimensionless) as in
+    :func:`jamkit.relax`, ``dt_max`` in units of t0 (None: the network's stable step), ``check_dt``
+    as in :class:`~.steplimit.StepLimit`, ``newton`` enables the frictionless Newton finish."""
     s = System.for_relaxation(p, kernel)
-    start = _start(p, s, tol, max_steps, dt_max, check_dt, newton)
-    if COMPILED_LOOP and s.kernel.NAME == "numba":
-        return _fire_compiled(p, s, tol, max_steps, start)
-    limit, floor, force, stats, guard, next_newton, criterion = start
-    n_newton = 0
-    dt_max = limit.value
-    k = s.kernel
-    dt, alpha, npos = min(C.FIRE_DT0 * p.time_unit, dt_max), C.FIRE_ALPHA0, 0
-    reason, step = "max_steps", 0
-    res = None
-    for step in range(max_steps + 1):
-        power, v2, f2, mt, mr = k.kick(s.vel, force, s.inv_mass, dt)
-        res = residual(max(mt, mr), stats)
-        why = stop_reason(res, tol, floor)
-        if why:
-            reason = why
-            break
-        if step == max_steps:
-            break
-        if step >= next_newton and res.ratio <= C.NEWTON_SWITCH:
-            # FIRE has been slow and is close: finish with Newton on the energy (jamkit.newton).
-            finish = newton_finish(s, criterion)
-            force, stats = finish.force, finish.stats
-            n_newton += finish.iterations
-            next_newton = step + newton_spacing(p.n)
-            if finish.reason:
-                res = residual(float(np.max(np.sum(force**2, axis=1))), stats)
-                reason = finish.reason
-                break
-            # A failed attempt restored the state (velocities too): FIRE carries on as if never asked.
-        if power > 0.0:
-            npos += 1
-            if npos > C.FIRE_N_MIN:
-                dt *= C.FIRE_F_INC
-                if dt > dt_max:
-                    if limit.pending:  # the cheap bound binds: ask the network for its own
-                        dt_max, guard.bound = limit.resolve(), limit.bound
-                    dt = min(dt, dt_max)
-                alpha *= C.FIRE_F_ALPHA
-        else:
-            # Uphill: stop, shrink the step, restart the mixing; then take the MD step from rest.
-            npos, alpha = 0, C.FIRE_ALPHA0
-            dt *= C.FIRE_F_DEC
-            s.vel[:] = 0.0
-            _, v2, f2, _, _ = k.kick(s.vel, force, s.inv_mass, dt)
-        c_f = alpha * math.sqrt(v2 / f2) if f2 > 0 else 0.0
-        dmax2 = k.mix_drift(s.pos, s.vel, force, 1.0 - alpha, c_f, dt, s.dq, s.disp)
-        s.maybe_rebuild(dmax2)
-        if limit.refresh():  # a new pair list: a new network, a new stable step
-            if dt > limit.value:
-                limit.resolve()  # the cheap bound would bind right now
-            dt_max, guard.bound = limit.value, limit.bound
-            dt = min(dt, dt_max)
-        force, stats = s.forces()
-        guard.check(stats, dt, step)
-    return MethodOutcome(s, reason, step, res, stats, n_newton)
-
-
-def _fire_compiled(p: Packing, s: System, tol: float, max_steps: int, start: _Start) -> MethodOutcome:
-    """:func:`fire` with its ordinary steps run by :func:`jamkit.kernels.numba_fast.fire_segment`; Python
-    handles what the loop hands back (the notes above it), exactly where the Python loop would."""
-    from ..kernels import numba_fast as L  # the compiled loop and its event codes
-
-    limit, floor, force, stats, guard, next_newton, criterion = start
-    ctl = np.array([min(C.FIRE_DT0 * p.time_unit, limit.value), C.FIRE_ALPHA0, limit.value, tol, floor, C.NEWTON_SWITCH,
-                    guard.limit, guard.u_limit, (0.5 * s.skin) ** 2, C.FIRE_F_INC, C.FIRE_F_DEC, C.FIRE_ALPHA0,
-                    C.FIRE_F_ALPHA])
-    ictl = np.array([0, 0, max_steps, next_newton, int(limit.pending), L.ENTRY_TOP, C.FIRE_N_MIN], dtype=np.int64)
-    carry = np.zeros(4)
+    run, ctl, force, stats = _start(p, s, tol, max_steps, dt_max, check_dt, newton)
+    limit, guard = run.limit, run.guard
+    segment = _segment(s)
     springs = np.ascontiguousarray(s.springs) if s.frictional else np.zeros((0, 2))
     wall_springs = np.ascontiguousarray(s.wall_springs) if s.frictional else np.zeros((0, 2))
     n_newton, reason = 0, "max_steps"
     while True:
-        code, force, springs, wall_springs, st = L.fire_segment(
+        code, force, springs, wall_springs, st = segment(
             s.pos, s.vel, s.dq, s.disp, s.inv_mass, s.radii, s.masses, s.pairs, s.params, springs,
-            wall_springs, s.frictional, s.use_vel, force, tuple(stats), ctl, ictl, carry)
+            wall_springs, s.frictional, s.use_vel, force, tuple(stats), ctl.ctl, ctl.ictl, ctl.carry)
         stats = KernelStats._make(st)
         if s.frictional:
             s.springs, s.wall_springs = springs, wall_springs
-        step = int(ictl[L.STEP])
+        step = ctl.step
         if code == L.STOP or code == L.LIMIT:
-            res = residual(float(carry[3]), stats)
+            res = residual(ctl.max_f2, stats)
             if code == L.STOP:
-                reason = stop_reason(res, tol, floor)
+                reason = stop_reason(res, tol, ctl.floor)
             break
-        if code == L.NEWTON:
-            finish = newton_finish(s, criterion)
+        if code == L.NEWTON:  # FIRE has been slow and is close: finish with Newton on the energy
+            finish = newton_finish(s, run.criterion)
             force, stats = finish.force, finish.stats
             n_newton += finish.iterations
-            ictl[L.NEXT_NEWTON] = step + newton_spacing(p.n)
+            ctl.next_newton = step + run.spacing
             if finish.reason:
                 res = residual(float(np.max(np.sum(force**2, axis=1))), stats)
                 reason = finish.reason
                 break
-            ictl[L.ENTRY] = L.ENTRY_AFTER_KICK  # the attempt restored the state: carry on from the kick
-        elif code == L.PENDING:
-            ctl[L.DT_MAX], guard.bound = limit.resolve(), limit.bound
-            ictl[L.IS_PENDING] = int(limit.pending)
-            ictl[L.ENTRY] = L.ENTRY_AFTER_RESOLVE
+            ctl.entry = L.ENTRY_AFTER_KICK  # the attempt restored the state (velocities too): carry on
+        elif code == L.PENDING:  # the cheap bound binds: ask the network for its own
+            ctl.dt_max, guard.bound = limit.resolve(), limit.bound
+            ctl.pending = limit.pending
+            ctl.entry = L.ENTRY_AFTER_RESOLVE
         elif code == L.REBUILD:
             s.rebuild()
             if limit.refresh():  # a new pair list: a new network, a new stable step
-                if ctl[L.DT] > limit.value:
-                    limit.resolve()
-                ctl[L.DT_MAX], guard.bound = limit.value, limit.bound
-                ctl[L.DT] = min(ctl[L.DT], limit.value)
-                ictl[L.IS_PENDING] = int(limit.pending)
+                if ctl.dt > limit.value:
+                    limit.resolve()  # the cheap bound would bind right now
+                ctl.dt_max, guard.bound = limit.value, limit.bound
+                ctl.dt = min(ctl.dt, limit.value)
+                ctl.pending = limit.pending
             force, stats = s.forces()
             if s.frictional:
                 springs, wall_springs = s.springs, s.wall_springs
-            ictl[L.ENTRY] = L.ENTRY_AFTER_FORCES  # the loop judges these forces with the guard's test
+            ctl.entry = L.ENTRY_AFTER_FORCES  # the segment judges these forces with the guard's test
         else:  # GUARD: the cheap test failed; the full check raises, or finds it harmless
-            guard.check(stats, float(ctl[L.DT]), step)
-            ictl[L.STEP] = step + 1
-            ictl[L.ENTRY] = L.ENTRY_TOP
-    s.dq[:] = 0.0  # the springs have absorbed the last drift (System.forces' contract; the loop skips it)
+            guard.check(stats, ctl.dt, step)
+            ctl.step = step + 1
+            ctl.entry = L.ENTRY_TOP
+    s.dq[:] = 0.0  # the springs have absorbed the last drift (System.forces' contract; the segment skips it)
     return MethodOutcome(s, reason, step, res, stats, n_newton)
