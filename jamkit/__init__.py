@@ -17,7 +17,7 @@ called); in brackets what the top level re-exports:
 * **measures** -- ``measure``: pure functions of a static packing (Eqs. 5-11), ``formulas`` (generated)
   [measure, MEASURE_KEYS, contacts, rattlers, stress_tensor, packing_fraction, bulk_modulus];
 * **solvers** -- ``relax`` (FIRE, damped dynamics, L-BFGS and their stopping rule; the Krylov floor),
-  ``newton``, ``dynamics`` [relax, RelaxReport];
+  ``newton``, ``dynamics`` [relax, RelaxReport, Fire, Damped, LBFGS, METHODS, method_from_name];
 * **protocols and scenes** -- ``predict``, ``protocols`` (one container step ``scale_container``, the
   affine ``squeeze_to`` a density, compression, the jamming point), ``scenarios`` (the seeded starts,
   random loose and random overlapping, and the short builders that tests, benchmarks and tutorials
@@ -60,7 +60,7 @@ from .law import LinearContact
 from .measure import MEASURE_KEYS, bulk_modulus, contacts, measure, packing_fraction, rattlers, stress_tensor
 from .packing import Packing
 from .protocols import CompressionState, JammingPoint, compress, find_jamming_point
-from .relax import RelaxReport, relax
+from .relax import LBFGS, METHODS, Damped, Fire, RelaxReport, method_from_name, relax
 from .scenarios import bidisperse_radii, random_loose_packing, random_overlapping_packing
 from .space import Space
 
@@ -70,7 +70,7 @@ __all__ = [
     # scenes
     "bidisperse_radii", "random_loose_packing", "random_overlapping_packing",
     # solvers
-    "relax", "RelaxReport",
+    "relax", "RelaxReport", "Fire", "Damped", "LBFGS", "METHODS", "method_from_name",
     # protocols
     "compress", "CompressionState", "find_jamming_point", "JammingPoint",
     # measures

@@ -175,7 +175,7 @@ LAYERS = {
                "stability"],
     "measures": ["measure", "formulas"],
     "solvers": ["relax", "relax.criterion", "relax.steplimit", "relax.fire", "relax.damped", "relax.lbfgs",
-                "relax.outcome", "relax.floor", "newton", "dynamics"],
+                "relax.outcome", "relax.methods", "relax.floor", "newton", "dynamics"],
     "protocols and scenes": ["predict", "protocols", "scenarios"],
     "teaching facade": ["space", "membership", "collisions", "bodies", "vec2d", "events", "soft", "soft.rule",
                         "soft.kernel", "soft.reference", "soft.engine", "soft.plane", "soft.stepping", "debug_draw",

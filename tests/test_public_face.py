@@ -23,11 +23,12 @@ from jamkit.protocols import scale_container, squeeze_to
 from jamkit.scenarios import loose
 
 #: The core layer as issue 10 lists it (engine, scenes, solver, protocols, measures, teaching facade,
-#: load/save, errors). Written out here, not read from the package: this list is the contract.
+#: load/save, errors; the relaxation methods and their registry since issue 22). Written out here, not read
+#: from the package: this list is the contract.
 CORE = {
     "Packing", "CircularWall", "PeriodicBox", "LinearContact",
     "bidisperse_radii", "random_loose_packing", "random_overlapping_packing",
-    "relax", "RelaxReport",
+    "relax", "RelaxReport", "Fire", "Damped", "LBFGS", "METHODS", "method_from_name",
     "compress", "CompressionState", "find_jamming_point", "JammingPoint",
     "measure", "MEASURE_KEYS", "contacts", "rattlers", "stress_tensor", "packing_fraction", "bulk_modulus",
     "Space", "Body", "Circle", "Segment", "Poly", "Arbiter", "Vec2d", "SpaceDebugColor", "moment_for_circle",
