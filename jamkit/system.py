@@ -28,6 +28,11 @@ from .packing import Packing
 
 
 class System:
+    """The arrays one relaxation or dynamics run steps in place (see the module docstring): ``pos`` (N, 2),
+    generalised ``vel`` and ``dq`` (N, dof), ``disp`` (N, 2) since the last pair list, ``inv_mass``
+    (N, dof), the Verlet list ``pairs`` (M, 2) with its ``skin`` (d_S), the tangential ``springs`` (M, 2)
+    and ``wall_springs`` with friction, and the force ``kernel``. Units: d_S, t0, K_n."""
+
     def __init__(self, packing: Packing, kernel: str | None = None, skin: float = SKIN, reorder: bool = False):
         self.order = None
         if reorder:
@@ -69,6 +74,8 @@ class System:
 
     # --- pair list ----------------------------------------------------------------------------
     def rebuild(self) -> None:
+        """New Verlet pair list at the current positions (wrapped into a periodic cell), the springs
+        carried over to it, ``disp`` zeroed."""
         self.pos[:] = self.boundary.wrap(self.pos)  # into the periodic cell (a no-op for walls)
         new = verlet_pairs(self.pos, self.radii, self.boundary, self.skin)
         if self.frictional:
@@ -78,6 +85,7 @@ class System:
         self.n_rebuilds += 1
 
     def maybe_rebuild(self, max_disp2: float) -> None:
+        """Rebuild when the largest squared displacement since the last list exceeds (skin / 2)^2 (d_S^2)."""
         if max_disp2 > (0.5 * self.skin) ** 2:
             self.rebuild()
 
@@ -109,6 +117,7 @@ class System:
         return mask
 
     def kinetic_energy(self) -> float:
+        """Kinetic energy sum m v^2 / 2 (+ I omega^2 / 2 with spins), units K_n d_S^2."""
         return 0.5 * float(np.sum(self.vel**2 / self.inv_mass))
 
     # --- back to an immutable packing ---------------------------------------------------------

@@ -7,6 +7,10 @@ Every kernel module provides
     -> (force (N, 3), springs (M, 2), wall_springs (N, 2 S), stats (4,))``
 ``kick(vel, force, inv_mass, dt) -> (power, v2, f2, max_f2_translation, max_f2_rotation)``
 ``mix_drift(pos, vel, force, c_v, c_f, dt, dq, disp) -> max |disp|^2``
+``fire_segment(pos, vel, dq, disp, inv_mass, radii, masses, pairs, params, springs, wall_springs,
+    frictional, use_vel, force, stats, ctl, ictl, carry) -> (event, force, springs, wall_springs, stats)``
+    (FIRE's ordinary steps until an event for :func:`jamkit.relax.fire.fire`, the one driver; control
+    vectors and events laid out in :mod:`.layout`)
 
 ``vel``, ``dq`` and the frictional ``force`` are generalised (N, 3) arrays whose third column is the
 rotational part in translational units: omega r, r dtheta, tau / r. ``pairs`` (M, 2) is a Verlet pair
@@ -16,7 +20,8 @@ box: a disk in a corner carries two). ``stats`` is the plain tuple of
 floats ``(elastic energy, sum of contact normal forces, number of contacts, max reduced overlap u/D)``
 (a plain tuple because numba returns one cheaply); :meth:`jamkit.system.System.forces` hands it on as a
 :class:`KernelStats`. ``params`` is built by :func:`kernel_params`. Each kernel writes out the law of
-jamkit.law (Eqs. 1-4), no more.
+jamkit.law (Eqs. 1-4), no more. :mod:`.stopping` holds the stopping rule the Python segment and every
+relaxation method read.
 """
 
 from __future__ import annotations

@@ -234,6 +234,11 @@ def _frictionless(pos, vel, has_vel, radii, masses, pairs, params):
 
 
 def frictionless_forces(pos, vel, radii, masses, pairs, params):
+    """Frictionless contact forces (N, 2) and stats (energy, sum K_n u, contacts, max u/D) of the disks at
+    ``pos`` (N, 2) over the Verlet list ``pairs`` (M, 2), with the law and boundary in ``params``: per
+    contact F_j = -F_i = (K_n u - gamma_n v_n) n (Eq. 1; n from i to j), the dashpot only when ``vel``
+    (N, >= 2) is given and xi_n > 0; walls by the same law. Units K_n d_S (energy K_n d_S^2). Compiled
+    twin of :func:`jamkit.kernels.numpy_ref.frictionless_forces`."""
     if vel is None:
         return _frictionless(pos, pos, False, radii, masses, pairs, params)
     return _frictionless(pos, vel, True, radii, masses, pairs, params)
@@ -431,6 +436,11 @@ def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, param
 
 
 def frictional_forces(pos, vel, dq, radii, masses, pairs, springs, wall_springs, params):
+    """Frictional generalised forces (N, 3: F_x, F_y, tau / r), the updated ``springs`` (M, 2) and
+    ``wall_springs`` (N, 2 S) and the stats of the disks at ``pos`` after the increment ``dq`` (N, 3):
+    normal law Eq. 1, tangential springs rotated onto the tangent, advanced by the tangential slip and
+    capped at mu K_n u (Eqs. 2-4, lever arms r - u/2); walls by the same law with their own K, mu. Units
+    K_n d_S. Compiled twin of :func:`jamkit.kernels.numpy_ref.frictional_forces`."""
     return _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, params)
 
 

@@ -93,6 +93,20 @@ def _wall_geometry(pos, radii, params):
 
 
 def frictionless_forces(pos, vel, radii, masses, pairs, params):
+    """Frictionless contact forces (N, 2) and stats (energy, sum K_n u, contacts, max u/D) of the disks at
+    ``pos`` (N, 2) over the Verlet list ``pairs`` (M, 2), with the law and boundary in ``params``: per
+    contact F_j = -F_i = (K_n u - gamma_n v_n) n (Eq. 1; n from i to j, gamma_n = 2 xi_n sqrt(m_eff K_n)),
+    the dashpot only when ``vel`` is given and xi_n > 0; walls by the same law (the wall a body at rest).
+    Units K_n d_S (energy K_n d_S^2).
+
+    >>> import numpy as np
+    >>> from jamkit.kernels import kernel_params
+    >>> import jamkit
+    >>> p = jamkit.Packing([[4.6, 5.0], [5.4, 5.0]], [0.5, 0.5], boundary=jamkit.PeriodicBox(side=10.0))
+    >>> f, stats = frictionless_forces(p.positions, None, p.radii, p.masses, np.array([[0, 1]]), kernel_params(p))
+    >>> np.round(f[:, 0], 12).tolist(), round(stats[1], 12)
+    ([-0.2, 0.2], 0.2)
+    """
     n = pos.shape[0]
     i, j, d, dist, u = _pair_geometry(pos, radii, pairs, params)
     c = u > 0
@@ -165,6 +179,11 @@ def _tangential(zeta, ddx, ddy, vtx, vty, nx, ny, fn_el, ks, mu, gamma_t):
 
 
 def frictional_forces(pos, vel, dq, radii, masses, pairs, springs, wall_springs, params):
+    """Frictional generalised forces (N, 3: F_x, F_y, tau / r), the updated ``springs`` (M, 2) and
+    ``wall_springs`` (N, 2 S) and the stats of the disks at ``pos`` after the increment ``dq`` (N, 3):
+    the normal law of Eq. 1; tangential springs zeta rotated onto the current tangent, advanced by the
+    tangential slip and capped at mu K_n u (Eqs. 2-4; f_t = K_s zeta + gamma_t v_t on i, lever arms
+    a = r - u/2, torques a n x f_t); walls by the same law with their own K_n, K_s, mu. Units K_n d_S."""
     n = pos.shape[0]
     i_all, j_all, d, dist, u = _pair_geometry(pos, radii, pairs, params)
     c = np.flatnonzero(u > 0)

@@ -47,4 +47,5 @@ class RelaxReport:
     newton_iterations: int = 0
 
     def as_dict(self) -> dict:
+        """The report's fields as a plain dict (for JSON)."""
         return asdict(self)
