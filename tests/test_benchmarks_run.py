@@ -24,6 +24,7 @@ BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
 SMOKE = {
     "animate_frame.py": ["--sizes", "60", "--frames", "2", "--repeats", "1", "--formats", "html"],
     "compression.py": ["--quick", "--no-numpy"],
+    "fire_ab.py": ["--against", "HEAD", "--n", "300", "--steps", "100", "--rounds", "2", "--repeats", "1"],
     "fire_loop.py": ["--n", "300", "--states", "2", "--repeats", "1"],
     "jamming_point.py": ["--quick"],
     "kernel_ab.py": ["--against", "HEAD", "--n", "300", "--repeats", "2"],
