@@ -4,8 +4,8 @@ Issue 22 rewrote FIRE as one driver over a kernel's step segment; this checks it
 scene: ``scenarios.dense(N, 0.86, seed=0, mu=mu)`` shrunk by 0.1 % (``scale_container(p, 0.999)``), saved
 once, then relaxed by ``jamkit.relax(q, kernel="numba", tol=1e-14, max_steps=STEPS, on_limit="flag")``
 (tol unreachable: every run takes exactly STEPS steps, rebuilds and stability bounds included; Newton
-never comes before its 3000 steps). Each round runs the old tree and the new one in fresh interpreters,
-alternating which goes first, each timing ``--repeats`` relaxations after an untimed one that compiles;
+never comes before its 3000 steps). Each round runs the old tree and the new one in fresh interpreters (each
+tree with its own numba cache, compiled from empty by its first run), alternating which goes first, each timing ``--repeats`` relaxations after an untimed one that compiles;
 the script prints the CPU-time medians in ns per step, their ratio new / old, and checks both trees took
 the same steps to the same final positions (the golden-run promise: bytes unchanged).
 
@@ -47,9 +47,13 @@ def _tree(rev: str, into: Path) -> Path:
     return into
 
 
-def _run(tree: Path, packing: Path, steps: int, repeats: int) -> dict:
+def _run(tree: Path, cache: Path, packing: Path, steps: int, repeats: int) -> dict:
+    # Each tree compiles into a numba cache of its own, from empty, in its first run: the frictional
+    # kernel's FMA contraction can fuse differently depending on what the process compiled before it
+    # (measured: the same source gives other last bits with a warm in-tree cache), so both trees must
+    # compile in the same context for their bytes to be comparable.
     env = dict(os.environ, PYTHONPATH=str(tree), OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1",
-               OMP_NUM_THREADS="1")
+               OMP_NUM_THREADS="1", NUMBA_CACHE_DIR=str(cache))
     out = subprocess.run([sys.executable, "-c", WORKER, str(packing), str(steps), str(repeats)], env=env,
                          check=True, capture_output=True, text=True, cwd=str(tree))
     return json.loads(out.stdout.strip().splitlines()[-1])
@@ -85,7 +89,8 @@ def main(argv=None) -> int:
             runs = {"old": [], "new": []}
             for k in range(a.rounds):
                 for side in (("old", "new") if k % 2 == 0 else ("new", "old")):
-                    runs[side].append(_run(old if side == "old" else ROOT, packing, a.steps, a.repeats))
+                    tree = old if side == "old" else ROOT
+                    runs[side].append(_run(tree, tmp / f"numba-{side}", packing, a.steps, a.repeats))
             med = {side: statistics.median(t for r in rs for t in r["times"]) for side, rs in runs.items()}
             steps = runs["new"][0]["steps"]
             same = all(r["steps"] == steps and r["digest"] == runs["new"][0]["digest"]

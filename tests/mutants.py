@@ -127,8 +127,8 @@ MUTANTS: tuple[Mutant, ...] = (
         Edit(NP, "        np.subtract.at(force[:, 0], k, fw * wx)  # a disk in a corner is listed once per wall\n"
                  "        np.subtract.at(force[:, 1], k, fw * wy)\n",
              "        force[k, 0] -= fw * wx\n        force[k, 1] -= fw * wy\n"),
-        Edit(NB, "                umax = u / (2.0 * rk)\n    return usq, usum, ncont, umax\n",
-             "                umax = u / (2.0 * rk)\n            break\n    return usq, usum, ncont, umax\n"),
+        Edit(NB, "                umax = u / (2.0 * rk)\n    return a, b, ncont, umax\n",
+             "                umax = u / (2.0 * rk)\n            break\n    return a, b, ncont, umax\n"),
     )),
     Mutant("pair_rotation_sign", "the spins enter the disk-disk slip with the wrong sign (both kernels)", (
         Edit(NP, "    ddx = dq[j, 0] - dq[i, 0] - rot * tx\n", "    ddx = dq[j, 0] - dq[i, 0] + rot * tx\n"),

@@ -1,5 +1,7 @@
 """The fast kernel: the same arithmetic as ``numpy_ref``, as compiled loops (``@njit(cache=True)``); and
-FIRE's inner loop compiled over them (:func:`fire_segment`, at the end of this module).
+FIRE's step segment compiled over them (:func:`fire_segment`, at the end of this module). Each rule is
+written once on this side: the disk-wall rule (:func:`_walls` over :func:`_wall_overlap`, shared by the
+frictionless and frictional kernels) and the stopping rule (:func:`stop_test`).
 
 Held equal to the reference by tests (forces and torques to 1e-12 relative). Loops accumulate in pair
 order, so results are deterministic; they differ from the reference's bincount sums only by round-off.
@@ -311,6 +313,16 @@ def _wall_contact(force, vel, dq, inv_r, radii, masses, k, u, wx, wy, zx, zy, kn
 
 
 @njit(cache=True, fastmath=_CONTRACT)
+def _walls_frictional(force, new_wall, pos, vel, dq, inv_r, radii, masses, wall_springs, params, xin, xit, damped,
+                      a, b, ncont, umax):
+    # The frictional kernel's walls (_walls with friction, FMA contraction on), a function of its own as the
+    # box's walls were before issue 22: the pair loop of _frictional compiles without the wall code inlined
+    # beside it. (Two inlined copies, one per boundary kind, measured 6-9 % slower per contact.)
+    return _walls(force, new_wall, pos, vel, dq, inv_r, radii, masses, wall_springs, params, xin, xit, damped,
+                  True, a, b, ncont, umax)
+
+
+@njit(cache=True, fastmath=_CONTRACT)
 def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, params):
     n = pos.shape[0]
     force = np.zeros((n, 3))
@@ -423,14 +435,19 @@ def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, param
         force[cur, 2] += ti_acc * inv_r[cur]
     energy = 0.5 * kn * usq + 0.5 * ks * zsq
     fsum = kn * usum
-    if kind == KIND_CIRCLE:  # the circle's sums continue the pairs' (the order of the kernel's first version)
-        energy, fsum, ncont, umax = _walls(force, new_wall, pos, vel, dq, inv_r, radii, masses, wall_springs, params,
-                                           xin, xit, damped, True, energy, fsum, ncont, umax)
-    elif kind == KIND_SEGMENTS:  # a box's start from zero and are added once
-        e, f, ncont, umax = _walls(force, new_wall, pos, vel, dq, inv_r, radii, masses, wall_springs, params,
-                                   xin, xit, damped, True, 0.0, 0.0, ncont, umax)
-        energy += e
-        fsum += f
+    if kind != KIND_PERIODIC:
+        # The circle's sums continue the pairs', a box's start from zero and are added once (the orders of
+        # the kernel's first version, kept bit for bit).
+        circle = kind == KIND_CIRCLE
+        e, f, ncont, umax = _walls_frictional(force, new_wall, pos, vel, dq, inv_r, radii, masses, wall_springs,
+                                              params, xin, xit, damped, energy if circle else 0.0,
+                                              fsum if circle else 0.0, ncont, umax)
+        if circle:
+            energy = e
+            fsum = f
+        else:
+            energy += e
+            fsum += f
     # A tuple of floats: cheaper to unpack in the Python loop than a small array.
     return force, new_springs, new_wall, (energy, fsum, float(ncont), umax)
 

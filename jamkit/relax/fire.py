@@ -122,18 +122,22 @@ class FireControl:
 
 @dataclass
 class _FireRun:
-    """What the driver works with besides the control vectors: the step limit, the guard, the Newton
-    spacing (steps between attempts; None without Newton) and the stopping rule as a function of
-    (max |F|^2, stats), the one :func:`jamkit.newton.newton_finish` stops by."""
+    """What the driver starts from: the step limit, the guard, the Newton spacing (steps between attempts;
+    None without Newton), the stopping rule as a function of (max |F|^2, stats) (the one
+    :func:`jamkit.newton.newton_finish` stops by), the control vectors, and the first state's forces and
+    stats."""
 
     limit: StepLimit
     guard: Guard
     spacing: int | None
     criterion: Callable
+    control: FireControl
+    force: np.ndarray
+    stats: KernelStats
 
 
-def _start(p: Packing, s: System, tol: float, max_steps: int, dt_max, check_dt: bool, newton: bool):
-    """(run, control, force, stats) of a FIRE run of ``p`` on ``s`` at its first state."""
+def _start(p: Packing, s: System, tol: float, max_steps: int, dt_max, check_dt: bool, newton: bool) -> _FireRun:
+    """The start of a FIRE run of ``p`` on ``s`` (see :class:`_FireRun`)."""
     limit = StepLimit(s, dt_max, C.FIRE_DT_MAX_FRICTIONAL if p.law.frictional else C.FIRE_DT_MAX, check_dt)
     if C.FIRE_DT0 * p.time_unit > limit.value:
         limit.resolve()  # a network so stiff that even the first step needs the sharp bound
@@ -149,7 +153,7 @@ def _start(p: Packing, s: System, tol: float, max_steps: int, dt_max, check_dt: 
                       energy_limit=guard.limit, overlap_limit=guard.u_limit, rebuild_d2=(0.5 * s.skin) ** 2,
                       max_steps=max_steps, next_newton=max_steps + 1 if spacing is None else spacing,
                       pending=limit.pending)
-    return _FireRun(limit, guard, spacing, criterion), ctl, force, stats
+    return _FireRun(limit, guard, spacing, criterion, ctl, force, stats)
 
 
 def _segment(s: System):
@@ -165,8 +169,8 @@ def fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool,
     :func:`jamkit.relax`, ``dt_max`` in units of t0 (None: the network's stable step), ``check_dt``
     as in :class:`~.steplimit.StepLimit`, ``newton`` enables the frictionless Newton finish."""
     s = System.for_relaxation(p, kernel)
-    run, ctl, force, stats = _start(p, s, tol, max_steps, dt_max, check_dt, newton)
-    limit, guard = run.limit, run.guard
+    run = _start(p, s, tol, max_steps, dt_max, check_dt, newton)
+    limit, guard, ctl, force, stats = run.limit, run.guard, run.control, run.force, run.stats
     segment = _segment(s)
     springs = np.ascontiguousarray(s.springs) if s.frictional else np.zeros((0, 2))
     wall_springs = np.ascontiguousarray(s.wall_springs) if s.frictional else np.zeros((0, 2))
