@@ -37,9 +37,9 @@ TABLE: dict[str, list[tuple[str, str]]] = {
         ("boundary", "the old address: re-exports jamkit.boundaries"),
         ("law packing", "the linear contact law (Eqs. 1-4); the immutable state"),
         ("surgery", "disks in and out of a packing, springs renumbered (pure functions of arrays)"),
-        ("kernels/ layout numpy_ref numba_fast",
-         "two force kernels, one signature (KernelStats), held equal; each also steps FIRE "
-         "(numba_fast compiled); layout: the params array both read"),
+        ("kernels/ numpy_ref numba_fast layout stopping",
+         "two force kernels, one signature (KernelStats), held equal, each with FIRE's step segment (Python / "
+         "compiled, bit for bit); the params and segment layouts; the stopping rule"),
         ("neighbors cells system stability", "pair lists, the stepping workspace, dt < 2/omega_max"),
     ],
     "measures": [
@@ -51,9 +51,9 @@ TABLE: dict[str, list[tuple[str, str]]] = {
          "a packing's picture as data (disks, force lines, legend); drawn on matplotlib axes"),
     ],
     "solvers": [
-        ("relax/ criterion steplimit fire damped lbfgs outcome floor",
-         "relax(): the methods as objects (Fire, Damped, LBFGS; METHODS registry), the stopping rule, the "
-         "stable step, one module per method; the Krylov floor of the linearised shrink"),
+        ("relax/ methods criterion steplimit fire damped lbfgs outcome floor",
+         "relax(): the methods as objects (Fire, Damped, LBFGS; the METHODS registry), the guard, the stable "
+         "step, one module per method (fire: the one FIRE driver); the Krylov floor of the linearised shrink"),
         ("newton dynamics", "Newton finish on the elastic energy; velocity Verlet"),
     ],
     "protocols and scenes": [

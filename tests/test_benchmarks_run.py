@@ -25,6 +25,7 @@ SMOKE = {
     "bandwidth.py": ["--sizes", "300", "--mb", "64", "--repeats", "3"],
     "animate_frame.py": ["--sizes", "60", "--frames", "2", "--repeats", "1", "--formats", "html"],
     "compression.py": ["--quick", "--no-numpy"],
+    "fire_ab.py": ["--against", "HEAD", "--n", "300", "--steps", "100", "--rounds", "2", "--repeats", "1"],
     "fire_loop.py": ["--n", "300", "--states", "2", "--repeats", "1"],
     "jamming_point.py": ["--quick"],
     "kernel_ab.py": ["--against", "HEAD", "--n", "300", "--repeats", "2"],
