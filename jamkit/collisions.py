@@ -428,8 +428,14 @@ class CollisionHandler:
         h = self._space._collision.get(self._types, {})
         return h[phase][0] if phase in h else None
 
-    begin = property(lambda self: self._get("begin"), lambda self, fn: self._set("begin", fn))
-    pre_solve = property(lambda self: self._get("pre_solve"), lambda self, fn: self._set("pre_solve", fn))
-    post_solve = property(lambda self: self._get("post_solve"), lambda self, fn: self._set("post_solve", fn))
-    separate = property(lambda self: self._get("separate"), lambda self, fn: self._set("separate", fn))
+    begin = property(lambda self: self._get("begin"), lambda self, fn: self._set("begin", fn),
+                     doc="f(arbiter, space, data) when two shapes of these types start touching (overlap u > 0).")
+    pre_solve = property(lambda self: self._get("pre_solve"), lambda self, fn: self._set("pre_solve", fn),
+                         doc="f(arbiter, space, data) before a step acts on a touching pair; a pre_solve that declines "
+                             "(returns False) switches that contact off "
+                             "for the step (soft contacts only).")
+    post_solve = property(lambda self: self._get("post_solve"), lambda self, fn: self._set("post_solve", fn),
+                          doc="f(arbiter, space, data) after every step while the two shapes touch.")
+    separate = property(lambda self: self._get("separate"), lambda self, fn: self._set("separate", fn),
+                        doc="f(arbiter, space, data) when the two shapes stop touching (or one is removed).")
 

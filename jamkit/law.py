@@ -93,6 +93,7 @@ class LinearContact:
 
     @property
     def ks(self) -> float:
+        """Tangential stiffness K_s = ks_ratio K_n (force per length, Eq. 3)."""
         return self.ks_ratio * self.kn
 
     @property
@@ -102,6 +103,7 @@ class LinearContact:
 
     @property
     def damped(self) -> bool:
+        """True when either contact dashpot is on (normal or tangential damping > 0)."""
         return self.normal_damping > 0.0 or self.tangential_damping > 0.0
 
     @classmethod

@@ -223,6 +223,7 @@ class Packing:
     # --- derived quantities -------------------------------------------------------------------
     @property
     def n(self) -> int:
+        """The number of disks N."""
         return int(self.radii.shape[0])
 
     @property
