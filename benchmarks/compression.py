@@ -74,7 +74,7 @@ _kinds, _base, _jamming, _steps = (importlib.import_module(f"jamkit.protocols.{m
 _steplimit = importlib.import_module("jamkit.relax.steplimit")
 _driver, _store = (importlib.import_module(f"jamkit.runs.{m}") for m in ("driver", "store"))
 _system = importlib.import_module("jamkit.system")
-_jio = importlib.import_module("jamkit.io")
+_jfiles, _jnpz = (importlib.import_module(f"jamkit.io.{m}") for m in ("files", "npz"))
 from jamkit.runs import RunParams, run_compression  # noqa: E402
 
 OUT = _machine.OUT
@@ -152,8 +152,8 @@ class _Instrumented:
         for mod in (_store, _driver):
             self._patch(mod, "save_packing", s.wrap("io_packings", mod.save_packing, inside="io_checkpoint"))
         # Inside every write: the fsync of the atomic write and the zlib compression of the .npz.
-        self._patch(_jio.os, "fsync", s.wrap("io_fsync", _jio.os.fsync))
-        self._patch(_jio, "savez_deflated", s.wrap("io_npz_zlib", _jio.savez_deflated))
+        self._patch(_jfiles.os, "fsync", s.wrap("io_fsync", _jfiles.os.fsync))
+        self._patch(_jnpz, "savez_deflated", s.wrap("io_npz_zlib", _jnpz.savez_deflated))
         self._patch(_driver, "compress", phase("compression", _driver.compress))
         self._patch(_driver, "refine_jamming", phase("jamming", _driver.refine_jamming))
         self._patch(_system.System, "rebuild", s.wrap("rebuild", _system.System.rebuild))
