@@ -23,6 +23,7 @@ from jamkit.boundary import BOUNDARIES
 from jamkit.cli import build_parser, main
 from jamkit.errors import InputError, RunDirectoryError
 from jamkit.io import EXPORT_FORMATS, READ_FORMATS
+from jamkit.io.xyz import POS_COLUMNS
 from jamkit.kernels import KERNELS, get_kernel
 from jamkit.law import LinearContact
 from jamkit.protocols import PROTOCOLS
@@ -49,6 +50,7 @@ REGISTRIES = {"boundary": tuple(BOUNDARIES), "method": METHODS, "kernel": KERNEL
 #: Options whose choices come from a registry other than the one their dest names.
 UNREGISTERED = {
     ("export", "format"): EXPORT_FORMATS,  # jamkit.io's writers, not its readers (READ_FORMATS)
+    ("export", "pos_columns"): POS_COLUMNS,  # the XYZ writer's own table of pos widths
 }
 
 

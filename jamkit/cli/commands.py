@@ -128,14 +128,16 @@ def cmd_export(a) -> int:
     """``jamkit export``: a packing as extended XYZ or LAMMPS data, or a run directory as a trajectory."""
     from ..io import export_run, load_packing, write_lammps_data, write_xyz
 
+    if a.format == "lammps" and a.pos_columns != 3:
+        raise InputError("--pos-columns applies to --format xyz only; LAMMPS files always have x, y and z.")
     if Path(a.packing).is_dir():
-        frames = export_run(a.packing, a.out, format=a.format, forces=not a.no_forces)
+        frames = export_run(a.packing, a.out, format=a.format, forces=not a.no_forces, pos_columns=a.pos_columns)
         kind = "extended XYZ" if a.format == "xyz" else "LAMMPS dump"
         print(f"wrote {a.out}: {frames} states of {a.packing} as a {kind} trajectory")
         return 0
     p = load_packing(a.packing, format=a.input_format)
     if a.format == "xyz":
-        write_xyz(p, a.out, forces=not a.no_forces)
+        write_xyz(p, a.out, forces=not a.no_forces, pos_columns=a.pos_columns)
     else:
         write_lammps_data(p, a.out)
     print(f"wrote {a.out}")

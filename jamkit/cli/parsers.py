@@ -305,6 +305,7 @@ def add_lab(sub) -> argparse.ArgumentParser:
 def add_export(sub) -> argparse.ArgumentParser:
     """``jamkit export``: a packing or a whole run to extended XYZ or LAMMPS."""
     from ..io import EXPORT_FORMATS
+    from ..io.xyz import POS_COLUMNS
 
     s = command(sub, "export", "export a packing to extended XYZ (OVITO, ASE) or a LAMMPS data file, "
                                "or a whole run directory as a trajectory")
@@ -316,6 +317,9 @@ def add_export(sub) -> argparse.ArgumentParser:
     s.add_argument("--out", required=True, type=output_file, metavar="FILE", help="file to write")
     s.add_argument("--no-forces", action="store_true", dest="no_forces",
                    help="leave out the XYZ force column (net contact force per disk, units K_n d_S)")
+    s.add_argument("--pos-columns", type=int, choices=POS_COLUMNS, default=3, dest="pos_columns",
+                   help="XYZ pos columns: 3 = x, y, z = 0 (ASE's 2D slab; default), 2 = x, y only (the form "
+                        "OVITO marks as a 2D cell; ASE cannot read it)")
     add_format_option(s, "--input-format")
     return s
 

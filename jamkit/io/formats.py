@@ -82,16 +82,19 @@ def load_packing(path: str | os.PathLike, format: str | None = None,
 
 
 def export_run(rundir: str | os.PathLike, path: str | os.PathLike, format: str = "xyz",
-               forces: bool = True) -> int:
+               forces: bool = True, *, pos_columns: int = 3) -> int:
     """Write every saved state of a run directory as one trajectory: a multi-frame extended XYZ
-    (``format="xyz"``; each frame's comment carries ``state=INDEX rho_v=...``) or a LAMMPS text dump
-    (``format="lammps"``, timestep = state index). Returns the number of frames."""
+    (``format="xyz"``; each frame's comment carries ``state=INDEX rho_v=...``; ``pos_columns`` as in
+    :func:`~jamkit.io.xyz.write_xyz`) or a LAMMPS text dump (``format="lammps"``, timestep = state index).
+    Returns the number of frames."""
+    if format == "lammps" and pos_columns != 3:
+        raise InputError("pos_columns applies to extended XYZ only; a LAMMPS dump always has x, y and z.")
     files = run_states(rundir)
     packings = [load_packing(f) for f in files]
     index = [int(f.stem.split("_")[1]) for f in files]
     if format == "xyz":
         infos = [{"state": str(i), "rho_v": repr(p.rho_v)} for i, p in zip(index, packings)]
-        return write_xyz_trajectory(packings, path, forces=forces, infos=infos)
+        return write_xyz_trajectory(packings, path, forces=forces, infos=infos, pos_columns=pos_columns)
     if format == "lammps":
         return write_lammps_dump(packings, path, timesteps=index)
     raise InputError(f"unknown trajectory format {format!r}; expected one of {', '.join(EXPORT_FORMATS)}.")
