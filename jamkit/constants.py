@@ -181,6 +181,14 @@ NEWTON_SHIFT = 1e-12
 #: these Hessians; 1e-8 leaves seven orders for ill-conditioning and still catches a pivot breakdown, whose
 #: error is of order one.
 NEWTON_SOLVE_RESIDUAL = 1e-8
+#: When a Newton finish is tried (Fire(newton_trigger=...)): "schedule", after newton_spacing(N) FIRE steps
+#: below NEWTON_SWITCH (the default); "settled", once the contact count (walls included) has stayed the
+#: same for NEWTON_SETTLED_STEPS kicks in a row and the force ratio is below NEWTON_SETTLED_SWITCH. After a
+#: failed settled attempt the count starts again from 0 and the K it must reach doubles, so a Newton that
+#: keeps failing is tried at most log2(steps / K) times (benchmarks/newton_trigger.py, benchmarks/README.md).
+NEWTON_TRIGGERS = ("schedule", "settled")
+NEWTON_SETTLED_STEPS = 100
+NEWTON_SETTLED_SWITCH = 1e-4
 FIRE_N_MIN = 5
 FIRE_F_INC = 1.1
 FIRE_F_DEC = 0.5

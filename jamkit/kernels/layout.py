@@ -15,7 +15,8 @@ KIND_CIRCLE, KIND_PERIODIC, KIND_SEGMENTS = KERNEL_CIRCLE, KERNEL_PERIODIC, KERN
 # --- FIRE's step segment (numpy_ref.fire_segment, numba_fast.fire_segment) --------------------------
 #: Event codes: why a segment handed the run back to the driver (jamkit.relax.fire). STOP: the stopping rule
 #: holds after a kick; LIMIT: the step limit; NEWTON: a Newton finish is due (step >= next_newton and
-#: residual <= NEWTON_SWITCH); PENDING: the step wants to grow past dt_max while the sharp stability bound
+#: residual <= NEWTON_SWITCH; with the settled trigger, the contact count unchanged for K steps and residual
+#: <= NEWTON_SETTLED_SWITCH); PENDING: the step wants to grow past dt_max while the sharp stability bound
 #: is pending; REBUILD: the disks moved half a skin since the last pair list; GUARD: the blow-up guard's
 #: cheap test failed (energy or overlap above its limit, or NaN).
 STOP, LIMIT, NEWTON, PENDING, REBUILD, GUARD = range(6)
@@ -26,12 +27,15 @@ ENTRY_TOP, ENTRY_AFTER_KICK, ENTRY_AFTER_RESOLVE, ENTRY_AFTER_FORCES = range(4)
 #: Slots of the float control vector ``ctl`` (read and written by a segment): the step dt, the mixing
 #: alpha, the largest step dt_max (absolute time), tol, the force floor (K_n d_S), NEWTON_SWITCH, the
 #: guard's energy and overlap limits, the rebuild threshold (skin / 2)^2 and FIRE's FIRE_F_INC, FIRE_F_DEC,
-#: FIRE_ALPHA0, FIRE_F_ALPHA (jamkit.constants).
+#: FIRE_ALPHA0, FIRE_F_ALPHA (jamkit.constants); then the settled trigger's ratio NEWTON_SETTLED_SWITCH.
 (C_DT, C_ALPHA, C_DT_MAX, C_TOL, C_FLOOR, C_SWITCH, C_E_LIMIT, C_U_LIMIT, C_REBUILD_D2, C_F_INC, C_F_DEC,
- C_ALPHA0, C_F_ALPHA, C_SIZE) = range(14)
+ C_ALPHA0, C_F_ALPHA, C_SETTLED_SWITCH, C_SIZE) = range(15)
 #: Slots of the integer control vector ``ictl``: the step, FIRE's count of downhill steps npos, max_steps,
-#: the step of the next Newton attempt, the pending flag (0/1), the entry point, FIRE_N_MIN.
-I_STEP, I_NPOS, I_MAX_STEPS, I_NEXT_NEWTON, I_PENDING, I_ENTRY, I_N_MIN, I_SIZE = range(8)
+#: the step of the next Newton attempt, the pending flag (0/1), the entry point, FIRE_N_MIN; then the settled
+#: trigger's K (steps the contact count must stay unchanged; 0: the newton_spacing schedule instead), the
+#: steps since the contact count last changed, and that count.
+(I_STEP, I_NPOS, I_MAX_STEPS, I_NEXT_NEWTON, I_PENDING, I_ENTRY, I_N_MIN, I_SETTLE_K, I_STABLE, I_LAST_NCONT,
+ I_SIZE) = range(11)
 #: Slots of ``carry`` (written by a segment, read back at ENTRY_AFTER_KICK): the last kick's power F.v,
 #: |v|^2, |F|^2 and its largest squared residual force.
 K_POWER, K_V2, K_F2, K_MAX_F2, K_SIZE = range(5)

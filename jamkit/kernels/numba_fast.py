@@ -25,6 +25,7 @@ from .layout import (  # noqa: F401  (the event codes and entry points, re-expor
     C_F_INC,
     C_FLOOR,
     C_REBUILD_D2,
+    C_SETTLED_SWITCH,
     C_SWITCH,
     C_TOL,
     C_U_LIMIT,
@@ -34,11 +35,14 @@ from .layout import (  # noqa: F401  (the event codes and entry points, re-expor
     ENTRY_TOP,
     GUARD,
     I_ENTRY,
+    I_LAST_NCONT,
     I_MAX_STEPS,
     I_N_MIN,
     I_NEXT_NEWTON,
     I_NPOS,
     I_PENDING,
+    I_SETTLE_K,
+    I_STABLE,
     I_STEP,
     K_F2,
     K_MAX_F2,
@@ -607,7 +611,14 @@ def fire_segment(pos, vel, dq, disp, inv_mass, radii, masses, pairs, params, spr
             if step == ictl[I_MAX_STEPS]:
                 code = LIMIT
                 break
-            if step >= ictl[I_NEXT_NEWTON] and ratio <= ctl[C_SWITCH]:
+            if ictl[I_SETTLE_K] > 0:  # the settled trigger: the contact count unchanged for K kicks, and close
+                nc = np.int64(ncont)
+                ictl[I_STABLE] = ictl[I_STABLE] + 1 if nc == ictl[I_LAST_NCONT] else 0
+                ictl[I_LAST_NCONT] = nc
+                due = ictl[I_STABLE] >= ictl[I_SETTLE_K] and ratio <= ctl[C_SETTLED_SWITCH]
+            else:
+                due = step >= ictl[I_NEXT_NEWTON] and ratio <= ctl[C_SWITCH]
+            if due:
                 code = NEWTON
                 break
         else:

@@ -25,6 +25,7 @@ from .layout import (
     C_F_INC,
     C_FLOOR,
     C_REBUILD_D2,
+    C_SETTLED_SWITCH,
     C_SWITCH,
     C_TOL,
     C_U_LIMIT,
@@ -33,11 +34,14 @@ from .layout import (
     ENTRY_TOP,
     GUARD,
     I_ENTRY,
+    I_LAST_NCONT,
     I_MAX_STEPS,
     I_N_MIN,
     I_NEXT_NEWTON,
     I_NPOS,
     I_PENDING,
+    I_SETTLE_K,
+    I_STABLE,
     I_STEP,
     K_F2,
     K_MAX_F2,
@@ -319,7 +323,14 @@ def fire_segment(pos, vel, dq, disp, inv_mass, radii, masses, pairs, params, spr
             if step == max_steps:
                 code = LIMIT
                 break
-            if step >= next_newton and res.ratio <= switch:
+            if ictl[I_SETTLE_K] > 0:  # the settled trigger: the contact count unchanged for K kicks, and close
+                ncont = int(stats[2])
+                ictl[I_STABLE] = ictl[I_STABLE] + 1 if ncont == ictl[I_LAST_NCONT] else 0
+                ictl[I_LAST_NCONT] = ncont
+                due = ictl[I_STABLE] >= ictl[I_SETTLE_K] and res.ratio <= ctl[C_SETTLED_SWITCH]
+            else:
+                due = step >= next_newton and res.ratio <= switch
+            if due:
                 code = NEWTON
                 break
         else:

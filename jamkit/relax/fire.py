@@ -104,6 +104,9 @@ class FireControl:
     pending = _Slot("ictl", L.I_PENDING, bool)
     entry = _Slot("ictl", L.I_ENTRY, int)
     n_min = _Slot("ictl", L.I_N_MIN, int)
+    settle_k = _Slot("ictl", L.I_SETTLE_K, int)
+    stable = _Slot("ictl", L.I_STABLE, int)
+    settled_switch = _Slot("ctl", L.C_SETTLED_SWITCH, float)
     max_f2 = _Slot("carry", L.K_MAX_F2, float)
 
     def __init__(self, *, dt: float, dt_max: float, tol: float, floor: float, energy_limit: float,
@@ -163,13 +166,19 @@ def _segment(s: System):
     return functools.partial(numpy_ref.fire_segment, ops=s.kernel)
 
 
-def fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool, newton: bool) -> MethodOutcome:
+def fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool, newton: bool,
+         trigger: str = "schedule") -> MethodOutcome:
     """Relax ``p`` with FIRE until :func:`~.criterion.stop_reason` holds or ``max_steps`` pass: the one
     driver over the kernel's step segment (the module docstring). ``tol`` (dimensionless) as in
     :func:`jamkit.relax`, ``dt_max`` in units of t0 (None: the network's stable step), ``check_dt``
-    as in :class:`~.steplimit.StepLimit`, ``newton`` enables the frictionless Newton finish."""
+    as in :class:`~.steplimit.StepLimit`, ``newton`` enables the frictionless Newton finish and
+    ``trigger`` (one of NEWTON_TRIGGERS) says when it is tried: "schedule", every :func:`newton_spacing`
+    steps below NEWTON_SWITCH; "settled", once the contact count has not changed for NEWTON_SETTLED_STEPS
+    kicks and the force ratio is <= NEWTON_SETTLED_SWITCH (after a failed attempt: twice as many kicks)."""
     s = System.for_relaxation(p, kernel)
     run = _start(p, s, tol, max_steps, dt_max, check_dt, newton)
+    if trigger == "settled" and run.spacing is not None:
+        run.control.settle_k, run.control.settled_switch = C.NEWTON_SETTLED_STEPS, C.NEWTON_SETTLED_SWITCH
     limit, guard, ctl, force, stats = run.limit, run.guard, run.control, run.force, run.stats
     segment = _segment(s)
     springs = np.ascontiguousarray(s.springs) if s.frictional else np.zeros((0, 2))
@@ -198,6 +207,7 @@ def fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool,
                 reason = finish.reason
                 break
             ctl.entry = L.ENTRY_AFTER_KICK  # the attempt restored the state (velocities too): carry on
+            ctl.stable, ctl.settle_k = 0, 2 * ctl.settle_k  # settled trigger: twice the quiet kicks (0 stays off)
         elif code == L.PENDING:  # the cheap bound binds: ask the network for its own
             ctl.dt_max, guard.bound = limit.resolve(), limit.bound
             ctl.pending = limit.pending

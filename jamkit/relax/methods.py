@@ -15,6 +15,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from ..constants import NEWTON_TRIGGERS
 from ..errors import InputError
 from ..packing import Packing
 from .damped import DAMPINGS, damped
@@ -57,6 +58,9 @@ class Fire(RelaxMethod):
     ``check_dt``: with ``dt_max`` given, check it against 2/omega_max before the run; with the default,
     take the step from the current network's bound, re-evaluated at every pair-list rebuild
     (:class:`~jamkit.relax.steplimit.StepLimit`); False: the default cap, unchecked.
+    ``newton_trigger``: when the Newton finish is tried, one of NEWTON_TRIGGERS: 'schedule' (above) or
+    'settled' (the contact count unchanged for NEWTON_SETTLED_STEPS steps and the force ratio at most
+    NEWTON_SETTLED_SWITCH; :func:`~jamkit.relax.fire.fire`).
 
     >>> Fire().newton, Fire(newton=False, dt_max=0.3).dt_max
     (True, 0.3)
@@ -65,16 +69,20 @@ class Fire(RelaxMethod):
     newton: bool = True
     dt_max: float | None = None
     check_dt: bool = True
+    newton_trigger: str = "schedule"
     name: ClassVar[str] = "fire"
 
     def __post_init__(self):
         _flag("newton", self.newton)
+        if self.newton_trigger not in NEWTON_TRIGGERS:
+            raise InputError(f"newton_trigger must be one of {', '.join(NEWTON_TRIGGERS)}, "
+                             f"got {self.newton_trigger!r}.")
         _flag("check_dt", self.check_dt)
         checked_dt(self.dt_max)
 
     def run(self, packing: Packing, tol: float, kernel: str | None, max_steps: int) -> MethodOutcome:
         """FIRE on ``packing`` (see :meth:`RelaxMethod.run`)."""
-        return fire(packing, tol, kernel, max_steps, self.dt_max, self.check_dt, self.newton)
+        return fire(packing, tol, kernel, max_steps, self.dt_max, self.check_dt, self.newton, self.newton_trigger)
 
 
 @dataclass(frozen=True)
@@ -164,7 +172,7 @@ def with_options(method: RelaxMethod, **options) -> RelaxMethod:
     """``method`` with ``options`` replaced (validated again); InputError for an option it does not have.
 
     >>> with_options(Fire(), check_dt=False)
-    Fire(newton=True, dt_max=None, check_dt=False)
+    Fire(newton=True, dt_max=None, check_dt=False, newton_trigger='schedule')
     """
     _refuse_foreign(type(method), options)
     return replace(method, **options) if options else method
