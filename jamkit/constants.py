@@ -188,7 +188,7 @@ NEWTON_SOLVE_RESIDUAL = 1e-8
 #: keeps failing is tried at most log2(steps / K) times (benchmarks/newton_trigger.py, benchmarks/README.md).
 NEWTON_TRIGGERS = ("schedule", "settled")
 NEWTON_SETTLED_STEPS = 100
-NEWTON_SETTLED_SWITCH = 1e-4
+NEWTON_SETTLED_SWITCH = 1e-5
 FIRE_N_MIN = 5
 FIRE_F_INC = 1.1
 FIRE_F_DEC = 0.5
