@@ -189,6 +189,14 @@ NEWTON_SOLVE_RESIDUAL = 1e-8
 NEWTON_TRIGGERS = ("schedule", "settled")
 NEWTON_SETTLED_STEPS = 100
 NEWTON_SETTLED_SWITCH = 1e-5
+#: Who factors the Newton system (jamkit.newton.newton_direction): "superlu" (SciPy, the default) or
+#: "cholmod" (the extra jamkit[cholmod], scikit-sparse; SuperLU where it is not installed or its step is
+#: refused). CHOLMOD factors H + NEWTON_CHOLMOD_SHIFT max(diag H) I (~6e-9 K_n here: far below the soft
+#: modes, ~P* K_n, above the rotation's |curvature| ~1e-12 K_n) and refines NEWTON_REFINE_STEPS times.
+NEWTON_FACTORS = ("superlu", "cholmod")
+NEWTON_FACTOR = "superlu"
+NEWTON_CHOLMOD_SHIFT = 1e-9
+NEWTON_REFINE_STEPS = 4
 FIRE_N_MIN = 5
 FIRE_F_INC = 1.1
 FIRE_F_DEC = 0.5

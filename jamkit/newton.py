@@ -28,7 +28,12 @@ from scipy.sparse.linalg import splu, spsolve
 
 from . import constants as C
 
-__all__ = ["elastic_hessian", "newton_finish", "newton_direction", "NewtonOutcome"]
+try:  # the optional extra jamkit[cholmod]: scikit-sparse, built on the system's SuiteSparse
+    from sksparse import cholmod as _cholmod
+except ImportError:
+    _cholmod = None
+
+__all__ = ["elastic_hessian", "newton_finish", "newton_direction", "cholmod_available", "NewtonOutcome"]
 
 
 class NewtonOutcome(NamedTuple):
@@ -128,17 +133,65 @@ def _symmetric_lu(H):
     return splu(H, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
 
 
-def newton_direction(H, force: np.ndarray) -> np.ndarray:
-    """The Newton step dx (N, 2) solving H dx = F for the symmetric Hessian ``H`` (2N, 2N, CSC).
+def cholmod_available() -> bool:
+    """True when CHOLMOD (scikit-sparse, ``pip install jamkit[cholmod]``) imports."""
+    return _cholmod is not None
 
-    SuperLU in symmetric mode (minimum degree on H + H^T, pivots taken on the diagonal) factors the
-    Hessian 1.6-1.9x faster than its general COLAMD path at N = 2000-20000, to the same residual
-    (~1e-15); it factors P H P^T, the disks relabelled by :func:`_scrambled_dofs`, which the minimum
-    degree orders fast whatever the disks' order. Diagonal pivots have no stability threshold: a tiny
-    pivot of an indefinite H can grow the error without bound, so the step is checked by its residual
-    (one product with H) and where that exceeds NEWTON_SOLVE_RESIDUAL |F|, or the factorisation fails,
-    the general solver (partial pivoting) gives the step instead."""
-    b = force.ravel()
+
+def _cholmod_factor(H):
+    """CHOLMOD's factor of H + sigma I, sigma = NEWTON_CHOLMOD_SHIFT max(diag H) (units K_n); raises
+    CholmodError where CHOLMOD refuses the matrix (not positive definite even so)."""
+    sigma = C.NEWTON_CHOLMOD_SHIFT * float(np.max(H.diagonal(), initial=0.0))
+    return _cholmod.cholesky(sp.csc_matrix(H), beta=sigma), sigma
+
+
+def _soft_modes(fac, H, r: np.ndarray, sigma: float) -> np.ndarray:
+    """Orthonormal columns (2N, m <= 3) spanning H's modes of curvature |mu| <= sigma (the rotation in the
+    wall, the box's translations) seen from the residual ``r``: two steps of subspace iteration with the
+    factor, then Rayleigh-Ritz."""
+    block = np.column_stack([r, np.random.default_rng(0).standard_normal((r.size, 2))])
+    for _ in range(2):
+        block, _ = np.linalg.qr(fac.solve_A(block))
+    theta, w = np.linalg.eigh(block.T @ (H @ block))
+    return block @ w[:, np.abs(theta) <= sigma]
+
+
+def _cholmod_step(H, b: np.ndarray) -> np.ndarray | None:
+    """dx (2N,) with H dx = b by CHOLMOD, or None where SuperLU must take the step.
+
+    Near equilibrium H is not positive definite: the rigid rotation in the wall has a curvature of about
+    -3.5e-12 K_n (N = 2000, max |F| / fbar = 1e-4; benchmarks/README.md), below the NEWTON_SHIFT in H,
+    and a plain Cholesky is refused. So factor H + sigma I, refine NEWTON_REFINE_STEPS times to H's own
+    step (each refinement gains ~sigma / lambda_min), and accept where |H dx - b| <=
+    NEWTON_SOLVE_RESIDUAL |b|, or that off H's soft modes (curvature |mu| <= sigma), the step's round-off
+    component along them removed (a rigid motion: it moves no contact). None where CHOLMOD refuses H or
+    the check fails."""
+    try:
+        fac, sigma = _cholmod_factor(H)
+    except _cholmod.CholmodError:
+        return None
+    dx = fac.solve_A(b)
+    bnorm = float(np.linalg.norm(b))
+    for _ in range(C.NEWTON_REFINE_STEPS):
+        r = b - H @ dx
+        if not np.linalg.norm(r) > 1e-14 * bnorm:
+            break
+        dx = dx + fac.solve_A(r)
+    r = b - H @ dx
+    if np.linalg.norm(r) <= C.NEWTON_SOLVE_RESIDUAL * bnorm:
+        return dx
+    if not np.all(np.isfinite(r)):
+        return None
+    v = _soft_modes(fac, H, r, sigma)
+    dx = dx - v @ (v.T @ dx)
+    r = b - H @ dx
+    r = r - v @ (v.T @ r)
+    return dx if v.shape[1] and np.linalg.norm(r) <= C.NEWTON_SOLVE_RESIDUAL * bnorm else None
+
+
+def _superlu_step(H, b: np.ndarray) -> np.ndarray:
+    """dx (2N,) with H dx = b by SuperLU in symmetric mode on the relabelled H (:func:`_scrambled_dofs`),
+    or by the general solver (partial pivoting) where that fails or misses NEWTON_SOLVE_RESIDUAL |b|."""
     d = _scrambled_dofs(b.size)
     try:
         dx = np.empty_like(b)
@@ -147,7 +200,24 @@ def newton_direction(H, force: np.ndarray) -> np.ndarray:
         dx = None
     if dx is None or not np.linalg.norm(H @ dx - b) <= C.NEWTON_SOLVE_RESIDUAL * np.linalg.norm(b):
         dx = spsolve(H, b)  # (the comparison is False for a non-finite step too)
-    return dx.reshape(-1, 2)
+    return dx
+
+
+def newton_direction(H, force: np.ndarray) -> np.ndarray:
+    """The Newton step dx (N, 2) solving H dx = F for the symmetric Hessian ``H`` (2N, 2N, CSC).
+
+    With NEWTON_FACTOR = 'cholmod' and CHOLMOD installed (:func:`cholmod_available`), CHOLMOD's step
+    (:func:`_cholmod_step`) where it is accepted; otherwise, and by default (NEWTON_FACTOR = 'superlu'):
+    SuperLU in symmetric mode (minimum degree on H + H^T, pivots taken on the diagonal) factors the
+    Hessian 1.6-1.9x faster than its general COLAMD path at N = 2000-20000, to the same residual
+    (~1e-15); it factors P H P^T, the disks relabelled by :func:`_scrambled_dofs`, which the minimum
+    degree orders fast whatever the disks' order. Diagonal pivots have no stability threshold: a tiny
+    pivot of an indefinite H can grow the error without bound, so the step is checked by its residual
+    (one product with H) and where that exceeds NEWTON_SOLVE_RESIDUAL |F|, or the factorisation fails,
+    the general solver (partial pivoting) gives the step instead."""
+    b = force.ravel()
+    dx = _cholmod_step(H, b) if (C.NEWTON_FACTOR == "cholmod" and _cholmod is not None) else None
+    return (_superlu_step(H, b) if dx is None else dx).reshape(-1, 2)
 
 
 def newton_finish(s, criterion, max_iter: int = C.NEWTON_MAX_ITER):
