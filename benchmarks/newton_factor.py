@@ -4,11 +4,11 @@ For each N and state of a chain of 0.1 % shrinks from ``scale.py``'s cached stat
 rho_V = 0.85 (built once at a new N; each link relaxed by the default FIRE), the shrunk state relaxed by
 FIRE alone (no Newton) to max |F| / fbar <= 1e-4, where the issue measured Newton to
 finish in 1-2 iterations (``--start-tol`` sets it). At that state, for CHOLMOD's step
-(``benchmarks/_cholmod.py``: not part of jamkit, see benchmarks/README.md) and jamkit's own SuperLU step
+(jamkit.newton's, NEWTON_FACTOR = 'cholmod', via ``benchmarks/_cholmod.py``) and jamkit's SuperLU step
 (:func:`jamkit.newton.newton_direction`):
 
-- factorisation: CHOLMOD's analyse + factor of H + sigma I (``sksparse_minimal``; see
-  ``benchmarks/_cholmod.py``), SuperLU's symmetric-mode factorisation of the relabelled Hessian
+- factorisation: CHOLMOD's analyse + factor of H + sigma I (scikit-sparse, the extra ``jamkit[cholmod]``),
+  SuperLU's symmetric-mode factorisation of the relabelled Hessian
   (the relabelling included), medians of ``--repeats`` (CPU seconds: the machine is shared); and
   whether CHOLMOD's refined step passes its residual check (else the step is SuperLU's, after CHOLMOD's
   cost);
@@ -18,7 +18,7 @@ finish in 1-2 iterations (``--start-tol`` sets it). At that state, for CHOLMOD's
   (Hessian assembly, factorisations, the line search's force evaluations), once per solver, with the
   iterations it took and the ratio it reached.
 
-    pip install sksparse_minimal                              # CHOLMOD (the script says so without it)
+    pip install -e ".[cholmod]"                               # CHOLMOD (the script says so without it)
     python benchmarks/newton_factor.py                        # N = 2000, 18000, 3 states each
     python benchmarks/newton_factor.py --big                  # and one state at N = 98000 (minutes)
     python benchmarks/newton_factor.py --sizes 300 --states 1 --repeats 1     # the smoke size
@@ -71,22 +71,6 @@ def _superlu_factor(H):
     return newton._symmetric_lu(H[d][:, d].tocsc())
 
 
-class _Only:
-    """A context in which jamkit's Newton finish takes its steps from ``solver``: 'cholmod'
-    (:func:`_cholmod.direction`, SuperLU where CHOLMOD's step is not taken) or 'superlu' (jamkit's own)."""
-
-    def __init__(self, solver: str):
-        self.solver = solver
-
-    def __enter__(self):
-        if self.solver == "cholmod":
-            newton.newton_direction = _cholmod.direction
-        return self
-
-    def __exit__(self, *exc):
-        newton.newton_direction = _cholmod.newton_direction_superlu
-
-
 def measure(n: int, state: int, begin, repeats: int, start_tol: float) -> dict:
     t = time.process_time()
     q, rep = jamkit.relax(begin, tol=start_tol, newton=False)
@@ -97,16 +81,15 @@ def measure(n: int, state: int, begin, repeats: int, start_tol: float) -> dict:
     b = force.ravel()
     row = dict(n=n, state=state, fire_steps_to_start=rep.steps, fire_s=fire_s, nnz=int(H.nnz))
     try:
-        row["cholmod_supernodal"] = bool(_cholmod.factor(H)._solver.is_super())
         row["factor_cholmod_s"] = _median_time(lambda: _cholmod.factor(H), repeats)
-    except ValueError:  # refused: not positive definite even with the shift
-        row["cholmod_supernodal"], row["factor_cholmod_s"] = None, float("nan")
+    except _cholmod.refused():  # not positive definite even with the shift
+        row["factor_cholmod_s"] = float("nan")
     row["factor_superlu_s"] = _median_time(lambda: _superlu_factor(H), repeats)
     cholmod_ok = _cholmod.step(H, b) is not None  # its own check, off the soft modes
     row["cholmod_step_taken"] = cholmod_ok
     steps = {}
     for solver in ("cholmod", "superlu"):
-        with _Only(solver):
+        with _cholmod.only(solver):
             row[f"step_{solver}_s"] = _median_time(lambda: newton.newton_direction(H, force), repeats)
             steps[solver] = newton.newton_direction(H, force)
             s2 = System(q)
@@ -121,8 +104,7 @@ def measure(n: int, state: int, begin, repeats: int, start_tol: float) -> dict:
                                    np.max(np.abs(steps["superlu"])))
     row["residual_cholmod"] = float(np.linalg.norm(H @ steps["cholmod"].ravel() - b) / np.linalg.norm(b))
     print(f"  N={n} state {state}: FIRE to {start_tol:g} in {rep.steps} steps ({fire_s:.1f} s); H nnz {H.nnz}; factor CHOLMOD "
-          f"{row['factor_cholmod_s'] * 1e3:.1f} ms ({'supernodal' if row['cholmod_supernodal'] else 'simplicial'}; "
-          f"its step {'taken' if cholmod_ok else 'refused'}), "
+          f"{row['factor_cholmod_s'] * 1e3:.1f} ms (its step {'taken' if cholmod_ok else 'refused'}), "
           f"SuperLU {row['factor_superlu_s'] * 1e3:.1f} ms; finish CHOLMOD {row['finish_cholmod_s']:.2f} s "
           f"({row['finish_cholmod_iterations']} it, {row['finish_cholmod_reason']}), SuperLU "
           f"{row['finish_superlu_s']:.2f} s ({row['finish_superlu_iterations']} it, {row['finish_superlu_reason']}); "
@@ -159,8 +141,8 @@ def main() -> None:
     a = ap.parse_args()
     sizes = a.sizes + ([98000] if a.big else [])
     info = _machine.print_machine()
-    if _cholmod.SparseCholesky is None:
-        print("sksparse_minimal is not installed (pip install sksparse_minimal): no CHOLMOD to compare with SuperLU")
+    if not _cholmod.AVAILABLE:
+        print("scikit-sparse is not installed (pip install -e '.[cholmod]'): no CHOLMOD to compare with SuperLU")
         return
     print(f"0.1 % shrink from rho_V {scale.RHO_V}, mu = 0, FIRE alone to {a.start_tol:g}, then Newton to {TOL:g}; "
           f"medians of {a.repeats}; the machine is shared with 5 other engineers this session: compare the "

@@ -32,6 +32,7 @@ SMOKE = {
     "kernels.py": ["--quick", "--sizes", "300"],
     "memory_per_disk.py": ["2000"],
     "newton_factor.py": ["--sizes", "300", "--states", "1", "--repeats", "1"],
+    "newton_trigger.py": ["--smoke"],
     "pairlist.py": ["--repeats", "1"],
     "periodic_isostatic.py": ["--n", "64", "--seeds", "1"],
     "predictor.py": ["--n", "300", "--seeds", "1", "--links", "2"],
