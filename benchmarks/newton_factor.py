@@ -145,7 +145,7 @@ def main() -> None:
         print("scikit-sparse is not installed (pip install -e '.[cholmod]'): no CHOLMOD to compare with SuperLU")
         return
     print(f"0.1 % shrink from rho_V {scale.RHO_V}, mu = 0, FIRE alone to {a.start_tol:g}, then Newton to {TOL:g}; "
-          f"medians of {a.repeats}; the machine is shared with 5 other engineers this session: compare the "
+          f"medians of {a.repeats}; the machine is shared with 3 other engineers this session: compare the "
           f"ratios (one run), not the seconds", flush=True)
     rows = []
     for n in sizes:
