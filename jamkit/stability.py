@@ -37,8 +37,10 @@ def _pair_normals(p: Packing, positions: np.ndarray, pairs: np.ndarray) -> tuple
     return d[:, 0] / dist, d[:, 1] / dist
 
 
-def _stiffness_of(p: Packing, positions: np.ndarray, pairs: np.ndarray, skin: float) -> sp.csr_matrix:
-    """W for the disks of ``p`` at ``positions`` over the listed ``pairs`` (and wall contacts within skin)."""
+def _stiffness_of(p: Packing, positions: np.ndarray, pairs: np.ndarray, skin: float,
+                  masses: np.ndarray | None = None) -> sp.csr_matrix:
+    """W for the disks of ``p`` at ``positions`` over the listed ``pairs`` (and wall contacts within skin),
+    weighted by ``masses`` (N,; None: the packing's, pi r^2; the rotational column by 2 / m either way)."""
     n, dof = p.n, 3 if p.law.frictional else 2
     i, j = pairs[:, 0], pairs[:, 1]
     nx, ny = _pair_normals(p, positions, pairs)
@@ -52,7 +54,7 @@ def _stiffness_of(p: Packing, positions: np.ndarray, pairs: np.ndarray, skin: fl
                 cols.append(b_idx[c])
                 vals.append(k * b_val[a] * b_val[c])
     kn, ks = p.law.kn, p.law.ks
-    m = p.masses
+    m = p.masses if masses is None else masses
     w = np.repeat(1.0 / np.sqrt(m), dof)
     if dof == 3:
         w[2::3] = np.sqrt(2.0 / m)
@@ -97,7 +99,8 @@ def _gershgorin_rows(pairs, masses):
     return as_i + as_j
 
 
-def block_gershgorin_omega(p: Packing, positions: np.ndarray, pairs: np.ndarray, skin: float = SKIN) -> float:
+def block_gershgorin_omega(p: Packing, positions: np.ndarray, pairs: np.ndarray, skin: float = SKIN,
+                           masses: np.ndarray | None = None) -> float:
     """An upper bound of omega_max that holds for *any* normals of the listed pairs (1/time), in O(M).
 
     Block Gershgorin (Feingold & Varga 1962) on W with one (dof x dof) block per disk: lambda_max(W) <=
@@ -106,8 +109,9 @@ def block_gershgorin_omega(p: Packing, positions: np.ndarray, pairs: np.ndarray,
     rotational column weighs 2/m_i); so ||W_ij|| <= (k_n + 3 k_s)/sqrt(m_i m_j) and ||W_ii|| <= sum over
     i's pairs of (k_n + 3 k_s)/m_i, plus (k_nw + 3 k_sw)/m_i for a disk within ``skin`` of the wall. No
     normal enters, so the bound stays valid while the pair list does: disks may move and turn their
-    contacts until the next rebuild."""
-    m = p.masses
+    contacts until the next rebuild. ``masses`` (N,): the inertia the integrator uses (None: the packing's
+    pi r^2; FIRE's scaled masses, :func:`jamkit.system.scaled_masses`), the rotational column 2 / m."""
+    m = p.masses if masses is None else masses
     law = p.law
     kt = 3.0 * law.ks if law.frictional else 0.0
     row = (law.kn + kt) * _gershgorin_rows(np.ascontiguousarray(pairs), m)
@@ -119,7 +123,8 @@ def block_gershgorin_omega(p: Packing, positions: np.ndarray, pairs: np.ndarray,
     return math.sqrt(float(row.max(initial=0.0)))
 
 
-def diagonal_block_omega(p: Packing, positions: np.ndarray, pairs: np.ndarray, skin: float = SKIN) -> float:
+def diagonal_block_omega(p: Packing, positions: np.ndarray, pairs: np.ndarray, skin: float = SKIN,
+                         masses: np.ndarray | None = None) -> float:
     """An upper bound of omega_max of the network listed in ``pairs`` at ``positions`` (1/time), in O(M).
 
     W = sum over springs of k b b^T; a pair spring's row b has a part b_i on disk i and b_j on disk j, a
@@ -131,15 +136,17 @@ def diagonal_block_omega(p: Packing, positions: np.ndarray, pairs: np.ndarray, s
     eigenvalue solve (benchmarks/scale.py). Like the solve it holds for the normals at ``positions``.
 
     Rows (mass-weighted as in :func:`_stiffness_of`): normal (n) on each disk; tangential (t, sqrt 2) on
-    disk i and (t, -sqrt 2) on disk j, t = (-n_y, n_x), the rotational column weighing sqrt(2 / m)."""
-    return _block_omega(_add_wall_blocks(p, positions, skin, _pair_blocks_numpy(p, positions, pairs)),
+    disk i and (t, -sqrt 2) on disk j, t = (-n_y, n_x), the rotational column weighing sqrt(2 / m);
+    ``masses`` as in :func:`block_gershgorin_omega`."""
+    m = p.masses if masses is None else masses
+    return _block_omega(_add_wall_blocks(p, positions, skin, _pair_blocks_numpy(p, positions, pairs, m), m),
                         p.law.frictional)
 
 
-def _pair_blocks_numpy(p: Packing, positions: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+def _pair_blocks_numpy(p: Packing, positions: np.ndarray, pairs: np.ndarray, m: np.ndarray) -> np.ndarray:
     """The pair part of the per-disk blocks, (N, 6): xx, xy, yy, x-rot, y-rot, rot-rot of 2 W_ii^pairs
     (the last three zero when frictionless). The readable form of the compiled :func:`_pair_blocks`."""
-    n, m, law = p.n, p.masses, p.law
+    n, law = p.n, p.law
     i, j = pairs[:, 0], pairs[:, 1]
     nx, ny = _pair_normals(p, positions, pairs)
     both = np.concatenate([i, j])
@@ -162,14 +169,16 @@ def _pair_blocks_numpy(p: Packing, positions: np.ndarray, pairs: np.ndarray) -> 
     return blocks
 
 
-def _add_wall_blocks(p: Packing, positions: np.ndarray, skin: float, blocks: np.ndarray) -> np.ndarray:
-    """``blocks`` (N, 6) plus W_ii^wall of the disks within ``skin`` of the wall: normal row w (k_nw),
-    with friction the tangential row (t_w, sqrt 2) (k_sw), t_w = (-w_y, w_x); in place, returned."""
+def _add_wall_blocks(p: Packing, positions: np.ndarray, skin: float, blocks: np.ndarray,
+                     masses: np.ndarray) -> np.ndarray:
+    """``blocks`` (N, 6) plus W_ii^wall (weighted by ``masses``) of the disks within ``skin`` of the wall:
+    normal row w (k_nw), with friction the tangential row (t_w, sqrt 2) (k_sw), t_w = (-w_y, w_x); in place,
+    returned."""
     law, bnd = p.law, p.boundary
     wall = bnd.wall_contacts(positions, p.radii, skin)
     if wall.index.size:
         wk, (wx, wy) = wall.index, wall.normal.T
-        knw = bnd.wall_law(law).kn / p.masses[wk]
+        knw = bnd.wall_law(law).kn / masses[wk]
         add = np.add.at  # a disk in a box's corner is listed once per wall: its two blocks add up
         add(blocks[:, 0], wk, knw * wx * wx)
         add(blocks[:, 1], wk, knw * wx * wy)
@@ -236,16 +245,18 @@ def _pair_blocks(pos, pairs, masses, kn, ks, frictional, periodic, side):
     return out
 
 
-def diagonal_block_omega_fast(p: Packing, positions: np.ndarray, pairs: np.ndarray, skin: float = SKIN) -> float:
+def diagonal_block_omega_fast(p: Packing, positions: np.ndarray, pairs: np.ndarray, skin: float = SKIN,
+                              masses: np.ndarray | None = None) -> float:
     """:func:`diagonal_block_omega` with its pair sums compiled (:func:`_pair_blocks`): the same bound to
     round-off (tests/test_time_step_bound.py holds the two together and this one against dense
     eigenvalue solves), 5-10x faster; what the time-step check runs."""
     law, bnd = p.law, p.boundary
+    m = p.masses if masses is None else np.ascontiguousarray(masses, dtype=float)
     periodic = bnd.period is not None
     blocks = _pair_blocks(np.ascontiguousarray(positions, dtype=float), np.ascontiguousarray(pairs),
-                          p.masses, float(law.kn), float(law.ks), bool(law.frictional), periodic,
+                          m, float(law.kn), float(law.ks), bool(law.frictional), periodic,
                           float(bnd.period) if periodic else 0.0)
-    return _block_omega(_add_wall_blocks(p, positions, skin, blocks), law.frictional)
+    return _block_omega(_add_wall_blocks(p, positions, skin, blocks, m), law.frictional)
 
 
 def _largest_eigenvalue_3x3(a: np.ndarray) -> np.ndarray:
@@ -284,28 +295,31 @@ def omega_max(p: Packing, skin: float = SKIN, exact: bool = True) -> float:
     return _omega(_stiffness(p, skin), exact)
 
 
-def stable_bound(p: Packing, positions: np.ndarray, pairs: np.ndarray, clear: float, skin: float = SKIN) -> float:
+def stable_bound(p: Packing, positions: np.ndarray, pairs: np.ndarray, clear: float, skin: float = SKIN,
+                 masses: np.ndarray | None = None) -> float:
     """The bound 2 / omega_max (absolute time) of the network listed in ``pairs`` at ``positions``.
 
     The per-disk block bound first (:func:`diagonal_block_omega_fast`, O(M)): its omega is an upper bound of
     omega_max, so 2 / omega_block is a certified lower bound of the true one; when that already reaches
     ``clear`` (the step the caller wants to take) it is returned without building W or solving.
     Otherwise the largest eigenvalue is computed. A caller taking min(its step, a fraction of the result)
-    takes the same step either way whenever the result clears it, so the short cut changes no trajectory."""
-    block = diagonal_block_omega_fast(p, positions, pairs, skin)
+    takes the same step either way whenever the result clears it, so the short cut changes no trajectory.
+    ``masses`` (N,): the integrator's inertia (None: the packing's pi r^2), as in :func:`block_gershgorin_omega`."""
+    block = diagonal_block_omega_fast(p, positions, pairs, skin, masses)
     if block == 0.0:
         return math.inf
     if 2.0 / block >= clear:
         return 2.0 / block
-    om = _omega(_stiffness_of(p, positions, pairs, skin), exact=True)
+    om = _omega(_stiffness_of(p, positions, pairs, skin, masses), exact=True)
     return 2.0 / om if om > 0 else math.inf
 
 
-def check_time_step(p: Packing, dt: float, skin: float = SKIN) -> float:
+def check_time_step(p: Packing, dt: float, skin: float = SKIN, masses: np.ndarray | None = None) -> float:
     """Raise :class:`InstabilityError` if ``dt`` >= 2 / omega_max; return the bound 2 / omega_max
-    (the per-disk block lower bound of it when that already clears ``dt``)."""
+    (the per-disk block lower bound of it when that already clears ``dt``); ``masses`` as in
+    :func:`stable_bound`."""
     bound = stable_bound(p, p.positions, verlet_pairs(p.positions, p.radii, p.boundary, skin),
-                         math.nextafter(dt, math.inf), skin)
+                         math.nextafter(dt, math.inf), skin, masses)
     if dt >= bound:
         t0 = p.time_unit
         raise InstabilityError(

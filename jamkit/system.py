@@ -13,6 +13,11 @@ array of the System matches, and :meth:`System.to_packing` returns the packing's
 done once, at construction: within one quasi-static relaxation disks move a fraction of a diameter, so
 the order stays local. :meth:`System.for_relaxation` reorders from REORDER_MIN_N disks up, where it
 pays (see :data:`jamkit.constants.REORDER_MIN_N`).
+
+**Mass scaling.** With ``mass_scaling`` the inertia the integrator divides by (``inv_mass``) is not the
+disks' own but :func:`scaled_masses`, refreshed at every rebuild: each disk's mass proportional to the
+stiffness of its listed contacts, so that every disk's own frequency sqrt(k_i / m_i) is the same. Only a
+relaxation's path (FIRE's inertia is free) may use it: the forces' dashpots keep the true ``masses``.
 """
 
 from __future__ import annotations
@@ -27,13 +32,61 @@ from .neighbors import carry_springs, verlet_pairs
 from .packing import Packing
 
 
+def contact_stiffness(packing: Packing, positions: np.ndarray, pairs: np.ndarray, skin: float) -> np.ndarray:
+    """Per disk, the summed stiffness of its listed contacts (N,), units K_n:
+    k_i = sum over the pairs of ``pairs`` that hold i of (K_n + K_s) + sum over the walls within ``skin`` of
+    i of (K_nw + K_sw), the tangential terms with friction only, and at least the stiffness of one contact,
+    K_n (+ K_s), for a disk with none (a rattler). The listed pairs are the potential contacts, the same
+    network the stable step is computed for (:mod:`jamkit.stability`).
+
+    >>> from jamkit import scenarios
+    >>> p = scenarios.dense(20, 0.86, seed=0)
+    >>> k = contact_stiffness(p, p.positions, verlet_pairs(p.positions, p.radii, p.boundary, SKIN), SKIN)
+    >>> bool(k.min() >= p.law.kn), k.shape
+    (True, (20,))
+    """
+    law, n = packing.law, packing.n
+    one = law.kn + (law.ks if law.frictional else 0.0)
+    k = one * np.bincount(np.asarray(pairs).ravel(), minlength=n).astype(float)
+    wall = packing.boundary.wall_contacts(positions, packing.radii, skin).index
+    if wall.size:
+        knw = packing.boundary.wall_law(law).kn
+        np.add.at(k, wall, knw * (1.0 + (law.ks_ratio if law.frictional else 0.0)))  # a box corner: two walls
+    return np.maximum(k, one)
+
+
+def scaled_masses(stiffness: np.ndarray, masses: np.ndarray) -> np.ndarray:
+    """FIRE's scaled masses (N,), units of mass (pi r^2 with areal density 1): m'_i = k_i / omega_ref^2 with
+    omega_ref^2 = max_j k_j / m_j, so that every disk's own frequency sqrt(k_i / m'_i) is omega_ref, the
+    highest own frequency of the true masses ``masses``: the stiffest disk keeps its mass, every other
+    disk gets lighter (m'_i <= m_i), and the network's stable step 2 / omega_max stays of the same size
+    while the slow disks (big ones, few contacts) catch up. ``stiffness``: :func:`contact_stiffness`.
+    The rotational inertia scales with it (I'_i = m'_i r_i^2 / 2).
+
+    >>> scaled_masses(np.array([2.0, 4.0, 1.0]), np.array([1.0, 1.0, 2.0])).tolist()
+    [0.5, 1.0, 0.25]
+    """
+    omega_ref2 = float(np.max(stiffness / masses))
+    return stiffness / omega_ref2
+
+
+def _inverse_inertia(masses: np.ndarray, frictional: bool) -> np.ndarray:
+    """(N, dof) columns 1/m, 1/m (and 2/m with spins): the rotational column in translational units,
+    d(omega r)/dt = r tau / I = (tau / r) * r^2 / I = (tau / r) * 2 / m."""
+    inv_m = 1.0 / masses
+    cols = [inv_m, inv_m] + ([2.0 * inv_m] if frictional else [])
+    return np.ascontiguousarray(np.column_stack(cols))
+
+
 class System:
     """The arrays one relaxation or dynamics run steps in place (see the module docstring): ``pos`` (N, 2),
     generalised ``vel`` and ``dq`` (N, dof), ``disp`` (N, 2) since the last pair list, ``inv_mass``
-    (N, dof), the Verlet list ``pairs`` (M, 2) with its ``skin`` (d_S), the tangential ``springs`` (M, 2)
-    and ``wall_springs`` with friction, and the force ``kernel``. Units: d_S, t0, K_n."""
+    (N, dof) of the ``inertia`` (N,; the disks' ``masses``, or with ``mass_scaling`` :func:`scaled_masses`
+    refreshed at every rebuild), the Verlet list ``pairs`` (M, 2) with its ``skin`` (d_S), the tangential
+    ``springs`` (M, 2) and ``wall_springs`` with friction, and the force ``kernel``. Units: d_S, t0, K_n."""
 
-    def __init__(self, packing: Packing, kernel: str | None = None, skin: float = SKIN, reorder: bool = False):
+    def __init__(self, packing: Packing, kernel: str | None = None, skin: float = SKIN, reorder: bool = False,
+                 mass_scaling: bool = False):
         self.order = None
         if reorder:
             self.order = morton_order(packing.positions, 2.0 * float(packing.radii.max()) + skin)
@@ -49,10 +102,9 @@ class System:
         self.masses = packing.masses
         n = packing.n
         self.pos = np.array(packing.positions, dtype=float)
-        inv_m = 1.0 / self.masses
-        # Rotational column: d(omega r)/dt = r tau / I = (tau / r) * r^2 / I = (tau / r) * 2 / m.
-        cols = [inv_m, inv_m] + ([2.0 * inv_m] if self.frictional else [])
-        self.inv_mass = np.ascontiguousarray(np.column_stack(cols))
+        self.mass_scaling = bool(mass_scaling)
+        self.inertia = self.masses
+        self.inv_mass = _inverse_inertia(self.masses, self.frictional)
         self.vel = np.zeros((n, self.dof))
         if packing.velocities is not None:
             self.vel[:, :2] = packing.velocities
@@ -62,20 +114,29 @@ class System:
         self.disp = np.zeros((n, 2))
         self.pairs = verlet_pairs(self.pos, self.radii, self.boundary, skin)
         self.n_rebuilds = 0
+        self._scale_inertia()
         if self.frictional:
             self.springs = carry_springs(packing.spring_pairs, packing.spring_vectors, self.pairs, n)
             self.wall_springs = np.array(packing.wall_springs, dtype=float)
         self.use_vel = packing.law.damped
 
     @classmethod
-    def for_relaxation(cls, packing: Packing, kernel: str | None = None) -> "System":
-        """The System a relaxation steps: ``packing`` at rest, in Morton order from REORDER_MIN_N disks."""
-        return cls(packing.at_rest(), kernel, reorder=packing.n >= REORDER_MIN_N)
+    def for_relaxation(cls, packing: Packing, kernel: str | None = None, mass_scaling: bool = False) -> "System":
+        """The System a relaxation steps: ``packing`` at rest, in Morton order from REORDER_MIN_N disks, with
+        FIRE's scaled masses if ``mass_scaling``."""
+        return cls(packing.at_rest(), kernel, reorder=packing.n >= REORDER_MIN_N, mass_scaling=mass_scaling)
+
+    def _scale_inertia(self) -> None:
+        """With mass scaling, ``inertia`` and ``inv_mass`` (in place) from the current pair list."""
+        if self.mass_scaling:
+            self.inertia = scaled_masses(contact_stiffness(self.packing, self.pos, self.pairs, self.skin),
+                                         self.masses)
+            self.inv_mass[:] = _inverse_inertia(self.inertia, self.frictional)
 
     # --- pair list ----------------------------------------------------------------------------
     def rebuild(self) -> None:
         """New Verlet pair list at the current positions (wrapped into a periodic cell), the springs
-        carried over to it, ``disp`` zeroed."""
+        carried over to it, ``disp`` zeroed, the scaled masses (with mass scaling) refreshed."""
         self.pos[:] = self.boundary.wrap(self.pos)  # into the periodic cell (a no-op for walls)
         new = verlet_pairs(self.pos, self.radii, self.boundary, self.skin)
         if self.frictional:
@@ -83,6 +144,7 @@ class System:
         self.pairs = new
         self.disp[:] = 0.0
         self.n_rebuilds += 1
+        self._scale_inertia()
 
     def maybe_rebuild(self, max_disp2: float) -> None:
         """Rebuild when the largest squared displacement since the last list exceeds (skin / 2)^2 (d_S^2)."""

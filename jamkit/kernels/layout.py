@@ -26,12 +26,17 @@ ENTRY_TOP, ENTRY_AFTER_KICK, ENTRY_AFTER_RESOLVE, ENTRY_AFTER_FORCES = range(4)
 #: Slots of the float control vector ``ctl`` (read and written by a segment): the step dt, the mixing
 #: alpha, the largest step dt_max (absolute time), tol, the force floor (K_n d_S), NEWTON_SWITCH, the
 #: guard's energy and overlap limits, the rebuild threshold (skin / 2)^2 and FIRE's FIRE_F_INC, FIRE_F_DEC,
-#: FIRE_ALPHA0, FIRE_F_ALPHA (jamkit.constants).
+#: FIRE_ALPHA0, FIRE_F_ALPHA (jamkit.constants); the smallest step an uphill step may shrink to, dt_min
+#: (absolute time; 0 for FIRE, FIRE 2.0's 0.02 dt0).
 (C_DT, C_ALPHA, C_DT_MAX, C_TOL, C_FLOOR, C_SWITCH, C_E_LIMIT, C_U_LIMIT, C_REBUILD_D2, C_F_INC, C_F_DEC,
- C_ALPHA0, C_F_ALPHA, C_SIZE) = range(14)
+ C_ALPHA0, C_F_ALPHA, C_DT_MIN, C_SIZE) = range(15)
 #: Slots of the integer control vector ``ictl``: the step, FIRE's count of downhill steps npos, max_steps,
-#: the step of the next Newton attempt, the pending flag (0/1), the entry point, FIRE_N_MIN.
-I_STEP, I_NPOS, I_MAX_STEPS, I_NEXT_NEWTON, I_PENDING, I_ENTRY, I_N_MIN, I_SIZE = range(8)
+#: the step of the next Newton attempt, the pending flag (0/1), the entry point, FIRE_N_MIN; FIRE 2.0's
+#: half step back on an uphill step (0/1), its delay (steps from the start during which an uphill step
+#: neither shrinks dt nor restarts alpha; 0 for FIRE) and the count of half steps back taken (each one
+#: force evaluation more than the step count says).
+I_STEP, I_NPOS, I_MAX_STEPS, I_NEXT_NEWTON, I_PENDING, I_ENTRY, I_N_MIN, I_BACKSTEP, I_DELAY, I_N_BACK, I_SIZE = (
+    range(11))
 #: Slots of ``carry`` (written by a segment, read back at ENTRY_AFTER_KICK): the last kick's power F.v,
 #: |v|^2, |F|^2 and its largest squared residual force.
 K_POWER, K_V2, K_F2, K_MAX_F2, K_SIZE = range(5)

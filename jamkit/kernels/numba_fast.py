@@ -19,6 +19,7 @@ from .layout import (  # noqa: F401  (the event codes and entry points, re-expor
     C_ALPHA0,
     C_DT,
     C_DT_MAX,
+    C_DT_MIN,
     C_E_LIMIT,
     C_F_ALPHA,
     C_F_DEC,
@@ -33,8 +34,11 @@ from .layout import (  # noqa: F401  (the event codes and entry points, re-expor
     ENTRY_AFTER_RESOLVE,
     ENTRY_TOP,
     GUARD,
+    I_BACKSTEP,
+    I_DELAY,
     I_ENTRY,
     I_MAX_STEPS,
+    I_N_BACK,
     I_N_MIN,
     I_NEXT_NEWTON,
     I_NPOS,
@@ -570,6 +574,33 @@ def stop_test(max_f2, fsum, ncont, tol, floor):
 
 
 @njit(cache=True)
+def _half_step_back(pos, vel, dq, disp, force, inv_mass, dt):
+    """FIRE 2.0's half step back, compiled: the operations of :func:`jamkit.kernels.numpy_ref.half_step_back`
+    (x -= dt v / 2, v = vel - dt F / m; on ``pos``, ``disp`` and written to ``dq``) in the same order, element
+    by element. Return whether anything moved."""
+    n, dof = vel.shape
+    h = -0.5 * dt
+    moved = False
+    for k in range(n):
+        for c in range(dof):
+            b = (vel[k, c] - dt * force[k, c] * inv_mass[k, c]) * h
+            dq[k, c] = b
+            if b != 0.0:
+                moved = True
+    if moved:
+        for k in range(n):
+            for c in range(2):
+                pos[k, c] += dq[k, c]
+                disp[k, c] += dq[k, c]
+    return moved
+
+
+def half_step_back(pos, vel, dq, disp, force, inv_mass, dt):
+    """FIRE 2.0's half step back on an uphill step (see :func:`_half_step_back`); return whether it moved."""
+    return _half_step_back(pos, vel, dq, disp, force, inv_mass, dt)
+
+
+@njit(cache=True)
 def fire_segment(pos, vel, dq, disp, inv_mass, radii, masses, pairs, params, springs, wall_springs,
                  frictional, use_vel, force, stats, ctl, ictl, carry):
     """Run FIRE steps until an event; return (code, force, springs, wall_springs, stats) of the state the
@@ -628,9 +659,19 @@ def fire_segment(pos, vel, dq, disp, inv_mass, radii, masses, pairs, params, spr
                     dt = min(dt, dt_max)
                 alpha *= ctl[C_F_ALPHA]
         else:
+            if ictl[I_BACKSTEP] != 0 and _half_step_back(pos, vel, dq, disp, force, inv_mass, dt):
+                ictl[I_N_BACK] += 1
+                if frictional:  # the springs read the move back as their increment dq
+                    force, springs, wall_springs, st = _frictional(pos, vel, dq, radii, masses, pairs, springs,
+                                                                   wall_springs, params)
+                else:
+                    force, st = _frictionless(pos, vel, use_vel, radii, masses, pairs, params)
+                energy, fsum, ncont, umax = st
             npos = 0
-            alpha = ctl[C_ALPHA0]
-            dt *= ctl[C_F_DEC]
+            if step >= ictl[I_DELAY]:
+                alpha = ctl[C_ALPHA0]
+                if dt * ctl[C_F_DEC] >= ctl[C_DT_MIN]:
+                    dt *= ctl[C_F_DEC]
             vel[:] = 0.0
             _, v2, f2, _, _ = _kick(vel, force, inv_mass, dt)
         entry = ENTRY_TOP

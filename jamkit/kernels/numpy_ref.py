@@ -19,6 +19,7 @@ from .layout import (
     C_ALPHA0,
     C_DT,
     C_DT_MAX,
+    C_DT_MIN,
     C_E_LIMIT,
     C_F_ALPHA,
     C_F_DEC,
@@ -32,8 +33,11 @@ from .layout import (
     ENTRY_AFTER_RESOLVE,
     ENTRY_TOP,
     GUARD,
+    I_BACKSTEP,
+    I_DELAY,
     I_ENTRY,
     I_MAX_STEPS,
+    I_N_BACK,
     I_N_MIN,
     I_NEXT_NEWTON,
     I_NPOS,
@@ -270,6 +274,22 @@ def mix_drift(pos, vel, force, c_v, c_f, dt, dq, disp):
     return float(np.max(disp[:, 0] ** 2 + disp[:, 1] ** 2))
 
 
+def half_step_back(pos, vel, dq, disp, force, inv_mass, dt):
+    """FIRE 2.0's half step back on an uphill step (Guénolé et al. 2020, Algorithm 2): x -= dt v / 2 with v
+    = vel - dt F / m the velocity of the last drift (``vel`` holds it after this step's kick), in place on
+    ``pos`` and ``disp`` (N, 2) and written to ``dq`` (N, dof; with friction the increment the springs read
+    next, so that they follow the move back, the rotational column included). Units d_S, t0. Return
+    whether anything moved (False from rest). :func:`jamkit.kernels.numba_fast.half_step_back` is its
+    compiled twin, the same operations in the same order."""
+    back = (vel - dt * force * inv_mass) * (-0.5 * dt)
+    dq[:] = back
+    if not np.any(back != 0.0):
+        return False
+    pos += back[:, :2]
+    disp += back[:, :2]
+    return True
+
+
 def fire_segment(pos, vel, dq, disp, inv_mass, radii, masses, pairs, params, springs, wall_springs,
                  frictional, use_vel, force, stats, ctl, ictl, carry, ops=None):
     """Run FIRE steps (Bitzek et al., PRL 97, 170201 (2006)) until an event; return (code, force,
@@ -338,9 +358,20 @@ def fire_segment(pos, vel, dq, disp, inv_mass, radii, masses, pairs, params, spr
                     dt = min(dt, dt_max)
                 alpha *= f_alpha
         else:
-            # Uphill: stop, shrink the step, restart the mixing; then take the MD step from rest.
-            npos, alpha = 0, alpha0
-            dt *= f_dec
+            # Uphill: (FIRE 2.0: the half step back, forces there), stop, shrink the step and restart the
+            # mixing (FIRE 2.0: not within its delay, not below dt_min); then take the MD step from rest.
+            if ictl[I_BACKSTEP] != 0 and half_step_back(pos, vel, dq, disp, force, inv_mass, dt):
+                ictl[I_N_BACK] += 1
+                if frictional:  # the springs read the move back as their increment dq
+                    force, springs, wall_springs, stats = k.frictional_forces(pos, vel, dq, radii, masses, pairs,
+                                                                              springs, wall_springs, params)
+                else:
+                    force, stats = k.frictionless_forces(pos, damp_vel, radii, masses, pairs, params)
+            npos = 0
+            if step >= ictl[I_DELAY]:
+                alpha = alpha0
+                if dt * f_dec >= float(ctl[C_DT_MIN]):
+                    dt *= f_dec
             vel[:] = 0.0
             _, v2, f2, _, _ = k.kick(vel, force, inv_mass, dt)
         entry = ENTRY_TOP

@@ -33,6 +33,7 @@ from ..system import System
 from .criterion import Guard, force_floor, residual, stop_reason
 from .outcome import MethodOutcome
 from .steplimit import StepLimit
+from .variants import VARIANTS, FireVariant
 
 __all__ = ["fire", "newton_spacing", "FireControl"]
 
@@ -97,6 +98,7 @@ class FireControl:
     f_dec = _Slot("ctl", L.C_F_DEC, float)
     alpha0 = _Slot("ctl", L.C_ALPHA0, float)
     f_alpha = _Slot("ctl", L.C_F_ALPHA, float)
+    dt_min = _Slot("ctl", L.C_DT_MIN, float)
     step = _Slot("ictl", L.I_STEP, int)
     npos = _Slot("ictl", L.I_NPOS, int)
     max_steps = _Slot("ictl", L.I_MAX_STEPS, int)
@@ -104,20 +106,25 @@ class FireControl:
     pending = _Slot("ictl", L.I_PENDING, bool)
     entry = _Slot("ictl", L.I_ENTRY, int)
     n_min = _Slot("ictl", L.I_N_MIN, int)
+    backstep = _Slot("ictl", L.I_BACKSTEP, bool)
+    delay = _Slot("ictl", L.I_DELAY, int)
+    n_back = _Slot("ictl", L.I_N_BACK, int)
     max_f2 = _Slot("carry", L.K_MAX_F2, float)
 
     def __init__(self, *, dt: float, dt_max: float, tol: float, floor: float, energy_limit: float,
                  overlap_limit: float, rebuild_d2: float, max_steps: int, next_newton: int, pending: bool,
-                 switch: float | None = None):
+                 switch: float | None = None, variant: FireVariant = VARIANTS["fire"]):
         self.ctl = np.zeros(L.C_SIZE)
         self.ictl = np.zeros(L.I_SIZE, dtype=np.int64)
         self.carry = np.zeros(L.K_SIZE)
+        v = variant  # FIRE's constants and uphill rule (jamkit.relax.variants); dt_min relative to the first dt
         self.dt, self.alpha, self.dt_max, self.tol, self.floor, self.switch = (
-            dt, C.FIRE_ALPHA0, dt_max, tol, floor, C.NEWTON_SWITCH if switch is None else switch)
+            dt, v.alpha0, dt_max, tol, floor, C.NEWTON_SWITCH if switch is None else switch)
         self.energy_limit, self.overlap_limit, self.rebuild_d2 = energy_limit, overlap_limit, rebuild_d2
-        self.f_inc, self.f_dec, self.alpha0, self.f_alpha = C.FIRE_F_INC, C.FIRE_F_DEC, C.FIRE_ALPHA0, C.FIRE_F_ALPHA
+        self.f_inc, self.f_dec, self.alpha0, self.f_alpha = v.f_inc, v.f_dec, v.alpha0, v.f_alpha
         self.max_steps, self.next_newton, self.pending = max_steps, next_newton, pending
-        self.entry, self.n_min = L.ENTRY_TOP, C.FIRE_N_MIN
+        self.entry, self.n_min = L.ENTRY_TOP, v.n_min
+        self.dt_min, self.backstep, self.delay = v.dt_min_ratio * dt, v.backstep, v.delay
 
 
 @dataclass
@@ -136,8 +143,10 @@ class _FireRun:
     stats: KernelStats
 
 
-def _start(p: Packing, s: System, tol: float, max_steps: int, dt_max, check_dt: bool, newton: bool) -> _FireRun:
-    """The start of a FIRE run of ``p`` on ``s`` (see :class:`_FireRun`)."""
+def _start(p: Packing, s: System, tol: float, max_steps: int, dt_max, check_dt: bool, newton: bool,
+           variant: FireVariant = VARIANTS["fire"]) -> _FireRun:
+    """The start of a FIRE run of ``p`` on ``s`` (see :class:`_FireRun`) with the ``variant``'s constants;
+    the step limit is the one of ``s``'s inertia (its scaled masses with mass scaling)."""
     limit = StepLimit(s, dt_max, C.FIRE_DT_MAX_FRICTIONAL if p.law.frictional else C.FIRE_DT_MAX, check_dt)
     if C.FIRE_DT0 * p.time_unit > limit.value:
         limit.resolve()  # a network so stiff that even the first step needs the sharp bound
@@ -152,7 +161,7 @@ def _start(p: Packing, s: System, tol: float, max_steps: int, dt_max, check_dt: 
     ctl = FireControl(dt=min(C.FIRE_DT0 * p.time_unit, limit.value), dt_max=limit.value, tol=tol, floor=floor,
                       energy_limit=guard.limit, overlap_limit=guard.u_limit, rebuild_d2=(0.5 * s.skin) ** 2,
                       max_steps=max_steps, next_newton=max_steps + 1 if spacing is None else spacing,
-                      pending=limit.pending)
+                      pending=limit.pending, variant=variant)
     return _FireRun(limit, guard, spacing, criterion, ctl, force, stats)
 
 
@@ -163,13 +172,16 @@ def _segment(s: System):
     return functools.partial(numpy_ref.fire_segment, ops=s.kernel)
 
 
-def fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool, newton: bool) -> MethodOutcome:
+def fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool, newton: bool,
+         mass_scaling: bool = False, variant: str = "fire") -> MethodOutcome:
     """Relax ``p`` with FIRE until :func:`~.criterion.stop_reason` holds or ``max_steps`` pass: the one
     driver over the kernel's step segment (the module docstring). ``tol`` (dimensionless) as in
     :func:`jamkit.relax`, ``dt_max`` in units of t0 (None: the network's stable step), ``check_dt``
-    as in :class:`~.steplimit.StepLimit`, ``newton`` enables the frictionless Newton finish."""
-    s = System.for_relaxation(p, kernel)
-    run = _start(p, s, tol, max_steps, dt_max, check_dt, newton)
+    as in :class:`~.steplimit.StepLimit`, ``newton`` enables the frictionless Newton finish, ``mass_scaling``
+    FIRE's per-disk masses (:func:`jamkit.system.scaled_masses`), ``variant`` a key of
+    :data:`~.variants.VARIANTS` ('fire' or 'fire2')."""
+    s = System.for_relaxation(p, kernel, mass_scaling)
+    run = _start(p, s, tol, max_steps, dt_max, check_dt, newton, VARIANTS[variant])
     limit, guard, ctl, force, stats = run.limit, run.guard, run.control, run.force, run.stats
     segment = _segment(s)
     springs = np.ascontiguousarray(s.springs) if s.frictional else np.zeros((0, 2))

@@ -22,6 +22,7 @@ from .fire import fire
 from .lbfgs import lbfgs_relax
 from .outcome import MethodOutcome
 from .steplimit import checked_dt
+from .variants import VARIANTS
 
 __all__ = ["RelaxMethod", "Fire", "Damped", "LBFGS", "METHODS", "method_from_name", "with_options"]
 
@@ -57,24 +58,36 @@ class Fire(RelaxMethod):
     ``check_dt``: with ``dt_max`` given, check it against 2/omega_max before the run; with the default,
     take the step from the current network's bound, re-evaluated at every pair-list rebuild
     (:class:`~jamkit.relax.steplimit.StepLimit`); False: the default cap, unchecked.
+    ``mass_scaling``: each disk's translational and rotational inertia scaled to the stiffness of its listed
+    contacts, m'_i = k_i / max_j (k_j / m_j) (:func:`jamkit.system.scaled_masses`), refreshed at every
+    pair-list rebuild, the stable step computed for those masses; the static state it relaxes to meets the
+    same stopping rule (default False: the disks' own masses). ``variant``: 'fire' (Bitzek et al. 2006 with
+    jamkit's constants) or 'fire2' (FIRE 2.0, Guénolé et al. 2020: its constants, delay and half step back;
+    :mod:`jamkit.relax.variants`).
 
-    >>> Fire().newton, Fire(newton=False, dt_max=0.3).dt_max
-    (True, 0.3)
+    >>> Fire().newton, Fire(newton=False, dt_max=0.3).dt_max, Fire(variant="fire2", mass_scaling=True).variant
+    (True, 0.3, 'fire2')
     """
 
     newton: bool = True
     dt_max: float | None = None
     check_dt: bool = True
+    mass_scaling: bool = False
+    variant: str = "fire"
     name: ClassVar[str] = "fire"
 
     def __post_init__(self):
         _flag("newton", self.newton)
         _flag("check_dt", self.check_dt)
+        _flag("mass_scaling", self.mass_scaling)
+        if not isinstance(self.variant, str) or self.variant not in VARIANTS:
+            raise InputError(f"FIRE variant must be one of {', '.join(VARIANTS)}, got {self.variant!r}.")
         checked_dt(self.dt_max)
 
     def run(self, packing: Packing, tol: float, kernel: str | None, max_steps: int) -> MethodOutcome:
         """FIRE on ``packing`` (see :meth:`RelaxMethod.run`)."""
-        return fire(packing, tol, kernel, max_steps, self.dt_max, self.check_dt, self.newton)
+        return fire(packing, tol, kernel, max_steps, self.dt_max, self.check_dt, self.newton, self.mass_scaling,
+                    self.variant)
 
 
 @dataclass(frozen=True)
@@ -164,7 +177,7 @@ def with_options(method: RelaxMethod, **options) -> RelaxMethod:
     """``method`` with ``options`` replaced (validated again); InputError for an option it does not have.
 
     >>> with_options(Fire(), check_dt=False)
-    Fire(newton=True, dt_max=None, check_dt=False)
+    Fire(newton=True, dt_max=None, check_dt=False, mass_scaling=False, variant='fire')
     """
     _refuse_foreign(type(method), options)
     return replace(method, **options) if options else method

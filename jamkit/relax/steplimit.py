@@ -40,7 +40,9 @@ class StepLimit:
     integrator actually wants a larger step (``pending``). Deferring never changes the trajectory: a
     step below the cheap value is below the sharp one too, so the run is the one an eager solve at every
     rebuild would give, and the same as with the cap unchecked wherever the cap is stable. With
-    ``check_dt=False`` the default is the cap, unchecked (callers that re-check at their own pace)."""
+    ``check_dt=False`` the default is the cap, unchecked (callers that re-check at their own pace). Every
+    bound is computed for the inertia the integrator uses, ``s.inertia`` (FIRE's scaled masses with mass
+    scaling, refreshed with the pair list)."""
 
     def __init__(self, s: System, dt_max, cap: float, check_dt: bool):
         p = s.packing
@@ -50,7 +52,7 @@ class StepLimit:
         self.cap = (cap if user is None else user) * t0
         self.value, self.bound, self.pending = self.cap, math.nan, False
         if user is not None and check_dt:
-            self.bound = check_time_step(p, self.value)
+            self.bound = check_time_step(p, self.value, masses=s.inertia)
         elif self.adaptive:
             self._cheap()
         self.seen = s.n_rebuilds
@@ -58,7 +60,7 @@ class StepLimit:
     def _cheap(self) -> None:
         s = self.s
         # s.packing, not the caller's: its radii and masses are in the order of s.pos and s.pairs.
-        om = block_gershgorin_omega(s.packing, s.pos, s.pairs, s.skin)
+        om = block_gershgorin_omega(s.packing, s.pos, s.pairs, s.skin, s.inertia)
         cheap = 2.0 / om if om > 0 else math.inf
         self.value = min(self.cap, C.STABILITY_SAFETY * cheap)
         self.pending = self.value < self.cap  # the network's own bound may allow more
@@ -68,7 +70,7 @@ class StepLimit:
         """Sharpen the bound with the eigenvalue solve (once per pair list); return the current value."""
         if self.pending:
             s = self.s
-            self.bound = stable_bound(s.packing, s.pos, s.pairs, self.cap / C.STABILITY_SAFETY, s.skin)
+            self.bound = stable_bound(s.packing, s.pos, s.pairs, self.cap / C.STABILITY_SAFETY, s.skin, s.inertia)
             self.value = min(self.cap, C.STABILITY_SAFETY * self.bound)
             self.pending = False
         return self.value
