@@ -51,9 +51,10 @@ TABLE: dict[str, list[tuple[str, str]]] = {
          "a packing's picture as data (disks, force lines, legend); drawn on matplotlib axes"),
     ],
     "solvers": [
-        ("relax/ methods criterion steplimit fire damped lbfgs outcome floor",
+        ("relax/ methods criterion steplimit fire variants damped lbfgs outcome floor",
          "relax(): the methods as objects (Fire, Damped, LBFGS; the METHODS registry), the guard, the stable "
-         "step, one module per method (fire: the one FIRE driver); the Krylov floor of the linearised shrink"),
+         "step, one module per method (fire: the one FIRE driver; its variants FIRE and FIRE 2.0 as data); "
+         "the Krylov floor of the linearised shrink"),
         ("newton dynamics", "Newton finish on the elastic energy; velocity Verlet"),
     ],
     "protocols and scenes": [

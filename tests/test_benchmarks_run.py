@@ -30,6 +30,7 @@ SMOKE = {
     "jamming_point.py": ["--quick"],
     "kernel_ab.py": ["--against", "HEAD", "--n", "300", "--repeats", "2"],
     "kernels.py": ["--quick", "--sizes", "300"],
+    "mass_scaling.py": ["--smoke"],
     "memory_per_disk.py": ["2000"],
     "newton_factor.py": ["--sizes", "300", "--states", "1", "--repeats", "1"],
     "pairlist.py": ["--repeats", "1"],

@@ -358,8 +358,7 @@ def fire_segment(pos, vel, dq, disp, inv_mass, radii, masses, pairs, params, spr
                     dt = min(dt, dt_max)
                 alpha *= f_alpha
         else:
-            # Uphill: (FIRE 2.0: the half step back, forces there), stop, shrink the step and restart the
-            # mixing (FIRE 2.0: not within its delay, not below dt_min); then take the MD step from rest.
+            # Uphill: (FIRE 2.0: half step back) stop, shrink dt, restart alpha (FIRE 2.0: after its delay).
             if ictl[I_BACKSTEP] != 0 and half_step_back(pos, vel, dq, disp, force, inv_mass, dt):
                 ictl[I_N_BACK] += 1
                 if frictional:  # the springs read the move back as their increment dq
