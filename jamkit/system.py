@@ -14,10 +14,11 @@ done once, at construction: within one quasi-static relaxation disks move a frac
 the order stays local. :meth:`System.for_relaxation` reorders from REORDER_MIN_N disks up, where it
 pays (see :data:`jamkit.constants.REORDER_MIN_N`).
 
-**Mass scaling.** With ``mass_scaling`` the inertia the integrator divides by (``inv_mass``) is not the
+**Mass scaling.** With ``scaled_step`` the inertia the integrator divides by (``inv_mass``) is not the
 disks' own but :func:`scaled_masses`, refreshed at every rebuild: each disk's mass proportional to the
-stiffness of its listed contacts, so that every disk's own frequency sqrt(k_i / m_i) is the same. Only a
-relaxation's path (FIRE's inertia is free) may use it: the forces' dashpots keep the true ``masses``.
+stiffness of its listed contacts, so that every disk's own frequency sqrt(k_i / m_i) is the same, with the
+scale set so that the step ``scaled_step`` is stable. Only a relaxation's path (FIRE's inertia is free)
+may use it: the forces' dashpots keep the true ``masses``.
 """
 
 from __future__ import annotations
@@ -25,11 +26,17 @@ from __future__ import annotations
 import numpy as np
 
 from .cells import morton_order
-from .constants import REORDER_MIN_N, SKIN
+from .constants import REORDER_MIN_N, SKIN, STABILITY_SAFETY
 from .errors import InputError, InstabilityError
 from .kernels import KernelStats, get_kernel, kernel_params
 from .neighbors import carry_springs, verlet_pairs
 from .packing import Packing
+from .stability import diagonal_block_omega_fast
+
+#: Scaled masses are normalised so that the per-disk block bound allows the run's step this much over: the
+#: bound is computed at the rebuild's positions and read again when the step grows, after the disks moved
+#: up to half a skin; the margin keeps it clearing the step there without the eigenvalue solve.
+MASS_SCALING_MARGIN = 0.05
 
 
 def contact_stiffness(packing: Packing, positions: np.ndarray, pairs: np.ndarray, skin: float) -> np.ndarray:
@@ -55,19 +62,29 @@ def contact_stiffness(packing: Packing, positions: np.ndarray, pairs: np.ndarray
     return np.maximum(k, one)
 
 
-def scaled_masses(stiffness: np.ndarray, masses: np.ndarray) -> np.ndarray:
-    """FIRE's scaled masses (N,), units of mass (pi r^2 with areal density 1): m'_i = k_i / omega_ref^2 with
-    omega_ref^2 = max_j k_j / m_j, so that every disk's own frequency sqrt(k_i / m'_i) is omega_ref, the
-    highest own frequency of the true masses ``masses``: the stiffest disk keeps its mass, every other
-    disk gets lighter (m'_i <= m_i), and the network's stable step 2 / omega_max stays of the same size
-    while the slow disks (big ones, few contacts) catch up. ``stiffness``: :func:`contact_stiffness`.
-    The rotational inertia scales with it (I'_i = m'_i r_i^2 / 2).
+def scaled_masses(packing: Packing, positions: np.ndarray, pairs: np.ndarray, skin: float, dt: float) -> np.ndarray:
+    """FIRE's scaled masses (N,), units of mass (pi r^2 with areal density 1, K_n t0^2): m'_i = c k_i, k_i
+    the :func:`contact_stiffness` of disk i, so that every disk's own frequency sqrt(k_i / m'_i) =
+    1 / sqrt(c) is the same; the rotational inertia scales with it (I'_i = m'_i r_i^2 / 2). The one free
+    number, c = (dt (1 + MASS_SCALING_MARGIN) omega_b / (2 STABILITY_SAFETY))^2 with omega_b the per-disk
+    block bound (:func:`jamkit.stability.diagonal_block_omega_fast`, an upper bound of omega_max) of the
+    network with masses k, makes STABILITY_SAFETY 2 / omega_max' >= dt (1 + margin) for the scaled network:
+    the step ``dt`` (absolute time; the run's cap) is stable and certified in O(M), without the eigenvalue
+    solve. With no listed contact at all (omega_b = 0) the packing's own masses.
 
-    >>> scaled_masses(np.array([2.0, 4.0, 1.0]), np.array([1.0, 1.0, 2.0])).tolist()
-    [0.5, 1.0, 0.25]
+    >>> from jamkit import scenarios
+    >>> p = scenarios.dense(30, 0.86, seed=0)
+    >>> pairs = verlet_pairs(p.positions, p.radii, p.boundary, SKIN)
+    >>> m = scaled_masses(p, p.positions, pairs, SKIN, 0.7 * p.time_unit)
+    >>> k = contact_stiffness(p, p.positions, pairs, SKIN)
+    >>> bool(np.allclose(k / m, (k / m)[0]))
+    True
     """
-    omega_ref2 = float(np.max(stiffness / masses))
-    return stiffness / omega_ref2
+    k = contact_stiffness(packing, positions, pairs, skin)
+    omega_b = diagonal_block_omega_fast(packing, positions, pairs, skin, k)
+    if omega_b == 0.0:
+        return packing.masses
+    return (dt * (1.0 + MASS_SCALING_MARGIN) * omega_b / (2.0 * STABILITY_SAFETY)) ** 2 * k
 
 
 def _inverse_inertia(masses: np.ndarray, frictional: bool) -> np.ndarray:
@@ -81,12 +98,13 @@ def _inverse_inertia(masses: np.ndarray, frictional: bool) -> np.ndarray:
 class System:
     """The arrays one relaxation or dynamics run steps in place (see the module docstring): ``pos`` (N, 2),
     generalised ``vel`` and ``dq`` (N, dof), ``disp`` (N, 2) since the last pair list, ``inv_mass``
-    (N, dof) of the ``inertia`` (N,; the disks' ``masses``, or with ``mass_scaling`` :func:`scaled_masses`
-    refreshed at every rebuild), the Verlet list ``pairs`` (M, 2) with its ``skin`` (d_S), the tangential
-    ``springs`` (M, 2) and ``wall_springs`` with friction, and the force ``kernel``. Units: d_S, t0, K_n."""
+    (N, dof) of the ``inertia`` (N,; the disks' ``masses``, or with ``scaled_step`` (a time step, absolute
+    time) :func:`scaled_masses` for that step, refreshed at every rebuild), the Verlet list ``pairs``
+    (M, 2) with its ``skin`` (d_S), the tangential ``springs`` (M, 2) and ``wall_springs`` with friction,
+    and the force ``kernel``. Units: d_S, t0, K_n."""
 
     def __init__(self, packing: Packing, kernel: str | None = None, skin: float = SKIN, reorder: bool = False,
-                 mass_scaling: bool = False):
+                 scaled_step: float | None = None):
         self.order = None
         if reorder:
             self.order = morton_order(packing.positions, 2.0 * float(packing.radii.max()) + skin)
@@ -102,7 +120,7 @@ class System:
         self.masses = packing.masses
         n = packing.n
         self.pos = np.array(packing.positions, dtype=float)
-        self.mass_scaling = bool(mass_scaling)
+        self.scaled_step = scaled_step
         self.inertia = self.masses
         self.inv_mass = _inverse_inertia(self.masses, self.frictional)
         self.vel = np.zeros((n, self.dof))
@@ -121,16 +139,16 @@ class System:
         self.use_vel = packing.law.damped
 
     @classmethod
-    def for_relaxation(cls, packing: Packing, kernel: str | None = None, mass_scaling: bool = False) -> "System":
+    def for_relaxation(cls, packing: Packing, kernel: str | None = None,
+                       scaled_step: float | None = None) -> "System":
         """The System a relaxation steps: ``packing`` at rest, in Morton order from REORDER_MIN_N disks, with
-        FIRE's scaled masses if ``mass_scaling``."""
-        return cls(packing.at_rest(), kernel, reorder=packing.n >= REORDER_MIN_N, mass_scaling=mass_scaling)
+        FIRE's scaled masses for the step ``scaled_step`` (absolute time) unless it is None."""
+        return cls(packing.at_rest(), kernel, reorder=packing.n >= REORDER_MIN_N, scaled_step=scaled_step)
 
     def _scale_inertia(self) -> None:
         """With mass scaling, ``inertia`` and ``inv_mass`` (in place) from the current pair list."""
-        if self.mass_scaling:
-            self.inertia = scaled_masses(contact_stiffness(self.packing, self.pos, self.pairs, self.skin),
-                                         self.masses)
+        if self.scaled_step is not None:
+            self.inertia = scaled_masses(self.packing, self.pos, self.pairs, self.skin, self.scaled_step)
             self.inv_mass[:] = _inverse_inertia(self.inertia, self.frictional)
 
     # --- pair list ----------------------------------------------------------------------------

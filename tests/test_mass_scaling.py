@@ -67,30 +67,39 @@ def _dense_omega2(s: System) -> float:
 @pytest.mark.parametrize("mu", [0.0, 0.5])
 def test_stable_step_is_the_scaled_networks(mu):
     """2 / omega_max of the scaled masses from jamkit.stability and from the step limit a scaled FIRE run
-    uses equal the dense eigenvalue solve of M'^-1 K; and the scaled network's bound differs from the
-    true masses' one (else the test could not tell them apart). Small enough (<= 64 dof) for the exact
+    uses equal the dense eigenvalue solve of M'^-1 K; the scaled masses are not the true ones up to a
+    factor (else the test could not tell them apart). Small enough (<= 64 dof) for the exact
     eigenvalue path: equal to 1e-9. Planted: StepLimit without ``s.inertia`` fails the second assert."""
     p = scenarios.dense(20 if mu else 30, 0.86, seed=1, mu=mu)
-    s = System(p, "numba", mass_scaling=True)
+    s = System(p, "numba", scaled_step=0.7 * p.time_unit)
     bound = 2.0 / math.sqrt(_dense_omega2(s))
     assert stable_bound(s.packing, s.pos, s.pairs, math.inf, s.skin, s.inertia) == pytest.approx(bound, rel=1e-9)
     limit = StepLimit(s, None, 100.0, True)  # a cap far above the bound: the bound binds
     assert limit.resolve() == pytest.approx(C.STABILITY_SAFETY * bound, rel=1e-9)
-    plain = System(p, "numba")
-    assert abs(2.0 / math.sqrt(_dense_omega2(plain)) / bound - 1.0) > 0.05
+    ratio = s.inertia / s.masses  # not the true masses up to a factor (else the test could not tell them apart)
+    assert ratio.max() > 1.5 * ratio.min()
 
 
-def test_every_disk_gets_the_same_own_frequency_and_none_is_heavier():
-    """Per disk, k_i / m'_i (its own frequency squared, diagonal of M'^-1 K's translational part summed
-    over directions) is the same for every disk, and the largest of the true masses' one: read from the
-    dense K of the test, not from the scaling's own arithmetic. No disk gets heavier than it is."""
+def test_every_disk_gets_the_same_own_frequency_and_the_cap_is_stable(monkeypatch):
+    """Per disk, k_i / m'_i (its own frequency squared: the trace of its (x, y) block of K over its mass,
+    from the test's own count of listed springs) is the same for every disk; the scaled network's exact
+    bound (dense eigh) clears the cap the masses were made for, 0.7 t0, by the safety factor; and a scaled
+    run's step limit reaches that cap without the eigenvalue solve (the O(M) block bound certifies it).
+    Planted: the normalisation without its margin fails the last assert (the eigenvalue solve is asked)."""
     p = scenarios.dense(40, 0.86, seed=2)
-    s = System(p, "numba", mass_scaling=True)
-    plain = System(p, "numba")
+    cap = 0.7 * p.time_unit
+    s = System(p, "numba", scaled_step=cap)
     own = _own_omega2(s)
     assert np.allclose(own, own.max(), rtol=1e-12)
-    assert own.max() == pytest.approx(_own_omega2(plain).max(), rel=1e-12)
-    assert np.all(s.inertia <= p.masses * (1 + 1e-12))
+    assert C.STABILITY_SAFETY * 2.0 / math.sqrt(_dense_omega2(s)) >= cap
+    stability = importlib.import_module("jamkit.stability")
+
+    def no_solve(*args, **kwargs):
+        raise AssertionError("the eigenvalue solve was asked for")
+
+    monkeypatch.setattr(stability, "_omega", no_solve)
+    limit = StepLimit(s, None, 0.7, True)
+    assert limit.resolve() == cap
 
 
 def _own_omega2(s: System) -> np.ndarray:
@@ -109,12 +118,12 @@ def _own_omega2(s: System) -> np.ndarray:
 def test_masses_follow_the_pair_list_at_rebuilds():
     """After the disks move and the list is rebuilt, the inertia is the one a System built there has."""
     p = scenarios.dense(200, 0.86, seed=3)
-    s = System(p, "numba", mass_scaling=True)
+    s = System(p, "numba", scaled_step=0.7 * p.time_unit)
     before = s.inv_mass.copy()
     rng = np.random.default_rng(0)
     s.pos[:] += 0.2 * rng.standard_normal(s.pos.shape)
     s.rebuild()
-    fresh = System(p.replace(positions=s.pos.copy()), "numba", mass_scaling=True)
+    fresh = System(p.replace(positions=s.pos.copy()), "numba", scaled_step=0.7 * p.time_unit)
     assert np.array_equal(fresh.pairs, s.pairs)
     assert np.array_equal(s.inv_mass, fresh.inv_mass)
     assert not np.array_equal(before, s.inv_mass)

@@ -32,7 +32,7 @@ from ..packing import Packing
 from ..system import System
 from .criterion import Guard, force_floor, residual, stop_reason
 from .outcome import MethodOutcome
-from .steplimit import StepLimit
+from .steplimit import StepLimit, checked_dt
 from .variants import VARIANTS, FireVariant
 
 __all__ = ["fire", "newton_spacing", "FireControl"]
@@ -143,11 +143,23 @@ class _FireRun:
     stats: KernelStats
 
 
+def _default_cap(p: Packing) -> float:
+    """FIRE's default step cap (units of t0): FIRE_DT_MAX, FIRE_DT_MAX_FRICTIONAL with friction."""
+    return C.FIRE_DT_MAX_FRICTIONAL if p.law.frictional else C.FIRE_DT_MAX
+
+
+def _scaled_step(p: Packing, dt_max) -> float:
+    """The step FIRE's scaled masses are made stable for (absolute time): the run's largest step, the
+    user's ``dt_max`` or the default cap, as :class:`~.steplimit.StepLimit` takes it."""
+    user = checked_dt(dt_max)
+    return (_default_cap(p) if user is None else user) * p.time_unit
+
+
 def _start(p: Packing, s: System, tol: float, max_steps: int, dt_max, check_dt: bool, newton: bool,
            variant: FireVariant = VARIANTS["fire"]) -> _FireRun:
     """The start of a FIRE run of ``p`` on ``s`` (see :class:`_FireRun`) with the ``variant``'s constants;
     the step limit is the one of ``s``'s inertia (its scaled masses with mass scaling)."""
-    limit = StepLimit(s, dt_max, C.FIRE_DT_MAX_FRICTIONAL if p.law.frictional else C.FIRE_DT_MAX, check_dt)
+    limit = StepLimit(s, dt_max, _default_cap(p), check_dt)
     if C.FIRE_DT0 * p.time_unit > limit.value:
         limit.resolve()  # a network so stiff that even the first step needs the sharp bound
     floor = force_floor(p)
@@ -180,7 +192,7 @@ def fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool,
     as in :class:`~.steplimit.StepLimit`, ``newton`` enables the frictionless Newton finish, ``mass_scaling``
     FIRE's per-disk masses (:func:`jamkit.system.scaled_masses`), ``variant`` a key of
     :data:`~.variants.VARIANTS` ('fire' or 'fire2')."""
-    s = System.for_relaxation(p, kernel, mass_scaling)
+    s = System.for_relaxation(p, kernel, _scaled_step(p, dt_max) if mass_scaling else None)
     run = _start(p, s, tol, max_steps, dt_max, check_dt, newton, VARIANTS[variant])
     limit, guard, ctl, force, stats = run.limit, run.guard, run.control, run.force, run.stats
     segment = _segment(s)

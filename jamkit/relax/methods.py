@@ -58,10 +58,11 @@ class Fire(RelaxMethod):
     ``check_dt``: with ``dt_max`` given, check it against 2/omega_max before the run; with the default,
     take the step from the current network's bound, re-evaluated at every pair-list rebuild
     (:class:`~jamkit.relax.steplimit.StepLimit`); False: the default cap, unchecked.
-    ``mass_scaling``: each disk's translational and rotational inertia scaled to the stiffness of its listed
-    contacts, m'_i = k_i / max_j (k_j / m_j) (:func:`jamkit.system.scaled_masses`), refreshed at every
-    pair-list rebuild, the stable step computed for those masses; the static state it relaxes to meets the
-    same stopping rule (default False: the disks' own masses). ``variant``: 'fire' (Bitzek et al. 2006 with
+    ``mass_scaling``: each disk's translational and rotational inertia scaled to the stiffness k_i of its
+    listed contacts, m'_i = c k_i, c set so that the run's step cap is stable with a margin
+    (:func:`jamkit.system.scaled_masses`), refreshed at every pair-list rebuild, the stable step computed for
+    those masses; the static state it relaxes to meets the same stopping rule (default False: the disks'
+    own masses). ``variant``: 'fire' (Bitzek et al. 2006 with
     jamkit's constants) or 'fire2' (FIRE 2.0, Guénolé et al. 2020: its constants, delay and half step back;
     :mod:`jamkit.relax.variants`).
 
