@@ -87,14 +87,6 @@ def scaled_masses(packing: Packing, positions: np.ndarray, pairs: np.ndarray, sk
     return (dt * (1.0 + MASS_SCALING_MARGIN) * omega_b / (2.0 * STABILITY_SAFETY)) ** 2 * k
 
 
-def _inverse_inertia(masses: np.ndarray, frictional: bool) -> np.ndarray:
-    """(N, dof) columns 1/m, 1/m (and 2/m with spins): the rotational column in translational units,
-    d(omega r)/dt = r tau / I = (tau / r) * r^2 / I = (tau / r) * 2 / m."""
-    inv_m = 1.0 / masses
-    cols = [inv_m, inv_m] + ([2.0 * inv_m] if frictional else [])
-    return np.ascontiguousarray(np.column_stack(cols))
-
-
 class System:
     """The arrays one relaxation or dynamics run steps in place (see the module docstring): ``pos`` (N, 2),
     generalised ``vel`` and ``dq`` (N, dof), ``disp`` (N, 2) since the last pair list, ``inv_mass``
@@ -122,7 +114,7 @@ class System:
         self.pos = np.array(packing.positions, dtype=float)
         self.scaled_step = scaled_step
         self.inertia = self.masses
-        self.inv_mass = _inverse_inertia(self.masses, self.frictional)
+        self.inv_mass = self._inverse_inertia(self.masses)
         self.vel = np.zeros((n, self.dof))
         if packing.velocities is not None:
             self.vel[:, :2] = packing.velocities
@@ -145,11 +137,18 @@ class System:
         FIRE's scaled masses for the step ``scaled_step`` (absolute time) unless it is None."""
         return cls(packing.at_rest(), kernel, reorder=packing.n >= REORDER_MIN_N, scaled_step=scaled_step)
 
+    def _inverse_inertia(self, masses: np.ndarray) -> np.ndarray:
+        """(N, dof) columns 1/m, 1/m (and 2/m with spins) of ``masses`` (N,)."""
+        inv_m = 1.0 / masses
+        # Rotational column: d(omega r)/dt = r tau / I = (tau / r) * r^2 / I = (tau / r) * 2 / m.
+        cols = [inv_m, inv_m] + ([2.0 * inv_m] if self.frictional else [])
+        return np.ascontiguousarray(np.column_stack(cols))
+
     def _scale_inertia(self) -> None:
         """With mass scaling, ``inertia`` and ``inv_mass`` (in place) from the current pair list."""
         if self.scaled_step is not None:
             self.inertia = scaled_masses(self.packing, self.pos, self.pairs, self.skin, self.scaled_step)
-            self.inv_mass[:] = _inverse_inertia(self.inertia, self.frictional)
+            self.inv_mass[:] = self._inverse_inertia(self.inertia)
 
     # --- pair list ----------------------------------------------------------------------------
     def rebuild(self) -> None:
