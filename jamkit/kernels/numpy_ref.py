@@ -19,6 +19,7 @@ from .layout import (
     C_ALPHA0,
     C_DT,
     C_DT_MAX,
+    C_DT_MIN,
     C_E_LIMIT,
     C_F_ALPHA,
     C_F_DEC,
@@ -33,9 +34,12 @@ from .layout import (
     ENTRY_AFTER_RESOLVE,
     ENTRY_TOP,
     GUARD,
+    I_BACKSTEP,
+    I_DELAY,
     I_ENTRY,
     I_LAST_NCONT,
     I_MAX_STEPS,
+    I_N_BACK,
     I_N_MIN,
     I_NEXT_NEWTON,
     I_NPOS,
@@ -274,6 +278,33 @@ def mix_drift(pos, vel, force, c_v, c_f, dt, dq, disp):
     return float(np.max(disp[:, 0] ** 2 + disp[:, 1] ** 2))
 
 
+def half_step_back(pos, vel, dq, disp, force, inv_mass, dt):
+    """FIRE 2.0's half step back on an uphill step (Guénolé et al. 2020, Algorithm 2): x -= dt v / 2 with v
+    = vel - dt F / m the velocity of the last drift (``vel`` holds it after this step's kick), in place on
+    ``pos`` and ``disp`` (N, 2) and written to ``dq`` (N, dof; with friction the increment the springs read
+    next, so that they follow the move back, the rotational column included). Units d_S, t0. Return
+    whether anything moved (False from rest). :func:`jamkit.kernels.numba_fast.half_step_back` is its
+    compiled twin, the same operations in the same order."""
+    back = (vel - dt * force * inv_mass) * (-0.5 * dt)
+    dq[:] = back
+    if not np.any(back != 0.0):
+        return False
+    pos += back[:, :2]
+    disp += back[:, :2]
+    return True
+
+
+def _newton_due(ctl, ictl, ncont: int, ratio: float, scheduled: bool) -> bool:
+    """Whether a Newton finish is due after this kick: with the settled trigger (``ictl[I_SETTLE_K]`` > 0)
+    once the contact count ``ncont`` has stayed the same for K kicks (counted in ``ictl`` here) and the force
+    ratio is at most ``ctl[C_SETTLED_SWITCH]``; otherwise ``scheduled`` (the newton_spacing schedule's test)."""
+    if ictl[I_SETTLE_K] <= 0:
+        return scheduled
+    ictl[I_STABLE] = ictl[I_STABLE] + 1 if ncont == ictl[I_LAST_NCONT] else 0
+    ictl[I_LAST_NCONT] = ncont
+    return bool(ictl[I_STABLE] >= ictl[I_SETTLE_K] and ratio <= ctl[C_SETTLED_SWITCH])
+
+
 def fire_segment(pos, vel, dq, disp, inv_mass, radii, masses, pairs, params, springs, wall_springs,
                  frictional, use_vel, force, stats, ctl, ictl, carry, ops=None):
     """Run FIRE steps (Bitzek et al., PRL 97, 170201 (2006)) until an event; return (code, force,
@@ -323,14 +354,7 @@ def fire_segment(pos, vel, dq, disp, inv_mass, radii, masses, pairs, params, spr
             if step == max_steps:
                 code = LIMIT
                 break
-            if ictl[I_SETTLE_K] > 0:  # the settled trigger: the contact count unchanged for K kicks, and close
-                ncont = int(stats[2])
-                ictl[I_STABLE] = ictl[I_STABLE] + 1 if ncont == ictl[I_LAST_NCONT] else 0
-                ictl[I_LAST_NCONT] = ncont
-                due = ictl[I_STABLE] >= ictl[I_SETTLE_K] and res.ratio <= ctl[C_SETTLED_SWITCH]
-            else:
-                due = step >= next_newton and res.ratio <= switch
-            if due:
+            if _newton_due(ctl, ictl, int(stats[2]), res.ratio, step >= next_newton and res.ratio <= switch):
                 code = NEWTON
                 break
         else:
@@ -349,9 +373,19 @@ def fire_segment(pos, vel, dq, disp, inv_mass, radii, masses, pairs, params, spr
                     dt = min(dt, dt_max)
                 alpha *= f_alpha
         else:
-            # Uphill: stop, shrink the step, restart the mixing; then take the MD step from rest.
-            npos, alpha = 0, alpha0
-            dt *= f_dec
+            # Uphill: (FIRE 2.0: half step back) stop, shrink dt, restart alpha (FIRE 2.0: after its delay).
+            if ictl[I_BACKSTEP] != 0 and half_step_back(pos, vel, dq, disp, force, inv_mass, dt):
+                ictl[I_N_BACK] += 1
+                if frictional:  # the springs read the move back as their increment dq
+                    force, springs, wall_springs, stats = k.frictional_forces(pos, vel, dq, radii, masses, pairs,
+                                                                              springs, wall_springs, params)
+                else:
+                    force, stats = k.frictionless_forces(pos, damp_vel, radii, masses, pairs, params)
+            npos = 0
+            if step >= ictl[I_DELAY]:
+                alpha = alpha0
+                if dt * f_dec >= float(ctl[C_DT_MIN]):
+                    dt *= f_dec
             vel[:] = 0.0
             _, v2, f2, _, _ = k.kick(vel, force, inv_mass, dt)
         entry = ENTRY_TOP
