@@ -66,9 +66,8 @@ class Fire(RelaxMethod):
     listed contacts, m'_i = c k_i, c set so that the run's step cap is stable with a margin
     (:func:`jamkit.system.scaled_masses`), refreshed at every pair-list rebuild, the stable step computed for
     those masses; the static state it relaxes to meets the same stopping rule (default False: the disks'
-    own masses). ``variant``: 'fire' (Bitzek et al. 2006 with
-    jamkit's constants) or 'fire2' (FIRE 2.0, Guénolé et al. 2020: its constants, delay and half step back;
-    :mod:`jamkit.relax.variants`).
+    own masses). ``variant``: 'fire' (Bitzek et al. 2006 with jamkit's constants) or 'fire2' (FIRE 2.0,
+    Guénolé et al. 2020: its constants, delay and half step back; :mod:`jamkit.relax.variants`).
 
     >>> Fire().newton, Fire(newton=False, dt_max=0.3).dt_max, Fire(variant="fire2", mass_scaling=True).variant
     (True, 0.3, 'fire2')
