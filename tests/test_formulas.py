@@ -32,29 +32,43 @@ def _run(*args, env=None):
 # ------------------------------------------------------------------- generation and check ---
 
 
-def test_committed_file_is_a_fresh_generation():
-    result = _run("codegen", "--check")
-    assert result.returncode == 0, result.stderr + result.stdout
-    assert "up to date" in result.stdout
+def _codegen_in_process(capsys, *args):
+    """``python -m theory codegen ARGS`` in this process: (exit status, stdout, stderr). The sympy derivations
+    are cached (``codegen.expressions``, already built to collect this module), so each call costs only the
+    printing; the separate processes below check the command line itself."""
+    from theory.__main__ import main as theory_main
+
+    capsys.readouterr()
+    rc = theory_main(["codegen", *args])
+    out = capsys.readouterr()
+    return rc, out.out, out.err
+
+
+def test_committed_file_is_a_fresh_generation(capsys):
+    rc, out, err = _codegen_in_process(capsys, "--check")
+    assert rc == 0, err + out
+    assert "up to date" in out
 
 
 def test_generation_does_not_depend_on_hash_seed(tmp_path):
-    """Byte-identical regeneration in processes with different string-hash seeds."""
-    for seed in ("0", "12345"):
-        env = {**os.environ, "PYTHONHASHSEED": seed, "PYTHONDONTWRITEBYTECODE": "1"}
-        out = tmp_path / f"formulas_{seed}.py"
-        assert _run("codegen", "--path", str(out), env=env).returncode == 0
-        assert out.read_bytes() == FORMULAS.read_bytes()
+    """Byte-identical regeneration in processes with different string-hash seeds: ``--path`` writes the
+    file under one seed, ``--check`` compares a fresh generation under the other with the committed file."""
+    env = {**os.environ, "PYTHONHASHSEED": "0", "PYTHONDONTWRITEBYTECODE": "1"}
+    out = tmp_path / "formulas_0.py"
+    assert _run("codegen", "--path", str(out), env=env).returncode == 0
+    assert out.read_bytes() == FORMULAS.read_bytes()
+    checked = _run("codegen", "--check", env={**env, "PYTHONHASHSEED": "12345"})
+    assert checked.returncode == 0 and "up to date" in checked.stdout, checked.stderr + checked.stdout
 
 
-def test_check_fails_on_a_stale_file(tmp_path):
+def test_check_fails_on_a_stale_file(tmp_path, capsys):
     stale = tmp_path / "formulas.py"
     stale.write_text(FORMULAS.read_text() + "\n# edited by hand\n")
-    result = _run("codegen", "--check", "--path", str(stale))
-    assert result.returncode != 0
-    assert "differs from a fresh generation" in result.stderr
-    missing = _run("codegen", "--check", "--path", str(tmp_path / "absent.py"))
-    assert missing.returncode != 0 and "does not exist" in missing.stderr
+    rc, _, err = _codegen_in_process(capsys, "--check", "--path", str(stale))
+    assert rc != 0
+    assert "differs from a fresh generation" in err
+    rc, _, err = _codegen_in_process(capsys, "--check", "--path", str(tmp_path / "absent.py"))
+    assert rc != 0 and "does not exist" in err
 
 
 def test_header_and_numpy_only_imports():
