@@ -200,7 +200,7 @@ def test_an_unreachable_scheduler_leaves_no_lock(tmp_path, monkeypatch, capsys, 
     # Defect: the ensemble took OUT/ensemble.lock (and made OUT) before connecting, and left both behind.
     import jamkit.ensemble
 
-    monkeypatch.setattr(jamkit.ensemble, "_CONNECT_TIMEOUT", "1s", raising=False)  # dask retries until then
+    monkeypatch.setattr(jamkit.ensemble, "_CONNECT_TIMEOUT", "0.2s", raising=False)  # dask retries until then
     new, empty = tmp_path / "new" / "e", tmp_path / "empty"
     empty.mkdir()
     for out in (new, empty):

@@ -171,7 +171,9 @@ def test_damping_is_the_fraction_of_velocity_kept_per_time_unit():
 
 
 def test_damping_matches_pymunk():
-    """pymunk: v <- v d^dt each step; the same velocities step by step."""
+    """pymunk: v <- v d^dt each step; the same velocities step by step. Half a second (30 steps) is
+    enough: a wrong damping rule (d per step or per substep instead of d^dt) differs at the first step by
+    far more than rtol; each step costs ~80 substeps of the reference kernel."""
     pymunk = pytest.importorskip("pymunk")
     d, dt = 0.9, 1 / 60
     ps = pymunk.Space()
@@ -182,11 +184,11 @@ def test_damping_matches_pymunk():
     space = jamkit.Space(boundary=jamkit.CircularWall(radius=1000.0), kernel="numpy")
     space.damping = d
     body, _ = _disk(space, 0.0, 0.0, vx=2.0, vy=1.0)
-    for _ in range(120):
+    for _ in range(30):
         ps.step(dt)
         space.step(dt)
         np.testing.assert_allclose(body.velocity, tuple(pb.velocity), rtol=1e-12)
-    np.testing.assert_allclose(body.velocity, (2.0 * d**2, 1.0 * d**2), rtol=1e-12)
+    np.testing.assert_allclose(body.velocity, (2.0 * d**0.5, 1.0 * d**0.5), rtol=1e-12)
 
 
 # --- collisions ------------------------------------------------------------------------------------
