@@ -36,41 +36,49 @@ GEOM = TOLERANCES["geometry"]
 
 # --- packaging ------------------------------------------------------------------------------------
 
-def test_missing_pymunk_raises_an_input_error_naming_the_extra():
-    code = (
-        "import sys; sys.modules['pymunk'] = None; sys.modules['pymunk.batch'] = None\n"
-        "import jamkit\n"
-        "try:\n"
-        "    import jamkit.backends.pymunk\n"
-        "except jamkit.errors.InputError as e:\n"
-        "    print('OK', e)\n"
-    )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
-    assert out.stdout.startswith("OK"), out.stderr
-    assert "pip install jamkit[pymunk]" in out.stdout
-
-
-def test_the_core_does_not_import_pymunk():
-    code = ("import sys, jamkit, jamkit.crosscheck\n"
-            "print('pymunk' in sys.modules, 'jamkit.backends.pymunk' in sys.modules)")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
-    assert out.stdout.split() == ["False", "False"], out.stderr
-
-
-def test_the_api_reference_leaves_the_backend_out_without_pymunk():
-    """docs/build_api.py walks jamkit's packages; the backend is a package, whose import raises
-    InputError without pymunk: the walk must list it as left out, not stop."""
+@pytest.fixture(scope="module")
+def without_pymunk() -> dict:
+    """One fresh interpreter for the three claims about jamkit without pymunk (one start-up, not three):
+    first which modules ``import jamkit, jamkit.crosscheck`` loaded (before pymunk is hidden, so that the
+    core's own imports are what is seen), then, with ``pymunk`` hidden, the backend's import error and
+    which backend modules docs/build_api.py's walk lists (a package whose import raises InputError)."""
+    import json
     from pathlib import Path
 
     build_api = Path(__file__).resolve().parents[1] / "docs" / "build_api.py"
     code = (
-        "import sys, importlib.util; sys.modules['pymunk'] = None; sys.modules['pymunk.batch'] = None\n"
+        "import sys, json, importlib.util\n"
+        "import jamkit, jamkit.crosscheck\n"
+        "core = ['pymunk' in sys.modules, 'jamkit.backends.pymunk' in sys.modules]\n"
+        "sys.modules['pymunk'] = None; sys.modules['pymunk.batch'] = None\n"
+        "try:\n"
+        "    import jamkit.backends.pymunk\n"
+        "    missing = 'imported'\n"
+        "except jamkit.errors.InputError as e:\n"
+        "    missing = 'OK ' + str(e)\n"
         f"spec = importlib.util.spec_from_file_location('build_api', {str(build_api)!r})\n"
         "m = importlib.util.module_from_spec(spec); spec.loader.exec_module(m)\n"
-        "print(' '.join(n for n in m.public_modules() if 'pymunk' in n))\n"
+        "listed = [n for n in m.public_modules() if 'pymunk' in n]\n"
+        "print(json.dumps(dict(core=core, missing=missing, listed=listed)))\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
-    assert out.stdout.split() == ["!jamkit.backends.pymunk"], out.stdout + out.stderr
+    assert out.returncode == 0, out.stdout + out.stderr
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def test_missing_pymunk_raises_an_input_error_naming_the_extra(without_pymunk):
+    assert without_pymunk["missing"].startswith("OK"), without_pymunk
+    assert "pip install jamkit[pymunk]" in without_pymunk["missing"]
+
+
+def test_the_core_does_not_import_pymunk(without_pymunk):
+    assert without_pymunk["core"] == [False, False], without_pymunk
+
+
+def test_the_api_reference_leaves_the_backend_out_without_pymunk(without_pymunk):
+    """docs/build_api.py walks jamkit's packages; the backend is a package, whose import raises
+    InputError without pymunk: the walk must list it as left out, not stop."""
+    assert without_pymunk["listed"] == ["!jamkit.backends.pymunk"], without_pymunk
 
 
 def test_a_pymunk_without_the_private_symbol_fails_at_import_with_a_jamkit_error():
