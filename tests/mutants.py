@@ -6,6 +6,8 @@ Run from the repository root::
     python -m tests.mutants lever_arm  # only the named ones
     python -m tests.mutants --list     # the table of mutants and their anchors
     python -m tests.mutants --timeout 600   # seconds per mutant (default: from the baseline run)
+    python -m tests.mutants --jobs 2        # two mutants at a time (each in its own copy)
+    python -m tests.mutants --suite-passed 130   # the fast suite just passed in 130 s: no baseline run
 
 Each mutant is a list of exact text replacements (an *anchor* snippet and its defective version) in
 jamkit's sources, applied to every kernel where the defect applies. For each mutant the repository is
@@ -15,7 +17,13 @@ and ``__pycache__``, and a mutant of a kernel its own ``NUMBA_CACHE_DIR`` (see :
 
 First a **baseline**: the unmutated copy must pass the whole fast suite (a failing or flaky test would
 otherwise "kill" mutants); its time sets the per-mutant timeout (``2 x baseline + 120 s`` unless
-``--timeout`` is given). Then per mutant, one status:
+``--timeout`` is given). With ``--suite-passed SECONDS`` (what ``.ci/run`` passes: its previous step ran
+the whole fast suite on this tree, and ``set -e`` stops CI if it failed) the baseline is not run again;
+its job is done after the mutants instead, where it matters: every test that decided a mutant (the
+killer, or the first crash) is run on an unmutated copy, in the runner's order, and must pass there;
+if one fails the run fails ("CONFIRM FAILED"), so a test that fails without a mutant (broken, or broken
+only in the copy) still cannot count as a kill. The timeout is then ``2 x SECONDS + 120 s``. Then per
+mutant, one status:
 
 - ``killed``: a test failed on an *assertion* (``assert``, ``pytest.approx``, numpy's ``assert_*``, a
   doctest's expected output, or an expected-error check: ``pytest.raises``/``pytest.warns`` that did not
@@ -27,8 +35,11 @@ otherwise "kill" mutants); its time sets the per-mutant timeout (``2 x baseline 
   reported apart from the kills.
 - ``SURVIVED``: the suite passed with the defect planted.
 
-The runner fails (exit status 1) when the baseline fails, when an anchor does not occur in the source
-exactly as often as expected ("mutant X did not apply": the code it guards was edited; update the
+With ``--jobs J`` J mutants run at once, each in its own slot (``work/slot-K``: its copy of the tree and
+its shared numba cache), so the verdicts are those of J serial runners; on 2 cores, 2 is the useful number.
+
+The runner fails (exit status 1) when the baseline (or the confirmation) fails, when an anchor does not
+occur in the source exactly as often as expected ("mutant X did not apply": the code it guards was edited; update the
 anchor, do not drop the mutant), when a mutant survives, or when it is "killed" only by a collection or
 import error (BROKEN: the mutant is broken, not caught). Crashed and timed-out mutants are counted and
 printed separately; they do not fail the run.
@@ -49,10 +60,13 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
-from dataclasses import dataclass
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import NamedTuple
+
+from tests.mutant_table import MUTANTS, Edit, Mutant  # noqa: F401  (the table; re-exported)
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -87,177 +101,6 @@ def IGNORE(directory: str, names: list[str]) -> set[str]:
     if "runs" in names and Path(directory).name != "jamkit":
         skip.add("runs")
     return skip
-
-
-@dataclass(frozen=True)
-class Edit:
-    """Replace ``old`` by ``new`` in ``path``; ``old`` must occur exactly ``count`` times."""
-
-    path: str
-    old: str
-    new: str
-    count: int = 1
-
-
-@dataclass(frozen=True)
-class Mutant:
-    name: str
-    defect: str
-    edits: tuple[Edit, ...]
-
-
-NP, NB = "jamkit/kernels/numpy_ref.py", "jamkit/kernels/numba_fast.py"
-
-MUTANTS: tuple[Mutant, ...] = (
-    Mutant("spring_rotation", "tangential springs are not rotated onto the new tangent (both kernels)", (
-        Edit(NP, "    return np.column_stack((px * s, py * s))", "    return zeta.copy()"),
-        Edit(NB, "    zx = px * s\n    zy = py * s\n", "    zx = zx + 0.0 * s\n    zy = zy + 0.0 * s\n"),
-    )),
-    Mutant("coulomb_cap", "Coulomb cap at 1.5 mu K_n u instead of mu K_n u (both kernels, pair and wall)", (
-        Edit(NP, "    limit = mu * fn_el\n", "    limit = 1.5 * mu * fn_el\n"),
-        Edit(NB, "    limit = mu * fn_el\n", "    limit = 1.5 * mu * fn_el\n"),
-    )),
-    Mutant("lever_arm_pair", "disk-disk lever arm r instead of r - u/2 (both kernels)", (
-        Edit(NP, "ai, aj = radii[i] - 0.5 * u, radii[j] - 0.5 * u", "ai, aj = radii[i] + 0.0 * u, radii[j] + 0.0 * u"),
-        Edit(NB, "        ai = ri - 0.5 * u\n        aj = radii[j] - 0.5 * u\n",
-             "        ai = ri + 0.0 * u\n        aj = radii[j] + 0.0 * u\n"),
-    )),
-    Mutant("lever_arm_wall", "disk-wall lever arm r instead of r - u/2 (both kernels)", (
-        Edit(NP, "        a = radii[k] - 0.5 * uw\n", "        a = radii[k] + 0.0 * uw\n"),
-        Edit(NB, "    a = radii[k] - 0.5 * u\n", "    a = radii[k] + 0.0 * u\n"),  # _wall_contact: circle and box
-    )),
-    Mutant("wall_tangential_kinematics", "the disk's spin enters the wall slip with the wrong sign (both kernels)", (
-        Edit(NP, "ddx, ddy = -(dq[k, 0] + rot * wtx), -(dq[k, 1] + rot * wty)",
-             "ddx, ddy = -(dq[k, 0] - rot * wtx), -(dq[k, 1] - rot * wty)"),
-        Edit(NB, "    ddx = -(dq[k, 0] + rot * wtx)\n    ddy = -(dq[k, 1] + rot * wty)\n",
-             "    ddx = -(dq[k, 0] - rot * wtx)\n    ddy = -(dq[k, 1] - rot * wty)\n"),
-    )),
-    Mutant("segment_wall_corner", "a disk in a box's corner feels only its first wall (both kernels)", (
-        Edit(NP, "        np.subtract.at(force[:, 0], k, fw * wx)  # a disk in a corner is listed once per wall\n"
-                 "        np.subtract.at(force[:, 1], k, fw * wy)\n",
-             "        force[k, 0] -= fw * wx\n        force[k, 1] -= fw * wy\n"),
-        Edit(NB, "                umax = u / (2.0 * rk)\n    return a, b, ncont, umax\n",
-             "                umax = u / (2.0 * rk)\n            break\n    return a, b, ncont, umax\n"),
-    )),
-    Mutant("pair_rotation_sign", "the spins enter the disk-disk slip with the wrong sign (both kernels)", (
-        Edit(NP, "    ddx = dq[j, 0] - dq[i, 0] - rot * tx\n", "    ddx = dq[j, 0] - dq[i, 0] + rot * tx\n"),
-        Edit(NP, "    ddy = dq[j, 1] - dq[i, 1] - rot * ty\n", "    ddy = dq[j, 1] - dq[i, 1] + rot * ty\n"),
-        Edit(NB, "        ddx = dq[j, 0] - dqix - rot * tx\n", "        ddx = dq[j, 0] - dqix + rot * tx\n"),
-        Edit(NB, "        ddy = dq[j, 1] - dqiy - rot * ty\n", "        ddy = dq[j, 1] - dqiy + rot * ty\n"),
-    )),
-    Mutant("moment_of_inertia", "I = m r^2 instead of m r^2 / 2 in the integrators (shared by both kernels)", (
-        Edit("jamkit/system.py", "([2.0 * inv_m] if self.frictional else [])",
-             "([1.0 * inv_m] if self.frictional else [])"),
-    )),
-    Mutant("packing_inertia", "Packing.inertia = m r^2 instead of m r^2 / 2 (what the pymunk backend uses)", (
-        Edit("jamkit/packing.py", "return 0.5 * self.masses * self.radii**2",
-             "return 1.0 * self.masses * self.radii**2"),
-    )),
-    Mutant("p_star_units", "P* = P_a instead of P_a / K_n", (
-        Edit("jamkit/measure.py", "        p_star = p_wall / p.law.kn\n", "        p_star = p_wall\n"),
-    )),
-    Mutant("rattler_rule", "frictionless rattlers: fewer than 2 contacts instead of fewer than d + 1 = 3", (
-        Edit("jamkit/measure.py", "need = 2 if p.law.frictional else 3", "need = 2 if p.law.frictional else 2"),
-    )),
-    Mutant("union_area_clipping", "the union area is not clipped to the container", (
-        Edit("jamkit/boundaries/circle.py", "        if d + r > R:  # part of circle i lies outside",
-             "        if False:  # part of circle i lies outside"),
-    )),
-    Mutant("k_star_stencil", "K* (runs and theory-check) with second-order one-sided ends instead of first-order", (
-        Edit("jamkit/measure.py", "return np.gradient(p_star, x, edge_order=1)",
-             "return np.gradient(p_star, x, edge_order=2)"),
-    )),
-    Mutant("stress_tangential_sign", "the tangential contact force enters the stress tensor with the wrong sign", (
-        Edit("jamkit/measure.py", "f_i = -c.fn[:, None] * c.normal + c.ft", "f_i = -c.fn[:, None] * c.normal - c.ft"),
-    )),
-    Mutant("pressure_sign", "P = +tr(T)/2 instead of -tr(T)/2 (Eq. 11)", (
-        Edit("jamkit/measure.py", "return float(-0.5 * np.trace(T)) + 0.0", "return float(0.5 * np.trace(T)) + 0.0"),
-    )),
-    Mutant("kernel_minimum_image",
-           "periodic separations wrapped with floor instead of the minimum image (both kernels)", (
-        Edit(NP, "d = d - side * np.round(d / side)", "d = d - side * np.floor(d / side)"),
-        Edit(NB, "dx -= side * np.round(dx / side)", "dx -= side * np.floor(dx / side)", count=2),
-        Edit(NB, "dy -= side * np.round(dy / side)", "dy -= side * np.floor(dy / side)", count=2),
-    )),
-    Mutant("boundary_minimum_image", "PeriodicBox.displacement wraps with floor instead of the minimum image", (
-        Edit("jamkit/boundaries/periodic.py", "return d - self.side * np.round(d / self.side)",
-             "return d - self.side * np.floor(d / self.side)"),
-    )),
-    Mutant("eq21_inputs", "theory-check feeds <U>^2 where Eq. 21 needs <U^2>", (
-        Edit("jamkit/theory_check.py",
-             'formulas.p_star_eq21(z, rho, cols["u_mean"], cols["u2_mean"], cols["d2_over_r2"])',
-             'formulas.p_star_eq21(z, rho, cols["u_mean"], cols["u_mean"] ** 2, cols["d2_over_r2"])'),
-    )),
-    Mutant("time_step_bound", "the stability check accepts dt up to 4 / omega_max instead of 2 / omega_max", (
-        Edit("jamkit/stability.py", "return 2.0 / om if om > 0 else math.inf",
-             "return 4.0 / om if om > 0 else math.inf"),
-    )),
-    Mutant("time_step_block_bound", "the per-disk block bound counts each pair row once, not twice (it can "
-           "then fall below omega_max and pass an unstable step)", (
-        Edit("jamkit/stability.py",
-             "        return 2.0 * k * np.bincount(both, np.concatenate([values, sign * values]), n) / m\n",
-             "        return 1.0 * k * np.bincount(both, np.concatenate([values, sign * values]), n) / m\n"),
-        Edit("jamkit/stability.py", "            a = 2.0 * kn / masses[k]\n", "            a = 1.0 * kn / masses[k]\n"),
-        Edit("jamkit/stability.py", "                b = 2.0 * ks / masses[k]\n",
-             "                b = 1.0 * ks / masses[k]\n"),
-    )),
-    Mutant("gershgorin_one_side", "the block-Gershgorin row sums drop the off-diagonal term on the j side of "
-           "each pair (the bound can then fall below omega_max on some numberings)", (
-        Edit("jamkit/stability.py", "        as_j[j] += 1.0 / masses[j] + cross\n",
-             "        as_j[j] += 1.0 / masses[j]\n"),
-    )),
-    Mutant("cell_stencil", "the cell list scans 2 x 3 neighbour cells instead of 3 x 3 (pairs are missed)", (
-        Edit("jamkit/cells.py", "        for a in range(-1, 2):\n", "        for a in range(0, 2):\n"),
-    )),
-    Mutant("fire_loop_uphill", "the compiled FIRE loop keeps the velocities on an uphill step (the Python "
-           "loop zeroes them)", (
-        Edit(NB, "            vel[:] = 0.0\n", "            vel[:] = 1.0 * vel\n"),
-    )),
-    Mutant("reorder_spring_sign", "a spring whose pair swaps order under a renumbering keeps its zeta (it must "
-           "flip: zeta is j's surface relative to i's)", (
-        Edit("jamkit/packing.py", "vecs = np.where(swap[:, None], -self.spring_vectors, self.spring_vectors)",
-             "vecs = np.where(swap[:, None], self.spring_vectors, self.spring_vectors)"),
-    )),
-    Mutant("predictor_guard", "a prediction is accepted even when it raises the elastic energy", (
-        Edit("jamkit/predict.py", "        if energy < energy0:\n", "        if True:\n"),
-    )),
-    Mutant("soft_product_rule", "a disk-segment contact takes the smaller elasticity instead of pymunk's "
-           "product e_a e_b (the teaching Space's soft contacts, both kernels: the pair damping comes from here)", (
-        Edit("jamkit/soft/engine.py", "    sz = pair_damping(sc.e[di] * sc.se[ss])",
-             "    sz = pair_damping(np.minimum(sc.e[di], sc.se[ss]))"),
-        Edit("jamkit/soft/engine.py", "pair_damping(np.outer(sc.e, sc.se)) if s_count",
-             "pair_damping(np.minimum.outer(sc.e, sc.se)) if s_count"),
-    )),
-    Mutant("soft_placed_contacts", "bodies placed into each other are thrown apart by the full spring (no "
-           "push-out cap: the compiled path)", (
-        Edit("jamkit/soft/engine.py",
-             "            flagged = {key for key in now if key not in open_keys or key in placed}",
-             "            flagged = set()"),
-    )),
-    Mutant("soft_dashpot_velocity", "the compiled soft contacts' dashpots see the half-step velocity (the "
-           "reference's see it advanced by h/2)", (
-        Edit("jamkit/soft/kernel.py", "            ve[i, 0] = v[i, 0] + 0.5 * h * (F[i, 0] * inv_m[i] + gx)\n",
-             "            ve[i, 0] = v[i, 0]\n"),
-    )),
-    Mutant("soft_frequency_rule", "the contact frequency uses the largest overlap as a fraction of 0.1 instead of "
-           "the smallest radius (softer contacts than the rule says)", (
-        Edit("jamkit/soft/rule.py", "    return v_scene / (contact.max_overlap * r_min)",
-             "    return v_scene / (contact.max_overlap * max(r_min, 10 * r_min))"),
-    )),
-    Mutant("floor_metric", "the Krylov floor's mass metric scales the operator but not the start's "
-           "displacement (b = -A dx instead of -A M^1/2 dx: the floor of a space no method explores)", (
-        Edit("jamkit/relax/floor.py", "b = -(A @ (np.sqrt(m) * dx))", "b = -(A @ dx)"),
-    )),
-    Mutant("floor_rotation", "the Krylov floor's Givens rotation skips the previous rotation of its column "
-           "(the residuals no longer are the minimal ones)", (
-        Edit("jamkit/relax/floor.py", "        if k >= 1:\n            c, s = rotations[k - 1]\n",
-             "        if k >= 99999:\n            c, s = rotations[k - 1]\n"),
-    )),
-    Mutant("floor_target", "the Krylov floor's stopping target divides by the heaviest disk's mass instead of the "
-           "lightest (a smaller target, a larger floor: it flatters the claim)", (
-        Edit("jamkit/relax/floor.py", "math.sqrt(n_live / float(m.min()))", "math.sqrt(n_live / float(m.max()))"),
-    )),
-)
 
 
 def _check_applies(m: Mutant, root: Path) -> list[str]:
@@ -349,19 +192,38 @@ def _prepare(base: Path, work: Path, cache_name: str) -> tuple[Path, Path]:
     return tree, work / cache_name
 
 
-def _run_suite(tree: Path, cache: Path, timeout: float | None) -> tuple[int | None, str, list[dict], float]:
-    """pytest over the copy ``tree`` with the classifying plugin: (return code or None on timeout, output,
-    records, seconds)."""
+#: Process groups of the suites running now (one per slot), killed if the runner is interrupted.
+_LIVE: set[int] = set()
+_LIVE_LOCK = threading.Lock()
+
+
+def _kill_live() -> None:
+    with _LIVE_LOCK:
+        for pgid in list(_LIVE):
+            try:
+                os.killpg(pgid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        _LIVE.clear()
+
+
+def _run_suite(tree: Path, cache: Path, timeout: float | None,
+               tests: list[str] | None = None) -> tuple[int | None, str, list[dict], float]:
+    """pytest over the copy ``tree`` with the classifying plugin (``tests``: node ids to run instead of the
+    whole suite): (return code or None on timeout, output, records, seconds)."""
     record = tree.parent / "record.jsonl"
     record.unlink(missing_ok=True)
     env = dict(os.environ, PYTHONPATH=str(tree), NUMBA_CACHE_DIR=str(cache), PYTHONDONTWRITEBYTECODE="1",
                OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1", OMP_NUM_THREADS="1", MPLBACKEND="Agg")
     env[RECORD_ENV] = str(record)
-    cmd = [sys.executable, "-m", "pytest", "-q", "-rfE", "--no-header", "-p", "tests.mutants", *_test_order(tree)]
+    cmd = [sys.executable, "-m", "pytest", "-q", "-rfE", "--no-header", "-p", "tests.mutants",
+           *(tests if tests is not None else _test_order(tree))]
     t = time.perf_counter()
     # Own process group, so that a timeout or an interrupted runner does not leave a pytest behind.
     proc = subprocess.Popen(cmd, cwd=tree, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             text=True, start_new_session=True)
+    with _LIVE_LOCK:
+        _LIVE.add(proc.pid)
     try:
         out, _ = proc.communicate(timeout=timeout)
         rc = proc.returncode
@@ -373,6 +235,9 @@ def _run_suite(tree: Path, cache: Path, timeout: float | None) -> tuple[int | No
         os.killpg(proc.pid, signal.SIGKILL)
         proc.wait()
         raise
+    finally:
+        with _LIVE_LOCK:
+            _LIVE.discard(proc.pid)
     dt = time.perf_counter() - t
     records = ([json.loads(line) for line in record.read_text(encoding="utf-8").splitlines() if line.strip()]
                if record.is_file() else [])
@@ -431,6 +296,14 @@ def run_mutant(m: Mutant, base: Path, work: Path, timeout: float | None = None) 
     """
     touches_kernels = any(e.path.startswith("jamkit/kernels/") for e in m.edits)
     tree, cache = _prepare(base, work, f"numba-{m.name}" if touches_kernels else "numba-shared")
+    if touches_kernels and (work / "numba-shared").is_dir():
+        # The other compiled modules (cells, stability, soft contacts) call nothing in jamkit/kernels/, so
+        # their machine code is reused; the kernels' entries (cache folders kernels_<hash of the path>)
+        # are left out and compiled from the mutated source. Were that assumption to break, the stale
+        # code would be the unmutated kernel: the mutant would survive and fail the run, not pass it.
+        shutil.rmtree(cache, ignore_errors=True)
+        shutil.copytree(work / "numba-shared", cache,
+                        ignore=lambda d, names: [n for n in names if n.startswith("kernels_")])
     problems = _check_applies(m, tree)
     if problems:
         shutil.rmtree(tree, ignore_errors=True)
@@ -447,20 +320,78 @@ def run_mutant(m: Mutant, base: Path, work: Path, timeout: float | None = None) 
 FAILING = ("SURVIVED", "BROKEN", "NOT APPLIED")
 
 
-def main(argv: list[str] | None = None) -> int:
+def run_confirmation(base: Path, work: Path, tests: list[str], timeout: float | None) -> Outcome:
+    """The tests that decided mutants, on an unmutated copy of ``base``, in the runner's order: 'passed',
+    or 'failed' with the first one that failed (it would have "killed" a mutant without catching it)."""
+    tree, cache = _prepare(base, work, "numba-shared")
+    order = {path: k for k, path in enumerate(_test_order(tree))}
+    ordered = sorted(set(tests), key=lambda t: (order.get(t.split("::")[0], len(order)), t))
+    rc, out, records, dt = _run_suite(tree, cache, timeout, ordered)
+    shutil.rmtree(tree, ignore_errors=True)
+    if rc == 0 and not records:
+        return Outcome("passed", "-", 0, dt)
+    first = records[0]["test"] if records else (out.strip().splitlines()[-1] if out.strip() else f"exit {rc}")
+    return Outcome("failed", first, 0, dt)
+
+
+def _run_all(chosen: list[Mutant], base: Path, tmp: Path, timeout: float, jobs: int) -> dict[str, Outcome]:
+    """Every mutant in ``chosen``, ``jobs`` at a time, each slot in its own folder ``tmp/slot-K`` (slot 0
+    is where the baseline ran, so its numba cache is warm); prints each verdict as it comes."""
+    free = list(range(jobs))
+    lock = threading.Lock()
+    results: dict[str, Outcome] = {}
+
+    def one(m: Mutant) -> None:
+        with lock:
+            slot = free.pop(0)
+        try:
+            o = run_mutant(m, base, tmp / f"slot-{slot}", timeout)
+        finally:
+            with lock:
+                free.append(slot)
+        note = f"  (after {o.crashes} crash{'es' * (o.crashes != 1)})" if o.status == "killed" and o.crashes else ""
+        with lock:
+            results[m.name] = o
+            print(f"{m.name:28s} {o.status:11s} {o.seconds:7.1f}  {o.killer}{note}", flush=True)
+
+    for k in range(jobs):
+        (tmp / f"slot-{k}").mkdir(exist_ok=True)
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
+        for fut in [pool.submit(one, m) for m in chosen]:
+            fut.result()
+    return results
+
+
+def _positive(text: str) -> float:
+    value = float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be a positive number of seconds, got {text}")
+    return value
+
+
+def _parse(argv: list[str] | None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(prog="python -m tests.mutants", description=__doc__.splitlines()[0])
     ap.add_argument("names", nargs="*", help="run only these mutants")
     ap.add_argument("--list", action="store_true", help="print the mutants and their anchors, run nothing")
-    ap.add_argument("--timeout", type=float, default=None,
+    ap.add_argument("--timeout", type=_positive, default=None,
                     help="seconds per mutant before it counts as timed out (default: 2 x the baseline + 120 s)")
-    args = ap.parse_args(argv)
+    ap.add_argument("--jobs", type=int, choices=range(1, 9), default=1, metavar="J",
+                    help="mutants run at once, each in its own copy (1-8, default 1)")
+    ap.add_argument("--suite-passed", type=_positive, default=None, metavar="SECONDS",
+                    help="the whole fast suite has just passed on this tree in SECONDS: skip the baseline run, "
+                         "confirm the deciding tests afterwards instead (see the module docstring)")
+    return ap.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        args = _parse(argv)
+    except SystemExit as exc:  # argparse's own message is printed; 2 on bad input
+        return int(exc.code or 0)
     chosen = [m for m in MUTANTS if not args.names or m.name in args.names]
     unknown = set(args.names) - {m.name for m in MUTANTS}
     if unknown:
         print(f"unknown mutant(s): {', '.join(sorted(unknown))}", file=sys.stderr)
-        return 2
-    if args.timeout is not None and not args.timeout > 0:
-        print(f"--timeout must be a positive number of seconds, got {args.timeout}", file=sys.stderr)
         return 2
     if args.list:
         for m in chosen:
@@ -474,34 +405,56 @@ def main(argv: list[str] | None = None) -> int:
         print("\n".join(problems), file=sys.stderr)
         return 1
     start = time.perf_counter()
-    signal.signal(signal.SIGTERM, lambda *_: sys.exit(1))  # unwind: clean up the copies and the child
-    counts: dict[str, int] = {}
-    with tempfile.TemporaryDirectory(prefix="jamkit-mutants-") as tmp:
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(1))  # unwind: clean up the copies and the children
+    with tempfile.TemporaryDirectory(prefix="jamkit-mutants-") as tmp_name:
+        tmp = Path(tmp_name)
         # A snapshot of the sources as they are now: edits made while the runner works do not leak in.
-        base = Path(tmp) / "_base"
+        base = tmp / "_base"
         shutil.copytree(ROOT, base, ignore=IGNORE)
-        print("baseline: the fast suite without a mutant ...", flush=True)
-        baseline = run_baseline(base, Path(tmp))
-        if baseline.status != "passed":
-            print(f"FAIL: the baseline does not pass ({baseline.killer}, {baseline.seconds:.0f} s); fix the suite "
-                  "first: a failing or flaky test would kill mutants.", file=sys.stderr)
-            return 1
-        timeout = args.timeout if args.timeout is not None else 2 * baseline.seconds + 120.0
-        print(f"baseline passed in {baseline.seconds:.0f} s; timeout per mutant {timeout:.0f} s")
+        (tmp / "slot-0").mkdir()
+        if args.suite_passed is None:
+            print("baseline: the fast suite without a mutant ...", flush=True)
+            baseline = run_baseline(base, tmp / "slot-0")
+            if baseline.status != "passed":
+                print(f"FAIL: the baseline does not pass ({baseline.killer}, {baseline.seconds:.0f} s); fix the "
+                      "suite first: a failing or flaky test would kill mutants.", file=sys.stderr)
+                return 1
+            suite_seconds, what = baseline.seconds, "baseline passed in"
+        else:
+            suite_seconds, what = args.suite_passed, "no baseline: the fast suite passed in"
+        timeout = args.timeout if args.timeout is not None else 2 * suite_seconds + 120.0
+        print(f"{what} {suite_seconds:.0f} s; timeout per mutant {timeout:.0f} s; {args.jobs} at a time")
         print(f"{'mutant':28s} {'status':11s} {'seconds':>7s}  decided by")
-        for m in chosen:
-            o = run_mutant(m, base, Path(tmp), timeout)
-            counts[o.status] = counts.get(o.status, 0) + 1
-            note = f"  (after {o.crashes} crash{'es' * (o.crashes != 1)})" if o.status == "killed" and o.crashes else ""
-            print(f"{m.name:28s} {o.status:11s} {o.seconds:7.1f}  {o.killer}{note}", flush=True)
+        try:
+            results = _run_all(chosen, base, tmp, timeout, args.jobs)
+        finally:
+            _kill_live()
+        confirmed = None
+        deciders = [o.killer for o in results.values() if o.status in ("killed", "crashed", "timed out")
+                    and o.killer != "-"]
+        if args.suite_passed is not None and deciders:
+            confirmed = run_confirmation(base, tmp / "slot-0", deciders, timeout)
+            print(f"confirmation: the {len(set(deciders))} deciding tests without a mutant {confirmed.status} "
+                  f"({confirmed.seconds:.0f} s)", flush=True)
+    return _summary(chosen, results, confirmed, time.perf_counter() - start)
+
+
+def _summary(chosen: list[Mutant], results: dict[str, Outcome], confirmed: Outcome | None, seconds: float) -> int:
+    counts: dict[str, int] = {}
+    for o in results.values():
+        counts[o.status] = counts.get(o.status, 0) + 1
     summary = ", ".join(f"{counts.get(k, 0)} {k.lower()}" for k in ("killed", "crashed", "timed out", *FAILING))
-    print(f"{len(chosen)} mutants: {summary}; {time.perf_counter() - start:.0f} s with the baseline")
+    print(f"{len(chosen)} mutants: {summary}; {seconds:.0f} s in all")
     if counts.get("crashed") or counts.get("timed out"):
         print("note: a crashed or timed-out mutant was noticed by the suite but caught by no check; add a test "
               "that asserts what it breaks.", file=sys.stderr)
     failed = sum(counts.get(k, 0) for k in FAILING)
     if failed:
         print("FAIL: every planted defect must make the fast suite fail.", file=sys.stderr)
+    if confirmed is not None and confirmed.status != "passed":
+        print(f"CONFIRM FAILED: {confirmed.killer} fails without a mutant too, so its kills prove nothing; fix "
+              "that test first.", file=sys.stderr)
+        failed += 1
     return 1 if failed else 0
 
 

@@ -65,7 +65,8 @@ def test_a_hang_is_timed_out(tmp_path):
     (tree / "tests").mkdir(parents=True)
     (tree / "tests" / "test_hang.py").write_text("import time\n\ndef test_hang():\n    time.sleep(60)\n")
     (tree / "jamkit").mkdir()
-    (tree / "tests" / "mutants.py").write_text((ROOT / "tests" / "mutants.py").read_text())  # the plugin
+    for name in ("mutants.py", "mutant_table.py"):  # the plugin and the table it imports
+        (tree / "tests" / name).write_text((ROOT / "tests" / name).read_text())
     rc, out, records, seconds = _run_suite(tree, tmp_path / "cache", timeout=3.0)
     assert rc is None and seconds < 30
     assert classify(rc, out, records, seconds).status == "timed out"

@@ -1,0 +1,178 @@
+"""The planted defects of the mutation check (``python -m tests.mutants``): each mutant is a list of exact
+text replacements, an *anchor* snippet of jamkit's sources and its defective version, applied to every
+kernel where the defect applies. The runner and its rules are in tests/mutants.py."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Edit:
+    """Replace ``old`` by ``new`` in ``path``; ``old`` must occur exactly ``count`` times."""
+
+    path: str
+    old: str
+    new: str
+    count: int = 1
+
+
+@dataclass(frozen=True)
+class Mutant:
+    name: str
+    defect: str
+    edits: tuple[Edit, ...]
+
+
+NP, NB = "jamkit/kernels/numpy_ref.py", "jamkit/kernels/numba_fast.py"
+
+MUTANTS: tuple[Mutant, ...] = (
+    Mutant("spring_rotation", "tangential springs are not rotated onto the new tangent (both kernels)", (
+        Edit(NP, "    return np.column_stack((px * s, py * s))", "    return zeta.copy()"),
+        Edit(NB, "    zx = px * s\n    zy = py * s\n", "    zx = zx + 0.0 * s\n    zy = zy + 0.0 * s\n"),
+    )),
+    Mutant("coulomb_cap", "Coulomb cap at 1.5 mu K_n u instead of mu K_n u (both kernels, pair and wall)", (
+        Edit(NP, "    limit = mu * fn_el\n", "    limit = 1.5 * mu * fn_el\n"),
+        Edit(NB, "    limit = mu * fn_el\n", "    limit = 1.5 * mu * fn_el\n"),
+    )),
+    Mutant("lever_arm_pair", "disk-disk lever arm r instead of r - u/2 (both kernels)", (
+        Edit(NP, "ai, aj = radii[i] - 0.5 * u, radii[j] - 0.5 * u", "ai, aj = radii[i] + 0.0 * u, radii[j] + 0.0 * u"),
+        Edit(NB, "        ai = ri - 0.5 * u\n        aj = radii[j] - 0.5 * u\n",
+             "        ai = ri + 0.0 * u\n        aj = radii[j] + 0.0 * u\n"),
+    )),
+    Mutant("lever_arm_wall", "disk-wall lever arm r instead of r - u/2 (both kernels)", (
+        Edit(NP, "        a = radii[k] - 0.5 * uw\n", "        a = radii[k] + 0.0 * uw\n"),
+        Edit(NB, "    a = radii[k] - 0.5 * u\n", "    a = radii[k] + 0.0 * u\n"),  # _wall_contact: circle and box
+    )),
+    Mutant("wall_tangential_kinematics", "the disk's spin enters the wall slip with the wrong sign (both kernels)", (
+        Edit(NP, "ddx, ddy = -(dq[k, 0] + rot * wtx), -(dq[k, 1] + rot * wty)",
+             "ddx, ddy = -(dq[k, 0] - rot * wtx), -(dq[k, 1] - rot * wty)"),
+        Edit(NB, "    ddx = -(dq[k, 0] + rot * wtx)\n    ddy = -(dq[k, 1] + rot * wty)\n",
+             "    ddx = -(dq[k, 0] - rot * wtx)\n    ddy = -(dq[k, 1] - rot * wty)\n"),
+    )),
+    Mutant("segment_wall_corner", "a disk in a box's corner feels only its first wall (both kernels)", (
+        Edit(NP, "        np.subtract.at(force[:, 0], k, fw * wx)  # a disk in a corner is listed once per wall\n"
+                 "        np.subtract.at(force[:, 1], k, fw * wy)\n",
+             "        force[k, 0] -= fw * wx\n        force[k, 1] -= fw * wy\n"),
+        Edit(NB, "                umax = u / (2.0 * rk)\n    return a, b, ncont, umax\n",
+             "                umax = u / (2.0 * rk)\n            break\n    return a, b, ncont, umax\n"),
+    )),
+    Mutant("pair_rotation_sign", "the spins enter the disk-disk slip with the wrong sign (both kernels)", (
+        Edit(NP, "    ddx = dq[j, 0] - dq[i, 0] - rot * tx\n", "    ddx = dq[j, 0] - dq[i, 0] + rot * tx\n"),
+        Edit(NP, "    ddy = dq[j, 1] - dq[i, 1] - rot * ty\n", "    ddy = dq[j, 1] - dq[i, 1] + rot * ty\n"),
+        Edit(NB, "        ddx = dq[j, 0] - dqix - rot * tx\n", "        ddx = dq[j, 0] - dqix + rot * tx\n"),
+        Edit(NB, "        ddy = dq[j, 1] - dqiy - rot * ty\n", "        ddy = dq[j, 1] - dqiy + rot * ty\n"),
+    )),
+    Mutant("moment_of_inertia", "I = m r^2 instead of m r^2 / 2 in the integrators (shared by both kernels)", (
+        Edit("jamkit/system.py", "([2.0 * inv_m] if self.frictional else [])",
+             "([1.0 * inv_m] if self.frictional else [])"),
+    )),
+    Mutant("packing_inertia", "Packing.inertia = m r^2 instead of m r^2 / 2 (what the pymunk backend uses)", (
+        Edit("jamkit/packing.py", "return 0.5 * self.masses * self.radii**2",
+             "return 1.0 * self.masses * self.radii**2"),
+    )),
+    Mutant("p_star_units", "P* = P_a instead of P_a / K_n", (
+        Edit("jamkit/measure.py", "        p_star = p_wall / p.law.kn\n", "        p_star = p_wall\n"),
+    )),
+    Mutant("rattler_rule", "frictionless rattlers: fewer than 2 contacts instead of fewer than d + 1 = 3", (
+        Edit("jamkit/measure.py", "need = 2 if p.law.frictional else 3", "need = 2 if p.law.frictional else 2"),
+    )),
+    Mutant("union_area_clipping", "the union area is not clipped to the container", (
+        Edit("jamkit/boundaries/circle.py", "        if d + r > R:  # part of circle i lies outside",
+             "        if False:  # part of circle i lies outside"),
+    )),
+    Mutant("k_star_stencil", "K* (runs and theory-check) with second-order one-sided ends instead of first-order", (
+        Edit("jamkit/measure.py", "return np.gradient(p_star, x, edge_order=1)",
+             "return np.gradient(p_star, x, edge_order=2)"),
+    )),
+    Mutant("stress_tangential_sign", "the tangential contact force enters the stress tensor with the wrong sign", (
+        Edit("jamkit/measure.py", "f_i = -c.fn[:, None] * c.normal + c.ft", "f_i = -c.fn[:, None] * c.normal - c.ft"),
+    )),
+    Mutant("pressure_sign", "P = +tr(T)/2 instead of -tr(T)/2 (Eq. 11)", (
+        Edit("jamkit/measure.py", "return float(-0.5 * np.trace(T)) + 0.0", "return float(0.5 * np.trace(T)) + 0.0"),
+    )),
+    Mutant("kernel_minimum_image",
+           "periodic separations wrapped with floor instead of the minimum image (both kernels)", (
+        Edit(NP, "d = d - side * np.round(d / side)", "d = d - side * np.floor(d / side)"),
+        Edit(NB, "dx -= side * np.round(dx / side)", "dx -= side * np.floor(dx / side)", count=2),
+        Edit(NB, "dy -= side * np.round(dy / side)", "dy -= side * np.floor(dy / side)", count=2),
+    )),
+    Mutant("boundary_minimum_image", "PeriodicBox.displacement wraps with floor instead of the minimum image", (
+        Edit("jamkit/boundaries/periodic.py", "return d - self.side * np.round(d / self.side)",
+             "return d - self.side * np.floor(d / self.side)"),
+    )),
+    Mutant("eq21_inputs", "theory-check feeds <U>^2 where Eq. 21 needs <U^2>", (
+        Edit("jamkit/theory_check.py",
+             'formulas.p_star_eq21(z, rho, cols["u_mean"], cols["u2_mean"], cols["d2_over_r2"])',
+             'formulas.p_star_eq21(z, rho, cols["u_mean"], cols["u_mean"] ** 2, cols["d2_over_r2"])'),
+    )),
+    Mutant("time_step_bound", "the stability check accepts dt up to 4 / omega_max instead of 2 / omega_max", (
+        Edit("jamkit/stability.py", "return 2.0 / om if om > 0 else math.inf",
+             "return 4.0 / om if om > 0 else math.inf"),
+    )),
+    Mutant("time_step_block_bound", "the per-disk block bound counts each pair row once, not twice (it can "
+           "then fall below omega_max and pass an unstable step)", (
+        Edit("jamkit/stability.py",
+             "        return 2.0 * k * np.bincount(both, np.concatenate([values, sign * values]), n) / m\n",
+             "        return 1.0 * k * np.bincount(both, np.concatenate([values, sign * values]), n) / m\n"),
+        Edit("jamkit/stability.py", "            a = 2.0 * kn / masses[k]\n", "            a = 1.0 * kn / masses[k]\n"),
+        Edit("jamkit/stability.py", "                b = 2.0 * ks / masses[k]\n",
+             "                b = 1.0 * ks / masses[k]\n"),
+    )),
+    Mutant("gershgorin_one_side", "the block-Gershgorin row sums drop the off-diagonal term on the j side of "
+           "each pair (the bound can then fall below omega_max on some numberings)", (
+        Edit("jamkit/stability.py", "        as_j[j] += 1.0 / masses[j] + cross\n",
+             "        as_j[j] += 1.0 / masses[j]\n"),
+    )),
+    Mutant("cell_stencil", "the cell list scans 2 x 3 neighbour cells instead of 3 x 3 (pairs are missed)", (
+        Edit("jamkit/cells.py", "        for a in range(-1, 2):\n", "        for a in range(0, 2):\n"),
+    )),
+    Mutant("fire_loop_uphill", "the compiled FIRE loop keeps the velocities on an uphill step (the Python "
+           "loop zeroes them)", (
+        Edit(NB, "            vel[:] = 0.0\n", "            vel[:] = 1.0 * vel\n"),
+    )),
+    Mutant("reorder_spring_sign", "a spring whose pair swaps order under a renumbering keeps its zeta (it must "
+           "flip: zeta is j's surface relative to i's)", (
+        Edit("jamkit/packing.py", "vecs = np.where(swap[:, None], -self.spring_vectors, self.spring_vectors)",
+             "vecs = np.where(swap[:, None], self.spring_vectors, self.spring_vectors)"),
+    )),
+    Mutant("predictor_guard", "a prediction is accepted even when it raises the elastic energy", (
+        Edit("jamkit/predict.py", "        if energy < energy0:\n", "        if True:\n"),
+    )),
+    Mutant("soft_product_rule", "a disk-segment contact takes the smaller elasticity instead of pymunk's "
+           "product e_a e_b (the teaching Space's soft contacts, both kernels: the pair damping comes from here)", (
+        Edit("jamkit/soft/engine.py", "    sz = pair_damping(sc.e[di] * sc.se[ss])",
+             "    sz = pair_damping(np.minimum(sc.e[di], sc.se[ss]))"),
+        Edit("jamkit/soft/engine.py", "pair_damping(np.outer(sc.e, sc.se)) if s_count",
+             "pair_damping(np.minimum.outer(sc.e, sc.se)) if s_count"),
+    )),
+    Mutant("soft_placed_contacts", "bodies placed into each other are thrown apart by the full spring (no "
+           "push-out cap: the compiled path)", (
+        Edit("jamkit/soft/engine.py",
+             "            flagged = {key for key in now if key not in open_keys or key in placed}",
+             "            flagged = set()"),
+    )),
+    Mutant("soft_dashpot_velocity", "the compiled soft contacts' dashpots see the half-step velocity (the "
+           "reference's see it advanced by h/2)", (
+        Edit("jamkit/soft/kernel.py", "            ve[i, 0] = v[i, 0] + 0.5 * h * (F[i, 0] * inv_m[i] + gx)\n",
+             "            ve[i, 0] = v[i, 0]\n"),
+    )),
+    Mutant("soft_frequency_rule", "the contact frequency uses the largest overlap as a fraction of 0.1 instead of "
+           "the smallest radius (softer contacts than the rule says)", (
+        Edit("jamkit/soft/rule.py", "    return v_scene / (contact.max_overlap * r_min)",
+             "    return v_scene / (contact.max_overlap * max(r_min, 10 * r_min))"),
+    )),
+    Mutant("floor_metric", "the Krylov floor's mass metric scales the operator but not the start's "
+           "displacement (b = -A dx instead of -A M^1/2 dx: the floor of a space no method explores)", (
+        Edit("jamkit/relax/floor.py", "b = -(A @ (np.sqrt(m) * dx))", "b = -(A @ dx)"),
+    )),
+    Mutant("floor_rotation", "the Krylov floor's Givens rotation skips the previous rotation of its column "
+           "(the residuals no longer are the minimal ones)", (
+        Edit("jamkit/relax/floor.py", "        if k >= 1:\n            c, s = rotations[k - 1]\n",
+             "        if k >= 99999:\n            c, s = rotations[k - 1]\n"),
+    )),
+    Mutant("floor_target", "the Krylov floor's stopping target divides by the heaviest disk's mass instead of the "
+           "lightest (a smaller target, a larger floor: it flatters the claim)", (
+        Edit("jamkit/relax/floor.py", "math.sqrt(n_live / float(m.min()))", "math.sqrt(n_live / float(m.max()))"),
+    )),
+)
