@@ -56,11 +56,26 @@ def test_relax_roundtrip(tmp_path, packing_file, capsys):
     (["compress", "--n", "10", "--rho-start", "0.9", "--rho-end", "0.8", "--out", "{tmp}/run"], "must be larger"),
     (["compress", "--resume", "--out", "{tmp}"], "not a jamkit run directory"),
 ])
-def test_user_errors_exit_2_without_traceback(tmp_path, packing_file, args, needle):
+def test_user_errors_exit_2_without_traceback(tmp_path, packing_file, args, needle, capsys):
+    """In this process: ``python -m jamkit.cli`` is ``sys.exit(main())``, so main's status and stderr are the
+    process's (an exception escaping main would fail this test as it would print a traceback there);
+    the real processes below keep that wrapper tested, on argparse's path and on the library's."""
     args = [a.format(p=packing_file, tmp=tmp_path) for a in args]
-    r = run(*args)
+    capsys.readouterr()
+    try:
+        code = main(args)
+    except SystemExit as exc:  # argparse's errors leave through SystemExit
+        code = exc.code
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert "Traceback" not in err and needle in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_a_user_error_exits_2_without_traceback_in_a_real_process(tmp_path, packing_file):
+    r = run("relax", str(packing_file), "--out", str(tmp_path / "o.npz"), "--method", "newton")
     assert r.returncode == 2, r.stderr
-    assert "Traceback" not in r.stderr and needle in r.stderr
+    assert "Traceback" not in r.stderr and "invalid choice: 'newton'" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
 
 
