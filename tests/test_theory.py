@@ -220,6 +220,25 @@ def test_sphere_pressure_is_trace_over_three():
 # --------------------------------------------------------------------------------- report ---
 
 
+def _check_report(text: str) -> None:
+    verdicts = dict(re.findall(r"^Eq\. (\d+): (.+)$", text, flags=re.M))
+    assert sorted(verdicts, key=int) == NUMBERS
+    assert verdicts == EXPECTED_VERDICTS
+    assert "why (1):" in text  # the Eq. 22 disagreement, explained
+    assert "OURS, NOT THE PAPER'S" in text
+
+
+def test_report_lists_every_equation_with_a_verdict(capsys):
+    """``python -m theory report``'s main in this process (the derivations it shares with codegen are
+    cached); the same report from a fresh interpreter, with its time bound, is the slow test below."""
+    from theory.__main__ import main as theory_main
+
+    capsys.readouterr()
+    assert theory_main(["report"]) == 0
+    _check_report(capsys.readouterr().out)
+
+
+@pytest.mark.slow  # a fresh interpreter derives everything again: about 5 s idle
 def test_report_runs_and_lists_every_equation_with_a_verdict():
     start = time.perf_counter()
     result = subprocess.run([sys.executable, "-m", "theory", "report"], cwd=REPO, capture_output=True,
@@ -227,8 +246,4 @@ def test_report_runs_and_lists_every_equation_with_a_verdict():
     elapsed = time.perf_counter() - start
     assert result.returncode == 0, result.stderr
     assert elapsed < 60
-    verdicts = dict(re.findall(r"^Eq\. (\d+): (.+)$", result.stdout, flags=re.M))
-    assert sorted(verdicts, key=int) == NUMBERS
-    assert verdicts == EXPECTED_VERDICTS
-    assert "why (1):" in result.stdout  # the Eq. 22 disagreement, explained
-    assert "OURS, NOT THE PAPER'S" in result.stdout
+    _check_report(result.stdout)
