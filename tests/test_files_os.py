@@ -9,6 +9,7 @@ an empty file and the test fails instead of hanging the suite.
 
 from __future__ import annotations
 
+import json
 import os
 import socket
 import stat
@@ -257,50 +258,66 @@ def _run_python(code: str) -> subprocess.CompletedProcess:
                           env=env, cwd=ROOT, timeout=120)
 
 
-def test_import_and_draw_without_fcntl(tmp_path):
-    # Defect: runs.py imported fcntl at the top and plot imports runs, so draw failed on Windows.
-    out = tmp_path / "p.png"
+@pytest.fixture(scope="module")
+def without_fcntl(tmp_path_factory) -> dict:
+    """One interpreter without fcntl (as on Windows) for both checks below, each in its own try block so
+    that one's failure is reported as its own: (1) import the command line, plot, animate, ensemble and
+    space modules and draw a packing; (2) the run lock through a stand-in msvcrt.locking (holding locks
+    per file as Windows does): a second lock refused, a released one taken again."""
+    d = tmp_path_factory.mktemp("no_fcntl")
+    out = d / "p.png"
     r = _run_python(f"""
-        import sys
+        import json, os, sys, traceback, types
         sys.modules["fcntl"] = None  # import fcntl now raises ImportError, as on Windows
-        import jamkit, jamkit.cli, jamkit.plot, jamkit.animate, jamkit.ensemble, jamkit.space
-        p = jamkit.random_loose_packing(30, 0.4, seed=3)
-        jamkit.plot.draw_packing(p, {str(out)!r})
-        print("ok")
-        """)
-    assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr
-    assert out.stat().st_size > 0
-
-
-def test_lock_falls_back_to_msvcrt(tmp_path):
-    # Without fcntl, a second lock on the same file is refused through msvcrt.locking (a stand-in module
-    # here, holding locks per file like Windows does) and a released lock can be taken again.
-    r = _run_python(f"""
-        import os, sys, types
-        sys.modules["fcntl"] = None
-        from jamkit.errors import RunDirectoryError
-        from jamkit.runs import acquire_lock  # imported first: the standard library asks for msvcrt to tell Windows
-        held = {{}}
-        def locking(fd, mode, nbytes):
-            key = os.fstat(fd).st_ino
-            if mode == fake.LK_NBLCK:
-                if key in held and held[key] != fd:
-                    raise OSError(13, "Permission denied")
-                held[key] = fd
-        fake = types.SimpleNamespace(LK_NBLCK=2, LK_UNLCK=0, locking=locking)
-        sys.modules["msvcrt"] = fake
-        path = {str(tmp_path / "x.lock")!r}
-        fd = acquire_lock(path, "busy")
+        result = {{}}
         try:
-            acquire_lock(path, "busy")
-        except RunDirectoryError as exc:
-            print("refused:", exc)
-        os.close(fd); held.clear()
-        os.close(acquire_lock(path, "busy"))
-        print("ok")
+            import jamkit, jamkit.cli, jamkit.plot, jamkit.animate, jamkit.ensemble, jamkit.space
+            p = jamkit.random_loose_packing(30, 0.4, seed=3)
+            jamkit.plot.draw_packing(p, {str(out)!r})
+            result["draw"] = "ok"
+        except Exception:
+            result["draw"] = traceback.format_exc()
+        lines = []
+        try:
+            from jamkit.errors import RunDirectoryError
+            from jamkit.runs import acquire_lock  # imported first: the standard library asks for msvcrt to tell Windows
+            held = {{}}
+            def locking(fd, mode, nbytes):
+                key = os.fstat(fd).st_ino
+                if mode == fake.LK_NBLCK:
+                    if key in held and held[key] != fd:
+                        raise OSError(13, "Permission denied")
+                    held[key] = fd
+            fake = types.SimpleNamespace(LK_NBLCK=2, LK_UNLCK=0, locking=locking)
+            sys.modules["msvcrt"] = fake
+            path = {str(d / "x.lock")!r}
+            fd = acquire_lock(path, "busy")
+            try:
+                acquire_lock(path, "busy")
+            except RunDirectoryError as exc:
+                lines.append(f"refused: {{exc}}")
+            os.close(fd); held.clear()
+            os.close(acquire_lock(path, "busy"))
+            lines.append("ok")
+        except Exception:
+            lines.append(traceback.format_exc())
+        result["lock"] = lines
+        print(json.dumps(result))
         """)
     assert r.returncode == 0, r.stderr
-    assert r.stdout.split("\n")[:2] == ["refused: busy", "ok"]
+    return {**json.loads(r.stdout.strip().splitlines()[-1]), "png": out}
+
+
+def test_import_and_draw_without_fcntl(without_fcntl):
+    # Defect: runs.py imported fcntl at the top and plot imports runs, so draw failed on Windows.
+    assert without_fcntl["draw"] == "ok", without_fcntl["draw"]
+    assert without_fcntl["png"].stat().st_size > 0
+
+
+def test_lock_falls_back_to_msvcrt(without_fcntl):
+    # Without fcntl, a second lock on the same file is refused through msvcrt.locking (a stand-in module
+    # here, holding locks per file like Windows does) and a released lock can be taken again.
+    assert without_fcntl["lock"] == ["refused: busy", "ok"], without_fcntl["lock"]
 
 
 def test_no_top_level_unix_only_import():
