@@ -89,6 +89,14 @@ def test_bad_parameters(bad):
 SMALL = RunParams(n=40, seed=2, rho_start=0.72, rho_end=0.86, d_rho=0.035, jamming_precision=1e-3, kernel="numpy")
 
 
+@pytest.fixture(scope="module")
+def small_run(tmp_path_factory):
+    """One uninterrupted SMALL run shared by the tests that compare with it (they only read it)."""
+    d = tmp_path_factory.mktemp("small") / "run"
+    run_compression(d, SMALL)
+    return d
+
+
 def _cli(*args):
     """The CLI's exit status: main()'s return value, or argparse's exit for options refused while parsing."""
     from jamkit.cli import main
@@ -98,10 +106,9 @@ def _cli(*args):
         return exc.code
 
 
-def test_timings_live_apart_from_the_deterministic_states(tmp_path):
+def test_timings_live_apart_from_the_deterministic_states(tmp_path, small_run):
     # Defect: a wall-clock column in states.csv (two identical runs then differ byte for byte).
-    a, b = tmp_path / "a", tmp_path / "b"
-    run_compression(a, SMALL)
+    a, b = small_run, tmp_path / "b"
     run_compression(b, SMALL)
     assert "wall_seconds" not in STATE_COLUMNS
     assert (a / "states.csv").read_bytes() == (b / "states.csv").read_bytes()
@@ -155,12 +162,11 @@ def test_a_start_that_fails_while_preparing_leaves_nothing_behind(tmp_path, monk
     assert pre.is_dir() and not any(pre.iterdir())  # the user's own empty directory stays, empty
 
 
-def test_a_failed_run_is_recorded_and_resumable(tmp_path, monkeypatch):
+def test_a_failed_run_is_recorded_and_resumable(tmp_path, monkeypatch, small_run):
     from jamkit.errors import InstabilityError
     from jamkit.runs import driver as runs  # the driver runs the compression
 
-    ref = tmp_path / "ref"
-    run_compression(ref, SMALL)
+    ref = small_run
     real = runs.compress
 
     def blow_up_after_three(*a, **k):
