@@ -49,11 +49,15 @@ def test_periodic_union_against_a_grid():
     p = dense(80, 1.0, seed=2, boundary="periodic")
     L, h = p.boundary.side, 0.01
     xs = np.arange(0, L, h) + h / 2
-    X, Y = np.meshgrid(xs, xs)
-    cov = np.zeros_like(X, bool)
+    cov = np.zeros((xs.size, xs.size), bool)
     for (x, y), r in zip(p.positions, p.radii):
-        dx, dy = (X - x + L / 2) % L - L / 2, (Y - y + L / 2) % L - L / 2
-        cov |= dx * dx + dy * dy < r * r
+        # Only the grid rows and columns within r of the centre (wrapped), the rest cannot be covered.
+        ix = np.arange(math.floor((x - r) / h) - 1, math.ceil((x + r) / h) + 2) % xs.size
+        iy = np.arange(math.floor((y - r) / h) - 1, math.ceil((y + r) / h) + 2) % xs.size
+        ix, iy = np.unique(ix), np.unique(iy)
+        dx = (xs[ix] - x + L / 2) % L - L / 2
+        dy = (xs[iy] - y + L / 2) % L - L / 2
+        cov[np.ix_(iy, ix)] |= dy[:, None] ** 2 + dx[None, :] ** 2 < r * r
     # Midpoint-grid error: cells cut by a boundary arc, ~ perimeter * h / 2 in the worst case, with
     # cancellation in practice; bound it by perimeter * h / 4.
     perimeter = 2 * math.pi * p.radii.sum()
