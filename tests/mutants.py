@@ -274,11 +274,15 @@ def classify(rc: int | None, out: str, records: list[dict], seconds: float) -> O
     return Outcome("BROKEN", last, 0, seconds)
 
 
-def run_baseline(base: Path, work: Path) -> Outcome:
-    """The unmutated suite on a copy of ``base``: 'passed' or 'failed' (with the first failing test).
-    It also warms the shared numba cache that the mutants which leave the kernels alone reuse."""
+def run_baseline(base: Path, work: Path, timeout: float | None = None) -> Outcome:
+    """The unmutated suite on a copy of ``base``: 'passed' or 'failed' (with the first failing test, or
+    'timed out' after ``timeout`` seconds). It also warms the shared numba cache that the mutants which
+    leave the kernels alone reuse."""
     tree, cache = _prepare(base, work, "numba-shared")
-    rc, out, records, dt = _run_suite(tree, cache, None)
+    rc, out, records, dt = _run_suite(tree, cache, timeout)
+    if rc is None:
+        shutil.rmtree(tree, ignore_errors=True)
+        return Outcome("failed", "timed out", 0, dt)
     shutil.rmtree(tree, ignore_errors=True)
     if rc == 0 and not records:
         return Outcome("passed", "-", 0, dt)
@@ -436,6 +440,12 @@ def main(argv: list[str] | None = None) -> int:
             confirmed = run_confirmation(base, tmp / "slot-0", deciders, timeout)
             print(f"confirmation: the {len(set(deciders))} deciding tests without a mutant {confirmed.status} "
                   f"({confirmed.seconds:.0f} s)", flush=True)
+        timed_out = any(o.status == "timed out" for o in results.values())
+        if args.suite_passed is not None and timed_out and (confirmed is None or confirmed.status == "passed"):
+            # A suite that hangs in the copy without any mutant would time every mutant out: the baseline
+            # run, skipped above, is owed after all.
+            print("a mutant timed out: the unmutated suite once, with the same timeout ...", flush=True)
+            confirmed = run_baseline(base, tmp / "slot-0", timeout)
     return _summary(chosen, results, confirmed, time.perf_counter() - start)
 
 
@@ -452,8 +462,8 @@ def _summary(chosen: list[Mutant], results: dict[str, Outcome], confirmed: Outco
     if failed:
         print("FAIL: every planted defect must make the fast suite fail.", file=sys.stderr)
     if confirmed is not None and confirmed.status != "passed":
-        print(f"CONFIRM FAILED: {confirmed.killer} fails without a mutant too, so its kills prove nothing; fix "
-              "that test first.", file=sys.stderr)
+        print(f"CONFIRM FAILED: without a mutant the suite fails too ({confirmed.killer}), so the verdicts it "
+              "decided prove nothing; fix that first.", file=sys.stderr)
         failed += 1
     return 1 if failed else 0
 

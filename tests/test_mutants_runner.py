@@ -70,3 +70,55 @@ def test_a_hang_is_timed_out(tmp_path):
     rc, out, records, seconds = _run_suite(tree, tmp_path / "cache", timeout=3.0)
     assert rc is None and seconds < 30
     assert classify(rc, out, records, seconds).status == "timed out"
+
+
+def _fake_tree(root: Path, tests: dict[str, str]) -> Path:
+    """A tree the runner can copy: the plugin and its table, an empty jamkit/ and the given test files."""
+    (root / "tests").mkdir(parents=True)
+    (root / "jamkit").mkdir()
+    for name in ("mutants.py", "mutant_table.py"):
+        (root / "tests" / name).write_text((ROOT / "tests" / name).read_text())
+    for name, body in tests.items():
+        (root / "tests" / name).write_text(body)
+    return root
+
+
+def test_the_confirmation_fails_when_a_deciding_test_fails_without_a_mutant(tmp_path):
+    """--suite-passed replaces the baseline by this: a test that 'killed' a mutant but fails on the
+    unmutated copy too must fail the confirmation, named; the other deciding tests run beside it."""
+    from tests.mutants import run_confirmation
+
+    base = _fake_tree(tmp_path / "base", {"test_fine.py": "def test_fine():\n    pass\n",
+                                          "test_broken.py": "def test_broken():\n    assert 1 == 2\n"})
+    (tmp_path / "slot").mkdir()
+    o = run_confirmation(base, tmp_path / "slot", ["tests/test_fine.py::test_fine",
+                                                    "tests/test_broken.py::test_broken"], timeout=120)
+    assert (o.status, o.killer) == ("failed", "tests/test_broken.py::test_broken")
+
+
+def test_mutants_run_in_parallel_slots_and_each_gets_its_verdict(tmp_path, monkeypatch):
+    """--jobs 2: every mutant gets its own verdict, two at once, never two in one slot (their copies of
+    the tree and numba caches would collide)."""
+    import threading
+    import time as _time
+
+    import tests.mutants as runner
+
+    busy, seen, lock = set(), [], threading.Lock()
+
+    def fake_run_mutant(m, base, work, timeout):
+        with lock:
+            assert work not in busy, f"two mutants in {work}"
+            busy.add(work)
+            seen.append(len(busy))
+        _time.sleep(0.05)
+        with lock:
+            busy.discard(work)
+        return runner.Outcome("killed", f"{work.name}::{m.name}", 0, 0.05)
+
+    monkeypatch.setattr(runner, "run_mutant", fake_run_mutant)
+    chosen = list(runner.MUTANTS[:6])
+    results = runner._run_all(chosen, tmp_path, tmp_path, 1.0, jobs=2)
+    assert sorted(results) == sorted(m.name for m in chosen)
+    assert all(o.killer.endswith(name) for name, o in results.items())
+    assert max(seen) == 2
