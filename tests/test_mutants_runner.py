@@ -45,11 +45,8 @@ def test_a_crash_is_not_a_kill_and_the_first_check_that_fails_is(tmp_path):
     status = classify(rc, "", records, 1.0)
     assert (status.status, status.crashes) == ("killed", 1)
     assert status.killer.endswith("::test_expected_error_not_raised")
-
-
-def test_only_crashes_is_crashed(tmp_path):
-    rc, records = _pytest(tmp_path, {"test_a_crash.py": _TESTS["test_a_crash.py"]})
-    assert classify(rc, "", records, 1.0).status == "crashed"
+    # Only crashes (the records as they stood after the crash, the plugin having gone on past it): crashed.
+    assert classify(1, "", records[:1], 1.0).status == "crashed"
 
 
 def test_a_doctest_mismatch_is_a_kill_and_a_syntax_error_is_broken(tmp_path):
