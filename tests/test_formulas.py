@@ -51,14 +51,15 @@ def test_committed_file_is_a_fresh_generation(capsys):
 
 
 def test_generation_does_not_depend_on_hash_seed(tmp_path):
-    """Byte-identical regeneration in processes with different string-hash seeds: ``--path`` writes the
-    file under one seed, ``--check`` compares a fresh generation under the other with the committed file."""
-    env = {**os.environ, "PYTHONHASHSEED": "0", "PYTHONDONTWRITEBYTECODE": "1"}
-    out = tmp_path / "formulas_0.py"
+    """Byte-identical generation under two string-hash seeds: this process's (its derivations were built
+    at collection) and, in a fresh ``python -m theory codegen --path``, a fixed seed that differs from it."""
+    mine = os.environ.get("PYTHONHASHSEED")
+    other = "12345" if mine == "0" else "0"  # unset: this process's seed is random, almost surely not 0
+    assert codegen.generate().encode("utf-8") == FORMULAS.read_bytes()
+    env = {**os.environ, "PYTHONHASHSEED": other, "PYTHONDONTWRITEBYTECODE": "1"}
+    out = tmp_path / f"formulas_{other}.py"
     assert _run("codegen", "--path", str(out), env=env).returncode == 0
     assert out.read_bytes() == FORMULAS.read_bytes()
-    checked = _run("codegen", "--check", env={**env, "PYTHONHASHSEED": "12345"})
-    assert checked.returncode == 0 and "up to date" in checked.stdout, checked.stderr + checked.stdout
 
 
 def test_check_fails_on_a_stale_file(tmp_path, capsys):
