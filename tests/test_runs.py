@@ -405,7 +405,7 @@ def test_kill_at_refuses_a_point_no_run_passes():
 def test_states_are_read_below_the_run_machinery():
     # Defect (issue 22): the reader of states.csv living in the run machinery, so that the plots and the
     # teaching Space, which read it, sit above the runs and the protocols.
-    from tests.test_imports import import_edges, module_files
+    from test_imports import import_edges, module_files  # pytest's own module: its parse cache is shared
 
     graph = import_edges(module_files())
     seen, todo = set(), ["jamkit.records"]
