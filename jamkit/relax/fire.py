@@ -32,7 +32,7 @@ from ..packing import Packing
 from ..system import System
 from .criterion import Guard, force_floor, residual, stop_reason
 from .outcome import MethodOutcome
-from .steplimit import StepLimit, checked_dt
+from .steplimit import StepLimit, step_cap
 from .variants import VARIANTS, FireVariant
 
 __all__ = ["fire", "newton_spacing", "FireControl"]
@@ -154,8 +154,7 @@ def _default_cap(p: Packing) -> float:
 def _scaled_step(p: Packing, dt_max) -> float:
     """The step FIRE's scaled masses are made stable for (absolute time): the run's largest step, the
     user's ``dt_max`` or the default cap, as :class:`~.steplimit.StepLimit` takes it."""
-    user = checked_dt(dt_max)
-    return (_default_cap(p) if user is None else user) * p.time_unit
+    return step_cap(dt_max, _default_cap(p), p.time_unit)
 
 
 def _start(p: Packing, s: System, tol: float, max_steps: int, dt_max, check_dt: bool, newton: bool,

@@ -16,7 +16,7 @@ from ..errors import InputError
 from ..stability import block_gershgorin_omega, check_time_step, stable_bound
 from ..system import System
 
-__all__ = ["StepLimit", "checked_dt"]
+__all__ = ["StepLimit", "checked_dt", "step_cap"]
 
 
 def checked_dt(dt_max) -> float | None:
@@ -28,6 +28,13 @@ def checked_dt(dt_max) -> float | None:
     if not (math.isfinite(dt_max) and dt_max > 0):
         raise InputError(f"dt_max must be a positive finite number of time units t0, got {dt_max!r}.")
     return float(dt_max)
+
+
+def step_cap(dt_max, cap: float, t0: float) -> float:
+    """A run's largest step (absolute time): the user's ``dt_max`` (units of t0, checked by
+    :func:`checked_dt`), or the method's default ``cap`` (units of t0) when it is None; ``t0`` the time unit."""
+    user = checked_dt(dt_max)
+    return (cap if user is None else user) * t0
 
 
 class StepLimit:
@@ -49,7 +56,7 @@ class StepLimit:
         self.s, t0 = s, p.time_unit
         user = checked_dt(dt_max)
         self.adaptive = user is None and check_dt
-        self.cap = (cap if user is None else user) * t0
+        self.cap = step_cap(user, cap, t0)
         self.value, self.bound, self.pending = self.cap, math.nan, False
         if user is not None and check_dt:
             self.bound = check_time_step(p, self.value, masses=s.inertia)
