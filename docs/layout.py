@@ -82,9 +82,10 @@ TABLE: dict[str, list[tuple[str, str]]] = {
          "the file-writing layer, packing files, run digests, the text formats (XYZ, LAMMPS) and reading any "
          "of them"),
         ("records", "reading states.csv (below plot and the run machinery)"),
-        ("runs/ params store rows lock faults driver",
+        ("runs/ params store rows lock faults background driver",
          "run directories that resume: RunParams (a table of rules), the directory and checkpoint, the rows, "
-         "the lock, the fault-injection seam, the loop joining protocol and store"),
+         "the lock, the fault-injection seam, the jamming bisection on a second thread, the loop joining "
+         "protocol and store"),
         ("ensemble report", "ensembles; tables, JSON"),
     ],
     "analysis": [

@@ -27,7 +27,7 @@ from .boundary import Boundary
 __all__ = ["cell_pairs", "morton_order"]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _bin(x, y, x0, y0, inv, nx, ny):
     """Counting sort of disks into cells: (cell of each disk, disks ordered by cell, cell starts)."""
     n = x.shape[0]
@@ -48,7 +48,7 @@ def _bin(x, y, x0, y0, inv, nx, ny):
     return cell, order, start
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _pairs(x, y, radii, skin, cell, order, start, nx, ny, periodic, side, capacity):
     """Rows i = 0, 1, ... of partners j > i, each row sorted; (pairs, count) with count > capacity when
     the buffer was too small (the caller retries with a larger one)."""

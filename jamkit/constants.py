@@ -33,6 +33,11 @@ RUN_RHO_END = 1.2
 #: Width in rho_V to which a run's jamming bracket is bisected (RunParams.jamming_precision,
 #: find_jamming_point's precision); JAMMING_MAX_HALVINGS (jamkit.protocols) may stop it earlier.
 JAMMING_PRECISION = 1e-4
+#: A run with at least this many disks bisects its jamming bracket on a second thread as soon as the
+#: bracket is known, while its compression goes on (jamkit.runs.background; same bits as in line). At
+#: N = 2000 the bisection is ~5 s of the paper run's ~22; below ~500 disks it is under a second and the
+#: two threads would mostly contend for the GIL in the Python between compiled loops.
+JAMMING_BACKGROUND_MIN_DISKS = 500
 #: `jamkit demo`: a compression small enough for about a minute on a laptop (most of it numba's first
 #: compilation), through jamming to Delta rho_V ~ 0.3.
 DEMO_N = 300

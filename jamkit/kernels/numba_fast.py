@@ -604,7 +604,7 @@ def half_step_back(pos, vel, dq, disp, force, inv_mass, dt):
     return _half_step_back(pos, vel, dq, disp, force, inv_mass, dt)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def fire_segment(pos, vel, dq, disp, inv_mass, radii, masses, pairs, params, springs, wall_springs,
                  frictional, use_vel, force, stats, ctl, ictl, carry):
     """Run FIRE steps until an event; return (code, force, springs, wall_springs, stats) of the state the

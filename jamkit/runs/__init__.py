@@ -16,7 +16,9 @@ Layout of a run directory (one :class:`RunDirectory` owns it)::
 The life of a run is a small state machine: *created* (run.json, status "running", written only after
 every option has been validated; a start that fails before its first state leaves nothing behind) ->
 *states committed* one by one (each by one atomic rename of checkpoint.npz) -> *finished* (jamming
-point refined from the bracket stored in the checkpoint, status "complete"). ``--resume`` re-enters the
+point refined from the bracket stored in the checkpoint, status "complete"). With N >= 500 disks and a
+second core the refinement (a bisection) starts on a second thread as soon as the bracket is known and
+runs beside the rest of the compression (:mod:`~jamkit.runs.background`; the same bytes either way). ``--resume`` re-enters the
 machine wherever a kill left it: before the first state, between states, after the last state, or
 during the refinement, and ends with the same states.csv and jamming point as a run never killed.
 

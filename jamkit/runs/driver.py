@@ -14,10 +14,12 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+from .. import constants
 from ..errors import InputError, JamkitError, RunDirectoryError
 from ..io import save_packing
 from ..packing import Packing
 from ..protocols import Protocol, compress, protocol_of, refine_jamming
+from .background import Background, use_background
 from .faults import Faults
 from .params import RunParams, load_start, start_record
 from .rows import derive, first_jammed, state_rows, warn_unjammed
@@ -86,12 +88,14 @@ def _start_packing(proto: Protocol, par: RunParams, start: Packing | None) -> tu
 @dataclass
 class _Session:
     """One process's part of a run: its number (0 = first, k = k-th resume), when it began (perf_counter
-    seconds), the compression seconds of the sessions before, and whether to show a progress bar."""
+    seconds), the compression seconds of the sessions before, whether to show a progress bar, and the
+    jamming bisection running in the background since the bracket became known (None: not started)."""
 
     number: int
     began: float
     elapsed_before: float
     progress: bool
+    jamming: Background | None = None
 
 
 def _run(rd: RunDirectory, par: RunParams, start: Packing | None, progress: bool) -> RunResult:
@@ -111,10 +115,12 @@ def _run(rd: RunDirectory, par: RunParams, start: Packing | None, progress: bool
         replay = Checkpoint(ck.packing, ck.rows, ck.timings)
         ck = Checkpoint(_start_packing(proto, par, None)[0], [], [], elapsed=ck.elapsed, digests=ck.digests)
         fresh = True
+    elif ck.lower is not None:
+        _bisect_early(par, ck, session)  # resumed after the bracket was committed
     if fresh or not _is_last(ck.rows[-1]["rho_v"], par):
         _compress_into(rd, par, proto, ck, fresh, session, replay)
     timings["compression_seconds"] = ck.elapsed  # summed over sessions
-    jamming = _jamming(rd, par, proto, ck, timings)
+    jamming = _jamming(rd, par, ck, timings, session, proto)
     rd.finish(jamming, timings, ck.rows, _kernel_name(par.kernel), ck.digests)
     return RunResult(ck.rows, jamming, timings, rd.path, ck.timings)
 
@@ -162,6 +168,7 @@ def _compress_into(rd: RunDirectory, par: RunParams, proto: Protocol, ck: Checkp
             ck.bracket, ck.lower, ck.upper = (ck.rows[fj - 1]["index"], st.index), prev, st.packing
             ck.save_file(rd.path / "packings" / "bracket_lower.npz", prev)
             ck.save_file(rd.path / "packings" / "bracket_upper.npz", st.packing)
+            _bisect_early(par, ck, session)
         ck.packing = st.packing
         derive(ck.rows, None if fj is None else ck.rows[fj]["rho_v"])
         if not replaying:
@@ -193,20 +200,41 @@ def _append(rd: RunDirectory, ck: Checkpoint, st, session: int, replay: Checkpoi
     ck.timings.append(replay.timings[len(ck.rows) - 1])
 
 
-def _jamming(rd: RunDirectory, par: RunParams, proto: Protocol, ck: Checkpoint, timings: dict) -> dict | None:
+def _bisect(par: RunParams, lower: Packing, upper: Packing):
+    """The bisection of the run's jamming bracket (its last unjammed and first jammed packings)."""
+    return refine_jamming(lower, upper.rho_v, upper, precision=par.jamming_precision, method=par.method,
+                          tol=par.tol, kernel=par.kernel, rescale_positions=par.rescale_positions)
+
+
+def _bisect_early(par: RunParams, ck: Checkpoint, session: _Session) -> None:
+    """Start the bisection on a second thread now that the bracket is known, when the run will refine it and
+    the machine has a core to spare (constants.JAMMING_BACKGROUND_MIN_DISKS). Its inputs are the two bracket
+    packings, which nothing writes afterwards (a new state is a new Packing), so the result is the same."""
+    if session.jamming is None and par.refine_jamming and ck.lower is not None \
+            and use_background(ck.lower.n, constants.JAMMING_BACKGROUND_MIN_DISKS):
+        lower, upper = ck.lower, ck.upper
+        session.jamming = Background(lambda: _bisect(par, lower, upper), name="jamkit-jamming")
+
+
+def _jamming(rd: RunDirectory, par: RunParams, ck: Checkpoint, timings: dict, session: _Session,
+             proto: Protocol) -> dict | None:
     """The run's jamming point (the protocol's :class:`jamkit.protocols.RunJamming`) as run.json records
     it, or None when the run has no states or never jammed. A refinement saves packings/jamming.npz and
-    its seconds (``timings["jamming_seconds"]``)."""
+    its seconds (``timings["jamming_seconds"]``: the bisection's own, wherever it ran); it is the one
+    started in the background (:func:`_bisect_early`) when there is one."""
     if not ck.rows:
         return None
 
     def refine():
-        t = time.perf_counter()
-        jp = refine_jamming(ck.lower, ck.upper.rho_v, ck.upper, precision=par.jamming_precision, method=par.method,
-                            tol=par.tol, kernel=par.kernel, rescale_positions=par.rescale_positions)
+        if session.jamming is not None:
+            jp, seconds = session.jamming.result(), session.jamming.seconds
+        else:
+            t = time.perf_counter()
+            jp = _bisect(par, ck.lower, ck.upper)
+            seconds = time.perf_counter() - t
         rd.faults.at("refined")
         save_packing(jp.packing, rd.path / "packings" / "jamming.npz")
-        timings["jamming_seconds"] = time.perf_counter() - t
+        timings["jamming_seconds"] = seconds
         return jp
 
     jamming = proto.jamming(par, ck.rows, ck.bracket, refine)
