@@ -35,6 +35,7 @@ SMOKE = {
     "newton_factor.py": ["--sizes", "300", "--states", "1", "--repeats", "1"],
     "newton_trigger.py": ["--smoke"],
     "pairlist.py": ["--repeats", "1"],
+    "paper_run.py": ["--against", "HEAD", "--n", "200", "--rounds", "1", "--rho-end", "0.9"],
     "periodic_isostatic.py": ["--n", "64", "--seeds", "1"],
     "predictor.py": ["--n", "300", "--seeds", "1", "--links", "2"],
     "pymunk_io.py": [],
