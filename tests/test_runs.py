@@ -392,7 +392,12 @@ def test_a_run_passes_its_fault_points_in_order(tmp_path):
     hook = _Recorder()
     res = run_compression(tmp_path / "r", SMALL, faults=hook)
     n = len(res.rows)
-    assert hook.points == ["start", *["checkpoint", "commit"] * n, "refined"]
+    assert [p for p in hook.points if p != "append"] == ["start", *["checkpoint", "commit"] * n, "refined"]
+    # 'append' only inside a commit (after its checkpoint, before its end), and at least once: the first
+    # commit writes states.csv whole, the next one appends.
+    appends = [i for i, p in enumerate(hook.points) if p == "append"]
+    assert appends and all(hook.points[i - 1] == "checkpoint" and hook.points[i + 1] == "commit" for i in appends)
+    assert hook.points[4] == "append"
 
 
 def test_kill_at_refuses_a_point_no_run_passes():

@@ -25,7 +25,7 @@ from ..packing import Packing
 from .files import atomic_write_bytes
 
 __all__ = ["FORMAT", "FORMAT_VERSION", "NPZ_ZLIB_LEVEL", "save_packing", "save_packing_digest", "savez_deflated",
-           "packing_arrays", "read_npz_packing"]
+           "packing_arrays", "packing_file_bytes", "read_npz_packing"]
 
 
 FORMAT = "jamkit-packing"
@@ -39,18 +39,26 @@ NPZ_ZLIB_LEVEL = 1
 
 
 def save_packing(p: Packing, path: str | os.PathLike, *, compress: bool = True, **extra: np.ndarray) -> None:
-    """Save ``p`` to a ``.npz`` packing file (atomically); ``extra`` arrays are stored alongside.
+    """Save ``p`` to a ``.npz`` packing file (atomically, fsynced); ``extra`` arrays are stored alongside.
     ``compress=False`` skips zlib (15x faster for a file that is rewritten every state)."""
-    save_packing_digest(p, path, compress=compress, **extra)
+    atomic_write_bytes(path, packing_file_bytes(p, compress=compress, **extra))
 
 
-def save_packing_digest(p: Packing, path: str | os.PathLike, *, compress: bool = True, **extra: np.ndarray) -> str:
-    """:func:`save_packing`, returning the sha256 (hex) of the bytes written (a run directory's record)."""
+def save_packing_digest(p: Packing, path: str | os.PathLike, *, compress: bool = True, fsync: bool = True,
+                        **extra: np.ndarray) -> str:
+    """:func:`save_packing`, returning the sha256 (hex) of the bytes written (a run directory's record).
+    ``fsync=False``: renamed into place without fsync (see :meth:`jamkit.runs.Checkpoint.save_file`)."""
+    data = packing_file_bytes(p, compress=compress, **extra)
+    atomic_write_bytes(path, data, fsync=fsync)
+    return hashlib.sha256(data).hexdigest()
+
+
+def packing_file_bytes(p: Packing, *, compress: bool = True, **extra: np.ndarray) -> bytes:
+    """The bytes of the ``.npz`` packing file of ``p`` (with ``extra`` arrays) that :func:`save_packing`
+    writes: deflated at :data:`NPZ_ZLIB_LEVEL`, or stored as :func:`numpy.savez` does (``compress=False``)."""
     buf = _io.BytesIO()
     (savez_deflated if compress else np.savez)(buf, **packing_arrays(p), **extra)
-    data = buf.getvalue()
-    atomic_write_bytes(path, data)
-    return hashlib.sha256(data).hexdigest()
+    return buf.getvalue()
 
 
 def savez_deflated(file, **arrays: np.ndarray) -> None:

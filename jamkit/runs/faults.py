@@ -18,9 +18,10 @@ from ..errors import InputError
 __all__ = ["POINTS", "Faults", "NO_FAULTS", "KillAt", "install", "installed"]
 
 #: The points a run passes: 'start' (run.json written, no state yet), 'checkpoint' (a checkpoint renamed,
-#: states.csv not yet rewritten), 'commit' (a state fully written), 'refined' (the jamming point computed,
-#: run.json not yet complete).
-POINTS = ("start", "checkpoint", "commit", "refined")
+#: states.csv not yet updated), 'append' (inside a commit that appends to states.csv rather than rewriting
+#: it: the file cut to its unchanged rows, the new ones not yet written), 'commit' (a state fully written),
+#: 'refined' (the jamming point computed, run.json not yet complete).
+POINTS = ("start", "checkpoint", "append", "commit", "refined")
 
 
 class Faults:

@@ -7,7 +7,6 @@ rests on is atomic (temporary file + rename); the checkpoint's rename is the com
 
 from __future__ import annotations
 
-import csv
 import io as _io
 import json
 import math
@@ -24,7 +23,6 @@ from .._version import __version__
 from ..errors import InputError, RunDirectoryError
 from ..io import (
     RUN_DIGESTS,
-    atomic_write_bytes,
     atomic_write_text,
     digests_text,
     load_packing,
@@ -35,6 +33,7 @@ from ..io import (
     verify_run_files,
     write_json,
 )
+from ..io.tables import CsvLines, GrowingFile, csv_text
 from ..packing import Packing
 from ..records import STATE_COLUMNS, TIMING_COLUMNS
 from .faults import Faults, installed
@@ -84,42 +83,57 @@ class Checkpoint:
 
 # --- file helpers -----------------------------------------------------------------------------------
 
-def _csv_cell(v) -> str:
-    """A states.csv cell: floats by repr (they read back bit for bit), None as an empty cell."""
-    if v is None:
-        return ""
-    if isinstance(v, float):
-        return repr(v)
-    return str(v)
-
-
-def csv_text(columns, rows: list[dict]) -> str:
-    """The CSV text of ``rows`` (dicts) under the header ``columns``, one line per row, "\\n" endings."""
-    buf = _io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(columns)
-    for r in rows:
-        w.writerow([_csv_cell(r.get(k)) for k in columns])
-    return buf.getvalue()
-
-
 def _save_checkpoint(path: Path, p: Packing, arrays: dict) -> None:
     """The commit point of a state: its packing and the run's bookkeeping ``arrays``, in one atomic file
     (uncompressed: it is rewritten at every state)."""
     save_packing(p, path, compress=False, **arrays)
 
 
-def _write_states(path: Path, rows: list[dict]) -> None:
-    _write_derived(path, csv_text(STATE_COLUMNS, rows))
+class _Tables:
+    """states.csv, timings.csv and packings/SHA256SUMS of a run directory, each a
+    :class:`jamkit.io.tables.GrowingFile`: appended per state when the rows already on disk are
+    unchanged, rewritten whole otherwise. None of them is fsynced: they are derived from the checkpoint
+    (which is) and rewritten whole from it by every resume (:meth:`RunDirectory.open`), so only the
+    checkpoint needs to survive a crash of the machine; a killed process loses no page cache."""
+
+    def __init__(self, d: Path):
+        self.states = GrowingFile(d / "states.csv")
+        self.timings = GrowingFile(d / "timings.csv")
+        self.digests = GrowingFile(d / "packings" / RUN_DIGESTS)
+        self._state_lines, self._timing_lines = CsvLines(STATE_COLUMNS), CsvLines(TIMING_COLUMNS)
+
+    def forget(self) -> None:
+        """Rewrite every table whole at its next write (after a write not made through this object)."""
+        for t in (self.states, self.timings, self.digests):
+            t.forget()
 
 
-def _write_derived(path: Path, text: str) -> None:
-    """Replace ``path`` atomically (temporary file + rename) but without fsync: states.csv and
-    timings.csv are derived from the checkpoint (which is fsynced) and rewritten from it on resume, so
-    only the checkpoint needs to survive a crash of the machine; a killed process loses no page cache.
-    A state then costs two fsyncs (checkpoint, packing file) instead of four: fsync was a third of the
-    time of ``benchmarks/compression.py --quick`` on a busy disk."""
-    atomic_write_bytes(path, text.encode("utf-8"), fsync=False)
+def _write_states(tables: _Tables, rows: list[dict], before_append=None) -> str:
+    """states.csv from ``rows`` (what :class:`jamkit.io.tables.GrowingFile` did: 'append', 'whole', ...)."""
+    return tables.states.write(tables._state_lines.lines(rows), before_append)
+
+
+class _RowsJson:
+    """``json.dumps(rows, allow_nan=True)`` of a run's rows with each row encoded once while unchanged
+    (a list's JSON is its items' JSON joined by ", " inside brackets)."""
+
+    def __init__(self):
+        self._memo: list[tuple[tuple, str]] = []
+
+    def dumps(self, rows: list[dict]) -> str:
+        memo = self._memo
+        del memo[len(rows):]
+        parts = []
+        for i, r in enumerate(rows):
+            items = tuple(r.items())
+            if i >= len(memo) or memo[i][0] != items:
+                text = json.dumps(r, allow_nan=True)
+                if i < len(memo):
+                    memo[i] = (items, text)
+                else:
+                    memo.append((items, text))
+            parts.append(memo[i][1])
+        return "[" + ", ".join(parts) + "]"
 
 
 def _packing_bytes(p: Packing) -> np.ndarray:
@@ -207,6 +221,9 @@ class RunDirectory:
         self.faults = installed() if faults is None else faults
         self._lock_fd: int | None = None
         self._committed = False
+        self._tables = _Tables(path)
+        self._rows_json = _RowsJson()
+        self._bracket: tuple[Packing, Packing, dict] | None = None  # the bracket packings and their bytes
 
     # -- lifecycle ----------------------------------------------------------------------------------
     @classmethod
@@ -238,9 +255,10 @@ class RunDirectory:
 
     @classmethod
     def open(cls, path: str | os.PathLike, faults: Faults | None = None) -> "RunDirectory":
-        """Open an existing run directory to resume it (locks it, and rewrites states.csv and
-        timings.csv of an unfinished run from the checkpoint, in case a kill fell between the commit and
-        those writes)."""
+        """Open an existing run directory to resume it (locks it, and rewrites states.csv, timings.csv
+        and packings/SHA256SUMS of an unfinished run whole from the checkpoint, in case a kill fell
+        between the commit and those writes or inside an append, which leaves a table cut short or a
+        row torn)."""
         d = Path(path)
         rd = cls(d, _read_meta(d), faults=faults)
         _ = rd.params  # validate the stored parameters and checkpoint before anything is touched
@@ -344,21 +362,29 @@ class RunDirectory:
 
     def commit(self, ck: Checkpoint, save_packing_file: bool) -> None:
         """Record the state ``ck.packing`` (the last of ``ck.rows``) atomically: the checkpoint's rename is
-        the commit; states.csv and timings.csv follow from it."""
+        the commit; states.csv, timings.csv and SHA256SUMS follow from it (appended, see :class:`_Tables`)."""
         index = ck.rows[-1]["index"]
         if save_packing_file:
             ck.save_file(self.path / "packings" / f"state_{index:05d}.npz", ck.packing)
         extra = {"timings": ck.timings, "elapsed": ck.elapsed, "bracket": list(ck.bracket) if ck.bracket else None,
                  "digests": ck.digests}
-        arrays = {"run_rows": np.array(json.dumps(ck.rows, allow_nan=True)), "run_extra": np.array(json.dumps(extra))}
+        arrays = {"run_rows": np.array(self._rows_json.dumps(ck.rows)), "run_extra": np.array(json.dumps(extra))}
         if ck.lower is not None:
-            arrays.update(bracket_lower=_packing_bytes(ck.lower), bracket_upper=_packing_bytes(ck.upper))
+            arrays.update(self._bracket_arrays(ck.lower, ck.upper))
         (self.path / "packings").mkdir(exist_ok=True)
         _save_checkpoint(self.path / "checkpoint.npz", ck.packing, arrays)
         self._committed = True
         self.faults.at("checkpoint")
-        self._write_tables(ck)
+        self._write_tables(ck, before_append=lambda: self.faults.at("append"))
         self.faults.at("commit")
+
+    def _bracket_arrays(self, lower: Packing, upper: Packing) -> dict:
+        """The checkpoint's arrays of the jamming bracket's packings, serialised once: they do not change
+        after the first jammed state, and are rewritten with every later checkpoint."""
+        if self._bracket is None or self._bracket[0] is not lower or self._bracket[1] is not upper:
+            self._bracket = (lower, upper, {"bracket_lower": _packing_bytes(lower),
+                                            "bracket_upper": _packing_bytes(upper)})
+        return self._bracket[2]
 
     def finish(self, jamming: dict | None, timings: dict, rows: list[dict], kernel_used: str,
                digests: dict[str, str] | None = None) -> None:
@@ -373,6 +399,7 @@ class RunDirectory:
                 atomic_write_text(self.path / "packings" / RUN_DIGESTS, digests_text(digests))
         # fsynced: once run.json says "complete", resume no longer rewrites states.csv from the checkpoint.
         atomic_write_text(self.path / "states.csv", csv_text(STATE_COLUMNS, rows))
+        self._tables.forget()
         self.meta.update(status="complete", timings=timings, jamming=jamming, kernel_used=kernel_used)
         self.meta.pop("error", None)
         self._write_meta()
@@ -382,11 +409,14 @@ class RunDirectory:
         self.meta.update(status="failed", error=str(exc))
         self._write_meta()
 
-    def _write_tables(self, ck: Checkpoint) -> None:
-        _write_states(self.path / "states.csv", ck.rows)
-        _write_derived(self.path / "timings.csv", csv_text(TIMING_COLUMNS, ck.timings))
+    def _write_tables(self, ck: Checkpoint, before_append=None) -> None:
+        """The tables of ``ck``: appended where only rows were added (``before_append``: called inside
+        states.csv's append, the fault seam's 'append' point), else rewritten whole."""
+        t = self._tables
+        _write_states(t, ck.rows, before_append)
+        t.timings.write(t._timing_lines.lines(ck.timings))
         if ck.digests:
-            _write_derived(self.path / "packings" / RUN_DIGESTS, digests_text(ck.digests))
+            t.digests.write(digests_text(ck.digests).encode("utf-8").splitlines(keepends=True))
 
     def _write_meta(self) -> None:
         write_json(self.path / "run.json", self.meta)
