@@ -149,7 +149,7 @@ class _Instrumented:
             self._patch(mod, "measure", s.wrap("measure", mod.measure))
         self._patch(_store, "_save_checkpoint", s.wrap("io_checkpoint", _store._save_checkpoint))
         self._patch(_store, "_write_states", s.wrap("io_states_csv", _store._write_states))
-        for mod in (_store, _driver):
+        for mod in (_driver,):  # the state files are written with the checkpoint (io_checkpoint)
             self._patch(mod, "save_packing", s.wrap("io_packings", mod.save_packing, inside="io_checkpoint"))
         # Inside every write: the fsync of the atomic write and the zlib compression of the .npz.
         self._patch(_jfiles.os, "fsync", s.wrap("io_fsync", _jfiles.os.fsync))

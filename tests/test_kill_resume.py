@@ -2,13 +2,14 @@
 its last state, after the jamming refinement and at random instants, then resumed, must end with the
 same states.csv bytes and the same jamming point as a run never killed.
 
-Trials (fast suite: 3, plus a checkpoint of the earlier format; ``-m slow``: 30 more): frictionless at
+Trials (fast suite: 4, plus a checkpoint of the earlier format; ``-m slow``: 30 more): frictionless at
 every state boundary, inside commits, after the refinement and at timer instants; mu = 0.5; adaptive
 steps (killed inside a fine walk); 'affine-fixed'.
 
 Kill points are made deterministic by the run's fault seam (:class:`jamkit.runs.faults.KillAt`
 ``point:k``, installed in the CLI process the test starts): 'start' (run.json written, no state yet),
-'checkpoint' (k-th checkpoint renamed, states.csv not yet rewritten), 'commit' (k-th state fully
+'checkpoint' (k-th checkpoint renamed, states.csv not yet updated), 'append' (inside the k-th append
+to states.csv: the file cut to its unchanged rows, the new ones not yet written), 'commit' (k-th state fully
 written), 'refined' (jamming point computed, run.json not yet complete). Timer kills land wherever the
 run happens to be.
 
@@ -151,6 +152,7 @@ def test_reference_run_brackets_jamming_where_the_trials_expect(frictionless):
     "commit:4",       # states.csv holds the last unjammed state (the case that lost the jamming point)
     "checkpoint:7",   # the last state committed, states.csv and run.json not yet updated
     "refined:1",      # the jamming point computed, run.json still 'running'
+    "append:3",       # inside commit 4's append: states.csv cut to its unchanged rows, state 3 not written
 ])
 def test_kill_and_resume_is_byte_identical(tmp_path, frictionless, kill):
     _assert_same(_trial(tmp_path, FRICTIONLESS, kill), frictionless)
@@ -183,7 +185,7 @@ _TIMER_KILLS = sorted(round(_RNG.uniform(0.6, 2.2), 3) for _ in range(6))  # sub
 
 @pytest.mark.slow
 @pytest.mark.parametrize("kill", ["start:1", *[f"commit:{k}" for k in range(1, N_STATES + 1)],
-                                  "checkpoint:1", "checkpoint:5", *_TIMER_KILLS])
+                                  "checkpoint:1", "checkpoint:5", "append:1", "append:5", *_TIMER_KILLS])
 def test_kill_anywhere_frictionless(tmp_path, frictionless, kill):
     _assert_same(_trial(tmp_path, FRICTIONLESS, kill), frictionless)
 

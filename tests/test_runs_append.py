@@ -101,13 +101,17 @@ def test_a_kill_inside_an_append_is_repaired_on_resume(tmp_path, kill, tear):
 _line = st.binary(max_size=6).map(lambda b: b.replace(b"\n", b"") + b"\n")
 
 
-@settings(max_examples=60, deadline=None)
-@given(st.lists(st.lists(_line, max_size=6), min_size=1, max_size=8), st.integers(0, 3))
-def test_a_growing_file_always_holds_its_last_version(tmp_path_factory, versions, tail):
-    # Defect: a kept-line count or an offset off by one; a shrinking table appended to.
+@settings(max_examples=80, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 3), st.lists(_line, max_size=4)), min_size=1, max_size=8),
+       st.integers(0, 3))
+def test_a_growing_file_always_holds_its_last_version(tmp_path_factory, edits, tail):
+    # Defect: a kept-line count or an offset off by one; a changed tail left as it was; a shrinking
+    # table appended to. Each version is the last one with its last ``cut`` lines replaced by others.
     f = tmp_path_factory.mktemp("g") / "t.csv"
     g = GrowingFile(f, tail_lines=tail)
-    for lines in versions:
+    lines: list[bytes] = []
+    for cut, new in edits:
+        lines = lines[: max(len(lines) - cut, 0)] + new
         g.write(lines)
         assert f.read_bytes() == b"".join(lines)
 

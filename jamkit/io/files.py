@@ -15,6 +15,7 @@ import json
 import os
 import stat
 import tempfile
+import threading
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -23,7 +24,7 @@ import numpy as np
 from ..errors import InputError
 
 __all__ = ["check_writable", "check_input_file", "new_file_mode", "atomic_output", "atomic_write_bytes",
-           "atomic_write_text", "write_json"]
+           "atomic_write_files", "atomic_write_text", "write_json"]
 
 
 def _exists(p: Path) -> bool:
@@ -242,6 +243,53 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes, *, fsync: bool = Tr
         fh.flush()
         if fsync:
             os.fsync(fh.fileno())
+
+
+def atomic_write_files(items: list[tuple[str | os.PathLike, bytes]]) -> None:
+    """Write each ``(path, data)`` of ``items`` as :func:`atomic_write_bytes` does, all of them fsynced
+    before the first is renamed into place, and renamed in the order given.
+
+    Why: a run's commit writes a state's packing file and then the checkpoint that records its sha256;
+    after a crash of the machine the checkpoint must not name a packing file whose bytes never reached
+    the disk, so both are fsynced before the checkpoint's rename, as two :func:`atomic_write_bytes`
+    calls would. Here the fsyncs run at the same time (one thread each but the last; fsync releases the
+    GIL), so the file system commits its journal for both at once: 6.4 ms against 8.7 ms for two
+    fsyncs in a row on this project's machine (benchmarks/README.md, "Committing a state"). A process
+    killed at any instant leaves each path either as it was or with its new bytes, and the paths
+    renamed are a prefix of ``items``.
+
+    >>> import tempfile
+    >>> d = Path(tempfile.mkdtemp())
+    >>> atomic_write_files([(d / "a.npz", b"a"), (d / "checkpoint.npz", b"c")])
+    >>> sorted(p.name for p in d.iterdir()), (d / "checkpoint.npz").read_bytes()
+    (['a.npz', 'checkpoint.npz'], b'c')
+    """
+    with contextlib.ExitStack() as stack:
+        # Entered last to first, so that leaving the stack (last in, first out) renames them first to last.
+        tmps = [stack.enter_context(atomic_output(path)) for path, _ in reversed(items)][::-1]
+        files = [stack.enter_context(open(tmp, "wb")) for tmp in tmps]
+        for fh, (_, data) in zip(files, items):
+            fh.write(data)
+            fh.flush()
+        errors: list[BaseException] = []
+
+        def sync(fh) -> None:
+            try:
+                os.fsync(fh.fileno())
+            except BaseException as exc:  # re-raised in the caller's thread below
+                errors.append(exc)
+
+        threads = [threading.Thread(target=sync, args=(fh,)) for fh in files[:-1]]
+        for t in threads:
+            t.start()
+        if files:
+            sync(files[-1])
+        for t in threads:
+            t.join()
+        for fh in files:  # closed before the renames
+            fh.close()
+        if errors:
+            raise errors[0]
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:

@@ -7,7 +7,7 @@ rests on is atomic (temporary file + rename); the checkpoint's rename is the com
 
 from __future__ import annotations
 
-import io as _io
+import hashlib
 import json
 import math
 import os
@@ -26,13 +26,13 @@ from ..io import (
     atomic_write_text,
     digests_text,
     load_packing,
-    packing_arrays,
-    save_packing,
     save_packing_digest,
     sha256_file,
     verify_run_files,
     write_json,
 )
+from ..io.files import atomic_write_files
+from ..io.npz import packing_file_bytes
 from ..io.tables import CsvLines, GrowingFile, csv_text
 from ..packing import Packing
 from ..records import STATE_COLUMNS, TIMING_COLUMNS
@@ -83,10 +83,11 @@ class Checkpoint:
 
 # --- file helpers -----------------------------------------------------------------------------------
 
-def _save_checkpoint(path: Path, p: Packing, arrays: dict) -> None:
+def _save_checkpoint(path: Path, p: Packing, arrays: dict, before: list[tuple[Path, bytes]] = ()) -> None:
     """The commit point of a state: its packing and the run's bookkeeping ``arrays``, in one atomic file
-    (uncompressed: it is rewritten at every state)."""
-    save_packing(p, path, compress=False, **arrays)
+    (uncompressed: it is rewritten at every state), after the files ``before`` (the state's packing
+    file): all fsynced, then renamed in that order (:func:`jamkit.io.files.atomic_write_files`)."""
+    atomic_write_files([*before, (path, packing_file_bytes(p, compress=False, **arrays))])
 
 
 class _Tables:
@@ -137,10 +138,22 @@ class _RowsJson:
 
 
 def _packing_bytes(p: Packing) -> np.ndarray:
-    """A packing as the bytes of its .npz file (to nest the bracket packings inside the checkpoint)."""
-    buf = _io.BytesIO()
-    np.savez(buf, **packing_arrays(p))
-    return np.frombuffer(buf.getvalue(), dtype=np.uint8)
+    """A packing as the bytes of its (deflated) .npz file, to nest the bracket packings inside the
+    checkpoint: made once per run (:meth:`RunDirectory._bracket_arrays`), written with every checkpoint
+    after it, so the smaller the better (a third of the uncompressed file at N = 2000)."""
+    return np.frombuffer(packing_file_bytes(p), dtype=np.uint8)
+
+
+def _text_array(text: str) -> np.ndarray:
+    """``text`` as a checkpoint array: its UTF-8 bytes (uint8), a quarter of NumPy's 4-byte-per-character
+    str array, which the fsync of every checkpoint pays for (the rows' JSON: 0.5 MB at 161 states)."""
+    return np.frombuffer(text.encode("utf-8"), dtype=np.uint8)
+
+
+def _array_text(a: np.ndarray) -> str:
+    """The text of a checkpoint array: UTF-8 bytes (:func:`_text_array`), or a str array (checkpoints
+    written before jamkit stored them as bytes)."""
+    return a.tobytes().decode("utf-8") if a.dtype == np.uint8 else str(a)
 
 
 def _packing_from_bytes(data: np.ndarray) -> Packing:
@@ -186,8 +199,8 @@ def _load_checkpoint(path: Path, packings: Path) -> Checkpoint:
     column, the bracket in packings/ only)."""
     p = load_packing(path)
     with np.load(path, allow_pickle=False) as z:
-        extra = json.loads(str(z["run_extra"]))
-        rows = json.loads(str(z["run_rows"]))
+        extra = json.loads(_array_text(z["run_extra"]))
+        rows = json.loads(_array_text(z["run_rows"]))
         lower = _packing_from_bytes(z["bracket_lower"]) if "bracket_lower" in z.files else None
         upper = _packing_from_bytes(z["bracket_upper"]) if "bracket_upper" in z.files else None
     bracket = tuple(extra["bracket"]) if extra.get("bracket") else None
@@ -364,15 +377,18 @@ class RunDirectory:
         """Record the state ``ck.packing`` (the last of ``ck.rows``) atomically: the checkpoint's rename is
         the commit; states.csv, timings.csv and SHA256SUMS follow from it (appended, see :class:`_Tables`)."""
         index = ck.rows[-1]["index"]
-        if save_packing_file:
-            ck.save_file(self.path / "packings" / f"state_{index:05d}.npz", ck.packing)
+        before = []
+        if save_packing_file:  # written with the checkpoint that records its sha256, fsynced before it
+            name, data = f"state_{index:05d}.npz", packing_file_bytes(ck.packing)
+            ck.digests[name] = hashlib.sha256(data).hexdigest()
+            before.append((self.path / "packings" / name, data))
         extra = {"timings": ck.timings, "elapsed": ck.elapsed, "bracket": list(ck.bracket) if ck.bracket else None,
                  "digests": ck.digests}
-        arrays = {"run_rows": np.array(self._rows_json.dumps(ck.rows)), "run_extra": np.array(json.dumps(extra))}
+        arrays = {"run_rows": _text_array(self._rows_json.dumps(ck.rows)), "run_extra": _text_array(json.dumps(extra))}
         if ck.lower is not None:
             arrays.update(self._bracket_arrays(ck.lower, ck.upper))
         (self.path / "packings").mkdir(exist_ok=True)
-        _save_checkpoint(self.path / "checkpoint.npz", ck.packing, arrays)
+        _save_checkpoint(self.path / "checkpoint.npz", ck.packing, arrays, before)
         self._committed = True
         self.faults.at("checkpoint")
         self._write_tables(ck, before_append=lambda: self.faults.at("append"))
