@@ -10,6 +10,9 @@ in tests/test_kill_resume.py ('append:3').
 from __future__ import annotations
 
 import json
+import os
+import threading
+from pathlib import Path
 
 import pytest
 from hypothesis import given, settings
@@ -166,3 +169,38 @@ def test_the_checkpoints_rows_json_is_json_dumps(versions):
                 rows.append(dict(r))
         text = enc.dumps(rows)
         assert text == json.dumps(rows, allow_nan=True)
+
+
+# --- the packing file and the checkpoint: both durable before either is renamed ----------------------
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self/fd"), reason="names an fsynced descriptor through /proc")
+def test_a_commit_fsyncs_its_packing_file_and_checkpoint_before_renaming_either(tmp_path, monkeypatch):
+    # Defect: the state's packing file renamed (or left) without fsync, or renamed after the checkpoint
+    # that records its sha256: after a crash of the machine that checkpoint could name a file whose bytes
+    # never reached the disk, and the run could not resume.
+    events, lock = [], threading.Lock()
+    real_fsync, real_replace = os.fsync, os.replace
+
+    def fsync(fd):
+        name = os.readlink(f"/proc/self/fd/{fd}")
+        real_fsync(fd)
+        with lock:
+            events.append(("fsync", name))
+
+    def replace(src, dst):
+        with lock:
+            events.append(("replace", os.fspath(src), os.fspath(dst)))
+        real_replace(src, dst)
+
+    monkeypatch.setattr(os, "fsync", fsync)
+    monkeypatch.setattr(os, "replace", replace)
+    d = tmp_path / "r"
+    res = run_compression(d, RUN)
+    renames = [(i, e) for i, e in enumerate(events) if e[0] == "replace"]
+    commits = [k for k, (_, e) in enumerate(renames) if e[2].endswith("checkpoint.npz")]
+    assert len(commits) == len(res.rows)
+    for k in commits:
+        (i_state, state), (_, ck) = renames[k - 1], renames[k]
+        assert Path(state[2]).parent.name == "packings" and Path(state[2]).name.startswith("state_")
+        synced = {e[1] for e in events[:i_state] if e[0] == "fsync"}
+        assert state[1] in synced and ck[1] in synced
