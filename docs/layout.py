@@ -78,9 +78,9 @@ TABLE: dict[str, list[tuple[str, str]]] = {
          "space.debug_draw(options) through pymunk-style drawing options (jamkit's own or pymunk's)"),
     ],
     "I/O and runs": [
-        ("io/ files npz digests text xyz lammps formats",
-         "the file-writing layer, packing files, run digests, the text formats (XYZ, LAMMPS) and reading any "
-         "of them"),
+        ("io/ files npz digests tables text xyz lammps formats",
+         "the file-writing layer, packing files, run digests, tables appended row by row, the text formats "
+         "(XYZ, LAMMPS) and reading any of them"),
         ("records", "reading states.csv (below plot and the run machinery)"),
         ("runs/ params store rows lock faults driver",
          "run directories that resume: RunParams (a table of rules), the directory and checkpoint, the rows, "

@@ -23,6 +23,7 @@ BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
 #: Arguments of each script for a run of seconds (None: the script has no smaller setting than its own).
 SMOKE = {
     "bandwidth.py": ["--sizes", "300", "--mb", "64", "--repeats", "3"],
+    "commit_cost.py": ["--states", "20"],
     "animate_frame.py": ["--sizes", "60", "--frames", "2", "--repeats", "1", "--formats", "html"],
     "compression.py": ["--quick", "--no-numpy"],
     "fire_ab.py": ["--against", "HEAD", "--n", "300", "--steps", "100", "--rounds", "2", "--repeats", "1"],

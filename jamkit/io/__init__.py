@@ -7,6 +7,7 @@ One module per idea:
   special files and trailing slashes) and the regular-file check every input passes first;
 * :mod:`jamkit.io.npz` -- the lossless ``.npz`` packing file;
 * :mod:`jamkit.io.digests` -- a run directory's record of its packing files (``packings/SHA256SUMS``);
+* :mod:`jamkit.io.tables` -- tables that grow by rows (a run's states.csv), appended instead of rewritten;
 * :mod:`jamkit.io.text` -- what the two text formats share (jamkit's record as ``key=value`` text);
 * :mod:`jamkit.io.xyz`, :mod:`jamkit.io.lammps` -- the text formats;
 * :mod:`jamkit.io.formats` -- reading any of them by format, exporting a run as a trajectory.

@@ -10,12 +10,12 @@ refused at once instead of blocking the reader.
 
 from __future__ import annotations
 
+import concurrent.futures
 import contextlib
 import json
 import os
 import stat
 import tempfile
-import threading
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -254,7 +254,8 @@ def atomic_write_files(items: list[tuple[str | os.PathLike, bytes]]) -> None:
     the disk, so both are fsynced before the checkpoint's rename, as two :func:`atomic_write_bytes`
     calls would. Here the fsyncs run at the same time (one thread each but the last; fsync releases the
     GIL), so the file system commits its journal for both at once: 6.4 ms against 8.7 ms for two
-    fsyncs in a row on this project's machine (benchmarks/README.md, "Committing a state"). A process
+    fsyncs in a row on this project's machine, under load (benchmarks/README.md, "Committing a state").
+    A process
     killed at any instant leaves each path either as it was or with its new bytes, and the paths
     renamed are a prefix of ``items``.
 
@@ -271,25 +272,29 @@ def atomic_write_files(items: list[tuple[str | os.PathLike, bytes]]) -> None:
         for fh, (_, data) in zip(files, items):
             fh.write(data)
             fh.flush()
-        errors: list[BaseException] = []
-
-        def sync(fh) -> None:
-            try:
-                os.fsync(fh.fileno())
-            except BaseException as exc:  # re-raised in the caller's thread below
-                errors.append(exc)
-
-        threads = [threading.Thread(target=sync, args=(fh,)) for fh in files[:-1]]
-        for t in threads:
-            t.start()
-        if files:
-            sync(files[-1])
-        for t in threads:
-            t.join()
-        for fh in files:  # closed before the renames
-            fh.close()
+        pending = [_fsync_worker().submit(os.fsync, fh.fileno()) for fh in files[:-1]]
+        try:
+            if files:
+                os.fsync(files[-1].fileno())
+        finally:
+            done = [f.exception() for f in pending]  # waits for each; None: fsynced
+        errors = [e for e in done if e is not None]
         if errors:
             raise errors[0]
+        for fh in files:  # closed before the renames
+            fh.close()
+
+
+_FSYNC_WORKER: list = []  # [(pid, ThreadPoolExecutor)]: one thread per process, made on first use
+
+
+def _fsync_worker() -> concurrent.futures.ThreadPoolExecutor:
+    """The thread that fsyncs the other files of :func:`atomic_write_files`: kept, since starting a
+    thread per call cost 2.3 ms on the busy 2-core machine (the caller waits for it to run); made anew
+    in a forked child, which inherits the executor but not its thread."""
+    if not _FSYNC_WORKER or _FSYNC_WORKER[0][0] != os.getpid():
+        _FSYNC_WORKER[:] = [(os.getpid(), concurrent.futures.ThreadPoolExecutor(1, "jamkit-fsync"))]
+    return _FSYNC_WORKER[0][1]
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:

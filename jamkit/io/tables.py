@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import csv
 import io as _io
+import operator
 import os
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -75,6 +76,8 @@ class CsvLines:
         self._rows: list[tuple[tuple, bytes]] = []  # per position: (the row's values, its line)
         self._buf = _io.StringIO()
         self._writer = csv.writer(self._buf, lineterminator="\n")
+        get = operator.itemgetter(*self.columns)
+        self._get = get if len(self.columns) > 1 else (lambda row: (get(row),))
 
     def _line(self, values: tuple) -> bytes:
         self._buf.seek(0)
@@ -82,13 +85,19 @@ class CsvLines:
         self._writer.writerow([csv_cell(v) for v in values])
         return self._buf.getvalue().encode("utf-8")
 
+    def _values(self, row: dict) -> tuple:
+        try:
+            return self._get(row)  # one C call: most of the cost of a row that did not change
+        except KeyError:  # a row without some column: an empty cell
+            return tuple(row.get(k) for k in self.columns)
+
     def lines(self, rows: list[dict]) -> list[bytes]:
         """The header line and one line per row of ``rows``."""
         memo = self._rows
         del memo[len(rows):]
         out = [self._header]
         for i, r in enumerate(rows):
-            values = tuple(r.get(k) for k in self.columns)
+            values = self._values(r)
             if i < len(memo) and memo[i][0] == values:
                 out.append(memo[i][1])
                 continue

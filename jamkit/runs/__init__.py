@@ -6,7 +6,8 @@ Layout of a run directory (one :class:`RunDirectory` owns it)::
     run.lock        advisory lock (flock on POSIX, msvcrt.locking on Windows): one writer at a time
     checkpoint.npz  the commit point: the last finished state's packing, every row so far, the timings,
                     and, once the run has jammed, the jamming bracket's two packings (springs included)
-    states.csv      one row per static state (columns STATE_COLUMNS), rewritten from the checkpoint;
+    states.csv      one row per static state (columns STATE_COLUMNS), appended per state and rewritten
+                    whole from the checkpoint by a resume (jamkit.io.tables.GrowingFile);
                     deterministic: same parameters -> same bytes, killed and resumed or not
     timings.csv     wall-clock seconds per state (TIMING_COLUMNS); the only file that measures time
     packings/       state_XXXXX.npz every ``save_every`` states and the last; bracket_lower/upper.npz;
