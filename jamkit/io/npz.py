@@ -44,12 +44,10 @@ def save_packing(p: Packing, path: str | os.PathLike, *, compress: bool = True, 
     atomic_write_bytes(path, packing_file_bytes(p, compress=compress, **extra))
 
 
-def save_packing_digest(p: Packing, path: str | os.PathLike, *, compress: bool = True, fsync: bool = True,
-                        **extra: np.ndarray) -> str:
-    """:func:`save_packing`, returning the sha256 (hex) of the bytes written (a run directory's record).
-    ``fsync=False``: renamed into place without fsync (see :meth:`jamkit.runs.Checkpoint.save_file`)."""
+def save_packing_digest(p: Packing, path: str | os.PathLike, *, compress: bool = True, **extra: np.ndarray) -> str:
+    """:func:`save_packing`, returning the sha256 (hex) of the bytes written (a run directory's record)."""
     data = packing_file_bytes(p, compress=compress, **extra)
-    atomic_write_bytes(path, data, fsync=fsync)
+    atomic_write_bytes(path, data)
     return hashlib.sha256(data).hexdigest()
 
 

@@ -376,6 +376,21 @@ class RunDirectory:
     def commit(self, ck: Checkpoint, save_packing_file: bool) -> None:
         """Record the state ``ck.packing`` (the last of ``ck.rows``) atomically: the checkpoint's rename is
         the commit; states.csv, timings.csv and SHA256SUMS follow from it (appended, see :class:`_Tables`)."""
+        # What each write of a commit needs, and why (issue 27; timings at N = 2000, busy machine):
+        # * The state's packing file is written once and never replaced. Its rename is what makes it
+        #   atomic: a process killed while writing leaves a temporary file, never half a file under the
+        #   state's name, and a file renamed but not yet in a committed checkpoint is written again on
+        #   resume (RunDirectory.open: allow_unrecorded). Its deflate (3-4 ms) stays: the golden runs fix
+        #   its bytes, which np.savez (1 ms) would change; its sha256 costs 0.03 ms.
+        # * Its fsync stays too: the checkpoint records the file's sha256, and after a crash of the machine
+        #   a surviving checkpoint must not name a file whose bytes never reached the disk (the resume
+        #   would refuse it). It runs beside the checkpoint's own fsync instead of before it (one journal
+        #   commit for both, atomic_write_files), and both come before either rename, the packing file's
+        #   first.
+        # * No directory fsync (none before this change either): the two renames reach the journal in
+        #   order, so a crash that loses the checkpoint's rename leaves the checkpoint before, whose files
+        #   were renamed earlier; a kill (the promise tested) loses no page cache at all.
+        # * The tables are not fsynced and are appended to (_Tables): a resume rewrites them whole.
         index = ck.rows[-1]["index"]
         before = []
         if save_packing_file:  # written with the checkpoint that records its sha256, fsynced before it
