@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import os
 import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -171,18 +172,20 @@ def test_the_checkpoints_rows_json_is_json_dumps(versions):
         assert text == json.dumps(rows, allow_nan=True)
 
 
-# --- the packing file and the checkpoint: both durable before either is renamed ----------------------
+# --- the state's packing file: fsynced after its commit, restored from the checkpoint if a crash lost it ----
 
 @pytest.mark.skipif(not os.path.isdir("/proc/self/fd"), reason="names an fsynced descriptor through /proc")
-def test_a_commit_fsyncs_its_packing_file_and_checkpoint_before_renaming_either(tmp_path, monkeypatch):
-    # Defect: the state's packing file renamed (or left) without fsync, or renamed after the checkpoint
-    # that records its sha256: after a crash of the machine that checkpoint could name a file whose bytes
-    # never reached the disk, and the run could not resume.
+def test_each_packing_file_is_fsynced_before_the_next_checkpoint_and_the_end(tmp_path, monkeypatch):
+    # Defect: a state's packing file never fsynced, or fsynced only after the next checkpoint (which can
+    # no longer restore it) or after run.json says "complete": a crash of the machine then leaves a
+    # recorded file whose bytes never reached the disk, and the run cannot resume or be read.
     events, lock = [], threading.Lock()
     real_fsync, real_replace = os.fsync, os.replace
 
     def fsync(fd):
         name = os.readlink(f"/proc/self/fd/{fd}")
+        if Path(name).name.startswith("state_"):
+            time.sleep(0.25)  # a slow disk: longer than a state takes here, so an fsync not waited for is late
         real_fsync(fd)
         with lock:
             events.append(("fsync", name))
@@ -197,10 +200,42 @@ def test_a_commit_fsyncs_its_packing_file_and_checkpoint_before_renaming_either(
     d = tmp_path / "r"
     res = run_compression(d, RUN)
     renames = [(i, e) for i, e in enumerate(events) if e[0] == "replace"]
-    commits = [k for k, (_, e) in enumerate(renames) if e[2].endswith("checkpoint.npz")]
-    assert len(commits) == len(res.rows)
-    for k in commits:
-        (i_state, state), (_, ck) = renames[k - 1], renames[k]
-        assert Path(state[2]).parent.name == "packings" and Path(state[2]).name.startswith("state_")
-        synced = {e[1] for e in events[:i_state] if e[0] == "fsync"}
-        assert state[1] in synced and ck[1] in synced
+    checkpoints = [(i, e) for i, e in renames if e[2].endswith("checkpoint.npz")]
+    states = [(i, e) for i, e in renames if Path(e[2]).name.startswith("state_")]
+    assert len(checkpoints) == len(states) == len(res.rows)
+    last_meta = max(i for i, e in renames if e[2].endswith("run.json"))
+    for k, (i_state, state) in enumerate(states):
+        assert i_state < checkpoints[k][0]  # renamed before the checkpoint that records it
+        deadline = checkpoints[k + 1][0] if k + 1 < len(checkpoints) else last_meta
+        assert ("fsync", state[2]) in events[i_state:deadline], f"{state[2]} not fsynced in time"
+    for i, ck in checkpoints:
+        assert ("fsync", ck[1]) in events[:i]  # the commit itself: fsynced before its rename
+
+
+@pytest.mark.parametrize("damage", ["missing", "empty"])
+def test_a_packing_file_a_crash_lost_after_its_commit_is_restored_by_the_resume(tmp_path, damage):
+    # Defect: the resume refuses (or keeps) the checkpoint's own state's packing file that a crash of the
+    # machine lost before its fsync, though the checkpoint holds that packing.
+    ref = tmp_path / "ref"
+    run_compression(ref, RUN)
+    d = tmp_path / "r"
+    with pytest.raises(_Killed):
+        run_compression(d, RUN, faults=_RaiseAt.parse("commit:3"))  # state 2 committed
+    newest = d / "packings" / "state_00002.npz"
+    newest.unlink() if damage == "missing" else newest.write_bytes(b"")
+    run_compression(d, None, resume=True)
+    for name in ("states.csv", "packings/SHA256SUMS", "packings/state_00002.npz"):
+        assert (d / name).read_bytes() == (ref / name).read_bytes(), name
+
+
+def test_an_earlier_packing_file_lost_is_still_refused(tmp_path):
+    # Defect: the restore reaching past the checkpoint's own state: an earlier file, fsynced before that
+    # checkpoint, cannot have been lost by a crash, so its loss is named, not papered over.
+    from jamkit.errors import RunDirectoryError
+
+    d = tmp_path / "r"
+    with pytest.raises(_Killed):
+        run_compression(d, RUN, faults=_RaiseAt.parse("commit:3"))
+    (d / "packings" / "state_00001.npz").unlink()
+    with pytest.raises(RunDirectoryError, match=r"state 1 \(packings/state_00001.npz\) is missing"):
+        run_compression(d, None, resume=True)

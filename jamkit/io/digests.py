@@ -62,12 +62,15 @@ def _what(name: str) -> str:
     return f"state {int(m.group(1))} (packings/{name})" if m else f"packings/{name}"
 
 
-def verify_run_files(rundir: str | os.PathLike, *, states_only: bool = False, allow_unrecorded: bool = False) -> None:
+def verify_run_files(rundir: str | os.PathLike, *, states_only: bool = False, allow_unrecorded: bool = False,
+                     digests: dict[str, str] | None = None, skip: tuple[str, ...] = ()) -> None:
     """Check a run directory's packing files against the sha256 digests the run recorded when it wrote
     them (``packings/SHA256SUMS``, :data:`RUN_DIGESTS`); raise :class:`RunDirectoryError` naming the
     first state whose file is missing, differs (changed or swapped for another packing) or, unless
     ``allow_unrecorded``, is a ``state_*.npz`` the record does not know. ``states_only``: check only the
     ``state_*.npz`` files. A run directory without the record (an older jamkit's) is not checked.
+    ``digests``: the record to check against instead of the file (a resume's: its checkpoint's, of which
+    SHA256SUMS is only a copy); ``skip``: file names not checked (a file the caller writes again).
 
     >>> import tempfile, pathlib
     >>> d = pathlib.Path(tempfile.mkdtemp())
@@ -80,11 +83,12 @@ def verify_run_files(rundir: str | os.PathLike, *, states_only: bool = False, al
     jamkit.errors.RunDirectoryError: ... state 3 (packings/state_00003.npz) is not the file the run wrote ...
     """
     d = Path(rundir)
-    digests = read_run_digests(d)
+    if digests is None:
+        digests = read_run_digests(d)
     if digests is None:
         return
     for name, want in sorted(digests.items()):
-        if states_only and not _STATE_NAME.fullmatch(name):
+        if (states_only and not _STATE_NAME.fullmatch(name)) or name in skip:
             continue
         f = d / "packings" / name
         if not os.path.lexists(f):

@@ -24,7 +24,7 @@ import numpy as np
 from ..errors import InputError
 
 __all__ = ["check_writable", "check_input_file", "new_file_mode", "atomic_output", "atomic_write_bytes",
-           "atomic_write_files", "atomic_write_text", "write_json"]
+           "atomic_write_text", "fsync_in_background", "write_json"]
 
 
 def _exists(p: Path) -> bool:
@@ -245,53 +245,27 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes, *, fsync: bool = Tr
             os.fsync(fh.fileno())
 
 
-def atomic_write_files(items: list[tuple[str | os.PathLike, bytes]]) -> None:
-    """Write each ``(path, data)`` of ``items`` as :func:`atomic_write_bytes` does, all of them fsynced
-    before the first is renamed into place, and renamed in the order given.
-
-    Why: a run's commit writes a state's packing file and then the checkpoint that records its sha256;
-    after a crash of the machine the checkpoint must not name a packing file whose bytes never reached
-    the disk, so both are fsynced before the checkpoint's rename, as two :func:`atomic_write_bytes`
-    calls would. Here the fsyncs run at the same time (one thread each but the last; fsync releases the
-    GIL), so the file system commits its journal for both at once: 6.4 ms against 8.7 ms for two
-    fsyncs in a row on this project's machine, under load (benchmarks/README.md, "Committing a state").
-    A process
-    killed at any instant leaves each path either as it was or with its new bytes, and the paths
-    renamed are a prefix of ``items``.
-
-    >>> import tempfile
-    >>> d = Path(tempfile.mkdtemp())
-    >>> atomic_write_files([(d / "a.npz", b"a"), (d / "checkpoint.npz", b"c")])
-    >>> sorted(p.name for p in d.iterdir()), (d / "checkpoint.npz").read_bytes()
-    (['a.npz', 'checkpoint.npz'], b'c')
-    """
-    with contextlib.ExitStack() as stack:
-        # Entered last to first, so that leaving the stack (last in, first out) renames them first to last.
-        tmps = [stack.enter_context(atomic_output(path)) for path, _ in reversed(items)][::-1]
-        files = [stack.enter_context(open(tmp, "wb")) for tmp in tmps]
-        for fh, (_, data) in zip(files, items):
-            fh.write(data)
-            fh.flush()
-        pending = [_fsync_worker().submit(os.fsync, fh.fileno()) for fh in files[:-1]]
+def fsync_in_background(path: str | os.PathLike) -> concurrent.futures.Future:
+    """Start the fsync of the file at ``path`` on jamkit's fsync thread and return at once; the Future's
+    ``result()`` waits for it and raises its :class:`OSError`, if any. fsync releases the GIL, so a run
+    goes on computing its next state meanwhile (see :meth:`jamkit.runs.RunDirectory.commit`, which
+    waits for it before its next commit)."""
+    def sync() -> None:
+        fd = os.open(path, os.O_WRONLY | getattr(os, "O_BINARY", 0))  # Windows' fsync needs a writable handle
         try:
-            if files:
-                os.fsync(files[-1].fileno())
+            os.fsync(fd)
         finally:
-            done = [f.exception() for f in pending]  # waits for each; None: fsynced
-        errors = [e for e in done if e is not None]
-        if errors:
-            raise errors[0]
-        for fh in files:  # closed before the renames
-            fh.close()
+            os.close(fd)
+    return _fsync_worker().submit(sync)
 
 
 _FSYNC_WORKER: list = []  # [(pid, ThreadPoolExecutor)]: one thread per process, made on first use
 
 
 def _fsync_worker() -> concurrent.futures.ThreadPoolExecutor:
-    """The thread that fsyncs the other files of :func:`atomic_write_files`: kept, since starting a
-    thread per call cost 2.3 ms on the busy 2-core machine (the caller waits for it to run); made anew
-    in a forked child, which inherits the executor but not its thread."""
+    """The thread of :func:`fsync_in_background`: kept, since starting a thread per call cost 2.3 ms on
+    the busy 2-core machine (the caller waits for it to run); made anew in a forked child, which
+    inherits the executor but not its thread."""
     if not _FSYNC_WORKER or _FSYNC_WORKER[0][0] != os.getpid():
         _FSYNC_WORKER[:] = [(os.getpid(), concurrent.futures.ThreadPoolExecutor(1, "jamkit-fsync"))]
     return _FSYNC_WORKER[0][1]

@@ -7,6 +7,7 @@ rests on is atomic (temporary file + rename); the checkpoint's rename is the com
 
 from __future__ import annotations
 
+import concurrent.futures
 import hashlib
 import json
 import math
@@ -31,7 +32,7 @@ from ..io import (
     verify_run_files,
     write_json,
 )
-from ..io.files import atomic_write_files
+from ..io.files import atomic_write_bytes, fsync_in_background
 from ..io.npz import packing_file_bytes
 from ..io.tables import CsvLines, GrowingFile, csv_text
 from ..packing import Packing
@@ -83,11 +84,25 @@ class Checkpoint:
 
 # --- file helpers -----------------------------------------------------------------------------------
 
-def _save_checkpoint(path: Path, p: Packing, arrays: dict, before: list[tuple[Path, bytes]] = ()) -> None:
-    """The commit point of a state: its packing and the run's bookkeeping ``arrays``, in one atomic file
-    (uncompressed: it is rewritten at every state), after the files ``before`` (the state's packing
-    file): all fsynced, then renamed in that order (:func:`jamkit.io.files.atomic_write_files`)."""
-    atomic_write_files([*before, (path, packing_file_bytes(p, compress=False, **arrays))])
+def _save_checkpoint(path: Path, p: Packing, arrays: dict) -> None:
+    """The commit point of a state: its packing and the run's bookkeeping ``arrays``, in one atomic,
+    fsynced file (uncompressed: it is rewritten at every state)."""
+    atomic_write_bytes(path, packing_file_bytes(p, compress=False, **arrays))
+
+
+def _lost_newest_file(d: Path, ck: Checkpoint) -> tuple[Path, bytes] | None:
+    """The packing file of the checkpoint's own state, when it is missing or not the one recorded (a crash
+    of the machine before its fsync, which follows the commit: :meth:`RunDirectory.commit`), with the
+    bytes that restore it: the checkpoint's packing written again, when they have the recorded sha256
+    (else None, and the file is refused as any other)."""
+    if not ck.rows:
+        return None
+    name = f"state_{ck.rows[-1]['index']:05d}.npz"
+    want, f = ck.digests.get(name), d / "packings" / name
+    if want is None or (f.is_file() and sha256_file(f) == want):
+        return None
+    data = packing_file_bytes(ck.packing)
+    return (f, data) if hashlib.sha256(data).hexdigest() == want else None
 
 
 class _Tables:
@@ -237,6 +252,7 @@ class RunDirectory:
         self._tables = _Tables(path)
         self._rows_json = _RowsJson()
         self._bracket: tuple[Packing, Packing, dict] | None = None  # the bracket packings and their bytes
+        self._packing_fsync: tuple | None = None  # (the fsync's Future, the file) of the last commit's packing
 
     # -- lifecycle ----------------------------------------------------------------------------------
     @classmethod
@@ -275,14 +291,21 @@ class RunDirectory:
         d = Path(path)
         rd = cls(d, _read_meta(d), faults=faults)
         _ = rd.params  # validate the stored parameters and checkpoint before anything is touched
-        rd.checkpoint()
-        # The committed states' files must be the run's own; a state file saved but not yet committed
-        # (a kill between the two) is not in the record and is written again.
-        verify_run_files(d, states_only=True, allow_unrecorded=True)
+        ck = rd.checkpoint()
+        running = ck is not None and rd.status != "complete"
+        # The committed states' files must be the run's own (checked against the checkpoint, the commit,
+        # while running); a state file saved but not yet committed (a kill between the two) is not in the
+        # record and is written again, and the checkpoint's own state's file is restored from it.
+        lost = _lost_newest_file(d, ck) if running else None
+        verify_run_files(d, states_only=True, allow_unrecorded=True, digests=ck.digests if running else None,
+                         skip=(lost[0].name,) if lost else ())
         rd._lock()
         try:
             ck = rd.checkpoint()  # again under the lock: another writer may have committed meanwhile
             if ck is not None and rd.status != "complete":  # a complete run's states.csv is final
+                lost = _lost_newest_file(d, ck)
+                if lost is not None:
+                    atomic_write_bytes(*lost)
                 rd._write_tables(ck)
         except BaseException:
             rd.close()
@@ -290,7 +313,11 @@ class RunDirectory:
         return rd
 
     def close(self) -> None:
-        """Release the lock (closing its descriptor releases the flock)."""
+        """Release the lock (closing its descriptor releases the flock), once the last packing file's
+        fsync is done (its error, if any, is not raised here: the next resume restores that file)."""
+        if self._packing_fsync is not None:
+            concurrent.futures.wait([self._packing_fsync[0]])
+            self._packing_fsync = None
         if self._lock_fd is not None:
             os.close(self._lock_fd)
             self._lock_fd = None
@@ -382,32 +409,47 @@ class RunDirectory:
         #   state's name, and a file renamed but not yet in a committed checkpoint is written again on
         #   resume (RunDirectory.open: allow_unrecorded). Its deflate (3-4 ms) stays: the golden runs fix
         #   its bytes, which np.savez (1 ms) would change; its sha256 costs 0.03 ms.
-        # * Its fsync stays too: the checkpoint records the file's sha256, and after a crash of the machine
-        #   a surviving checkpoint must not name a file whose bytes never reached the disk (the resume
-        #   would refuse it). It runs beside the checkpoint's own fsync instead of before it (one journal
-        #   commit for both, atomic_write_files), and both come before either rename, the packing file's
-        #   first.
-        # * No directory fsync (none before this change either): the two renames reach the journal in
-        #   order, so a crash that loses the checkpoint's rename leaves the checkpoint before, whose files
-        #   were renamed earlier; a kill (the promise tested) loses no page cache at all.
+        # * Its fsync (3-4 ms) is needed only against a crash of the machine (a killed process loses no
+        #   page cache): a surviving checkpoint must not record a file whose bytes never reached the disk.
+        #   It runs after the commit, on jamkit's fsync thread, while the next state is computed, and is
+        #   waited for before the next checkpoint (or finish) is written. Until then the file is the one
+        #   file a crash can lose, and the checkpoint that records it holds its packing: the resume writes
+        #   it again, byte for byte (the recorded sha256 checks it; _lost_newest_file). The checkpoint
+        #   itself is fsynced before its rename, as before.
+        # * No directory fsync (none before this change either): the renames reach the file system's
+        #   journal in order, so a crash that loses a checkpoint's rename leaves the checkpoint before,
+        #   whose packing files were renamed, and fsynced, earlier.
         # * The tables are not fsynced and are appended to (_Tables): a resume rewrites them whole.
         index = ck.rows[-1]["index"]
-        before = []
-        if save_packing_file:  # written with the checkpoint that records its sha256, fsynced before it
+        saved = None
+        if save_packing_file:
             name, data = f"state_{index:05d}.npz", packing_file_bytes(ck.packing)
             ck.digests[name] = hashlib.sha256(data).hexdigest()
-            before.append((self.path / "packings" / name, data))
+            saved = self.path / "packings" / name
+            atomic_write_bytes(saved, data, fsync=False)  # fsynced below, after the commit
         extra = {"timings": ck.timings, "elapsed": ck.elapsed, "bracket": list(ck.bracket) if ck.bracket else None,
                  "digests": ck.digests}
         arrays = {"run_rows": _text_array(self._rows_json.dumps(ck.rows)), "run_extra": _text_array(json.dumps(extra))}
         if ck.lower is not None:
             arrays.update(self._bracket_arrays(ck.lower, ck.upper))
         (self.path / "packings").mkdir(exist_ok=True)
-        _save_checkpoint(self.path / "checkpoint.npz", ck.packing, arrays, before)
+        self._await_packing_fsync()  # the last commit's packing file: this checkpoint cannot restore it
+        _save_checkpoint(self.path / "checkpoint.npz", ck.packing, arrays)
+        if saved is not None:
+            self._packing_fsync = (fsync_in_background(saved), saved)
         self._committed = True
         self.faults.at("checkpoint")
         self._write_tables(ck, before_append=lambda: self.faults.at("append"))
         self.faults.at("commit")
+
+    def _await_packing_fsync(self) -> None:
+        """Wait for the fsync of the last commit's packing file; an error writing it ends the run."""
+        if self._packing_fsync is None:
+            return
+        (future, path), self._packing_fsync = self._packing_fsync, None
+        exc = future.exception()
+        if exc is not None:
+            raise InputError(f"cannot write {str(path)!r} ({getattr(exc, 'strerror', None) or exc}).")
 
     def _bracket_arrays(self, lower: Packing, upper: Packing) -> dict:
         """The checkpoint's arrays of the jamming bracket's packings, serialised once: they do not change
@@ -421,6 +463,7 @@ class RunDirectory:
                digests: dict[str, str] | None = None) -> None:
         """Mark the run complete: states.csv with delta_rho_v from the jamming record's rho_vc, the
         packings' digests (the jamming packing included), and run.json (status, timings, jamming)."""
+        self._await_packing_fsync()  # a complete run's files are final: the last state's is then durable
         derive(rows, jamming.get("rho_vc") if jamming else None)
         if digests is not None:  # the record of packings/, with the jamming packing just written
             digests = dict(digests)
