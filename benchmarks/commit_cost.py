@@ -9,9 +9,12 @@ the one before), and splits each commit into the zlib compression of the packing
 the rest. Nothing is relaxed: each state is the start packing with its positions moved by a random
 1e-3 d_S (every state's file has other bytes, and compresses like a relaxed packing's random mantissas),
 its rows made up from random numbers and derived with :func:`jamkit.runs.rows.derive` as the driver does.
+Commits are ``--gap-ms`` apart (a sleep standing in for the state's relaxation: the last packing file's
+fsync runs meanwhile on jamkit's fsync thread, as in a run).
 
     python benchmarks/commit_cost.py                 # N = 2000, 161 states (the paper run's)
     python benchmarks/commit_cost.py --states 20     # the test's size
+    python benchmarks/commit_cost.py --gap-ms 0      # commits back to back (no state computed between)
     PYTHONPATH=/tmp/before python benchmarks/commit_cost.py   # the same against another tree's jamkit
 
 Prints the machine, a table of the commit's cost per state in blocks of states and the total, and
@@ -30,6 +33,7 @@ import argparse  # noqa: E402
 import json  # noqa: E402
 import sys  # noqa: E402
 import tempfile  # noqa: E402
+import threading  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
@@ -50,7 +54,8 @@ OUT = _machine.OUT
 
 
 class _Clock:
-    """Seconds spent inside wrapped functions, by name (the outermost call only)."""
+    """Seconds spent inside wrapped functions, by name, in the main thread only (the commit's: an fsync
+    on jamkit's fsync thread overlaps the next state and is not part of the commit's cost)."""
 
     def __init__(self):
         self.seconds: dict[str, float] = {}
@@ -60,6 +65,8 @@ class _Clock:
         fn = getattr(module, attr)
 
         def timed(*a, **k):
+            if threading.current_thread() is not threading.main_thread():
+                return fn(*a, **k)
             t = time.perf_counter()
             try:
                 return fn(*a, **k)
@@ -81,9 +88,10 @@ def _row(rng, index: int, rho: float, jammed: bool) -> dict:
     return row
 
 
-def one_run(n: int, states: int, jam_at: int, seed: int = 1) -> dict:
-    """Commit ``states`` states of an N-disk run into a new run directory; the seconds of each commit
-    and the split of all of them (zlib, fsync)."""
+def one_run(n: int, states: int, jam_at: int, seed: int = 1, gap: float = 0.0) -> dict:
+    """Commit ``states`` states of an N-disk run into a new run directory, ``gap`` seconds apart (the
+    time a run computes each state, during which the last packing file's fsync proceeds); the seconds
+    of each commit and the split of all of them (zlib, fsync in this thread)."""
     rng = np.random.default_rng(seed)
     p0 = squeeze_to(loose(n, seed=seed), 0.8)
     clock = _Clock()
@@ -108,6 +116,7 @@ def one_run(n: int, states: int, jam_at: int, seed: int = 1) -> dict:
                     ck.save_file(rd.path / "packings" / "bracket_upper.npz", p)
                 ck.packing = p
                 derive(ck.rows, ck.rows[jam_at]["rho_v"] if i >= jam_at else None)
+                time.sleep(gap)
                 t = time.perf_counter()
                 rd.commit(ck, True)
                 per_state.append(time.perf_counter() - t)
@@ -115,7 +124,8 @@ def one_run(n: int, states: int, jam_at: int, seed: int = 1) -> dict:
             rd.close()
     finally:
         clock.restore()
-    return {"n": n, "states": states, "jam_at": jam_at, "commit_seconds": per_state, "split": clock.seconds}
+    return {"n": n, "states": states, "jam_at": jam_at, "gap_seconds": gap, "commit_seconds": per_state,
+            "split": clock.seconds}
 
 
 def _table(res: dict) -> str:
@@ -127,7 +137,7 @@ def _table(res: dict) -> str:
             lines.append(f"| {a}-{min(b, len(sec)) - 1} | {1e3 * sec[a:b].mean():.2f} | |")
     split = res["split"]
     lines.append(f"| all {len(sec)} | {1e3 * sec.mean():.2f} (total {sec.sum():.3f} s) | zlib {split.get('zlib', 0):.3f} s, "
-                 f"fsync {split.get('fsync', 0):.3f} s |")
+                 f"fsync {split.get('fsync', 0):.3f} s (in the commit's thread) |")
     return "\n".join(lines)
 
 
@@ -153,12 +163,14 @@ def main(argv=None) -> int:
     ap.add_argument("--states", type=int, default=161)
     ap.add_argument("--jam-at", type=int, default=None, help="first jammed state (default: a tenth of the states)")
     ap.add_argument("--repeats", type=int, default=1, help="runs; the one with the least total is reported")
+    ap.add_argument("--gap-ms", type=float, default=65.0,
+                    help="milliseconds between commits, standing in for a state's computation (paper run: ~65)")
     args = ap.parse_args(argv)
     _machine.print_machine()
     print(f"jamkit from {jamkit.__file__}")
     OUT.mkdir(parents=True, exist_ok=True)
     jam_at = args.states // 10 if args.jam_at is None else args.jam_at
-    runs = [one_run(args.n, args.states, jam_at, seed=1) for _ in range(args.repeats)]
+    runs = [one_run(args.n, args.states, jam_at, seed=1, gap=args.gap_ms / 1e3) for _ in range(args.repeats)]
     res = min(runs, key=lambda r: sum(r["commit_seconds"]))
     print(_table(res))
     (OUT / "commit_cost.json").write_text(json.dumps(res, indent=1) + "\n")
