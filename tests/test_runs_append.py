@@ -1,10 +1,13 @@
-"""states.csv, timings.csv and SHA256SUMS appended per state instead of rewritten whole (issue 27).
+"""Committing a state cheaply (issue 27): the tables appended, the packing file fsynced after the commit.
 
-What must hold: after every commit the three tables are exactly what the checkpoint (the commit) says,
-byte for byte, whether a commit appended, rewrote the changed last row or rewrote the whole file; and a
-process killed inside an append (a table cut short, or a row torn) leaves tables that the next resume
-repairs from the checkpoint before anything reads them. The end-to-end SIGKILL trial inside an append is
-in tests/test_kill_resume.py ('append:3').
+What must hold: after every commit states.csv, timings.csv and SHA256SUMS are exactly what the
+checkpoint (the commit) says, byte for byte, whether a commit appended, rewrote the changed last row or
+rewrote the whole file; a process killed inside an append (a table cut short, or a row torn) leaves
+tables that the next resume repairs from the checkpoint before anything reads them; each state's packing
+file is fsynced before the next checkpoint and before the run is complete, and the one file a crash of
+the machine can lose meanwhile (the checkpoint's own state's) is restored from the checkpoint by the
+resume, while any other lost file is still refused. The end-to-end SIGKILL trials inside an append are
+in tests/test_kill_resume.py ('append:k').
 """
 
 from __future__ import annotations
