@@ -10,6 +10,7 @@ refused at once instead of blocking the reader.
 
 from __future__ import annotations
 
+import concurrent.futures
 import contextlib
 import json
 import os
@@ -23,7 +24,7 @@ import numpy as np
 from ..errors import InputError
 
 __all__ = ["check_writable", "check_input_file", "new_file_mode", "atomic_output", "atomic_write_bytes",
-           "atomic_write_text", "write_json"]
+           "atomic_write_text", "fsync_in_background", "write_json"]
 
 
 def _exists(p: Path) -> bool:
@@ -242,6 +243,32 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes, *, fsync: bool = Tr
         fh.flush()
         if fsync:
             os.fsync(fh.fileno())
+
+
+def fsync_in_background(path: str | os.PathLike) -> concurrent.futures.Future:
+    """Start the fsync of the file at ``path`` on jamkit's fsync thread and return at once; the Future's
+    ``result()`` waits for it and raises its :class:`OSError`, if any. fsync releases the GIL, so a run
+    goes on computing its next state meanwhile (see :meth:`jamkit.runs.RunDirectory.commit`, which
+    waits for it before its next commit)."""
+    def sync() -> None:
+        fd = os.open(path, os.O_WRONLY | getattr(os, "O_BINARY", 0))  # Windows' fsync needs a writable handle
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+    return _fsync_worker().submit(sync)
+
+
+_FSYNC_WORKER: list = []  # [(pid, ThreadPoolExecutor)]: one thread per process, made on first use
+
+
+def _fsync_worker() -> concurrent.futures.ThreadPoolExecutor:
+    """The thread of :func:`fsync_in_background`: kept, since starting a thread per call cost 2.3 ms on
+    the busy 2-core machine (the caller waits for it to run); made anew in a forked child, which
+    inherits the executor but not its thread."""
+    if not _FSYNC_WORKER or _FSYNC_WORKER[0][0] != os.getpid():
+        _FSYNC_WORKER[:] = [(os.getpid(), concurrent.futures.ThreadPoolExecutor(1, "jamkit-fsync"))]
+    return _FSYNC_WORKER[0][1]
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:

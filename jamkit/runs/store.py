@@ -7,8 +7,8 @@ rests on is atomic (temporary file + rename); the checkpoint's rename is the com
 
 from __future__ import annotations
 
-import csv
-import io as _io
+import concurrent.futures
+import hashlib
 import json
 import math
 import os
@@ -24,17 +24,17 @@ from .._version import __version__
 from ..errors import InputError, RunDirectoryError
 from ..io import (
     RUN_DIGESTS,
-    atomic_write_bytes,
     atomic_write_text,
     digests_text,
     load_packing,
-    packing_arrays,
-    save_packing,
     save_packing_digest,
     sha256_file,
     verify_run_files,
     write_json,
 )
+from ..io.files import atomic_write_bytes, fsync_in_background
+from ..io.npz import packing_file_bytes
+from ..io.tables import CsvLines, GrowingFile, csv_text
 from ..packing import Packing
 from ..records import STATE_COLUMNS, TIMING_COLUMNS
 from .faults import Faults, installed
@@ -84,49 +84,91 @@ class Checkpoint:
 
 # --- file helpers -----------------------------------------------------------------------------------
 
-def _csv_cell(v) -> str:
-    """A states.csv cell: floats by repr (they read back bit for bit), None as an empty cell."""
-    if v is None:
-        return ""
-    if isinstance(v, float):
-        return repr(v)
-    return str(v)
-
-
-def csv_text(columns, rows: list[dict]) -> str:
-    """The CSV text of ``rows`` (dicts) under the header ``columns``, one line per row, "\\n" endings."""
-    buf = _io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(columns)
-    for r in rows:
-        w.writerow([_csv_cell(r.get(k)) for k in columns])
-    return buf.getvalue()
-
-
 def _save_checkpoint(path: Path, p: Packing, arrays: dict) -> None:
-    """The commit point of a state: its packing and the run's bookkeeping ``arrays``, in one atomic file
-    (uncompressed: it is rewritten at every state)."""
-    save_packing(p, path, compress=False, **arrays)
+    """The commit point of a state: its packing and the run's bookkeeping ``arrays``, in one atomic,
+    fsynced file (uncompressed: it is rewritten at every state)."""
+    atomic_write_bytes(path, packing_file_bytes(p, compress=False, **arrays))
 
 
-def _write_states(path: Path, rows: list[dict]) -> None:
-    _write_derived(path, csv_text(STATE_COLUMNS, rows))
+def _lost_newest_file(d: Path, ck: Checkpoint) -> tuple[Path, bytes] | None:
+    """The packing file of the checkpoint's own state, when it is missing or not the one recorded (a crash
+    of the machine before its fsync, which follows the commit: :meth:`RunDirectory.commit`), with the
+    bytes that restore it: the checkpoint's packing written again, when they have the recorded sha256
+    (else None, and the file is refused as any other)."""
+    if not ck.rows:
+        return None
+    name = f"state_{ck.rows[-1]['index']:05d}.npz"
+    want, f = ck.digests.get(name), d / "packings" / name
+    if want is None or (f.is_file() and sha256_file(f) == want):
+        return None
+    data = packing_file_bytes(ck.packing)
+    return (f, data) if hashlib.sha256(data).hexdigest() == want else None
 
 
-def _write_derived(path: Path, text: str) -> None:
-    """Replace ``path`` atomically (temporary file + rename) but without fsync: states.csv and
-    timings.csv are derived from the checkpoint (which is fsynced) and rewritten from it on resume, so
-    only the checkpoint needs to survive a crash of the machine; a killed process loses no page cache.
-    A state then costs two fsyncs (checkpoint, packing file) instead of four: fsync was a third of the
-    time of ``benchmarks/compression.py --quick`` on a busy disk."""
-    atomic_write_bytes(path, text.encode("utf-8"), fsync=False)
+class _Tables:
+    """states.csv, timings.csv and packings/SHA256SUMS of a run directory, each a
+    :class:`jamkit.io.tables.GrowingFile`: appended per state when the rows already on disk are
+    unchanged, rewritten whole otherwise. None of them is fsynced: they are derived from the checkpoint
+    (which is) and rewritten whole from it by every resume (:meth:`RunDirectory.open`), so only the
+    checkpoint needs to survive a crash of the machine; a killed process loses no page cache."""
+
+    def __init__(self, d: Path):
+        self.states = GrowingFile(d / "states.csv")
+        self.timings = GrowingFile(d / "timings.csv")
+        self.digests = GrowingFile(d / "packings" / RUN_DIGESTS)
+        self._state_lines, self._timing_lines = CsvLines(STATE_COLUMNS), CsvLines(TIMING_COLUMNS)
+
+    def forget(self) -> None:
+        """Rewrite every table whole at its next write (after a write not made through this object)."""
+        for t in (self.states, self.timings, self.digests):
+            t.forget()
+
+
+def _write_states(tables: _Tables, rows: list[dict], before_append=None) -> str:
+    """states.csv from ``rows`` (what :class:`jamkit.io.tables.GrowingFile` did: 'append', 'whole', ...)."""
+    return tables.states.write(tables._state_lines.lines(rows), before_append)
+
+
+class _RowsJson:
+    """``json.dumps(rows, allow_nan=True)`` of a run's rows with each row encoded once while unchanged
+    (a list's JSON is its items' JSON joined by ", " inside brackets)."""
+
+    def __init__(self):
+        self._memo: list[tuple[tuple, str]] = []
+
+    def dumps(self, rows: list[dict]) -> str:
+        memo = self._memo
+        del memo[len(rows):]
+        parts = []
+        for i, r in enumerate(rows):
+            items = tuple(r.items())
+            if i >= len(memo) or memo[i][0] != items:
+                text = json.dumps(r, allow_nan=True)
+                if i < len(memo):
+                    memo[i] = (items, text)
+                else:
+                    memo.append((items, text))
+            parts.append(memo[i][1])
+        return "[" + ", ".join(parts) + "]"
 
 
 def _packing_bytes(p: Packing) -> np.ndarray:
-    """A packing as the bytes of its .npz file (to nest the bracket packings inside the checkpoint)."""
-    buf = _io.BytesIO()
-    np.savez(buf, **packing_arrays(p))
-    return np.frombuffer(buf.getvalue(), dtype=np.uint8)
+    """A packing as the bytes of its (deflated) .npz file, to nest the bracket packings inside the
+    checkpoint: made once per run (:meth:`RunDirectory._bracket_arrays`), written with every checkpoint
+    after it, so the smaller the better (a third of the uncompressed file at N = 2000)."""
+    return np.frombuffer(packing_file_bytes(p), dtype=np.uint8)
+
+
+def _text_array(text: str) -> np.ndarray:
+    """``text`` as a checkpoint array: its UTF-8 bytes (uint8), a quarter of NumPy's 4-byte-per-character
+    str array, which the fsync of every checkpoint pays for (the rows' JSON: 0.5 MB at 161 states)."""
+    return np.frombuffer(text.encode("utf-8"), dtype=np.uint8)
+
+
+def _array_text(a: np.ndarray) -> str:
+    """The text of a checkpoint array: UTF-8 bytes (:func:`_text_array`), or a str array (checkpoints
+    written before jamkit stored them as bytes)."""
+    return a.tobytes().decode("utf-8") if a.dtype == np.uint8 else str(a)
 
 
 def _packing_from_bytes(data: np.ndarray) -> Packing:
@@ -172,8 +214,8 @@ def _load_checkpoint(path: Path, packings: Path) -> Checkpoint:
     column, the bracket in packings/ only)."""
     p = load_packing(path)
     with np.load(path, allow_pickle=False) as z:
-        extra = json.loads(str(z["run_extra"]))
-        rows = json.loads(str(z["run_rows"]))
+        extra = json.loads(_array_text(z["run_extra"]))
+        rows = json.loads(_array_text(z["run_rows"]))
         lower = _packing_from_bytes(z["bracket_lower"]) if "bracket_lower" in z.files else None
         upper = _packing_from_bytes(z["bracket_upper"]) if "bracket_upper" in z.files else None
     bracket = tuple(extra["bracket"]) if extra.get("bracket") else None
@@ -207,6 +249,10 @@ class RunDirectory:
         self.faults = installed() if faults is None else faults
         self._lock_fd: int | None = None
         self._committed = False
+        self._tables = _Tables(path)
+        self._rows_json = _RowsJson()
+        self._bracket: tuple[Packing, Packing, dict] | None = None  # the bracket packings and their bytes
+        self._packing_fsync: tuple | None = None  # (the fsync's Future, the file) of the last commit's packing
 
     # -- lifecycle ----------------------------------------------------------------------------------
     @classmethod
@@ -238,20 +284,28 @@ class RunDirectory:
 
     @classmethod
     def open(cls, path: str | os.PathLike, faults: Faults | None = None) -> "RunDirectory":
-        """Open an existing run directory to resume it (locks it, and rewrites states.csv and
-        timings.csv of an unfinished run from the checkpoint, in case a kill fell between the commit and
-        those writes)."""
+        """Open an existing run directory to resume it (locks it, and rewrites states.csv, timings.csv
+        and packings/SHA256SUMS of an unfinished run whole from the checkpoint, in case a kill fell
+        between the commit and those writes or inside an append, which leaves a table cut short or a
+        row torn)."""
         d = Path(path)
         rd = cls(d, _read_meta(d), faults=faults)
         _ = rd.params  # validate the stored parameters and checkpoint before anything is touched
-        rd.checkpoint()
-        # The committed states' files must be the run's own; a state file saved but not yet committed
-        # (a kill between the two) is not in the record and is written again.
-        verify_run_files(d, states_only=True, allow_unrecorded=True)
+        ck = rd.checkpoint()
+        running = ck is not None and rd.status != "complete"
+        # The committed states' files must be the run's own (checked against the checkpoint, the commit,
+        # while running); a state file saved but not yet committed (a kill between the two) is not in the
+        # record and is written again, and the checkpoint's own state's file is restored from it.
+        lost = _lost_newest_file(d, ck) if running else None
+        verify_run_files(d, states_only=True, allow_unrecorded=True, digests=ck.digests if running else None,
+                         skip=(lost[0].name,) if lost else ())
         rd._lock()
         try:
             ck = rd.checkpoint()  # again under the lock: another writer may have committed meanwhile
             if ck is not None and rd.status != "complete":  # a complete run's states.csv is final
+                lost = _lost_newest_file(d, ck)
+                if lost is not None:
+                    atomic_write_bytes(*lost)
                 rd._write_tables(ck)
         except BaseException:
             rd.close()
@@ -259,7 +313,11 @@ class RunDirectory:
         return rd
 
     def close(self) -> None:
-        """Release the lock (closing its descriptor releases the flock)."""
+        """Release the lock (closing its descriptor releases the flock), once the last packing file's
+        fsync is done (its error, if any, is not raised here: the next resume restores that file)."""
+        if self._packing_fsync is not None:
+            concurrent.futures.wait([self._packing_fsync[0]])
+            self._packing_fsync = None
         if self._lock_fd is not None:
             os.close(self._lock_fd)
             self._lock_fd = None
@@ -344,26 +402,68 @@ class RunDirectory:
 
     def commit(self, ck: Checkpoint, save_packing_file: bool) -> None:
         """Record the state ``ck.packing`` (the last of ``ck.rows``) atomically: the checkpoint's rename is
-        the commit; states.csv and timings.csv follow from it."""
+        the commit; states.csv, timings.csv and SHA256SUMS follow from it (appended, see :class:`_Tables`)."""
+        # What each write of a commit needs, and why (issue 27; timings at N = 2000, busy machine):
+        # * The state's packing file is written once and never replaced. Its rename is what makes it
+        #   atomic: a process killed while writing leaves a temporary file, never half a file under the
+        #   state's name, and a file renamed but not yet in a committed checkpoint is written again on
+        #   resume (RunDirectory.open: allow_unrecorded). Its deflate (3-4 ms) stays: the golden runs fix
+        #   its bytes, which np.savez (1 ms) would change; its sha256 costs 0.03 ms.
+        # * Its fsync (3-4 ms) is needed only against a crash of the machine (a killed process loses no
+        #   page cache): a surviving checkpoint must not record a file whose bytes never reached the disk.
+        #   It runs after the commit, on jamkit's fsync thread, while the next state is computed, and is
+        #   waited for before the next checkpoint (or finish) is written. Until then the file is the one
+        #   file a crash can lose, and the checkpoint that records it holds its packing: the resume writes
+        #   it again, byte for byte (the recorded sha256 checks it; _lost_newest_file). The checkpoint
+        #   itself is fsynced before its rename, as before.
+        # * No directory fsync (none before this change either): the renames reach the file system's
+        #   journal in order, so a crash that loses a checkpoint's rename leaves the checkpoint before,
+        #   whose packing files were renamed, and fsynced, earlier.
+        # * The tables are not fsynced and are appended to (_Tables): a resume rewrites them whole.
         index = ck.rows[-1]["index"]
+        saved = None
         if save_packing_file:
-            ck.save_file(self.path / "packings" / f"state_{index:05d}.npz", ck.packing)
+            name, data = f"state_{index:05d}.npz", packing_file_bytes(ck.packing)
+            ck.digests[name] = hashlib.sha256(data).hexdigest()
+            saved = self.path / "packings" / name
+            atomic_write_bytes(saved, data, fsync=False)  # fsynced below, after the commit
         extra = {"timings": ck.timings, "elapsed": ck.elapsed, "bracket": list(ck.bracket) if ck.bracket else None,
                  "digests": ck.digests}
-        arrays = {"run_rows": np.array(json.dumps(ck.rows, allow_nan=True)), "run_extra": np.array(json.dumps(extra))}
+        arrays = {"run_rows": _text_array(self._rows_json.dumps(ck.rows)), "run_extra": _text_array(json.dumps(extra))}
         if ck.lower is not None:
-            arrays.update(bracket_lower=_packing_bytes(ck.lower), bracket_upper=_packing_bytes(ck.upper))
+            arrays.update(self._bracket_arrays(ck.lower, ck.upper))
         (self.path / "packings").mkdir(exist_ok=True)
+        self._await_packing_fsync()  # the last commit's packing file: this checkpoint cannot restore it
         _save_checkpoint(self.path / "checkpoint.npz", ck.packing, arrays)
+        if saved is not None:
+            self._packing_fsync = (fsync_in_background(saved), saved)
         self._committed = True
         self.faults.at("checkpoint")
-        self._write_tables(ck)
+        self._write_tables(ck, before_append=lambda: self.faults.at("append"))
         self.faults.at("commit")
+
+    def _await_packing_fsync(self) -> None:
+        """Wait for the fsync of the last commit's packing file; an error writing it ends the run."""
+        if self._packing_fsync is None:
+            return
+        (future, path), self._packing_fsync = self._packing_fsync, None
+        exc = future.exception()
+        if exc is not None:
+            raise InputError(f"cannot write {str(path)!r} ({getattr(exc, 'strerror', None) or exc}).")
+
+    def _bracket_arrays(self, lower: Packing, upper: Packing) -> dict:
+        """The checkpoint's arrays of the jamming bracket's packings, serialised once: they do not change
+        after the first jammed state, and are rewritten with every later checkpoint."""
+        if self._bracket is None or self._bracket[0] is not lower or self._bracket[1] is not upper:
+            self._bracket = (lower, upper, {"bracket_lower": _packing_bytes(lower),
+                                            "bracket_upper": _packing_bytes(upper)})
+        return self._bracket[2]
 
     def finish(self, jamming: dict | None, timings: dict, rows: list[dict], kernel_used: str,
                digests: dict[str, str] | None = None) -> None:
         """Mark the run complete: states.csv with delta_rho_v from the jamming record's rho_vc, the
         packings' digests (the jamming packing included), and run.json (status, timings, jamming)."""
+        self._await_packing_fsync()  # a complete run's files are final: the last state's is then durable
         derive(rows, jamming.get("rho_vc") if jamming else None)
         if digests is not None:  # the record of packings/, with the jamming packing just written
             digests = dict(digests)
@@ -373,6 +473,7 @@ class RunDirectory:
                 atomic_write_text(self.path / "packings" / RUN_DIGESTS, digests_text(digests))
         # fsynced: once run.json says "complete", resume no longer rewrites states.csv from the checkpoint.
         atomic_write_text(self.path / "states.csv", csv_text(STATE_COLUMNS, rows))
+        self._tables.forget()
         self.meta.update(status="complete", timings=timings, jamming=jamming, kernel_used=kernel_used)
         self.meta.pop("error", None)
         self._write_meta()
@@ -382,11 +483,14 @@ class RunDirectory:
         self.meta.update(status="failed", error=str(exc))
         self._write_meta()
 
-    def _write_tables(self, ck: Checkpoint) -> None:
-        _write_states(self.path / "states.csv", ck.rows)
-        _write_derived(self.path / "timings.csv", csv_text(TIMING_COLUMNS, ck.timings))
+    def _write_tables(self, ck: Checkpoint, before_append=None) -> None:
+        """The tables of ``ck``: appended where only rows were added (``before_append``: called inside
+        states.csv's append, the fault seam's 'append' point), else rewritten whole."""
+        t = self._tables
+        _write_states(t, ck.rows, before_append)
+        t.timings.write(t._timing_lines.lines(ck.timings))
         if ck.digests:
-            _write_derived(self.path / "packings" / RUN_DIGESTS, digests_text(ck.digests))
+            t.digests.write(digests_text(ck.digests).encode("utf-8").splitlines(keepends=True))
 
     def _write_meta(self) -> None:
         write_json(self.path / "run.json", self.meta)
