@@ -19,9 +19,10 @@ every option has been validated; a start that fails before its first state leave
 *states committed* one by one (each by one atomic rename of checkpoint.npz) -> *finished* (jamming
 point refined from the bracket stored in the checkpoint, status "complete"). With N >= 500 disks and a
 second core the refinement (a bisection) starts on a second thread as soon as the bracket is known and
-runs beside the rest of the compression (:mod:`~jamkit.runs.background`; the same bytes either way). ``--resume`` re-enters the
-machine wherever a kill left it: before the first state, between states, after the last state, or
-during the refinement, and ends with the same states.csv and jamming point as a run never killed.
+runs beside the rest of the compression (:mod:`~jamkit.runs.background`; the same bytes either way).
+``--resume`` re-enters the machine wherever a kill left it: before the first state, between states,
+after the last state, or during the refinement, and ends with the same states.csv and jamming point as
+a run never killed.
 
 Derived columns are recomputed from the whole curve at every write: ``delta_rho_v`` = rho_V - rho_VC
 (the first jammed state's rho_V while running; the refined rho_VC at the end; empty when the start is
