@@ -134,6 +134,7 @@ def _walls(force, new_wall, pos, vel, dq, inv_r, radii, masses, wall_springs, pa
     side = params[P_SIZE]
     knw = params[P_KNW]
     ksw = params[P_KSW]
+    inv_ksw = 1.0 / ksw if ksw > 0.0 else 0.0
     muw = params[P_MUW]
     nwall = 1 if kind == KIND_CIRCLE else (params.shape[0] - P_WALLS) // 3
     for k in range(pos.shape[0]):
@@ -146,7 +147,7 @@ def _walls(force, new_wall, pos, vel, dq, inv_r, radii, masses, wall_springs, pa
                 continue
             if frictional:
                 zx, zy = _wall_contact(force, vel, dq, inv_r, radii, masses, k, u, wx, wy, wall_springs[k, 2 * s],
-                                       wall_springs[k, 2 * s + 1], knw, ksw, muw, xin, xit, damped)
+                                       wall_springs[k, 2 * s + 1], knw, ksw, inv_ksw, muw, xin, xit, damped)
                 new_wall[k, 2 * s] = zx
                 new_wall[k, 2 * s + 1] = zy
                 a += 0.5 * knw * u * u + 0.5 * ksw * (zx * zx + zy * zy)
@@ -255,41 +256,29 @@ def frictionless_forces(pos, vel, radii, masses, pairs, params):
 
 
 @njit(cache=True, inline="always", fastmath=_CONTRACT)
-def _tangential(zx, zy, ddx, ddy, vtx, vty, nx, ny, fn_el, ks, mu, gamma_t):
-    # Speed notes (same formulas as numpy_ref, round-off apart): the rotation's length ratio
-    # |z| / |z_t| is one square root of a quotient, skipped for a spring that is zero (a new contact);
-    # the Coulomb test compares squares, so the third square root is taken only when the contact slides.
-    # Rotate the spring onto the current tangent, keeping its length.
-    zn = zx * nx + zy * ny
-    px = zx - zn * nx
-    py = zy - zn * ny
-    old2 = zx * zx + zy * zy
-    new2 = px * px + py * py
-    s = math.sqrt(old2 / new2) if new2 > 0.0 else 0.0
-    zx = px * s
-    zy = py * s
-    dn = ddx * nx + ddy * ny
-    zx += ddx - dn * nx
-    zy += ddy - dn * ny
-    ftx = ks * zx + gamma_t * vtx
-    fty = ks * zy + gamma_t * vty
-    limit = mu * fn_el
-    mag2 = ftx * ftx + fty * fty
-    if mag2 > limit * limit:
-        s = limit / math.sqrt(mag2)
-        ftx *= s
-        fty *= s
-        if ks > 0.0:
-            zx = (ftx - gamma_t * vtx) / ks
-            zy = (fty - gamma_t * vty) / ks
-        else:
-            zx = 0.0
-            zy = 0.0
-    return ftx, fty, zx, zy
+def _tangential(zx, zy, ddx, ddy, vt, tx, ty, fe, ks, inv_ks, mu, gamma_t):
+    # The tangential law (Eqs. 2-4) along the tangent t, the arithmetic of numpy_ref._tangential: in 2D
+    # the tangent is one line, so the spring is its signed length zs along t. Rotated onto t, z keeps its
+    # length: sign(z.t) |z| (0 for z = 0, a new contact); advanced by the slip dd.t; the force
+    # f_t = K_s zs + gamma_t v_t capped at mu K_n u, the spring then (f_t - gamma_t v_t) / K_s. This form
+    # (one square root, no division per contact) measured 0.77-0.79x the time of the vector rotation it
+    # replaced (sqrt(|z|^2 / |p|^2) and a Coulomb test per contact; benchmarks/README.md, issue 27).
+    # Returns (f_t . t on i, zs).
+    zt = zx * tx + zy * ty
+    zs = ddx * tx + ddy * ty
+    if zt != 0.0:
+        zs += math.copysign(math.sqrt(zx * zx + zy * zy), zt)
+    fts = ks * zs + gamma_t * vt
+    limit = mu * fe
+    if abs(fts) > limit:
+        fts = math.copysign(limit, fts)
+        zs = (fts - gamma_t * vt) * inv_ks
+    return fts, zs
 
 
 @njit(cache=True, inline="always", fastmath=_CONTRACT)
-def _wall_contact(force, vel, dq, inv_r, radii, masses, k, u, wx, wy, zx, zy, knw, ksw, muw, xin, xit, damped):
+def _wall_contact(force, vel, dq, inv_r, radii, masses, k, u, wx, wy, zx, zy, knw, ksw, inv_ksw, muw, xin, xit,
+                  damped):
     # The frictional disk-wall law of one contact of disk k (overlap u > 0, outward normal (wx, wy),
     # tangential spring (zx, zy)), the same for the circle and for flat walls: the wall is the second body
     # at rest, lever a = r - u / 2 (Eq. 2). Adds force and torque / r to disk k; returns the new spring.
@@ -301,23 +290,21 @@ def _wall_contact(force, vel, dq, inv_r, radii, masses, k, u, wx, wy, zx, zy, kn
     ddy = -(dq[k, 1] + rot * wty)
     fe = knw * u
     fw = fe
-    vtx = 0.0
-    vty = 0.0
+    vt = 0.0
     gamma_t = 0.0
     if damped:
         vrot = vel[k, 2] * inv_r[k] * a
         vx = -(vel[k, 0] + vrot * wtx)
         vy = -(vel[k, 1] + vrot * wty)
         vn = vx * wx + vy * wy
-        vtx = vx - vn * wx
-        vty = vy - vn * wy
+        vt = vx * wtx + vy * wty
         fw -= 2.0 * xin * math.sqrt(masses[k] * knw) * vn
         gamma_t = 2.0 * xit * math.sqrt(masses[k] * ksw)
-    ftx, fty, zx, zy = _tangential(zx, zy, ddx, ddy, vtx, vty, wx, wy, fe, ksw, muw, gamma_t)
-    force[k, 0] += -fw * wx + ftx
-    force[k, 1] += -fw * wy + fty
-    force[k, 2] += a * (wx * fty - wy * ftx) * inv_r[k]
-    return zx, zy
+    fts, zs = _tangential(zx, zy, ddx, ddy, vt, wtx, wty, fe, ksw, inv_ksw, muw, gamma_t)
+    force[k, 0] += -fw * wx + fts * wtx
+    force[k, 1] += -fw * wy + fts * wty
+    force[k, 2] += a * fts * inv_r[k]  # (a w) x (f_t t) = a f_t
+    return zs * wtx, zs * wty
 
 
 @njit(cache=True, fastmath=_CONTRACT)
@@ -339,6 +326,7 @@ def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, param
     new_wall = np.zeros_like(wall_springs)
     kn = params[P_KN]
     ks = params[P_KS]
+    inv_ks = 1.0 / ks if ks > 0.0 else 0.0
     mu = params[P_MU]
     xin = params[P_XIN]
     xit = params[P_XIT]
@@ -405,34 +393,30 @@ def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, param
         ddy = dq[j, 1] - dqiy - rot * ty
         fe = kn * u
         fn = fe
-        vtx = 0.0
-        vty = 0.0
+        vt = 0.0
         gamma_t = 0.0
         if damped:  # relative contact-point velocity, only needed by the dashpots
             vrot = vel[j, 2] * inv_r[j] * aj + vel[i, 2] * inv_r[i] * ai
             vx = vel[j, 0] - vel[i, 0] - vrot * tx
             vy = vel[j, 1] - vel[i, 1] - vrot * ty
             vn = vx * nx + vy * ny
-            vtx = vx - vn * nx
-            vty = vy - vn * ny
+            vt = vx * tx + vy * ty
             meff = masses[i] * masses[j] / (masses[i] + masses[j])
             fn -= 2.0 * xin * math.sqrt(meff * kn) * vn
             gamma_t = 2.0 * xit * math.sqrt(meff * ks)
-        ftx, fty, zx, zy = _tangential(springs[p, 0], springs[p, 1], ddx, ddy, vtx, vty,
-                                       nx, ny, fe, ks, mu, gamma_t)
-        new_springs[p, 0] = zx
-        new_springs[p, 1] = zy
-        fix = -fn * nx + ftx
-        fiy = -fn * ny + fty
+        fts, zs = _tangential(springs[p, 0], springs[p, 1], ddx, ddy, vt, tx, ty, fe, ks, inv_ks, mu, gamma_t)
+        new_springs[p, 0] = zs * tx
+        new_springs[p, 1] = zs * ty
+        fix = -fn * nx + fts * tx
+        fiy = -fn * ny + fts * ty
         fix_acc += fix
         fiy_acc += fiy
         force[j, 0] -= fix
         force[j, 1] -= fiy
-        cross = nx * fty - ny * ftx
-        ti_acc += ai * cross
-        force[j, 2] += aj * cross * inv_r[j]
+        ti_acc += ai * fts  # torques a (n x f_t t) = a f_t on both disks
+        force[j, 2] += aj * fts * inv_r[j]
         usq += u * u
-        zsq += zx * zx + zy * zy
+        zsq += zs * zs
         usum += u
         ncont += 1
         if u > umax * dsum:

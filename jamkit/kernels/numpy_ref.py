@@ -152,38 +152,26 @@ def frictionless_forces(pos, vel, radii, masses, pairs, params):
     return force, (energy, elastic_sum, float(ncont), umax)
 
 
-def _rotate_onto_tangent(zeta, nx, ny):
-    """Project springs onto the current tangent, keeping their length (contacts turn, springs follow)."""
-    zn = zeta[:, 0] * nx + zeta[:, 1] * ny
-    px, py = zeta[:, 0] - zn * nx, zeta[:, 1] - zn * ny
-    old = np.hypot(zeta[:, 0], zeta[:, 1])
-    new = np.hypot(px, py)
-    s = np.where(new > 0, old / np.where(new > 0, new, 1.0), 0.0)
-    return np.column_stack((px * s, py * s))
-
-
-def _tangential(zeta, ddx, ddy, vtx, vty, nx, ny, fn_el, ks, mu, gamma_t):
-    """Update springs by the tangential part of the relative displacement, return (f_t on i, zeta)."""
-    zeta = _rotate_onto_tangent(zeta, nx, ny)
-    dn = ddx * nx + ddy * ny
-    zeta[:, 0] += ddx - dn * nx
-    zeta[:, 1] += ddy - dn * ny
-    ftx = ks * zeta[:, 0] + gamma_t * vtx
-    fty = ks * zeta[:, 1] + gamma_t * vty
+def _tangential(zeta, ddx, ddy, vt, tx, ty, fn_el, ks, mu, gamma_t):
+    """The tangential law (Eqs. 2-4) of each contact along its tangent t (M,): return (f_t, zs), the force
+    f_t t on i and the new spring zs t. In 2D the tangent is one line, so a spring (M, 2) is its signed
+    length zs along t: rotated onto the current tangent it keeps its length, zs = sign(zeta.t) |zeta| (0 for
+    zeta = 0: a new contact), then advances by the slip dd.t; f_t = K_s zs + gamma_t v_t, capped at
+    |f_t| <= mu K_n u, and a sliding spring is set back to (f_t - gamma_t v_t) / K_s (Eq. 4; 0 if K_s = 0).
+    Units: zeta, dd in d_S; forces K_n d_S. The compiled kernel does the same arithmetic; this scalar form
+    (one square root, no division per contact) was chosen for its speed there: 0.77-0.79x the time of the
+    vector rotation it replaced (benchmarks/README.md, issue 27)."""
+    zt = zeta[:, 0] * tx + zeta[:, 1] * ty
+    zs = ddx * tx + ddy * ty
+    turned = np.flatnonzero(zt != 0.0)
+    zs[turned] += np.copysign(np.sqrt(zeta[turned, 0] ** 2 + zeta[turned, 1] ** 2), zt[turned])
+    ft = ks * zs + gamma_t * vt
     limit = mu * fn_el
-    mag = np.hypot(ftx, fty)
-    slide = mag > limit
+    slide = np.abs(ft) > limit
     if np.any(slide):
-        s = limit[slide] / mag[slide]
-        ftx[slide] *= s
-        fty[slide] *= s
-        # Sliding keeps the spring at the Coulomb cap (Eq. 4).
-        if ks > 0:
-            zeta[slide, 0] = (ftx[slide] - gamma_t[slide] * vtx[slide]) / ks
-            zeta[slide, 1] = (fty[slide] - gamma_t[slide] * vty[slide]) / ks
-        else:
-            zeta[slide] = 0.0
-    return ftx, fty, zeta
+        ft[slide] = np.copysign(limit[slide], ft[slide])
+        zs[slide] = (ft[slide] - gamma_t[slide] * vt[slide]) * (1.0 / ks if ks > 0 else 0.0)
+    return ft, zs
 
 
 def frictional_forces(pos, vel, dq, radii, masses, pairs, springs, wall_springs, params):
@@ -213,18 +201,17 @@ def frictional_forces(pos, vel, dq, radii, masses, pairs, springs, wall_springs,
     if params[P_XIN] > 0:
         fn = fn - 2.0 * params[P_XIN] * np.sqrt(meff * kn) * vn
     gamma_t = 2.0 * params[P_XIT] * np.sqrt(meff * ks) * np.ones_like(u)
-    ftx, fty, zeta = _tangential(springs[c], ddx, ddy, vx - vn * nx, vy - vn * ny, nx, ny, fn_el, ks, mu, gamma_t)
+    ft, zs = _tangential(springs[c], ddx, ddy, vx * tx + vy * ty, tx, ty, fn_el, ks, mu, gamma_t)
     new_springs = np.zeros_like(springs)
-    new_springs[c] = zeta
-    # Force on i: -fn n + f_t ; on j the opposite. Torques: both a (n x f_t,i).
-    fix, fiy = -fn * nx + ftx, -fn * ny + fty
-    cross = nx * fty - ny * ftx
+    new_springs[c] = np.column_stack((zs * tx, zs * ty))
+    # Force on i: -fn n + f_t t; on j the opposite. Torques: both a (n x f_t t) = a f_t.
+    fix, fiy = -fn * nx + ft * tx, -fn * ny + ft * ty
     force = np.empty((n, 3))
     force[:, 0] = np.bincount(i, fix, n) - np.bincount(j, fix, n)
     force[:, 1] = np.bincount(i, fiy, n) - np.bincount(j, fiy, n)
     # bincount of an empty index array is int64 even with float weights: force float (wall-only scenes).
-    torque = (np.bincount(i, ai * cross, n) + np.bincount(j, aj * cross, n)).astype(float)
-    energy = 0.5 * kn * float(np.dot(u, u)) + 0.5 * ks * float(np.sum(zeta**2))
+    torque = (np.bincount(i, ai * ft, n) + np.bincount(j, aj * ft, n)).astype(float)
+    energy = 0.5 * kn * float(np.dot(u, u)) + 0.5 * ks * float(np.dot(zs, zs))
     elastic_sum = float(fn_el.sum())
     ncont = u.shape[0]
     umax = float(np.max(u / (radii[i] + radii[j]))) if ncont else 0.0
@@ -244,11 +231,12 @@ def frictional_forces(pos, vel, dq, radii, masses, pairs, springs, wall_springs,
         fw = fw_el - 2.0 * params[P_XIN] * np.sqrt(masses[k] * knw) * vn if params[P_XIN] > 0 else fw_el
         gamma_w = 2.0 * params[P_XIT] * np.sqrt(masses[k] * ksw)
         zeta = wall_springs.reshape(n, -1, 2)[k, slot]  # (N, 2 S) read as (N, S, 2): slot s of disk k
-        ftx, fty, zw = _tangential(zeta, ddx, ddy, vx - vn * wx, vy - vn * wy, wx, wy, fw_el, ksw, muw, gamma_w)
+        ft, zs = _tangential(zeta, ddx, ddy, vx * wtx + vy * wty, wtx, wty, fw_el, ksw, muw, gamma_w)
+        zw = np.column_stack((zs * wtx, zs * wty))
         new_wall.reshape(n, -1, 2)[k, slot] = zw
-        np.add.at(force[:, 0], k, -fw * wx + ftx)
-        np.add.at(force[:, 1], k, -fw * wy + fty)
-        np.add.at(torque, k, a * (wx * fty - wy * ftx))
+        np.add.at(force[:, 0], k, -fw * wx + ft * wtx)
+        np.add.at(force[:, 1], k, -fw * wy + ft * wty)
+        np.add.at(torque, k, a * ft)  # (a w) x (f_t t) = a f_t
         energy += 0.5 * knw * float(np.dot(uw, uw)) + 0.5 * ksw * float(np.sum(zw**2))
         elastic_sum += float(fw_el.sum())
         ncont += k.shape[0]
