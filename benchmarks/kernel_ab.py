@@ -2,8 +2,9 @@
 in one process, on the same arrays, alternating batches (ratios survive the shared machine's noise).
 
 Scene as in kernels.py: ``scenarios.dense(N, 0.86, seed=0)``; frictional kernel with mu = 0.5, springs
-and dq random and small (1e-3, 1e-5), undamped law (what FIRE calls). Prints CPU-time medians per
-force-bearing contact and the ratio new / old, and checks the two kernels agree to 1e-12.
+and dq random and small (1e-3, 1e-5), undamped law (what FIRE calls), and once more with both dashpots
+(xi = 0.3, velocities random, 1e-3: what the dynamics call). Prints CPU-time medians per force-bearing
+contact, the ratio new / old and whether the two give the same bits, and checks they agree to 1e-12.
 
     python benchmarks/kernel_ab.py --against d4bb977 [--n 2000 5000]
 """
@@ -55,22 +56,28 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     _machine.print_machine()
     old = _old_kernel(a.against)
-    print(f"{'N':>6} {'kernel':<13} {'old ns/c':>9} {'new ns/c':>9} {'new/old':>8}")
+    print(f"{'N':>6} {'kernel':<13} {'old ns/c':>9} {'new ns/c':>9} {'new/old':>8} same bits")
     for n in a.n:
         p = scenarios.dense(n, 0.86, seed=0)
         s = System(p)
         g = np.random.default_rng(0)
         fr = kernel_params(p.replace(law=jamkit.LinearContact(mu=0.5)))
+        frd = kernel_params(p.replace(law=jamkit.LinearContact(mu=0.5, normal_damping=0.3, tangential_damping=0.3)))
         springs = g.normal(0.0, 1e-3, (s.pairs.shape[0], 2))
         walls = g.normal(0.0, 1e-3, (n, 2))
         dq = g.normal(0.0, 1e-5, (n, 3))
         vel = np.zeros((n, 3))
+        vel_d = g.normal(0.0, 1e-3, (n, 3))
         calls = {
             "frictionless": lambda k: k.frictionless_forces(s.pos, None, s.radii, s.masses, s.pairs, s.params),
             "frictional": lambda k: k.frictional_forces(s.pos, vel, dq, s.radii, s.masses, s.pairs, springs, walls, fr),
+            "fric-damped": lambda k: k.frictional_forces(s.pos, vel_d, dq, s.radii, s.masses, s.pairs, springs, walls,
+                                                         frd),
         }
         for name, call in calls.items():
-            fo, fn = call(old)[0], call(numba_fast)[0]
+            out_old, out_new = call(old), call(numba_fast)
+            fo, fn = out_old[0], out_new[0]
+            same = all(np.array_equal(a_, b_) for a_, b_ in zip(out_old[:-1], out_new[:-1])) and out_old[-1] == out_new[-1]
             stats = KernelStats._make(call(old)[-1])
             scale = stats.normal_force_sum / stats.n_contacts  # mean contact force: net forces of a static packing cancel to ~0
             diff = np.abs(fo - fn).max() / scale
@@ -85,7 +92,7 @@ def main(argv=None) -> int:
                         call(k)
                     t[label].append((time.process_time() - c0) / batch / ncont * 1e9)
             mo, mn = statistics.median(t["old"]), statistics.median(t["new"])
-            print(f"{n:>6} {name:<13} {mo:>9.2f} {mn:>9.2f} {mn / mo:>8.3f}", flush=True)
+            print(f"{n:>6} {name:<13} {mo:>9.2f} {mn:>9.2f} {mn / mo:>8.3f} {'yes' if same else 'no'}", flush=True)
     return 0
 
 
