@@ -2,7 +2,9 @@
 
 The records were written once, on commit 64eb56f (before the architecture's second step), so that a
 refactor that changes any state's bytes fails the test. Run this only when a change of results is
-intended and explained in the CHANGELOG: ``python -m tests.golden.record``.
+intended and explained in the CHANGELOG: ``python -m tests.golden.record``. The frictional runs
+(circle_mu05, numpy_kernel) were re-recorded after commit 2415c97 (the tangential update along the
+tangent, issue 27: round-off); the other ten are 64eb56f's records, byte for byte.
 """
 
 from __future__ import annotations
