@@ -135,3 +135,53 @@ def test_unknown_kernel_is_an_input_error():
         get_kernel("fortran")
     with pytest.raises(jamkit.InputError):
         jamkit.relax(near_static_start(60, 2, "circle"), kernel="cuda")
+
+
+@pytest.mark.parametrize("mu, steps", [(0.0, 80_000), (0.5, 30_000)])
+def test_the_compiled_fire_segment_lets_another_thread_run(mu, steps):
+    """numba_fast's entry points are compiled with nogil=True, so a second Python thread runs while one
+    of them works: here a ticking thread (one tick per ~1 ms sleep) keeps ticking during one long call of
+    the compiled FIRE segment (N = 50, 30 000-80 000 steps, tol, floor and rebuilds unreachable: one call of
+    some 0.2-0.5 s). Holding the GIL, the call would let no tick through between its first and last 20 ms.
+    Defect caught: the segment (or the kernels it is) compiled without nogil."""
+    import threading
+    import time
+
+    from jamkit import scenarios
+    from jamkit.kernels import layout as L
+    from jamkit.relax import fire as fire_module
+    from jamkit.system import System
+
+    s = System(scenarios.dense(50, 0.86, seed=1, mu=mu), "numba")
+    force, stats = s.forces()
+
+    def segment(steps):
+        ctl = fire_module.FireControl(dt=0.05, dt_max=0.7, tol=1e-300, floor=0.0, energy_limit=1e300,
+                                      overlap_limit=1.0, rebuild_d2=1e300, max_steps=steps, next_newton=10**9,
+                                      pending=False)
+        springs = s.springs if s.frictional else np.zeros((0, 2))
+        walls = s.wall_springs if s.frictional else np.zeros((0, 2))
+        t0 = time.perf_counter()
+        code, *_ = numba_fast.fire_segment(s.pos, s.vel, s.dq, s.disp, s.inv_mass, s.radii, s.masses, s.pairs,
+                                           s.params, springs, walls, s.frictional, False, force, tuple(stats),
+                                           ctl.ctl, ctl.ictl, ctl.carry)
+        assert code == L.LIMIT
+        return t0, time.perf_counter()
+
+    segment(1)  # compiled (or loaded from the cache) before the timed call
+    ticks, done = [], threading.Event()
+
+    def tick():
+        while not done.is_set():
+            ticks.append(time.perf_counter())
+            time.sleep(0.001)
+
+    ticker = threading.Thread(target=tick)
+    ticker.start()
+    time.sleep(0.02)
+    t0, t1 = segment(steps)
+    done.set()
+    ticker.join()
+    assert t1 - t0 > 0.06, "the call was too short to tell"
+    inside = [t for t in ticks if t0 + 0.02 < t < t1 - 0.02]
+    assert len(inside) >= 5, f"{len(inside)} ticks in a {t1 - t0:.2f} s compiled call: the GIL was held"

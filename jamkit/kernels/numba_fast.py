@@ -5,6 +5,8 @@ frictionless and frictional kernels) and the stopping rule (:func:`stop_test`).
 
 Held equal to the reference by tests (forces and torques to 1e-12 relative). Loops accumulate in pair
 order, so results are deterministic; they differ from the reference's bincount sums only by round-off.
+The entry points called from Python are compiled with ``nogil=True``: a second Python thread can run a
+relaxation at the same time (tests/test_kernels.py).
 """
 
 from __future__ import annotations
@@ -162,7 +164,7 @@ def _walls(force, new_wall, pos, vel, dq, inv_r, radii, masses, wall_springs, pa
     return a, b, ncont, umax
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _frictionless(pos, vel, has_vel, radii, masses, pairs, params):
     # Speed notes (same physics and formulas as numpy_ref; results differ only by round-off):
     # the force on i is summed in registers while consecutive pairs share i (the Verlet list is sorted
@@ -317,7 +319,7 @@ def _walls_frictional(force, new_wall, pos, vel, dq, inv_r, radii, masses, wall_
                   True, a, b, ncont, umax)
 
 
-@njit(cache=True, fastmath=_CONTRACT)
+@njit(cache=True, nogil=True, fastmath=_CONTRACT)
 def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, params):
     n = pos.shape[0]
     force = np.zeros((n, 3))
@@ -453,7 +455,7 @@ def frictional_forces(pos, vel, dq, radii, masses, pairs, springs, wall_springs,
     return _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, params)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _kick(vel, force, inv_mass, dt):
     power = 0.0
     v2 = 0.0
@@ -500,7 +502,7 @@ def kick(vel, force, inv_mass, dt):
     return _kick(vel, force, inv_mass, dt)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _mix_drift(pos, vel, force, c_v, c_f, dt, dq, disp):
     n, dof = vel.shape
     dmax = 0.0
@@ -561,7 +563,7 @@ def stop_test(max_f2, fsum, ncont, tol, floor):
     return ratio, (ratio <= tol or fmax <= floor)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _half_step_back(pos, vel, dq, disp, force, inv_mass, dt):
     """FIRE 2.0's half step back, compiled: the operations of :func:`jamkit.kernels.numpy_ref.half_step_back`
     (x -= dt v / 2, v = vel - dt F / m; on ``pos``, ``disp`` and written to ``dq``) in the same order, element
@@ -588,7 +590,7 @@ def half_step_back(pos, vel, dq, disp, force, inv_mass, dt):
     return _half_step_back(pos, vel, dq, disp, force, inv_mass, dt)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def fire_segment(pos, vel, dq, disp, inv_mass, radii, masses, pairs, params, springs, wall_springs,
                  frictional, use_vel, force, stats, ctl, ictl, carry):
     """Run FIRE steps until an event; return (code, force, springs, wall_springs, stats) of the state the
