@@ -27,13 +27,27 @@ class Mutant:
 NP, NB = "jamkit/kernels/numpy_ref.py", "jamkit/kernels/numba_fast.py"
 
 MUTANTS: tuple[Mutant, ...] = (
-    Mutant("spring_rotation", "tangential springs are not rotated onto the new tangent (both kernels)", (
-        Edit(NP, "    return np.column_stack((px * s, py * s))", "    return zeta.copy()"),
-        Edit(NB, "    zx = px * s\n    zy = py * s\n", "    zx = zx + 0.0 * s\n    zy = zy + 0.0 * s\n"),
+    Mutant("spring_rotation", "tangential springs are projected onto the new tangent instead of rotated onto it "
+           "(they lose length as the contact turns; both kernels, pair and wall)", (
+        Edit(NP, "    zs[turned] += np.copysign(np.sqrt(zeta[turned, 0] ** 2 + zeta[turned, 1] ** 2), zt[turned])\n",
+             "    zs[turned] += zt[turned]\n"),
+        Edit(NB, "        zs += math.copysign(math.sqrt(zx * zx + zy * zy), zt)\n", "        zs += zt\n"),
+    )),
+    Mutant("spring_rotation_sign", "a turned spring keeps its length but not its direction along the tangent "
+           "(|z| instead of sign(z.t) |z|; both kernels, pair and wall)", (
+        Edit(NP, "np.copysign(np.sqrt(zeta[turned, 0] ** 2 + zeta[turned, 1] ** 2), zt[turned])",
+             "np.abs(np.sqrt(zeta[turned, 0] ** 2 + zeta[turned, 1] ** 2) + 0.0 * zt[turned])"),
+        Edit(NB, "math.copysign(math.sqrt(zx * zx + zy * zy), zt)", "abs(math.sqrt(zx * zx + zy * zy) + 0.0 * zt)"),
     )),
     Mutant("coulomb_cap", "Coulomb cap at 1.5 mu K_n u instead of mu K_n u (both kernels, pair and wall)", (
         Edit(NP, "    limit = mu * fn_el\n", "    limit = 1.5 * mu * fn_el\n"),
-        Edit(NB, "    limit = mu * fn_el\n", "    limit = 1.5 * mu * fn_el\n"),
+        Edit(NB, "    limit = mu * fe\n", "    limit = 1.5 * mu * fe\n"),
+    )),
+    Mutant("coulomb_spring_reset", "a sliding contact's spring is not set back to the Coulomb cap (it keeps "
+           "growing while the force is capped; both kernels, pair and wall)", (
+        Edit(NP, "zs[slide] = (ft[slide] - gamma_t[slide] * vt[slide]) * (1.0 / ks if ks > 0 else 0.0)",
+             "zs[slide] = zs[slide] + 0.0 * (1.0 / ks if ks > 0 else 0.0)"),
+        Edit(NB, "        zs = (fts - gamma_t * vt) * inv_ks\n", "        zs = zs + 0.0 * inv_ks\n"),
     )),
     Mutant("lever_arm_pair", "disk-disk lever arm r instead of r - u/2 (both kernels)", (
         Edit(NP, "ai, aj = radii[i] - 0.5 * u, radii[j] - 0.5 * u", "ai, aj = radii[i] + 0.0 * u, radii[j] + 0.0 * u"),
