@@ -28,6 +28,7 @@ MAX_FUNCTION_LINES = 100
 GENERATED = {"formulas.py"}
 COMPILED_KERNELS = {"kernels/numba_fast.py", "soft/kernel.py"}
 LONG_BY_REASON = {"kernels/numba_fast.py"}  # see the module docstring
+MAX_NUMBA_FAST_LINES = 750  # the exempt module's own limit (700 lines + some room)
 
 
 def _sources():
@@ -41,6 +42,14 @@ def test_no_module_over_600_lines():
     long = [f"{rel}: {len(text.splitlines())} lines" for rel, text in _sources()
             if len(text.splitlines()) > MAX_MODULE_LINES and rel not in LONG_BY_REASON]
     assert not long, "split these by idea: " + "; ".join(long)
+
+
+def test_the_compiled_kernels_module_stays_under_its_own_limit():
+    """numba_fast.py is exempt from 600 lines but not unbounded: 697 lines when this limit was set (issue 27
+    re-wrote its frictional law in place instead of beside a copy). Defect caught: a kernel variant added
+    beside the one it varies, the contact law copied again."""
+    lines = len((PACKAGE / "kernels" / "numba_fast.py").read_text(encoding="utf-8").splitlines())
+    assert lines <= MAX_NUMBA_FAST_LINES, f"kernels/numba_fast.py has {lines} lines: change a kernel, do not copy it"
 
 
 def test_no_function_over_100_lines_outside_the_compiled_kernels():
