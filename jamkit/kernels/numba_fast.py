@@ -263,7 +263,7 @@ def _tangential(zx, zy, ddx, ddy, vt, tx, ty, fe, ks, inv_ks, mu, gamma_t):
     # the tangent is one line, so the spring is its signed length zs along t. Rotated onto t, z keeps its
     # length: sign(z.t) |z| (0 for z = 0, a new contact); advanced by the slip dd.t; the force
     # f_t = K_s zs + gamma_t v_t capped at mu K_n u, the spring then (f_t - gamma_t v_t) / K_s. Why this
-    # form: one square root and no division per contact made the frictional kernel 0.82-0.87x the time of
+    # form: one square root and no division per contact made the frictional kernel 0.81-0.90x the time of
     # the vector rotation it replaced (sqrt(|z|^2 / |p|^2); benchmarks/README.md, issue 27).
     # Returns (f_t . t on i, zs).
     zt = zx * tx + zy * ty

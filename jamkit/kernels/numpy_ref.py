@@ -159,7 +159,7 @@ def _tangential(zeta, ddx, ddy, vt, tx, ty, fn_el, ks, mu, gamma_t):
     zeta = 0: a new contact), then advances by the slip dd.t; f_t = K_s zs + gamma_t v_t, capped at
     |f_t| <= mu K_n u, and a sliding spring is set back to (f_t - gamma_t v_t) / K_s (Eq. 4; 0 if K_s = 0).
     Units: zeta, dd in d_S; forces K_n d_S. The compiled kernel does the same arithmetic; this scalar form
-    (one square root, no division per contact) was chosen for its speed there: 0.82-0.87x the time of the
+    (one square root, no division per contact) was chosen for its speed there: 0.81-0.90x the time of the
     vector rotation it replaced (benchmarks/README.md, issue 27)."""
     zt = zeta[:, 0] * tx + zeta[:, 1] * ty
     zs = ddx * tx + ddy * ty
