@@ -2,18 +2,22 @@
 cKDTree path, built 2-3x faster (benchmarks/pairlist.py).
 
 Disks are binned by a counting sort into square cells of side >= c = 2 r_max + skin, so every pair
-closer than r_i + r_j + skin lies in the same or an adjacent cell (3 x 3 stencil). Disks i are
-visited in index order and each one's partners j > i are inserted in order into its row, so the
-output is sorted by (i, j) in one pass (rows are short: a handful of partners). The result is the
-sorted (M, 2) int64 array i < j the kernels expect, identical to the cKDTree path (tests/test_cells.py),
-so the choice of builder changes no result.
+closer than r_i + r_j + skin lies in the same or an adjacent cell. The disks' coordinates are copied
+into cell order and the cells are scanned once each over a half stencil (the cell itself and 4 of its 8
+neighbours), so every pair is tested once, reading consecutive memory (the row-by-row scan over the
+3 x 3 stencil it replaced tested each pair twice and read disk j at random: 0.45 ms per build at
+N = 2000 in the paper run, about half that now; benchmarks/README.md, "The paper run's fixed costs").
+The pairs found are then put in (i, j) order by a counting sort on i and an insertion sort of each
+row (rows are short: a handful of partners). The result is the sorted (M, 2) int64 array i < j the
+kernels expect, identical to the cKDTree path (tests/test_cells.py), so the choice of builder changes
+no result.
 
 Memory (bytes per disk): the list itself is 16 bytes per pair, 27 B per disk at rho_V = 0.86 (1.67
 pairs per disk with the default skin) and 52 B at rho_V = 1.6 (3.24 pairs). A build holds, briefly, the
-bins (cell index and sorted order, 8 B each per disk; start and fill offsets, 8 B each per cell, cells
-<= 4 N + 64) and a buffer of 4 N + 16 pairs (64 B per disk) that is trimmed to the list: <= ~150 B per
-disk above the list, freed when the build returns.
-"""
+bins (cell index and sorted order, 8 B each per disk; start offsets, 8 B per cell, cells <= 4 N + 64),
+the coordinates and radii in cell order (24 B per disk), a buffer of 4 N + 16 pairs (64 B per disk)
+that the sorted list is copied from and the row offsets (16 B per disk): <= ~180 B per disk above the
+list, freed when the build returns."""
 
 from __future__ import annotations
 
@@ -27,7 +31,7 @@ from .boundary import Boundary
 __all__ = ["cell_pairs", "morton_order"]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _bin(x, y, x0, y0, inv, nx, ny):
     """Counting sort of disks into cells: (cell of each disk, disks ordered by cell, cell starts)."""
     n = x.shape[0]
@@ -49,53 +53,97 @@ def _bin(x, y, x0, y0, inv, nx, ny):
 
 
 @njit(cache=True)
-def _pairs(x, y, radii, skin, cell, order, start, nx, ny, periodic, side, capacity):
-    """Rows i = 0, 1, ... of partners j > i, each row sorted; (pairs, count) with count > capacity when
-    the buffer was too small (the caller retries with a larger one)."""
+def _forward_ranges(gx, gy, nx, ny, start, periodic, ranges):
+    """The half stencil of cell (gx, gy): rows 1.. of ``ranges`` (5, 2) get the [lo, hi) ranges of the
+    cell-sorted order that hold the cells after it, (gx, gy + 1) and (gx + 1, gy - 1 .. gy + 1); row 0
+    gets the end of the cell itself (its start is the caller's, per disk). Returns the rows used. With
+    walls (gx, gy + 1) directly follows the cell and the three cells of column gx + 1 are consecutive,
+    so two ranges cover the five cells; in a periodic box the neighbours wrap, one range each."""
+    c = gx * ny + gy
+    if not periodic:
+        ranges[0, 1] = start[c + 2] if gy + 1 < ny else start[c + 1]
+        if gx + 1 >= nx:
+            return 1
+        ranges[1, 0] = start[(gx + 1) * ny + max(gy - 1, 0)]
+        ranges[1, 1] = start[(gx + 1) * ny + min(gy + 1, ny - 1) + 1]
+        return 2
+    ranges[0, 1] = start[c + 1]
+    hx = (gx + 1) % nx
+    ranges[1, 0], ranges[1, 1] = start[gx * ny + (gy + 1) % ny], start[gx * ny + (gy + 1) % ny + 1]
+    for b in range(3):  # column gx + 1, rows gy - 1, gy, gy + 1 (wrapped)
+        h = hx * ny + (gy + ny - 1 + b) % ny
+        ranges[2 + b, 0], ranges[2 + b, 1] = start[h], start[h + 1]
+    return 5
+
+
+@njit(cache=True, nogil=True)
+def _pairs(x, y, radii, skin, order, start, nx, ny, periodic, side, capacity):
+    """Every listed pair once, in cell order: (found (capacity, 2) rows (min, max), count), count > capacity
+    when the buffer was too small (the caller retries with a larger one). The disks' coordinates are
+    copied into cell order first, so each scan reads consecutive memory; each pair is met once, from
+    the first of its two cells in the half stencil (:func:`_forward_ranges`). The cutoff is summed as
+    (r_i + skin) + r_j with i < j whichever disk the scan starts from, and the separation's sign does
+    not change its square: a pair is listed exactly when the row-by-row scan this replaced listed it."""
     n = x.shape[0]
-    out = np.empty((capacity, 2), np.int64)
+    xs = np.empty(n)
+    ys = np.empty(n)
+    rs = np.empty(n)
+    for s in range(n):
+        xs[s] = x[order[s]]
+        ys[s] = y[order[s]]
+        rs[s] = radii[order[s]]
+    found = np.empty((capacity, 2), np.int64)
+    ranges = np.empty((5, 2), np.int64)
     m = 0
+    for gx in range(nx):
+        for gy in range(ny):
+            c = gx * ny + gy
+            used = _forward_ranges(gx, gy, nx, ny, start, periodic, ranges)
+            for s in range(start[c], start[c + 1]):
+                i = order[s]
+                xi = xs[s]
+                yi = ys[s]
+                ri = rs[s]
+                ranges[0, 0] = s + 1  # the disks after s in its own cell
+                for r in range(used):
+                    for t in range(ranges[r, 0], ranges[r, 1]):
+                        dx = xs[t] - xi
+                        dy = ys[t] - yi
+                        if periodic:
+                            dx -= side * np.round(dx / side)
+                            dy -= side * np.round(dy / side)
+                        j = order[t]
+                        cut = (ri + skin + rs[t]) if i < j else (rs[t] + skin + ri)
+                        if dx * dx + dy * dy < cut * cut:
+                            if m < capacity:
+                                found[m, 0] = min(i, j)
+                                found[m, 1] = max(i, j)
+                            m += 1
+    return found, m
+
+
+@njit(cache=True, nogil=True)
+def _sorted_rows(found, m, n):
+    """The first ``m`` rows (i, j), i < j, of ``found`` sorted by (i, j): a counting sort on i, then each
+    row's partners j sorted by insertion (rows hold a handful)."""
+    row = np.zeros(n + 1, np.int64)
+    for k in range(m):
+        row[found[k, 0] + 1] += 1
     for i in range(n):
-        lo = m
-        ci = cell[i] // ny
-        cj = cell[i] - ci * ny
-        xi = x[i]
-        yi = y[i]
-        ri = radii[i] + skin
-        for a in range(-1, 2):
-            gx = ci + a
-            if periodic:
-                gx = (gx + nx) % nx
-            elif gx < 0 or gx >= nx:
-                continue
-            for b in range(-1, 2):
-                gy = cj + b
-                if periodic:
-                    gy = (gy + ny) % ny
-                elif gy < 0 or gy >= ny:
-                    continue
-                c = gx * ny + gy
-                for s in range(start[c], start[c + 1]):
-                    j = order[s]
-                    if j <= i:
-                        continue
-                    dx = x[j] - xi
-                    dy = y[j] - yi
-                    if periodic:
-                        dx -= side * np.round(dx / side)
-                        dy -= side * np.round(dy / side)
-                    cut = ri + radii[j]
-                    if dx * dx + dy * dy < cut * cut:
-                        if m < capacity:
-                            # insertion into the sorted row lo..m (rows hold a handful of partners)
-                            q = m - 1
-                            while q >= lo and out[q, 1] > j:
-                                out[q + 1, 1] = out[q, 1]
-                                q -= 1
-                            out[q + 1, 1] = j
-                            out[m, 0] = i
-                        m += 1
-    return out, m
+        row[i + 1] += row[i]
+    fill = row[:-1].copy()
+    out = np.empty((m, 2), np.int64)
+    for k in range(m):
+        i = found[k, 0]
+        j = found[k, 1]
+        q = fill[i] - 1
+        while q >= row[i] and out[q, 1] > j:
+            out[q + 1, 1] = out[q, 1]
+            q -= 1
+        out[q + 1, 1] = j
+        out[fill[i], 0] = i
+        fill[i] += 1
+    return out
 
 
 def cell_pairs(pos: np.ndarray, radii: np.ndarray, boundary: Boundary, skin: float) -> np.ndarray | None:
@@ -131,14 +179,14 @@ def cell_pairs(pos: np.ndarray, radii: np.ndarray, boundary: Boundary, skin: flo
         if nx * ny > 4 * n + 64:  # disks spread far apart (a blow-up, or a sparse gas): mostly empty cells
             return None
     x, y = np.ascontiguousarray(pos[:, 0], dtype=float), np.ascontiguousarray(pos[:, 1], dtype=float)
-    cell, order, start = _bin(bx, by, x0, y0, inv, nx, ny)
+    _, order, start = _bin(bx, by, x0, y0, inv, nx, ny)
     r = np.ascontiguousarray(radii, dtype=float)
     # 1.67 pairs per disk at rho_V = 0.86, 3.24 at 1.6 (skin 0.1): one pass nearly always suffices.
     capacity = 4 * n + 16
     while True:
-        out, m = _pairs(x, y, r, float(skin), cell, order, start, nx, ny, periodic, side, capacity)
+        found, m = _pairs(x, y, r, float(skin), order, start, nx, ny, periodic, side, capacity)
         if m <= capacity:
-            return out[:m].copy()
+            return _sorted_rows(found, m, n)
         capacity = m
 
 

@@ -124,8 +124,10 @@ MUTANTS: tuple[Mutant, ...] = (
         Edit("jamkit/stability.py", "        as_j[j] += 1.0 / masses[j] + cross\n",
              "        as_j[j] += 1.0 / masses[j]\n"),
     )),
-    Mutant("cell_stencil", "the cell list scans 2 x 3 neighbour cells instead of 3 x 3 (pairs are missed)", (
-        Edit("jamkit/cells.py", "        for a in range(-1, 2):\n", "        for a in range(0, 2):\n"),
+    Mutant("cell_stencil", "the cell list's half stencil skips the neighbour cell (gx + 1, gy - 1) (pairs are "
+           "missed)", (
+        Edit("jamkit/cells.py", "ranges[1, 0] = start[(gx + 1) * ny + max(gy - 1, 0)]",
+             "ranges[1, 0] = start[(gx + 1) * ny + gy]"),
     )),
     Mutant("fire_loop_uphill", "the compiled FIRE loop keeps the velocities on an uphill step (the Python "
            "loop zeroes them)", (

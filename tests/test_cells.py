@@ -86,3 +86,33 @@ def test_cell_list_declines_what_it_cannot_bin():
     assert cell_pairs(np.array([[0.0, 0.0], [1e5, 0.0], [0.9, 0.0]]), radii, wall, 0.1) is None
     np.testing.assert_array_equal(verlet_pairs(np.array([[0.0, 0.0], [1e5, 0.0], [0.9, 0.0]]), radii, wall, 0.1),
                                   [[0, 2]])
+
+
+@pytest.mark.parametrize("side", [4.6, 6.1])  # cells of side >= 2 r_max + skin = 1.5: 3 and 4 per side
+def test_three_and_four_cells_per_side_wrap_once(side):
+    # 3 cells per side: the half stencil's wrapped neighbours (gy - 1 and gy + 1, gx + 1) are all the
+    # other cells, so a scan that reached a cell pair twice or from the wrong side would list a pair twice
+    # or miss it. Dense enough that every cell pair holds listed pairs.
+    g = np.random.default_rng(11)
+    n = int(side * side * 1.5)
+    pos = g.uniform(0, side, (n, 2))
+    radii = np.where(np.arange(n) % 2 == 0, 0.5, 0.7)
+    box = jamkit.PeriodicBox(side=side)
+    got = cell_pairs(pos, radii, box, 0.1)
+    assert got is not None
+    np.testing.assert_array_equal(got, brute_pairs(pos, radii, box, 0.1))
+
+
+def test_every_neighbour_cell_of_a_walled_grid():
+    # One disk at the centre of a 3 x 3 block of cells and one just across each of its 8 cell edges and
+    # corners, each partner 1.3 away (listed: < 0.5 + 0.5 + 0.4): the half stencil reaches all 8 neighbour
+    # cells, from one side or the other, and the grid's first and last rows and columns (no wrap).
+    wall = jamkit.CircularWall(radius=50.0)
+    c = 1.4 * 1.5  # the centre of cell (1, 1): cells of side 2 r_max + skin = 1.4
+    ring = [(c + 1.3 * np.cos(a), c + 1.3 * np.sin(a)) for a in np.linspace(0, 2 * np.pi, 8, endpoint=False)]
+    pos = np.array([(0.0, 0.0), (3 * 1.4, 3 * 1.4), (c, c)] + ring)  # the first two fix the grid's corners
+    radii = np.full(len(pos), 0.5)
+    got = cell_pairs(pos, radii, wall, 0.4)
+    want = brute_pairs(pos, radii, wall, 0.4)
+    assert {(2, k) for k in range(3, 11)} <= set(map(tuple, want.tolist()))
+    np.testing.assert_array_equal(got, want)
