@@ -44,7 +44,11 @@ The errors of :mod:`jamkit.errors` are exported as well: every error a user can 
 
 Everything else is reached through its module, ``jamkit.runs.run_compression``,
 ``jamkit.io.write_xyz``, ``jamkit.plot`` ...: a submodule is imported on first access, so that
-``import jamkit`` does not load matplotlib.
+``import jamkit`` does not load matplotlib. The teaching facade, the protocols, the scenes and
+load/save are imported on first use as well (``jamkit.Space``, ``from jamkit import compress``): ``import
+jamkit`` loads the engine, the measures and the solvers only (and scipy's sparse and spatial modules
+only when a function needs them), about half of what it loaded before
+(benchmarks/README.md, "The paper run's fixed costs").
 
 >>> import jamkit
 >>> p = jamkit.random_loose_packing(30, 0.3, seed=1)
@@ -56,17 +60,25 @@ import importlib as _importlib
 import pkgutil as _pkgutil
 
 from ._version import __version__ as __version__
-from .bodies import Arbiter, Body, Circle, Poly, Segment, SpaceDebugColor, Vec2d, moment_for_circle, moment_for_segment
 from .boundary import CircularWall, PeriodicBox
 from .errors import ConvergenceError, InputError, InstabilityError, JamkitError, RunDirectoryError
-from .io import load_packing, save_packing
 from .law import LinearContact
 from .measure import MEASURE_KEYS, bulk_modulus, contacts, measure, packing_fraction, rattlers, stress_tensor
 from .packing import Packing
-from .protocols import CompressionState, JammingPoint, compress, find_jamming_point
 from .relax import LBFGS, METHODS, Damped, Fire, RelaxReport, method_from_name, relax
-from .scenarios import bidisperse_radii, random_loose_packing, random_overlapping_packing
-from .space import Space
+
+#: Top-level names imported from their module on first use (PEP 562), by module. ``relax`` and
+#: ``measure`` stay above: they share their names with submodules, and importing a submodule binds its
+#: name on the package, so the functions must be bound after their modules load, as they are above.
+_LAZY_EXPORTS = {
+    "bodies": ("Arbiter", "Body", "Circle", "Poly", "Segment", "SpaceDebugColor", "Vec2d", "moment_for_circle",
+               "moment_for_segment"),
+    "io": ("load_packing", "save_packing"),
+    "protocols": ("CompressionState", "JammingPoint", "compress", "find_jamming_point"),
+    "scenarios": ("bidisperse_radii", "random_loose_packing", "random_overlapping_packing"),
+    "space": ("Space",),
+}
+_LAZY = {name: module for module, names in _LAZY_EXPORTS.items() for name in names}
 
 __all__ = [
     # engine
@@ -116,9 +128,15 @@ _PYMUNK_HINTS = {
 
 
 def __getattr__(name: str):
-    """Import a submodule on first access (PEP 562), so that ``jamkit.runs`` works after ``import jamkit``.
-    ``relax`` and ``measure`` never get here: at the top level those names are the functions. A pymunk
-    name that jamkit lacks raises an AttributeError saying what to use instead."""
+    """Import a submodule on first access (PEP 562), so that ``jamkit.runs`` works after ``import jamkit``,
+    and the lazy top-level names of :data:`_LAZY_EXPORTS` from theirs (bound here afterwards, so the
+    next access is a plain lookup). ``relax`` and ``measure`` never get here: at the top level those
+    names are the functions. A pymunk name that jamkit lacks raises an AttributeError saying what to use
+    instead."""
+    if name in _LAZY:
+        value = getattr(_importlib.import_module(f"{__name__}.{_LAZY[name]}"), name)
+        globals()[name] = value
+        return value
     if name in _submodule_names():
         return _importlib.import_module(f"{__name__}.{name}")
     if name in _PYMUNK_HINTS:
@@ -127,4 +145,4 @@ def __getattr__(name: str):
 
 
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | _submodule_names())
+    return sorted(set(globals()) | set(_LAZY) | _submodule_names())

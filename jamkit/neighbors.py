@@ -10,16 +10,23 @@ fit; both return the identical array (tests/test_cells.py).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-from scipy.spatial import cKDTree
 
 from .boundary import Boundary
 from .cells import cell_pairs
+
+if TYPE_CHECKING:
+    from scipy.spatial import cKDTree
 
 __all__ = ["verlet_pairs", "carry_springs", "contact_pairs"]
 
 
 def _tree(pos: np.ndarray, boundary: Boundary) -> cKDTree:
+    # scipy.spatial takes 0.2-0.4 s to import; only the fallback path needs it, so it is imported here.
+    from scipy.spatial import cKDTree
+
     if boundary.period is not None:
         side = boundary.period
         wrapped = np.mod(pos, side)

@@ -20,18 +20,31 @@ minimum) keeps every accepted step downhill. Units: forces K_n d_S, lengths d_S.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.linalg import splu, spsolve
 
 from . import constants as C
 
-try:  # the optional extra jamkit[cholmod]: scikit-sparse, built on the system's SuiteSparse
-    from sksparse import cholmod as _cholmod
-except ImportError:
-    _cholmod = None
+if TYPE_CHECKING:  # scipy.sparse (0.2 s to import) is imported where a Hessian is built or solved
+    import scipy.sparse as sp
+
+#: scikit-sparse's cholmod (the optional extra jamkit[cholmod]) once :func:`_cholmod_module` has tried it, None
+#: where it does not import; ... until then (it imports scipy.sparse: 0.2 s that ``import jamkit`` need not pay).
+_cholmod = ...
+
+
+def _cholmod_module():
+    """scikit-sparse's cholmod module, or None where it is not installed (imported on first use)."""
+    global _cholmod
+    if _cholmod is ...:
+        try:
+            from sksparse import cholmod as found
+        except ImportError:
+            found = None
+        _cholmod = found
+    return _cholmod
+
 
 __all__ = ["elastic_hessian", "newton_finish", "newton_direction", "cholmod_available", "NewtonOutcome"]
 
@@ -103,6 +116,8 @@ def _hessian(s, kn: float, knw: float):
     rows.append(np.arange(2 * n))
     cols.append(np.arange(2 * n))
     vals.append(diag)
+    import scipy.sparse as sp
+
     H = sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(2 * n, 2 * n))
     return H
 
@@ -127,22 +142,33 @@ def _scrambled_dofs(n_dof: int) -> np.ndarray:
     return np.column_stack([2 * perm, 2 * perm + 1]).ravel()
 
 
+def spsolve(H, b: np.ndarray) -> np.ndarray:
+    """scipy's general sparse solve of H x = b (imported on first use, as scipy.sparse is)."""
+    from scipy.sparse.linalg import spsolve as solve
+
+    return solve(H, b)
+
+
 def _symmetric_lu(H):
     """SuperLU of the symmetric (2N, 2N) CSC matrix ``H`` in symmetric mode: minimum degree on H + H^T,
     pivots on the diagonal (no stability threshold; :func:`newton_direction` checks the residual)."""
+    from scipy.sparse.linalg import splu
+
     return splu(H, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
 
 
 def cholmod_available() -> bool:
     """True when CHOLMOD (scikit-sparse, ``pip install jamkit[cholmod]``) imports."""
-    return _cholmod is not None
+    return _cholmod_module() is not None
 
 
 def _cholmod_factor(H):
     """CHOLMOD's factor of H + sigma I, sigma = NEWTON_CHOLMOD_SHIFT max(diag H) (units K_n); raises
     CholmodError where CHOLMOD refuses the matrix (not positive definite even so)."""
+    import scipy.sparse as sp
+
     sigma = C.NEWTON_CHOLMOD_SHIFT * float(np.max(H.diagonal(), initial=0.0))
-    return _cholmod.cholesky(sp.csc_matrix(H), beta=sigma), sigma
+    return _cholmod_module().cholesky(sp.csc_matrix(H), beta=sigma), sigma
 
 
 def _soft_modes(fac, H, r: np.ndarray, sigma: float) -> np.ndarray:
@@ -168,7 +194,7 @@ def _cholmod_step(H, b: np.ndarray) -> np.ndarray | None:
     the check fails."""
     try:
         fac, sigma = _cholmod_factor(H)
-    except _cholmod.CholmodError:
+    except _cholmod_module().CholmodError:
         return None
     dx = fac.solve_A(b)
     bnorm = float(np.linalg.norm(b))
@@ -216,7 +242,7 @@ def newton_direction(H, force: np.ndarray) -> np.ndarray:
     (one product with H) and where that exceeds NEWTON_SOLVE_RESIDUAL |F|, or the factorisation fails,
     the general solver (partial pivoting) gives the step instead."""
     b = force.ravel()
-    dx = _cholmod_step(H, b) if (C.NEWTON_FACTOR == "cholmod" and _cholmod is not None) else None
+    dx = _cholmod_step(H, b) if (C.NEWTON_FACTOR == "cholmod" and _cholmod_module() is not None) else None
     return (_superlu_step(H, b) if dx is None else dx).reshape(-1, 2)
 
 

@@ -12,16 +12,18 @@ computed (scipy eigsh).
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse as sp
 from numba import njit
-from scipy.sparse.linalg import eigsh
 
 from .constants import SKIN
 from .errors import InstabilityError
 from .neighbors import verlet_pairs
 from .packing import Packing
+
+if TYPE_CHECKING:  # scipy.sparse is imported by the two functions that build or solve W (0.2 s at import)
+    import scipy.sparse as sp
 
 
 def _stiffness(p: Packing, skin: float) -> sp.csr_matrix:
@@ -41,6 +43,8 @@ def _stiffness_of(p: Packing, positions: np.ndarray, pairs: np.ndarray, skin: fl
                   masses: np.ndarray | None = None) -> sp.csr_matrix:
     """W for the disks of ``p`` at ``positions`` over the listed ``pairs`` (and wall contacts within skin),
     weighted by ``masses`` (N,; None: the packing's, pi r^2; the rotational column by 2 / m either way)."""
+    import scipy.sparse as sp
+
     n, dof = p.n, 3 if p.law.frictional else 2
     i, j = pairs[:, 0], pairs[:, 1]
     nx, ny = _pair_normals(p, positions, pairs)
@@ -80,7 +84,7 @@ def _stiffness_of(p: Packing, positions: np.ndarray, pairs: np.ndarray, skin: fl
     return sp.csr_matrix((v, (r, c)), shape=(n * dof, n * dof))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _gershgorin_rows(pairs, masses):
     """Per disk i, sum over its listed pairs of 1/m_i + 1/sqrt(m_i m_j): :func:`block_gershgorin_omega`'s
     row sums without the factor (k_n + 3 k_s), in one compiled pass over the list (the bound runs at
@@ -209,7 +213,7 @@ def _block_omega(blocks: np.ndarray, frictional: bool) -> float:
     return math.sqrt(max(float(_largest_eigenvalue_3x3(D).max(initial=0.0)), 0.0))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _pair_blocks(pos, pairs, masses, kn, ks, frictional, periodic, side):
     """The pair part of :func:`diagonal_block_omega`'s per-disk blocks in one compiled pass (the
     readable NumPy form is there): for each listed pair, 2 k b b^T / m on each of its disks for the
@@ -276,6 +280,8 @@ def _largest_eigenvalue_3x3(a: np.ndarray) -> np.ndarray:
 
 
 def _omega(W: sp.csr_matrix, exact: bool) -> float:
+    from scipy.sparse.linalg import eigsh
+
     if W.nnz == 0:
         return 0.0
     if not exact:

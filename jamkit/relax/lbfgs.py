@@ -10,7 +10,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.optimize import minimize
 
 from ..errors import InputError
 from ..packing import Packing
@@ -60,6 +59,8 @@ def lbfgs_relax(p: Packing, tol: float, kernel, max_steps: int) -> MethodOutcome
     def callback(xk) -> None:
         state["it"] += 1
         check(xk)
+
+    from scipy.optimize import minimize  # 0.1-0.2 s to import: only when L-BFGS runs
 
     try:
         check(s.pos.ravel().copy())  # already static?
