@@ -27,6 +27,7 @@ SMOKE = {
     "compression.py": ["--quick", "--no-numpy"],
     "fire_ab.py": ["--against", "HEAD", "--n", "300", "--steps", "100", "--rounds", "2", "--repeats", "1"],
     "fire_loop.py": ["--n", "300", "--states", "2", "--repeats", "1"],
+    "fixed_costs.py": ["--against", "HEAD", "--n", "300", "--repeats", "1", "--imports", "1"],
     "jamming_point.py": ["--quick"],
     "kernel_ab.py": ["--against", "HEAD", "--n", "300", "--repeats", "2"],
     "kernels.py": ["--quick", "--sizes", "300"],

@@ -116,3 +116,19 @@ def test_every_neighbour_cell_of_a_walled_grid():
     want = brute_pairs(pos, radii, wall, 0.4)
     assert {(2, k) for k in range(3, 11)} <= set(map(tuple, want.tolist()))
     np.testing.assert_array_equal(got, want)
+
+
+def test_pair_lists_built_in_threads_at_once_are_the_serial_ones():
+    # The compiled builders release the GIL (nogil), so two threads run them at the same time: they must
+    # share no state. Defect caught: a module-level work buffer reused across calls (two builds then
+    # write into each other's rows).
+    from concurrent.futures import ThreadPoolExecutor
+
+    scenes = [squeeze_to(scenarios.loose(1500, seed=s, boundary=b), 1.2)
+              for s, b in ((1, "circle"), (2, "periodic"), (3, "circle"), (4, "periodic"))]
+    serial = [cell_pairs(p.positions, p.radii, p.boundary, 0.1) for p in scenes]
+    with ThreadPoolExecutor(2) as pool:
+        for _ in range(3):
+            threaded = list(pool.map(lambda p: cell_pairs(p.positions, p.radii, p.boundary, 0.1), scenes * 4))
+            for k, got in enumerate(threaded):
+                np.testing.assert_array_equal(got, serial[k % 4])

@@ -86,6 +86,18 @@ def test_import_jamkit_loads_the_core_only():
     assert out.stdout.strip() == "[]"
 
 
+def test_import_jamkit_defers_scipy_and_the_teaching_facade():
+    # Defect: an eager import at module level of scipy's sparse, spatial or optimize modules (0.1-0.4 s
+    # each) or of the teaching facade; every subprocess that imports jamkit would pay it again. Then the
+    # lazy names load on first use, from their own modules.
+    code = ("import sys, jamkit; print(sorted(m for m in ('scipy.sparse', 'scipy.spatial', 'scipy.optimize', "
+            "'jamkit.space', 'jamkit.bodies', 'jamkit.protocols', 'jamkit.scenarios', 'jamkit.io') "
+            "if m in sys.modules)); from jamkit import Space, compress; "
+            "print(Space.__module__, compress.__module__, 'jamkit.space' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split("\n")[:2] == ["[]", "jamkit.space jamkit.protocols.kinds True"]
+
+
 def test_every_submodule_is_reached_by_name_from_this_package():
     # Defect: a module listed where it no longer exists (`jamkit.scene` after the merge), or one
     # resolved from another copy of jamkit on the path.
