@@ -52,7 +52,7 @@ def _bin(x, y, x0, y0, inv, nx, ny):
     return cell, order, start
 
 
-@njit(cache=True)
+@njit(inline="always")  # inlined into _pairs: no cache of its own to load in each process
 def _forward_ranges(gx, gy, nx, ny, start, periodic, ranges):
     """The half stencil of cell (gx, gy): rows 1.. of ``ranges`` (5, 2) get the [lo, hi) ranges of the
     cell-sorted order that hold the cells after it, (gx, gy + 1) and (gx + 1, gy - 1 .. gy + 1); row 0
@@ -78,8 +78,9 @@ def _forward_ranges(gx, gy, nx, ny, start, periodic, ranges):
 
 @njit(cache=True, nogil=True)
 def _pairs(x, y, radii, skin, order, start, nx, ny, periodic, side, capacity):
-    """Every listed pair once, in cell order: (found (capacity, 2) rows (min, max), count), count > capacity
-    when the buffer was too small (the caller retries with a larger one). The disks' coordinates are
+    """The sorted pair list and its length (pairs (M, 2), M), or (a buffer, count > capacity) when the
+    buffer of ``capacity`` pairs was too small (the caller retries with a larger one). Every listed pair
+    is found once, in cell order, then sorted by :func:`_sorted_rows`. The disks' coordinates are
     copied into cell order first, so each scan reads consecutive memory; each pair is met once, from
     the first of its two cells in the half stencil (:func:`_forward_ranges`). The cutoff is summed as
     (r_i + skin) + r_j with i < j whichever disk the scan starts from, and the separation's sign does
@@ -119,10 +120,12 @@ def _pairs(x, y, radii, skin, order, start, nx, ny, periodic, side, capacity):
                                 found[m, 0] = min(i, j)
                                 found[m, 1] = max(i, j)
                             m += 1
-    return found, m
+    if m > capacity:
+        return found, m
+    return _sorted_rows(found, m, n), m
 
 
-@njit(cache=True, nogil=True)
+@njit(inline="always")
 def _sorted_rows(found, m, n):
     """The first ``m`` rows (i, j), i < j, of ``found`` sorted by (i, j): a counting sort on i, then each
     row's partners j sorted by insertion (rows hold a handful)."""
@@ -184,9 +187,9 @@ def cell_pairs(pos: np.ndarray, radii: np.ndarray, boundary: Boundary, skin: flo
     # 1.67 pairs per disk at rho_V = 0.86, 3.24 at 1.6 (skin 0.1): one pass nearly always suffices.
     capacity = 4 * n + 16
     while True:
-        found, m = _pairs(x, y, r, float(skin), order, start, nx, ny, periodic, side, capacity)
+        pairs, m = _pairs(x, y, r, float(skin), order, start, nx, ny, periodic, side, capacity)
         if m <= capacity:
-            return _sorted_rows(found, m, n)
+            return pairs
         capacity = m
 
 
