@@ -5,8 +5,9 @@ Disks are binned by a counting sort into square cells of side >= c = 2 r_max + s
 closer than r_i + r_j + skin lies in the same or an adjacent cell. The disks' coordinates are copied
 into cell order and the cells are scanned once each over a half stencil (the cell itself and 4 of its 8
 neighbours), so every pair is tested once, reading consecutive memory (the row-by-row scan over the
-3 x 3 stencil it replaced tested each pair twice and read disk j at random: 0.45 ms per build at
-N = 2000 in the paper run, about half that now; benchmarks/README.md, "The paper run's fixed costs").
+3 x 3 stencil it replaced tested each pair twice and read disk j at random: 0.34-0.63x its time at
+N = 2000 with warm caches, 0.57-0.73x with cold ones; benchmarks/README.md, "The paper run's fixed
+costs").
 The pairs found are then put in (i, j) order by a counting sort on i and an insertion sort of each
 row (rows are short: a handful of partners). The result is the sorted (M, 2) int64 array i < j the
 kernels expect, identical to the cKDTree path (tests/test_cells.py), so the choice of builder changes
