@@ -27,7 +27,8 @@ in another model, or a frictional start, whose tangential springs a data file do
 relaxation is not steady and one more is run and dropped. The counted relaxations'
 ``Loop time`` (wall) and steps are the LAMMPS side, and its CPU time per relaxation is the Loop time
 times the "% CPU use" LAMMPS prints after each run. Ratios LAMMPS / jamkit are given for the wall medians
-and the CPU medians of the same run (on a loaded machine the CPU ratio is the fairer one).
+and the CPU medians of the same run (on a loaded machine the CPU ratio is the fairer one), and in a second
+table for the means over the states (a run's cost is the sum over its states).
 
     python benchmarks/scale.py                          # N = 2000, 5000, 20000; LAMMPS at each
     python benchmarks/scale.py --big                    # also N = 100000 (--big-states states, minutes each)
@@ -379,10 +380,28 @@ def main() -> None:
         print(f"| {r.n} | {r.cpu_s:.3g} | {r.wall_s:.3g} | {r.steps:.0f} | {per_step:.3g} | {r.rebuilds:.0f} | "
               f"{r.newton:.0f} | {r.bytes_per_disk:.0f} | {r.peak_rss_mib:.0f} | {lam} | {ratio} |")
     print()
+    # Means over the states: a run's cost is the sum over its states, so the ratio of means is the one a
+    # run sees (a chain's costly states, where contacts rearrange, weigh in; the medians above skip them).
+    print("| N | jamkit CPU s/state, mean | wall, mean | LAMMPS wall s/state, mean (steps) | CPU, mean | "
+          "LAMMPS/jamkit wall, means | CPU, means |")
+    print("|---:|---:|---:|---:|---:|---:|---:|")
+    for r in rows:
+        lr = by_n.get(r.n)
+        cpu, wall = statistics.mean(r.cpu_all), statistics.mean(r.wall_all)
+        if lr:
+            lcpu = statistics.mean(lr.cpu_all) if lr.cpu_all else math.nan
+            lam = f"{statistics.mean(lr.wall_all):.3g} ({statistics.mean(lr.steps_all):.0f}) | {lcpu:.3g}"
+            ratio = f"{statistics.mean(lr.wall_all) / wall:.1f}x | {lcpu / cpu:.1f}x"
+        else:
+            lam, ratio = "- | -", "- | -"
+        print(f"| {r.n} | {cpu:.3g} | {wall:.3g} | {lam} | {ratio} |")
+    print()
     pairs = [f"{p.n}->{q.n}: N^{growth_exponent([p.n, q.n], [p.cpu_s, q.cpu_s]):.2f}"
              for p, q in zip(rows, rows[1:])]
     print(f"growth of the CPU cost per state: N^{exponent:.2f} (least squares over {len(rows)} sizes)"
           + (f"; pairwise {', '.join(pairs)}" if pairs else ""))
+    means = [statistics.mean(r.cpu_all) for r in rows]
+    print(f"growth of the mean CPU cost per state: N^{growth_exponent([r.n for r in rows], means):.2f}")
     if len(lrows) >= 2:
         print(f"LAMMPS wall per state: N^{growth_exponent([r.n for r in lrows], [r.wall_s for r in lrows]):.2f}")
     end_load = _machine.machine_info()["load_average"]

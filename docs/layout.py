@@ -37,9 +37,10 @@ TABLE: dict[str, list[tuple[str, str]]] = {
         ("boundary", "the old address: re-exports jamkit.boundaries"),
         ("law packing", "the linear contact law (Eqs. 1-4); the immutable state"),
         ("surgery", "disks in and out of a packing, springs renumbered (pure functions of arrays)"),
-        ("kernels/ numpy_ref numba_fast layout stopping",
+        ("kernels/ numpy_ref numba_fast layout stopping threads",
          "two force kernels, one signature (KernelStats), held equal, each with FIRE's step segment (Python / "
-         "compiled, bit for bit); the params and segment layouts; the stopping rule"),
+         "compiled, bit for bit; compiled in two chunks of disks on numba's threads from THREADS_MIN_N); the "
+         "params and segment layouts; the stopping rule; how many threads the chunks may use"),
         ("neighbors cells system stability", "pair lists, the stepping workspace, dt < 2/omega_max"),
     ],
     "measures": [

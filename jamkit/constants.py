@@ -106,6 +106,13 @@ SKIN = 0.1
 #: arrays fit in cache and the sort gains nothing measurable (benchmarks/reorder.py).
 REORDER_MIN_N = 20_000
 
+#: Frictionless relaxations of packings with at least this many disks run FIRE's compiled segment in two
+#: chunks of disks on numba's threads (jamkit.kernels.numba_fast.fire_segment, ``I_CHUNKS`` = 2): the
+#: crossover measured by benchmarks/threads.py. Not below REORDER_MIN_N: the chunks own contiguous index
+#: ranges, which are compact in space only in Morton order (otherwise half the pairs cross). The bits
+#: depend on the chunks, not on the threads: a run gives the same states with 1 or 2 threads.
+THREADS_MIN_N = 20_000
+
 #: FIRE parameters (Bitzek et al., PRL 97, 170201 (2006)); times in units of t0.
 FIRE_DT0 = 0.05
 #: Largest FIRE step, frictionless: 88 % of the tightest stable bound 2/omega_max we measured on N = 2000

@@ -40,6 +40,7 @@ import numpy as np
 
 from .errors import InputError, JamkitError, RunDirectoryError
 from .io import atomic_write_text, write_json
+from .kernels.threads import one_thread
 from .runs import RunParams, acquire_lock, params_from_packing, read_states, run_compression
 from .runs.faults import Faults, installed
 
@@ -64,7 +65,8 @@ def _one(out: str, params: dict, faults: Faults | None = None) -> dict:
     the run's test seam (:mod:`jamkit.runs.faults`), handed over from the process that submitted it."""
     _note_attempt(Path(out))
     try:
-        res = run_compression(Path(out), RunParams(**params), resume="auto", faults=faults)
+        with one_thread():  # the workers share the cores already: no chunked segment on two threads
+            res = run_compression(Path(out), RunParams(**params), resume="auto", faults=faults)
     except JamkitError as exc:
         return {"dir": out, "error": str(exc)}
     return {"dir": out, "jamming": res.jamming, "timings": res.timings}

@@ -50,6 +50,7 @@ SMOKE = {
     "speed_vs_accuracy.py": ["--quick"],
     "step_floor.py": ["--sizes", "300", "--links", "1"],
     "step_split.py": ["--smoke"],
+    "threads.py": ["--sizes", "2000", "--relax-sizes", "none", "--repeats", "2"],
 }
 
 

@@ -37,9 +37,10 @@ ENTRY_TOP, ENTRY_AFTER_KICK, ENTRY_AFTER_RESOLVE, ENTRY_AFTER_FORCES = range(4)
 #: steps since the contact count last changed, and that count; then FIRE 2.0's half step back on an uphill
 #: step (0/1), its delay (steps from the start during which an uphill step neither shrinks dt nor restarts
 #: alpha; 0 for FIRE) and the count of half steps back taken (each one force evaluation more than the step
-#: count says).
+#: count says); last the number of chunks the compiled segment splits the disks into (1: serial; 2: two
+#: chunks on numba's threads, jamkit.kernels.numba_fast.fire_segment; the Python segment is always serial).
 (I_STEP, I_NPOS, I_MAX_STEPS, I_NEXT_NEWTON, I_PENDING, I_ENTRY, I_N_MIN, I_SETTLE_K, I_STABLE, I_LAST_NCONT,
- I_BACKSTEP, I_DELAY, I_N_BACK, I_SIZE) = range(14)
+ I_BACKSTEP, I_DELAY, I_N_BACK, I_CHUNKS, I_SIZE) = range(15)
 #: Slots of ``carry`` (written by a segment, read back at ENTRY_AFTER_KICK): the last kick's power F.v,
 #: |v|^2, |F|^2 and its largest squared residual force.
 K_POWER, K_V2, K_F2, K_MAX_F2, K_SIZE = range(5)

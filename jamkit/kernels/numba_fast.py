@@ -5,6 +5,9 @@ frictionless and frictional kernels) and the stopping rule (:func:`stop_test`).
 
 Held equal to the reference by tests (forces and torques to 1e-12 relative). Loops accumulate in pair
 order, so results are deterministic; they differ from the reference's bincount sums only by round-off.
+From ``THREADS_MIN_N`` frictionless disks FIRE's segment runs in two chunks of disks on numba's threads
+(:func:`chunk_split`, ``_frictionless_chunked``, ``_kick_chunked``, ``_mix_drift_chunked``: the same inlined
+loops over a chunk's disks and pairs); its bits depend on the chunks, never on the thread count.
 The entry points called from Python are compiled with ``nogil=True``: a second Python thread can run a
 relaxation at the same time (tests/test_kernels.py).
 """
@@ -14,7 +17,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from .layout import (  # noqa: F401  (the event codes and entry points, re-exported for the driver)
     C_ALPHA,
@@ -38,6 +41,7 @@ from .layout import (  # noqa: F401  (the event codes and entry points, re-expor
     ENTRY_TOP,
     GUARD,
     I_BACKSTEP,
+    I_CHUNKS,
     I_DELAY,
     I_ENTRY,
     I_LAST_NCONT,
@@ -124,14 +128,14 @@ def _wall_overlap(kind, x, y, r, side, params, s):
 
 @njit(cache=True, inline="always")
 def _walls(force, new_wall, pos, vel, dq, inv_r, radii, masses, wall_springs, params, xin, xit, damped, frictional,
-           a, b, ncont, umax):
+           a, b, ncont, umax, k0, k1):
     # Every disk-wall contact of the boundary, the one compiled wall rule of both kernels: the geometry of
     # _wall_overlap, then the frictionless law (_wall_push; sums a += u^2, b += u) or the frictional one
     # (_wall_contact, springs into new_wall; sums a += K_nw u^2 / 2 + K_sw |z|^2 / 2, b += K_nw u).
     # `frictional` is a constant at each call, so the dead branch compiles away; inlined, the body takes
     # its caller's fast-math flags (the frictional kernel's FMA contraction, none in the frictionless one).
     # Returns a, b, the number of contacts and the running max u / D. A disk in a box's corner touches two
-    # walls; wall s's spring of disk k sits in columns 2 s, 2 s + 1.
+    # walls; wall s's spring of disk k sits in columns 2 s, 2 s + 1. Disks k0 .. k1 - 1 (a chunk's own).
     kind = params[P_KIND]
     side = params[P_SIZE]
     knw = params[P_KNW]
@@ -139,7 +143,7 @@ def _walls(force, new_wall, pos, vel, dq, inv_r, radii, masses, wall_springs, pa
     inv_ksw = 1.0 / ksw if ksw > 0.0 else 0.0
     muw = params[P_MUW]
     nwall = 1 if kind == KIND_CIRCLE else (params.shape[0] - P_WALLS) // 3
-    for k in range(pos.shape[0]):
+    for k in range(k0, k1):
         x = pos[k, 0]
         y = pos[k, 1]
         rk = radii[k]
@@ -164,31 +168,32 @@ def _walls(force, new_wall, pos, vel, dq, inv_r, radii, masses, wall_springs, pa
     return a, b, ncont, umax
 
 
-@njit(cache=True, nogil=True)
-def _frictionless(pos, vel, has_vel, radii, masses, pairs, params):
+@njit(cache=True, inline="always")
+def _frictionless_pairs(force, pos, vel, has_vel, radii, masses, pairs, params, lo, hi, cross, split, cross_j,
+                        cross_f):
     # Speed notes (same physics and formulas as numpy_ref; results differ only by round-off):
     # the force on i is summed in registers while consecutive pairs share i (the Verlet list is sorted
     # by i; any order stays correct, the partial sum is flushed when i changes); one division per
     # contact (1/|x|); energy and normal-force sums are accumulated as sum u^2 and sum u; disks far from
-    # the wall skip the square root.
-    n = pos.shape[0]
-    force = np.zeros((n, 2))
+    # the wall skip the square root. Pairs lo .. hi - 1; with `cross`, a pair whose j >= split leaves F_j
+    # in cross_j, cross_f (pair order) for the caller to add: another chunk owns disk j. (The serial
+    # kernel passes the constant False: its loop compiles without the test, 2-3 % faster.)
     kn = params[P_KN]
     xin = params[P_XIN] if has_vel else 0.0
-    kind = params[P_KIND]
-    periodic = kind == KIND_PERIODIC
+    periodic = params[P_KIND] == KIND_PERIODIC
     side = params[P_SIZE]
     usq = 0.0
     usum = 0.0
     ncont = 0
     umax = 0.0
+    ncross = 0
     cur = -1
     fix = 0.0
     fiy = 0.0
     xi = 0.0
     yi = 0.0
     ri = 0.0
-    for p in range(pairs.shape[0]):
+    for p in range(lo, hi):
         i = pairs[p, 0]
         j = pairs[p, 1]
         if i != cur:
@@ -222,8 +227,14 @@ def _frictionless(pos, vel, has_vel, radii, masses, pairs, params):
             fn -= 2.0 * xin * math.sqrt(meff * kn) * vn
         fx = fn * nx
         fy = fn * ny
-        force[j, 0] += fx
-        force[j, 1] += fy
+        if cross and j >= split:
+            cross_j[ncross] = j
+            cross_f[ncross, 0] = fx
+            cross_f[ncross, 1] = fy
+            ncross += 1
+        else:
+            force[j, 0] += fx
+            force[j, 1] += fy
         fix -= fx
         fiy -= fy
         usq += u * u
@@ -234,16 +245,78 @@ def _frictionless(pos, vel, has_vel, radii, masses, pairs, params):
     if cur >= 0:
         force[cur, 0] += fix
         force[cur, 1] += fiy
-    energy = 0.5 * kn * usq
-    fsum = kn * usum
-    if kind != KIND_PERIODIC:
+    return usq, usum, ncont, umax, ncross
+
+
+@njit(cache=True, nogil=True)
+def _frictionless(pos, vel, has_vel, radii, masses, pairs, params):
+    n = pos.shape[0]
+    force = np.zeros((n, 2))
+    nothing = np.zeros(0, dtype=np.int64)
+    usq, usum, ncont, umax, _ = _frictionless_pairs(force, pos, vel, has_vel, radii, masses, pairs, params, 0,
+                                                    pairs.shape[0], False, n, nothing, force)
+    energy = 0.5 * params[P_KN] * usq
+    fsum = params[P_KN] * usum
+    if params[P_KIND] != KIND_PERIODIC:
         empty = np.zeros((0, 2))
+        xin = params[P_XIN] if has_vel else 0.0
         usq, usum, ncont, umax = _walls(force, empty, pos, vel, pos, radii, radii, masses, empty, params, xin, 0.0,
-                                        False, False, 0.0, 0.0, ncont, umax)
+                                        False, False, 0.0, 0.0, ncont, umax, 0, n)
         energy += 0.5 * params[P_KNW] * usq
         fsum += params[P_KNW] * usum
     # A tuple of floats: cheaper to unpack in the Python loop than a small array.
     return force, (energy, fsum, float(ncont), umax)
+
+
+@njit(cache=True, inline="always")
+def chunk_split(pairs, n):
+    """Where the list splits into two chunks of disks, 0 .. N/2 - 1 and N/2 .. N - 1: the first pair whose i
+    is in the second half, or -1 when the list is not sorted by i with i < j (then the chunks' disks would
+    not be their own; such a list runs serially)."""
+    half = n // 2
+    start = pairs.shape[0]
+    for p in range(pairs.shape[0]):
+        i = pairs[p, 0]
+        if i >= pairs[p, 1] or (p > 0 and i < pairs[p - 1, 0]):
+            return -1
+        if i >= half and start == pairs.shape[0]:
+            start = p
+    return start
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _frictionless_chunked(pos, vel, has_vel, radii, masses, pairs, params, start, cross_j, cross_f):
+    # _frictionless in two chunks on numba's threads (prange): chunk c owns disks c N/2 .. (c + 1) N/2 - 1 and
+    # the pairs whose i it owns (pairs 0 .. start - 1, start .. M - 1; chunk_split), writes only its own
+    # disks' forces and leaves the other chunk's F_j in cross_j, cross_f (only chunk 0 can: j > i), added
+    # after both. Sums: chunk 0's, then chunk 1's. So the bits depend on the chunks, not on the thread
+    # count; they differ from the serial kernel's by round-off (another order of additions).
+    n = pos.shape[0]
+    half = n // 2
+    force = np.empty((n, 2))
+    sums = np.zeros((2, 7))
+    xin = params[P_XIN] if has_vel else 0.0
+    for c in prange(2):
+        k0 = 0 if c == 0 else half
+        k1 = half if c == 0 else n
+        force[k0:k1] = 0.0  # first touched by the thread that writes it
+        usq, usum, ncont, umax, ncross = _frictionless_pairs(force, pos, vel, has_vel, radii, masses, pairs,
+                                                             params, 0 if c == 0 else start,
+                                                             start if c == 0 else pairs.shape[0], c == 0,
+                                                             half, cross_j, cross_f)
+        wsq, wsum = 0.0, 0.0
+        if params[P_KIND] != KIND_PERIODIC:
+            empty = np.zeros((0, 2))
+            wsq, wsum, ncont, umax = _walls(force, empty, pos, vel, pos, radii, radii, masses, empty, params, xin,
+                                            0.0, False, False, 0.0, 0.0, ncont, umax, k0, k1)
+        sums[c, 0], sums[c, 1], sums[c, 2], sums[c, 3] = usq, usum, ncont, umax
+        sums[c, 4], sums[c, 5], sums[c, 6] = ncross, wsq, wsum
+    for q in range(int(sums[0, 4])):
+        force[cross_j[q], 0] += cross_f[q, 0]
+        force[cross_j[q], 1] += cross_f[q, 1]
+    energy = 0.5 * params[P_KN] * (sums[0, 0] + sums[1, 0]) + 0.5 * params[P_KNW] * (sums[0, 5] + sums[1, 5])
+    fsum = params[P_KN] * (sums[0, 1] + sums[1, 1]) + params[P_KNW] * (sums[0, 6] + sums[1, 6])
+    return force, (energy, fsum, sums[0, 2] + sums[1, 2], max(sums[0, 3], sums[1, 3]))
 
 
 def frictionless_forces(pos, vel, radii, masses, pairs, params):
@@ -311,12 +384,12 @@ def _wall_contact(force, vel, dq, inv_r, radii, masses, k, u, wx, wy, zx, zy, kn
 
 @njit(cache=True, fastmath=_CONTRACT)
 def _walls_frictional(force, new_wall, pos, vel, dq, inv_r, radii, masses, wall_springs, params, xin, xit, damped,
-                      a, b, ncont, umax):
+                      a, b, ncont, umax, k0, k1):
     # The frictional kernel's walls (_walls with friction, FMA contraction on), a function of its own as the
     # box's walls were before issue 22: the pair loop of _frictional compiles without the wall code inlined
     # beside it. (Two inlined copies, one per boundary kind, measured 6-9 % slower per contact.)
     return _walls(force, new_wall, pos, vel, dq, inv_r, radii, masses, wall_springs, params, xin, xit, damped,
-                  True, a, b, ncont, umax)
+                  True, a, b, ncont, umax, k0, k1)
 
 
 @njit(cache=True, nogil=True, fastmath=_CONTRACT)
@@ -435,7 +508,7 @@ def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, param
         circle = kind == KIND_CIRCLE
         e, f, ncont, umax = _walls_frictional(force, new_wall, pos, vel, dq, inv_r, radii, masses, wall_springs,
                                               params, xin, xit, damped, energy if circle else 0.0,
-                                              fsum if circle else 0.0, ncont, umax)
+                                              fsum if circle else 0.0, ncont, umax, 0, n)
         if circle:
             energy = e
             fsum = f
@@ -455,17 +528,17 @@ def frictional_forces(pos, vel, dq, radii, masses, pairs, springs, wall_springs,
     return _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, params)
 
 
-@njit(cache=True, nogil=True)
-def _kick(vel, force, inv_mass, dt):
+@njit(cache=True, inline="always")
+def _kick_disks(vel, force, inv_mass, dt, k0, k1):
     power = 0.0
     v2 = 0.0
     f2 = 0.0
     maxt = 0.0
     maxr = 0.0
-    n, dof = vel.shape
+    dof = vel.shape[1]
     # Columns unrolled (dof is 2 or 3) and one add per disk on each reduction chain: the loop is bound by
-    # the latency of these sums, not by memory.
-    for k in range(n):
+    # the latency of these sums, not by memory. Disks k0 .. k1 - 1.
+    for k in range(k0, k1):
         f0 = force[k, 0]
         f1 = force[k, 1]
         v0 = vel[k, 0]
@@ -497,16 +570,33 @@ def _kick(vel, force, inv_mass, dt):
     return power, v2, f2, maxt, maxr
 
 
+@njit(cache=True, nogil=True)
+def _kick(vel, force, inv_mass, dt):
+    return _kick_disks(vel, force, inv_mass, dt, 0, vel.shape[0])
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _kick_chunked(vel, force, inv_mass, dt):
+    # _kick on the two chunks' disks (as _frictionless_chunked), the sums chunk 0's plus chunk 1's.
+    n = vel.shape[0]
+    out = np.zeros((2, 5))
+    for c in prange(2):
+        out[c, 0], out[c, 1], out[c, 2], out[c, 3], out[c, 4] = _kick_disks(vel, force, inv_mass, dt,
+                                                                            c * (n // 2), n if c else n // 2)
+    return (out[0, 0] + out[1, 0], out[0, 1] + out[1, 1], out[0, 2] + out[1, 2], max(out[0, 3], out[1, 3]),
+            max(out[0, 4], out[1, 4]))
+
+
 def kick(vel, force, inv_mass, dt):
     """FIRE power F.v (before the kick), then v += dt F / m in place; return power, |v|^2, |F|^2, max residuals."""
     return _kick(vel, force, inv_mass, dt)
 
 
-@njit(cache=True, nogil=True)
-def _mix_drift(pos, vel, force, c_v, c_f, dt, dq, disp):
-    n, dof = vel.shape
+@njit(cache=True, inline="always")
+def _drift_disks(pos, vel, force, c_v, c_f, dt, dq, disp, k0, k1):
+    dof = vel.shape[1]
     dmax = 0.0
-    for k in range(n):
+    for k in range(k0, k1):
         v0 = c_v * vel[k, 0] + c_f * force[k, 0]
         v1 = c_v * vel[k, 1] + c_f * force[k, 1]
         vel[k, 0] = v0
@@ -529,6 +619,22 @@ def _mix_drift(pos, vel, force, c_v, c_f, dt, dq, disp):
         if d2 > dmax:
             dmax = d2
     return dmax
+
+
+@njit(cache=True, nogil=True)
+def _mix_drift(pos, vel, force, c_v, c_f, dt, dq, disp):
+    return _drift_disks(pos, vel, force, c_v, c_f, dt, dq, disp, 0, vel.shape[0])
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _mix_drift_chunked(pos, vel, force, c_v, c_f, dt, dq, disp):
+    # _mix_drift on the two chunks' disks: element by element the same arithmetic, and a max of the two
+    # chunks' maxima, so bit for bit the serial result.
+    n = vel.shape[0]
+    out = np.zeros(2)
+    for c in prange(2):
+        out[c] = _drift_disks(pos, vel, force, c_v, c_f, dt, dq, disp, c * (n // 2), n if c else n // 2)
+    return max(out[0], out[1])
 
 
 def mix_drift(pos, vel, force, c_v, c_f, dt, dq, disp):
@@ -598,7 +704,8 @@ def fire_segment(pos, vel, dq, disp, inv_mass, radii, masses, pairs, params, spr
 
     The compiled twin of :func:`jamkit.kernels.numpy_ref.fire_segment` (the arguments, the events and the
     control vectors are described there and in :mod:`jamkit.kernels.layout`), over this module's kick,
-    mix-drift and force kernels."""
+    mix-drift and force kernels; bit for bit with ``ictl[I_CHUNKS]`` = 1. With 2 (frictionless) the kick,
+    the drift and the forces run per chunk of disks on numba's threads: the same steps to round-off."""
     dt = ctl[C_DT]
     alpha = ctl[C_ALPHA]
     dt_max = ctl[C_DT_MAX]
@@ -606,6 +713,12 @@ def fire_segment(pos, vel, dq, disp, inv_mass, radii, masses, pairs, params, spr
     npos = ictl[I_NPOS]
     entry = ictl[I_ENTRY]
     energy, fsum, ncont, umax = stats
+    # Two chunks of disks on numba's threads (I_CHUNKS = 2, frictionless; the driver asks for them from
+    # constants.THREADS_MIN_N): the kick and drift per chunk, the forces by _frictionless_chunked.
+    start = chunk_split(pairs, pos.shape[0]) if ictl[I_CHUNKS] > 1 and not frictional else -1
+    chunked = start >= 0
+    cross_j = np.empty(max(start, 0), dtype=np.int64)
+    cross_f = np.empty((max(start, 0), 2))
     code = STOP
     while True:
         if entry == ENTRY_AFTER_FORCES:  # the driver rebuilt the list and computed the forces: judge them
@@ -615,7 +728,10 @@ def fire_segment(pos, vel, dq, disp, inv_mass, radii, masses, pairs, params, spr
                 break
             step += 1
         if entry == ENTRY_TOP:
-            power, v2, f2, mt, mr = _kick(vel, force, inv_mass, dt)
+            if chunked:
+                power, v2, f2, mt, mr = _kick_chunked(vel, force, inv_mass, dt)
+            else:
+                power, v2, f2, mt, mr = _kick(vel, force, inv_mass, dt)
             max_f2 = mt if mt > mr else mr  # Python's max(mt, mr): the first on a tie, the same value
             carry[K_POWER] = power
             carry[K_V2] = v2
@@ -673,7 +789,10 @@ def fire_segment(pos, vel, dq, disp, inv_mass, radii, masses, pairs, params, spr
             _, v2, f2, _, _ = _kick(vel, force, inv_mass, dt)
         entry = ENTRY_TOP
         c_f = alpha * math.sqrt(v2 / f2) if f2 > 0 else 0.0
-        dmax2 = _mix_drift(pos, vel, force, 1.0 - alpha, c_f, dt, dq, disp)
+        if chunked:
+            dmax2 = _mix_drift_chunked(pos, vel, force, 1.0 - alpha, c_f, dt, dq, disp)
+        else:
+            dmax2 = _mix_drift(pos, vel, force, 1.0 - alpha, c_f, dt, dq, disp)
         if dmax2 > ctl[C_REBUILD_D2]:
             code = REBUILD
             break
@@ -682,6 +801,9 @@ def fire_segment(pos, vel, dq, disp, inv_mass, radii, masses, pairs, params, spr
             # zeroed per step; the driver zeroes it once when the loop hands the system back.
             force, springs, wall_springs, st = _frictional(pos, vel, dq, radii, masses, pairs, springs,
                                                            wall_springs, params)
+        elif chunked:
+            force, st = _frictionless_chunked(pos, vel, use_vel, radii, masses, pairs, params, start, cross_j,
+                                              cross_f)
         else:
             force, st = _frictionless(pos, vel, use_vel, radii, masses, pairs, params)
         energy, fsum, ncont, umax = st

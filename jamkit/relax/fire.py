@@ -27,6 +27,7 @@ import numpy as np
 from .. import constants as C
 from ..kernels import KernelStats, numpy_ref
 from ..kernels import layout as L
+from ..kernels.threads import use_segment_threads
 from ..newton import newton_finish
 from ..packing import Packing
 from ..system import System
@@ -112,6 +113,7 @@ class FireControl:
     backstep = _Slot("ictl", L.I_BACKSTEP, bool)
     delay = _Slot("ictl", L.I_DELAY, int)
     n_back = _Slot("ictl", L.I_N_BACK, int)
+    chunks = _Slot("ictl", L.I_CHUNKS, int)
     max_f2 = _Slot("carry", L.K_MAX_F2, float)
 
     def __init__(self, *, dt: float, dt_max: float, tol: float, floor: float, energy_limit: float,
@@ -176,6 +178,7 @@ def _start(p: Packing, s: System, tol: float, max_steps: int, dt_max, check_dt: 
                       energy_limit=guard.limit, overlap_limit=guard.u_limit, rebuild_d2=(0.5 * s.skin) ** 2,
                       max_steps=max_steps, next_newton=max_steps + 1 if spacing is None else spacing,
                       pending=limit.pending, variant=variant)
+    ctl.chunks = 2 if (p.n >= C.THREADS_MIN_N and not p.law.frictional) else 1
     return _FireRun(limit, guard, spacing, criterion, ctl, force, stats)
 
 
@@ -207,6 +210,8 @@ def fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool,
     wall_springs = np.ascontiguousarray(s.wall_springs) if s.frictional else np.zeros((0, 2))
     n_newton, reason = 0, "max_steps"
     while True:
+        if ctl.chunks > 1:  # the chunks' threads: all, or one while another relaxation runs beside this one
+            use_segment_threads()
         code, force, springs, wall_springs, st = segment(
             s.pos, s.vel, s.dq, s.disp, s.inv_mass, s.radii, s.masses, s.pairs, s.params, springs,
             wall_springs, s.frictional, s.use_vel, force, tuple(stats), ctl.ctl, ctl.ictl, ctl.carry)

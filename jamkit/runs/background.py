@@ -16,6 +16,8 @@ import time
 from collections.abc import Callable
 from typing import Generic, TypeVar
 
+from ..kernels.threads import beside
+
 __all__ = ["Background", "use_background"]
 
 T = TypeVar("T")
@@ -49,7 +51,8 @@ class Background(Generic[T]):
     def _work(self, fn: Callable[[], T]) -> None:
         t = time.perf_counter()
         try:
-            self._value = fn()
+            with beside():  # one numba thread here and in the caller's chunked relaxations meanwhile
+                self._value = fn()
         except BaseException as exc:  # handed to the caller by result()
             self._error = exc
         self.seconds = time.perf_counter() - t

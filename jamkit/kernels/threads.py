@@ -1,0 +1,68 @@
+"""How many of numba's threads FIRE's chunked segment may use (``I_CHUNKS`` = 2; jamkit.constants.THREADS_MIN_N).
+
+The chunks decide the bits, the threads only the speed: a relaxation gives the same result on 1 thread as
+on 2 (tests/test_threads.py). So the count can follow the machine: all of numba's threads when the
+relaxation runs alone, one while another computation of this process runs beside it (a background job,
+:class:`jamkit.runs.background.Background`) and in an ensemble's worker (several worker processes
+already share the cores). Two parallel regions that compete for the same cores wait for each other at
+every step: an oversubscribed two-chunk kernel measured 1.5-144x slower than the serial one
+(benchmarks/README.md, issue 27).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import threading
+from collections.abc import Iterator
+
+import numba
+
+__all__ = ["beside", "one_thread", "segment_threads", "use_segment_threads"]
+
+_lock = threading.Lock()
+_beside = 0  # computations running on other threads of this process (inside beside())
+_local = threading.local()  # .one: this thread runs its relaxations on one numba thread
+
+
+@contextlib.contextmanager
+def one_thread() -> Iterator[None]:
+    """Relaxations in this thread use one numba thread inside the block (an ensemble's worker)."""
+    before = getattr(_local, "one", False)
+    _local.one = True
+    try:
+        yield
+    finally:
+        _local.one = before
+
+
+@contextlib.contextmanager
+def beside() -> Iterator[None]:
+    """The block runs beside the caller's work (on its own thread): its relaxations use one numba thread,
+    and so do every other thread's while it runs."""
+    global _beside
+    with _lock:
+        _beside += 1
+    try:
+        with one_thread():
+            yield
+    finally:
+        with _lock:
+            _beside -= 1
+
+
+def segment_threads() -> int:
+    """The numba threads a chunked segment started now in this thread may use: 1 inside
+    :func:`one_thread` or while a :func:`beside` block runs anywhere in the process, else all of them
+    (``NUMBA_NUM_THREADS``, the usable cores by default)."""
+    if getattr(_local, "one", False) or _beside > 0:
+        return 1
+    return numba.config.NUMBA_NUM_THREADS
+
+
+def use_segment_threads() -> int:
+    """Set this thread's numba thread count to :func:`segment_threads` (numba's count is per thread) and
+    return it."""
+    n = segment_threads()
+    if numba.get_num_threads() != n:
+        numba.set_num_threads(n)
+    return n
