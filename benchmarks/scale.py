@@ -400,8 +400,12 @@ def main() -> None:
              for p, q in zip(rows, rows[1:])]
     print(f"growth of the CPU cost per state: N^{exponent:.2f} (least squares over {len(rows)} sizes)"
           + (f"; pairwise {', '.join(pairs)}" if pairs else ""))
-    means = [statistics.mean(r.cpu_all) for r in rows]
-    print(f"growth of the mean CPU cost per state: N^{growth_exponent([r.n for r in rows], means):.2f}")
+    ns = [r.n for r in rows]
+    # Wall time is the cost a user waits for; from THREADS_MIN_N a state runs on two threads, whose CPU
+    # time counts twice, so the wall exponents are the ones to compare across that threshold.
+    print(f"growth of the mean CPU cost per state: N^{growth_exponent(ns, [statistics.mean(r.cpu_all) for r in rows]):.2f}"
+          f"; of the wall time per state: N^{growth_exponent(ns, [r.wall_s for r in rows]):.2f} (medians), "
+          f"N^{growth_exponent(ns, [statistics.mean(r.wall_all) for r in rows]):.2f} (means)")
     if len(lrows) >= 2:
         print(f"LAMMPS wall per state: N^{growth_exponent([r.n for r in lrows], [r.wall_s for r in lrows]):.2f}")
     end_load = _machine.machine_info()["load_average"]

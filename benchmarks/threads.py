@@ -1,8 +1,9 @@
-"""Both cores in FIRE's compiled segment (issue 27, item 4): the frictionless force kernel, the kick and the
-drift in two chunks of disks on numba's threads, against the serial kernels, and whole relaxations with and
-without the chunks.
+"""Both cores in FIRE's compiled segment (issue 27, item 4): the force kernel, the kick and the drift in two
+chunks of disks on numba's threads, against the serial kernels, and whole relaxations with and without the
+chunks.
 
-The chunks (``jamkit.kernels.numba_fast``: ``_frictionless_chunked``, ``_kick_chunked``, ``_mix_drift_chunked``)
+The chunks (``jamkit.kernels.numba_fast``: ``_frictionless_chunked``, ``_frictional_chunked``, ``_kick_chunked``,
+``_mix_drift_chunked``)
 split the disks into 0 .. N/2 - 1 and N/2 .. N - 1 and the pair list at the first pair whose i is in the
 second half; each chunk writes only its own disks' forces and hands the other's back as a short list of
 cross terms (pairs i < N/2 <= j), added after both. With the disks in Morton order (what a relaxation
@@ -10,12 +11,12 @@ uses from ``REORDER_MIN_N``) the halves are compact in space and the cross pairs
 packing (O(sqrt N)); in the packing's own order half the pairs would cross, so the kernel table orders the
 disks along the Morton curve at every N.
 
-1. ``--kernels``: wall-clock microseconds per call (``time.perf_counter``, medians of ``--repeats``
+1. Kernels: wall-clock microseconds per call (``time.perf_counter``, medians of ``--repeats``
    batches) at each N of ``--sizes``: serial; chunked on 1 thread (the cost of the split itself); chunked on
    2 threads. Scenes: ``scenarios.loose(N)`` squeezed to rho_V = 0.86, not relaxed (a kernel's cost depends
    on its pair list and contacts, not on force balance).
-2. ``--relax``: one 0.1 % shrink (as ``scale.py``'s states: its cached start at rho_V = 0.85, seed 0,
-   mu = 0) relaxed by ``jamkit.relax`` at each N of ``--relax-sizes`` with the chunks off
+2. ``--relax-sizes``: one 0.1 % shrink (as ``scale.py``'s states: its cached start at rho_V = 0.85, seed 0,
+   ``--mu``, default 0) relaxed by ``jamkit.relax`` at each N of ``--relax-sizes`` with the chunks off
    (``THREADS_MIN_N`` above N: the serial kernels), and with them on 1 and on 2 threads. Steps, wall
    seconds, and whether the positions are bit for bit the same on 1 and on 2 threads (they must: the bits
    depend on the chunks, not on the threads).
@@ -24,6 +25,7 @@ A parallel region costs a few microseconds to start and both threads must be sch
 a machine whose second core is busy the chunked kernels are slower than the serial ones (measure idle).
 
     python benchmarks/threads.py                                  # both parts (~3 min)
+    python benchmarks/threads.py --mu 0.5                         # the frictional kernel and shrinks
     python benchmarks/threads.py --sizes 2000 5000 --relax-sizes none --repeats 3   # the smoke size
 
 Writes ``benchmarks/out/threads.json`` and ``benchmarks/out/threads.png``.
@@ -75,9 +77,10 @@ def _median_us(fn, repeats: int, calls: int) -> float:
     return statistics.median(out)
 
 
-def kernel_row(n: int, repeats: int) -> dict:
-    """Microseconds per call of the three kernels, serial and chunked on 1 and 2 threads, at N disks."""
-    p = squeeze_to(scenarios.loose(n, 0), 0.86)
+def kernel_row(n: int, repeats: int, mu: float = 0.0) -> dict:
+    """Microseconds per call of the three kernels, serial and chunked on 1 and 2 threads, at N disks (with
+    mu > 0 the frictional kernel: springs and increments random and small, undamped, as FIRE calls it)."""
+    p = squeeze_to(scenarios.loose(n, 0, mu=mu), 0.86)
     order = morton_order(p.positions, 2.0 * float(p.radii.max()))
     p = jamkit.Packing(p.positions[order], p.radii[order], p.boundary, p.law)
     s = System.for_relaxation(p, "numba")
@@ -85,23 +88,37 @@ def kernel_row(n: int, repeats: int) -> dict:
     start = F.chunk_split(pairs, n)
     if start < 0:
         raise RuntimeError(f"the pair list at N = {n} is not sorted by i with i < j: no chunks.")
-    cross_j, cross_f = np.empty(start, np.int64), np.empty((start, 2))
-    vel, dq, disp = np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, 2))
-    force, stats = F._frictionless(pos, vel, False, radii, masses, pairs, params)
-    chunked, cstats = F._frictionless_chunked(pos, vel, False, radii, masses, pairs, params, start, cross_j, cross_f)
-    rel = float(np.abs(chunked - force).max() / np.abs(force).max())
-    inv_mass = 1.0 / np.column_stack([masses, masses])
+    dof = 3 if mu > 0 else 2
+    cross_j, cross_f = np.empty(start, np.int64), np.empty((start, dof))
+    g = np.random.default_rng(1)
+    vel, disp = np.zeros((n, dof)), np.zeros((n, 2))
+    dq = g.normal(0.0, 1e-4, (n, dof)) if mu > 0 else np.zeros((n, 2))
+    springs, walls = g.normal(0.0, 1e-3, (pairs.shape[0], 2)), np.zeros((n, 2))
+    if mu > 0:
+        def serial_forces():
+            return F._frictional(pos, vel, dq, radii, masses, pairs, springs, walls, params)
+
+        def chunked_forces():
+            return F._frictional_chunked(pos, vel, dq, radii, masses, pairs, springs, walls, params, start, cross_j,
+                                         cross_f)
+    else:
+        def serial_forces():
+            return F._frictionless(pos, vel, False, radii, masses, pairs, params)
+
+        def chunked_forces():
+            return F._frictionless_chunked(pos, vel, False, radii, masses, pairs, params, start, cross_j, cross_f)
+    force, stats = serial_forces()[0], serial_forces()[-1]
+    rel = float(np.abs(chunked_forces()[0] - force).max() / np.abs(force).max())
+    inv_mass = 1.0 / np.column_stack([masses] * dof)
     x = pos.copy()
     calls = max(5, int(3e6 / max(pairs.shape[0], 1)))
     kernels = {
-        "forces": (lambda: F._frictionless(pos, vel, False, radii, masses, pairs, params),
-                   lambda: F._frictionless_chunked(pos, vel, False, radii, masses, pairs, params, start, cross_j,
-                                                   cross_f)),
+        "forces": (serial_forces, chunked_forces),
         "kick": (lambda: F._kick(vel, force, inv_mass, 0.0), lambda: F._kick_chunked(vel, force, inv_mass, 0.0)),
         "drift": (lambda: F._mix_drift(x, vel, force, 1.0, 0.0, 0.0, dq, disp),
                   lambda: F._mix_drift_chunked(x, vel, force, 1.0, 0.0, 0.0, dq, disp)),
     }
-    row = {"n": n, "pairs": int(pairs.shape[0]), "contacts": int(stats[2]),
+    row = {"n": n, "mu": mu, "pairs": int(pairs.shape[0]), "contacts": int(stats[2]),
            "cross": int(np.sum(pairs[:start, 1] >= n // 2)), "chunked_vs_serial_rel": rel}
     threads = numba.get_num_threads()
     for name, (serial, split) in kernels.items():
@@ -116,11 +133,11 @@ def kernel_row(n: int, repeats: int) -> dict:
     return row
 
 
-def relax_row(n: int) -> dict:
+def relax_row(n: int, mu: float = 0.0) -> dict:
     """One 0.1 % shrink of scale.py's start at N: the serial kernels, then the chunks on 1 and on 2 threads."""
     import scale  # its cached start (built there if missing)
 
-    begin = scale_container(scale.start_packing(n, 0.0, 0), scale.SHRINK)
+    begin = scale_container(scale.start_packing(n, mu, 0), scale.SHRINK)
     runs = {}
     saved = C.THREADS_MIN_N
     for name, limit, one in (("serial", n + 1, True), ("chunked_1", 0, True), ("chunked_2", 0, False)):
@@ -140,7 +157,7 @@ def relax_row(n: int) -> dict:
     same = bool(np.array_equal(runs["chunked_1"]["positions"], runs["chunked_2"]["positions"]))
     for r in runs.values():
         del r["positions"]
-    return {"n": n, "runs": runs, "same_bits_1_2_threads": same}
+    return {"n": n, "mu": mu, "runs": runs, "same_bits_1_2_threads": same}
 
 
 def chart(rows: list[dict], path: Path) -> None:
@@ -169,14 +186,15 @@ def main() -> None:
     ap.add_argument("--relax-sizes", nargs="+", default=[str(n) for n in RELAX_SIZES],
                     help="N for the whole relaxations ('none' to skip)")
     ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--mu", type=float, default=0.0, help="> 0: the frictional kernel and frictional shrinks")
     a = ap.parse_args()
     if a.repeats < 1:
         ap.error("--repeats must be at least 1.")
     relax_sizes = [] if a.relax_sizes == ["none"] else [int(x) for x in a.relax_sizes]
     OUT.mkdir(parents=True, exist_ok=True)
     info = _machine.print_machine()
-    print(f"numba threads: {numba.get_num_threads()}", flush=True)
-    rows = [kernel_row(n, a.repeats) for n in a.sizes]
+    print(f"numba threads: {numba.get_num_threads()}; mu = {a.mu:g}", flush=True)
+    rows = [kernel_row(n, a.repeats, a.mu) for n in a.sizes]
     if rows:
         print(f"threading layer: {numba.threading_layer()}")
         print()
@@ -191,7 +209,7 @@ def main() -> None:
         pays = [r["n"] for r in rows if r["step"]["chunked_2"] < r["step"]["serial"]]
         print(f"\ncrossover (smallest N from which a step on 2 threads beats the serial one): "
               f"{min(pays) if pays else 'none measured'}")
-    relax = [relax_row(n) for n in relax_sizes]
+    relax = [relax_row(n, a.mu) for n in relax_sizes]
     if relax:
         print()
         print("| N | variant | FIRE steps | wall s | ms / step | vs serial (wall) |")

@@ -106,7 +106,7 @@ SKIN = 0.1
 #: arrays fit in cache and the sort gains nothing measurable (benchmarks/reorder.py).
 REORDER_MIN_N = 20_000
 
-#: Frictionless relaxations of packings with at least this many disks run FIRE's compiled segment in two
+#: Relaxations of packings with at least this many disks run FIRE's compiled segment in two
 #: chunks of disks on numba's threads (jamkit.kernels.numba_fast.fire_segment, ``I_CHUNKS`` = 2): the
 #: crossover measured by benchmarks/threads.py. Not below REORDER_MIN_N: the chunks own contiguous index
 #: ranges, which are compact in space only in Morton order (otherwise half the pairs cross). The bits

@@ -112,3 +112,18 @@ def test_an_error_in_the_background_bisection_fails_the_run(tmp_path, monkeypatc
     meta = json.loads((tmp_path / "run" / "run.json").read_text())
     assert meta["status"] == "failed" and "planted" in meta["error"]
     assert not (tmp_path / "run" / "packings" / "jamming.npz").exists()
+
+
+def test_chunked_segments_beside_a_background_bisection_give_the_same_bytes(tmp_path, monkeypatch):
+    """With two chunks of disks in every relaxation (THREADS_MIN_N lowered to 0), the bisection on its
+    thread and the compression in the caller's run chunked segments at the same time (each on one numba
+    thread, jamkit.kernels.threads.beside): the run's bytes equal those of the same run in line."""
+    from jamkit import constants as C
+
+    monkeypatch.setattr(C, "THREADS_MIN_N", 0)
+    _background(monkeypatch, False)
+    run_compression(tmp_path / "inline", PAR)
+    made = _background(monkeypatch, True)
+    run_compression(tmp_path / "background", PAR)
+    assert made, "the background path was not taken"
+    assert _record(tmp_path / "background") == _record(tmp_path / "inline")

@@ -28,7 +28,7 @@ MAX_FUNCTION_LINES = 100
 GENERATED = {"formulas.py"}
 COMPILED_KERNELS = {"kernels/numba_fast.py", "soft/kernel.py"}
 LONG_BY_REASON = {"kernels/numba_fast.py"}  # see the module docstring
-MAX_NUMBA_FAST_LINES = 850  # the exempt module's own limit (820 lines + some room; see the test)
+MAX_NUMBA_FAST_LINES = 900  # the exempt module's own limit (880 lines + some room; see the test)
 
 
 def _sources():
@@ -46,9 +46,9 @@ def test_no_module_over_600_lines():
 
 def test_the_compiled_kernels_module_stays_under_its_own_limit():
     """numba_fast.py is exempt from 600 lines but not unbounded: 697 lines when the limit was set at 750 (issue 27
-    re-wrote its frictional law in place instead of beside a copy), 819 when it was raised to 850 for the
-    two-chunk segment (the frictionless pair loop, the kick and the drift became inlined loops over a range
-    that the serial and the chunked kernels both call: no law was copied). Defect caught: a kernel variant
+    re-wrote its frictional law in place instead of beside a copy), 879 when it was raised to 900 for the
+    two-chunk segment (both pair loops, the kick and the drift became inlined loops over a range that the
+    serial and the chunked kernels both call: no law was copied). Defect caught: a kernel variant
     added beside the one it varies, the contact law copied again."""
     lines = len((PACKAGE / "kernels" / "numba_fast.py").read_text(encoding="utf-8").splitlines())
     assert lines <= MAX_NUMBA_FAST_LINES, f"kernels/numba_fast.py has {lines} lines: change a kernel, do not copy it"

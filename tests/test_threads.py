@@ -62,6 +62,28 @@ def test_chunked_forces_equal_the_reference(seed, n, periodic, damped):
         assert stats[k] == pytest.approx(ref["stats"][k], rel=REL, abs=1e-300)
 
 
+@settings(max_examples=60, **DETERMINISTIC)
+@given(seed=st.integers(0, 2**31 - 1), n=st.integers(2, 80), periodic=st.booleans(), damped=st.booleans())
+def test_chunked_frictional_forces_equal_the_reference(seed, n, periodic, damped):
+    """Forces, torques / r, the pairs' and the walls' new springs and the stats, disks in random order."""
+    s = random_scene(seed, n, periodic, True, damped)
+    s["pairs"] = _sorted(s["pairs"])
+    ref = call_kernel(numpy_ref, s)
+    start = numba_fast.chunk_split(s["pairs"], n)
+    assert start >= 0
+    force, springs, wall_springs, stats = numba_fast._frictional_chunked(
+        s["pos"], s["vel"], s["dq"], s["radii"], s["masses"], s["pairs"], s["springs"], s["wall_springs"],
+        s["params"], start, np.empty(start, np.int64), np.empty((start, 3)))
+    scale = max(float(np.abs(ref["force"]).max()), 1e-300)
+    assert float(np.abs(force - ref["force"]).max()) <= REL * scale
+    zscale = max(np.abs(ref["springs"]).max(initial=0), np.abs(ref["wall_springs"]).max(initial=0), 1e-300)
+    assert float(np.abs(springs - ref["springs"]).max(initial=0)) <= REL * zscale
+    assert float(np.abs(wall_springs - ref["wall_springs"]).max(initial=0)) <= REL * zscale
+    assert stats[2] == ref["stats"][2], "number of contacts"
+    for k in (0, 1, 3):
+        assert stats[k] == pytest.approx(ref["stats"][k], rel=REL, abs=1e-300)
+
+
 @pytest.mark.parametrize("boundary", ["circle", "periodic", "box"])
 def test_chunked_forces_in_every_boundary(boundary):
     """A dense static scene of each boundary (the box's flat walls and corners included), disks in the
@@ -130,15 +152,17 @@ class _nothing:
         return False
 
 
-def test_a_chunked_relaxation_is_the_same_on_one_and_two_threads(monkeypatch):
-    """The bits depend on the chunks, not on the threads: the same steps and positions (numba's count is
-    set in this thread; on a 1-core machine both runs use one thread and the test still checks the
-    chunked path against itself)."""
-    p = near_static_start(300, seed=4)
+@pytest.mark.parametrize("mu", [0.0, 0.5])
+def test_a_chunked_relaxation_is_the_same_on_one_and_two_threads(mu, monkeypatch):
+    """The bits depend on the chunks, not on the threads: the same steps, positions and springs (on a
+    1-core machine both runs use one thread and the test still checks the chunked path against itself)."""
+    p = near_static_start(300, seed=4, mu=mu)
     a, ra = _relax_chunked(p, 1, monkeypatch)
     b, rb = _relax_chunked(p, 2, monkeypatch)
-    assert ra.steps == rb.steps
+    assert ra.converged and ra.steps == rb.steps
     assert np.array_equal(a.positions, b.positions)
+    if mu:
+        assert np.array_equal(a.spins, b.spins) and np.array_equal(a.spring_vectors, b.spring_vectors)
 
 
 def test_a_chunked_relaxation_meets_the_stopping_rule_by_the_reference_forces(monkeypatch):
@@ -155,13 +179,13 @@ def test_a_chunked_relaxation_meets_the_stopping_rule_by_the_reference_forces(mo
 
 @pytest.mark.parametrize("mu", [0.0, 0.5])
 def test_the_chunks_are_asked_for_from_threads_min_n_and_only_frictionless(mu, monkeypatch):
-    """The driver's choice (jamkit.relax.fire._start): two chunks for frictionless packings from
-    THREADS_MIN_N disks, the serial segment below it and for every frictional one."""
+    """The driver's choice (jamkit.relax.fire._start): two chunks from THREADS_MIN_N disks, the serial
+    segment below it."""
     from jamkit.relax import fire as fire_mod
     from jamkit.system import System
 
     p = near_static_start(100, seed=5, mu=mu)
-    for limit, want in ((101, 1), (100, 2 if mu == 0 else 1)):
+    for limit, want in ((101, 1), (100, 2)):
         monkeypatch.setattr(C, "THREADS_MIN_N", limit)
         run = fire_mod._start(p, System.for_relaxation(p, "numba"), 1e-6, 100, None, True, True)
         assert run.control.chunks == want
@@ -194,3 +218,13 @@ def test_threads_follow_what_runs_beside():
     release.set()
     t.join()
     assert threads.segment_threads() == full
+
+
+def test_the_workqueue_layer_serialises_chunked_segments(monkeypatch):
+    """numba's workqueue layer aborts the process when two threads launch parallel regions at once: there the
+    chunked segments take a lock; tbb and omp need none."""
+    monkeypatch.setattr(threads, "_layer", lambda: "workqueue")
+    guard = threads.layer_guard()
+    assert guard is threads.layer_guard() and hasattr(guard, "acquire")
+    monkeypatch.setattr(threads, "_layer", lambda: "omp")
+    assert not hasattr(threads.layer_guard(), "acquire")

@@ -5,8 +5,8 @@ frictionless and frictional kernels) and the stopping rule (:func:`stop_test`).
 
 Held equal to the reference by tests (forces and torques to 1e-12 relative). Loops accumulate in pair
 order, so results are deterministic; they differ from the reference's bincount sums only by round-off.
-From ``THREADS_MIN_N`` frictionless disks FIRE's segment runs in two chunks of disks on numba's threads
-(:func:`chunk_split`, ``_frictionless_chunked``, ``_kick_chunked``, ``_mix_drift_chunked``: the same inlined
+From ``THREADS_MIN_N`` disks FIRE's segment runs in two chunks of disks on numba's threads (:func:`chunk_split`,
+``_frictionless_chunked``, ``_frictional_chunked``, ``_kick_chunked``, ``_mix_drift_chunked``: the same inlined
 loops over a chunk's disks and pairs); its bits depend on the chunks, never on the thread count.
 The entry points called from Python are compiled with ``nogil=True``: a second Python thread can run a
 relaxation at the same time (tests/test_kernels.py).
@@ -392,13 +392,9 @@ def _walls_frictional(force, new_wall, pos, vel, dq, inv_r, radii, masses, wall_
                   True, a, b, ncont, umax, k0, k1)
 
 
-@njit(cache=True, nogil=True, fastmath=_CONTRACT)
-def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, params):
-    n = pos.shape[0]
-    force = np.zeros((n, 3))
-    inv_r = 1.0 / radii
-    new_springs = np.zeros_like(springs)
-    new_wall = np.zeros_like(wall_springs)
+@njit(cache=True, inline="always", fastmath=_CONTRACT)
+def _frictional_pairs(force, new_springs, pos, vel, dq, inv_r, radii, masses, pairs, springs, params, lo, hi,
+                      cross, split, cross_j, cross_f):
     kn = params[P_KN]
     ks = params[P_KS]
     inv_ks = 1.0 / ks if ks > 0.0 else 0.0
@@ -406,12 +402,12 @@ def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, param
     xin = params[P_XIN]
     xit = params[P_XIT]
     damped = xin > 0.0 or xit > 0.0
-    kind = params[P_KIND]
-    periodic = kind == KIND_PERIODIC
+    periodic = params[P_KIND] == KIND_PERIODIC
     side = params[P_SIZE]
     # Speed notes as in _frictionless: per-i partial sums in registers, one division for the normal;
     # the i side of a pair (its dq and spin increment) is loaded once per i; 1/r is computed once per
-    # disk, and torques are accumulated directly as tau / r in the force's third column.
+    # disk, and torques are accumulated directly as tau / r in the force's third column. Pairs lo .. hi - 1;
+    # `cross` and split as in _frictionless_pairs (cross_f's columns: F_x, F_y, tau / r of disk j).
     usq = 0.0
     zsq = 0.0
     usum = 0.0
@@ -427,7 +423,8 @@ def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, param
     dqix = 0.0
     dqiy = 0.0
     wi = 0.0
-    for p in range(pairs.shape[0]):
+    ncross = 0
+    for p in range(lo, hi):
         i = pairs[p, 0]
         j = pairs[p, 1]
         if i != cur:
@@ -486,10 +483,17 @@ def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, param
         fiy = -fn * ny + fts * ty
         fix_acc += fix
         fiy_acc += fiy
-        force[j, 0] -= fix
-        force[j, 1] -= fiy
         ti_acc += ai * fts  # torques a (n x f_t t) = a f_t on both disks
-        force[j, 2] += aj * fts * inv_r[j]
+        if cross and j >= split:
+            cross_j[ncross] = j
+            cross_f[ncross, 0] = -fix
+            cross_f[ncross, 1] = -fiy
+            cross_f[ncross, 2] = aj * fts * inv_r[j]
+            ncross += 1
+        else:
+            force[j, 0] -= fix
+            force[j, 1] -= fiy
+            force[j, 2] += aj * fts * inv_r[j]
         usq += u * u
         zsq += zs * zs
         usum += u
@@ -500,14 +504,30 @@ def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, param
         force[cur, 0] += fix_acc
         force[cur, 1] += fiy_acc
         force[cur, 2] += ti_acc * inv_r[cur]
-    energy = 0.5 * kn * usq + 0.5 * ks * zsq
-    fsum = kn * usum
+    return usq, zsq, usum, ncont, umax, ncross
+
+
+@njit(cache=True, nogil=True, fastmath=_CONTRACT)
+def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, params):
+    n = pos.shape[0]
+    force = np.zeros((n, 3))
+    inv_r = 1.0 / radii
+    new_springs = np.zeros_like(springs)
+    new_wall = np.zeros_like(wall_springs)
+    nothing = np.zeros(0, dtype=np.int64)
+    usq, zsq, usum, ncont, umax, _ = _frictional_pairs(force, new_springs, pos, vel, dq, inv_r, radii, masses,
+                                                       pairs, springs, params, 0, pairs.shape[0], False, n,
+                                                       nothing, force)
+    energy = 0.5 * params[P_KN] * usq + 0.5 * params[P_KS] * zsq
+    fsum = params[P_KN] * usum
+    kind = params[P_KIND]
     if kind != KIND_PERIODIC:
         # The circle's sums continue the pairs', a box's start from zero and are added once (the orders of
         # the kernel's first version, kept bit for bit).
         circle = kind == KIND_CIRCLE
+        xin, xit = params[P_XIN], params[P_XIT]
         e, f, ncont, umax = _walls_frictional(force, new_wall, pos, vel, dq, inv_r, radii, masses, wall_springs,
-                                              params, xin, xit, damped, energy if circle else 0.0,
+                                              params, xin, xit, xin > 0.0 or xit > 0.0, energy if circle else 0.0,
                                               fsum if circle else 0.0, ncont, umax, 0, n)
         if circle:
             energy = e
@@ -517,6 +537,43 @@ def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, param
             fsum += f
     # A tuple of floats: cheaper to unpack in the Python loop than a small array.
     return force, new_springs, new_wall, (energy, fsum, float(ncont), umax)
+
+
+@njit(cache=True, nogil=True, parallel=True, fastmath=_CONTRACT)
+def _frictional_chunked(pos, vel, dq, radii, masses, pairs, springs, wall_springs, params, start, cross_j, cross_f):
+    # _frictional in the two chunks of _frictionless_chunked (each chunk's walls continue its pairs' sums;
+    # chunk 0's sums, then chunk 1's): the springs of a pair are written by the chunk that owns its i.
+    n = pos.shape[0]
+    half = n // 2
+    force = np.empty((n, 3))
+    inv_r = 1.0 / radii
+    new_springs = np.zeros_like(springs)
+    new_wall = np.zeros_like(wall_springs)
+    sums = np.zeros((2, 5))
+    xin, xit = params[P_XIN], params[P_XIT]
+    for c in prange(2):
+        k0 = 0 if c == 0 else half
+        k1 = half if c == 0 else n
+        force[k0:k1] = 0.0
+        usq, zsq, usum, ncont, umax, ncross = _frictional_pairs(force, new_springs, pos, vel, dq, inv_r, radii,
+                                                                masses, pairs, springs, params,
+                                                                0 if c == 0 else start,
+                                                                start if c == 0 else pairs.shape[0], c == 0,
+                                                                half, cross_j, cross_f)
+        e = 0.5 * params[P_KN] * usq + 0.5 * params[P_KS] * zsq
+        f = params[P_KN] * usum
+        if params[P_KIND] != KIND_PERIODIC:
+            e, f, ncont, umax = _walls_frictional(force, new_wall, pos, vel, dq, inv_r, radii, masses,
+                                                  wall_springs, params, xin, xit, xin > 0.0 or xit > 0.0, e, f,
+                                                  ncont, umax, k0, k1)
+        sums[c, 0], sums[c, 1], sums[c, 2], sums[c, 3], sums[c, 4] = e, f, ncont, umax, ncross
+    for q in range(int(sums[0, 4])):
+        j = cross_j[q]
+        force[j, 0] += cross_f[q, 0]
+        force[j, 1] += cross_f[q, 1]
+        force[j, 2] += cross_f[q, 2]
+    return force, new_springs, new_wall, (sums[0, 0] + sums[1, 0], sums[0, 1] + sums[1, 1],
+                                          sums[0, 2] + sums[1, 2], max(sums[0, 3], sums[1, 3]))
 
 
 def frictional_forces(pos, vel, dq, radii, masses, pairs, springs, wall_springs, params):
@@ -704,7 +761,7 @@ def fire_segment(pos, vel, dq, disp, inv_mass, radii, masses, pairs, params, spr
 
     The compiled twin of :func:`jamkit.kernels.numpy_ref.fire_segment` (the arguments, the events and the
     control vectors are described there and in :mod:`jamkit.kernels.layout`), over this module's kick,
-    mix-drift and force kernels; bit for bit with ``ictl[I_CHUNKS]`` = 1. With 2 (frictionless) the kick,
+    mix-drift and force kernels; bit for bit with ``ictl[I_CHUNKS]`` = 1. With 2 the kick,
     the drift and the forces run per chunk of disks on numba's threads: the same steps to round-off."""
     dt = ctl[C_DT]
     alpha = ctl[C_ALPHA]
@@ -713,12 +770,12 @@ def fire_segment(pos, vel, dq, disp, inv_mass, radii, masses, pairs, params, spr
     npos = ictl[I_NPOS]
     entry = ictl[I_ENTRY]
     energy, fsum, ncont, umax = stats
-    # Two chunks of disks on numba's threads (I_CHUNKS = 2, frictionless; the driver asks for them from
-    # constants.THREADS_MIN_N): the kick and drift per chunk, the forces by _frictionless_chunked.
-    start = chunk_split(pairs, pos.shape[0]) if ictl[I_CHUNKS] > 1 and not frictional else -1
+    # Two chunks of disks on numba's threads (I_CHUNKS = 2; the driver asks for them from
+    # constants.THREADS_MIN_N): the kick and drift per chunk, the forces by the chunked kernels.
+    start = chunk_split(pairs, pos.shape[0]) if ictl[I_CHUNKS] > 1 else -1
     chunked = start >= 0
     cross_j = np.empty(max(start, 0), dtype=np.int64)
-    cross_f = np.empty((max(start, 0), 2))
+    cross_f = np.empty((max(start, 0), vel.shape[1]))
     code = STOP
     while True:
         if entry == ENTRY_AFTER_FORCES:  # the driver rebuilt the list and computed the forces: judge them
@@ -796,7 +853,10 @@ def fire_segment(pos, vel, dq, disp, inv_mass, radii, masses, pairs, params, spr
         if dmax2 > ctl[C_REBUILD_D2]:
             code = REBUILD
             break
-        if frictional:
+        if frictional and chunked:
+            force, springs, wall_springs, st = _frictional_chunked(pos, vel, dq, radii, masses, pairs, springs,
+                                                                   wall_springs, params, start, cross_j, cross_f)
+        elif frictional:
             # dq is consumed here and rewritten by the next drift before it is read again, so it is not
             # zeroed per step; the driver zeroes it once when the loop hands the system back.
             force, springs, wall_springs, st = _frictional(pos, vel, dq, radii, masses, pairs, springs,

@@ -12,14 +12,17 @@ every step: an oversubscribed two-chunk kernel measured 1.5-144x slower than the
 from __future__ import annotations
 
 import contextlib
+import functools
 import threading
 from collections.abc import Iterator
 
 import numba
+import numpy as np
 
-__all__ = ["beside", "one_thread", "segment_threads", "use_segment_threads"]
+__all__ = ["beside", "layer_guard", "one_thread", "segment_threads", "use_segment_threads"]
 
 _lock = threading.Lock()
+_workqueue_lock = threading.Lock()
 _beside = 0  # computations running on other threads of this process (inside beside())
 _local = threading.local()  # .one: this thread runs its relaxations on one numba thread
 
@@ -66,3 +69,23 @@ def use_segment_threads() -> int:
     if numba.get_num_threads() != n:
         numba.set_num_threads(n)
     return n
+
+
+@numba.njit(cache=True, parallel=True)
+def _touch(x):
+    # The smallest parallel region: numba loads its threading layer at the first one.
+    for i in numba.prange(x.shape[0]):
+        x[i] = i
+
+
+@functools.cache
+def _layer() -> str:
+    _touch(np.zeros(2))
+    return numba.threading_layer()
+
+
+def layer_guard():
+    """A lock to hold around a chunked segment where numba's threading layer is ``workqueue``, which
+    aborts the process when two threads launch parallel regions at once (tbb and omp are thread-safe:
+    there, a context that does nothing)."""
+    return _workqueue_lock if _layer() == "workqueue" else contextlib.nullcontext()

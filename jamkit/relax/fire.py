@@ -18,6 +18,7 @@ control vectors through :class:`FireControl`, slot by name.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -27,7 +28,7 @@ import numpy as np
 from .. import constants as C
 from ..kernels import KernelStats, numpy_ref
 from ..kernels import layout as L
-from ..kernels.threads import use_segment_threads
+from ..kernels.threads import layer_guard, use_segment_threads
 from ..newton import newton_finish
 from ..packing import Packing
 from ..system import System
@@ -178,7 +179,7 @@ def _start(p: Packing, s: System, tol: float, max_steps: int, dt_max, check_dt: 
                       energy_limit=guard.limit, overlap_limit=guard.u_limit, rebuild_d2=(0.5 * s.skin) ** 2,
                       max_steps=max_steps, next_newton=max_steps + 1 if spacing is None else spacing,
                       pending=limit.pending, variant=variant)
-    ctl.chunks = 2 if (p.n >= C.THREADS_MIN_N and not p.law.frictional) else 1
+    ctl.chunks = 2 if p.n >= C.THREADS_MIN_N else 1
     return _FireRun(limit, guard, spacing, criterion, ctl, force, stats)
 
 
@@ -210,11 +211,14 @@ def fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool,
     wall_springs = np.ascontiguousarray(s.wall_springs) if s.frictional else np.zeros((0, 2))
     n_newton, reason = 0, "max_steps"
     while True:
+        guard_layer = contextlib.nullcontext()
         if ctl.chunks > 1:  # the chunks' threads: all, or one while another relaxation runs beside this one
             use_segment_threads()
-        code, force, springs, wall_springs, st = segment(
-            s.pos, s.vel, s.dq, s.disp, s.inv_mass, s.radii, s.masses, s.pairs, s.params, springs,
-            wall_springs, s.frictional, s.use_vel, force, tuple(stats), ctl.ctl, ctl.ictl, ctl.carry)
+            guard_layer = layer_guard()
+        with guard_layer:
+            code, force, springs, wall_springs, st = segment(
+                s.pos, s.vel, s.dq, s.disp, s.inv_mass, s.radii, s.masses, s.pairs, s.params, springs,
+                wall_springs, s.frictional, s.use_vel, force, tuple(stats), ctl.ctl, ctl.ictl, ctl.carry)
         stats = KernelStats._make(st)
         if s.frictional:
             s.springs, s.wall_springs = springs, wall_springs
