@@ -193,7 +193,8 @@ def test_the_chunks_are_asked_for_from_threads_min_n_and_only_frictionless(mu, m
 
 def test_threads_follow_what_runs_beside():
     """one_thread() in this thread only; beside() makes every thread's chunked segments use one thread."""
-    full = numba.config.NUMBA_NUM_THREADS
+    full = threads.segment_threads()
+    assert 1 <= full <= numba.config.NUMBA_NUM_THREADS
     assert threads.segment_threads() == full
     with threads.one_thread():
         assert threads.segment_threads() == 1
@@ -228,3 +229,10 @@ def test_the_workqueue_layer_serialises_chunked_segments(monkeypatch):
     assert guard is threads.layer_guard() and hasattr(guard, "acquire")
     monkeypatch.setattr(threads, "_layer", lambda: "omp")
     assert not hasattr(threads.layer_guard(), "acquire")
+
+
+def test_no_more_threads_than_usable_cores(monkeypatch):
+    """numba counts the machine's cores; a process confined to one (taskset, a container's cpuset) must
+    not start two threads on it."""
+    monkeypatch.setattr(threads, "_usable_cores", lambda: 1)
+    assert threads.segment_threads() == 1

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import os
 import threading
 from collections.abc import Iterator
 
@@ -53,13 +54,21 @@ def beside() -> Iterator[None]:
             _beside -= 1
 
 
+@functools.cache
+def _usable_cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
 def segment_threads() -> int:
     """The numba threads a chunked segment started now in this thread may use: 1 inside
     :func:`one_thread` or while a :func:`beside` block runs anywhere in the process, else all of them
-    (``NUMBA_NUM_THREADS``, the usable cores by default)."""
+    (``NUMBA_NUM_THREADS``, at most the cores this process may run on: numba counts the machine's)."""
     if getattr(_local, "one", False) or _beside > 0:
         return 1
-    return numba.config.NUMBA_NUM_THREADS
+    return max(1, min(numba.config.NUMBA_NUM_THREADS, _usable_cores()))
 
 
 def use_segment_threads() -> int:
