@@ -58,6 +58,7 @@ only when a function needs them), about half of what it loaded before
 
 import importlib as _importlib
 import pkgutil as _pkgutil
+from typing import TYPE_CHECKING as _TYPE_CHECKING
 
 from ._version import __version__ as __version__
 from .boundary import CircularWall, PeriodicBox
@@ -79,6 +80,23 @@ _LAZY_EXPORTS = {
     "space": ("Space",),
 }
 _LAZY = {name: module for module, names in _LAZY_EXPORTS.items() for name in names}
+
+if _TYPE_CHECKING:  # type checkers see the lazy names' own types (to them a PEP 562 name is Any)
+    from .bodies import (
+        Arbiter,
+        Body,
+        Circle,
+        Poly,
+        Segment,
+        SpaceDebugColor,
+        Vec2d,
+        moment_for_circle,
+        moment_for_segment,
+    )
+    from .io import load_packing, save_packing
+    from .protocols import CompressionState, JammingPoint, compress, find_jamming_point
+    from .scenarios import bidisperse_radii, random_loose_packing, random_overlapping_packing
+    from .space import Space
 
 __all__ = [
     # engine
