@@ -68,6 +68,9 @@ def ratio_eq31(d):
 
 NEAR = ("low near jamming for the reasons of Eq. 29 (Fig. 7 prints its factors: branch vs wall pressure, "
         "K_U Delta rho_V vs <U>, Eq. 20 vs measured <D^2>/<r^2>); Eq. 31 takes the paper's K_U and rho_VC")
+#: Where a run's ratio near jamming comes out above 1 (smoke size, one seed: mu = 10), "low" would be wrong.
+NEAR_ABOVE = ("above 1 here: near jamming P* is steep in Delta rho_V, and Eq. 31 takes the paper's "
+              "frictionless K_U and rho_VC for every mu")
 FAR = ("Eq. 31 takes the frictionless K_U = 0.345 and rho_VC = 0.831 for every mu, and <U> of large mu is "
        "a little lower far from jamming (Fig. 9)")
 rows, low, high = [], [], []
@@ -76,7 +79,7 @@ for mu, rs in runs.items():
     low.append(float(np.mean(r01)))
     high.append(float(np.mean(r04)))
     rows += [Row(f"mu = {mu:g}: P* DEM at Delta rho_V = 0.1", per_seed(rs, lambda r1: at(*curve(r1, "p_star"), 0.1))),
-             Row(f"mu = {mu:g}: Eq. 31 / DEM at 0.1", r01, 1.0, cause=NEAR),
+             Row(f"mu = {mu:g}: Eq. 31 / DEM at 0.1", r01, 1.0, cause=NEAR if np.mean(r01) < 1 else NEAR_ABOVE),
              Row(f"mu = {mu:g}: P* DEM at Delta rho_V = 0.4", per_seed(rs, lambda r1: at(*curve(r1, "p_star"), 0.4))),
              Row(f"mu = {mu:g}: Eq. 31 / DEM at 0.4", r04, 1.0, cause=FAR)]
 rows += [Row("Eq. 31 / DEM at 0.1, range over mu", min(low), None, f"to {max(low):.3f}"),
