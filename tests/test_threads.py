@@ -236,3 +236,17 @@ def test_no_more_threads_than_usable_cores(monkeypatch):
     not start two threads on it."""
     monkeypatch.setattr(threads, "_usable_cores", lambda: 1)
     assert threads.segment_threads() == 1
+
+
+def test_a_run_directory_is_byte_identical_on_one_and_two_threads(tmp_path, monkeypatch):
+    """Issue 27's check, on the files: a compression run whose every relaxation is chunked (THREADS_MIN_N
+    lowered to 0) writes the same states.csv and packing digests with numba on 1 thread as on 2."""
+    from jamkit.runs import RunParams, run_compression
+
+    monkeypatch.setattr(C, "THREADS_MIN_N", 0)
+    par = RunParams(n=40, seed=1, rho_start=0.74, rho_end=0.84, d_rho=0.02, refine_jamming=False)
+    with threads.one_thread():
+        run_compression(tmp_path / "one", par)
+    run_compression(tmp_path / "two", par)
+    for name in ("states.csv", "packings/SHA256SUMS"):
+        assert (tmp_path / "one" / name).read_bytes() == (tmp_path / "two" / name).read_bytes(), name
