@@ -72,6 +72,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 #: Tests that guard the physics directly, run first so that pytest -x stops early.
 PHYSICS_FIRST = (
+    "tests/test_cells.py",  # the pair list: a pair it misses crashes the physics tests below before they assert
     "tests/test_physics_friction.py",
     "tests/test_physics_objectivity.py",
     "tests/test_exact_cases.py",
