@@ -181,8 +181,8 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=7)
     a = ap.parse_args()
     info = _machine.print_machine()
-    print(f"medians of {a.repeats}; the machine is shared with 5 other engineers this session: bandwidths and "
-          f"times move with their load, compare ratios from this one run", flush=True)
+    print(f"medians of {a.repeats}; bandwidths and times move with the machine's other load (its load average "
+          f"above): compare ratios from this one run", flush=True)
     bw = bandwidths(a.mb, a.repeats)
     print()
     print(f"{'streaming (GB/s, read + write)':<34} {'numpy copy':>10} {'numba copy':>10} {'numba read':>10}")

@@ -200,8 +200,8 @@ def main() -> None:
     if a.smoke:
         a.sizes, a.states, a.grid = [200], 2, 4
     info = _machine.print_machine()
-    print(f"0.1 % shrinks from rho_V {scale.RHO_V}, mu = 0, circle, default FIRE to tol 1e-6; the machine is "
-          f"shared with 5 other engineers this session, so times are indicative, step counts exact", flush=True)
+    print(f"0.1 % shrinks from rho_V {scale.RHO_V}, mu = 0, circle, default FIRE to tol 1e-6; times move with "
+          f"the machine's other load (its load average above), step counts are exact", flush=True)
     jamkit.relax(scale_container(scale.start_packing(a.sizes[0], 0.0, 0), scale.SHRINK), max_steps=20,
                  on_limit="flag")  # load the compiled kernels first
     rows = []
