@@ -192,7 +192,8 @@ def test_the_chunks_are_asked_for_from_threads_min_n_and_only_frictionless(mu, m
 
 
 def test_threads_follow_what_runs_beside():
-    """one_thread() in this thread only; beside() makes every thread's chunked segments use one thread."""
+    """one_thread() in this thread only; beside() makes every thread's chunked segments use one thread, its
+    own until the caller waits for it."""
     full = threads.segment_threads()
     assert 1 <= full <= numba.config.NUMBA_NUM_THREADS
     assert threads.segment_threads() == full
@@ -204,20 +205,26 @@ def test_threads_follow_what_runs_beside():
         t.join()
         assert seen == [full]
     assert threads.segment_threads() == full
-    inside = threading.Event()
-    release = threading.Event()
+    inside, looked, release = threading.Event(), threading.Event(), threading.Event()
+    job_saw = []
 
     def job():
         with threads.beside():
+            job_saw.append(threads.segment_threads())  # the caller still computes: one thread
             inside.set()
-            release.wait(10)
+            looked.wait(10)
+            job_saw.append(threads.segment_threads())  # the caller waits for it: all of them
+            release.set()
 
     t = threading.Thread(target=job)
     t.start()
     inside.wait(10)
-    assert threads.segment_threads() == 1
-    release.set()
+    assert threads.segment_threads() == 1  # the caller's own while the job runs
+    with threads.waiting():
+        looked.set()
+        release.wait(10)
     t.join()
+    assert job_saw == [1, full]
     assert threads.segment_threads() == full
 
 
@@ -250,3 +257,21 @@ def test_a_run_directory_is_byte_identical_on_one_and_two_threads(tmp_path, monk
     run_compression(tmp_path / "two", par)
     for name in ("states.csv", "packings/SHA256SUMS"):
         assert (tmp_path / "one" / name).read_bytes() == (tmp_path / "two" / name).read_bytes(), name
+
+
+@pytest.mark.parametrize("mu", [0.0, 0.5])
+def test_a_segment_that_yields_resumes_the_same_trajectory(mu, monkeypatch):
+    """A chunked segment hands the run back every THREADS_YIELD_STEPS steps and the driver re-enters it at
+    the next step's kick: the same steps, positions and springs as without the pauses (here every 7
+    steps, so a relaxation of a few hundred steps pauses dozens of times)."""
+    monkeypatch.setattr(C, "THREADS_MIN_N", 0)
+    p = near_static_start(300, seed=4, mu=mu)
+    out = {}
+    for every in (0, 7):
+        monkeypatch.setattr(C, "THREADS_YIELD_STEPS", every)
+        out[every] = jamkit.relax(p)
+    (a, ra), (b, rb) = out[0], out[7]
+    assert ra.converged and ra.steps == rb.steps and ra.steps > 50
+    assert np.array_equal(a.positions, b.positions)
+    if mu:
+        assert np.array_equal(a.spring_vectors, b.spring_vectors)

@@ -3,10 +3,10 @@
 The chunks decide the bits, the threads only the speed: a relaxation gives the same result on 1 thread as
 on 2 (tests/test_threads.py). So the count can follow the machine: all of numba's threads when the
 relaxation runs alone, one while another computation of this process runs beside it (a background job,
-:class:`jamkit.runs.background.Background`) and in an ensemble's worker (several worker processes
-already share the cores). Two parallel regions that compete for the same cores wait for each other at
-every step: an oversubscribed two-chunk kernel measured 1.5-144x slower than the serial one
-(benchmarks/README.md, issue 27).
+:class:`jamkit.runs.background.Background`; the job itself gets all of them once its caller only waits
+for it) and in an ensemble's worker (several worker processes already share the cores). Two parallel
+regions that compete for the same cores wait for each other at every step: an oversubscribed two-chunk
+kernel measured 1.5-144x slower than the serial one (benchmarks/README.md, issue 27).
 """
 
 from __future__ import annotations
@@ -20,12 +20,13 @@ from collections.abc import Iterator
 import numba
 import numpy as np
 
-__all__ = ["beside", "layer_guard", "one_thread", "segment_threads", "use_segment_threads"]
+__all__ = ["beside", "layer_guard", "one_thread", "segment_threads", "use_segment_threads", "waiting"]
 
 _lock = threading.Lock()
 _workqueue_lock = threading.Lock()
 _beside = 0  # computations running on other threads of this process (inside beside())
-_local = threading.local()  # .one: this thread runs its relaxations on one numba thread
+_waiting = 0  # callers blocked until such a computation is done (inside waiting())
+_local = threading.local()  # .one: one numba thread here; .job: this thread runs a beside() block
 
 
 @contextlib.contextmanager
@@ -41,17 +42,32 @@ def one_thread() -> Iterator[None]:
 
 @contextlib.contextmanager
 def beside() -> Iterator[None]:
-    """The block runs beside the caller's work (on its own thread): its relaxations use one numba thread,
-    and so do every other thread's while it runs."""
+    """The block runs beside the caller's work (on its own thread): while it runs, every other thread's
+    relaxations use one numba thread, and so do its own until a caller waits for it (:func:`waiting`)."""
     global _beside
     with _lock:
         _beside += 1
+    _local.job = True
     try:
-        with one_thread():
-            yield
+        yield
     finally:
+        _local.job = False
         with _lock:
             _beside -= 1
+
+
+@contextlib.contextmanager
+def waiting() -> Iterator[None]:
+    """The caller blocks until a :func:`beside` block ends (``Background.result``): meanwhile that
+    block's relaxations may use every thread, since nothing else computes."""
+    global _waiting
+    with _lock:
+        _waiting += 1
+    try:
+        yield
+    finally:
+        with _lock:
+            _waiting -= 1
 
 
 @functools.cache
@@ -64,9 +80,15 @@ def _usable_cores() -> int:
 
 def segment_threads() -> int:
     """The numba threads a chunked segment started now in this thread may use: 1 inside
-    :func:`one_thread` or while a :func:`beside` block runs anywhere in the process, else all of them
-    (``NUMBA_NUM_THREADS``, at most the cores this process may run on: numba counts the machine's)."""
-    if getattr(_local, "one", False) or _beside > 0:
+    :func:`one_thread`; in a :func:`beside` block 1 until a caller waits for it; elsewhere 1 while such a
+    block runs; else all of them (``NUMBA_NUM_THREADS``, at most the cores this process may run on:
+    numba counts the machine's)."""
+    if getattr(_local, "one", False):
+        return 1
+    if getattr(_local, "job", False):
+        if _waiting == 0:
+            return 1
+    elif _beside > 0:
         return 1
     return max(1, min(numba.config.NUMBA_NUM_THREADS, _usable_cores()))
 

@@ -16,7 +16,7 @@ import time
 from collections.abc import Callable
 from typing import Generic, TypeVar
 
-from ..kernels.threads import beside
+from ..kernels.threads import beside, waiting
 
 __all__ = ["Background", "use_background"]
 
@@ -51,7 +51,7 @@ class Background(Generic[T]):
     def _work(self, fn: Callable[[], T]) -> None:
         t = time.perf_counter()
         try:
-            with beside():  # one numba thread here and in the caller's chunked relaxations meanwhile
+            with beside():  # one numba thread here and in the caller's relaxations, until it waits
                 self._value = fn()
         except BaseException as exc:  # handed to the caller by result()
             self._error = exc
@@ -63,7 +63,8 @@ class Background(Generic[T]):
 
     def result(self) -> T:
         """``fn``'s value, after waiting for it; re-raises its exception here."""
-        self._thread.join()
+        with waiting():  # the caller computes nothing meanwhile: the job may use every numba thread
+            self._thread.join()
         if self._error is not None:
             raise self._error
         return self._value  # type: ignore[return-value]
