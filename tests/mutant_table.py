@@ -147,10 +147,10 @@ MUTANTS: tuple[Mutant, ...] = (
            "loop zeroes them)", (
         Edit(NB, "            vel[:] = 0.0\n", "            vel[:] = 1.0 * vel\n"),
     )),
-    Mutant("chunk_cross_terms", "the two-chunk force kernel drops the x component of the forces that chunk 0 "
+    Mutant("chunk_cross_terms", "the two-chunk force kernels drop the x component of the forces that chunk 0 "
            "leaves for chunk 1's disks (the pairs that cross the split)", (
-        Edit(NB, "        force[cross_j[q], 0] += cross_f[q, 0]\n",
-             "        force[cross_j[q], 0] += 0.0 * cross_f[q, 0]\n"),
+        Edit(NB, "            force[cross_j[q], col] += cross_f[q, col]\n",
+             "            force[cross_j[q], col] += (col > 0) * cross_f[q, col]\n"),
     )),
     Mutant("reorder_spring_sign", "a spring whose pair swaps order under a renumbering keeps its zeta (it must "
            "flip: zeta is j's surface relative to i's)", (

@@ -241,7 +241,7 @@ def test_the_workqueue_layer_serialises_chunked_segments(monkeypatch):
 def test_no_more_threads_than_usable_cores(monkeypatch):
     """numba counts the machine's cores; a process confined to one (taskset, a container's cpuset) must
     not start two threads on it."""
-    monkeypatch.setattr(threads, "_usable_cores", lambda: 1)
+    monkeypatch.setattr(threads, "usable_cores", lambda: 1)
     assert threads.segment_threads() == 1
 
 

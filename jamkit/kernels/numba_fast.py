@@ -286,6 +286,14 @@ def chunk_split(pairs, n):
     return start
 
 
+@njit(cache=True, inline="always")
+def _add_cross(force, cross_j, cross_f, count):
+    # The terms chunk 0 left for chunk 1's disks, in pair order, each row's columns in order (both kernels).
+    for q in range(count):
+        for col in range(force.shape[1]):
+            force[cross_j[q], col] += cross_f[q, col]
+
+
 @njit(cache=True, nogil=True, parallel=True)
 def _frictionless_chunked(pos, vel, has_vel, radii, masses, pairs, params, start, cross_j, cross_f):
     # _frictionless in two chunks on numba's threads (prange): chunk c owns disks c N/2 .. (c + 1) N/2 - 1 and
@@ -313,9 +321,7 @@ def _frictionless_chunked(pos, vel, has_vel, radii, masses, pairs, params, start
                                             0.0, False, False, 0.0, 0.0, ncont, umax, k0, k1)
         sums[c, 0], sums[c, 1], sums[c, 2], sums[c, 3] = usq, usum, ncont, umax
         sums[c, 4], sums[c, 5], sums[c, 6] = ncross, wsq, wsum
-    for q in range(int(sums[0, 4])):
-        force[cross_j[q], 0] += cross_f[q, 0]
-        force[cross_j[q], 1] += cross_f[q, 1]
+    _add_cross(force, cross_j, cross_f, int(sums[0, 4]))
     energy = 0.5 * params[P_KN] * (sums[0, 0] + sums[1, 0]) + 0.5 * params[P_KNW] * (sums[0, 5] + sums[1, 5])
     fsum = params[P_KN] * (sums[0, 1] + sums[1, 1]) + params[P_KNW] * (sums[0, 6] + sums[1, 6])
     return force, (energy, fsum, sums[0, 2] + sums[1, 2], max(sums[0, 3], sums[1, 3]))
@@ -569,11 +575,7 @@ def _frictional_chunked(pos, vel, dq, radii, masses, pairs, springs, wall_spring
                                                   wall_springs, params, xin, xit, xin > 0.0 or xit > 0.0, e, f,
                                                   ncont, umax, k0, k1)
         sums[c, 0], sums[c, 1], sums[c, 2], sums[c, 3], sums[c, 4] = e, f, ncont, umax, ncross
-    for q in range(int(sums[0, 4])):
-        j = cross_j[q]
-        force[j, 0] += cross_f[q, 0]
-        force[j, 1] += cross_f[q, 1]
-        force[j, 2] += cross_f[q, 2]
+    _add_cross(force, cross_j, cross_f, int(sums[0, 4]))
     return force, new_springs, new_wall, (sums[0, 0] + sums[1, 0], sums[0, 1] + sums[1, 1],
                                           sums[0, 2] + sums[1, 2], max(sums[0, 3], sums[1, 3]))
 

@@ -20,7 +20,8 @@ from collections.abc import Iterator
 import numba
 import numpy as np
 
-__all__ = ["beside", "layer_guard", "one_thread", "segment_threads", "use_segment_threads", "waiting"]
+__all__ = ["beside", "layer_guard", "one_thread", "segment_threads", "usable_cores", "use_segment_threads",
+           "waiting"]
 
 _lock = threading.Lock()
 _workqueue_lock = threading.Lock()
@@ -47,11 +48,12 @@ def beside() -> Iterator[None]:
     global _beside
     with _lock:
         _beside += 1
+    before = getattr(_local, "job", False)
     _local.job = True
     try:
         yield
     finally:
-        _local.job = False
+        _local.job = before
         with _lock:
             _beside -= 1
 
@@ -71,7 +73,8 @@ def waiting() -> Iterator[None]:
 
 
 @functools.cache
-def _usable_cores() -> int:
+def usable_cores() -> int:
+    """The cores this process may run on (its affinity mask; the machine's count off Linux)."""
     try:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # not on Linux
@@ -90,7 +93,7 @@ def segment_threads() -> int:
             return 1
     elif _beside > 0:
         return 1
-    return max(1, min(numba.config.NUMBA_NUM_THREADS, _usable_cores()))
+    return max(1, min(numba.config.NUMBA_NUM_THREADS, usable_cores()))
 
 
 def use_segment_threads() -> int:

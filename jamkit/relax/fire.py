@@ -213,11 +213,9 @@ def fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool,
     wall_springs = np.ascontiguousarray(s.wall_springs) if s.frictional else np.zeros((0, 2))
     n_newton, reason = 0, "max_steps"
     while True:
-        guard_layer = contextlib.nullcontext()
         if ctl.chunks > 1:  # the chunks' threads: all, or one while another relaxation runs beside this one
             use_segment_threads()
-            guard_layer = layer_guard()
-        with guard_layer:
+        with layer_guard() if ctl.chunks > 1 else contextlib.nullcontext():
             code, force, springs, wall_springs, st = segment(
                 s.pos, s.vel, s.dq, s.disp, s.inv_mass, s.radii, s.masses, s.pairs, s.params, springs,
                 wall_springs, s.frictional, s.use_vel, force, tuple(stats), ctl.ctl, ctl.ictl, ctl.carry)

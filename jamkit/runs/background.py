@@ -10,13 +10,12 @@ but the inputs, which neither side writes: the result is the same bits as the ca
 
 from __future__ import annotations
 
-import os
 import threading
 import time
 from collections.abc import Callable
 from typing import Generic, TypeVar
 
-from ..kernels.threads import beside, waiting
+from ..kernels.threads import beside, usable_cores, waiting
 
 __all__ = ["Background", "use_background"]
 
@@ -27,11 +26,7 @@ def use_background(n_disks: int, min_disks: int) -> bool:
     """Whether a background computation pays: this process may run on >= 2 cores and the packing has at
     least ``min_disks`` disks (below that the bisection takes well under a second and two threads would
     only contend for the GIL in the Python between the compiled loops)."""
-    try:
-        cores = len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        cores = os.cpu_count() or 1
-    return cores >= 2 and n_disks >= min_disks
+    return usable_cores() >= 2 and n_disks >= min_disks
 
 
 class Background(Generic[T]):
