@@ -51,8 +51,8 @@ MUTANTS: tuple[Mutant, ...] = (
     )),
     Mutant("lever_arm_pair", "disk-disk lever arm r instead of r - u/2 (both kernels)", (
         Edit(NP, "ai, aj = radii[i] - 0.5 * u, radii[j] - 0.5 * u", "ai, aj = radii[i] + 0.0 * u, radii[j] + 0.0 * u"),
-        Edit(NB, "        ai = ri - 0.5 * u\n        aj = radii[j] - 0.5 * u\n",
-             "        ai = ri + 0.0 * u\n        aj = radii[j] + 0.0 * u\n"),
+        Edit(NB, "        ai = ri - 0.5 * u\n        aj = rj - 0.5 * u\n",
+             "        ai = ri + 0.0 * u\n        aj = rj + 0.0 * u\n"),
     )),
     Mutant("lever_arm_wall", "disk-wall lever arm r instead of r - u/2 (both kernels)", (
         Edit(NP, "        a = radii[k] - 0.5 * uw\n", "        a = radii[k] + 0.0 * uw\n"),
@@ -74,8 +74,8 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant("pair_rotation_sign", "the spins enter the disk-disk slip with the wrong sign (both kernels)", (
         Edit(NP, "    ddx = dq[j, 0] - dq[i, 0] - rot * tx\n", "    ddx = dq[j, 0] - dq[i, 0] + rot * tx\n"),
         Edit(NP, "    ddy = dq[j, 1] - dq[i, 1] - rot * ty\n", "    ddy = dq[j, 1] - dq[i, 1] + rot * ty\n"),
-        Edit(NB, "        ddx = dq[j, 0] - dqix - rot * tx\n", "        ddx = dq[j, 0] - dqix + rot * tx\n"),
-        Edit(NB, "        ddy = dq[j, 1] - dqiy - rot * ty\n", "        ddy = dq[j, 1] - dqiy + rot * ty\n"),
+        Edit(NB, "        ddx = w[_G_QX + q] - rot * tx\n", "        ddx = w[_G_QX + q] + rot * tx\n"),
+        Edit(NB, "        ddy = w[_G_QY + q] - rot * ty\n", "        ddy = w[_G_QY + q] + rot * ty\n"),
     )),
     Mutant("moment_of_inertia", "I = m r^2 instead of m r^2 / 2 in the integrators (shared by both kernels)", (
         Edit("jamkit/system.py", "([2.0 * inv_m] if self.frictional else [])",

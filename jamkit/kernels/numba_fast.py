@@ -5,9 +5,11 @@ frictionless and frictional kernels) and the stopping rule (:func:`stop_test`).
 
 Held equal to the reference by tests (forces and torques to 1e-12 relative). Loops accumulate in pair
 order, so results are deterministic; they differ from the reference's bincount sums only by round-off.
-From ``THREADS_MIN_N`` disks FIRE's segment runs in two chunks of disks on numba's threads (:func:`chunk_split`,
-``_frictionless_chunked``, ``_frictional_chunked``, ``_kick_chunked``, ``_mix_drift_chunked``: the same inlined
-loops over a chunk's disks and pairs); its bits depend on the chunks, never on the thread count.
+The frictional pair loop runs in blocks of three passes (gather, the law as a SIMD loop, scatter in pair
+order: :func:`_frictional_pairs`). From ``THREADS_MIN_N`` disks FIRE's segment runs in two chunks of disks
+on numba's threads (:func:`chunk_split`, ``_frictionless_chunked``, ``_frictional_chunked``, ``_kick_chunked``,
+``_mix_drift_chunked``: the same inlined loops over a chunk's disks and pairs); its bits depend on the
+chunks, never on the thread count.
 The entry points called from Python are compiled with ``nogil=True``: a second Python thread can run a
 relaxation at the same time (tests/test_kernels.py).
 """
@@ -105,6 +107,14 @@ def _wall_push(force, vel, k, u, wx, wy, knw, xin, mass):
 
 
 @njit(cache=True, inline="always")
+def _clear_of_circle(x, y, r, side):
+    # |x| < (R - r)(1 - 1e-12) means u < 0 with a margin far above round-off: no square root needed. (Squares
+    # as powers, as in _wall_overlap.)
+    lim = (side - r) * (1.0 - 1e-12)
+    return lim > 0.0 and x**2 + y**2 < lim * lim
+
+
+@njit(cache=True, inline="always")
 def _wall_overlap(kind, x, y, r, side, params, s):
     # The boundary's wall geometry for a disk at (x, y) of radius r: (u, w_x, w_y), the overlap u with
     # wall slot s and the wall's outward normal w; u <= 0 means no contact. The circle of radius `side`
@@ -112,14 +122,11 @@ def _wall_overlap(kind, x, y, r, side, params, s):
     # (jamkit.boundaries.segments.segment_wall_contacts); tests/test_boundary_interface.py and
     # tests/test_segment_box.py hold it to the Python rules.
     if kind == KIND_CIRCLE:
+        if _clear_of_circle(x, y, r, side):
+            return -1.0, 0.0, 0.0
         # Squares as powers: under the frictional kernel's FMA contraction x * x + y * y would fuse into one
         # multiply-add and round differently from the frictionless kernel (and from this rule's first version).
-        rr2 = x**2 + y**2
-        # |x| < (R - r)(1 - 1e-12) means u < 0 with a margin far above round-off: no sqrt needed.
-        lim = (side - r) * (1.0 - 1e-12)
-        if lim > 0.0 and rr2 < lim * lim:
-            return -1.0, 0.0, 0.0
-        rr = math.sqrt(rr2)
+        rr = math.sqrt(x**2 + y**2)
         wx = x / rr if rr > 0 else 0.0
         wy = y / rr if rr > 0 else 0.0
         return rr + r - side, wx, wy
@@ -149,6 +156,11 @@ def _walls(force, new_wall, pos, vel, dq, inv_r, radii, masses, wall_springs, pa
         x = pos[k, 0]
         y = pos[k, 1]
         rk = radii[k]
+        # The frictional walls leave most disks here, before the slot loop: a third of their time at N = 2000
+        # went to the test inside _wall_overlap (benchmarks/README.md); the frictionless walls measured 4 %
+        # slower with it here, so they keep the test there only.
+        if frictional and kind == KIND_CIRCLE and _clear_of_circle(x, y, rk, side):
+            continue
         for s in range(nwall):
             u, wx, wy = _wall_overlap(kind, x, y, rk, side, params, s)
             if u <= 0.0:
@@ -400,22 +412,132 @@ def _walls_frictional(force, new_wall, pos, vel, dq, inv_r, radii, masses, wall_
                   True, a, b, ncont, umax, k0, k1)
 
 
+#: Pairs per block of the frictional pair loop's three passes (gather, law, scatter): a block's scratch,
+#: 24 rows of this many floats (24.6 kB), stays in the first-level cache.
+FRICTION_BLOCK = 128
+# Rows of the scratch: what the gather pass reads per pair, and what the law pass leaves for the scatter.
+# One flat array with each row at a constant offset: the law's loop then needs no run-time overlap check
+# between its rows (two arrays, or rows of a 2D array, needed too many and kept it scalar).
+(_G_DX, _G_DY, _G_RI, _G_RJ, _G_QX, _G_QY, _G_WI, _G_WJ, _G_ZX, _G_ZY, _G_VX, _G_VY, _G_VI, _G_VJ, _G_MEFF,
+ _O_ON, _O_FX, _O_FY, _O_TI, _O_TJ, _O_U, _O_ZS, _O_SX, _O_SY) = (FRICTION_BLOCK * row for row in range(24))
+
+
+@njit(cache=True, inline="always")
+def _gather_pairs(w, pos, vel, dq, inv_r, radii, masses, pairs, springs, lo, m, periodic, side, damped):
+    # The gather pass: what the contact law needs of pairs lo .. lo + m - 1, one row per quantity (the law's
+    # loop then reads contiguous rows and compiles to SIMD; gathers, or the springs' (M, 2) rows, in its loop
+    # kept it scalar). Undamped, the velocity rows stay the zeros the caller wrote once.
+    cur = -1
+    xi = 0.0
+    yi = 0.0
+    ri = 0.0
+    qix = 0.0
+    qiy = 0.0
+    wi = 0.0
+    for q in range(m):
+        i = pairs[lo + q, 0]
+        j = pairs[lo + q, 1]
+        if i != cur:
+            cur = i
+            xi = pos[i, 0]
+            yi = pos[i, 1]
+            ri = radii[i]
+            qix = dq[i, 0]
+            qiy = dq[i, 1]
+            wi = dq[i, 2] * inv_r[i]
+        dx = pos[j, 0] - xi
+        dy = pos[j, 1] - yi
+        if periodic:
+            dx -= side * np.round(dx / side)
+            dy -= side * np.round(dy / side)
+        w[_G_DX + q] = dx
+        w[_G_DY + q] = dy
+        w[_G_RI + q] = ri
+        w[_G_RJ + q] = radii[j]
+        w[_G_QX + q] = dq[j, 0] - qix
+        w[_G_QY + q] = dq[j, 1] - qiy
+        w[_G_WI + q] = wi  # d theta_i
+        w[_G_WJ + q] = dq[j, 2] * inv_r[j]
+        w[_G_ZX + q] = springs[lo + q, 0]
+        w[_G_ZY + q] = springs[lo + q, 1]
+        if damped:  # relative velocities and the effective mass, only needed by the dashpots
+            w[_G_VX + q] = vel[j, 0] - vel[i, 0]
+            w[_G_VY + q] = vel[j, 1] - vel[i, 1]
+            w[_G_VI + q] = vel[i, 2] * inv_r[i]
+            w[_G_VJ + q] = vel[j, 2] * inv_r[j]
+            w[_G_MEFF + q] = masses[i] * masses[j] / (masses[i] + masses[j])
+
+
+@njit(cache=True, fastmath=_CONTRACT, error_model="numpy")
+def _frictional_law(w, m, kn, ks, inv_ks, mu, xin, xit):
+    # The disk-disk frictional law (Eqs. 1-4) of m gathered pairs with no branch, so that the loop compiles
+    # to SIMD: a pair out of contact gets zero force and spring (and _O_ON = 0); the dashpot terms are always
+    # computed, exactly zero when undamped (zero velocities and effective masses: f - 0 = f, K_s z + 0 = K_s
+    # z under FMA). error_model="numpy": a division by zero gives inf / nan (caught by the blow-up guard)
+    # instead of a per-division check, which also kept the loop scalar. Lever arms a = r - u / 2; the
+    # spring along the tangent as in _tangential.
+    for q in range(m):
+        dx = w[_G_DX + q]
+        dy = w[_G_DY + q]
+        ri = w[_G_RI + q]
+        rj = w[_G_RJ + q]
+        dsum = ri + rj
+        d2 = dx * dx + dy * dy
+        on = d2 < dsum * dsum
+        dist = math.sqrt(d2)
+        u = dsum - dist
+        inv = 1.0 / dist
+        nx = dx * inv
+        ny = dy * inv
+        tx = -ny
+        ty = nx
+        ai = ri - 0.5 * u
+        aj = rj - 0.5 * u
+        rot = w[_G_WJ + q] * aj + w[_G_WI + q] * ai
+        ddx = w[_G_QX + q] - rot * tx
+        ddy = w[_G_QY + q] - rot * ty
+        fe = kn * u
+        vrot = w[_G_VJ + q] * aj + w[_G_VI + q] * ai  # the relative contact-point velocity, for the dashpots
+        vx = w[_G_VX + q] - vrot * tx
+        vy = w[_G_VY + q] - vrot * ty
+        vn = vx * nx + vy * ny
+        vt = vx * tx + vy * ty
+        meff = w[_G_MEFF + q]
+        fn = fe - 2.0 * xin * math.sqrt(meff * kn) * vn
+        gamma_t = 2.0 * xit * math.sqrt(meff * ks)
+        fts, zs = _tangential(w[_G_ZX + q], w[_G_ZY + q], ddx, ddy, vt, tx, ty, fe, ks, inv_ks, mu, gamma_t)
+        if not on:
+            fn = 0.0
+            fts = 0.0
+            zs = 0.0
+        w[_O_SX + q] = zs * tx if on else 0.0
+        w[_O_SY + q] = zs * ty if on else 0.0
+        w[_O_ON + q] = 1.0 if on else 0.0
+        w[_O_FX + q] = -fn * nx + fts * tx
+        w[_O_FY + q] = -fn * ny + fts * ty
+        w[_O_TI + q] = ai * fts  # torques a (n x f_t t) = a f_t on both disks
+        w[_O_TJ + q] = aj * fts
+        w[_O_U + q] = u
+        w[_O_ZS + q] = zs
+
+
 @njit(cache=True, inline="always", fastmath=_CONTRACT)
 def _frictional_pairs(force, new_springs, pos, vel, dq, inv_r, radii, masses, pairs, springs, params, lo, hi,
                       cross, split, cross_j, cross_f):
+    # Pairs lo .. hi - 1 in blocks of FRICTION_BLOCK, three passes each: gather (_gather_pairs), the law
+    # (_frictional_law, SIMD), scatter (here, in pair order). The scatter keeps the speed notes of
+    # _frictionless: per-i partial sums in registers while consecutive pairs share i, torques accumulated
+    # directly as tau / r in the force's third column; `cross` and split as in _frictionless_pairs (cross_f's
+    # columns: F_x, F_y, tau / r of disk j). Why three passes: the law's loop is SIMD (8 pairs at a time with
+    # AVX-512) only over contiguous rows; with the walls' early exit the frictional kernel takes 0.74-0.76x the
+    # time of the one loop this replaced at N = 2000, 0.95x at 20000 (benchmarks/README.md, issue 27).
     kn = params[P_KN]
     ks = params[P_KS]
     inv_ks = 1.0 / ks if ks > 0.0 else 0.0
-    mu = params[P_MU]
     xin = params[P_XIN]
     xit = params[P_XIT]
     damped = xin > 0.0 or xit > 0.0
-    periodic = params[P_KIND] == KIND_PERIODIC
-    side = params[P_SIZE]
-    # Speed notes as in _frictionless: per-i partial sums in registers, one division for the normal;
-    # the i side of a pair (its dq and spin increment) is loaded once per i; 1/r is computed once per
-    # disk, and torques are accumulated directly as tau / r in the force's third column. Pairs lo .. hi - 1;
-    # `cross` and split as in _frictionless_pairs (cross_f's columns: F_x, F_y, tau / r of disk j).
+    w = np.zeros(24 * FRICTION_BLOCK)
     usq = 0.0
     zsq = 0.0
     usum = 0.0
@@ -425,89 +547,52 @@ def _frictional_pairs(force, new_springs, pos, vel, dq, inv_r, radii, masses, pa
     fix_acc = 0.0
     fiy_acc = 0.0
     ti_acc = 0.0
-    xi = 0.0
-    yi = 0.0
-    ri = 0.0
-    dqix = 0.0
-    dqiy = 0.0
-    wi = 0.0
     ncross = 0
-    for p in range(lo, hi):
-        i = pairs[p, 0]
-        j = pairs[p, 1]
-        if i != cur:
-            if cur >= 0:
-                force[cur, 0] += fix_acc
-                force[cur, 1] += fiy_acc
-                force[cur, 2] += ti_acc * inv_r[cur]
-            cur = i
-            fix_acc = 0.0
-            fiy_acc = 0.0
-            ti_acc = 0.0
-            xi = pos[i, 0]
-            yi = pos[i, 1]
-            ri = radii[i]
-            dqix = dq[i, 0]
-            dqiy = dq[i, 1]
-            wi = dq[i, 2] * inv_r[i]  # d theta_i
-        dx = pos[j, 0] - xi
-        dy = pos[j, 1] - yi
-        if periodic:
-            dx -= side * np.round(dx / side)
-            dy -= side * np.round(dy / side)
-        dsum = ri + radii[j]
-        d2 = dx * dx + dy * dy
-        if d2 >= dsum * dsum:
-            continue
-        dist = math.sqrt(d2)
-        u = dsum - dist
-        inv = 1.0 / dist
-        nx = dx * inv
-        ny = dy * inv
-        tx = -ny
-        ty = nx
-        ai = ri - 0.5 * u
-        aj = radii[j] - 0.5 * u
-        rot = dq[j, 2] * inv_r[j] * aj + wi * ai
-        ddx = dq[j, 0] - dqix - rot * tx
-        ddy = dq[j, 1] - dqiy - rot * ty
-        fe = kn * u
-        fn = fe
-        vt = 0.0
-        gamma_t = 0.0
-        if damped:  # relative contact-point velocity, only needed by the dashpots
-            vrot = vel[j, 2] * inv_r[j] * aj + vel[i, 2] * inv_r[i] * ai
-            vx = vel[j, 0] - vel[i, 0] - vrot * tx
-            vy = vel[j, 1] - vel[i, 1] - vrot * ty
-            vn = vx * nx + vy * ny
-            vt = vx * tx + vy * ty
-            meff = masses[i] * masses[j] / (masses[i] + masses[j])
-            fn -= 2.0 * xin * math.sqrt(meff * kn) * vn
-            gamma_t = 2.0 * xit * math.sqrt(meff * ks)
-        fts, zs = _tangential(springs[p, 0], springs[p, 1], ddx, ddy, vt, tx, ty, fe, ks, inv_ks, mu, gamma_t)
-        new_springs[p, 0] = zs * tx
-        new_springs[p, 1] = zs * ty
-        fix = -fn * nx + fts * tx
-        fiy = -fn * ny + fts * ty
-        fix_acc += fix
-        fiy_acc += fiy
-        ti_acc += ai * fts  # torques a (n x f_t t) = a f_t on both disks
-        if cross and j >= split:
-            cross_j[ncross] = j
-            cross_f[ncross, 0] = -fix
-            cross_f[ncross, 1] = -fiy
-            cross_f[ncross, 2] = aj * fts * inv_r[j]
-            ncross += 1
-        else:
-            force[j, 0] -= fix
-            force[j, 1] -= fiy
-            force[j, 2] += aj * fts * inv_r[j]
-        usq += u * u
-        zsq += zs * zs
-        usum += u
-        ncont += 1
-        if u > umax * dsum:
-            umax = u / dsum
+    for b in range(lo, hi, FRICTION_BLOCK):
+        m = min(FRICTION_BLOCK, hi - b)
+        _gather_pairs(w, pos, vel, dq, inv_r, radii, masses, pairs, springs, b, m, params[P_KIND] == KIND_PERIODIC,
+                      params[P_SIZE], damped)
+        _frictional_law(w, m, kn, ks, inv_ks, params[P_MU], xin, xit)
+        for q in range(m):
+            new_springs[b + q, 0] = w[_O_SX + q]
+            new_springs[b + q, 1] = w[_O_SY + q]
+            if w[_O_ON + q] == 0.0:
+                continue
+            i = pairs[b + q, 0]
+            j = pairs[b + q, 1]
+            if i != cur:
+                if cur >= 0:
+                    force[cur, 0] += fix_acc
+                    force[cur, 1] += fiy_acc
+                    force[cur, 2] += ti_acc * inv_r[cur]
+                cur = i
+                fix_acc = 0.0
+                fiy_acc = 0.0
+                ti_acc = 0.0
+            fix = w[_O_FX + q]
+            fiy = w[_O_FY + q]
+            fix_acc += fix
+            fiy_acc += fiy
+            ti_acc += w[_O_TI + q]
+            if cross and j >= split:
+                cross_j[ncross] = j
+                cross_f[ncross, 0] = -fix
+                cross_f[ncross, 1] = -fiy
+                cross_f[ncross, 2] = w[_O_TJ + q] * inv_r[j]
+                ncross += 1
+            else:
+                force[j, 0] -= fix
+                force[j, 1] -= fiy
+                force[j, 2] += w[_O_TJ + q] * inv_r[j]
+            u = w[_O_U + q]
+            zs = w[_O_ZS + q]
+            usq += u * u
+            zsq += zs * zs
+            usum += u
+            ncont += 1
+            dsum = w[_G_RI + q] + w[_G_RJ + q]
+            if u > umax * dsum:
+                umax = u / dsum
     if cur >= 0:
         force[cur, 0] += fix_acc
         force[cur, 1] += fiy_acc

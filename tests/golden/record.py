@@ -4,7 +4,8 @@ The records were written once, on commit 64eb56f (before the architecture's seco
 refactor that changes any state's bytes fails the test. Run this only when a change of results is
 intended and explained in the CHANGELOG: ``python -m tests.golden.record``. The frictional runs
 (circle_mu05, numpy_kernel) were re-recorded after commit 2415c97 (the tangential update along the
-tangent, issue 27: round-off); the other ten are 64eb56f's records, byte for byte.
+tangent, issue 27: round-off), circle_mu05 again after the frictional pair loop's three passes (issue 27,
+round-off: the disk-disk law as a SIMD loop); the other ten are 64eb56f's records, byte for byte.
 """
 
 from __future__ import annotations
