@@ -17,9 +17,10 @@ disks along the Morton curve at every N.
    on its pair list and contacts, not on force balance).
 2. ``--relax-sizes``: one 0.1 % shrink (as ``scale.py``'s states: its cached start at rho_V = 0.85, seed 0,
    ``--mu``, default 0) relaxed by ``jamkit.relax`` at each N of ``--relax-sizes`` with the chunks off
-   (``THREADS_MIN_N`` above N: the serial kernels), and with them on 1 and on 2 threads. Steps, wall
-   seconds, and whether the positions are bit for bit the same on 1 and on 2 threads (they must: the bits
-   depend on the chunks, not on the threads).
+   (``THREADS_MIN_N`` above N: the serial kernels), with them on 1 and on 2 threads, and on 2 threads as a
+   background job the main thread waits for (``jamkit.runs.background``: a run's jamming bisection). Steps,
+   wall seconds, and whether the positions are bit for bit the same in all the chunked runs (they must: the
+   bits depend on the chunks, not on the threads).
 
 A parallel region costs a few microseconds to start and both threads must be scheduled to finish it: on
 a machine whose second core is busy the chunked kernels are slower than the serial ones (measure idle).
@@ -59,6 +60,7 @@ from jamkit.kernels import numba_fast as F  # noqa: E402
 from jamkit.kernels import threads  # noqa: E402
 from jamkit.protocols import scale_container  # noqa: E402
 from jamkit.protocols.steps import squeeze_to  # noqa: E402
+from jamkit.runs.background import Background  # noqa: E402
 from jamkit.system import System  # noqa: E402
 
 OUT = _machine.OUT
@@ -154,7 +156,16 @@ def relax_row(n: int, mu: float = 0.0) -> dict:
         runs[name] = {"steps": rep.steps, "wall_s": wall, "ms_per_step": 1e3 * wall / max(rep.steps, 1),
                       "positions": out.positions}
         print(f"  relax N={n} {name}: {rep.steps} steps, {wall:.2f} s", flush=True)
-    same = bool(np.array_equal(runs["chunked_1"]["positions"], runs["chunked_2"]["positions"]))
+    # The same relaxation as a background job that the main thread waits for (a run's jamming bisection
+    # once its compression is done; the main thread has run chunked segments above, so it owns OpenMP threads).
+    t = time.perf_counter()
+    out, rep = Background(lambda: jamkit.relax(begin)).result()
+    wall = time.perf_counter() - t
+    runs["background_2"] = {"steps": rep.steps, "wall_s": wall, "ms_per_step": 1e3 * wall / max(rep.steps, 1),
+                            "positions": out.positions}
+    print(f"  relax N={n} background_2: {rep.steps} steps, {wall:.2f} s", flush=True)
+    same = bool(np.array_equal(runs["chunked_1"]["positions"], runs["chunked_2"]["positions"])
+                and np.array_equal(runs["chunked_2"]["positions"], runs["background_2"]["positions"]))
     for r in runs.values():
         del r["positions"]
     return {"n": n, "mu": mu, "runs": runs, "same_bits_1_2_threads": same}
@@ -219,7 +230,8 @@ def main() -> None:
             for name, run in r["runs"].items():
                 print(f"| {r['n']} | {name} | {run['steps']} | {run['wall_s']:.2f} | {run['ms_per_step']:.3f} | "
                       f"{run['wall_s'] / base:.2f} |")
-            print(f"| {r['n']} | 1 and 2 threads bit for bit the same | {r['same_bits_1_2_threads']} | | | |")
+            print(f"| {r['n']} | 1 and 2 threads (and the job) bit for bit the same | {r['same_bits_1_2_threads']} "
+                  "| | | |")
     end = _machine.machine_info()["load_average"]
     print(f"load at the end: {end}")
     (OUT / "threads.json").write_text(json.dumps({"machine": info, "load_average_end": end, "kernels": rows,

@@ -238,6 +238,37 @@ def test_the_workqueue_layer_serialises_chunked_segments(monkeypatch):
     assert not hasattr(threads.layer_guard(), "acquire")
 
 
+def test_waiting_hands_back_the_idle_openmp_threads_and_regions_still_run():
+    """Where numba runs on GNU OpenMP the waiting caller frees its idle pool (libgomp throttles every
+    thread's busy-wait once it manages more threads than cores: a background job's chunked relaxation took
+    1.8x the main thread's time, benchmarks/threads.py), so the release must be found, not silently
+    skipped; and a parallel region after it (a new pool), in this thread or another, gives the same bits.
+    Planted: a wrong library name (the release never found) fails the first assertion."""
+    threads._touch(np.zeros(2))
+    if numba.threading_layer() == "omp" and "libgomp" in open("/proc/self/maps").read():
+        assert threads._gomp_pause() is not None, "libgomp is numba's layer but its pause was not found"
+    g = np.random.default_rng(3)
+    vel, force, inv_mass = g.normal(size=(500, 2)), g.normal(size=(500, 2)), np.ones((500, 2))
+    before = vel.copy()
+    numba_fast._kick_chunked(before, force, inv_mass, 0.1)
+    for _ in range(3):
+        threads.release_idle_threads()
+        with threads.waiting():
+            after = vel.copy()
+            numba_fast._kick_chunked(after, force, inv_mass, 0.1)
+        assert np.array_equal(before, after)
+    elsewhere = vel.copy()
+
+    def job():
+        threads.release_idle_threads()  # a thread with no pool of its own: nothing to free
+        numba_fast._kick_chunked(elsewhere, force, inv_mass, 0.1)
+
+    t = threading.Thread(target=job)
+    t.start()
+    t.join()
+    assert np.array_equal(before, elsewhere)
+
+
 def test_no_more_threads_than_usable_cores(monkeypatch):
     """numba counts the machine's cores; a process confined to one (taskset, a container's cpuset) must
     not start two threads on it."""

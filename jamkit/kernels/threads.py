@@ -12,6 +12,7 @@ kernel measured 1.5-144x slower than the serial one (benchmarks/README.md, issue
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import functools
 import os
 import threading
@@ -20,8 +21,8 @@ from collections.abc import Iterator
 import numba
 import numpy as np
 
-__all__ = ["beside", "layer_guard", "one_thread", "segment_threads", "usable_cores", "use_segment_threads",
-           "waiting"]
+__all__ = ["beside", "layer_guard", "one_thread", "release_idle_threads", "segment_threads", "usable_cores",
+           "use_segment_threads", "waiting"]
 
 _lock = threading.Lock()
 _workqueue_lock = threading.Lock()
@@ -61,8 +62,10 @@ def beside() -> Iterator[None]:
 @contextlib.contextmanager
 def waiting() -> Iterator[None]:
     """The caller blocks until a :func:`beside` block ends (``Background.result``): meanwhile that
-    block's relaxations may use every thread, since nothing else computes."""
+    block's relaxations may use every thread, since nothing else computes; the caller's own idle OpenMP
+    threads are handed back first (:func:`release_idle_threads`)."""
     global _waiting
+    release_idle_threads()
     with _lock:
         _waiting += 1
     try:
@@ -116,6 +119,34 @@ def _touch(x):
 def _layer() -> str:
     _touch(np.zeros(2))
     return numba.threading_layer()
+
+
+@functools.cache
+def _gomp_pause():
+    # GNU libgomp's omp_pause_resource_all (OpenMP 5.0), where numba's layer runs on it and it is loaded
+    # already (RTLD_NOLOAD: never a second OpenMP runtime in the process); else None.
+    if _layer() != "omp":
+        return None
+    try:
+        gomp = ctypes.CDLL("libgomp.so.1", mode=os.RTLD_NOLOAD | os.RTLD_LAZY)
+    except (OSError, AttributeError):  # not loaded (another OpenMP runtime), or not Linux
+        return None
+    pause = getattr(gomp, "omp_pause_resource_all", None)
+    if pause is not None:
+        pause.argtypes, pause.restype = [ctypes.c_int], ctypes.c_int
+    return pause
+
+
+def release_idle_threads() -> None:
+    """Free this thread's pool of OpenMP threads (``omp_pause_resource_all(omp_pause_soft)``; its next
+    parallel region starts a new pool). Why: libgomp cuts every waiting thread's busy-wait from 300 000
+    spins to 100 once it manages more threads than the process has cores, and each thread that has run a
+    parallel region keeps a pool. So a background job's chunked segment, started after the main thread's,
+    put its threads to sleep between every two parallel regions: 1.8x the main thread's time for one
+    relaxation of 20000 disks (benchmarks/threads.py). Nothing where the layer is not GNU OpenMP."""
+    pause = _gomp_pause()
+    if pause is not None:
+        pause(1)  # omp_pause_soft; fails (nonzero, ignored) inside a parallel region, where nothing is idle
 
 
 def layer_guard():
