@@ -26,6 +26,7 @@ SMOKE = {
     "commit_cost.py": ["--states", "20"],
     "animate_frame.py": ["--sizes", "60", "--frames", "2", "--repeats", "1", "--formats", "html"],
     "compression.py": ["--quick", "--no-numpy"],
+    "fire_constants.py": ["--n", "300", "--states", "1"],
     "fire_ab.py": ["--against", "HEAD", "--n", "300", "--steps", "100", "--rounds", "2", "--repeats", "1"],
     "fire_loop.py": ["--n", "300", "--states", "2", "--repeats", "1"],
     "fixed_costs.py": ["--against", "HEAD", "--n", "300", "--repeats", "1", "--imports", "1"],
