@@ -112,10 +112,6 @@ REORDER_MIN_N = 20_000
 #: ranges, which are compact in space only in Morton order (otherwise half the pairs cross). The bits
 #: depend on the chunks, not on the threads: a run gives the same states with 1 or 2 threads.
 THREADS_MIN_N = 20_000
-#: A chunked segment hands the run back every this many steps (~0.2 s at N = 20000), so that its thread
-#: count follows what runs beside it (jamkit.kernels.threads): near jamming a segment can otherwise run
-#: tens of thousands of steps between two rebuilds. The pause changes no bit of the trajectory.
-THREADS_YIELD_STEPS = 1000
 
 #: FIRE parameters (Bitzek et al., PRL 97, 170201 (2006)); times in units of t0.
 FIRE_DT0 = 0.05

@@ -288,21 +288,3 @@ def test_a_run_directory_is_byte_identical_on_one_and_two_threads(tmp_path, monk
     run_compression(tmp_path / "two", par)
     for name in ("states.csv", "packings/SHA256SUMS"):
         assert (tmp_path / "one" / name).read_bytes() == (tmp_path / "two" / name).read_bytes(), name
-
-
-@pytest.mark.parametrize("mu", [0.0, 0.5])
-def test_a_segment_that_yields_resumes_the_same_trajectory(mu, monkeypatch):
-    """A chunked segment hands the run back every THREADS_YIELD_STEPS steps and the driver re-enters it at
-    the next step's kick: the same steps, positions and springs as without the pauses (here every 7
-    steps, so a relaxation of a few hundred steps pauses dozens of times)."""
-    monkeypatch.setattr(C, "THREADS_MIN_N", 0)
-    p = near_static_start(300, seed=4, mu=mu)
-    out = {}
-    for every in (0, 7):
-        monkeypatch.setattr(C, "THREADS_YIELD_STEPS", every)
-        out[every] = jamkit.relax(p)
-    (a, ra), (b, rb) = out[0], out[7]
-    assert ra.converged and ra.steps == rb.steps and ra.steps > 50
-    assert np.array_equal(a.positions, b.positions)
-    if mu:
-        assert np.array_equal(a.spring_vectors, b.spring_vectors)

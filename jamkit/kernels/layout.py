@@ -18,10 +18,8 @@ KIND_CIRCLE, KIND_PERIODIC, KIND_SEGMENTS = KERNEL_CIRCLE, KERNEL_PERIODIC, KERN
 #: residual <= NEWTON_SWITCH; with the settled trigger, the contact count unchanged for K steps and residual
 #: <= NEWTON_SETTLED_SWITCH); PENDING: the step wants to grow past dt_max while the sharp stability bound
 #: is pending; REBUILD: the disks moved half a skin since the last pair list; GUARD: the blow-up guard's
-#: cheap test failed (energy or overlap above its limit, or NaN); YIELD: the compiled segment ran
-#: ictl[I_YIELD] steps since it began (chunked segments only: the driver re-reads the thread count and
-#: re-enters at the top of the next step, so the trajectory is the one without the pause).
-STOP, LIMIT, NEWTON, PENDING, REBUILD, GUARD, YIELD = range(7)
+#: cheap test failed (energy or overlap above its limit, or NaN).
+STOP, LIMIT, NEWTON, PENDING, REBUILD, GUARD = range(6)
 #: Where a segment resumes: the top of a step, after a kick whose Newton attempt failed, after the pending
 #: bound was resolved, or after the driver rebuilt the pair list and computed the forces (judged then by
 #: the guard's cheap test before the step counts).
@@ -40,10 +38,9 @@ ENTRY_TOP, ENTRY_AFTER_KICK, ENTRY_AFTER_RESOLVE, ENTRY_AFTER_FORCES = range(4)
 #: step (0/1), its delay (steps from the start during which an uphill step neither shrinks dt nor restarts
 #: alpha; 0 for FIRE) and the count of half steps back taken (each one force evaluation more than the step
 #: count says); last the number of chunks the compiled segment splits the disks into (1: serial; 2: two
-#: chunks on numba's threads, jamkit.kernels.numba_fast.fire_segment; the Python segment is always serial)
-#: and the steps after which it yields (YIELD; 0: never).
+#: chunks on numba's threads, jamkit.kernels.numba_fast.fire_segment; the Python segment is always serial).
 (I_STEP, I_NPOS, I_MAX_STEPS, I_NEXT_NEWTON, I_PENDING, I_ENTRY, I_N_MIN, I_SETTLE_K, I_STABLE, I_LAST_NCONT,
- I_BACKSTEP, I_DELAY, I_N_BACK, I_CHUNKS, I_YIELD, I_SIZE) = range(16)
+ I_BACKSTEP, I_DELAY, I_N_BACK, I_CHUNKS, I_SIZE) = range(15)
 #: Slots of ``carry`` (written by a segment, read back at ENTRY_AFTER_KICK): the last kick's power F.v,
 #: |v|^2, |F|^2 and its largest squared residual force.
 K_POWER, K_V2, K_F2, K_MAX_F2, K_SIZE = range(5)

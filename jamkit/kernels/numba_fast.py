@@ -56,7 +56,6 @@ from .layout import (  # noqa: F401  (the event codes and entry points, re-expor
     I_SETTLE_K,
     I_STABLE,
     I_STEP,
-    I_YIELD,
     K_F2,
     K_MAX_F2,
     K_POWER,
@@ -80,7 +79,6 @@ from .layout import (  # noqa: F401  (the event codes and entry points, re-expor
     PENDING,
     REBUILD,
     STOP,
-    YIELD,
 )
 
 NAME = "numba"
@@ -866,7 +864,6 @@ def fire_segment(pos, vel, dq, disp, inv_mass, radii, masses, pairs, params, spr
     cross_j = np.empty(max(start, 0), dtype=np.int64)
     cross_f = np.empty((max(start, 0), vel.shape[1]))
     code = STOP
-    first = step
     while True:
         if entry == ENTRY_AFTER_FORCES:  # the driver rebuilt the list and computed the forces: judge them
             entry = ENTRY_TOP
@@ -961,9 +958,6 @@ def fire_segment(pos, vel, dq, disp, inv_mass, radii, masses, pairs, params, spr
             code = GUARD
             break
         step += 1
-        if ictl[I_YIELD] > 0 and step - first >= ictl[I_YIELD]:  # entry is ENTRY_TOP: resumes at the kick
-            code = YIELD
-            break
     ctl[C_DT] = dt
     ctl[C_ALPHA] = alpha
     ictl[I_STEP] = step

@@ -115,7 +115,6 @@ class FireControl:
     delay = _Slot("ictl", L.I_DELAY, int)
     n_back = _Slot("ictl", L.I_N_BACK, int)
     chunks = _Slot("ictl", L.I_CHUNKS, int)
-    yield_steps = _Slot("ictl", L.I_YIELD, int)
     max_f2 = _Slot("carry", L.K_MAX_F2, float)
 
     def __init__(self, *, dt: float, dt_max: float, tol: float, floor: float, energy_limit: float,
@@ -181,7 +180,6 @@ def _start(p: Packing, s: System, tol: float, max_steps: int, dt_max, check_dt: 
                       max_steps=max_steps, next_newton=max_steps + 1 if spacing is None else spacing,
                       pending=limit.pending, variant=variant)
     ctl.chunks = 2 if p.n >= C.THREADS_MIN_N else 1
-    ctl.yield_steps = C.THREADS_YIELD_STEPS if ctl.chunks > 1 else 0
     return _FireRun(limit, guard, spacing, criterion, ctl, force, stats)
 
 
@@ -255,8 +253,6 @@ def fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool,
             if s.frictional:
                 springs, wall_springs = s.springs, s.wall_springs
             ctl.entry = L.ENTRY_AFTER_FORCES  # the segment judges these forces with the guard's test
-        elif code == L.YIELD:  # a chunked segment pauses: the loop's top re-reads its thread count
-            pass
         else:  # GUARD: the cheap test failed; the full check raises, or finds it harmless
             guard.check(stats, ctl.dt, step)
             ctl.step = step + 1
