@@ -11,6 +11,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 import urllib.error
 import urllib.request
@@ -193,6 +194,31 @@ def test_listening_beyond_this_machine_is_announced(monkeypatch, capsys):
     assert main(["lab", "--host", "0.0.0.0", "--kernel", "numpy"]) == 0
     err = capsys.readouterr().err
     assert "warning" in err and "anyone who can reach this machine" in err
+
+
+def test_ctrl_c_stops_the_lab_whichever_thread_the_signal_lands_on(capsys):
+    """Linux may hand a process's SIGINT to any thread that does not block it; Python's handler then only
+    sets a flag, which the main thread reads when it next runs Python code. Here the signal is sent to a
+    helper thread, not to the main one: the lab must stop within its 0.5 s sleep, not when a watchdog's
+    second signal straight to the main thread (6 s later) wakes it. Planted: the lab's one-hour sleep back
+    (a CI run hung in the subprocess test below); the lab then stops only at the watchdog and this fails."""
+    main_thread, done, sent = threading.get_ident(), threading.Event(), []
+
+    def poke():
+        time.sleep(1.5)  # the lab is listening well before
+        sent.append(time.monotonic())
+        signal.pthread_kill(threading.get_ident(), signal.SIGINT)  # into this thread, not the main one
+        if not done.wait(6.0):
+            signal.pthread_kill(main_thread, signal.SIGINT)  # the watchdog: never leave the test hanging
+
+    helper = threading.Thread(target=poke, daemon=True)
+    helper.start()
+    assert main(["lab", "--kernel", "numpy"]) == 0
+    stopped = time.monotonic()
+    done.set()
+    helper.join()
+    assert "stopped" in capsys.readouterr().out
+    assert stopped - sent[0] < 3.0, f"the lab stopped {stopped - sent[0]:.1f} s after Ctrl-C"
 
 
 @pytest.mark.slow  # a fresh interpreter importing jamkit: ~5 s on the shared machine

@@ -166,7 +166,10 @@ def cmd_lab(a) -> int:
     print(f"jamkit lab: open {server.url} in a browser (Ctrl-C stops the lab)", flush=True)
     try:
         while True:
-            time.sleep(3600)
+            # Short sleeps: Linux may hand Ctrl-C's SIGINT to any thread of the process (the server's), and then
+            # Python only sets a flag that the main thread reads when it next runs; one long sleep read it an
+            # hour late (a CI run waited in vain here).
+            time.sleep(0.5)
     except KeyboardInterrupt:
         print("jamkit lab: stopped.")
     finally:
