@@ -8,6 +8,9 @@ and an exception lost on the thread (a run recorded complete with no jamming poi
 """
 
 import json
+import signal
+import threading
+import time
 
 import pytest
 
@@ -127,3 +130,27 @@ def test_chunked_segments_beside_a_background_bisection_give_the_same_bytes(tmp_
     run_compression(tmp_path / "background", PAR)
     assert made, "the background path was not taken"
     assert _record(tmp_path / "background") == _record(tmp_path / "inline")
+
+
+def test_ctrl_c_reaches_a_caller_waiting_for_its_background_job():
+    """Ctrl-C during the wait for the bisection (Background.result) must stop the run at once, even when
+    the kernel hands SIGINT to another thread (Python then only flags it for the main one, which must not
+    sit in one long join). Planted: one join without a timeout; the interrupt then comes when the job ends,
+    6 s later, and this fails."""
+    stop = threading.Event()
+
+    def job():
+        stop.wait(6.0)
+
+    def poke():
+        time.sleep(0.5)
+        signal.pthread_kill(threading.get_ident(), signal.SIGINT)  # into this thread, not the waiting one
+
+    threading.Thread(target=poke, daemon=True).start()
+    started = time.monotonic()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            Background(job).result()
+    finally:
+        stop.set()
+    assert time.monotonic() - started < 3.0

@@ -59,7 +59,8 @@ class Background(Generic[T]):
     def result(self) -> T:
         """``fn``'s value, after waiting for it; re-raises its exception here."""
         with waiting():  # the caller computes nothing meanwhile: the job may use every numba thread
-            self._thread.join()
+            while self._thread.is_alive():  # in slices: Ctrl-C is seen even when the kernel hands SIGINT to
+                self._thread.join(0.5)  # the job's thread (Python only flags it for this one; jamkit lab)
         if self._error is not None:
             raise self._error
         return self._value  # type: ignore[return-value]
