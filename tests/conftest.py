@@ -12,8 +12,10 @@ derive their tolerances from it instead of guessing.
 from __future__ import annotations
 
 import functools
+import signal
 
 import numpy as np
+import pytest
 
 import jamkit as _jamkit
 from jamkit import scenarios
@@ -180,3 +182,13 @@ def sharp_networks() -> dict:
                                  law=sticky), 12.0 / m),
         "chain": (_jamkit.Packing(row, [0.5] * 10, boundary=_jamkit.PeriodicBox(side=9.5), law=sticky), 16.0 / m),
     }
+
+
+@pytest.fixture
+def python_sigint():
+    """Python's own SIGINT handler (KeyboardInterrupt) for the test, the previous one restored after: a test
+    runner's worker process may ignore SIGINT (an xdist worker did, after a dask test), and a test of Ctrl-C
+    then waits for an interrupt that never comes."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)

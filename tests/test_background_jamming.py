@@ -132,7 +132,7 @@ def test_chunked_segments_beside_a_background_bisection_give_the_same_bytes(tmp_
     assert _record(tmp_path / "background") == _record(tmp_path / "inline")
 
 
-def test_ctrl_c_reaches_a_caller_waiting_for_its_background_job():
+def test_ctrl_c_reaches_a_caller_waiting_for_its_background_job(python_sigint):
     """Ctrl-C during the wait for the bisection (Background.result) must stop the run at once, even when
     the kernel hands SIGINT to another thread (Python then only flags it for the main one, which must not
     sit in one long join). Planted: one join without a timeout; the interrupt then comes when the job ends,

@@ -196,20 +196,29 @@ def test_listening_beyond_this_machine_is_announced(monkeypatch, capsys):
     assert "warning" in err and "anyone who can reach this machine" in err
 
 
-def test_ctrl_c_stops_the_lab_whichever_thread_the_signal_lands_on(capsys):
+def test_ctrl_c_stops_the_lab_whichever_thread_the_signal_lands_on(capsys, monkeypatch, python_sigint):
     """Linux may hand a process's SIGINT to any thread that does not block it; Python's handler then only
     sets a flag, which the main thread reads when it next runs Python code. Here the signal is sent to a
     helper thread, not to the main one: the lab must stop within its 0.5 s sleep, not when a watchdog's
     second signal straight to the main thread (6 s later) wakes it. Planted: the lab's one-hour sleep back
     (a CI run hung in the subprocess test below); the lab then stops only at the watchdog and this fails."""
-    main_thread, done, sent = threading.get_ident(), threading.Event(), []
+    main_thread, done, give_up, sent = threading.get_ident(), threading.Event(), threading.Event(), []
+    real_sleep = time.sleep
+
+    def sleep(seconds):  # the lab's sleep, which the watchdog can always end
+        if give_up.is_set():
+            raise KeyboardInterrupt
+        real_sleep(seconds)
 
     def poke():
-        time.sleep(1.5)  # the lab is listening well before
+        real_sleep(1.5)  # the lab is listening well before
         sent.append(time.monotonic())
         signal.pthread_kill(threading.get_ident(), signal.SIGINT)  # into this thread, not the main one
-        if not done.wait(6.0):
-            signal.pthread_kill(main_thread, signal.SIGINT)  # the watchdog: never leave the test hanging
+        if not done.wait(6.0):  # the watchdog: never leave the test hanging
+            give_up.set()
+            signal.pthread_kill(main_thread, signal.SIGINT)
+
+    monkeypatch.setattr(time, "sleep", sleep)
 
     helper = threading.Thread(target=poke, daemon=True)
     helper.start()
@@ -222,7 +231,8 @@ def test_ctrl_c_stops_the_lab_whichever_thread_the_signal_lands_on(capsys):
 
 
 @pytest.mark.slow  # a fresh interpreter importing jamkit: ~5 s on the shared machine
-def test_jamkit_lab_prints_its_url_serves_and_stops_on_ctrl_c():
+def test_jamkit_lab_prints_its_url_serves_and_stops_on_ctrl_c(python_sigint):
+    # python_sigint: a child inherits an ignored SIGINT, and Python then leaves it ignored.
     env = dict(os.environ, PYTHONPATH=str(ROOT), MPLBACKEND="Agg")
     proc = subprocess.Popen([sys.executable, "-m", "jamkit", "lab", "--kernel", "numpy"], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, env=env, cwd=ROOT)
