@@ -186,9 +186,9 @@ def sharp_networks() -> dict:
 
 @pytest.fixture
 def python_sigint():
-    """Python's own SIGINT handler (KeyboardInterrupt) for the test, the previous one restored after: a test
-    runner's worker process may ignore SIGINT (an xdist worker did, after a dask test), and a test of Ctrl-C
-    then waits for an interrupt that never comes."""
+    """Python's own SIGINT handler (KeyboardInterrupt) for the test, the previous one restored after: in a
+    test runner's worker SIGINT may not reach it (one xdist worker of a CI run: the cause was not found), and
+    a test of Ctrl-C then waits for an interrupt that never comes."""
     previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     yield
     signal.signal(signal.SIGINT, previous)
