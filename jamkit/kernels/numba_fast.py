@@ -411,13 +411,14 @@ def _walls_frictional(force, new_wall, pos, vel, dq, inv_r, radii, masses, wall_
 
 
 #: Pairs per block of the frictional pair loop's three passes (gather, law, scatter): a block's scratch,
-#: 24 rows of this many floats (24.6 kB), stays in the first-level cache.
+#: _ROWS rows of this many floats (24.6 kB), stays in the first-level cache.
 FRICTION_BLOCK = 128
+_ROWS = 24
 # Rows of the scratch: what the gather pass reads per pair, and what the law pass leaves for the scatter.
 # One flat array with each row at a constant offset: the law's loop then needs no run-time overlap check
 # between its rows (two arrays, or rows of a 2D array, needed too many and kept it scalar).
 (_G_DX, _G_DY, _G_RI, _G_RJ, _G_QX, _G_QY, _G_WI, _G_WJ, _G_ZX, _G_ZY, _G_VX, _G_VY, _G_VI, _G_VJ, _G_MEFF,
- _O_ON, _O_FX, _O_FY, _O_TI, _O_TJ, _O_U, _O_ZS, _O_SX, _O_SY) = (FRICTION_BLOCK * row for row in range(24))
+ _O_ON, _O_FX, _O_FY, _O_TI, _O_TJ, _O_U, _O_ZS, _O_SX, _O_SY) = (FRICTION_BLOCK * row for row in range(_ROWS))
 
 
 @njit(cache=True, inline="always")
@@ -508,7 +509,7 @@ def _frictional_law(w, m, kn, ks, inv_ks, mu, xin, xit):
             fn = 0.0
             fts = 0.0
             zs = 0.0
-        w[_O_SX + q] = zs * tx if on else 0.0
+        w[_O_SX + q] = zs * tx if on else 0.0  # +0.0 out of contact, as before (0 * t may be -0.0)
         w[_O_SY + q] = zs * ty if on else 0.0
         w[_O_ON + q] = 1.0 if on else 0.0
         w[_O_FX + q] = -fn * nx + fts * tx
@@ -535,7 +536,7 @@ def _frictional_pairs(force, new_springs, pos, vel, dq, inv_r, radii, masses, pa
     xin = params[P_XIN]
     xit = params[P_XIT]
     damped = xin > 0.0 or xit > 0.0
-    w = np.zeros(24 * FRICTION_BLOCK)
+    w = np.zeros(_ROWS * FRICTION_BLOCK)
     usq = 0.0
     zsq = 0.0
     usum = 0.0
