@@ -128,11 +128,11 @@ def kernel_times(n: int, repeats: int) -> list[dict]:
         k = s.kernel
         if kind == "frictionless":
             def call():
-                return k.frictionless_forces(s.pos, None, s.radii, s.masses, s.pairs, s.params)
+                return k.frictionless_forces(s.pos, None, s.radii, s.masses, s.pairs, s.params, s.near_wall)
         else:
             def call():
                 return k.frictional_forces(s.pos, s.vel, s.dq, s.radii, s.masses, s.pairs, s.springs,
-                                           s.wall_springs, s.params)
+                                           s.wall_springs, s.params, s.near_wall)
         stats = call()[-1]
         contacts = int(stats[2])
         inner = max(1, 2_000_000 // max(len(s.pairs), 1))  # ~2e6 pair entries per timing

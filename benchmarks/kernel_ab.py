@@ -18,6 +18,7 @@ for _name in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS"):
     os.environ[_name] = "1"  # before numpy is imported: threaded BLAS on 2 shared cores is much slower
 
 import argparse  # noqa: E402
+import inspect  # noqa: E402
 import statistics  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
@@ -48,6 +49,12 @@ def _old_kernel(rev: str):
     return mod
 
 
+def _near(kernel, s) -> tuple:
+    """The system's near-wall list for a kernel that takes one (since the wall's Verlet list), else nothing:
+    each kernel gets what its own callers pass it."""
+    return (s.near_wall,) if "near" in inspect.signature(kernel.frictionless_forces).parameters else ()
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--against", required=True, help="git revision of the old kernel")
@@ -69,10 +76,12 @@ def main(argv=None) -> int:
         vel = np.zeros((n, 3))
         vel_d = g.normal(0.0, 1e-3, (n, 3))
         calls = {
-            "frictionless": lambda k: k.frictionless_forces(s.pos, None, s.radii, s.masses, s.pairs, s.params),
-            "frictional": lambda k: k.frictional_forces(s.pos, vel, dq, s.radii, s.masses, s.pairs, springs, walls, fr),
+            "frictionless": lambda k: k.frictionless_forces(s.pos, None, s.radii, s.masses, s.pairs, s.params,
+                                                            *_near(k, s)),
+            "frictional": lambda k: k.frictional_forces(s.pos, vel, dq, s.radii, s.masses, s.pairs, springs, walls, fr,
+                                                        *_near(k, s)),
             "fric-damped": lambda k: k.frictional_forces(s.pos, vel_d, dq, s.radii, s.masses, s.pairs, springs, walls,
-                                                         frd),
+                                                         frd, *_near(k, s)),
         }
         for name, call in calls.items():
             out_old, out_new = call(old), call(numba_fast)

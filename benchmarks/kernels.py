@@ -101,11 +101,11 @@ def bench_forces(p, repeats: int) -> list[dict]:
                 springs = g.normal(0.0, 1e-3, s.springs.shape)
                 walls = g.normal(0.0, 1e-3, s.wall_springs.shape)
                 dq = g.normal(0.0, 1e-5, s.dq.shape)
-                args = (s.pos, s.vel, dq, s.radii, s.masses, s.pairs, springs, walls, s.params)
+                args = (s.pos, s.vel, dq, s.radii, s.masses, s.pairs, springs, walls, s.params, s.near_wall)
                 call = lambda: k.frictional_forces(*args)  # noqa: E731
                 stats = call()[3]
             else:
-                args = (s.pos, None, s.radii, s.masses, s.pairs, s.params)
+                args = (s.pos, None, s.radii, s.masses, s.pairs, s.params, s.near_wall)
                 call = lambda: k.frictionless_forces(*args)  # noqa: E731
                 stats = call()[1]
             call()  # warm (numba compiles or loads its cache on the first call)

@@ -44,7 +44,7 @@ from jamkit import scenarios  # noqa: E402
 from jamkit.cells import cell_pairs, morton_order  # noqa: E402
 from jamkit.constants import SKIN  # noqa: E402
 from jamkit.kernels import kernel_params, numba_fast  # noqa: E402
-from jamkit.neighbors import _kdtree_pairs  # noqa: E402
+from jamkit.neighbors import _kdtree_pairs, near_wall  # noqa: E402
 from jamkit.protocols import squeeze_to  # noqa: E402
 
 OUT = _machine.OUT
@@ -66,12 +66,14 @@ def _kernel_costs(p, pairs, repeats):
     params = kernel_params(p)
     pos, radii, masses = p.positions, p.radii, p.masses
     vel = np.zeros((p.n, 3))
-    fl = lambda: numba_fast.frictionless_forces(pos, None, radii, masses, pairs, params)  # noqa: E731
+    near = near_wall(pos, radii, p.boundary, SKIN)
+    fl = lambda: numba_fast.frictionless_forces(pos, None, radii, masses, pairs, params, near)  # noqa: E731
     fr_p = kernel_params(p.replace(law=jamkit.LinearContact(mu=0.5)))
     springs = g.normal(0.0, 1e-3, (pairs.shape[0], 2))
     walls = g.normal(0.0, 1e-3, (p.n, 2))
     dq = g.normal(0.0, 1e-5, (p.n, 3))
-    fr = lambda: numba_fast.frictional_forces(pos, vel, dq, radii, masses, pairs, springs, walls, fr_p)  # noqa: E731
+    fr = lambda: numba_fast.frictional_forces(pos, vel, dq, radii, masses, pairs, springs, walls, fr_p,  # noqa: E731
+                                              near)
     ncont = fl()[1][2]
     fr()
     batch = max(2, int(2e6 / max(pairs.shape[0], 1)))

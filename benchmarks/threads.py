@@ -86,7 +86,7 @@ def kernel_row(n: int, repeats: int, mu: float = 0.0) -> dict:
     order = morton_order(p.positions, 2.0 * float(p.radii.max()))
     p = jamkit.Packing(p.positions[order], p.radii[order], p.boundary, p.law)
     s = System.for_relaxation(p, "numba")
-    pos, radii, masses, pairs, params = s.pos, s.radii, s.masses, s.pairs, s.params
+    pos, radii, masses, pairs, near, params = s.pos, s.radii, s.masses, s.pairs, s.near_wall, s.params
     start = F.chunk_split(pairs, n)
     if start < 0:
         raise RuntimeError(f"the pair list at N = {n} is not sorted by i with i < j: no chunks.")
@@ -98,17 +98,18 @@ def kernel_row(n: int, repeats: int, mu: float = 0.0) -> dict:
     springs, walls = g.normal(0.0, 1e-3, (pairs.shape[0], 2)), np.zeros((n, 2))
     if mu > 0:
         def serial_forces():
-            return F._frictional(pos, vel, dq, radii, masses, pairs, springs, walls, params)
+            return F._frictional(pos, vel, dq, radii, masses, pairs, near, springs, walls, params)
 
         def chunked_forces():
-            return F._frictional_chunked(pos, vel, dq, radii, masses, pairs, springs, walls, params, start, cross_j,
-                                         cross_f)
+            return F._frictional_chunked(pos, vel, dq, radii, masses, pairs, near, springs, walls, params, start,
+                                         cross_j, cross_f)
     else:
         def serial_forces():
-            return F._frictionless(pos, vel, False, radii, masses, pairs, params)
+            return F._frictionless(pos, vel, False, radii, masses, pairs, near, params)
 
         def chunked_forces():
-            return F._frictionless_chunked(pos, vel, False, radii, masses, pairs, params, start, cross_j, cross_f)
+            return F._frictionless_chunked(pos, vel, False, radii, masses, pairs, near, params, start, cross_j,
+                                           cross_f)
     force, stats = serial_forces()[0], serial_forces()[-1]
     rel = float(np.abs(chunked_forces()[0] - force).max() / np.abs(force).max())
     inv_mass = 1.0 / np.column_stack([masses] * dof)

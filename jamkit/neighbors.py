@@ -20,7 +20,7 @@ from .cells import cell_pairs
 if TYPE_CHECKING:
     from scipy.spatial import cKDTree
 
-__all__ = ["verlet_pairs", "carry_springs", "contact_pairs"]
+__all__ = ["verlet_pairs", "near_wall", "carry_springs", "contact_pairs"]
 
 
 def _tree(pos: np.ndarray, boundary: Boundary) -> cKDTree:
@@ -39,6 +39,21 @@ def verlet_pairs(pos: np.ndarray, radii: np.ndarray, boundary: Boundary, skin: f
     """Pairs (M, 2) int64, i < j, sorted, with centre distance < r_i + r_j + skin (minimum image)."""
     pairs = cell_pairs(pos, radii, boundary, skin)
     return _kdtree_pairs(pos, radii, boundary, skin) if pairs is None else pairs
+
+
+def near_wall(pos: np.ndarray, radii: np.ndarray, boundary: Boundary, skin: float) -> np.ndarray:
+    """The wall's Verlet list: ascending indices (int64) of the disks within ``skin`` of a wall, u_w > -skin
+    (the boundary's own contact rule; none for a periodic cell). Valid as long as the pair list is: a disk
+    that moved less than skin / 2 closed less than half the skin on the wall, so no unlisted disk can touch
+    it before the next rebuild. The compiled kernels test only these disks against the walls (the wall loop
+    over all N disks was 13-21 % of a force call at N = 2000, benchmarks/README.md).
+
+    >>> from jamkit import CircularWall
+    >>> near_wall(np.array([[0.0, 1.45], [0.2, 0.0]]), np.array([0.5, 0.5]), CircularWall(radius=2.0), 0.1)
+    array([0])
+    """
+    index = boundary.wall_contacts(pos, radii, skin).index
+    return np.unique(index).astype(np.int64)  # a box corner's disk is listed once per wall
 
 
 def _kdtree_pairs(pos: np.ndarray, radii: np.ndarray, boundary: Boundary, skin: float) -> np.ndarray:

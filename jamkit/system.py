@@ -29,7 +29,7 @@ from .cells import morton_order
 from .constants import REORDER_MIN_N, SKIN, STABILITY_SAFETY
 from .errors import InputError, InstabilityError
 from .kernels import KernelStats, get_kernel, kernel_params
-from .neighbors import carry_springs, verlet_pairs
+from .neighbors import carry_springs, near_wall, verlet_pairs
 from .packing import Packing
 from .stability import diagonal_block_omega_fast
 
@@ -92,8 +92,9 @@ class System:
     generalised ``vel`` and ``dq`` (N, dof), ``disp`` (N, 2) since the last pair list, ``inv_mass``
     (N, dof) of the ``inertia`` (N,; the disks' ``masses``, or with ``scaled_step`` (a time step, absolute
     time) :func:`scaled_masses` for that step, refreshed at every rebuild), the Verlet list ``pairs``
-    (M, 2) with its ``skin`` (d_S), the tangential ``springs`` (M, 2) and ``wall_springs`` with friction,
-    and the force ``kernel``. Units: d_S, t0, K_n."""
+    (M, 2) with its ``skin`` (d_S) and the wall's, ``near_wall`` (the disks within the skin of a wall,
+    :func:`~jamkit.neighbors.near_wall`), the tangential ``springs`` (M, 2) and ``wall_springs`` with
+    friction, and the force ``kernel``. Units: d_S, t0, K_n."""
 
     def __init__(self, packing: Packing, kernel: str | None = None, skin: float = SKIN, reorder: bool = False,
                  scaled_step: float | None = None):
@@ -123,6 +124,7 @@ class System:
         self.dq = np.zeros((n, self.dof))
         self.disp = np.zeros((n, 2))
         self.pairs = verlet_pairs(self.pos, self.radii, self.boundary, skin)
+        self.near_wall = near_wall(self.pos, self.radii, self.boundary, skin)
         self.n_rebuilds = 0
         self._scale_inertia()
         if self.frictional:
@@ -152,13 +154,15 @@ class System:
 
     # --- pair list ----------------------------------------------------------------------------
     def rebuild(self) -> None:
-        """New Verlet pair list at the current positions (wrapped into a periodic cell), the springs
-        carried over to it, ``disp`` zeroed, the scaled masses (with mass scaling) refreshed."""
+        """New Verlet pair list (and ``near_wall``, the wall's) at the current positions (wrapped into a
+        periodic cell), the springs carried over to it, ``disp`` zeroed, the scaled masses (with mass
+        scaling) refreshed."""
         self.pos[:] = self.boundary.wrap(self.pos)  # into the periodic cell (a no-op for walls)
         new = verlet_pairs(self.pos, self.radii, self.boundary, self.skin)
         if self.frictional:
             self.springs = carry_springs(self.pairs, self.springs, new, self.pos.shape[0])
         self.pairs = new
+        self.near_wall = near_wall(self.pos, self.radii, self.boundary, self.skin)
         self.disp[:] = 0.0
         self.n_rebuilds += 1
         self._scale_inertia()
@@ -176,10 +180,11 @@ class System:
         if self.frictional:
             force, self.springs, self.wall_springs, stats = k.frictional_forces(
                 self.pos, self.vel, self.dq, self.radii, self.masses, self.pairs, self.springs,
-                self.wall_springs, self.params)
+                self.wall_springs, self.params, self.near_wall)
         else:
             force, stats = k.frictionless_forces(
-                self.pos, self.vel if self.use_vel else None, self.radii, self.masses, self.pairs, self.params)
+                self.pos, self.vel if self.use_vel else None, self.radii, self.masses, self.pairs, self.params,
+                self.near_wall)
             return force, KernelStats._make(stats)
         self.dq[:] = 0.0  # the springs have absorbed this displacement (frictionless kernels ignore dq)
         return force, KernelStats._make(stats)

@@ -20,7 +20,7 @@ import pytest
 import jamkit as _jamkit
 from jamkit import scenarios
 from jamkit.kernels import kernel_params, numpy_ref
-from jamkit.neighbors import verlet_pairs
+from jamkit.neighbors import near_wall, verlet_pairs
 from jamkit.system import System
 
 #: Settings for the property tests of these files: a fixed example sequence (deterministic runs, as the
@@ -103,6 +103,7 @@ def random_scene(seed: int, n: int, periodic: bool, frictional: bool, damped: bo
     pairs = verlet_pairs(p.positions, p.radii, p.boundary, 0.1)
     return dict(
         packing=p, pos=np.array(p.positions), radii=p.radii, masses=p.masses, pairs=pairs,
+        near=near_wall(p.positions, p.radii, p.boundary, 0.1),
         vel=g.normal(0, 0.1, (n, dof)) * np.sqrt(law.kn), dq=g.normal(0, 0.01, (n, dof)),
         springs=g.normal(0, 0.03, (pairs.shape[0], 2)), wall_springs=g.normal(0, 0.03, (n, 2)),
         params=kernel_params(p),
@@ -119,10 +120,10 @@ def call_kernel(k, s, idx=None):
         springs = np.ascontiguousarray(springs[idx]).reshape(-1, 2)
     if s["packing"].law.frictional:
         f, sp, wsp, st = k.frictional_forces(s["pos"], s["vel"], s["dq"], s["radii"], s["masses"], pairs,
-                                             springs, s["wall_springs"], s["params"])
+                                             springs, s["wall_springs"], s["params"], s["near"])
         return dict(force=f, springs=sp, wall_springs=wsp, stats=st)
     vel = s["vel"] if s["packing"].law.damped else None
-    f, st = k.frictionless_forces(s["pos"], vel, s["radii"], s["masses"], pairs, s["params"])
+    f, st = k.frictionless_forces(s["pos"], vel, s["radii"], s["masses"], pairs, s["params"], s["near"])
     return dict(force=f, stats=st)
 
 

@@ -152,6 +152,11 @@ MUTANTS: tuple[Mutant, ...] = (
         Edit(NB, "            force[cross_j[q], col] += cross_f[q, col]\n",
              "            force[cross_j[q], col] += (col > 0) * cross_f[q, col]\n"),
     )),
+    Mutant("near_wall_skin", "the wall's Verlet list keeps only the disks within 0.4 skin of a wall (a disk "
+           "moves up to half a skin before a rebuild)", (
+        Edit("jamkit/neighbors.py", "    index = boundary.wall_contacts(pos, radii, skin).index\n",
+             "    index = boundary.wall_contacts(pos, radii, 0.4 * skin).index\n"),
+    )),
     Mutant("reorder_spring_sign", "a spring whose pair swaps order under a renumbering keeps its zeta (it must "
            "flip: zeta is j's surface relative to i's)", (
         Edit("jamkit/packing.py", "vecs = np.where(swap[:, None], -self.spring_vectors, self.spring_vectors)",

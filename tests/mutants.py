@@ -82,6 +82,7 @@ PHYSICS_FIRST = (
     "tests/test_theory_check.py",
     "tests/test_theory_vs_run.py",
     "tests/test_kernels.py",
+    "tests/test_near_wall.py",
     "tests/test_segment_box.py",
     "tests/test_time_step_bound.py",
     "tests/test_fire_loop.py",

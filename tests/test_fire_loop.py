@@ -207,9 +207,9 @@ def test_forces_computed_after_a_rebuild_are_judged_by_the_guard(energy, expecte
                                   rebuild_d2=1.0, max_steps=1, next_newton=10**9, pending=False)
     ctl.entry = L.ENTRY_AFTER_FORCES
     empty = np.zeros((0, 2))
-    code, *_ = seg.fire_segment(s.pos, s.vel, s.dq, s.disp, s.inv_mass, s.radii, s.masses, s.pairs, s.params,
-                                empty, empty, False, False, force, (energy, *tuple(stats)[1:]), ctl.ctl, ctl.ictl,
-                                ctl.carry)
+    code, *_ = seg.fire_segment(s.pos, s.vel, s.dq, s.disp, s.inv_mass, s.radii, s.masses, s.pairs,
+                                s.near_wall, s.params, empty, empty, False, False, force,
+                                (energy, *tuple(stats)[1:]), ctl.ctl, ctl.ictl, ctl.carry)
     if expected == "GUARD":
         assert code == L.GUARD and ctl.step == 0
     else:

@@ -163,8 +163,8 @@ def test_the_compiled_fire_segment_lets_another_thread_run(mu, steps):
         walls = s.wall_springs if s.frictional else np.zeros((0, 2))
         t0 = time.perf_counter()
         code, *_ = numba_fast.fire_segment(s.pos, s.vel, s.dq, s.disp, s.inv_mass, s.radii, s.masses, s.pairs,
-                                           s.params, springs, walls, s.frictional, False, force, tuple(stats),
-                                           ctl.ctl, ctl.ictl, ctl.carry)
+                                           s.near_wall, s.params, springs, walls, s.frictional, False, force,
+                                           tuple(stats), ctl.ctl, ctl.ictl, ctl.carry)
         assert code == L.LIMIT
         return t0, time.perf_counter()
 

@@ -28,7 +28,7 @@ import jamkit
 from jamkit import constants as C
 from jamkit import scenarios
 from jamkit.kernels import kernel_params, numba_fast, numpy_ref, threads
-from jamkit.neighbors import verlet_pairs
+from jamkit.neighbors import near_wall, verlet_pairs
 
 REL = 1e-12
 
@@ -44,7 +44,7 @@ def _chunked(s: dict, pairs: np.ndarray, use_vel: bool):
     assert start >= 0
     cross_j, cross_f = np.empty(start, np.int64), np.empty((start, 2))
     return numba_fast._frictionless_chunked(s["pos"], s["vel"] if use_vel else s["pos"], use_vel, s["radii"],
-                                            s["masses"], pairs, s["params"], start, cross_j, cross_f)
+                                            s["masses"], pairs, s["near"], s["params"], start, cross_j, cross_f)
 
 
 @settings(max_examples=60, **DETERMINISTIC)
@@ -72,7 +72,7 @@ def test_chunked_frictional_forces_equal_the_reference(seed, n, periodic, damped
     start = numba_fast.chunk_split(s["pairs"], n)
     assert start >= 0
     force, springs, wall_springs, stats = numba_fast._frictional_chunked(
-        s["pos"], s["vel"], s["dq"], s["radii"], s["masses"], s["pairs"], s["springs"], s["wall_springs"],
+        s["pos"], s["vel"], s["dq"], s["radii"], s["masses"], s["pairs"], s["near"], s["springs"], s["wall_springs"],
         s["params"], start, np.empty(start, np.int64), np.empty((start, 3)))
     scale = max(float(np.abs(ref["force"]).max()), 1e-300)
     assert float(np.abs(force - ref["force"]).max()) <= REL * scale
@@ -90,7 +90,8 @@ def test_chunked_forces_in_every_boundary(boundary):
     packing's order."""
     p = scenarios.dense(300, 0.9, seed=3, boundary=boundary)
     pairs = _sorted(verlet_pairs(p.positions, p.radii, p.boundary, 0.1))
-    s = dict(pos=np.array(p.positions), vel=np.zeros((p.n, 2)), radii=p.radii, masses=p.masses, params=kernel_params(p))
+    s = dict(pos=np.array(p.positions), vel=np.zeros((p.n, 2)), radii=p.radii, masses=p.masses, params=kernel_params(p),
+             near=near_wall(p.positions, p.radii, p.boundary, 0.1))
     ref, ref_stats = numpy_ref.frictionless_forces(s["pos"], None, p.radii, p.masses, pairs, s["params"])
     force, stats = _chunked(s, pairs, False)
     # Static: the net forces are ~1e-8 of a contact force, so the round-off scale is the largest contact

@@ -2,21 +2,23 @@
 
 Every kernel module provides
 
-``frictionless_forces(pos, vel, radii, masses, pairs, params) -> (force (N, 2), stats (4,))``
-``frictional_forces(pos, vel, dq, radii, masses, pairs, springs, wall_springs, params)
+``frictionless_forces(pos, vel, radii, masses, pairs, params, near=None) -> (force (N, 2), stats (4,))``
+``frictional_forces(pos, vel, dq, radii, masses, pairs, springs, wall_springs, params, near=None)
     -> (force (N, 3), springs (M, 2), wall_springs (N, 2 S), stats (4,))``
 ``kick(vel, force, inv_mass, dt) -> (power, v2, f2, max_f2_translation, max_f2_rotation)``
 ``mix_drift(pos, vel, force, c_v, c_f, dt, dq, disp) -> max |disp|^2``
-``fire_segment(pos, vel, dq, disp, inv_mass, radii, masses, pairs, params, springs, wall_springs,
+``fire_segment(pos, vel, dq, disp, inv_mass, radii, masses, pairs, near, params, springs, wall_springs,
     frictional, use_vel, force, stats, ctl, ictl, carry) -> (event, force, springs, wall_springs, stats)``
     (FIRE's ordinary steps until an event for :func:`jamkit.relax.fire.fire`, the one driver; control
     vectors and events laid out in :mod:`.layout`)
 
 ``vel``, ``dq`` and the frictional ``force`` are generalised (N, 3) arrays whose third column is the
 rotational part in translational units: omega r, r dtheta, tau / r. ``pairs`` (M, 2) is a Verlet pair
-list (i < j); ``springs`` (M, 2) the tangential springs aligned with it; ``wall_springs`` (N, 2 S) the
-disk-wall springs, columns 2 s, 2 s + 1 for wall slot s (S = 1 for the circle, one slot per wall of a
-box: a disk in a corner carries two). ``stats`` is the plain tuple of
+list (i < j); ``near`` the ascending indices of the disks that may touch a wall before the next rebuild
+(:func:`jamkit.neighbors.near_wall`; None: every disk), the only disks the compiled kernels test against
+the walls (the NumPy reference tests all); ``springs`` (M, 2) the tangential springs aligned with the
+pairs; ``wall_springs`` (N, 2 S) the disk-wall springs, columns 2 s, 2 s + 1 for wall slot s (S = 1 for
+the circle, one slot per wall of a box: a disk in a corner carries two). ``stats`` is the plain tuple of
 floats ``(elastic energy, sum of contact normal forces, number of contacts, max reduced overlap u/D)``
 (a plain tuple because numba returns one cheaply); :meth:`jamkit.system.System.forces` hands it on as a
 :class:`KernelStats`. ``params`` is built by :func:`kernel_params`. Each kernel writes out the law of

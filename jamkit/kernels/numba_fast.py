@@ -135,14 +135,17 @@ def _wall_overlap(kind, x, y, r, side, params, s):
 
 @njit(cache=True, inline="always")
 def _walls(force, new_wall, pos, vel, dq, inv_r, radii, masses, wall_springs, params, xin, xit, damped, frictional,
-           a, b, ncont, umax, k0, k1):
+           a, b, ncont, umax, near, t0, t1):
     # Every disk-wall contact of the boundary, the one compiled wall rule of both kernels: the geometry of
     # _wall_overlap, then the frictionless law (_wall_push; sums a += u^2, b += u) or the frictional one
     # (_wall_contact, springs into new_wall; sums a += K_nw u^2 / 2 + K_sw |z|^2 / 2, b += K_nw u).
     # `frictional` is a constant at each call, so the dead branch compiles away; inlined, the body takes
     # its caller's fast-math flags (the frictional kernel's FMA contraction, none in the frictionless one).
     # Returns a, b, the number of contacts and the running max u / D. A disk in a box's corner touches two
-    # walls; wall s's spring of disk k sits in columns 2 s, 2 s + 1. Disks k0 .. k1 - 1 (a chunk's own).
+    # walls; wall s's spring of disk k sits in columns 2 s, 2 s + 1. The disks near[t0 .. t1 - 1]: ``near``
+    # lists (ascending) every disk that may touch a wall before the next rebuild (System.near_wall; all disks
+    # when a caller has no list), a chunk's own disks a range of it. The ~sqrt(N) listed disks instead of
+    # all N: the wall loop was 13-21 % of a force call (benchmarks/README.md, "The walls' disks").
     kind = params[P_KIND]
     side = params[P_SIZE]
     knw = params[P_KNW]
@@ -150,7 +153,8 @@ def _walls(force, new_wall, pos, vel, dq, inv_r, radii, masses, wall_springs, pa
     inv_ksw = 1.0 / ksw if ksw > 0.0 else 0.0
     muw = params[P_MUW]
     nwall = 1 if kind == KIND_CIRCLE else (params.shape[0] - P_WALLS) // 3
-    for k in range(k0, k1):
+    for t in range(t0, t1):
+        k = near[t]
         x = pos[k, 0]
         y = pos[k, 1]
         rk = radii[k]
@@ -261,7 +265,7 @@ def _frictionless_pairs(force, pos, vel, has_vel, radii, masses, pairs, params, 
 
 
 @njit(cache=True, nogil=True)
-def _frictionless(pos, vel, has_vel, radii, masses, pairs, params):
+def _frictionless(pos, vel, has_vel, radii, masses, pairs, near, params):
     n = pos.shape[0]
     force = np.zeros((n, 2))
     nothing = np.zeros(0, dtype=np.int64)
@@ -273,7 +277,7 @@ def _frictionless(pos, vel, has_vel, radii, masses, pairs, params):
         empty = np.zeros((0, 2))
         xin = params[P_XIN] if has_vel else 0.0
         usq, usum, ncont, umax = _walls(force, empty, pos, vel, pos, radii, radii, masses, empty, params, xin, 0.0,
-                                        False, False, 0.0, 0.0, ncont, umax, 0, n)
+                                        False, False, 0.0, 0.0, ncont, umax, near, 0, near.shape[0])
         energy += 0.5 * params[P_KNW] * usq
         fsum += params[P_KNW] * usum
     # A tuple of floats: cheaper to unpack in the Python loop than a small array.
@@ -305,7 +309,7 @@ def _add_cross(force, cross_j, cross_f, count):
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def _frictionless_chunked(pos, vel, has_vel, radii, masses, pairs, params, start, cross_j, cross_f):
+def _frictionless_chunked(pos, vel, has_vel, radii, masses, pairs, near, params, start, cross_j, cross_f):
     # _frictionless in two chunks on numba's threads (prange): chunk c owns disks c N/2 .. (c + 1) N/2 - 1 and
     # the pairs whose i it owns (pairs 0 .. start - 1, start .. M - 1; chunk_split), writes only its own
     # disks' forces and leaves the other chunk's F_j in cross_j, cross_f (only chunk 0 can: j > i), added
@@ -313,6 +317,7 @@ def _frictionless_chunked(pos, vel, has_vel, radii, masses, pairs, params, start
     # count; they differ from the serial kernel's by round-off (another order of additions).
     n = pos.shape[0]
     half = n // 2
+    wsplit = np.searchsorted(near, half)  # near[:wsplit] are chunk 0's disks
     force = np.empty((n, 2))
     sums = np.zeros((2, 7))
     xin = params[P_XIN] if has_vel else 0.0
@@ -328,7 +333,8 @@ def _frictionless_chunked(pos, vel, has_vel, radii, masses, pairs, params, start
         if params[P_KIND] != KIND_PERIODIC:
             empty = np.zeros((0, 2))
             wsq, wsum, ncont, umax = _walls(force, empty, pos, vel, pos, radii, radii, masses, empty, params, xin,
-                                            0.0, False, False, 0.0, 0.0, ncont, umax, k0, k1)
+                                            0.0, False, False, 0.0, 0.0, ncont, umax, near,
+                                            0 if c == 0 else wsplit, wsplit if c == 0 else near.shape[0])
         sums[c, 0], sums[c, 1], sums[c, 2], sums[c, 3] = usq, usum, ncont, umax
         sums[c, 4], sums[c, 5], sums[c, 6] = ncross, wsq, wsum
     _add_cross(force, cross_j, cross_f, int(sums[0, 4]))
@@ -337,15 +343,22 @@ def _frictionless_chunked(pos, vel, has_vel, radii, masses, pairs, params, start
     return force, (energy, fsum, sums[0, 2] + sums[1, 2], max(sums[0, 3], sums[1, 3]))
 
 
-def frictionless_forces(pos, vel, radii, masses, pairs, params):
+def frictionless_forces(pos, vel, radii, masses, pairs, params, near=None):
     """Frictionless contact forces (N, 2) and stats (energy, sum K_n u, contacts, max u/D) of the disks at
     ``pos`` (N, 2) over the Verlet list ``pairs`` (M, 2), with the law and boundary in ``params``: per
     contact F_j = -F_i = (K_n u - gamma_n v_n) n (Eq. 1; n from i to j), the dashpot only when ``vel``
-    (N, >= 2) is given and xi_n > 0; walls by the same law. Units K_n d_S (energy K_n d_S^2). Compiled
-    twin of :func:`jamkit.kernels.numpy_ref.frictionless_forces`."""
+    (N, >= 2) is given and xi_n > 0; walls by the same law, for the disks ``near`` (ascending indices of
+    every disk that may touch a wall: :func:`jamkit.neighbors.near_wall`; None, all). Units K_n d_S
+    (energy K_n d_S^2). Compiled twin of :func:`jamkit.kernels.numpy_ref.frictionless_forces`."""
+    near = _all_disks(pos.shape[0]) if near is None else near
     if vel is None:
-        return _frictionless(pos, pos, False, radii, masses, pairs, params)
-    return _frictionless(pos, vel, True, radii, masses, pairs, params)
+        return _frictionless(pos, pos, False, radii, masses, pairs, near, params)
+    return _frictionless(pos, vel, True, radii, masses, pairs, near, params)
+
+
+def _all_disks(n):
+    """The near-wall list of a caller without one: every disk, 0 .. n - 1."""
+    return np.arange(n, dtype=np.int64)
 
 
 @njit(cache=True, inline="always", fastmath=_CONTRACT)
@@ -402,12 +415,12 @@ def _wall_contact(force, vel, dq, inv_r, radii, masses, k, u, wx, wy, zx, zy, kn
 
 @njit(cache=True, fastmath=_CONTRACT)
 def _walls_frictional(force, new_wall, pos, vel, dq, inv_r, radii, masses, wall_springs, params, xin, xit, damped,
-                      a, b, ncont, umax, k0, k1):
+                      a, b, ncont, umax, near, t0, t1):
     # The frictional kernel's walls (_walls with friction, FMA contraction on), a function of its own as the
     # box's walls were before issue 22: the pair loop of _frictional compiles without the wall code inlined
     # beside it. (Two inlined copies, one per boundary kind, measured 6-9 % slower per contact.)
     return _walls(force, new_wall, pos, vel, dq, inv_r, radii, masses, wall_springs, params, xin, xit, damped,
-                  True, a, b, ncont, umax, k0, k1)
+                  True, a, b, ncont, umax, near, t0, t1)
 
 
 #: Pairs per block of the frictional pair loop's three passes (gather, law, scatter): a block's scratch,
@@ -600,7 +613,7 @@ def _frictional_pairs(force, new_springs, pos, vel, dq, inv_r, radii, masses, pa
 
 
 @njit(cache=True, nogil=True, fastmath=_CONTRACT)
-def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, params):
+def _frictional(pos, vel, dq, radii, masses, pairs, near, springs, wall_springs, params):
     n = pos.shape[0]
     force = np.zeros((n, 3))
     inv_r = 1.0 / radii
@@ -620,7 +633,7 @@ def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, param
         xin, xit = params[P_XIN], params[P_XIT]
         e, f, ncont, umax = _walls_frictional(force, new_wall, pos, vel, dq, inv_r, radii, masses, wall_springs,
                                               params, xin, xit, xin > 0.0 or xit > 0.0, energy if circle else 0.0,
-                                              fsum if circle else 0.0, ncont, umax, 0, n)
+                                              fsum if circle else 0.0, ncont, umax, near, 0, near.shape[0])
         if circle:
             energy = e
             fsum = f
@@ -632,11 +645,13 @@ def _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, param
 
 
 @njit(cache=True, nogil=True, parallel=True, fastmath=_CONTRACT)
-def _frictional_chunked(pos, vel, dq, radii, masses, pairs, springs, wall_springs, params, start, cross_j, cross_f):
+def _frictional_chunked(pos, vel, dq, radii, masses, pairs, near, springs, wall_springs, params, start, cross_j,
+                        cross_f):
     # _frictional in the two chunks of _frictionless_chunked (each chunk's walls continue its pairs' sums;
     # chunk 0's sums, then chunk 1's): the springs of a pair are written by the chunk that owns its i.
     n = pos.shape[0]
     half = n // 2
+    wsplit = np.searchsorted(near, half)
     force = np.empty((n, 3))
     inv_r = 1.0 / radii
     new_springs = np.zeros_like(springs)
@@ -657,20 +672,23 @@ def _frictional_chunked(pos, vel, dq, radii, masses, pairs, springs, wall_spring
         if params[P_KIND] != KIND_PERIODIC:
             e, f, ncont, umax = _walls_frictional(force, new_wall, pos, vel, dq, inv_r, radii, masses,
                                                   wall_springs, params, xin, xit, xin > 0.0 or xit > 0.0, e, f,
-                                                  ncont, umax, k0, k1)
+                                                  ncont, umax, near, 0 if c == 0 else wsplit,
+                                                  wsplit if c == 0 else near.shape[0])
         sums[c, 0], sums[c, 1], sums[c, 2], sums[c, 3], sums[c, 4] = e, f, ncont, umax, ncross
     _add_cross(force, cross_j, cross_f, int(sums[0, 4]))
     return force, new_springs, new_wall, (sums[0, 0] + sums[1, 0], sums[0, 1] + sums[1, 1],
                                           sums[0, 2] + sums[1, 2], max(sums[0, 3], sums[1, 3]))
 
 
-def frictional_forces(pos, vel, dq, radii, masses, pairs, springs, wall_springs, params):
+def frictional_forces(pos, vel, dq, radii, masses, pairs, springs, wall_springs, params, near=None):
     """Frictional generalised forces (N, 3: F_x, F_y, tau / r), the updated ``springs`` (M, 2) and
     ``wall_springs`` (N, 2 S) and the stats of the disks at ``pos`` after the increment ``dq`` (N, 3):
     normal law Eq. 1, tangential springs rotated onto the tangent, advanced by the tangential slip and
     capped at mu K_n u (Eqs. 2-4, lever arms r - u/2); walls by the same law with their own K, mu. Units
-    K_n d_S. Compiled twin of :func:`jamkit.kernels.numpy_ref.frictional_forces`."""
-    return _frictional(pos, vel, dq, radii, masses, pairs, springs, wall_springs, params)
+    K_n d_S; ``near`` as in :func:`frictionless_forces`. Compiled twin of
+    :func:`jamkit.kernels.numpy_ref.frictional_forces`."""
+    near = _all_disks(pos.shape[0]) if near is None else near
+    return _frictional(pos, vel, dq, radii, masses, pairs, near, springs, wall_springs, params)
 
 
 @njit(cache=True, inline="always")
@@ -842,7 +860,7 @@ def half_step_back(pos, vel, dq, disp, force, inv_mass, dt):
 
 
 @njit(cache=True, nogil=True)
-def fire_segment(pos, vel, dq, disp, inv_mass, radii, masses, pairs, params, springs, wall_springs,
+def fire_segment(pos, vel, dq, disp, inv_mass, radii, masses, pairs, near, params, springs, wall_springs,
                  frictional, use_vel, force, stats, ctl, ictl, carry):
     """Run FIRE steps until an event; return (code, force, springs, wall_springs, stats) of the state the
     loop leaves, with ``ctl``, ``ictl`` and ``carry`` updated in place.
@@ -920,10 +938,10 @@ def fire_segment(pos, vel, dq, disp, inv_mass, radii, masses, pairs, params, spr
             if ictl[I_BACKSTEP] != 0 and _half_step_back(pos, vel, dq, disp, force, inv_mass, dt):
                 ictl[I_N_BACK] += 1
                 if frictional:  # the springs read the move back as their increment dq
-                    force, springs, wall_springs, st = _frictional(pos, vel, dq, radii, masses, pairs, springs,
-                                                                   wall_springs, params)
+                    force, springs, wall_springs, st = _frictional(pos, vel, dq, radii, masses, pairs, near,
+                                                                   springs, wall_springs, params)
                 else:
-                    force, st = _frictionless(pos, vel, use_vel, radii, masses, pairs, params)
+                    force, st = _frictionless(pos, vel, use_vel, radii, masses, pairs, near, params)
                 energy, fsum, ncont, umax = st
             npos = 0
             if step >= ictl[I_DELAY]:
@@ -942,18 +960,19 @@ def fire_segment(pos, vel, dq, disp, inv_mass, radii, masses, pairs, params, spr
             code = REBUILD
             break
         if frictional and chunked:
-            force, springs, wall_springs, st = _frictional_chunked(pos, vel, dq, radii, masses, pairs, springs,
-                                                                   wall_springs, params, start, cross_j, cross_f)
+            force, springs, wall_springs, st = _frictional_chunked(pos, vel, dq, radii, masses, pairs, near,
+                                                                   springs, wall_springs, params, start, cross_j,
+                                                                   cross_f)
         elif frictional:
             # dq is consumed here and rewritten by the next drift before it is read again, so it is not
             # zeroed per step; the driver zeroes it once when the loop hands the system back.
-            force, springs, wall_springs, st = _frictional(pos, vel, dq, radii, masses, pairs, springs,
+            force, springs, wall_springs, st = _frictional(pos, vel, dq, radii, masses, pairs, near, springs,
                                                            wall_springs, params)
         elif chunked:
-            force, st = _frictionless_chunked(pos, vel, use_vel, radii, masses, pairs, params, start, cross_j,
+            force, st = _frictionless_chunked(pos, vel, use_vel, radii, masses, pairs, near, params, start, cross_j,
                                               cross_f)
         else:
-            force, st = _frictionless(pos, vel, use_vel, radii, masses, pairs, params)
+            force, st = _frictionless(pos, vel, use_vel, radii, masses, pairs, near, params)
         energy, fsum, ncont, umax = st
         if not (energy <= ctl[C_E_LIMIT] and umax <= ctl[C_U_LIMIT]):
             code = GUARD

@@ -100,12 +100,14 @@ def _wall_geometry(pos, radii, params):
     return w.index, w.wall, w.overlap, w.normal[:, 0], w.normal[:, 1]
 
 
-def frictionless_forces(pos, vel, radii, masses, pairs, params):
+def frictionless_forces(pos, vel, radii, masses, pairs, params, near=None):
     """Frictionless contact forces (N, 2) and stats (energy, sum K_n u, contacts, max u/D) of the disks at
     ``pos`` (N, 2) over the Verlet list ``pairs`` (M, 2), with the law and boundary in ``params``: per
     contact F_j = -F_i = (K_n u - gamma_n v_n) n (Eq. 1; n from i to j, gamma_n = 2 xi_n sqrt(m_eff K_n)),
     the dashpot only when ``vel`` is given and xi_n > 0; walls by the same law (the wall a body at rest).
-    Units K_n d_S (energy K_n d_S^2).
+    Units K_n d_S (energy K_n d_S^2). ``near`` (the compiled kernel's list of the disks that may touch a
+    wall) is accepted for the common signature and not read: the reference tests every disk against the
+    walls, which is what makes it the check of a near-wall list.
 
     >>> import numpy as np
     >>> from jamkit.kernels import kernel_params
@@ -174,12 +176,13 @@ def _tangential(zeta, ddx, ddy, vt, tx, ty, fn_el, ks, mu, gamma_t):
     return ft, zs
 
 
-def frictional_forces(pos, vel, dq, radii, masses, pairs, springs, wall_springs, params):
+def frictional_forces(pos, vel, dq, radii, masses, pairs, springs, wall_springs, params, near=None):
     """Frictional generalised forces (N, 3: F_x, F_y, tau / r), the updated ``springs`` (M, 2) and
     ``wall_springs`` (N, 2 S) and the stats of the disks at ``pos`` after the increment ``dq`` (N, 3):
     the normal law of Eq. 1; tangential springs zeta rotated onto the current tangent, advanced by the
     tangential slip and capped at mu K_n u (Eqs. 2-4; f_t = K_s zeta + gamma_t v_t on i, lever arms
-    a = r - u/2, torques a n x f_t); walls by the same law with their own K_n, K_s, mu. Units K_n d_S."""
+    a = r - u/2, torques a n x f_t); walls by the same law with their own K_n, K_s, mu. Units K_n d_S.
+    ``near`` as in :func:`frictionless_forces` (not read)."""
     n = pos.shape[0]
     i_all, j_all, d, dist, u = _pair_geometry(pos, radii, pairs, params)
     c = np.flatnonzero(u > 0)
@@ -293,7 +296,7 @@ def _newton_due(ctl, ictl, ncont: int, ratio: float, scheduled: bool) -> bool:
     return bool(ictl[I_STABLE] >= ictl[I_SETTLE_K] and ratio <= ctl[C_SETTLED_SWITCH])
 
 
-def fire_segment(pos, vel, dq, disp, inv_mass, radii, masses, pairs, params, springs, wall_springs,
+def fire_segment(pos, vel, dq, disp, inv_mass, radii, masses, pairs, near, params, springs, wall_springs,
                  frictional, use_vel, force, stats, ctl, ictl, carry, ops=None):
     """Run FIRE steps (Bitzek et al., PRL 97, 170201 (2006)) until an event; return (code, force,
     springs, wall_springs, stats) of the state the loop leaves, with ``ctl``, ``ictl`` and ``carry``
@@ -311,7 +314,7 @@ def fire_segment(pos, vel, dq, disp, inv_mass, radii, masses, pairs, params, spr
     the driver resumes it at ``ictl[I_ENTRY]``.
 
     Arrays as in :mod:`jamkit.kernels` (``pos`` (N, 2), ``vel``, ``dq``, ``force``, ``inv_mass`` (N, dof),
-    ``disp`` (N, 2) since the last rebuild); ``stats`` the kernels' 4-tuple of the current forces;
+    ``disp`` (N, 2) since the last rebuild, ``near``); ``stats`` the kernels' 4-tuple of the current forces;
     ``ctl`` (float64, C_SIZE), ``ictl`` (int64, I_SIZE) and ``carry`` (float64, K_SIZE) laid out in
     :mod:`jamkit.kernels.layout`. ``ops``: the kernel module whose kick, mix-drift and forces step the
     segment (default: this one), so that the Python segment runs over the numba kernels as the reference
@@ -366,9 +369,9 @@ def fire_segment(pos, vel, dq, disp, inv_mass, radii, masses, pairs, params, spr
                 ictl[I_N_BACK] += 1
                 if frictional:  # the springs read the move back as their increment dq
                     force, springs, wall_springs, stats = k.frictional_forces(pos, vel, dq, radii, masses, pairs,
-                                                                              springs, wall_springs, params)
+                                                                              springs, wall_springs, params, near)
                 else:
-                    force, stats = k.frictionless_forces(pos, damp_vel, radii, masses, pairs, params)
+                    force, stats = k.frictionless_forces(pos, damp_vel, radii, masses, pairs, params, near)
             npos = 0
             if step >= ictl[I_DELAY]:
                 alpha = alpha0
@@ -383,9 +386,9 @@ def fire_segment(pos, vel, dq, disp, inv_mass, radii, masses, pairs, params, spr
             break
         if frictional:  # dq: written by every drift before the springs read it (zeroed once, by the driver)
             force, springs, wall_springs, stats = k.frictional_forces(pos, vel, dq, radii, masses, pairs, springs,
-                                                                      wall_springs, params)
+                                                                      wall_springs, params, near)
         else:
-            force, stats = k.frictionless_forces(pos, damp_vel, radii, masses, pairs, params)
+            force, stats = k.frictionless_forces(pos, damp_vel, radii, masses, pairs, params, near)
         if not (stats[0] <= e_limit and stats[3] <= u_limit):
             code = GUARD
             break

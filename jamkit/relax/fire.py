@@ -215,8 +215,8 @@ def fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool,
             use_segment_threads()
         with layer_guard() if ctl.chunks > 1 else contextlib.nullcontext():
             code, force, springs, wall_springs, st = segment(
-                s.pos, s.vel, s.dq, s.disp, s.inv_mass, s.radii, s.masses, s.pairs, s.params, springs,
-                wall_springs, s.frictional, s.use_vel, force, tuple(stats), ctl.ctl, ctl.ictl, ctl.carry)
+                s.pos, s.vel, s.dq, s.disp, s.inv_mass, s.radii, s.masses, s.pairs, s.near_wall, s.params,
+                springs, wall_springs, s.frictional, s.use_vel, force, tuple(stats), ctl.ctl, ctl.ictl, ctl.carry)
         stats = KernelStats._make(st)
         if s.frictional:
             s.springs, s.wall_springs = springs, wall_springs
