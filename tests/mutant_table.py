@@ -56,20 +56,20 @@ MUTANTS: tuple[Mutant, ...] = (
     )),
     Mutant("lever_arm_wall", "disk-wall lever arm r instead of r - u/2 (both kernels)", (
         Edit(NP, "        a = radii[k] - 0.5 * uw\n", "        a = radii[k] + 0.0 * uw\n"),
-        Edit(NB, "    a = radii[k] - 0.5 * u\n", "    a = radii[k] + 0.0 * u\n"),  # _wall_contact: circle and box
+        Edit(NB, "        a = w[_W_R + q] - 0.5 * u\n", "        a = w[_W_R + q] + 0.0 * u\n"),  # _wall_rows: all walls
     )),
     Mutant("wall_tangential_kinematics", "the disk's spin enters the wall slip with the wrong sign (both kernels)", (
         Edit(NP, "ddx, ddy = -(dq[k, 0] + rot * wtx), -(dq[k, 1] + rot * wty)",
              "ddx, ddy = -(dq[k, 0] - rot * wtx), -(dq[k, 1] - rot * wty)"),
-        Edit(NB, "    ddx = -(dq[k, 0] + rot * wtx)\n    ddy = -(dq[k, 1] + rot * wty)\n",
-             "    ddx = -(dq[k, 0] - rot * wtx)\n    ddy = -(dq[k, 1] - rot * wty)\n"),
+        Edit(NB, "        ddx = -(w[_W_QX + q] + rot * wtx)\n        ddy = -(w[_W_QY + q] + rot * wty)\n",
+             "        ddx = -(w[_W_QX + q] - rot * wtx)\n        ddy = -(w[_W_QY + q] - rot * wty)\n"),
     )),
-    Mutant("segment_wall_corner", "a disk in a box's corner feels only its first wall (both kernels)", (
+    Mutant("segment_wall_corner", "a disk in a box's corner feels only one of its walls (both kernels)", (
         Edit(NP, "        np.subtract.at(force[:, 0], k, fw * wx)  # a disk in a corner is listed once per wall\n"
                  "        np.subtract.at(force[:, 1], k, fw * wy)\n",
              "        force[k, 0] -= fw * wx\n        force[k, 1] -= fw * wy\n"),
-        Edit(NB, "                umax = u / (2.0 * rk)\n    return a, b, ncont, umax\n",
-             "                umax = u / (2.0 * rk)\n            break\n    return a, b, ncont, umax\n"),
+        Edit(NB, "            if s == nwall:\n",
+             "            if s == nwall or not circle:\n"),  # the gather: the next disk after any slot
     )),
     Mutant("pair_rotation_sign", "the spins enter the disk-disk slip with the wrong sign (both kernels)", (
         Edit(NP, "    ddx = dq[j, 0] - dq[i, 0] - rot * tx\n", "    ddx = dq[j, 0] - dq[i, 0] + rot * tx\n"),

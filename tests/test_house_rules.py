@@ -28,7 +28,7 @@ MAX_FUNCTION_LINES = 100
 GENERATED = {"formulas.py"}
 COMPILED_KERNELS = {"kernels/numba_fast.py", "soft/kernel.py"}
 LONG_BY_REASON = {"kernels/numba_fast.py"}  # see the module docstring
-MAX_NUMBA_FAST_LINES = 1000  # the exempt module's own limit (972 lines + some room; see the test)
+MAX_NUMBA_FAST_LINES = 1050  # the exempt module's own limit (1018 lines + some room; see the test)
 
 
 def _sources():
@@ -50,8 +50,10 @@ def test_the_compiled_kernels_module_stays_under_its_own_limit():
     two-chunk segment (both pair loops, the kick and the drift became inlined loops over a range that the
     serial and the chunked kernels both call: no law was copied), 972 when it was raised to 1000 for the
     frictional pair loop in three passes (gather, the law as a SIMD loop, scatter: the one loop they replaced
-    is gone, the law is still written once; the file cannot be split, numba's cache is per file). Defect
-    caught: a kernel variant added beside the one it varies, the contact law copied again."""
+    is gone, the law is still written once; the file cannot be split, numba's cache is per file), 1018 when it
+    was raised to 1050 for the walls in passes (the circle's geometry and the frictional wall law as SIMD loops
+    over rows, as the pairs'; the per-contact wall functions they replaced are gone, each law is written once).
+    Defect caught: a kernel variant added beside the one it varies, the contact law copied again."""
     lines = len((PACKAGE / "kernels" / "numba_fast.py").read_text(encoding="utf-8").splitlines())
     assert lines <= MAX_NUMBA_FAST_LINES, f"kernels/numba_fast.py has {lines} lines: change a kernel, do not copy it"
 

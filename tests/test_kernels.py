@@ -137,11 +137,11 @@ def test_unknown_kernel_is_an_input_error():
         jamkit.relax(near_static_start(60, 2, "circle"), kernel="cuda")
 
 
-@pytest.mark.parametrize("mu, steps", [(0.0, 80_000), (0.5, 30_000)])
+@pytest.mark.parametrize("mu, steps", [(0.0, 80_000), (0.5, 120_000)])
 def test_the_compiled_fire_segment_lets_another_thread_run(mu, steps):
     """numba_fast's entry points are compiled with nogil=True, so a second Python thread runs while one
     of them works: here a ticking thread (one tick per ~1 ms sleep) keeps ticking during one long call of
-    the compiled FIRE segment (N = 50, 30 000-80 000 steps, tol, floor and rebuilds unreachable: one call of
+    the compiled FIRE segment (N = 50, 80 000-120 000 steps, tol, floor and rebuilds unreachable: one call of
     some 0.2-0.5 s). Holding the GIL, the call would let no tick through between its first and last 20 ms.
     Defect caught: the segment (or the kernels it is) compiled without nogil."""
     import threading

@@ -97,3 +97,30 @@ def test_a_system_keeps_its_list_with_its_pairs():
     assert np.array_equal(s.near_wall, near_wall(s.pos, s.radii, s.boundary, s.skin))
     periodic = System(scenarios.dense(50, 0.86, seed=1, boundary="periodic"))
     assert periodic.near_wall.size == 0
+
+
+@pytest.mark.parametrize("mu", [0.0, 0.5])
+def test_a_polygon_of_more_walls_than_a_wall_block(mu):
+    """The compiled walls run in blocks of WALL_BLOCK contact rows; a polygon of more walls than that (a disk
+    near its boundary within the half-planes of several walls) is gathered across blocks, each wall once."""
+    from jamkit.boundaries.segments import SegmentBox
+    from jamkit.kernels.numba_fast import WALL_BLOCK
+
+    sides = WALL_BLOCK + 37
+    angle = 2.0 * np.pi * np.arange(sides) / sides
+    box = SegmentBox(vertices=tuple(zip(6.0 * np.cos(angle), 6.0 * np.sin(angle))))
+    g = np.random.default_rng(11)
+    radii = g.uniform(0.35, 0.75, 60)
+    phi = g.uniform(0.0, 2.0 * np.pi, 60)
+    rad = 6.0 * np.cos(np.pi / sides) - radii + g.uniform(0.0, 0.05, 60)  # over the apothem: several walls each
+    p = jamkit.Packing(np.column_stack((rad * np.cos(phi), rad * np.sin(phi))), radii, boundary=box,
+                       law=jamkit.LinearContact(mu=mu))
+    pairs = verlet_pairs(p.positions, p.radii, p.boundary, SKIN)
+    near = near_wall(p.positions, p.radii, p.boundary, SKIN)
+    assert p.boundary.wall_contacts(p.positions, p.radii).index.size > WALL_BLOCK  # more rows than a block
+    dof = 3 if mu > 0 else 2
+    s = dict(packing=p, pos=np.array(p.positions), radii=p.radii, masses=p.masses, pairs=pairs, near=near,
+             vel=np.zeros((p.n, dof)), dq=g.normal(0.0, 1e-4, (p.n, dof)),
+             springs=g.normal(0.0, 1e-3, (pairs.shape[0], 2)),
+             wall_springs=g.normal(0.0, 1e-3, (p.n, 2 * sides)), params=kernel_params(p))
+    _agree(s, f"a polygon of {sides} walls")

@@ -1,6 +1,6 @@
 """The fast kernel: the same arithmetic as ``numpy_ref``, as compiled loops (``@njit(cache=True)``); and
 FIRE's step segment compiled over them (:func:`fire_segment`, at the end of this module). Each rule is
-written once on this side: the disk-wall rule (:func:`_walls` over :func:`_wall_overlap`, shared by the
+written once on this side: the disk-wall rule (:func:`_walls` over :func:`_circle_rows`, shared by the
 frictionless and frictional kernels) and the stopping rule (:func:`stop_test`).
 
 Held equal to the reference by tests (forces and torques to 1e-12 relative). Loops accumulate in pair
@@ -92,93 +92,126 @@ NAME = "numba"
 _CONTRACT = {"contract"}
 
 
-@njit(cache=True, inline="always")
-def _wall_push(force, vel, k, u, wx, wy, knw, xin, mass):
-    # The disk-wall law (Eq. 1 with the wall as the second body) of one contact of disk k, overlap u > 0,
-    # outward normal (wx, wy): the elastic K_nw u and the normal dashpot, pushing the disk inwards. Both
-    # wall rules below (circle, flat walls) call it: the law is written once.
-    fw = knw * u
-    if xin > 0.0:
-        fw += 2.0 * xin * math.sqrt(mass * knw) * (vel[k, 0] * wx + vel[k, 1] * wy)
-    force[k, 0] -= fw * wx
-    force[k, 1] -= fw * wy
+#: Wall contacts per block of the walls' passes (gather, the circle's geometry and the frictional law as
+#: loops with no branch, which compile to SIMD, then the scatter in the disks' order), as for the pairs.
+WALL_BLOCK = 64
+_W_ROWS = 20
+# Rows of the walls' scratch (one flat array, rows at constant offsets, as the pairs'): what the gather
+# reads per contact, the geometry (u, the outward normal w), and what the law leaves for the scatter.
+(_W_X, _W_Y, _W_R, _W_U, _W_WX, _W_WY, _W_QX, _W_QY, _W_QW, _W_ZX, _W_ZY, _W_VX, _W_VY, _W_VW, _W_M,
+ _W_FX, _W_FY, _W_TA, _W_SX, _W_SY) = (WALL_BLOCK * row for row in range(_W_ROWS))
 
 
-@njit(cache=True, inline="always")
-def _clear_of_circle(x, y, r, side):
-    # |x| < (R - r)(1 - 1e-12) means u < 0 with a margin far above round-off: no square root needed. (Squares
-    # as powers, as in _wall_overlap.)
-    lim = (side - r) * (1.0 - 1e-12)
-    return lim > 0.0 and x**2 + y**2 < lim * lim
-
-
-@njit(cache=True, inline="always")
-def _wall_overlap(kind, x, y, r, side, params, s):
-    # The boundary's wall geometry for a disk at (x, y) of radius r: (u, w_x, w_y), the overlap u with
-    # wall slot s and the wall's outward normal w; u <= 0 means no contact. The circle of radius `side`
-    # (jamkit.boundaries.circle.circle_wall_contacts; one slot) or the box's flat wall s, u = w.x + r - c
-    # (jamkit.boundaries.segments.segment_wall_contacts); tests/test_boundary_interface.py and
-    # tests/test_segment_box.py hold it to the Python rules.
-    if kind == KIND_CIRCLE:
-        if _clear_of_circle(x, y, r, side):
-            return -1.0, 0.0, 0.0
-        # Squares as powers: under the frictional kernel's FMA contraction x * x + y * y would fuse into one
-        # multiply-add and round differently from the frictionless kernel (and from this rule's first version).
+@njit(cache=True, error_model="numpy")
+def _circle_rows(w, m, side):
+    # The circle's wall geometry (jamkit.boundaries.circle.circle_wall_contacts) of m gathered disks: the
+    # overlap u = |x| + r - R and the outward normal x / |x| (0 for a disk on the centre); u <= 0 means no
+    # contact. No branch, so that the loop compiles to SIMD (error_model="numpy": the division the select
+    # discards at |x| = 0 raises nothing). Squares as powers: x * x + y * y would fuse into one multiply-add
+    # under the frictional kernel's contraction (this rule's first version had none). One function, no
+    # fast-math flags: the same bits in both kernels. tests/test_boundary_interface.py holds it to Python's.
+    for q in range(m):
+        x = w[_W_X + q]
+        y = w[_W_Y + q]
         rr = math.sqrt(x**2 + y**2)
-        wx = x / rr if rr > 0 else 0.0
-        wy = y / rr if rr > 0 else 0.0
-        return rr + r - side, wx, wy
-    wx = params[P_WALLS + 3 * s]
-    wy = params[P_WALLS + 3 * s + 1]
-    return x * wx + y * wy - params[P_WALLS + 3 * s + 2] + r, wx, wy
+        w[_W_U + q] = rr + w[_W_R + q] - side
+        w[_W_WX + q] = x / rr if rr > 0 else 0.0
+        w[_W_WY + q] = y / rr if rr > 0 else 0.0
 
 
 @njit(cache=True, inline="always")
 def _walls(force, new_wall, pos, vel, dq, inv_r, radii, masses, wall_springs, params, xin, xit, damped, frictional,
            a, b, ncont, umax, near, t0, t1):
-    # Every disk-wall contact of the boundary, the one compiled wall rule of both kernels: the geometry of
-    # _wall_overlap, then the frictionless law (_wall_push; sums a += u^2, b += u) or the frictional one
-    # (_wall_contact, springs into new_wall; sums a += K_nw u^2 / 2 + K_sw |z|^2 / 2, b += K_nw u).
-    # `frictional` is a constant at each call, so the dead branch compiles away; inlined, the body takes
-    # its caller's fast-math flags (the frictional kernel's FMA contraction, none in the frictionless one).
-    # Returns a, b, the number of contacts and the running max u / D. A disk in a box's corner touches two
-    # walls; wall s's spring of disk k sits in columns 2 s, 2 s + 1. The disks near[t0 .. t1 - 1]: ``near``
-    # lists (ascending) every disk that may touch a wall before the next rebuild (System.near_wall; all disks
-    # when a caller has no list), a chunk's own disks a range of it. The ~sqrt(N) listed disks instead of
-    # all N: the wall loop was 13-21 % of a force call (benchmarks/README.md, "The walls' disks").
-    kind = params[P_KIND]
-    side = params[P_SIZE]
+    # Every disk-wall contact of the boundary, the one compiled wall rule of both kernels, for the disks
+    # near[t0 .. t1 - 1]: ``near`` lists (ascending) every disk that may touch a wall before the next rebuild
+    # (System.near_wall; all disks when a caller has none), a chunk's disks a range of it. In blocks of
+    # WALL_BLOCK contacts, four passes: the gather (a circle: every listed disk; a box: each flat wall s with
+    # u = w.x + r - c > 0, jamkit.boundaries.segments.segment_wall_contacts), the circle's geometry
+    # (_circle_rows), the frictional law (_wall_rows), and the scatter in the disks' order with the
+    # frictionless law (written there: as an inlined function taking arrays it cost 18 ns per contact, the
+    # arrays' reference counts; sums a += u^2, b += u) or the frictional law's results (springs into
+    # new_wall; sums a += K_nw u^2 / 2 + K_sw |z|^2 / 2, b += K_nw u). `frictional` is a constant at each
+    # call, so the dead branch compiles away; inlined, the body takes its caller's fast-math flags. Returns
+    # a, b, the number of contacts and the running max u / D. A disk in a box's corner touches two walls;
+    # wall s's spring of disk k sits in columns 2 s, 2 s + 1. Why the list and the passes: the wall loop over
+    # all N disks, scalar, took 13-21 % of a force call at N = 2000 for 3 % of its contacts (benchmarks/README.md).
+    circle = params[P_KIND] == KIND_CIRCLE
     knw = params[P_KNW]
     ksw = params[P_KSW]
     inv_ksw = 1.0 / ksw if ksw > 0.0 else 0.0
-    muw = params[P_MUW]
-    nwall = 1 if kind == KIND_CIRCLE else (params.shape[0] - P_WALLS) // 3
-    for t in range(t0, t1):
-        k = near[t]
-        x = pos[k, 0]
-        y = pos[k, 1]
-        rk = radii[k]
-        # The frictional walls leave most disks here, before the slot loop: a third of their time at N = 2000
-        # went to the test inside _wall_overlap (benchmarks/README.md); the frictionless walls measured 4 %
-        # slower with it here, so they keep the test there only.
-        if frictional and kind == KIND_CIRCLE and _clear_of_circle(x, y, rk, side):
-            continue
-        for s in range(nwall):
-            u, wx, wy = _wall_overlap(kind, x, y, rk, side, params, s)
+    nwall = 1 if circle else (params.shape[0] - P_WALLS) // 3
+    w = np.zeros(_W_ROWS * WALL_BLOCK)
+    row_k = np.empty(WALL_BLOCK, dtype=np.int64)
+    row_s = np.empty(WALL_BLOCK, dtype=np.int64)
+    t = t0
+    s = 0  # the wall slot of disk near[t] the gather looks at next (a block may end between two of them)
+    while t < t1:
+        m = 0
+        while t < t1 and m < WALL_BLOCK:
+            k = near[t]
+            slot = s
+            s += 1
+            if s == nwall:
+                s = 0
+                t += 1
+            if circle:
+                w[_W_X + m] = pos[k, 0]
+                w[_W_Y + m] = pos[k, 1]
+            else:
+                wx = params[P_WALLS + 3 * slot]
+                wy = params[P_WALLS + 3 * slot + 1]
+                u = pos[k, 0] * wx + pos[k, 1] * wy - params[P_WALLS + 3 * slot + 2] + radii[k]
+                if u <= 0.0:
+                    continue
+                w[_W_U + m] = u
+                w[_W_WX + m] = wx
+                w[_W_WY + m] = wy
+            w[_W_R + m] = radii[k]
+            row_k[m] = k
+            row_s[m] = slot
+            if frictional:
+                w[_W_QX + m] = dq[k, 0]
+                w[_W_QY + m] = dq[k, 1]
+                w[_W_QW + m] = dq[k, 2] * inv_r[k]
+                w[_W_ZX + m] = wall_springs[k, 2 * slot]
+                w[_W_ZY + m] = wall_springs[k, 2 * slot + 1]
+                if damped:
+                    w[_W_VX + m] = vel[k, 0]
+                    w[_W_VY + m] = vel[k, 1]
+                    w[_W_VW + m] = vel[k, 2] * inv_r[k]
+                    w[_W_M + m] = masses[k]
+            m += 1
+        if circle:
+            _circle_rows(w, m, params[P_SIZE])
+        if frictional:
+            _wall_rows(w, m, knw, ksw, inv_ksw, params[P_MUW], xin, xit, damped)
+        for q in range(m):
+            u = w[_W_U + q]
             if u <= 0.0:
                 continue
+            k = row_k[q]
             if frictional:
-                zx, zy = _wall_contact(force, vel, dq, inv_r, radii, masses, k, u, wx, wy, wall_springs[k, 2 * s],
-                                       wall_springs[k, 2 * s + 1], knw, ksw, inv_ksw, muw, xin, xit, damped)
-                new_wall[k, 2 * s] = zx
-                new_wall[k, 2 * s + 1] = zy
+                force[k, 0] += w[_W_FX + q]
+                force[k, 1] += w[_W_FY + q]
+                force[k, 2] += w[_W_TA + q] * inv_r[k]  # (a w) x (f_t t) = a f_t
+                zx = w[_W_SX + q]
+                zy = w[_W_SY + q]
+                new_wall[k, 2 * row_s[q]] = zx
+                new_wall[k, 2 * row_s[q] + 1] = zy
                 a += 0.5 * knw * u * u + 0.5 * ksw * (zx * zx + zy * zy)
                 b += knw * u
-            else:
-                _wall_push(force, vel, k, u, wx, wy, knw, xin, masses[k])
+            else:  # the frictionless law (Eq. 1, the wall the second body): K_nw u and the normal dashpot
+                wx = w[_W_WX + q]
+                wy = w[_W_WY + q]
+                fw = knw * u
+                if xin > 0.0:
+                    fw += 2.0 * xin * math.sqrt(masses[k] * knw) * (vel[k, 0] * wx + vel[k, 1] * wy)
+                force[k, 0] -= fw * wx  # inwards
+                force[k, 1] -= fw * wy
                 a += u * u
                 b += u
             ncont += 1
+            rk = w[_W_R + q]
             if u > umax * (2.0 * rk):
                 umax = u / (2.0 * rk)
     return a, b, ncont, umax
@@ -382,35 +415,38 @@ def _tangential(zx, zy, ddx, ddy, vt, tx, ty, fe, ks, inv_ks, mu, gamma_t):
     return fts, zs
 
 
-@njit(cache=True, inline="always", fastmath=_CONTRACT)
-def _wall_contact(force, vel, dq, inv_r, radii, masses, k, u, wx, wy, zx, zy, knw, ksw, inv_ksw, muw, xin, xit,
-                  damped):
-    # The frictional disk-wall law of one contact of disk k (overlap u > 0, outward normal (wx, wy),
-    # tangential spring (zx, zy)), the same for the circle and for flat walls: the wall is the second body
-    # at rest, lever a = r - u / 2 (Eq. 2). Adds force and torque / r to disk k; returns the new spring.
-    wtx = -wy
-    wty = wx
-    a = radii[k] - 0.5 * u
-    rot = dq[k, 2] * inv_r[k] * a
-    ddx = -(dq[k, 0] + rot * wtx)
-    ddy = -(dq[k, 1] + rot * wty)
-    fe = knw * u
-    fw = fe
-    vt = 0.0
-    gamma_t = 0.0
-    if damped:
-        vrot = vel[k, 2] * inv_r[k] * a
-        vx = -(vel[k, 0] + vrot * wtx)
-        vy = -(vel[k, 1] + vrot * wty)
+@njit(cache=True, fastmath=_CONTRACT, error_model="numpy")
+def _wall_rows(w, m, knw, ksw, inv_ksw, muw, xin, xit, damped):
+    # The frictional disk-wall law of m gathered contacts (overlap u, outward normal w, tangential spring z),
+    # the same for the circle and for flat walls: the wall is the second body at rest, lever a = r - u / 2
+    # (Eq. 2), the tangential law of _tangential. Leaves the force on the disk, a f_t (its torque) and the new
+    # spring; rows out of contact (u <= 0) are computed and left unread. The dashpot terms are selected, not
+    # branched on, and the selects give the undamped law's exact values (f_w = K_nw u, v_t = gamma_t = 0), so
+    # the loop compiles to SIMD; error_model="numpy" for the same reason as _frictional_law.
+    for q in range(m):
+        u = w[_W_U + q]
+        wx = w[_W_WX + q]
+        wy = w[_W_WY + q]
+        wtx = -wy
+        wty = wx
+        a = w[_W_R + q] - 0.5 * u
+        rot = w[_W_QW + q] * a
+        ddx = -(w[_W_QX + q] + rot * wtx)
+        ddy = -(w[_W_QY + q] + rot * wty)
+        fe = knw * u
+        vrot = w[_W_VW + q] * a
+        vx = -(w[_W_VX + q] + vrot * wtx)
+        vy = -(w[_W_VY + q] + vrot * wty)
         vn = vx * wx + vy * wy
-        vt = vx * wtx + vy * wty
-        fw -= 2.0 * xin * math.sqrt(masses[k] * knw) * vn
-        gamma_t = 2.0 * xit * math.sqrt(masses[k] * ksw)
-    fts, zs = _tangential(zx, zy, ddx, ddy, vt, wtx, wty, fe, ksw, inv_ksw, muw, gamma_t)
-    force[k, 0] += -fw * wx + fts * wtx
-    force[k, 1] += -fw * wy + fts * wty
-    force[k, 2] += a * fts * inv_r[k]  # (a w) x (f_t t) = a f_t
-    return zs * wtx, zs * wty
+        vt = vx * wtx + vy * wty if damped else 0.0
+        fw = fe - 2.0 * xin * math.sqrt(w[_W_M + q] * knw) * vn if damped else fe
+        gamma_t = 2.0 * xit * math.sqrt(w[_W_M + q] * ksw) if damped else 0.0
+        fts, zs = _tangential(w[_W_ZX + q], w[_W_ZY + q], ddx, ddy, vt, wtx, wty, fe, ksw, inv_ksw, muw, gamma_t)
+        w[_W_FX + q] = -fw * wx + fts * wtx
+        w[_W_FY + q] = -fw * wy + fts * wty
+        w[_W_TA + q] = a * fts
+        w[_W_SX + q] = zs * wtx
+        w[_W_SY + q] = zs * wty
 
 
 @njit(cache=True, fastmath=_CONTRACT)
