@@ -102,14 +102,13 @@ _W_ROWS = 20
  _W_FX, _W_FY, _W_TA, _W_SX, _W_SY) = (WALL_BLOCK * row for row in range(_W_ROWS))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always")
 def _circle_rows(w, m, side):
     # The circle's wall geometry (jamkit.boundaries.circle.circle_wall_contacts) of m gathered disks: the
     # overlap u = |x| + r - R and the outward normal x / |x| (0 for a disk on the centre); u <= 0 means no
-    # contact. No branch, so that the loop compiles to SIMD (error_model="numpy": the division the select
-    # discards at |x| = 0 raises nothing). Squares as powers: x * x + y * y would fuse into one multiply-add
-    # under the frictional kernel's contraction (this rule's first version had none). One function, no
-    # fast-math flags: the same bits in both kernels. tests/test_boundary_interface.py holds it to Python's.
+    # contact. No branch, so that the loop compiles to SIMD (it does, division check and all). Inlined, it
+    # takes each kernel's flags, as this rule always did. tests/test_boundary_interface.py holds it to
+    # Python's rule.
     for q in range(m):
         x = w[_W_X + q]
         y = w[_W_Y + q]
@@ -307,10 +306,9 @@ def _frictionless(pos, vel, has_vel, radii, masses, pairs, near, params):
     energy = 0.5 * params[P_KN] * usq
     fsum = params[P_KN] * usum
     if params[P_KIND] != KIND_PERIODIC:
-        empty = np.zeros((0, 2))
         xin = params[P_XIN] if has_vel else 0.0
-        usq, usum, ncont, umax = _walls(force, empty, pos, vel, pos, radii, radii, masses, empty, params, xin, 0.0,
-                                        False, False, 0.0, 0.0, ncont, umax, near, 0, near.shape[0])
+        usq, usum, ncont, umax = _walls_frictionless(force, pos, vel, radii, masses, params, xin, ncont, umax, near,
+                                                     0, near.shape[0])
         energy += 0.5 * params[P_KNW] * usq
         fsum += params[P_KNW] * usum
     # A tuple of floats: cheaper to unpack in the Python loop than a small array.
@@ -364,10 +362,9 @@ def _frictionless_chunked(pos, vel, has_vel, radii, masses, pairs, near, params,
                                                              half, cross_j, cross_f)
         wsq, wsum = 0.0, 0.0
         if params[P_KIND] != KIND_PERIODIC:
-            empty = np.zeros((0, 2))
-            wsq, wsum, ncont, umax = _walls(force, empty, pos, vel, pos, radii, radii, masses, empty, params, xin,
-                                            0.0, False, False, 0.0, 0.0, ncont, umax, near,
-                                            0 if c == 0 else wsplit, wsplit if c == 0 else near.shape[0])
+            wsq, wsum, ncont, umax = _walls_frictionless(force, pos, vel, radii, masses, params, xin, ncont, umax,
+                                                         near, 0 if c == 0 else wsplit,
+                                                         wsplit if c == 0 else near.shape[0])
         sums[c, 0], sums[c, 1], sums[c, 2], sums[c, 3] = usq, usum, ncont, umax
         sums[c, 4], sums[c, 5], sums[c, 6] = ncross, wsq, wsum
     _add_cross(force, cross_j, cross_f, int(sums[0, 4]))
@@ -415,14 +412,14 @@ def _tangential(zx, zy, ddx, ddy, vt, tx, ty, fe, ks, inv_ks, mu, gamma_t):
     return fts, zs
 
 
-@njit(cache=True, fastmath=_CONTRACT, error_model="numpy")
+@njit(cache=True, inline="always", fastmath=_CONTRACT)
 def _wall_rows(w, m, knw, ksw, inv_ksw, muw, xin, xit, damped):
     # The frictional disk-wall law of m gathered contacts (overlap u, outward normal w, tangential spring z),
     # the same for the circle and for flat walls: the wall is the second body at rest, lever a = r - u / 2
     # (Eq. 2), the tangential law of _tangential. Leaves the force on the disk, a f_t (its torque) and the new
     # spring; rows out of contact (u <= 0) are computed and left unread. The dashpot terms are selected, not
     # branched on, and the selects give the undamped law's exact values (f_w = K_nw u, v_t = gamma_t = 0), so
-    # the loop compiles to SIMD; error_model="numpy" for the same reason as _frictional_law.
+    # the loop compiles to SIMD.
     for q in range(m):
         u = w[_W_U + q]
         wx = w[_W_WX + q]
@@ -452,11 +449,23 @@ def _wall_rows(w, m, knw, ksw, inv_ksw, muw, xin, xit, damped):
 @njit(cache=True, fastmath=_CONTRACT)
 def _walls_frictional(force, new_wall, pos, vel, dq, inv_r, radii, masses, wall_springs, params, xin, xit, damped,
                       a, b, ncont, umax, near, t0, t1):
-    # The frictional kernel's walls (_walls with friction, FMA contraction on), a function of its own as the
-    # box's walls were before issue 22: the pair loop of _frictional compiles without the wall code inlined
-    # beside it. (Two inlined copies, one per boundary kind, measured 6-9 % slower per contact.)
+    # The frictional kernel's walls (_walls with friction, FMA contraction on), a function of its own: the
+    # pair loop of _frictional compiles without the wall code inlined beside it (two inlined copies, one per
+    # boundary kind, measured 6-9 % slower per contact). Every function the walls call is inlined, and these
+    # two functions carry their callers' error model: numba compiles a called function with flags of the
+    # first caller that compiles it (numba issue 7168), so a function shared by the two kernels, or one whose
+    # flags differ from its callers', rounds by whichever caller a process compiled first. Both happened
+    # (tests/test_compile_order.py): the compile order changed a run's bits.
     return _walls(force, new_wall, pos, vel, dq, inv_r, radii, masses, wall_springs, params, xin, xit, damped,
                   True, a, b, ncont, umax, near, t0, t1)
+
+
+@njit(cache=True)
+def _walls_frictionless(force, pos, vel, radii, masses, params, xin, ncont, umax, near, t0, t1):
+    # The frictionless kernel's walls (_walls without friction, no fast-math flags), as _walls_frictional.
+    empty = np.zeros((0, 2))
+    return _walls(force, empty, pos, vel, pos, radii, radii, masses, empty, params, xin, 0.0, False, False, 0.0,
+                  0.0, ncont, umax, near, t0, t1)
 
 
 #: Pairs per block of the frictional pair loop's three passes (gather, law, scatter): a block's scratch,
