@@ -94,7 +94,7 @@ def _pairs(x, y, radii, skin, order, start, nx, ny, periodic, side, capacity):
         xs[s] = x[order[s]]
         ys[s] = y[order[s]]
         rs[s] = radii[order[s]]
-    found = np.empty((capacity, 2), np.int64)
+    found = np.empty((capacity + 1, 2), np.int64)
     ranges = np.empty((5, 2), np.int64)
     m = 0
     for gx in range(nx):
@@ -116,11 +116,12 @@ def _pairs(x, y, radii, skin, order, start, nx, ny, periodic, side, capacity):
                             dy -= side * np.round(dy / side)
                         j = order[t]
                         cut = (ri + skin + rs[t]) if i < j else (rs[t] + skin + ri)
-                        if dx * dx + dy * dy < cut * cut:
-                            if m < capacity:
-                                found[m, 0] = min(i, j)
-                                found[m, 1] = max(i, j)
-                            m += 1
+                        # Written whether listed or not, and counted by the test: no branch to mispredict
+                        # (a third of the tests list a pair, at random); row `capacity` takes the overflow.
+                        q = m if m < capacity else capacity
+                        found[q, 0] = min(i, j)
+                        found[q, 1] = max(i, j)
+                        m += dx * dx + dy * dy < cut * cut
     if m > capacity:
         return found, m
     return _sorted_rows(found, m, n), m

@@ -53,7 +53,9 @@ def near_wall(pos: np.ndarray, radii: np.ndarray, boundary: Boundary, skin: floa
     array([0])
     """
     index = boundary.wall_contacts(pos, radii, skin).index
-    return np.unique(index).astype(np.int64)  # a box corner's disk is listed once per wall
+    if boundary.wall_slots > 1:
+        index = np.unique(index)  # a box corner's disk is listed once per wall
+    return index.astype(np.int64, copy=False)  # one slot: ascending, each disk once
 
 
 def _kdtree_pairs(pos: np.ndarray, radii: np.ndarray, boundary: Boundary, skin: float) -> np.ndarray:

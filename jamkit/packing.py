@@ -9,6 +9,7 @@ d_S per unit time and spins radians per unit time; the natural time scale t0 = s
 from __future__ import annotations
 
 import os
+from contextvars import ContextVar
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -111,6 +112,24 @@ _KIND_NAMES = {"c": "complex", "b": "boolean", "U": "text", "S": "bytes", "O": "
 
 
 
+#: Set while a packing is copied with its disks unchanged (:func:`_same_disks`): their centres were checked
+#: for coincidence when the original was made, and the check (a k-d tree, 0.5 ms at N = 2000) is skipped.
+_DISKS_CHECKED: ContextVar[bool] = ContextVar("jamkit_disks_checked", default=False)
+_DISK_FIELDS = frozenset({"positions", "radii", "boundary"})
+
+
+def _same_disks(packing: "Packing", **changes) -> "Packing":
+    """``dataclasses.replace(packing, **changes)`` for changes that leave the disks (positions, radii,
+    boundary) as they are: every field is validated again but for the centres' coincidence check."""
+    if _DISK_FIELDS & changes.keys():
+        return replace(packing, **changes)
+    token = _DISKS_CHECKED.set(True)
+    try:
+        return replace(packing, **changes)
+    finally:
+        _DISKS_CHECKED.reset(token)
+
+
 def _check_coincident(pos: np.ndarray, radii: np.ndarray, boundary: Boundary) -> None:
     """No two centres closer than COINCIDENT_FRACTION of the smallest diameter (see there)."""
     if pos.shape[0] < 2:
@@ -185,7 +204,8 @@ class Packing:
             raise InputError(f"positions has {pos.shape[0]} rows but radii has {n} entries.")
         checked = self.boundary.check_disks(pos, radii)  # refused disks raise; periodic: wrapped
         pos = checked if checked is pos else _as_array("positions", checked, (2,))
-        _check_coincident(pos, radii, self.boundary)
+        if not _DISKS_CHECKED.get():
+            _check_coincident(pos, radii, self.boundary)
         object.__setattr__(self, "radii", radii)
         object.__setattr__(self, "positions", pos)
         for name, tail in (("velocities", (2,)),):
@@ -252,8 +272,9 @@ class Packing:
         return float(np.sqrt(self.masses.min() / self.law.kn))
 
     def replace(self, **changes) -> "Packing":
-        """A copy with some fields changed (validated again)."""
-        return replace(self, **changes)
+        """A copy with some fields changed (validated again; the centres' coincidence only when the
+        positions, radii or boundary change)."""
+        return _same_disks(self, **changes)
 
     def permuted(self, order) -> "Packing":
         """The same packing with its disks renumbered: disk k of the result is disk ``order[k]`` of this
@@ -284,4 +305,4 @@ class Packing:
     def at_rest(self) -> "Packing":
         """The same configuration with zero velocities and spins (springs kept)."""
         spins = None if self.spins is None else np.zeros(self.n)
-        return replace(self, velocities=None, spins=spins)
+        return _same_disks(self, velocities=None, spins=spins)

@@ -173,6 +173,11 @@ def _pair_blocks_numpy(p: Packing, positions: np.ndarray, pairs: np.ndarray, m: 
     return blocks
 
 
+def _add_unique(a: np.ndarray, index: np.ndarray, values) -> None:
+    """``np.add.at(a, index, values)`` for an ``index`` without repeats."""
+    a[index] += values
+
+
 def _add_wall_blocks(p: Packing, positions: np.ndarray, skin: float, blocks: np.ndarray,
                      masses: np.ndarray) -> np.ndarray:
     """``blocks`` (N, 6) plus W_ii^wall (weighted by ``masses``) of the disks within ``skin`` of the wall:
@@ -183,7 +188,9 @@ def _add_wall_blocks(p: Packing, positions: np.ndarray, skin: float, blocks: np.
     if wall.index.size:
         wk, (wx, wy) = wall.index, wall.normal.T
         knw = bnd.wall_law(law).kn / masses[wk]
-        add = np.add.at  # a disk in a box's corner is listed once per wall: its two blocks add up
+        # A disk in a box's corner is listed once per wall: its two blocks add up (np.add.at). With one
+        # slot (the circle) each disk is listed once, and the plain indexed add, 3-5x cheaper, is the same.
+        add = np.add.at if bnd.wall_slots > 1 else _add_unique
         add(blocks[:, 0], wk, knw * wx * wx)
         add(blocks[:, 1], wk, knw * wx * wy)
         add(blocks[:, 2], wk, knw * wy * wy)

@@ -184,6 +184,28 @@ def test_periodic_coincidence_across_the_box_edge():
         jamkit.Packing([[1e-12, 5.0], [10.0 - 1e-12, 5.0]], [0.5, 0.5], boundary=box)
 
 
+def test_copies_check_coincidence_only_when_the_disks_change(monkeypatch):
+    """Packing.replace and at_rest skip the centres' coincidence check when positions, radii and boundary
+    are unchanged (they were checked when the original was made), and run it when one of them changes:
+    a replace that moves a disk onto another is refused, a copy with a new law is not checked again."""
+    import jamkit.packing as packing_module
+
+    p = jamkit.Packing([[0.0, 0.0], [1.0, 0.0]], [0.5, 0.5], boundary=jamkit.CircularWall(radius=5.0))
+    calls = []
+    real = packing_module._check_coincident
+    monkeypatch.setattr(packing_module, "_check_coincident", lambda *a: calls.append(1) or real(*a))
+    p.replace(law=jamkit.LinearContact(mu=0.5)).at_rest()
+    assert calls == []
+    for changes in (dict(positions=[[0.0, 0.0], [0.0, 0.0]]), dict(radii=[0.5, 0.6]),
+                    dict(boundary=jamkit.CircularWall(radius=6.0))):
+        calls.clear()
+        try:
+            p.replace(**changes)
+        except jamkit.InputError as e:
+            assert "coincident" in str(e)
+        assert calls == [1], changes
+
+
 def test_wrapped_positions_stay_below_the_side():
     """mod(-tiny, L) rounds to L; the packing must still hold positions in [0, L)."""
     p = jamkit.Packing([[-1e-300, 5.0]], [0.5], boundary=jamkit.PeriodicBox(side=10.0))
