@@ -127,13 +127,13 @@ def _walls(force, new_wall, pos, vel, dq, inv_r, radii, masses, wall_springs, pa
     # WALL_BLOCK contacts, four passes: the gather (a circle: every listed disk; a box: each flat wall s with
     # u = w.x + r - c > 0, jamkit.boundaries.segments.segment_wall_contacts), the circle's geometry
     # (_circle_rows), the frictional law (_wall_rows), and the scatter in the disks' order with the
-    # frictionless law (written there: as an inlined function taking arrays it cost 18 ns per contact, the
-    # arrays' reference counts; sums a += u^2, b += u) or the frictional law's results (springs into
+    # frictionless law (written there: as an inlined function taking arrays it cost 18 ns per contact, likely
+    # the arrays' reference counts; sums a += u^2, b += u) or the frictional law's results (springs into
     # new_wall; sums a += K_nw u^2 / 2 + K_sw |z|^2 / 2, b += K_nw u). `frictional` is a constant at each
     # call, so the dead branch compiles away; inlined, the body takes its caller's fast-math flags. Returns
     # a, b, the number of contacts and the running max u / D. A disk in a box's corner touches two walls;
-    # wall s's spring of disk k sits in columns 2 s, 2 s + 1. Why the list and the passes: the wall loop over
-    # all N disks, scalar, took 13-21 % of a force call at N = 2000 for 3 % of its contacts (benchmarks/README.md).
+    # wall s's spring of disk k sits in columns 2 s, 2 s + 1. Why the list and the passes: the scalar wall
+    # loop over all N disks took 13-21 % of a force call (N = 20000-2000) for 1-3 % of its contacts.
     circle = params[P_KIND] == KIND_CIRCLE
     knw = params[P_KNW]
     ksw = params[P_KSW]
