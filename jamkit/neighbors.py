@@ -46,7 +46,7 @@ def near_wall(pos: np.ndarray, radii: np.ndarray, boundary: Boundary, skin: floa
     (the boundary's own contact rule; none for a periodic cell). Valid as long as the pair list is: a disk
     that moved less than skin / 2 closed less than half the skin on the wall, so no unlisted disk can touch
     it before the next rebuild. The compiled kernels test only these disks against the walls (the wall loop
-    over all N disks was 13-21 % of a force call at N = 2000, benchmarks/README.md).
+    over all N disks was 13-21 % of a force call at N = 20000-2000, benchmarks/README.md).
 
     >>> from jamkit import CircularWall
     >>> near_wall(np.array([[0.0, 1.45], [0.2, 0.0]]), np.array([0.5, 0.5]), CircularWall(radius=2.0), 0.1)
