@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .boundary import Boundary
+from .boundary import Boundary, WallContacts
 from .cells import cell_pairs
 
 if TYPE_CHECKING:
@@ -41,18 +41,21 @@ def verlet_pairs(pos: np.ndarray, radii: np.ndarray, boundary: Boundary, skin: f
     return _kdtree_pairs(pos, radii, boundary, skin) if pairs is None else pairs
 
 
-def near_wall(pos: np.ndarray, radii: np.ndarray, boundary: Boundary, skin: float) -> np.ndarray:
+def near_wall(pos: np.ndarray, radii: np.ndarray, boundary: Boundary, skin: float,
+              contacts: WallContacts | None = None) -> np.ndarray:
     """The wall's Verlet list: ascending indices (int64) of the disks within ``skin`` of a wall, u_w > -skin
     (the boundary's own contact rule; none for a periodic cell). Valid as long as the pair list is: a disk
     that moved less than skin / 2 closed less than half the skin on the wall, so no unlisted disk can touch
     it before the next rebuild. The compiled kernels test only these disks against the walls (the wall loop
-    over all N disks was 13-21 % of a force call at N = 20000-2000, benchmarks/README.md).
+    over all N disks was 13-21 % of a force call at N = 20000-2000, benchmarks/README.md). ``contacts``:
+    ``boundary.wall_contacts(pos, radii, skin)`` when the caller has it already (a rebuild shares it with
+    the step bound).
 
     >>> from jamkit import CircularWall
     >>> near_wall(np.array([[0.0, 1.45], [0.2, 0.0]]), np.array([0.5, 0.5]), CircularWall(radius=2.0), 0.1)
     array([0])
     """
-    index = boundary.wall_contacts(pos, radii, skin).index
+    index = (boundary.wall_contacts(pos, radii, skin) if contacts is None else contacts).index
     if boundary.wall_slots > 1:
         index = np.unique(index)  # a box corner's disk is listed once per wall
     return index.astype(np.int64, copy=False)  # one slot: ascending, each disk once

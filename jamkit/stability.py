@@ -25,6 +25,8 @@ from .packing import Packing
 if TYPE_CHECKING:  # scipy.sparse is imported by the two functions that build or solve W (0.2 s at import)
     import scipy.sparse as sp
 
+    from .boundary import WallContacts
+
 
 def _stiffness(p: Packing, skin: float) -> sp.csr_matrix:
     """Mass-weighted stiffness matrix W = M^{-1/2} K M^{-1/2} over potential contacts (sparse)."""
@@ -40,9 +42,10 @@ def _pair_normals(p: Packing, positions: np.ndarray, pairs: np.ndarray) -> tuple
 
 
 def _stiffness_of(p: Packing, positions: np.ndarray, pairs: np.ndarray, skin: float,
-                  masses: np.ndarray | None = None) -> sp.csr_matrix:
-    """W for the disks of ``p`` at ``positions`` over the listed ``pairs`` (and wall contacts within skin),
-    weighted by ``masses`` (N,; None: the packing's, pi r^2; the rotational column by 2 / m either way)."""
+                  masses: np.ndarray | None = None, wall: WallContacts | None = None) -> sp.csr_matrix:
+    """W for the disks of ``p`` at ``positions`` over the listed ``pairs`` (and wall contacts within skin,
+    ``wall`` if the caller has them), weighted by ``masses`` (N,; None: the packing's, pi r^2; the
+    rotational column by 2 / m either way)."""
     import scipy.sparse as sp
 
     n, dof = p.n, 3 if p.law.frictional else 2
@@ -70,7 +73,8 @@ def _stiffness_of(p: Packing, positions: np.ndarray, pairs: np.ndarray, skin: fl
         # Rotational column r dtheta with lever arm r (the potential contact's u -> 0): entry -1 per disk.
         minus_one = -np.ones_like(tx)
         add(bi + [idx(i, 2), idx(j, 2)], [-tx, -ty, tx, ty, minus_one, minus_one], ks)
-    wall = p.boundary.wall_contacts(positions, p.radii, skin)
+    if wall is None:
+        wall = p.boundary.wall_contacts(positions, p.radii, skin)
     if wall.index.size:
         knw = p.boundary.wall_law(p.law).kn
         k, (wx, wy) = wall.index, wall.normal.T
@@ -104,7 +108,7 @@ def _gershgorin_rows(pairs, masses):
 
 
 def block_gershgorin_omega(p: Packing, positions: np.ndarray, pairs: np.ndarray, skin: float = SKIN,
-                           masses: np.ndarray | None = None) -> float:
+                           masses: np.ndarray | None = None, wall: WallContacts | None = None) -> float:
     """An upper bound of omega_max that holds for *any* normals of the listed pairs (1/time), in O(M).
 
     Block Gershgorin (Feingold & Varga 1962) on W with one (dof x dof) block per disk: lambda_max(W) <=
@@ -114,12 +118,13 @@ def block_gershgorin_omega(p: Packing, positions: np.ndarray, pairs: np.ndarray,
     i's pairs of (k_n + 3 k_s)/m_i, plus (k_nw + 3 k_sw)/m_i for a disk within ``skin`` of the wall. No
     normal enters, so the bound stays valid while the pair list does: disks may move and turn their
     contacts until the next rebuild. ``masses`` (N,): the inertia the integrator uses (None: the packing's
-    pi r^2; FIRE's scaled masses, :func:`jamkit.system.scaled_masses`), the rotational column 2 / m."""
+    pi r^2; FIRE's scaled masses, :func:`jamkit.system.scaled_masses`), the rotational column 2 / m.
+    ``wall``: ``p.boundary.wall_contacts(positions, p.radii, skin)`` if the caller has it (None: found here)."""
     m = p.masses if masses is None else masses
     law = p.law
     kt = 3.0 * law.ks if law.frictional else 0.0
     row = (law.kn + kt) * _gershgorin_rows(np.ascontiguousarray(pairs), m)
-    near = p.boundary.wall_contacts(positions, p.radii, skin).index
+    near = (p.boundary.wall_contacts(positions, p.radii, skin) if wall is None else wall).index
     if near.size:
         knw = p.boundary.wall_law(law).kn
         # np.add.at: a disk in a box's corner is near two walls and gets both rows.
@@ -179,12 +184,13 @@ def _add_unique(a: np.ndarray, index: np.ndarray, values) -> None:
 
 
 def _add_wall_blocks(p: Packing, positions: np.ndarray, skin: float, blocks: np.ndarray,
-                     masses: np.ndarray) -> np.ndarray:
+                     masses: np.ndarray, wall: WallContacts | None = None) -> np.ndarray:
     """``blocks`` (N, 6) plus W_ii^wall (weighted by ``masses``) of the disks within ``skin`` of the wall:
     normal row w (k_nw), with friction the tangential row (t_w, sqrt 2) (k_sw), t_w = (-w_y, w_x); in place,
-    returned."""
+    returned. ``wall``: those disks' contacts at ``positions`` if the caller has them (None: found here)."""
     law, bnd = p.law, p.boundary
-    wall = bnd.wall_contacts(positions, p.radii, skin)
+    if wall is None:
+        wall = bnd.wall_contacts(positions, p.radii, skin)
     if wall.index.size:
         wk, (wx, wy) = wall.index, wall.normal.T
         knw = bnd.wall_law(law).kn / masses[wk]
@@ -257,17 +263,18 @@ def _pair_blocks(pos, pairs, masses, kn, ks, frictional, periodic, side):
 
 
 def diagonal_block_omega_fast(p: Packing, positions: np.ndarray, pairs: np.ndarray, skin: float = SKIN,
-                              masses: np.ndarray | None = None) -> float:
+                              masses: np.ndarray | None = None, wall: WallContacts | None = None) -> float:
     """:func:`diagonal_block_omega` with its pair sums compiled (:func:`_pair_blocks`): the same bound to
     round-off (tests/test_time_step_bound.py holds the two together and this one against dense
-    eigenvalue solves), 5-10x faster; what the time-step check runs."""
+    eigenvalue solves), 5-10x faster; what the time-step check runs. ``wall`` as in
+    :func:`block_gershgorin_omega`."""
     law, bnd = p.law, p.boundary
     m = p.masses if masses is None else np.ascontiguousarray(masses, dtype=float)
     periodic = bnd.period is not None
     blocks = _pair_blocks(np.ascontiguousarray(positions, dtype=float), np.ascontiguousarray(pairs),
                           m, float(law.kn), float(law.ks), bool(law.frictional), periodic,
                           float(bnd.period) if periodic else 0.0)
-    return _block_omega(_add_wall_blocks(p, positions, skin, blocks, m), law.frictional)
+    return _block_omega(_add_wall_blocks(p, positions, skin, blocks, m, wall), law.frictional)
 
 
 def _largest_eigenvalue_3x3(a: np.ndarray) -> np.ndarray:
@@ -309,7 +316,7 @@ def omega_max(p: Packing, skin: float = SKIN, exact: bool = True) -> float:
 
 
 def stable_bound(p: Packing, positions: np.ndarray, pairs: np.ndarray, clear: float, skin: float = SKIN,
-                 masses: np.ndarray | None = None) -> float:
+                 masses: np.ndarray | None = None, wall: WallContacts | None = None) -> float:
     """The bound 2 / omega_max (absolute time) of the network listed in ``pairs`` at ``positions``.
 
     The per-disk block bound first (:func:`diagonal_block_omega_fast`, O(M)): its omega is an upper bound of
@@ -317,13 +324,16 @@ def stable_bound(p: Packing, positions: np.ndarray, pairs: np.ndarray, clear: fl
     ``clear`` (the step the caller wants to take) it is returned without building W or solving.
     Otherwise the largest eigenvalue is computed. A caller taking min(its step, a fraction of the result)
     takes the same step either way whenever the result clears it, so the short cut changes no trajectory.
-    ``masses`` (N,): the integrator's inertia (None: the packing's pi r^2), as in :func:`block_gershgorin_omega`."""
-    block = diagonal_block_omega_fast(p, positions, pairs, skin, masses)
+    ``masses`` (N,): the integrator's inertia (None: the packing's pi r^2) and ``wall`` (the wall contacts
+    within ``skin`` at ``positions``, None: found here), as in :func:`block_gershgorin_omega`."""
+    if wall is None:  # found once for the block bound and the solve
+        wall = p.boundary.wall_contacts(positions, p.radii, skin)
+    block = diagonal_block_omega_fast(p, positions, pairs, skin, masses, wall)
     if block == 0.0:
         return math.inf
     if 2.0 / block >= clear:
         return 2.0 / block
-    om = _omega(_stiffness_of(p, positions, pairs, skin, masses), exact=True)
+    om = _omega(_stiffness_of(p, positions, pairs, skin, masses, wall), exact=True)
     return 2.0 / om if om > 0 else math.inf
 
 

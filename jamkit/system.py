@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .boundary import WallContacts
 from .cells import morton_order
 from .constants import REORDER_MIN_N, SKIN, STABILITY_SAFETY
 from .errors import InputError, InstabilityError
@@ -93,7 +94,8 @@ class System:
     (N, dof) of the ``inertia`` (N,; the disks' ``masses``, or with ``scaled_step`` (a time step, absolute
     time) :func:`scaled_masses` for that step, refreshed at every rebuild), the Verlet list ``pairs``
     (M, 2) with its ``skin`` (d_S) and the wall's, ``near_wall`` (the disks within the skin of a wall,
-    :func:`~jamkit.neighbors.near_wall`), the tangential ``springs`` (M, 2) and ``wall_springs`` with
+    :func:`~jamkit.neighbors.near_wall`; ``wall_listed``, the wall contacts it was read from, found at
+    ``listed_at``), the tangential ``springs`` (M, 2) and ``wall_springs`` with
     friction, and the force ``kernel``. Units: d_S, t0, K_n."""
 
     def __init__(self, packing: Packing, kernel: str | None = None, skin: float = SKIN, reorder: bool = False,
@@ -124,7 +126,7 @@ class System:
         self.dq = np.zeros((n, self.dof))
         self.disp = np.zeros((n, 2))
         self.pairs = verlet_pairs(self.pos, self.radii, self.boundary, skin)
-        self.near_wall = near_wall(self.pos, self.radii, self.boundary, skin)
+        self._list_walls()
         self.n_rebuilds = 0
         self._scale_inertia()
         if self.frictional:
@@ -162,10 +164,22 @@ class System:
         if self.frictional:
             self.springs = carry_springs(self.pairs, self.springs, new, self.pos.shape[0])
         self.pairs = new
-        self.near_wall = near_wall(self.pos, self.radii, self.boundary, self.skin)
+        self._list_walls()
         self.disp[:] = 0.0
         self.n_rebuilds += 1
         self._scale_inertia()
+
+    def _list_walls(self) -> None:
+        # The wall contacts within the skin at the list's positions: the wall's Verlet list, and the step
+        # bound's wall rows while the disks have not moved (one wall rule call per rebuild, not three).
+        self.wall_listed = self.boundary.wall_contacts(self.pos, self.radii, self.skin)
+        self.listed_at = self.pos.copy()
+        self.near_wall = near_wall(self.pos, self.radii, self.boundary, self.skin, self.wall_listed)
+
+    def listed_wall(self) -> WallContacts | None:
+        """The wall contacts within the skin found at the last rebuild (``boundary.wall_contacts(pos, radii,
+        skin)``) while ``pos`` is still exactly where they were found; None once the disks have moved."""
+        return self.wall_listed if np.array_equal(self.pos, self.listed_at) else None
 
     def maybe_rebuild(self, max_disp2: float) -> None:
         """Rebuild when the largest squared displacement since the last list exceeds (skin / 2)^2 (d_S^2)."""

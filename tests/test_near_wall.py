@@ -124,3 +124,42 @@ def test_a_polygon_of_more_walls_than_a_wall_block(mu):
              springs=g.normal(0.0, 1e-3, (pairs.shape[0], 2)),
              wall_springs=g.normal(0.0, 1e-3, (p.n, 2 * sides)), params=kernel_params(p))
     _agree(s, f"a polygon of {sides} walls")
+
+
+@pytest.mark.parametrize("boundary", ["circle", "box"])
+@pytest.mark.parametrize("mu", [0.0, 0.5])
+def test_the_step_bound_reads_the_rebuilds_wall_contacts_only_where_they_were_found(monkeypatch, boundary, mu):
+    """A rebuild finds the wall contacts within the skin once (System.wall_listed); the step limit's two
+    bounds read them while no disk has moved, and find their own once disks have moved. Counted: one wall
+    rule call per rebuild for both bounds at the rebuild's positions. Held: every bound equals the one
+    found from scratch at the positions of the moment, so reading a stale list after a move (planted:
+    listed_wall() never None) fails it: the move turns the wall normals and brings disks into the skin."""
+    from jamkit import stability
+    from jamkit.relax.steplimit import StepLimit
+
+    p = scenarios.dense(300, 0.86, seed=3, boundary=boundary, mu=mu)
+    s = System(p)
+    calls = []
+    rule = type(s.boundary).wall_contacts
+    monkeypatch.setattr(type(s.boundary), "wall_contacts",
+                        lambda self, *a, **k: calls.append(1) or rule(self, *a, **k))
+    limit = StepLimit(s, None, 100.0, True)  # a cap the network's bound cannot clear: the sharp bound solves
+    for moved in (False, True):
+        if moved:  # every disk by just under half the skin, outwards and round the centre
+            rr = np.hypot(*s.pos.T)[:, None]
+            s.pos += 0.35 * STEP * s.pos / rr + 0.35 * STEP * np.column_stack((-s.pos[:, 1], s.pos[:, 0])) / rr
+        else:
+            s.rebuild()
+        calls.clear()
+        limit.seen = -1
+        assert limit.refresh()
+        assert limit.pending
+        limit.resolve()
+        assert len(calls) == (2 if moved else 0), "the bounds' own wall rule calls"
+        fresh = stability.stable_bound(s.packing, s.pos, s.pairs, limit.cap / jamkit.constants.STABILITY_SAFETY,
+                                       s.skin, s.inertia)
+        assert limit.bound == fresh, f"moved={moved}"
+        cheap = stability.block_gershgorin_omega(s.packing, s.pos, s.pairs, s.skin, s.inertia)
+        assert limit.value <= jamkit.constants.STABILITY_SAFETY * fresh
+        assert cheap > 0
+    assert s.listed_wall() is None  # the disks moved since the rebuild

@@ -67,7 +67,7 @@ class StepLimit:
     def _cheap(self) -> None:
         s = self.s
         # s.packing, not the caller's: its radii and masses are in the order of s.pos and s.pairs.
-        om = block_gershgorin_omega(s.packing, s.pos, s.pairs, s.skin, s.inertia)
+        om = block_gershgorin_omega(s.packing, s.pos, s.pairs, s.skin, s.inertia, s.listed_wall())
         cheap = 2.0 / om if om > 0 else math.inf
         self.value = min(self.cap, C.STABILITY_SAFETY * cheap)
         self.pending = self.value < self.cap  # the network's own bound may allow more
@@ -77,7 +77,9 @@ class StepLimit:
         """Sharpen the bound with the eigenvalue solve (once per pair list); return the current value."""
         if self.pending:
             s = self.s
-            self.bound = stable_bound(s.packing, s.pos, s.pairs, self.cap / C.STABILITY_SAFETY, s.skin, s.inertia)
+            # The rebuild's wall contacts when no disk has moved since (105 of 110 solves at N = 2000).
+            self.bound = stable_bound(s.packing, s.pos, s.pairs, self.cap / C.STABILITY_SAFETY, s.skin, s.inertia,
+                                      s.listed_wall())
             self.value = min(self.cap, C.STABILITY_SAFETY * self.bound)
             self.pending = False
         return self.value
