@@ -4,7 +4,11 @@ One quasi-static state = the paper's step: a static packing at rho_V ~ 0.85 (``s
 container, seed 0) whose wall radius is multiplied by 0.999 (``protocols.scale_container``, positions kept, as a
 compression does), relaxed by ``jamkit.relax`` with every default (FIRE, tol = max |F| / mean |f_c| <= 1e-6,
 numba kernel, the time-step check). ``--states`` successive shrinks per N; every one starts from a packing
-relaxed by jamkit itself, so all are steady states. Per N the script prints the median CPU time
+relaxed by jamkit itself, so all are steady states. The chain is relaxed ``--rounds`` times (default 3;
+once from N = 100000): the first round before LAMMPS's run at that N, the others after it, and each
+state's time is its median over the rounds (the steps must be the same in every round). Why: this
+shared machine's speed drifts by up to ~1.8x within minutes, and jamkit's chain of a second measured
+once samples a single moment of LAMMPS's minutes. Per N the script prints the median CPU time
 (``time.process_time``) and wall time per state, the median FIRE steps per state, the CPU time per FIRE
 step over all the states (which, unlike the median state, does not depend on which states of the chain
 rearrange: two versions whose chains differ by round-off compare on it), and bytes per disk: the
@@ -105,9 +109,11 @@ class JamkitRow:
     newton: float         # median Newton-finish iterations per state
     bytes_per_disk: float  # tracemalloc peak / N (Python and numpy allocations; numba's NRT is not traced)
     peak_rss_mib: float   # peak RSS of the process after this N (monotone: includes smaller N and the start)
-    cpu_all: list
+    cpu_all: list         # per state: the median over the rounds
     wall_all: list
     steps_all: list
+    rounds: int           # relaxations of the chain (one before LAMMPS's run at this N, the rest after)
+    wall_rounds: list     # per round, per state wall seconds
 
 
 @dataclass
@@ -192,7 +198,21 @@ def bytes_per_disk(start, n: int) -> float:
     return peak / n
 
 
-def jamkit_row(n: int, mu: float, seed: int, states: int) -> JamkitRow:
+@dataclass
+class Chain:
+    """One relaxation of a chain of ``states`` shrinks from the cached start: per state CPU and wall
+    seconds, FIRE steps, rebuilds, Newton iterations; the summed self times (SelfTimes) and the last state."""
+
+    cpu: list
+    wall: list
+    steps: list
+    rebuilds: list
+    newton: list
+    split: dict
+    last: object
+
+
+def jamkit_chain(n: int, mu: float, seed: int, states: int, round_no: int) -> Chain:
     p = start_packing(n, mu, seed)
     cpu, wall, steps, rebuilds, newton = [], [], [], [], []
     timer = SelfTimes()
@@ -206,18 +226,38 @@ def jamkit_row(n: int, mu: float, seed: int, states: int) -> JamkitRow:
         steps.append(rep.steps)
         rebuilds.append(rep.n_rebuilds)
         newton.append(rep.newton_iterations)
-        print(f"  jamkit N={n} state {k + 1}: {rep.steps} steps, {rep.n_rebuilds} rebuilds, "
+        print(f"  jamkit N={n} round {round_no} state {k + 1}: {rep.steps} steps, {rep.n_rebuilds} rebuilds, "
               f"{rep.newton_iterations} Newton iterations, "
               f"CPU {cpu[-1]:.3f} s, wall {wall[-1]:.3f} s", flush=True)
-    bpd = bytes_per_disk(scale_container(p, SHRINK), n)
+    return Chain(cpu, wall, steps, rebuilds, newton, dict(timer.t), p)
+
+
+def jamkit_row(n: int, mu: float, chains: list[Chain]) -> JamkitRow:
+    """The row of ``chains``, the same chain relaxed once per round: per state the median over the rounds of
+    its CPU and wall time (FIRE is deterministic: every round must take the same steps)."""
+    first = chains[0]
+    for c in chains[1:]:
+        if c.steps != first.steps:
+            raise RuntimeError(f"N = {n}: a round took other FIRE steps ({c.steps}) than the first "
+                               f"({first.steps}); the relaxations are not deterministic, so rounds do not compare.")
+    states = len(first.steps)
+    cpu = [statistics.median(c.cpu[k] for c in chains) for k in range(states)]
+    wall = [statistics.median(c.wall[k] for c in chains) for k in range(states)]
+    bpd = bytes_per_disk(scale_container(first.last, SHRINK), n)
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # Linux reports KiB
-    split = {k: round(v, 4) for k, v in timer.t.items()}
-    split["fire"] = round(sum(wall) - sum(timer.t.values()), 4)
-    print(f"  jamkit N={n} split of {sum(wall):.2f} s over {states} states: "
-          + ", ".join(f"{k} {v / sum(wall):.0%}" for k, v in split.items()), flush=True)
+    # The split of the round whose total wall time is the median one (a split is a sum within one round).
+    mid = sorted(chains, key=lambda c: sum(c.wall))[len(chains) // 2]
+    split = {k: round(v, 4) for k, v in mid.split.items()}
+    split["fire"] = round(sum(mid.wall) - sum(mid.split.values()), 4)
+    if len(chains) > 1:
+        print(f"  jamkit N={n} wall s per state, median of {len(chains)} rounds: "
+              + ", ".join(f"{w:.3f}" for w in wall), flush=True)
+    print(f"  jamkit N={n} split of {sum(mid.wall):.2f} s over {states} states (the median round): "
+          + ", ".join(f"{k} {v / sum(mid.wall):.0%}" for k, v in split.items()), flush=True)
     return JamkitRow(n, mu, states, statistics.median(cpu), statistics.median(wall), split,
-                     statistics.median(steps),
-                     statistics.median(rebuilds), statistics.median(newton), bpd, rss, cpu, wall, steps)
+                     statistics.median(first.steps), statistics.median(first.rebuilds),
+                     statistics.median(first.newton), bpd, rss, cpu, wall, first.steps, len(chains),
+                     [c.wall for c in chains])
 
 
 _LOOP = re.compile(r"^Loop time of ([0-9.eE+-]+) on \d+ procs for (\d+) steps")
@@ -321,6 +361,9 @@ def main() -> None:
     ap.add_argument("--big", action="store_true", help="also N = 100000")
     ap.add_argument("--states", type=int, default=5, help="successive shrinks per N (median over them)")
     ap.add_argument("--big-states", type=int, default=2, help="states at N >= BIG (minutes each)")
+    ap.add_argument("--rounds", type=int, default=3,
+                    help="relaxations of jamkit's chain per N (1 before LAMMPS, the rest after; 1 at N >= BIG): "
+                         "per state the median over them")
     ap.add_argument("--mu", type=float, default=0.0)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--lammps-sizes", nargs="+", default=None,
@@ -328,8 +371,8 @@ def main() -> None:
     ap.add_argument("--lammps-data", choices=("peers", "jamkit"), default="peers",
                     help="data files: the peers' pack_circle_N.data where it exists, or always jamkit's start")
     a = ap.parse_args()
-    if a.states < 1 or a.big_states < 1:
-        ap.error("--states and --big-states must be at least 1.")
+    if a.states < 1 or a.big_states < 1 or a.rounds < 1:
+        ap.error("--states, --big-states and --rounds must be at least 1.")
     sizes = sorted(set(a.sizes + ([BIG] if a.big else [])))
     OUT.mkdir(parents=True, exist_ok=True)
     info = _machine.print_machine()
@@ -355,10 +398,16 @@ def main() -> None:
     lrows: list[LammpsRow] = []
     # Size by size, LAMMPS beside jamkit, the JSON rewritten after each: the largest sizes come last and
     # take longest, and an interrupted run keeps what it measured.
+    # jamkit's chain runs --rounds times at each N (once at N >= BIG), the first round before LAMMPS and
+    # the others after it: this machine's speed drifts by up to ~1.8x within minutes, and a sub-second
+    # chain measured once samples one moment of LAMMPS's minutes; a state's time is its median over rounds.
     for n in sizes:
-        rows.append(jamkit_row(n, a.mu, a.seed, a.big_states if n >= BIG else a.states))
+        states, rounds = (a.big_states, 1) if n >= BIG else (a.states, a.rounds)
+        chains = [jamkit_chain(n, a.mu, a.seed, states, 1)]
         if n in lsizes:
             lrows.append(lammps_row(lmp, n, a.mu, a.seed, a.states, a.lammps_data))
+        chains += [jamkit_chain(n, a.mu, a.seed, states, k) for k in range(2, rounds + 1)]
+        rows.append(jamkit_row(n, a.mu, chains))
         write_json(info, rows, lrows)
         chart(rows, lrows, growth_exponent([r.n for r in rows], [r.cpu_s for r in rows]), OUT / "scale.png")
     for n in sorted(set(lsizes) - set(sizes)):  # LAMMPS-only sizes
