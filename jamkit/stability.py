@@ -98,12 +98,15 @@ def _gershgorin_rows(pairs, masses):
     n = masses.shape[0]
     as_i = np.zeros(n)
     as_j = np.zeros(n)
+    inv_m = np.empty(n)
+    for k in range(n):  # per disk, not per pair: the same quotients, two divisions fewer per pair
+        inv_m[k] = 1.0 / masses[k]
     for p in range(pairs.shape[0]):
         i = pairs[p, 0]
         j = pairs[p, 1]
         cross = 1.0 / math.sqrt(masses[i] * masses[j])
-        as_i[i] += 1.0 / masses[i] + cross
-        as_j[j] += 1.0 / masses[j] + cross
+        as_i[i] += inv_m[i] + cross
+        as_j[j] += inv_m[j] + cross
     return as_i + as_j
 
 
@@ -235,6 +238,11 @@ def _pair_blocks(pos, pairs, masses, kn, ks, frictional, periodic, side):
     n = masses.shape[0]
     out = np.zeros((n, 6))
     s2 = math.sqrt(2.0)
+    an = np.empty(n)  # 2 K_n / m and 2 K_s / m per disk, not per pair: the same quotients
+    bs = np.empty(n)
+    for k in range(n):
+        an[k] = 2.0 * kn / masses[k]
+        bs[k] = 2.0 * ks / masses[k]
     for p in range(pairs.shape[0]):
         i = pairs[p, 0]
         j = pairs[p, 1]
@@ -247,12 +255,12 @@ def _pair_blocks(pos, pairs, masses, kn, ks, frictional, periodic, side):
         nx = dx / dist
         ny = dy / dist
         for k, sign in ((i, 1.0), (j, -1.0)):
-            a = 2.0 * kn / masses[k]
+            a = an[k]
             out[k, 0] += a * nx * nx
             out[k, 1] += a * nx * ny
             out[k, 2] += a * ny * ny
             if frictional:
-                b = 2.0 * ks / masses[k]
+                b = bs[k]
                 out[k, 0] += b * ny * ny  # t = (-n_y, n_x)
                 out[k, 1] -= b * nx * ny
                 out[k, 2] += b * nx * nx
