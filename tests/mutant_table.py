@@ -129,14 +129,12 @@ MUTANTS: tuple[Mutant, ...] = (
         Edit("jamkit/stability.py",
              "        return 2.0 * k * np.bincount(both, np.concatenate([values, sign * values]), n) / m\n",
              "        return 1.0 * k * np.bincount(both, np.concatenate([values, sign * values]), n) / m\n"),
-        Edit("jamkit/stability.py", "            a = 2.0 * kn / masses[k]\n", "            a = 1.0 * kn / masses[k]\n"),
-        Edit("jamkit/stability.py", "                b = 2.0 * ks / masses[k]\n",
-             "                b = 1.0 * ks / masses[k]\n"),
+        Edit("jamkit/stability.py", "        an[k] = 2.0 * kn / masses[k]\n", "        an[k] = 1.0 * kn / masses[k]\n"),
+        Edit("jamkit/stability.py", "        bs[k] = 2.0 * ks / masses[k]\n", "        bs[k] = 1.0 * ks / masses[k]\n"),
     )),
     Mutant("gershgorin_one_side", "the block-Gershgorin row sums drop the off-diagonal term on the j side of "
            "each pair (the bound can then fall below omega_max on some numberings)", (
-        Edit("jamkit/stability.py", "        as_j[j] += 1.0 / masses[j] + cross\n",
-             "        as_j[j] += 1.0 / masses[j]\n"),
+        Edit("jamkit/stability.py", "        as_j[j] += inv_m[j] + cross\n", "        as_j[j] += inv_m[j]\n"),
     )),
     Mutant("cell_stencil", "the cell list's half stencil skips the neighbour cell (gx + 1, gy - 1) (pairs are "
            "missed)", (
@@ -154,8 +152,20 @@ MUTANTS: tuple[Mutant, ...] = (
     )),
     Mutant("near_wall_skin", "the wall's Verlet list keeps only the disks within 0.4 skin of a wall (a disk "
            "moves up to half a skin before a rebuild)", (
-        Edit("jamkit/neighbors.py", "    index = boundary.wall_contacts(pos, radii, skin).index\n",
-             "    index = boundary.wall_contacts(pos, radii, 0.4 * skin).index\n"),
+        Edit("jamkit/neighbors.py",
+             "    index = (boundary.wall_contacts(pos, radii, skin) if contacts is None else contacts).index\n",
+             "    index = (boundary.wall_contacts(pos, radii, 0.4 * skin) if contacts is None else contacts).index\n"),
+    )),
+    Mutant("listed_wall_skin", "a rebuild finds the wall contacts it shares with the wall's list and the step "
+           "bounds within 0.4 skin (a disk moves up to half a skin before a rebuild)", (
+        Edit("jamkit/system.py", "        self.wall_listed = self.boundary.wall_contacts(self.pos, self.radii, self.skin)\n",
+             "        self.wall_listed = self.boundary.wall_contacts(self.pos, self.radii, 0.4 * self.skin)\n"),
+    )),
+    Mutant("listed_wall_stale", "the step bounds read the rebuild's wall contacts after the disks have moved "
+           "(stale normals, disks that entered the skin missing)", (
+        Edit("jamkit/system.py",
+             "        return self.wall_listed if np.array_equal(self.pos, self.listed_at) else None\n",
+             "        return self.wall_listed\n"),
     )),
     Mutant("reorder_spring_sign", "a spring whose pair swaps order under a renumbering keeps its zeta (it must "
            "flip: zeta is j's surface relative to i's)", (
