@@ -158,8 +158,8 @@ MUTANTS: tuple[Mutant, ...] = (
     )),
     Mutant("listed_wall_skin", "a rebuild finds the wall contacts it shares with the wall's list and the step "
            "bounds within 0.4 skin (a disk moves up to half a skin before a rebuild)", (
-        Edit("jamkit/system.py", "        self.wall_listed = self.boundary.wall_contacts(self.pos, self.radii, self.skin)\n",
-             "        self.wall_listed = self.boundary.wall_contacts(self.pos, self.radii, 0.4 * self.skin)\n"),
+        Edit("jamkit/system.py", "self.wall_listed = self.boundary.wall_contacts(self.pos, self.radii, self.skin)\n",
+             "self.wall_listed = self.boundary.wall_contacts(self.pos, self.radii, 0.4 * self.skin)\n"),
     )),
     Mutant("listed_wall_stale", "the step bounds read the rebuild's wall contacts after the disks have moved "
            "(stale normals, disks that entered the skin missing)", (
