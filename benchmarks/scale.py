@@ -398,9 +398,7 @@ def main() -> None:
     lrows: list[LammpsRow] = []
     # Size by size, LAMMPS beside jamkit, the JSON rewritten after each: the largest sizes come last and
     # take longest, and an interrupted run keeps what it measured.
-    # jamkit's chain runs --rounds times at each N (once at N >= BIG), the first round before LAMMPS and
-    # the others after it: this machine's speed drifts by up to ~1.8x within minutes, and a sub-second
-    # chain measured once samples one moment of LAMMPS's minutes; a state's time is its median over rounds.
+    # jamkit's chain: --rounds times (once at N >= BIG), the first before LAMMPS (why: the docstring).
     for n in sizes:
         states, rounds = (a.big_states, 1) if n >= BIG else (a.states, a.rounds)
         chains = [jamkit_chain(n, a.mu, a.seed, states, 1)]

@@ -260,8 +260,7 @@ def newton_finish(s, criterion, max_iter: int = C.NEWTON_MAX_ITER):
     Returns a :class:`NewtonOutcome`."""
     kn = s.packing.law.kn
     knw = s.boundary.wall_law(s.packing.law).kn
-    start = (s.pos.copy(), s.vel.copy(), s.disp.copy(), s.pairs, s.near_wall, s.wall_listed, s.listed_at,
-             s.n_rebuilds)
+    start = (s.pos.copy(), s.vel.copy(), s.disp.copy(), s.list_state())
     s.vel[:] = 0.0
     force, stats = s.forces()
     it, stalled = 0, 0
@@ -293,8 +292,8 @@ def newton_finish(s, criterion, max_iter: int = C.NEWTON_MAX_ITER):
         stalled = stalled + 1 if max_f2 > 0.25 * f0 else 0
         if stalled >= C.NEWTON_STALL:
             break
-    pos, vel, disp, pairs, near, wall_listed, listed_at, n_rebuilds = start
+    pos, vel, disp, listed = start
     s.pos[:], s.vel[:], s.disp[:] = pos, vel, disp
-    s.pairs, s.near_wall, s.wall_listed, s.listed_at, s.n_rebuilds = pairs, near, wall_listed, listed_at, n_rebuilds
+    s.restore_list(listed)
     force, stats = s.forces()
     return NewtonOutcome(None, it, force, stats)

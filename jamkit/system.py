@@ -181,6 +181,16 @@ class System:
         skin)``) while ``pos`` is still exactly where they were found; None once the disks have moved."""
         return self.wall_listed if np.array_equal(self.pos, self.listed_at) else None
 
+    def list_state(self) -> tuple:
+        """What a rebuild replaces (the pair list, the wall's list and its contacts, the rebuild count), for
+        :meth:`restore_list` after an attempt that may rebuild (the Newton finish); arrays by reference:
+        a rebuild makes new ones."""
+        return self.pairs, self.near_wall, self.wall_listed, self.listed_at, self.n_rebuilds
+
+    def restore_list(self, state: tuple) -> None:
+        """Put back a :meth:`list_state` (the caller restores ``pos`` to where it was taken)."""
+        self.pairs, self.near_wall, self.wall_listed, self.listed_at, self.n_rebuilds = state
+
     def maybe_rebuild(self, max_disp2: float) -> None:
         """Rebuild when the largest squared displacement since the last list exceeds (skin / 2)^2 (d_S^2)."""
         if max_disp2 > (0.5 * self.skin) ** 2:
