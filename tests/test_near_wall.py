@@ -132,8 +132,9 @@ def test_the_step_bound_reads_the_rebuilds_wall_contacts_only_where_they_were_fo
     """A rebuild finds the wall contacts within the skin once (System.wall_listed); the step limit's two
     bounds read them while no disk has moved, and find their own once disks have moved. Counted: one wall
     rule call per rebuild for both bounds at the rebuild's positions. Held: every bound equals the one
-    found from scratch at the positions of the moment, so reading a stale list after a move (planted:
-    listed_wall() never None) fails it: the move turns the wall normals and brings disks into the skin."""
+    found from scratch at the positions of the moment: the Gershgorin value after refresh() and the sharp
+    one after resolve(). Reading a stale list after a move (planted: listed_wall() never None) fails the
+    call count and the sharp bound: the move turns the wall normals and brings disks into the skin."""
     from jamkit import stability
     from jamkit.relax.steplimit import StepLimit
 
@@ -154,12 +155,12 @@ def test_the_step_bound_reads_the_rebuilds_wall_contacts_only_where_they_were_fo
         limit.seen = -1
         assert limit.refresh()
         assert limit.pending
+        gershgorin = limit.value
         limit.resolve()
         assert len(calls) == (2 if moved else 0), "the bounds' own wall rule calls"
+        cheap = stability.block_gershgorin_omega(s.packing, s.pos, s.pairs, s.skin, s.inertia)
+        assert gershgorin == jamkit.constants.STABILITY_SAFETY * (2.0 / cheap), f"Gershgorin, moved={moved}"
         fresh = stability.stable_bound(s.packing, s.pos, s.pairs, limit.cap / jamkit.constants.STABILITY_SAFETY,
                                        s.skin, s.inertia)
-        assert limit.bound == fresh, f"moved={moved}"
-        cheap = stability.block_gershgorin_omega(s.packing, s.pos, s.pairs, s.skin, s.inertia)
-        assert limit.value <= jamkit.constants.STABILITY_SAFETY * fresh
-        assert cheap > 0
+        assert limit.bound == fresh, f"sharp, moved={moved}"
     assert s.listed_wall() is None  # the disks moved since the rebuild
