@@ -95,6 +95,7 @@ def test_newton_attempts_resume_after_the_kick(monkeypatch, circle):
     """Newton tried early and often (every 40 steps below residual 0.5): failed attempts hand FIRE back the
     state after the kick, successful ones end the run; both loops must agree on every one."""
     monkeypatch.setattr(C, "NEWTON_AFTER_STEPS", 40)
+    monkeypatch.setattr(C, "NEWTON_ATTEMPT_STEPS", 0)  # every due attempt made (no look-ahead)
     monkeypatch.setattr(C, "NEWTON_SWITCH", 0.5)
     a, b = both(monkeypatch, scale_container(circle, 0.995))
     assert_same(a, b)
@@ -109,6 +110,7 @@ def test_newton_waits_longer_in_a_larger_packing(monkeypatch, circle, compiled):
     in either loop. A loop that spaced attempts by NEWTON_AFTER_STEPS alone would try at step 40, or
     again 40 steps after a failed attempt."""
     monkeypatch.setattr(C, "NEWTON_AFTER_STEPS", 40)
+    monkeypatch.setattr(C, "NEWTON_ATTEMPT_STEPS", 0)  # every due attempt made (no look-ahead)
     monkeypatch.setattr(C, "NEWTON_SPACING_N", 100)
     monkeypatch.setattr(C, "NEWTON_SWITCH", math.inf)
     monkeypatch.setattr(fire_module, "COMPILED_LOOP", compiled)

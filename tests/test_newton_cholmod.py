@@ -140,6 +140,7 @@ def test_relaxed_results_meet_the_stopping_rule_with_either_factor(monkeypatch, 
     if factor == "cholmod" and not newton.cholmod_available():
         pytest.skip("the CHOLMOD path needs jamkit[cholmod] (scikit-sparse)")
     monkeypatch.setattr(C, "NEWTON_AFTER_STEPS", 40)
+    monkeypatch.setattr(C, "NEWTON_ATTEMPT_STEPS", 0)  # every due attempt made (no look-ahead)
     monkeypatch.setattr(C, "NEWTON_SWITCH", 0.5)
     monkeypatch.setattr(C, "NEWTON_FACTOR", factor)
     taken, real = [], newton._cholmod_step

@@ -110,6 +110,7 @@ def test_fire_without_newton_never_attempts_it(monkeypatch, small):
     """Fire(newton=False) runs no Newton finish even where Fire() would (attempts made early and at any
     residual here). Defect caught: Fire.run passing newton=True whatever its option."""
     monkeypatch.setattr(C, "NEWTON_AFTER_STEPS", 5)
+    monkeypatch.setattr(C, "NEWTON_ATTEMPT_STEPS", 0)  # every due attempt made (no look-ahead)
     monkeypatch.setattr(C, "NEWTON_SWITCH", math.inf)
     _, with_newton = relax(small, Fire(), kernel="numpy")
     _, without = relax(small, Fire(newton=False), kernel="numpy")

@@ -103,6 +103,7 @@ def test_newton_finish_converges_quadratically(monkeypatch, target):
     q = at_pressure(128, 1, target)[0] if target else scenarios.dense(128, 0.86, seed=1, boundary="periodic")
     start, _ = jamkit.relax(squeeze_to(q, q.rho_v * (1 + 1e-7)), tol=1e-2)
     monkeypatch.setattr(C, "NEWTON_AFTER_STEPS", 0)
+    monkeypatch.setattr(C, "NEWTON_ATTEMPT_STEPS", 0)  # Newton at once (no look-ahead)
     monkeypatch.setattr(C, "NEWTON_SWITCH", 1.0)
     _, rep = jamkit.relax(start, tol=1e-8)
     assert rep.reason == "converged" and rep.residual <= 1e-8

@@ -6,7 +6,8 @@ drift x += dt v; uphill (P = F.v <= 0) the velocities are zeroed, dt halves and 
 grows by FIRE_F_INC after FIRE_N_MIN downhill steps, up to the :class:`~.steplimit.StepLimit`.
 Frictionless runs that have been slow (:func:`newton_spacing` steps) and are close (residual <=
 NEWTON_SWITCH) finish with Newton's method on the elastic energy (:mod:`jamkit.newton`), so tol is
-reached as P* -> 0.
+reached as P* -> 0, unless FIRE's own rate says that it will be done before an attempt could pay
+(:func:`newton_attempt_steps`, :func:`fire_steps_left`).
 
 The ordinary steps are a kernel's ``fire_segment`` (:func:`jamkit.kernels.numpy_ref.fire_segment` in
 Python, :func:`jamkit.kernels.numba_fast.fire_segment` compiled, bit for bit the same over the same
@@ -20,6 +21,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -37,7 +39,7 @@ from .outcome import MethodOutcome
 from .steplimit import StepLimit, step_cap
 from .variants import VARIANTS, FireVariant
 
-__all__ = ["fire", "newton_spacing", "FireControl"]
+__all__ = ["fire", "newton_spacing", "newton_attempt_steps", "fire_steps_left", "FireControl"]
 
 
 #: Step with the kernel's own segment (compiled with numba). False steps every kernel with the Python
@@ -56,6 +58,55 @@ def newton_spacing(n: int) -> int:
     (3000, 3000, 13401)
     """
     return int(round(C.NEWTON_AFTER_STEPS * max(1.0, n / C.NEWTON_SPACING_N) ** C.RELAX_STEPS_EXPONENT))
+
+
+def newton_attempt_steps(n: int) -> int:
+    """What a Newton attempt costs, in FIRE steps of a packing of ``n`` disks: NEWTON_ATTEMPT_STEPS up to
+    NEWTON_SPACING_N disks, times (N / NEWTON_SPACING_N)^NEWTON_ATTEMPT_EXPONENT above (the factorisation
+    grows faster than a FIRE step; see jamkit.constants). 0 when the look-ahead is off.
+
+    >>> newton_attempt_steps(500), newton_attempt_steps(2000), newton_attempt_steps(20000)
+    (450, 450, 1184)
+    """
+    return int(round(C.NEWTON_ATTEMPT_STEPS * max(1.0, n / C.NEWTON_SPACING_N) ** C.NEWTON_ATTEMPT_EXPONENT))
+
+
+def fire_steps_left(first: tuple[int, float], now: tuple[int, float], tol: float) -> float:
+    """FIRE's steps from ``now`` until the force ratio reaches ``tol``, extrapolated from its fall since
+    ``first`` ((step, ratio) pairs): r(k) = r_now exp(-c (k - k_now)) with c = ln(r_first / r_now) /
+    (k_now - k_first), so the steps left are ln(r_now / tol) / c; inf where the ratio did not fall.
+    FIRE converges linearly on a settled contact set, so this is a rough guide, not a bound: over 60 due
+    points of 0.5 % shrinks at N = 300 (circle and box, seeds 1-4; the window 50 or 100 steps) the
+    estimate was a median 0.99 of the steps FIRE then took (10-90 %: 0.68-3.6, shortest 0.40), and inf in
+    12 (the ratio rose over the window; FIRE then took 233-637 steps more).
+
+    >>> round(fire_steps_left((3000, 1e-3), (3450, 1e-4), 1e-6))
+    900
+    >>> fire_steps_left((3000, 1e-3), (3450, 2e-3), 1e-6)
+    inf
+    """
+    (k0, r0), (k1, r1) = first, now
+    if r1 >= r0:
+        return math.inf
+    return math.log(r1 / tol) / (math.log(r0 / r1) / (k1 - k0))
+
+
+class _LookAhead:
+    """Whether a due Newton attempt is worth making (see NEWTON_ATTEMPT_STEPS): the first time an attempt
+    is due, FIRE runs ``steps`` more (the window opens); at the next due point the attempt is made only if
+    :func:`fire_steps_left` exceeds ``steps`` as well. A skipped attempt, like a failed one, leaves FIRE's
+    trajectory as it was: the state is not touched."""
+
+    def __init__(self, steps: int):
+        self.steps, self.first = steps, None
+
+    def verdict(self, step: int, ratio: float, tol: float) -> bool | None:
+        """None: the window opens here; True: attempt; False: FIRE finishes first."""
+        if self.first is None:
+            self.first = (step, ratio)
+            return None
+        first, self.first = self.first, None
+        return fire_steps_left(first, (step, ratio), tol) > self.steps
 
 
 class _Slot:
@@ -197,7 +248,8 @@ def fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool,
     :func:`jamkit.relax`, ``dt_max`` in units of t0 (None: the network's stable step), ``check_dt``
     as in :class:`~.steplimit.StepLimit`, ``newton`` enables the frictionless Newton finish and
     ``trigger`` (one of NEWTON_TRIGGERS) says when it is tried: "schedule", every :func:`newton_spacing`
-    steps below NEWTON_SWITCH; "settled", once the contact count has not changed for NEWTON_SETTLED_STEPS
+    steps below NEWTON_SWITCH, once :func:`newton_attempt_steps` more steps show that FIRE is not about
+    to finish by itself; "settled", once the contact count has not changed for NEWTON_SETTLED_STEPS
     kicks and the force ratio is <= NEWTON_SETTLED_SWITCH (after a failed attempt: twice as many kicks).
     ``mass_scaling`` gives FIRE per-disk masses (:func:`jamkit.system.scaled_masses`), ``variant`` is a key
     of :data:`~.variants.VARIANTS` ('fire' or 'fire2')."""
@@ -210,6 +262,8 @@ def fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool,
     springs = np.ascontiguousarray(s.springs) if s.frictional else np.zeros((0, 2))
     wall_springs = np.ascontiguousarray(s.wall_springs) if s.frictional else np.zeros((0, 2))
     n_newton, reason = 0, "max_steps"
+    ahead = newton_attempt_steps(p.n) if (trigger == "schedule" and run.spacing is not None) else 0
+    look = _LookAhead(ahead) if ahead > 0 else None
     while True:
         if ctl.chunks > 1:  # the chunks' threads: all, or one while another relaxation runs beside this one
             use_segment_threads()
@@ -226,16 +280,24 @@ def fire(p: Packing, tol: float, kernel, max_steps: int, dt_max, check_dt: bool,
             if code == L.STOP:
                 reason = stop_reason(res, tol, ctl.floor)
             break
+        if code == L.NEWTON and look is not None:  # due: but would an attempt pay, even if it succeeded?
+            worth = look.verdict(step, residual(ctl.max_f2, stats).ratio, tol)
+            if not worth:  # FIRE goes on from the state it stopped in: the window opens, or FIRE is nearly done
+                ctl.next_newton = step + (look.steps if worth is None else run.spacing)
+                ctl.entry = L.ENTRY_AFTER_KICK
+                continue
         if code == L.NEWTON:  # FIRE has been slow and is close: finish with Newton on the energy
             finish = newton_finish(s, run.criterion)
-            force, stats = finish.force, finish.stats
             n_newton += finish.iterations
             ctl.next_newton = step + run.spacing
             if finish.reason:
+                force, stats = finish.force, finish.stats
                 res = residual(float(np.max(np.sum(force**2, axis=1))), stats)
                 reason = finish.reason
                 break
-            ctl.entry = L.ENTRY_AFTER_KICK  # the attempt restored the state (velocities too): carry on
+            # The attempt restored the state (velocities too): carry on with the segment's own forces. The
+            # ones the attempt recomputed there differ in the last bits where the segment sums in chunks.
+            ctl.entry = L.ENTRY_AFTER_KICK
             ctl.stable, ctl.settle_k = 0, 2 * ctl.settle_k  # settled trigger: twice the quiet kicks (0 stays off)
         elif code == L.PENDING:  # the cheap bound binds: ask the network for its own
             ctl.dt_max, guard.bound = limit.resolve(), limit.bound
