@@ -211,4 +211,15 @@ MUTANTS: tuple[Mutant, ...] = (
            "lightest (a smaller target, a larger floor: it flatters the claim)", (
         Edit("jamkit/relax/floor.py", "math.sqrt(n_live / float(m.min()))", "math.sqrt(n_live / float(m.max()))"),
     )),
+    Mutant("newton_look_ahead_always", "a due Newton attempt is made whatever FIRE's fall over the look-ahead "
+           "says (attempts where FIRE is about to finish)", (
+        Edit("jamkit/relax/fire.py", "        return fire_steps_left(first, (step, ratio), tol) > self.steps\n",
+             "        return fire_steps_left(first, (step, ratio), tol) > -1.0\n"),
+    )),
+    Mutant("newton_failed_forces", "after a failed Newton attempt FIRE carries on with the forces the attempt "
+           "recomputed (they differ in the last bits from the chunked segment's)", (
+        Edit("jamkit/relax/fire.py", "            ctl.entry = L.ENTRY_AFTER_KICK\n            ctl.stable, ctl.settle_k",
+             "            force, stats = finish.force, finish.stats\n            ctl.entry = L.ENTRY_AFTER_KICK\n"
+             "            ctl.stable, ctl.settle_k"),
+    )),
 )
