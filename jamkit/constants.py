@@ -167,10 +167,11 @@ NEWTON_SWITCH = 1e-2
 #: iteration, the Hessian, its factorisation and two force calls, measured on 0.1 % shrinks of scale.py's
 #: starts: 339 FIRE steps at N = 300, 287 at 2000, 425 at 5000, 762 at 20000; a failed one-iteration
 #: attempt with its backtracking and the restore, 12.6 ms = 455 steps at 2000). Before a due attempt FIRE
-#: runs that many steps more, and the attempt is made only if FIRE's own rate over them says that it would
-#: need more than as many again to reach tol: where FIRE is about to finish, an attempt cannot pay even if
-#: it succeeds (benchmarks/README.md: every attempt of the paper run and of scale.py's chains failed,
-#: 2.7-3.7 % of their time). 0 turns the look-ahead off (an attempt whenever one is due).
+#: runs that many steps more, and the attempt is made only if FIRE's force ratio fell over them and its
+#: rate says that it would need more than as many again to reach tol: where FIRE is about to finish, an
+#: attempt cannot pay even if it succeeds, and where the ratio rose the contact set is still changing
+#: (benchmarks/README.md: every attempt of the paper run and of scale.py's chains failed, 2.7-3.7 % of
+#: their time). 0 turns the look-ahead off (an attempt whenever one is due).
 NEWTON_ATTEMPT_STEPS = 450
 NEWTON_ATTEMPT_EXPONENT = 0.42
 #: Newton iterations per attempt; quadratic convergence needs a handful, contact changes a few more.

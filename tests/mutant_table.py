@@ -213,8 +213,13 @@ MUTANTS: tuple[Mutant, ...] = (
     )),
     Mutant("newton_look_ahead_always", "a due Newton attempt is made whatever FIRE's fall over the look-ahead "
            "says (attempts where FIRE is about to finish)", (
-        Edit("jamkit/relax/fire.py", "        return fire_steps_left(first, (step, ratio), tol) > self.steps\n",
-             "        return fire_steps_left(first, (step, ratio), tol) > -1.0\n"),
+        Edit("jamkit/relax/fire.py", "        return math.isfinite(left) and left > self.steps\n",
+             "        return left > -1.0\n"),
+    )),
+    Mutant("newton_look_ahead_rise", "a due Newton attempt is made where FIRE's force ratio rose over the "
+           "look-ahead (the contact set still changing)", (
+        Edit("jamkit/relax/fire.py", "        return math.isfinite(left) and left > self.steps\n",
+             "        return left > self.steps\n"),
     )),
     Mutant("newton_failed_forces", "after a failed Newton attempt FIRE carries on with the forces the attempt "
            "recomputed (they differ in the last bits from the chunked segment's)", (

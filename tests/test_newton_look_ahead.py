@@ -3,9 +3,10 @@ attempt that does not finish costs FIRE's trajectory: nothing, at any N.
 
 When a scheduled attempt falls due, FIRE first runs W = newton_attempt_steps(N) steps more; the attempt
 is then made only if FIRE's fall over those steps says that it needs more than W further steps to reach
-tol. These tests hold the driver to that: the attempt comes exactly W steps after the due point where
-FIRE is far from done, and none comes where FIRE ends just after the window, whose run is then FIRE
-alone's bit for bit (a skipped attempt touches nothing). The scenes are 0.5 % shrinks of 300 disks (a
+tol, and only if the ratio fell over the window at all. These tests hold the driver to that: the attempt
+comes exactly W steps after the due point where FIRE is far from done, none comes where FIRE ends just
+after the window, whose run is then FIRE alone's bit for bit (a skipped attempt touches nothing), and none
+where the ratio rose over the window. The scenes are 0.5 % shrinks of 300 disks (a
 box), and every step count below is derived from FIRE alone's own count on the scene.
 """
 
@@ -94,3 +95,25 @@ def test_a_failed_attempt_leaves_fire_alone_s_run_in_chunks_too(monkeypatch, shr
     q, rep, _, attempts = _run(monkeypatch, p, 60, 0)
     assert len(attempts) == alone // 60 and rep.newton_iterations == len(attempts)
     assert rep.steps == alone and np.array_equal(q.positions, q_alone.positions)
+
+
+def test_no_attempt_where_the_ratio_rose_over_the_window(monkeypatch):
+    """A periodic packing of 128 disks decompressed towards P* ~ 3e-8 (the pressure search of
+    test_vanishing_pressure.py): as FIRE deflates it, the mean contact force falls faster than the largest
+    residual force, so the force ratio rises over many windows (thousands of steps per relaxation). No
+    attempt may follow a window over which the ratio rose; with the look-ahead as it is, some windows must
+    have risen (else the scene tests nothing). Defect caught: a verdict that reads a rise as "far from done"
+    (fire_steps_left's inf) and attempts."""
+    from test_vanishing_pressure import at_pressure
+
+    events = []
+    left, finish = fire_module.fire_steps_left, fire_module.newton_finish
+    monkeypatch.setattr(fire_module, "fire_steps_left",
+                        lambda first, now, tol: events.append(now[1] >= first[1]) or left(first, now, tol))
+    monkeypatch.setattr(fire_module, "newton_finish",
+                        lambda s, criterion, *a: events.append("attempt") or finish(s, criterion, *a))
+    at_pressure.__wrapped__(128, 5, 3e-8)  # past its cache: the relaxations must run here
+    rose = [k for k, e in enumerate(events) if e is True]
+    assert rose, "no window over which the ratio rose: the scene tests nothing"
+    after_rise = [k for k in rose if k + 1 < len(events) and events[k + 1] == "attempt"]
+    assert not after_rise, f"{len(after_rise)} of {len(rose)} windows over which the ratio rose led to an attempt"

@@ -94,19 +94,22 @@ def fire_steps_left(first: tuple[int, float], now: tuple[int, float], tol: float
 class _LookAhead:
     """Whether a due Newton attempt is worth making (see NEWTON_ATTEMPT_STEPS): the first time an attempt
     is due, FIRE runs ``steps`` more (the window opens); at the next due point the attempt is made only if
-    :func:`fire_steps_left` exceeds ``steps`` as well. A skipped attempt, like a failed one, leaves FIRE's
-    trajectory as it was: the state is not touched."""
+    the force ratio fell over the window and :func:`fire_steps_left` exceeds ``steps`` as well. A ratio
+    that rose means that the contact set is still changing, where Newton's model does not hold: all 55
+    attempts made after a rise in the fast and slow suites and the paper run failed (benchmarks/README.md).
+    A skipped attempt, like a failed one, leaves FIRE's trajectory as it was: the state is not touched."""
 
     def __init__(self, steps: int):
         self.steps, self.first = steps, None
 
     def verdict(self, step: int, ratio: float, tol: float) -> bool | None:
-        """None: the window opens here; True: attempt; False: FIRE finishes first."""
+        """None: the window opens here; True: attempt; False: FIRE finishes first, or does not converge yet."""
         if self.first is None:
             self.first = (step, ratio)
             return None
         first, self.first = self.first, None
-        return fire_steps_left(first, (step, ratio), tol) > self.steps
+        left = fire_steps_left(first, (step, ratio), tol)
+        return math.isfinite(left) and left > self.steps
 
 
 class _Slot:
