@@ -6,8 +6,9 @@ is then made only if FIRE's fall over those steps says that it needs more than W
 tol, and only if the ratio fell over the window at all. These tests hold the driver to that: the attempt
 comes exactly W steps after the due point where FIRE is far from done, none comes where FIRE ends just
 after the window, whose run is then FIRE alone's bit for bit (a skipped attempt touches nothing), and none
-where the ratio rose over the window. The scenes are 0.5 % shrinks of 300 disks (a
-box), and every step count below is derived from FIRE alone's own count on the scene.
+where the ratio rose over the window. The first scenes are a 0.5 % shrink of 300 disks in a box, with
+every step count derived from FIRE alone's own count on it; the last is a decompression of a periodic
+packing towards vanishing pressure.
 """
 
 from __future__ import annotations
@@ -53,7 +54,8 @@ def _run(monkeypatch, p, due: int, window: int):
 
 def test_an_attempt_waits_the_window_where_fire_is_far_from_done(monkeypatch, shrink):
     """Due at a third of FIRE alone's steps with a window of a twentieth: at the window's close FIRE has
-    more than half its steps to go (> 10 W), so the attempt is made, exactly W steps after the due point.
+    more than half its steps to go (> 10 W) and its ratio has fallen, so the attempt is made, exactly W
+    steps after the due point.
     Defects caught: no window (the attempt at the due point), a verdict that never allows an attempt."""
     p, _, alone = shrink
     due, window = alone // 3, alone // 20
