@@ -55,6 +55,11 @@ SMOKE = {
 }
 
 
+#: Second runs of scripts whose options take another path through them.
+MORE = [("step_floor.py", ["--mu", "0.5", "--sizes", "300", "--links", "1"])]  # the frictional floor
+RUNS = [(name, SMOKE[name]) for name in sorted(SMOKE)] + MORE
+
+
 def test_every_benchmark_has_a_smoke_size():
     """A new benchmark must be added to SMOKE (or this test names it)."""
     scripts = {p.name for p in BENCH.glob("*.py") if not p.name.startswith("_")}
@@ -62,10 +67,11 @@ def test_every_benchmark_has_a_smoke_size():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("script", sorted(SMOKE))
-def test_benchmark_runs_and_states_its_machine(script, tmp_path):
+@pytest.mark.parametrize(("script", "args"), RUNS, ids=[" ".join([name, *a]) if (name, a) in MORE else name
+                                                       for name, a in RUNS])
+def test_benchmark_runs_and_states_its_machine(script, args, tmp_path):
     env = dict(os.environ, JAMKIT_BENCH_OUT=str(tmp_path / "out"), MPLBACKEND="Agg")
-    run = subprocess.run([sys.executable, str(BENCH / script), *SMOKE[script]], cwd=BENCH.parent, env=env,
+    run = subprocess.run([sys.executable, str(BENCH / script), *args], cwd=BENCH.parent, env=env,
                          capture_output=True, text=True, timeout=600)
     tail = (run.stdout + run.stderr)[-3000:]
     assert run.returncode == 0, f"{script} exited with {run.returncode}:\n{tail}"

@@ -205,9 +205,8 @@ def test_no_krylov_method_beats_the_floor_under_the_stopping_rule(static, solver
 
 
 def test_the_floor_refuses_what_it_cannot_model(static):
-    with pytest.raises(InputError, match="frictionless"):
-        rough = scenarios.loose(20, seed=1, mu=0.5)
-        krylov_floor(rough, rough)
+    with pytest.raises(InputError, match="same contact law"):
+        krylov_floor(static.replace(law=static.law.__class__(mu=0.5)), static)
     with pytest.raises(InputError, match="same disks"):
         krylov_floor(scenarios.loose(20, seed=1), static)
     with pytest.raises(InputError, match="metric"):
