@@ -47,7 +47,7 @@ EXPECTED = {
     "fig11_pressure_friction.py": ["fig11_pressure_friction.png"],
     "fig12_bulk_modulus_friction.py": ["fig12_bulk_modulus_friction.png"],
     "13_scaling_near_jamming.py": ["13_scaling_near_jamming.png"],
-    "15_how_fast_can_a_relaxation_be.py": ["15_how_fast_can_a_relaxation_be.png"],
+    "15_how_fast_can_a_relaxation_be.py": ["15_how_fast_can_a_relaxation_be.png", "15_how_fast_with_friction.png"],
     "16_pymunk_scenes.py": ["16_pymunk_scene.png"],
 }
 

@@ -143,3 +143,43 @@ save(fig, "15_how_fast_can_a_relaxation_be.png")
 # * `python benchmarks/step_floor.py` repeats this at N = 500 to 20000: the floor grows as
 #   $N^{1/2}$ (the slowest elastic mode of a disk of radius $R \propto N^{1/2}$), FIRE on the real shrinks
 #   faster, because larger packings rearrange more.
+
+# %% [markdown]
+# ## With friction
+#
+# A frictional contact is a normal spring and a tangential one, capped by Coulomb's $\mu K_n u$
+# (Eqs. 1-4), and each disk gains a third degree of freedom, the arc $s = r\theta$ it has turned. The
+# force is no longer the gradient of an energy, and the state carries the tangential springs, not the
+# angles. But while no contact slides, it is again linear near the static state,
+# $F \approx -K\,(q - q^*)$, with $K$ the *sticking stiffness* (`jamkit.relax.floor.sticking_stiffness`:
+# the kernel's own forces differentiated with the Coulomb cap lifted). $K$ is slightly non-symmetric (a
+# stressed spring turns with its contact), so the smallest force in the Krylov space is GMRES's, not
+# MINRES's; `krylov_floor` computes it the same way for a frictional shrink, with the stopping rule
+# bounding each disk's force and its torque $/\,r$.
+
+# %%
+rough = scale_container(scenarios.dense(FLOOR["n"], FLOOR["rhos"][0], seed=0, mu=0.5), SHRINK)
+rough_static, rough_rep = jamkit.relax(rough)
+rough_floor = krylov_floor(rough, rough_static)
+print(f"One 0.1 % shrink of N = {FLOOR['n']} disks with mu = 0.5 at rho_V = {FLOOR['rhos'][0]:g}: "
+      f"FIRE {rough_rep.steps} steps, floor {rough_floor.steps}, FIRE / floor {rough_rep.steps / rough_floor.steps:.2f}")
+
+fig, ax = plt.subplots(figsize=(5.2, 4))
+k, r = residual_history(rough, rough_rep.steps, DEFAULT_TOL)
+bound = rough_floor.ratio_bound
+ax.semilogy(k, r, "C1-", label=r"FIRE, $\mu$ = 0.5")
+ax.semilogy(np.arange(len(bound)), bound, "k-", lw=1.5, label="floor of the sticking stiffness")
+ax.axhline(DEFAULT_TOL, color="tab:red", ls=":", label="stopping rule, 1e-6")
+ax.set_xlabel("force evaluations (FIRE steps)")
+ax.set_ylabel(r"max $|F|$, $|\tau|/r$ / $\bar f$")
+ax.set_title(fr"$\mu$ = 0.5, $\rho_V$ = {FLOOR['rhos'][0]:g}, N = {FLOOR['n']}", fontsize=10)
+ax.legend(fontsize=8)
+save(fig, "15_how_fast_with_friction.png")
+
+# %% [markdown]
+# A frictional packing at the same density is far stiffer than a frictionless one (it jammed at a
+# lower density, $\rho_{VC}(\mu)$ falls with $\mu$), so its floor is lower, and only a few contacts
+# change in a shrink. The line above prints FIRE's distance from its floor ("FIRE / floor");
+# `python benchmarks/step_floor.py --mu 0.5` measures it at N = 2000 and 5000 (benchmarks/README.md).
+# Beating the floor needs $K$ itself, and one sparse factorisation of $K$ costs more than FIRE's whole
+# relaxation at N = 2000.
