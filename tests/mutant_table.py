@@ -227,4 +227,17 @@ MUTANTS: tuple[Mutant, ...] = (
              "            force, stats = finish.force, finish.stats\n            ctl.entry = L.ENTRY_AFTER_KICK\n"
              "            ctl.stable, ctl.settle_k"),
     )),
+    Mutant("floor_distance1_colouring", "the sticking stiffness moves disks that share a neighbour at once (a "
+           "colouring that only separates neighbours): their columns mix", (
+        Edit("jamkit/relax/floor.py", "    reach = (adj @ adj).tocsr()\n", "    reach = adj.tocsr()\n"),
+    )),
+    Mutant("floor_coulomb_cap", "the sticking stiffness keeps the Coulomb cap: a contact at its cap slides in "
+           "one half of the difference", (
+        Edit("jamkit/relax/floor.py", "    params[P_MU] = params[P_MUW] = _NO_SLIP\n",
+             "    params[P_MU] = params[P_MU] + 0.0 * _NO_SLIP * params[P_MUW]\n"),
+    )),
+    Mutant("floor_symmetric_recurrence", "the frictional floor takes MINRES's three-term recurrence for the "
+           "non-symmetric sticking stiffness", (
+        Edit("jamkit/relax/floor.py", "symmetric=not frictional)", "symmetric=True or frictional)"),
+    )),
 )

@@ -88,6 +88,7 @@ PHYSICS_FIRST = (
     "tests/test_fire_loop.py",
     "tests/test_disk_order.py",
     "tests/test_krylov_floor.py",
+    "tests/test_frictional_floor.py",
     "tests/test_soft_contacts.py",
     "tests/test_pymunk_scenes.py",
 )
