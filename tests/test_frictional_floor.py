@@ -205,9 +205,12 @@ def test_the_frictional_floor_is_gmres_on_the_sticking_stiffness():
     assert floor.target == pytest.approx(1e-4 * fbar * math.sqrt(2 * floor.n_live), rel=1e-12)
 
 
-def test_the_floor_refuses_a_start_with_another_law():
+def test_what_the_frictional_floor_refuses():
     rough = scenarios.loose(20, seed=1, mu=0.5)
     with pytest.raises(InputError, match="same contact law"):
         krylov_floor(rough.replace(law=LinearContact(mu=1.0)), rough)
     with pytest.raises(InputError, match="frictional packings"):
         sticking_stiffness(scenarios.loose(20, seed=1))
+    for h in (0.0, -1e-8, float("nan"), "1e-8", True):
+        with pytest.raises(InputError, match="positive finite step"):
+            sticking_stiffness(rough, h=h)

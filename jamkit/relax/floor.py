@@ -132,14 +132,14 @@ def minimal_residuals(A, b: np.ndarray, target: float = 0.0, max_steps: int | No
             w -= alpha * basis[k]
             if k > 0:
                 w -= beta_prev * basis[k - 1]
-        else:  # Arnoldi: column k of the Hessenberg matrix, every row; twice for orthogonality, as below
+            for _ in range(2):  # full reorthogonalisation, twice is enough (Giraud et al. 2005)
+                w -= basis[: k + 1].T @ (basis[: k + 1] @ w)
+        else:  # Arnoldi: column k of the Hessenberg matrix, every row, by Gram-Schmidt twice (as above)
             column = np.zeros(k + 1)
             for _ in range(2):
                 proj = basis[: k + 1] @ w
                 w -= basis[: k + 1].T @ proj
                 column += proj
-        for _ in range(2 if symmetric else 0):  # full reorthogonalisation, twice is enough (Giraud et al. 2005)
-            w -= basis[: k + 1].T @ (basis[: k + 1] @ w)
         beta_next = float(np.linalg.norm(w))
         if symmetric:
             # Column k of T: beta_prev (row k-1), alpha (row k), beta_next (row k+1); earlier rotations first.
@@ -195,11 +195,13 @@ def sticking_stiffness(static: Packing, h: float = STIFFNESS_STEP) -> sp.csr_mat
 
     By central differences of the kernel (step ``h``, d_S; :data:`STIFFNESS_STEP`), every disk of one
     colour of a distance-2 colouring of the pair list (:func:`_distance2_colours`) moved at once: a
-    force then answers to one moved disk only, so 2 x 3 x (colours) force calls (~25 colours) give every
-    column, not 2 x 3N. The velocities are zero (no dashpot acts)."""
+    force then answers to one moved disk only, so 2 x 3 x (colours) force calls give every column (12
+    colours at N = 2000: 72 calls, not 2 x 3N = 12000). The velocities are zero (no dashpot acts)."""
     if not static.law.frictional:
         raise InputError("the sticking stiffness is for frictional packings (mu > 0); a frictionless one has "
                          "its Hessian (jamkit.newton.elastic_hessian).")
+    if isinstance(h, bool) or not isinstance(h, (int, float)) or not (math.isfinite(h) and h > 0):
+        raise InputError(f"h must be a positive finite step in units of d_S, got {h!r}.")
     s = System(static)
     n = static.n
     params = s.params.copy()
