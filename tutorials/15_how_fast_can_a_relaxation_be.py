@@ -74,6 +74,16 @@ def residual_history(start, steps, tol):
     return ks, np.array([jamkit.relax(start, tol=tol, max_steps=int(k), on_limit="flag")[1].residual for k in ks])
 
 
+def against_floor(ax, start, steps, floor, fire_label, floor_label, style="C0-"):
+    """FIRE's max |F| / fbar step by step from ``start`` on ``ax``, the floor's bound beside it and the
+    stopping rule."""
+    k, r = residual_history(start, steps, DEFAULT_TOL)
+    ax.semilogy(k, r, style, label=fire_label)
+    ax.semilogy(np.arange(len(floor.ratio_bound)), floor.ratio_bound, "k-", lw=1.5, label=floor_label)
+    ax.axhline(DEFAULT_TOL, color="tab:red", ls=":", label="stopping rule, 1e-6")
+    ax.set_xlabel("force evaluations (FIRE steps)")
+
+
 shrinks = []
 for rho in FLOOR["rhos"]:
     begin = scale_container(scenarios.dense(FLOOR["n"], rho, seed=0), SHRINK)
@@ -109,14 +119,10 @@ print(f"FIRE / floor on the linear problem: {min(linear_ratios):.2f} to {max(lin
 # %%
 fig, (ax, bx) = plt.subplots(1, 2, figsize=(10, 4))
 s = shrinks[0]
-k, r = residual_history(s["begin"], s["fire"], DEFAULT_TOL)
+against_floor(ax, s["begin"], s["fire"], s["floor"], "FIRE, the real shrink",
+              "floor: no Krylov method below (linear problem)")
 kl, rl = residual_history(s["near"], s["linear"], DEFAULT_TOL * LINEAR)
-bound = s["floor"].ratio_bound
-ax.semilogy(k, r, "C0-", label="FIRE, the real shrink")
 ax.semilogy(kl, rl / LINEAR, "C0--", label="FIRE, the same shrink made linear (x 1/1e-3)")
-ax.semilogy(np.arange(len(bound)), bound, "k-", lw=1.5, label="floor: no Krylov method below (linear problem)")
-ax.axhline(DEFAULT_TOL, color="tab:red", ls=":", label="stopping rule, 1e-6")
-ax.set_xlabel("force evaluations (FIRE steps)")
 ax.set_ylabel(r"max $|F|$ / $\bar f$")
 ax.set_title(fr"$\rho_V$ = {s['rho']:g}, N = {FLOOR['n']}", fontsize=10)
 ax.legend(fontsize=8)
@@ -165,12 +171,8 @@ print(f"One 0.1 % shrink of N = {FLOOR['n']} disks with mu = 0.5 at rho_V = {FLO
       f"FIRE {rough_rep.steps} steps, floor {rough_floor.steps}, FIRE / floor {rough_rep.steps / rough_floor.steps:.2f}")
 
 fig, ax = plt.subplots(figsize=(5.2, 4))
-k, r = residual_history(rough, rough_rep.steps, DEFAULT_TOL)
-bound = rough_floor.ratio_bound
-ax.semilogy(k, r, "C1-", label=r"FIRE, $\mu$ = 0.5")
-ax.semilogy(np.arange(len(bound)), bound, "k-", lw=1.5, label="floor of the sticking stiffness")
-ax.axhline(DEFAULT_TOL, color="tab:red", ls=":", label="stopping rule, 1e-6")
-ax.set_xlabel("force evaluations (FIRE steps)")
+against_floor(ax, rough, rough_rep.steps, rough_floor, r"FIRE, $\mu$ = 0.5", "floor of the sticking stiffness",
+              "C1-")
 ax.set_ylabel(r"max $|F|$, $|\tau|/r$ / $\bar f$")
 ax.set_title(fr"$\mu$ = 0.5, $\rho_V$ = {FLOOR['rhos'][0]:g}, N = {FLOOR['n']}", fontsize=10)
 ax.legend(fontsize=8)
