@@ -204,12 +204,13 @@ MUTANTS: tuple[Mutant, ...] = (
     )),
     Mutant("floor_rotation", "the Krylov floor's Givens rotation skips the previous rotation of its column "
            "(the residuals no longer are the minimal ones)", (
-        Edit("jamkit/relax/floor.py", "        if k >= 1:\n            c, s = rotations[k - 1]\n",
-             "        if k >= 99999:\n            c, s = rotations[k - 1]\n"),
+        Edit("jamkit/relax/floor.py", "            if k >= 1:\n                c, s = rotations[k - 1]\n",
+             "            if k >= 99999:\n                c, s = rotations[k - 1]\n"),
     )),
     Mutant("floor_target", "the Krylov floor's stopping target divides by the heaviest disk's mass instead of the "
            "lightest (a smaller target, a larger floor: it flatters the claim)", (
-        Edit("jamkit/relax/floor.py", "math.sqrt(n_live / float(m.min()))", "math.sqrt(n_live / float(m.max()))"),
+        Edit("jamkit/relax/floor.py", "math.sqrt(per_disk * n_live / float(m.min()))",
+             "math.sqrt(per_disk * n_live / float(m.max()))"),
     )),
     Mutant("newton_look_ahead_always", "a due Newton attempt is made whatever FIRE's fall over the look-ahead "
            "says (attempts where FIRE is about to finish)", (

@@ -1,6 +1,8 @@
 """tests/mutants.py counts a kill only when a check fails: its pytest plugin, run on a few stand-in
 tests, records assertions, expected errors that did not come, doctest mismatches and crashes apart, and
-stops at the first assertion; and a suite that hangs past the timeout is 'timed out'."""
+stops at the first assertion; and a suite that hangs past the timeout is 'timed out'. Every mutant of the
+table still applies to the sources (an edit of the code a mutant guards fails here, in the fast suite, not
+only in CI's mutation step)."""
 
 from __future__ import annotations
 
@@ -10,7 +12,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-from tests.mutants import RECORD_ENV, _run_suite, classify
+from tests.mutant_table import MUTANTS
+from tests.mutants import RECORD_ENV, _check_applies, _run_suite, classify
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -119,3 +122,11 @@ def test_mutants_run_in_parallel_slots_and_each_gets_its_verdict(tmp_path, monke
     assert sorted(results) == sorted(m.name for m in chosen)
     assert all(o.killer.endswith(name) for name, o in results.items())
     assert max(seen) == 2
+
+
+def test_every_mutant_applies_to_the_sources():
+    """Each anchor occurs in its file exactly as often as its edit expects (what the runner checks before
+    it plants anything): an anchor that no longer matches means the guarded code changed, and the mutant
+    is to be updated, not dropped."""
+    problems = [p for m in MUTANTS for p in _check_applies(m, ROOT)]
+    assert not problems, "\n".join(problems)
