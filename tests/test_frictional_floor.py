@@ -186,8 +186,7 @@ def test_a_rigid_translation_loads_no_spring():
 
 def test_the_frictional_floor_is_gmres_on_the_sticking_stiffness():
     static = scenarios.dense(40, 1.0, seed=7, mu=0.5, boundary="periodic", tol=1e-10)
-    start = static.replace(positions=static.positions * 1.0 + 1e-3 * np.random.default_rng(8).standard_normal(
-        (static.n, 2)))
+    start = static.replace(positions=static.positions + 1e-3 * np.random.default_rng(8).standard_normal((static.n, 2)))
     floor = krylov_floor(start, static, tol=1e-4, metric="identity")
     A, live = linear_operator(static, metric="identity")
     assert A.shape[0] == 3 * floor.n_live and live.sum() == A.shape[0]
